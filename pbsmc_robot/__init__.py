@@ -1,0 +1,64 @@
+"""pbsmc_robot: passivity-based sliding mode control for fully-actuated URDF arms.
+
+Implements Sakata, Fujimoto, Maruta, "Passivity-based sliding mode control for
+mechanical port-Hamiltonian systems" on Pinocchio models. See ``docs/math.md`` for
+the map from the paper's equation labels to the code.
+"""
+
+from pbsmc_robot.controllers import ControllerDiagnostics, KPESController, PBSMCController, TrackingController
+from pbsmc_robot.exceptions import (
+    DimensionError,
+    LambdaNotPositiveWarning,
+    ModelError,
+    NonFiniteError,
+    ParameterError,
+    PbsmcError,
+    PbsmcWarning,
+    SingularInertiaError,
+    SurfaceError,
+    UnsupportedModelError,
+)
+from pbsmc_robot.model import FACTORS, RobotModel
+from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
+from pbsmc_robot.surfaces import LinearSurface, NonlinearSurface, SlidingSurface
+from pbsmc_robot.trajectories import (
+    ConstantTrajectory,
+    PlanarCircleTrajectory,
+    SinusoidTrajectory,
+    SplineTrajectory,
+    Trajectory,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "FACTORS",
+    "ConstantTrajectory",
+    "ControllerDiagnostics",
+    "DimensionError",
+    "KPESController",
+    "L1L2Potential",
+    "LambdaNotPositiveWarning",
+    "LinearSurface",
+    "ModelError",
+    "NonFiniteError",
+    "NonlinearSurface",
+    "NormPotential",
+    "PBSMCController",
+    "ParameterError",
+    "PbsmcError",
+    "PbsmcWarning",
+    "PlanarCircleTrajectory",
+    "Potential",
+    "QuadraticPotential",
+    "RobotModel",
+    "SingularInertiaError",
+    "SinusoidTrajectory",
+    "SlidingSurface",
+    "SplineTrajectory",
+    "SurfaceError",
+    "TrackingController",
+    "Trajectory",
+    "UnsupportedModelError",
+    "__version__",
+]

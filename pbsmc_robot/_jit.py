@@ -1,0 +1,16 @@
+"""The numba decorators of the package's compiled kernels.
+
+No fast-math: the kernels test for NaN and inf to report bad inputs, and the
+potentials divide by tiny norms, where reciprocal approximations overflow.
+(Measured: fast-math flags gave no speed-up on the 7-DoF control step.)
+"""
+
+from __future__ import annotations
+
+import numba
+
+jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+"""Compiled kernel, cached on disk next to the source."""
+
+inline_jit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+"""For small helpers called inside kernels: inlined at numba IR level."""

@@ -1,0 +1,266 @@
+r"""The tracking laws, compiled: error-system input plus PBSMC or KPES feedback.
+
+With the momentum terms of :mod:`pbsmc_robot.momentum` (R, T, Z, D, eta, eta_d,
+eta~ at the current state) and a surface's :math:`\sigma, \Phi_q, \Phi_\eta`:
+
+``Feedback_Org2Err`` (Lemma, Section 4.1), with :math:`G = T^\top` and
+:math:`(\partial\eta^d/\partial q) T\eta = Z\eta^d`:
+
+.. math::
+    u = T^{-\top}\bigl(D\eta^d + Z\eta^d + T^{-1}\ddot q^d + v\bigr),
+    \qquad \tau = u + g(q),
+
+which turns the plant into the error system ``Error_PH_Sys``
+:math:`\dot{\tilde q} = T\tilde\eta,\ \dot{\tilde\eta} = -D\tilde\eta + v`.
+
+``Feedback_v`` as corrected in DESIGN.md erratum 2 (the form for which
+``SMC_Error_PH_sys`` holds and which reduces to ``feedback_genPBSMC`` for a constant
+target):
+
+.. math::
+    v = -\Phi_\eta^{-1}\tilde\Lambda\nabla_\sigma U + D\tilde\eta
+        - \Phi_\eta^{-1}\Phi_q T\tilde\eta ,
+    \qquad \tilde\Lambda = \Phi_q T \Phi_\eta^\top + \Phi_\eta T^\top\Phi_q^\top ,
+
+so that :math:`\dot\sigma = -\tilde\Lambda\nabla_\sigma U(\sigma)` (``DotSigma``).
+
+``General_KPES_input`` (Lemma ``lem_genKPES``) applied to the error system (G = I):
+
+.. math::
+    v = -(D_d - D)\tilde\eta - (T^\top\Phi_q^\top + D_d\Phi_\eta^\top)\nabla_\sigma U ,
+
+giving ``General_KPES_sys`` in the error coordinates.
+"""
+
+from __future__ import annotations
+
+from pbsmc_robot._jit import inline_jit, jit
+import numpy as np
+
+from pbsmc_robot import momentum as mt
+from pbsmc_robot.potentials import potential_gradient
+
+PBSMC = 0
+KPES = 1
+
+# Workspace slots after the momentum ones.
+LAMBDA = mt.N_STATE_MATS
+PHI_Q = mt.N_STATE_MATS + 1
+PHI_ETA = mt.N_STATE_MATS + 2
+DAMPING_D = mt.N_STATE_MATS + 3
+N_MATS = mt.N_STATE_MATS + 4
+SIGMA = mt.N_STATE_VECS
+GRAD_U = mt.N_STATE_VECS + 1
+V_LAW = mt.N_STATE_VECS + 2  # D eta_d + v (the bracket of Feedback_Org2Err less Z eta_d, R qdd_d)
+TAU = mt.N_STATE_VECS + 3
+POTENTIAL = mt.N_STATE_VECS + 4  # [0] holds U(sigma)
+Q_ERR = mt.N_STATE_VECS + 5
+N_VECS = mt.N_STATE_VECS + 6
+
+# Layout of the static configuration vector of a controller.
+CFG_FACTOR = 0
+CFG_LAW = 1
+CFG_POTENTIAL_KIND = 2
+CFG_PHI_Q_DIAGONAL = 3
+CFG_EUCLIDEAN = 4
+CFG_POTENTIAL_PARAMS = 5
+N_CFG = 9
+
+_jit = jit
+
+
+def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Allocate the ``(mats, vecs)`` workspace of one controller for ``n`` joints."""
+    return np.zeros((N_MATS, n, n)), np.zeros((N_VECS, n))
+
+
+def configuration(factor_code: int, law_code: int, potential_kind: int, potential_params: np.ndarray,
+                  phi_q_diagonal: bool, euclidean: bool) -> np.ndarray:  # fmt: skip
+    """Pack a controller's static choices into the kernel's configuration vector.
+
+    ``euclidean``: nq == nv and q~ = q - q_d (revolute and prismatic joints only), so
+    the fused kernel forms q~ itself; otherwise it is given ``pin.difference(q_d, q)``.
+    """
+    cfg = np.zeros(N_CFG)
+    cfg[CFG_EUCLIDEAN] = float(euclidean)
+    cfg[CFG_FACTOR] = factor_code
+    cfg[CFG_LAW] = law_code
+    cfg[CFG_POTENTIAL_KIND] = potential_kind
+    cfg[CFG_PHI_Q_DIAGONAL] = float(phi_q_diagonal)
+    params = np.asarray(potential_params, dtype=float)
+    cfg[CFG_POTENTIAL_PARAMS : CFG_POTENTIAL_PARAMS + params.size] = params
+    return cfg
+
+
+@inline_jit
+def _is_positive_definite(A, scratch):  # noqa: ANN001, ANN202
+    """Cholesky attempt on a symmetric matrix; True when it succeeds."""
+    n = A.shape[0]
+    for j in range(n):
+        acc = A[j, j]
+        for k in range(j):
+            acc -= scratch[j, k] * scratch[j, k]
+        if not (acc > 0.0):
+            return False
+        ljj = np.sqrt(acc)
+        scratch[j, j] = ljj
+        for i in range(j + 1, n):
+            acc = A[i, j]
+            for k in range(j):
+                acc -= scratch[i, k] * scratch[j, k]
+            scratch[i, j] = acc / ljj
+    return True
+
+
+@inline_jit
+def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):  # noqa: ANN001, ANN201
+    r"""Joint torque of the tracking law from a filled momentum workspace.
+
+    Args:
+        mats, vecs: Workspace from :func:`pbsmc_robot.momentum.momentum_state`, with
+            ``PHI_Q``, ``PHI_ETA`` (surface Jacobians), ``DAMPING_D`` (:math:`D_d`, KPES)
+            and ``GRAD_U`` filled.
+        qdd_d: Desired acceleration :math:`\ddot q^d`, ``(n,)``.
+        g: Gravity torque :math:`g(q)`, ``(n,)``.
+        eta_identity: :math:`\Phi_\eta = I` (linear surface): skip the solve.
+        config: Static configuration (:func:`configuration`).
+
+    Returns:
+        Status bits ``STATUS_NONFINITE``, ``STATUS_LAMBDA_NOT_PD``; torque in ``vecs[TAU]``.
+    """
+    n = qdd_d.shape[0]
+    law_code = int(config[CFG_LAW])
+    Rm = mats[mt.R]
+    Tm = mats[mt.T]
+    lam = mats[LAMBDA]
+    phi_q = mats[PHI_Q]
+    phi_eta = mats[PHI_ETA]
+    scratch = mats[mt.SCRATCH]
+    eta_err = vecs[mt.ETA_ERR]
+    grad = vecs[GRAD_U]
+    v_law = vecs[V_LAW]
+    tau = vecs[TAU]
+    work = vecs[mt.VSCRATCH]
+    status = mt.STATUS_OK
+    # scratch = Phi_q T (row i of Phi_q is one entry when it is diagonal).
+    for i in range(n):
+        for j in range(n):
+            scratch[i, j] = 0.0
+        if config[CFG_PHI_Q_DIAGONAL] != 0.0:
+            a = phi_q[i, i]
+            for j in range(n):
+                scratch[i, j] = a * Tm[i, j]
+        else:
+            for k in range(n):
+                a = phi_q[i, k]
+                for j in range(n):
+                    scratch[i, j] += a * Tm[k, j]
+    # def:Lambda_tilde: Lambda = Phi_q T Phi_eta^T + Phi_eta T^T Phi_q^T
+    if eta_identity:
+        for i in range(n):
+            for j in range(i + 1):
+                s = scratch[i, j] + scratch[j, i]
+                lam[i, j] = s
+                lam[j, i] = s
+    else:
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for k in range(n):
+                    acc += scratch[i, k] * phi_eta[j, k]
+                lam[i, j] = acc
+        for i in range(n):
+            for j in range(i + 1):
+                s = lam[i, j] + lam[j, i]
+                lam[i, j] = s
+                lam[j, i] = s
+    if law_code == PBSMC:
+        # Feedback_v (erratum 2): v = D eta~ - Phi_eta^{-1} (Lambda grad U + Phi_q T eta~)
+        for i in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += lam[i, k] * grad[k] + scratch[i, k] * eta_err[k]
+            work[i] = acc
+        if not eta_identity:
+            x = np.linalg.solve(np.ascontiguousarray(phi_eta), work.copy())
+            for i in range(n):
+                work[i] = x[i]
+        # D eta_d + v = D eta - work (D eta_d is not formed for PBSMC)
+        for i in range(n):
+            v_law[i] = vecs[mt.D_ETA, i] - work[i]
+    else:
+        # General_KPES_input on the error system:
+        # v = -(D_d - D) eta~ - (T^T Phi_q^T + D_d Phi_eta^T) grad U
+        damping_d = mats[DAMPING_D]
+        for i in range(n):
+            acc = vecs[mt.D_ETA, i] - vecs[mt.D_ETA_D, i]
+            for k in range(n):
+                acc -= damping_d[i, k] * eta_err[k] + scratch[k, i] * grad[k]
+            work[i] = acc
+        for k in range(n):  # vecs[VSCRATCH2] = Phi_eta^T grad U
+            acc = 0.0
+            for m in range(n):
+                acc += phi_eta[m, k] * grad[m]
+            vecs[mt.VSCRATCH2, k] = acc
+        for i in range(n):
+            acc = work[i]
+            for k in range(n):
+                acc -= damping_d[i, k] * vecs[mt.VSCRATCH2, k]
+            v_law[i] = acc + vecs[mt.D_ETA_D, i]
+    # Feedback_Org2Err: u = T^{-T} (D eta_d + Z eta_d + T^{-1} qdd_d + v), tau = u + g;
+    # v_law holds D eta_d + v here (both laws).
+    for i in range(n):
+        acc = vecs[mt.Z_ETA_D, i] + v_law[i]
+        for k in range(n):
+            acc += Rm[i, k] * qdd_d[k]
+        work[i] = acc
+    for i in range(n):
+        acc = g[i]
+        for k in range(n):
+            acc += Rm[k, i] * work[k]
+        tau[i] = acc
+        if not np.isfinite(acc):
+            status |= mt.STATUS_NONFINITE
+    if law_code == PBSMC and not _is_positive_definite(lam, scratch):
+        status |= mt.STATUS_LAMBDA_NOT_PD
+    return status
+
+
+@_jit
+def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, config, mats, vecs):  # noqa: ANN001, ANN201
+    r"""One control step for a linear surface :math:`\sigma = K\tilde q + \tilde\eta` (fused).
+
+    ``q_ref`` is :math:`q^d` when ``config`` says the arm is Euclidean (then
+    :math:`\tilde q = q - q^d` here), else :math:`\tilde q` itself (``pin.difference``).
+
+    Composes :func:`pbsmc_robot.momentum.momentum_state`, the surface (K in
+    ``mats[PHI_Q]``), the potential gradient
+    (:func:`pbsmc_robot.potentials.potential_gradient`) and :func:`tracking_torque` in
+    one compiled call. Returns the status bits; the torque is in ``vecs[TAU]``.
+    """
+    law_code = int(config[CFG_LAW])
+    status = mt.momentum_state(
+        M, U, d, C, x, velocity_given, qd_d, int(config[CFG_FACTOR]), law_code == KPES, mats, vecs
+    )
+    if status != mt.STATUS_OK:
+        return status
+    n = qd_d.shape[0]
+    q_err = vecs[Q_ERR]
+    if config[CFG_EUCLIDEAN] != 0.0:
+        for i in range(n):
+            q_err[i] = q[i] - q_ref[i]
+    else:
+        for i in range(n):
+            q_err[i] = q_ref[i]
+    K = mats[PHI_Q]
+    sigma = vecs[SIGMA]
+    eta_err = vecs[mt.ETA_ERR]
+    for i in range(n):
+        acc = eta_err[i]
+        for k in range(n):
+            acc += K[i, k] * q_err[k]
+        sigma[i] = acc
+    vecs[POTENTIAL, 0] = potential_gradient(
+        int(config[CFG_POTENTIAL_KIND]), config[CFG_POTENTIAL_PARAMS:], sigma, vecs[GRAD_U]
+    )
+    return tracking_torque(mats, vecs, qdd_d, g, True, config)

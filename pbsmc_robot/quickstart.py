@@ -1,0 +1,54 @@
+"""The quickstart: the paper's 2-DoF arm, its controller, torques and diagnostics."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.model import RobotModel
+from pbsmc_robot.potentials import NormPotential
+from pbsmc_robot.surfaces import LinearSurface
+from pbsmc_robot.trajectories import PlanarCircleTrajectory
+
+PAPER_GAINS = np.array([[2.0, 0.0], [2.0, 2.0]])
+"""The surface gain K of Section 6: sigma = K q~ + eta~."""
+
+
+def bundled_urdf(name: str = "planar_2dof.urdf") -> Path:
+    """Path of a URDF bundled with the package (``urdf/`` of the repository)."""
+    packaged = resources.files("pbsmc_robot").joinpath("urdf", name)
+    if packaged.is_file():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parent.parent / "urdf" / name
+
+
+def planar_arm() -> RobotModel:
+    """The two-link horizontal arm of Section 6 (Table 1), from the bundled URDF."""
+    return RobotModel.from_urdf(bundled_urdf("planar_2dof.urdf"))
+
+
+def run_quickstart() -> str:
+    """Build the Section 6 controller and report torques and diagnostics at a few states."""
+    robot = planar_arm()
+    controller = PBSMCController(
+        robot,
+        trajectory=PlanarCircleTrajectory(),
+        surface=LinearSurface(PAPER_GAINS),
+        potential=NormPotential(k=2.0, r=1.3, s=2.0),
+    )
+    lines = [repr(robot), repr(controller), ""]
+    states = [(np.zeros(2), np.zeros(2), 0.0), (np.array([-0.7, 1.4]), np.array([0.1, -0.2]), 0.5)]
+    for q, p, t in states:
+        tau = controller.compute(q, p, t)
+        diag = controller.diagnostics(q, p, t)
+        lines += [
+            f"t = {t:.2f} s  q = {np.round(q, 4).tolist()} rad  p = {np.round(p, 4).tolist()} N m s",
+            f"  tau        = {np.round(tau, 4).tolist()} N m",
+            f"  sigma      = {np.round(diag.sigma, 4).tolist()}",
+            f"  H_smc      = {diag.hamiltonian:.4f}",
+            f"  lambda_min = {diag.lambda_min:.4f}  (Lambda~ = K T + T^T K^T, def:Lambda_tilde)",
+        ]
+    return "\n".join(lines)

@@ -1,0 +1,40 @@
+"""The command line and the examples run (small settings), and say what they compute."""
+
+from __future__ import annotations
+
+import json
+import runpy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pbsmc_robot import cli
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_quickstart_prints_torques(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["quickstart"]) == 0
+    out = capsys.readouterr().out
+    assert "tau" in out and "lambda_min" in out and "planar_2dof" in out
+
+
+def test_bench_prints_ratio_for_both_factors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["bench", "--number", "200", "--repeat", "2", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "cholesky" in out and "symmetric" in out and "ratio" in out
+    rows = json.loads((tmp_path / "bench.json").read_text())
+    assert {r["factor"] for r in rows} == {"cholesky", "symmetric"}
+    assert all(r["ratio"] == pytest.approx(r["compute_us"] / r["pinocchio_us"]) for r in rows)
+
+
+def test_help_of_the_installed_program() -> None:
+    result = subprocess.run([sys.executable, "-m", "pbsmc_robot.cli", "--help"], capture_output=True, text=True, check=True)
+    assert "quickstart" in result.stdout and "bench" in result.stdout
+
+
+def test_quickstart_example_runs() -> None:
+    namespace = runpy.run_path(str(REPO / "examples" / "quickstart.py"))
+    assert "tau" in namespace["main"]()
