@@ -34,10 +34,10 @@ giving ``General_KPES_sys`` in the error coordinates.
 
 from __future__ import annotations
 
-from pbsmc_robot._jit import inline_jit, jit
 import numpy as np
 
 from pbsmc_robot import momentum as mt
+from pbsmc_robot._jit import inline_jit, jit
 from pbsmc_robot.potentials import potential_gradient
 
 PBSMC = 0

@@ -241,7 +241,7 @@ class RobotModel:
 
     @property
     def damping_matrix(self) -> np.ndarray:
-        """:math:`D_0 = \\mathrm{diag}(\\nu)`, shape ``(nv, nv)``, N m s/rad."""
+        r""":math:`D_0 = \mathrm{diag}(\nu)`, shape ``(nv, nv)``, N m s/rad."""
         return np.diag(self.damping)
 
     def tangent_bounds(self) -> tuple[np.ndarray, np.ndarray]:

@@ -40,8 +40,9 @@ the same operators, for the model layer and the tests.
 
 from __future__ import annotations
 
-from pbsmc_robot._jit import inline_jit, jit
 import numpy as np
+
+from pbsmc_robot._jit import inline_jit
 
 CHOLESKY = 0
 SYMMETRIC = 1

@@ -258,9 +258,9 @@ class PlanarCircleTrajectory:
 
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         """Tip position ``(2,)`` of the planar arm at angles ``q``."""
-        return np.array(
-            [self.l1 * np.cos(q[0]) + self.l2 * np.cos(q[0] + q[1]), self.l1 * np.sin(q[0]) + self.l2 * np.sin(q[0] + q[1])]
-        )
+        x = self.l1 * np.cos(q[0]) + self.l2 * np.cos(q[0] + q[1])
+        y = self.l1 * np.sin(q[0]) + self.l2 * np.sin(q[0] + q[1])
+        return np.array([x, y])
 
     def __call__(self, t: float) -> TrajectorySample:
         x, xd, xdd = self.task(t)

@@ -11,12 +11,14 @@ HELP = "time compute() on the 7-DoF Panda against Pinocchio's own calls, both fa
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``pbsmc bench``."""
     parser.add_argument("--number", type=int, default=20000, help="calls per timing run (default 20000)")
     parser.add_argument("--repeat", type=int, default=7, help="timing runs, the best is kept (default 7)")
     parser.add_argument("--out", default=None, help="folder for bench.json (optional)")
 
 
 def run(args: argparse.Namespace) -> int:
+    """Time the control step and print the table (and bench.json with ``--out``)."""
     from pbsmc_robot import benchmark
 
     timings = benchmark.time_control_step(number=args.number, repeat=args.repeat)

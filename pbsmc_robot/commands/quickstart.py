@@ -13,6 +13,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Print the quickstart report."""
     from pbsmc_robot.quickstart import run_quickstart
 
     print(run_quickstart())

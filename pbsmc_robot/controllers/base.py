@@ -258,7 +258,7 @@ class TrackingController(ABC):
     ) -> None:
         robot = self.robot
         inputs = [("q", q), ("v" if velocity_given else "p", x)]
-        inputs += list(zip(("trajectory q_d", "trajectory qd_d", "trajectory qdd_d"), sample))
+        inputs += list(zip(("trajectory q_d", "trajectory qd_d", "trajectory qdd_d"), sample, strict=True))
         for name, arr in inputs:
             arr = np.asarray(arr, dtype=float)
             if not np.all(np.isfinite(arr)):

@@ -18,7 +18,7 @@ from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import Potential
 from pbsmc_robot.surfaces import SlidingSurface
-from pbsmc_robot.trajectories import ConstantTrajectory, Trajectory
+from pbsmc_robot.trajectories import ConstantTrajectory
 
 
 class PBSMCController(TrackingController):
