@@ -1,0 +1,238 @@
+r"""Baseline tracking controllers users would pick instead of PBSMC.
+
+All take the same :class:`~pbsmc_robot.model.RobotModel` and trajectory
+(``t -> (q_d, qd_d, qdd_d)``) as the PBSMC controller, and offer the same
+``compute(q, p, t)`` / ``compute_from_velocity(q, v, t)`` calls (torque ``(nv,)``, N m).
+With :math:`e = q \ominus q^d` (``pin.difference``) and :math:`\dot e = v - \dot q^d`:
+
+* :class:`ComputedTorqueController`: inverse-dynamics feed-forward plus PD,
+  :math:`\tau = M(q)(\ddot q^d - K_d\dot e - K_p e) + C(q, v)v + g(q) + D_0 v`.
+* :class:`PDGravityController`: :math:`\tau = -K_p e - K_d\dot e + g(q)`.
+* :class:`SlotineLiController`: the passivity-based tracking law of Slotine and Li,
+  :math:`\dot q_r = \dot q^d - \Lambda e`, :math:`s = \dot e + \Lambda e`,
+  :math:`\tau = M\ddot q_r + C(q, v)\dot q_r + g + D_0\dot q_r - K_d s`.
+* :class:`BoundaryLayerSMC`: first-order sliding mode with a boundary layer,
+  :math:`s = \dot e + \Lambda e`,
+  :math:`\tau = M(\ddot q^d - \Lambda\dot e) + C v + g + D_0 v - K\,\mathrm{sat}(s/\phi)`.
+
+The paper's own smooth member of the family is :class:`~pbsmc_robot.controllers.kpes.KPESController`.
+These laws are plain numpy on Pinocchio calls (tens of microseconds a step): they are
+references for studies, not tuned for a 1 kHz budget.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+
+import numpy as np
+import pinocchio as pin
+
+from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
+from pbsmc_robot.model import RobotModel
+from pbsmc_robot.trajectories import Trajectory
+
+
+def _gain_matrix(gain: np.ndarray | float, n: int, name: str, positive: bool = True) -> np.ndarray:
+    arr = np.asarray(gain, dtype=float)
+    if arr.ndim == 0:
+        arr = float(arr) * np.eye(n)
+    elif arr.ndim == 1:
+        if arr.shape != (n,):
+            raise DimensionError(name, (n,), arr.shape)
+        arr = np.diag(arr)
+    if arr.shape != (n, n):
+        raise DimensionError(name, (n, n), arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite")
+    if positive and not np.linalg.eigvalsh(0.5 * (arr + arr.T))[0] > 0.0:
+        raise ParameterError(f"{name} must be positive definite, got eigenvalues {np.linalg.eigvals(arr)}")
+    return arr
+
+
+class JointSpaceController(ABC):
+    """Shared input checks and dynamics evaluation of the baselines.
+
+    Each controller owns a ``pin.Data``, so it never disturbs the robot's own.
+    """
+
+    def __init__(self, robot: RobotModel, trajectory: Trajectory) -> None:
+        if not isinstance(robot, RobotModel):
+            raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
+        if not callable(trajectory):
+            raise ParameterError("trajectory must be callable: t -> (q_d, qd_d, qdd_d)")
+        self.robot = robot
+        self.trajectory = trajectory
+        self._data = robot.model.createData()
+
+    def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
+        """Joint torque ``(nv,)`` at configuration q, momentum p = M v, time t."""
+        q, p = self._check(q, p, "p", t)
+        pin.crba(self.robot.model, self._data, q)
+        mass = np.triu(self._data.M) + np.triu(self._data.M, 1).T
+        return self._torque(q, np.linalg.solve(mass, p), t)
+
+    def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        """Joint torque ``(nv,)`` from joint velocities v."""
+        q, v = self._check(q, v, "v", t)
+        return self._torque(q, v, t)
+
+    def _check(self, q: np.ndarray, x: np.ndarray, name: str, t: float) -> tuple[np.ndarray, np.ndarray]:
+        robot = self.robot
+        q = np.asarray(q, dtype=float)
+        x = np.asarray(x, dtype=float)
+        if q.shape != (robot.nq,):
+            raise DimensionError("q", (robot.nq,), q.shape)
+        if x.shape != (robot.nv,):
+            raise DimensionError(name, (robot.nv,), x.shape)
+        for label, arr in (("q", q), (name, x)):
+            if not np.all(np.isfinite(arr)):
+                raise NonFiniteError(label, np.flatnonzero(~np.isfinite(arr)))
+        if not math.isfinite(t):
+            raise NonFiniteError("t", [0])
+        return q, x
+
+    def _errors(self, q: np.ndarray, v: np.ndarray, t: float) -> tuple[np.ndarray, ...]:
+        q_d, qd_d, qdd_d = self.trajectory(t)
+        q_d = np.asarray(q_d, dtype=float)
+        qd_d = np.asarray(qd_d, dtype=float)
+        qdd_d = np.asarray(qdd_d, dtype=float)
+        if q_d.shape != (self.robot.nq,):
+            raise DimensionError("trajectory q_d", (self.robot.nq,), q_d.shape)
+        e = pin.difference(self.robot.model, q_d, q)
+        return e, v - qd_d, qd_d, qdd_d
+
+    def _dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """M (nv, nv), C(q, v) (nv, nv), g (nv,) from this controller's pin.Data."""
+        model, data = self.robot.model, self._data
+        pin.crba(model, data, q)
+        mass = np.triu(data.M) + np.triu(data.M, 1).T
+        coriolis = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        gravity = pin.computeGeneralizedGravity(model, data, q).copy()
+        return mass, coriolis, gravity
+
+    @abstractmethod
+    def _torque(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray: ...
+
+
+class ComputedTorqueController(JointSpaceController):
+    r"""Inverse dynamics feed-forward plus PD (exact model: :math:`\ddot e + K_d\dot e + K_p e = 0`).
+
+    Args:
+        robot, trajectory: As for PBSMC.
+        kp: :math:`K_p` (1/s^2), scalar, ``(nv,)`` or ``(nv, nv)``.
+        kd: :math:`K_d` (1/s), same forms.
+    """
+
+    def __init__(self, robot: RobotModel, trajectory: Trajectory, kp: np.ndarray | float, kd: np.ndarray | float):
+        super().__init__(robot, trajectory)
+        self.kp = _gain_matrix(kp, robot.nv, "kp")
+        self.kd = _gain_matrix(kd, robot.nv, "kd")
+
+    def _torque(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        e, de, _, qdd_d = self._errors(q, v, t)
+        mass, coriolis, gravity = self._dynamics(q, v)
+        acc = qdd_d - self.kd @ de - self.kp @ e
+        return mass @ acc + coriolis @ v + gravity + self.robot.damping * v
+
+    def __repr__(self) -> str:
+        return f"ComputedTorqueController(robot={self.robot.name!r})"
+
+
+class PDGravityController(JointSpaceController):
+    """PD plus gravity compensation: :math:`\\tau = -K_p e - K_d \\dot e + g(q)`.
+
+    Args:
+        robot, trajectory: As for PBSMC.
+        kp: Stiffness (N m/rad), scalar, ``(nv,)`` or ``(nv, nv)``.
+        kd: Damping (N m s/rad), same forms.
+    """
+
+    def __init__(self, robot: RobotModel, trajectory: Trajectory, kp: np.ndarray | float, kd: np.ndarray | float):
+        super().__init__(robot, trajectory)
+        self.kp = _gain_matrix(kp, robot.nv, "kp")
+        self.kd = _gain_matrix(kd, robot.nv, "kd")
+
+    def _torque(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        e, de, _, _ = self._errors(q, v, t)
+        gravity = pin.computeGeneralizedGravity(self.robot.model, self._data, q)
+        return -self.kp @ e - self.kd @ de + gravity
+
+    def __repr__(self) -> str:
+        return f"PDGravityController(robot={self.robot.name!r})"
+
+
+class SlotineLiController(JointSpaceController):
+    r"""Slotine-Li passivity-based tracking: storage :math:`s^\top M s / 2` decreases by :math:`s^\top K_d s`.
+
+    Args:
+        robot, trajectory: As for PBSMC.
+        slope: :math:`\Lambda` (1/s) of the reference :math:`\dot q_r = \dot q^d - \Lambda e`.
+        kd: :math:`K_d` (N m s/rad) on :math:`s = \dot e + \Lambda e`.
+    """
+
+    def __init__(
+        self, robot: RobotModel, trajectory: Trajectory, slope: np.ndarray | float, kd: np.ndarray | float
+    ) -> None:
+        super().__init__(robot, trajectory)
+        self.slope = _gain_matrix(slope, robot.nv, "slope")
+        self.kd = _gain_matrix(kd, robot.nv, "kd")
+
+    def _torque(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        e, de, qd_d, qdd_d = self._errors(q, v, t)
+        mass, coriolis, gravity = self._dynamics(q, v)
+        qd_r = qd_d - self.slope @ e
+        qdd_r = qdd_d - self.slope @ de
+        s = de + self.slope @ e
+        return mass @ qdd_r + coriolis @ qd_r + gravity + self.robot.damping * qd_r - self.kd @ s
+
+    def __repr__(self) -> str:
+        return f"SlotineLiController(robot={self.robot.name!r})"
+
+
+class BoundaryLayerSMC(JointSpaceController):
+    r"""Classical first-order sliding mode control with a boundary layer.
+
+    :math:`s = \dot e + \Lambda e`; equivalent control plus switching term
+    :math:`-K\,\mathrm{sat}(s/\phi)` (:math:`\mathrm{sat}` clips each component to
+    [-1, 1]); inside the layer :math:`|s_i| < \phi` it is a high-gain linear law.
+
+    Args:
+        robot, trajectory: As for PBSMC.
+        slope: :math:`\Lambda` (1/s) of the sliding surface.
+        gain: Switching gain K (N m), scalar or ``(nv,)``.
+        boundary_layer: :math:`\phi > 0` (rad/s); smaller is closer to pure SMC.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        trajectory: Trajectory,
+        slope: np.ndarray | float,
+        gain: np.ndarray | float,
+        boundary_layer: float,
+    ) -> None:
+        super().__init__(robot, trajectory)
+        self.slope = _gain_matrix(slope, robot.nv, "slope")
+        gain_arr = np.broadcast_to(np.asarray(gain, dtype=float), (robot.nv,)).copy()
+        if not np.all(gain_arr > 0) or not np.all(np.isfinite(gain_arr)):
+            raise ParameterError(f"BoundaryLayerSMC gain must be positive and finite, got {gain_arr}")
+        if not (math.isfinite(boundary_layer) and boundary_layer > 0):
+            raise ParameterError(f"BoundaryLayerSMC boundary_layer must be > 0, got {boundary_layer}")
+        self.gain = gain_arr
+        self.boundary_layer = float(boundary_layer)
+
+    def sliding_variable(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        """:math:`s = \\dot e + \\Lambda e`, ``(nv,)`` (rad/s)."""
+        e, de, _, _ = self._errors(*self._check(q, v, "v", t), t)
+        return de + self.slope @ e
+
+    def _torque(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        e, de, _, qdd_d = self._errors(q, v, t)
+        mass, coriolis, gravity = self._dynamics(q, v)
+        s = de + self.slope @ e
+        equivalent = mass @ (qdd_d - self.slope @ de) + coriolis @ v + gravity + self.robot.damping * v
+        return equivalent - self.gain * np.clip(s / self.boundary_layer, -1.0, 1.0)
+
+    def __repr__(self) -> str:
+        return f"BoundaryLayerSMC(robot={self.robot.name!r}, boundary_layer={self.boundary_layer})"

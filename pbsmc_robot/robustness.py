@@ -1,0 +1,106 @@
+r"""Section 5: robustness bounds of PBSMC against matched and unmatched disturbances.
+
+For the plant with disturbances (``Original_PH_sys_with_disturbance``),
+:math:`\dot q = \nabla_p H_0 + d_{um}`, :math:`\dot p = \dots + d_m`, and a surface
+linear in momentum, :math:`\sigma = \psi(q) + \eta`, the paper's theorem after
+``PBSMC_sys_with_disturbance`` states that the state converges to
+
+.. math::
+    B_1 = \Bigl\{ \Bigl\| \begin{pmatrix} \nabla_\eta U \\ \nabla_\eta U + \eta \end{pmatrix}\Bigr\|^2
+          \le \gamma_1(q)\|d\|^2 \Bigr\},\qquad
+    \gamma_1 = \frac{4\max[\lambda_{\max}(\psi'\psi'^\top), \lambda_{\max}(T^\top T)]}{\lambda_{\min}(\Lambda)^2},
+
+and, if ``asm_nonzero_delU`` holds,
+:math:`\lambda_{\min}(\Lambda)\|\nabla_\eta U\| - \|\psi' d_{um} + T^\top d_m\| > \delta > 0`,
+to :math:`B_2 = \{\|\eta\|^2 \le \gamma_2\|d_{um}\|^2,\ \sigma = 0\}` with
+:math:`\gamma_2 = 4\lambda_{\max}(\psi'\psi'^\top)/\lambda_{\min}(\Lambda)^2`. Here
+:math:`\psi' = \partial\psi/\partial q`, :math:`\Lambda = \psi' T + T^\top\psi'^\top`, and
+:math:`\nabla_\eta U(\psi + \eta) = \nabla_\sigma U(\sigma)`.
+
+For tracking, the same statements are read in the error coordinates: q -> q~,
+eta -> eta~, psi(q~) = K q~ for ``LinearSurface(K)``, with T = T(q) at the current
+configuration. The paper's closed-loop model of the unmatched disturbance omits the
+terms it adds through T(q) and eta_d(q); :mod:`pbsmc_robot.studies` checks the bounds
+in simulation and reports where they fail.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbsmc_robot.exceptions import DimensionError
+from pbsmc_robot.model import RobotModel
+
+
+@dataclass(frozen=True)
+class Section5Bounds:
+    r"""The gains of the convergence sets at one configuration.
+
+    Attributes:
+        gamma_1: :math:`\gamma_1(q)` of :math:`B_1` (inf when Lambda is not positive definite).
+        gamma_2: :math:`\gamma_2(q)` of :math:`B_2`.
+        lambda_min: :math:`\underline\lambda_\Lambda(q) = \lambda_{\min}(\Lambda(q))`.
+        lambda_max_psi: :math:`\overline\lambda_\psi = \lambda_{\max}(\psi'\psi'^\top)`.
+        lambda_max_T: :math:`\lambda_{\max}(T^\top T)`.
+        T: Momentum factor at q, ``(nv, nv)``.
+        psi_jacobian: :math:`\psi'`, ``(nv, nv)``.
+    """
+
+    gamma_1: float
+    gamma_2: float
+    lambda_min: float
+    lambda_max_psi: float
+    lambda_max_T: float
+    T: np.ndarray
+    psi_jacobian: np.ndarray
+
+    def b1_residual(self, grad_potential: np.ndarray, eta: np.ndarray, disturbance_norm: float) -> float:
+        r""":math:`\|(\nabla U, \nabla U + \eta)\|^2 - \gamma_1\|d\|^2`: <= 0 inside :math:`B_1`."""
+        g = np.asarray(grad_potential, dtype=float)
+        e = np.asarray(eta, dtype=float)
+        return float(g @ g + (g + e) @ (g + e) - self.gamma_1 * disturbance_norm**2)
+
+    def b2_residual(self, eta: np.ndarray, unmatched_norm: float) -> float:
+        r""":math:`\|\eta\|^2 - \gamma_2\|d_{um}\|^2`: <= 0 inside :math:`B_2` (with sigma = 0)."""
+        e = np.asarray(eta, dtype=float)
+        return float(e @ e - self.gamma_2 * unmatched_norm**2)
+
+    def nonzero_delU_margin(
+        self, grad_potential: np.ndarray, unmatched: np.ndarray, matched: np.ndarray
+    ) -> float:
+        r"""``asm_nonzero_delU``: :math:`\lambda_{\min}\|\nabla U\| - \|\psi' d_{um} + T^\top d_m\|`.
+
+        The assumption holds with :math:`\delta` when this exceeds :math:`\delta > 0`.
+        """
+        g = np.asarray(grad_potential, dtype=float)
+        push = self.psi_jacobian @ np.asarray(unmatched, float) + self.T.T @ np.asarray(matched, float)
+        return float(self.lambda_min * np.linalg.norm(g) - np.linalg.norm(push))
+
+
+def section5_bounds(
+    robot: RobotModel, q: np.ndarray, psi_jacobian: np.ndarray, factor: str = "cholesky"
+) -> Section5Bounds:
+    r""":math:`\gamma_1, \gamma_2` and the eigenvalues behind them at configuration q.
+
+    Args:
+        robot: The arm.
+        q: Configuration ``(nq,)``.
+        psi_jacobian: :math:`\psi' = \partial\psi/\partial q` ``(nv, nv)``; K for a linear surface.
+        factor: Momentum factor (``"cholesky"`` or ``"symmetric"``).
+    """
+    jac = np.asarray(psi_jacobian, dtype=float)
+    if jac.shape != (robot.nv, robot.nv):
+        raise DimensionError("psi_jacobian", (robot.nv, robot.nv), jac.shape)
+    T = robot.momentum_factor(q, factor)
+    lam = jac @ T + T.T @ jac.T
+    lam_min = float(np.linalg.eigvalsh(lam)[0])
+    lam_psi = float(np.linalg.eigvalsh(jac @ jac.T)[-1])
+    lam_T = float(np.linalg.eigvalsh(T.T @ T)[-1])
+    if lam_min > 0:
+        gamma_1 = 4.0 * max(lam_psi, lam_T) / lam_min**2
+        gamma_2 = 4.0 * lam_psi / lam_min**2
+    else:
+        gamma_1 = gamma_2 = float("inf")
+    return Section5Bounds(gamma_1, gamma_2, lam_min, lam_psi, lam_T, T, jac)
