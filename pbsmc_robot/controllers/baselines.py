@@ -140,7 +140,7 @@ class ComputedTorqueController(JointSpaceController):
 
 
 class PDGravityController(JointSpaceController):
-    """PD plus gravity compensation: :math:`\\tau = -K_p e - K_d \\dot e + g(q)`.
+    r"""PD plus gravity compensation: :math:`\tau = -K_p e - K_d \dot e + g(q)`.
 
     Args:
         robot, trajectory: As for PBSMC.
@@ -223,7 +223,7 @@ class BoundaryLayerSMC(JointSpaceController):
         self.boundary_layer = float(boundary_layer)
 
     def sliding_variable(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
-        """:math:`s = \\dot e + \\Lambda e`, ``(nv,)`` (rad/s)."""
+        r""":math:`s = \dot e + \Lambda e`, ``(nv,)`` (rad/s)."""
         e, de, _, _ = self._errors(*self._check(q, v, "v", t), t)
         return de + self.slope @ e
 
