@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ElementTree
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -74,6 +75,15 @@ def as_vector(x: Any, name: str, size: int) -> np.ndarray:
     return arr
 
 
+def _reduced_visuals(
+    full: pin.Model, locked_ids: list[int], q_ref: np.ndarray, load: Callable[[], pin.GeometryModel]
+) -> pin.GeometryModel:
+    geometry = load()
+    if locked_ids:
+        _, geometry = pin.buildReducedModel(full, geometry, locked_ids, q_ref)
+    return geometry
+
+
 def _mimic_joints_in_urdf(path: str) -> list[str]:
     try:
         root = ElementTree.parse(path).getroot()
@@ -124,6 +134,8 @@ class RobotModel:
         self._C = self.data.C
         self._g = self.data.g
         self._check_inertia()
+        self._visual_loader: Callable[[], pin.GeometryModel] | None = None
+        self._visual_model: pin.GeometryModel | None = None
 
     # ------------------------------------------------------------------ loaders
     @classmethod
@@ -158,8 +170,14 @@ class RobotModel:
         if full.njoints <= 1:
             raise ModelError(f"URDF {path!r} has no movable joint")
         name = os.path.splitext(os.path.basename(path))[0]
+
+        def visuals() -> pin.GeometryModel:
+            folder = os.path.dirname(os.path.abspath(path))
+            dirs = [folder, os.path.dirname(folder), os.path.dirname(os.path.dirname(folder))]
+            return pin.buildGeomFromUrdf(full, path, pin.GeometryType.VISUAL, package_dirs=dirs)
+
         return cls._build(
-            full, locked_joints, gravity, reference_configuration, name, _mimic_joints_in_urdf(path)
+            full, locked_joints, gravity, reference_configuration, name, _mimic_joints_in_urdf(path), visuals
         )
 
     @classmethod
@@ -186,7 +204,7 @@ class RobotModel:
         q_ref = getattr(wrapper, "q0", None)
         if q_ref is not None and np.asarray(q_ref).shape != (wrapper.model.nq,):
             q_ref = None
-        return cls._build(wrapper.model, locked_joints, gravity, q_ref, name, mimic)
+        return cls._build(wrapper.model, locked_joints, gravity, q_ref, name, mimic, lambda: wrapper.visual_model)
 
     @classmethod
     def from_pinocchio(
@@ -206,26 +224,32 @@ class RobotModel:
         reference_configuration: np.ndarray | None,
         name: str,
         mimic_joints: Sequence[str],
+        visuals: Callable[[], pin.GeometryModel] | None = None,
     ) -> RobotModel:
         locked = list(locked_joints)
         if isinstance(locked_joints, str):
             locked = [locked_joints]
         model = full
+        ids: list[int] = []
+        q_ref = pin.neutral(full)
         if locked:
-            ids = []
             for joint in locked:
                 if not full.existJointName(joint):
                     names = [str(n) for n in full.names[1:]]
                     raise ModelError(f"cannot lock unknown joint {joint!r}; joints are {names}")
                 ids.append(full.getJointId(joint))
-            q_ref = pin.neutral(full) if reference_configuration is None else np.asarray(reference_configuration, float)
+            if reference_configuration is not None:
+                q_ref = np.asarray(reference_configuration, float)
             if q_ref.shape != (full.nq,):
                 raise DimensionError("reference_configuration", (full.nq,), q_ref.shape)
             model = pin.buildReducedModel(full, ids, q_ref)
         if not gravity:
             model.gravity.setZero()
         active_mimic = [j for j in mimic_joints if j not in locked]
-        return cls(model, name=name, mimic_joints=active_mimic)
+        robot = cls(model, name=name, mimic_joints=active_mimic)
+        if visuals is not None:
+            robot._visual_loader = partial(_reduced_visuals, full, ids, q_ref, visuals)
+        return robot
 
     # ------------------------------------------------------------ properties
     @property
@@ -265,6 +289,39 @@ class RobotModel:
             else:
                 lo[iv], hi[iv] = -np.pi, np.pi
         return lo, hi
+
+    def visual_model(self) -> pin.GeometryModel:
+        """The visual geometry (meshes) of the arm, reduced like the model; loaded on first use.
+
+        Raises:
+            ModelError: The arm was built without visual geometry (``from_pinocchio``) or
+                its meshes cannot be loaded.
+        """
+        if self._visual_model is None:
+            if self._visual_loader is None:
+                raise ModelError(f"{self.name!r} has no visual geometry: load it with from_urdf or from_example_robot_data")
+            try:
+                self._visual_model = self._visual_loader()
+            except (RuntimeError, ValueError, OSError) as exc:
+                raise ModelError(f"could not load the visual geometry of {self.name!r}: {exc}") from exc
+        return self._visual_model
+
+    def end_effector_frame(self) -> str:
+        """Name of the default end-effector frame on the last joint.
+
+        The first body frame named like a tool (``tcp``, ``tool``, ``end_effector``,
+        ``ee``, ``tip``, ``hand``, in that order of preference), else the last body frame.
+        """
+        model = self.model
+        last_joint = model.njoints - 1
+        candidates = [str(f.name) for f in model.frames if f.parentJoint == last_joint and f.type == pin.FrameType.BODY]
+        if not candidates:
+            candidates = [str(f.name) for f in model.frames if f.parentJoint == last_joint]
+        for key in ("tcp", "tool", "end_effector", "ee", "tip", "hand"):
+            for name in candidates:
+                if key in name.lower():
+                    return name
+        return candidates[-1]
 
     # -------------------------------------------------------------- manifold
     def neutral(self) -> np.ndarray:
