@@ -181,9 +181,7 @@ class RobotModel:
         )
 
     @classmethod
-    def from_example_robot_data(
-        cls, name: str, locked_joints: Iterable[str] = (), gravity: bool = True
-    ) -> RobotModel:
+    def from_example_robot_data(cls, name: str, locked_joints: Iterable[str] = (), gravity: bool = True) -> RobotModel:
         """Load an arm of ``example_robot_data`` by name (``"ur5"``, ``"panda"``...).
 
         Raises:
@@ -207,9 +205,7 @@ class RobotModel:
         return cls._build(wrapper.model, locked_joints, gravity, q_ref, name, mimic, lambda: wrapper.visual_model)
 
     @classmethod
-    def from_pinocchio(
-        cls, model: pin.Model, locked_joints: Iterable[str] = (), gravity: bool = True
-    ) -> RobotModel:
+    def from_pinocchio(cls, model: pin.Model, locked_joints: Iterable[str] = (), gravity: bool = True) -> RobotModel:
         """Wrap an existing ``pin.Model`` (it is copied, never modified)."""
         if not isinstance(model, pin.Model):
             raise ModelError(f"expected a pinocchio.Model, got {type(model).__name__}")
@@ -299,7 +295,9 @@ class RobotModel:
         """
         if self._visual_model is None:
             if self._visual_loader is None:
-                raise ModelError(f"{self.name!r} has no visual geometry: load it with from_urdf or from_example_robot_data")
+                raise ModelError(
+                    f"{self.name!r} has no visual geometry: load it with from_urdf or from_example_robot_data"
+                )
             try:
                 self._visual_model = self._visual_loader()
             except (RuntimeError, ValueError, OSError) as exc:
@@ -432,9 +430,7 @@ class RobotModel:
         vecs = np.zeros((momentum.N_STATE_VECS, n))
         vecs[momentum.DAMPING] = self.damping
         self.update_terms(q, v, True)
-        status = momentum.momentum_state(
-            self._M, self._U, self._D, self._C, v, True, qd_d, code, True, mats, vecs
-        )
+        status = momentum.momentum_state(self._M, self._U, self._D, self._C, v, True, qd_d, code, True, mats, vecs)
         self.raise_for_status(status)
         Z = np.zeros((n, n))
         D = np.zeros((n, n))
