@@ -81,3 +81,7 @@ class PbsmcWarning(UserWarning):
 
 class LambdaNotPositiveWarning(PbsmcWarning):
     """Lambda~ (``def:Lambda_tilde``) is not positive definite at an evaluated state."""
+
+
+class TrajectoryError(PbsmcError, ValueError):
+    """A task cannot be turned into a feasible joint trajectory (workspace, limits, singularity)."""
