@@ -62,7 +62,7 @@ class PlanarTask:
             raise ParameterError("task radius, omega and ramp must be positive")
 
     def phase(self, t: float) -> float:
-        """:math:`\\theta(t)`, rad."""
+        r""":math:`\theta(t)`, rad."""
         return self.omega * (t - self.ramp * (1.0 - np.exp(-t / self.ramp)))
 
     def __call__(self, t: float) -> np.ndarray:
@@ -165,7 +165,8 @@ def joint_trajectory_for_task(
         residual = np.linalg.norm(data.oMf[fid].translation - task(t))
         if residual > tolerance:
             raise TrajectoryError(
-                f"IK does not reach the task at t = {t:.3f} s (residual {residual:.2e} m): the path leaves the workspace"
+                f"IK does not reach the task at t = {t:.3f} s (residual {residual:.2e} m): "
+                "the path leaves the workspace"
             )
         dq = pin.difference(model, q_ref, q)
         bounded = np.isfinite(lo) & (hi - lo < 2 * np.pi - 1e-9)
