@@ -501,8 +501,19 @@ class RobotModel:
                     float(pivots.min()),
                 )
 
+    def __reduce__(self) -> tuple:
+        """Pickle as the (reduced) ``pin.Model`` and the name, e.g. for process pools.
+
+        The copy owns a fresh ``pin.Data``; visual geometry is not carried over.
+        """
+        return (_rebuild, (self.model, self.name))
+
     def __repr__(self) -> str:
         return f"RobotModel(name={self.name!r}, nq={self.nq}, nv={self.nv}, joints={self.joint_names})"
+
+
+def _rebuild(model: pin.Model, name: str) -> RobotModel:
+    return RobotModel(model, name=name)
 
 
 def _check_joints(model: pin.Model, mimic_joints: Sequence[str]) -> None:

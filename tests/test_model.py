@@ -233,3 +233,15 @@ def test_tangent_bounds_cover_continuous_joints() -> None:
     assert lo.shape == hi.shape == (6,)
     continuous = [kinova.model.joints[j].idx_v for j in range(1, kinova.model.njoints) if kinova.model.joints[j].nq == 2]
     assert continuous and np.all(lo[continuous] == -np.pi) and np.all(hi[continuous] == np.pi)
+
+
+def test_pickle_round_trip_keeps_the_dynamics(rng: np.random.Generator) -> None:
+    import pickle
+
+    robot = load_arm("panda")
+    copy = pickle.loads(pickle.dumps(robot))
+    q, v = random_state(robot, rng)
+    np.testing.assert_allclose(copy.inertia(q), robot.inertia(q), atol=1e-14)
+    np.testing.assert_allclose(copy.coriolis(q, v), robot.coriolis(q, v), atol=1e-14)
+    np.testing.assert_allclose(copy.gravity_torque(q), robot.gravity_torque(q), atol=1e-14)
+    assert copy.name == robot.name and copy.data is not robot.data
