@@ -123,13 +123,13 @@ QUICK_SCENARIOS: tuple[Scenario, ...] = (
 
 @dataclass(frozen=True)
 class CampaignSetup:
-    """What every run shares: the arm, the trajectory, the bandwidth and the PBSMC design.
+    r"""What every run shares: the arm, the trajectory, the bandwidth and the PBSMC design.
 
     Attributes:
         robot: The controller's model (pickled to workers).
         trajectory: Joint trajectory (picklable).
         q0: Start configuration ``(nq,)`` (on the trajectory).
-        bandwidth: :math:`\\omega`, rad/s.
+        bandwidth: :math:`\omega`, rad/s.
         factor: Momentum factor of the PBSMC/KPES laws.
         gains: PBSMC surface gain K ``(nv, nv)``.
         duration: Run length, s.
@@ -149,11 +149,11 @@ class CampaignSetup:
 def default_setup(
     robot: RobotModel, duration: float = 6.0, bandwidth: float = 5.0, amplitude: float = 0.3
 ) -> CampaignSetup:
-    """The campaign's default design on ``robot`` (module docstring).
+    r"""The campaign's default design on ``robot`` (module docstring).
 
     The trajectory is a joint sinusoid of ``amplitude`` (rad, clipped to 40% of each
     joint's range) about the middle of the joint box; the PBSMC factor is the one for
-    which :math:`K = \\omega T(q_0)^{-1}` keeps Lambda~ positive over the trajectory box
+    which :math:`K = \omega T(q_0)^{-1}` keeps Lambda~ positive over the trajectory box
     (checked with :func:`pbsmc_robot.feasibility.check_surface`, Cholesky preferred).
     """
     lo, hi = robot.tangent_bounds()
@@ -350,7 +350,10 @@ class CampaignResult:
 
     def table_markdown(self) -> str:
         """Markdown table: one row per controller and scenario."""
-        head = "| controller | scenario | status | RMSE [rad] | max err [rad] | chattering [N m/s] | RMS tau [N m] | peak tau [N m] |"
+        head = (
+            "| controller | scenario | status | RMSE [rad] | max err [rad] | chattering [N m/s] "
+            "| RMS tau [N m] | peak tau [N m] |"
+        )
         lines = [head, "|" + " --- |" * 8]
         for r in self.records:
             lines.append(
