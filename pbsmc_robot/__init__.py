@@ -16,10 +16,13 @@ from pbsmc_robot.exceptions import (
     PbsmcWarning,
     SingularInertiaError,
     SurfaceError,
+    TrajectoryError,
     UnsupportedModelError,
 )
 from pbsmc_robot.model import FACTORS, RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
+from pbsmc_robot.reproduction import reproduce_paper
+from pbsmc_robot.simulation import SimulationMetrics, SimulationResult, compute_metrics, perturbed_model, simulate
 from pbsmc_robot.surfaces import LinearSurface, NonlinearSurface, SlidingSurface
 from pbsmc_robot.trajectories import (
     ConstantTrajectory,
@@ -52,6 +55,8 @@ __all__ = [
     "Potential",
     "QuadraticPotential",
     "RobotModel",
+    "SimulationMetrics",
+    "SimulationResult",
     "SingularInertiaError",
     "SinusoidTrajectory",
     "SlidingSurface",
@@ -59,6 +64,11 @@ __all__ = [
     "SurfaceError",
     "TrackingController",
     "Trajectory",
+    "TrajectoryError",
     "UnsupportedModelError",
     "__version__",
+    "compute_metrics",
+    "perturbed_model",
+    "reproduce_paper",
+    "simulate",
 ]

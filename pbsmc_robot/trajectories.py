@@ -268,13 +268,16 @@ class PlanarCircleTrajectory:
         l1, l2 = self.l1, self.l2
         s1, c1 = np.sin(q[0]), np.cos(q[0])
         s12, c12 = np.sin(q[0] + q[1]), np.cos(q[0] + q[1])
-        jac = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
-        qd = np.linalg.solve(jac, xd)
+        # J = [[a, b], [c, d]] of the tip; J^-1 = [[d, -b], [-c, a]] / det, det = l1 l2 sin q2.
+        a, b = -l1 * s1 - l2 * s12, -l2 * s12
+        c, d = l1 * c1 + l2 * c12, l2 * c12
+        det = a * d - b * c
+        qd = np.array([d * xd[0] - b * xd[1], -c * xd[0] + a * xd[1]]) / det
         w1, w12 = qd[0], qd[0] + qd[1]
-        jac_dot_qd = np.array(
+        rhs = xdd - np.array(
             [-l1 * c1 * w1 * w1 - l2 * c12 * w12 * w12, -l1 * s1 * w1 * w1 - l2 * s12 * w12 * w12]
         )
-        qdd = np.linalg.solve(jac, xdd - jac_dot_qd)
+        qdd = np.array([d * rhs[0] - b * rhs[1], -c * rhs[0] + a * rhs[1]]) / det
         return q, qd, qdd
 
     def __repr__(self) -> str:

@@ -22,16 +22,21 @@ def test_quickstart_prints_torques(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_bench_prints_ratio_for_both_factors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert cli.main(["bench", "--number", "200", "--repeat", "2", "--out", str(tmp_path)]) == 0
+    args = ["bench", "--number", "200", "--repeat", "2", "--sim-duration", "1", "--sim-repeat", "1"]
+    assert cli.main([*args, "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "cholesky" in out and "symmetric" in out and "ratio" in out
+    assert "cholesky" in out and "symmetric" in out and "ratio" in out and "real-time factor" in out
     rows = json.loads((tmp_path / "bench.json").read_text())
     assert {r["factor"] for r in rows} == {"cholesky", "symmetric"}
     assert all(r["ratio"] == pytest.approx(r["compute_us"] / r["pinocchio_us"]) for r in rows)
+    sim = json.loads((tmp_path / "bench_simulation.json").read_text())
+    assert sim["status"] == "ok" and sim["real_time_factor"] == pytest.approx(sim["duration"] / sim["wall_time"])
 
 
 def test_help_of_the_installed_program() -> None:
-    result = subprocess.run([sys.executable, "-m", "pbsmc_robot.cli", "--help"], capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-m", "pbsmc_robot.cli", "--help"], capture_output=True, text=True, check=True
+    )
     assert "quickstart" in result.stdout and "bench" in result.stdout
 
 

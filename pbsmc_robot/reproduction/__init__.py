@@ -1,0 +1,131 @@
+"""The paper's numerical example (Section 6), reproduced: runs, figures, metrics, report.
+
+:func:`reproduce_paper` is what ``pbsmc reproduce-paper`` and
+``examples/paper_planar_arm.py`` call. It simulates both potentials of Section 6 at each
+control rate (:mod:`~pbsmc_robot.reproduction.section6`), writes the paper's four figures
+and a rate figure (:mod:`~pbsmc_robot.reproduction.figures`), ``metrics.json``, and
+``report.md`` whose verdicts are computed from the metrics
+(:mod:`~pbsmc_robot.reproduction.verdicts`, :mod:`~pbsmc_robot.reproduction.report`).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from pbsmc_robot.reproduction.figures import FIGURE_FILES, write_figures
+from pbsmc_robot.reproduction.report import render_report
+from pbsmc_robot.reproduction.section6 import (
+    DEFAULT_RATES,
+    PAPER_CASES,
+    PAPER_REACHING_TIME,
+    PaperCase,
+    PaperRun,
+    reaching_time_bound,
+    run_section6,
+)
+from pbsmc_robot.reproduction.verdicts import Verdict, all_verdicts
+
+DEFAULT_OUT = Path("out") / "reproduce-paper"
+"""Folder written when no output folder is given (relative to the working directory)."""
+
+DEFAULT_DURATION = 10.0
+"""Simulated time of the default reproduction, s (the circle's period is 2 pi s)."""
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """What :func:`reproduce_paper` wrote and computed.
+
+    Attributes:
+        out_dir: The output folder.
+        runs: The simulations, ordered by (rate, panel).
+        records: Their JSON records (``metrics.json`` ``runs``).
+        verdicts: The five claims' verdicts.
+        files: Written files by key (figure keys, ``"metrics"``, ``"report"``).
+    """
+
+    out_dir: Path
+    runs: tuple[PaperRun, ...]
+    records: tuple[dict, ...]
+    verdicts: tuple[Verdict, ...]
+    files: dict[str, Path]
+
+
+def reproduce_paper(
+    out_dir: str | Path | None = None,
+    duration: float = DEFAULT_DURATION,
+    control_rates: tuple[float, ...] = DEFAULT_RATES,
+    plant_oversampling: int = 5,
+) -> Reproduction:
+    """Run Section 6 and write figures, ``metrics.json`` and ``report.md`` into ``out_dir``.
+
+    Args:
+        out_dir: Output folder (created); default :data:`DEFAULT_OUT`.
+        duration: Simulated time of each run, s.
+        control_rates: Controller rates, Hz; the paper's four figures use the slowest.
+        plant_oversampling: Plant steps per control period.
+
+    Returns:
+        The :class:`Reproduction`.
+    """
+    from pbsmc_robot import __version__
+
+    out = Path(DEFAULT_OUT if out_dir is None else out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = tuple(run_section6(duration, tuple(control_rates), plant_oversampling))
+    records = tuple(run.as_dict() for run in runs)
+    verdict_list = tuple(all_verdicts(records, PAPER_REACHING_TIME))
+    files = dict(write_figures(runs, out))
+    main_rate = min(run.control_rate for run in runs)
+    setup = {
+        "arm": "two-link horizontal arm of Table 1, `urdf/planar_2dof.urdf` (l = 1 m, m = 1 kg, J = 1/12 kg m^2, "
+        "nu = 1/2 N m s/rad)",
+        "target": "x_d = 1 + 0.5 cos t, y_d = 0.5 sin t through the paper's inverse kinematics",
+        "controller": "Feedback_Org2Err + Feedback_v, sigma = K q~ + eta~, K = [[2, 0], [2, 2]], Cholesky factor T(q)",
+        "potentials": "; ".join(f"({c.panel}) {c.text} ({c.label})" for c in PAPER_CASES),
+        "initial state": "q(0) = p(0) = 0",
+        "duration": f"{duration:g} s",
+        "control rates": ", ".join(f"{r:g} Hz" for r in sorted({run.control_rate for run in runs}))
+        + f" (zero-order hold); the four paper figures at {main_rate:g} Hz",
+        "plant": f"semi-implicit Euler (damping implicit) at {plant_oversampling} x the control rate, pin.aba",
+        "lambda_min of Lambda~ along the runs": f"{min(run.lambda_min for run in runs):.4f} (from def:Lambda_tilde; "
+        "DESIGN.md erratum 1)",
+        "versions": f"pbsmc_robot {__version__}, pinocchio {pin.__version__}, numpy {np.__version__}",
+    }
+    metrics_path = out / "metrics.json"
+    payload = {
+        "paper": "Sakata, Fujimoto, Maruta, Passivity-based sliding mode control for mechanical "
+        "port-Hamiltonian systems, Section 6",
+        "setup": setup,
+        "runs": list(records),
+        "verdicts": [v.as_dict() for v in verdict_list],
+    }
+    metrics_path.write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
+    files["metrics"] = metrics_path
+    report_path = out / "report.md"
+    report_path.write_text(render_report(records, verdict_list, setup))
+    files["report"] = report_path
+    return Reproduction(out, runs, records, verdict_list, files)
+
+
+__all__ = [
+    "DEFAULT_DURATION",
+    "DEFAULT_OUT",
+    "DEFAULT_RATES",
+    "FIGURE_FILES",
+    "PAPER_CASES",
+    "PaperCase",
+    "PaperRun",
+    "Reproduction",
+    "Verdict",
+    "all_verdicts",
+    "reaching_time_bound",
+    "render_report",
+    "reproduce_paper",
+    "run_section6",
+]

@@ -1,0 +1,211 @@
+r"""The simulated plant: ``Original_PH_sys_with_disturbance`` integrated on the manifold.
+
+The plant is a :class:`~pbsmc_robot.model.RobotModel` (possibly a perturbed copy of
+the controller's, :func:`~pbsmc_robot.simulation.perturbed_model`) with its own
+``pin.Data``. Its state is :math:`(q, v)` with :math:`p = M(q) v`; the paper's
+disturbed plant
+
+.. math::
+    \dot q = v + d_{um}, \qquad
+    \dot p = -\nabla_q H_0(q, p) - D_0 v + \tau + d_m, \qquad
+    H_0 = \tfrac12 p^\top M(q)^{-1} p \ (+\ \text{gravity})
+
+reads in velocities (Pinocchio's :math:`C` with :math:`\dot M(w) = C(q, w) + C(q, w)^\top`,
+:math:`n(q, v) = C(q, v) v + g(q)`):
+
+.. math::
+    M(q)\dot v = \tau + d_m - D_0 v - n(q, v) - \dot M(d_{um})\,v ,
+
+because :math:`\dot p = M\dot v + \dot M(\dot q) v` and :math:`\dot q` carries
+:math:`d_{um}`. Every dynamic quantity is a Pinocchio call (``aba``, ``rnea``,
+``computeCoriolisMatrix``); nothing is derived by hand.
+
+Integrators over one plant step :math:`h` (``pin.integrate`` for the configuration):
+
+* ``"semi-implicit"`` (default): damping implicit, the rest explicit,
+
+  .. math::
+      (M + h D_0)(v^+ - v) = h\,(\tau + d_m - D_0 v - n(q, v) - \dot M(d_{um}) v),
+      \qquad q^+ = q \oplus h (v^+ + d_{um}),
+
+  solved by one ``pin.aba`` on a copy of the model whose armature is increased by
+  :math:`h D_0` (ABA then factors :math:`M + h D_0` in O(n)). The damping mode
+  :math:`v^+ = v / (1 + h\nu/m)` is stable for any step, so light links with heavy
+  damping (time constants far below the step) do not blow up.
+* ``"explicit"``: the same with :math:`D_0 v` explicit (plain ``aba``); stable only for
+  :math:`h < 2 m / \nu` on each damped mode. For comparison.
+* ``"scipy"``: ``scipy.integrate.solve_ivp`` (adaptive, default ``LSODA``, which switches
+  to a stiff method by itself) over each control interval, in the tangent coordinates
+  :math:`q = q_k \oplus \delta` (exact for 1-DoF joints, whose groups are abelian).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from pbsmc_robot.exceptions import DimensionError, ParameterError
+from pbsmc_robot.model import RobotModel
+
+INTEGRATORS = ("semi-implicit", "explicit", "scipy")
+"""Names of the plant integrators (module docstring)."""
+
+Disturbance = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+"""Protocol: ``(t, q (nq,), p (nv,)) -> d (nv,)``; matched in N m, unmatched in rad/s."""
+
+
+class IntegrationFailed(RuntimeError):
+    """The adaptive integrator gave up; the simulator turns it into the result's status."""
+
+
+class Plant:
+    """One simulated arm: its Pinocchio model, a private ``pin.Data`` and an integrator.
+
+    Args:
+        robot: The plant's model (URDF damping :math:`D_0` as friction).
+        step: Fixed plant step :math:`h` (s) for the Euler schemes.
+        integrator: One of :data:`INTEGRATORS`.
+        matched: :math:`d_m(t, q, p)` (N m) or None.
+        unmatched: :math:`d_{um}(t, q, p)` (rad/s) or None.
+        scipy_method, rtol, atol: Options of ``solve_ivp`` (``"scipy"`` only).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        step: float,
+        integrator: str = "semi-implicit",
+        matched: Disturbance | None = None,
+        unmatched: Disturbance | None = None,
+        scipy_method: str = "LSODA",
+        rtol: float = 1e-8,
+        atol: float = 1e-10,
+    ) -> None:
+        if integrator not in INTEGRATORS:
+            raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+        if not (step > 0.0 and np.isfinite(step)):
+            raise ParameterError(f"the plant step must be positive and finite, got {step!r}")
+        for name, func in (("matched_disturbance", matched), ("unmatched_disturbance", unmatched)):
+            if func is not None and not callable(func):
+                raise ParameterError(f"{name} must be callable (t, q, p) -> (nv,), got {type(func).__name__}")
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.nq, self.nv = robot.nq, robot.nv
+        self.step = float(step)
+        self.integrator = integrator
+        self.damping = robot.damping.copy()
+        self.matched = matched
+        self.unmatched = unmatched
+        self.scipy_method, self.rtol, self.atol = scipy_method, float(rtol), float(atol)
+        # M v = rnea(q, 0, v) on a copy without gravity (includes the armature, as crba).
+        self._inertia_model = pin.Model(robot.model)
+        self._inertia_model.gravity.setZero()
+        self._inertia_data = self._inertia_model.createData()
+        self._zero = np.zeros(self.nv)
+        if integrator == "semi-implicit":
+            # ABA on M + h D0: the damping treated implicitly.
+            self._step_model = pin.Model(robot.model)
+            self._step_model.armature = np.asarray(robot.model.armature, dtype=float) + self.step * self.damping
+            self._step_data = self._step_model.createData()
+        else:
+            self._step_model, self._step_data = self.model, self.data
+        self._disturbed = matched is not None or unmatched is not None
+
+    # ------------------------------------------------------------------ state
+    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:math:`p = M(q) v`, ``(nv,)`` (N m s), from the plant's own inertia."""
+        return pin.rnea(self._inertia_model, self._inertia_data, q, self._zero, v).copy()
+
+    def _disturbances(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+        p = self.momentum(q, v)
+        d_m = _call(self.matched, "matched_disturbance", t, q, p, self.nv)
+        d_um = _call(self.unmatched, "unmatched_disturbance", t, q, p, self.nv)
+        return d_m, d_um
+
+    def _force(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        r"""Explicit generalized force :math:`\tau + d_m - D_0 v - \dot M(d_{um}) v` and :math:`d_{um}`."""
+        force = tau - self.damping * v
+        if not self._disturbed:
+            return force, None
+        d_m, d_um = self._disturbances(t, q, v)
+        if d_m is not None:
+            force = force + d_m
+        if d_um is not None:
+            coriolis = pin.computeCoriolisMatrix(self.model, self.data, q, d_um)
+            force = force - (coriolis @ v + coriolis.T @ v)
+        return force, d_um
+
+    # ------------------------------------------------------------- advancing
+    def advance(
+        self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, substeps: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """State after ``substeps`` plant steps under the held torque ``tau`` (ZOH).
+
+        Args:
+            t: Time at the start, s.
+            q: Configuration ``(nq,)``.
+            v: Velocity ``(nv,)``, rad/s.
+            tau: Applied joint torque ``(nv,)``, N m, held constant.
+            substeps: Number of steps of size :attr:`step`.
+
+        Returns:
+            ``(q, v)`` at ``t + substeps * step`` (new arrays).
+
+        Raises:
+            IntegrationFailed: The adaptive integrator failed (``"scipy"`` only).
+        """
+        if self.integrator == "scipy":
+            return self._advance_scipy(t, q, v, tau, substeps * self.step)
+        model, smodel, sdata = self.model, self._step_model, self._step_data
+        aba, integrate, h = pin.aba, pin.integrate, self.step
+        if not self._disturbed:
+            damping = self.damping
+            for _ in range(substeps):
+                v = v + h * aba(smodel, sdata, q, v, tau - damping * v)
+                q = integrate(model, q, h * v)
+            return q, v
+        for j in range(substeps):
+            force, d_um = self._force(t + j * h, q, v, tau)
+            v = v + h * aba(smodel, sdata, q, v, force)
+            q = integrate(model, q, h * (v if d_um is None else v + d_um))
+        return q, v
+
+    def _advance_scipy(
+        self, t0: float, q0: np.ndarray, v0: np.ndarray, tau: np.ndarray, span: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        from scipy.integrate import solve_ivp
+
+        n = self.nv
+        model, data = self.model, self.data
+
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+            q = pin.integrate(model, q0, y[:n])
+            v = y[n:]
+            force, d_um = self._force(t, q, v, tau)
+            out = np.empty(2 * n)
+            out[:n] = v if d_um is None else v + d_um
+            out[n:] = pin.aba(model, data, q, v, force)
+            return out
+
+        y0 = np.concatenate([np.zeros(n), v0])
+        with np.errstate(all="ignore"):
+            sol = solve_ivp(rhs, (t0, t0 + span), y0, method=self.scipy_method, rtol=self.rtol, atol=self.atol)
+        if sol.status != 0:
+            raise IntegrationFailed(f"solve_ivp ({self.scipy_method}) failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+        y = sol.y[:, -1]
+        return pin.integrate(model, q0, y[:n]), y[n:].copy()
+
+    def __repr__(self) -> str:
+        return f"Plant(robot={self.robot.name!r}, integrator={self.integrator!r}, step={self.step:g})"
+
+
+def _call(func: Disturbance | None, name: str, t: float, q: np.ndarray, p: np.ndarray, nv: int) -> np.ndarray | None:
+    if func is None:
+        return None
+    d = np.asarray(func(t, q, p), dtype=float)
+    if d.shape != (nv,):
+        raise DimensionError(name, (nv,), d.shape)
+    return d

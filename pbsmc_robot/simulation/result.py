@@ -1,0 +1,116 @@
+"""The result of :func:`pbsmc_robot.simulate`: sampled time series, status and metrics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbsmc_robot.simulation.metrics import SimulationMetrics, _jsonable
+
+STATUSES = ("ok", "diverged", "controller_error", "integrator_failed")
+"""Possible :attr:`SimulationResult.status` values.
+
+``ok``: the run covered the whole duration. ``diverged``: the plant state became
+non-finite or exceeded the velocity bound. ``controller_error``: the controller raised a
+library error at a finite state (singular inertia, non-finite torque). ``integrator_failed``:
+the adaptive integrator gave up. In every case the samples before the event are kept.
+"""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    r"""Samples of a closed-loop run at the control instants, time along axis 0.
+
+    ``N`` is the number of samples kept (``duration * control_rate + 1`` for a complete
+    run, fewer if it stopped early); ``t[0] = 0`` and ``q[0] = q0``. The torque at
+    sample k is the one held over :math:`[t_k, t_{k+1})` (zero-order hold). All arrays
+    are read-only.
+
+    Attributes:
+        t: Times ``(N,)``, s.
+        q: Plant configuration ``(N, nq)``.
+        v: Plant joint velocity ``(N, nv)``, rad/s.
+        p: Plant momentum :math:`p = M(q) v` ``(N, nv)``, N m s.
+        q_d: Desired configuration ``(N, nq)`` (nan if the controller has none).
+        tracking_error: :math:`\tilde q = q \ominus q^d` of the true state ``(N, nv)``.
+        tau: Applied torque (after saturation) ``(N, nv)``, N m.
+        tau_command: Torque the controller asked for ``(N, nv)``, N m.
+        sigma: Sliding variable ``(N, nv)`` as the controller computed it (nan if none).
+        sigma_step: :math:`\beta = \Delta t\,|\tilde\Lambda||\nabla U(\sigma)|` ``(N, nv)``: how far one
+            control step of the law moves sigma (the reaching test of the metrics; nan if unknown).
+        hamiltonian: :math:`\tilde H_{smc} = \|\tilde\eta\|^2/2 + U(\sigma)` ``(N,)`` (``SMC_Error_PH_sys``).
+        lambda_min: Smallest eigenvalue of :math:`\tilde\Lambda` (``def:Lambda_tilde``) ``(N,)``.
+        status: One of :data:`STATUSES`.
+        message: Human-readable account of the status.
+        saturation_count: Number of control steps at which a torque limit bound.
+        saturation_hits: Per-joint number of control steps at its limit ``(nv,)``.
+        control_rate: Controller sampling rate, Hz.
+        plant_rate: Plant integration rate, Hz (``nan`` for the adaptive integrator).
+        integrator: Plant integrator name.
+        wall_time: Wall-clock time of the run, s.
+        metrics: :class:`~pbsmc_robot.simulation.SimulationMetrics` of the kept samples.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    p: np.ndarray
+    q_d: np.ndarray
+    tracking_error: np.ndarray
+    tau: np.ndarray
+    tau_command: np.ndarray
+    sigma: np.ndarray
+    sigma_step: np.ndarray
+    hamiltonian: np.ndarray
+    lambda_min: np.ndarray
+    status: str
+    message: str
+    saturation_count: int
+    saturation_hits: np.ndarray
+    control_rate: float
+    plant_rate: float
+    integrator: str
+    wall_time: float
+    metrics: SimulationMetrics
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run covered its whole duration."""
+        return self.status == "ok"
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered by the samples, s."""
+        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time per wall-clock time (> 1: faster than real time)."""
+        return self.duration / self.wall_time if self.wall_time > 0 else float("inf")
+
+    def summary(self) -> dict:
+        """JSON-ready summary: status, rates, timing and the metrics."""
+        return {
+            "status": self.status,
+            "message": self.message,
+            "samples": int(self.t.size),
+            "duration": self.duration,
+            "control_rate": self.control_rate,
+            "plant_rate": _jsonable(self.plant_rate),
+            "integrator": self.integrator,
+            "saturation_count": self.saturation_count,
+            "saturation_hits": [int(x) for x in self.saturation_hits],
+            "wall_time": self.wall_time,
+            "real_time_factor": _jsonable(self.real_time_factor),
+            "lambda_min_min": _jsonable(float(np.nanmin(self.lambda_min)))
+            if np.any(np.isfinite(self.lambda_min))
+            else None,
+            "metrics": self.metrics.as_dict(),
+        }
+
+    def __repr__(self) -> str:
+        return (
+            f"SimulationResult(status={self.status!r}, samples={self.t.size}, duration={self.duration:g} s, "
+            f"control_rate={self.control_rate:g} Hz, integrator={self.integrator!r})"
+        )

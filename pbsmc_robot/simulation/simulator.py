@@ -1,0 +1,382 @@
+r"""Closed-loop simulation: a sampled controller (zero-order hold) on an integrated plant.
+
+At each control instant :math:`t_k = k\,\Delta t` (:math:`\Delta t = 1/f_c`) the
+simulator measures the plant (optionally with noise), asks the controller for a torque,
+saturates it if asked, records the sample, and holds that torque while the plant
+(:class:`~pbsmc_robot.simulation.plant.Plant`) is integrated to :math:`t_{k+1}` with
+:math:`\Delta t / h` fixed steps (default :math:`h = \Delta t / 5`) or adaptively.
+A run that blows up stops with a status and keeps its samples (docs/simulation.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from pbsmc_robot import law, momentum
+from pbsmc_robot.controllers.base import TrackingController
+from pbsmc_robot.exceptions import DimensionError, ParameterError, PbsmcError
+from pbsmc_robot.model import RobotModel, as_vector
+from pbsmc_robot.simulation.metrics import compute_metrics
+from pbsmc_robot.simulation.plant import Disturbance, IntegrationFailed, Plant
+from pbsmc_robot.simulation.result import SimulationResult
+
+FEEDBACKS = ("momentum", "velocity")
+"""What the controller is given besides q: the plant's momentum p, or its velocity v."""
+
+DEFAULT_PLANT_OVERSAMPLING = 5
+"""Plant steps per control period when ``plant_rate`` is not given."""
+
+_LAMBDA_CHUNK = 1024
+
+
+class _Recorder:
+    """Reads sigma, eta~, U(sigma), Lambda~ and q~ of the controller's last step.
+
+    For the library's controllers it copies rows of their workspace (no recomputation);
+    for other controllers it calls ``diagnostics(q, p, t)`` if they have it, else leaves nan.
+    """
+
+    def __init__(self, controller: Any, n_samples: int, nv: int, dt: float) -> None:
+        self.nv = nv
+        self.dt = dt
+        self.sigma = np.full((n_samples, nv), np.nan)
+        self.grad = np.full((n_samples, nv), np.nan)
+        self.sigma_step = np.full((n_samples, nv), np.nan)
+        self.eta_err = np.full((n_samples, nv), np.nan)
+        self.potential = np.full(n_samples, np.nan)
+        self.q_err = np.full((n_samples, nv), np.nan)
+        self.lambda_min = np.full(n_samples, np.nan)
+        self._lam = np.zeros((_LAMBDA_CHUNK, nv, nv))
+        self._lam_start = 0
+        self._fast = isinstance(controller, TrackingController)
+        self._diagnostics = None if self._fast else getattr(controller, "diagnostics", None)
+        self.has_error = self._fast or self._diagnostics is not None
+        if self._fast:
+            vecs, mats = controller._vecs, controller._mats
+            self._v_sigma = vecs[law.SIGMA]
+            self._v_grad = vecs[law.GRAD_U]
+            self._v_eta_err = vecs[momentum.ETA_ERR]
+            self._v_q_err = vecs[law.Q_ERR]
+            self._v_pot = vecs[law.POTENTIAL]
+            self._m_lam = mats[law.LAMBDA]
+
+    def record(self, k: int, q: np.ndarray, p: np.ndarray, t: float) -> None:
+        if self._fast:
+            self.sigma[k] = self._v_sigma
+            self.grad[k] = self._v_grad
+            self.eta_err[k] = self._v_eta_err
+            self.q_err[k] = self._v_q_err
+            self.potential[k] = self._v_pot[0]
+            j = k - self._lam_start
+            if j == _LAMBDA_CHUNK:
+                self._flush(k)
+                j = 0
+            self._lam[j] = self._m_lam
+        elif self._diagnostics is not None:
+            diag = self._diagnostics(q, p, t)
+            self.sigma[k] = diag.sigma
+            self.grad[k] = diag.grad_potential
+            self.sigma_step[k] = self.dt * (np.abs(diag.Lambda) @ np.abs(diag.grad_potential))
+            self.eta_err[k] = diag.eta_err
+            self.q_err[k] = diag.q_err
+            self.potential[k] = diag.potential
+            self.lambda_min[k] = diag.lambda_min
+
+    def _flush(self, stop: int) -> None:
+        count = stop - self._lam_start
+        if count > 0:
+            sl = slice(self._lam_start, stop)
+            lam = self._lam[:count]
+            self.lambda_min[sl] = np.linalg.eigvalsh(lam)[:, 0]
+            self.sigma_step[sl] = self.dt * np.einsum("kij,kj->ki", np.abs(lam), np.abs(self.grad[sl]))
+        self._lam_start = stop
+
+    def finish(self, n_kept: int) -> None:
+        if self._fast:
+            self._flush(n_kept)
+
+
+def simulate(
+    robot: RobotModel,
+    controller: Any,
+    duration: float,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
+    *,
+    plant: RobotModel | None = None,
+    control_rate: float = 1000.0,
+    plant_rate: float | None = None,
+    integrator: str = "semi-implicit",
+    saturate: bool = False,
+    torque_limit: np.ndarray | None = None,
+    matched_disturbance: Disturbance | None = None,
+    unmatched_disturbance: Disturbance | None = None,
+    feedback: str = "momentum",
+    noise_q: float | np.ndarray = 0.0,
+    noise_p: float | np.ndarray = 0.0,
+    noise_v: float | np.ndarray = 0.0,
+    seed: int | None = 0,
+    max_velocity: float = 1e4,
+    settling_time: float | None = None,
+    sigma_tolerance: float | None = None,
+    scipy_method: str = "LSODA",
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+) -> SimulationResult:
+    r"""Simulate ``controller`` on a plant for ``duration`` seconds.
+
+    Args:
+        robot: The controller's model of the arm (also the plant unless ``plant`` is given).
+        controller: Anything with ``compute(q, p, t) -> tau (nv,)``, e.g. a
+            :class:`~pbsmc_robot.PBSMCController`; with ``feedback="velocity"`` it needs
+            ``compute_from_velocity(q, v, t)``.
+        duration: Simulated time T, s; rounded to a whole number of control periods.
+        q0: Initial configuration ``(nq,)``; default ``robot.neutral()``.
+        v0: Initial velocity ``(nv,)``, rad/s; default zero.
+        plant: The simulated arm if it differs from ``robot`` (model error, see
+            :func:`~pbsmc_robot.simulation.perturbed_model`); same joints required.
+        control_rate: Controller sampling rate :math:`f_c`, Hz (zero-order hold).
+        plant_rate: Plant integration rate, Hz; default ``5 * control_rate``; rounded up to
+            a whole multiple of ``control_rate``. Ignored by ``integrator="scipy"``.
+        integrator: ``"semi-implicit"`` (damping implicit, default), ``"explicit"`` or
+            ``"scipy"`` (:mod:`pbsmc_robot.simulation.plant`).
+        saturate: Clip the torque to ``torque_limit`` (and count the hits).
+        torque_limit: Limits ``(nv,)``, N m; default ``robot.effort_limit`` (URDF).
+        matched_disturbance: :math:`d_m(t, q, p)` added to :math:`\dot p`, N m
+            (``Original_PH_sys_with_disturbance``).
+        unmatched_disturbance: :math:`d_{um}(t, q, p)` added to :math:`\dot q`, rad/s.
+        feedback: ``"momentum"`` (the controller gets the plant's :math:`p = M_{plant}(q) v`,
+            the paper's state feedback) or ``"velocity"`` (it gets v and forms p with its
+            own model, as on a real arm with encoders).
+        noise_q: Standard deviation of Gaussian noise on the measured q (tangent), rad.
+        noise_p: Standard deviation of noise on the measured p, N m s (momentum feedback).
+        noise_v: Standard deviation of noise on the measured v, rad/s (velocity feedback).
+        seed: Seed of the noise generator.
+        max_velocity: A velocity beyond this (rad/s), or any non-finite state, ends the
+            run with status ``"diverged"``.
+        settling_time: Start of the tracking-error window of the metrics, s (default T/2).
+        sigma_tolerance: Band of the reaching-time metric (default: from the run,
+            :mod:`pbsmc_robot.simulation.metrics`).
+        scipy_method, rtol, atol: ``solve_ivp`` options for ``integrator="scipy"``.
+
+    Returns:
+        A :class:`~pbsmc_robot.simulation.SimulationResult`; check its ``status``.
+
+    Raises:
+        ParameterError: Bad rates, duration, options, or a controller without ``compute``.
+        DimensionError: Wrong shapes of q0, v0, limits, noise, a plant with other joints.
+    """
+    wall_start = time.perf_counter()
+    compute = getattr(controller, "compute", None)
+    if not callable(compute):
+        raise ParameterError(f"controller must have compute(q, p, t), got {type(controller).__name__}")
+    if feedback not in FEEDBACKS:
+        raise ParameterError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
+    if feedback == "velocity":
+        compute = getattr(controller, "compute_from_velocity", None)
+        if not callable(compute):
+            raise ParameterError("feedback='velocity' needs a controller with compute_from_velocity(q, v, t)")
+    control_rate = float(control_rate)
+    if not (control_rate > 0.0 and math.isfinite(control_rate)):
+        raise ParameterError(f"control_rate must be positive, got {control_rate!r}")
+    duration = float(duration)
+    n_steps = int(round(duration * control_rate))
+    if not (math.isfinite(duration) and n_steps >= 1):
+        raise ParameterError(
+            f"duration must cover at least one control period (1/{control_rate:g} s), got {duration!r}"
+        )
+    dt = 1.0 / control_rate
+    if plant_rate is None:
+        substeps = DEFAULT_PLANT_OVERSAMPLING
+    else:
+        if not (float(plant_rate) > 0.0 and math.isfinite(float(plant_rate))):
+            raise ParameterError(f"plant_rate must be positive, got {plant_rate!r}")
+        substeps = max(1, math.ceil(float(plant_rate) / control_rate - 1e-9))
+    plant_robot = robot if plant is None else plant
+    if not isinstance(plant_robot, RobotModel):
+        raise ParameterError(f"plant must be a RobotModel, got {type(plant_robot).__name__}")
+    if (plant_robot.nq, plant_robot.nv) != (robot.nq, robot.nv):
+        raise DimensionError("plant", (robot.nq, robot.nv), (plant_robot.nq, plant_robot.nv), "(nq, nv) of the plant")
+    sim = Plant(
+        plant_robot, dt / substeps, integrator, matched_disturbance, unmatched_disturbance, scipy_method, rtol, atol
+    )
+    nq, nv = robot.nq, robot.nv
+    q = robot.neutral() if q0 is None else as_vector(q0, "q0", nq).copy()
+    v = np.zeros(nv) if v0 is None else as_vector(v0, "v0", nv).copy()
+    limit = None
+    if saturate:
+        limit = robot.effort_limit if torque_limit is None else as_vector(torque_limit, "torque_limit", nv)
+        if np.any(limit <= 0):
+            raise ParameterError(f"torque_limit must be positive, got {limit.tolist()}")
+    std_q = _noise(noise_q, "noise_q", nv)
+    std_p = _noise(noise_p, "noise_p", nv)
+    std_v = _noise(noise_v, "noise_v", nv)
+    if feedback == "momentum" and std_v is not None:
+        raise ParameterError("noise_v applies to feedback='velocity'; with momentum feedback use noise_p")
+    if feedback == "velocity" and std_p is not None:
+        raise ParameterError("noise_p applies to feedback='momentum'; with velocity feedback use noise_v")
+    std_x = std_p if feedback == "momentum" else std_v
+    rng = np.random.default_rng(seed)
+    max_velocity = float(max_velocity)
+
+    n_samples = n_steps + 1
+    t_arr = np.arange(n_samples) * dt
+    q_arr = np.empty((n_samples, nq))
+    v_arr = np.empty((n_samples, nv))
+    p_arr = np.empty((n_samples, nv))
+    tau_cmd = np.empty((n_samples, nv))
+    tau_arr = np.empty((n_samples, nv)) if saturate else tau_cmd
+    q_meas_arr = np.empty((n_samples, nq)) if std_q is not None else q_arr
+    hits = np.zeros(nv, dtype=np.int64)
+    saturation_count = 0
+    recorder = _Recorder(controller, n_samples, nv, dt)
+    model = robot.model
+    integrate = pin.integrate
+    momentum_of = sim.momentum
+    advance = sim.advance
+    record = recorder.record
+    status, message = "ok", f"completed {duration:g} s ({n_steps} control steps)"
+    kept = n_samples
+    shape_v = (nv,)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(n_samples):
+            t = t_arr[k]
+            p = momentum_of(q, v)
+            q_meas = q if std_q is None else integrate(model, q, std_q * rng.standard_normal(nv))
+            x_meas = p if feedback == "momentum" else v
+            if std_x is not None:
+                x_meas = x_meas + std_x * rng.standard_normal(nv)
+            try:
+                tau = compute(q_meas, x_meas, t)
+            except PbsmcError as exc:
+                if k == 0:
+                    raise
+                status, kept = "controller_error", k
+                message = f"the controller failed at t = {t:.6g} s: {exc}"
+                break
+            tau = np.asarray(tau, dtype=float)
+            if tau.shape != shape_v:
+                raise DimensionError("controller torque", shape_v, tau.shape)
+            q_arr[k] = q
+            v_arr[k] = v
+            p_arr[k] = p
+            tau_cmd[k] = tau
+            if std_q is not None:
+                q_meas_arr[k] = q_meas
+            record(k, q_meas, x_meas if feedback == "momentum" else p, t)
+            if limit is not None:
+                over = np.abs(tau) > limit
+                if over.any():
+                    saturation_count += 1
+                    hits += over
+                    tau = np.clip(tau, -limit, limit)
+                tau_arr[k] = tau
+            if k == n_steps:
+                break
+            try:
+                q, v = advance(t, q, v, tau, substeps)
+            except IntegrationFailed as exc:
+                status, kept, message = "integrator_failed", k + 1, str(exc)
+                break
+            vmax = float(np.max(np.abs(v)))
+            if not (vmax <= max_velocity and np.all(np.isfinite(q))):
+                status, kept = "diverged", k + 1
+                what = (
+                    "non-finite state"
+                    if not (np.isfinite(vmax) and np.all(np.isfinite(q)))
+                    else (f"max |v| = {vmax:.4g} rad/s > max_velocity = {max_velocity:g}")
+                )
+                message = (
+                    f"the plant diverged between t = {t:.6g} s and {t + dt:.6g} s ({what}); "
+                    f"{kept} samples up to t = {t:.6g} s are kept"
+                )
+                break
+    recorder.finish(kept)
+
+    sl = slice(0, kept)
+    q_keep, q_meas_keep = q_arr[sl], q_meas_arr[sl]
+    q_d, tracking_error = _desired(robot, controller, recorder, q_keep, q_meas_keep, t_arr[sl])
+    hamiltonian = 0.5 * np.einsum("ij,ij->i", recorder.eta_err[sl], recorder.eta_err[sl]) + recorder.potential[sl]
+    metrics = compute_metrics(
+        t_arr[sl],
+        tracking_error,
+        recorder.sigma[sl],
+        tau_arr[sl],
+        hamiltonian,
+        dt,
+        settling_time,
+        sigma_tolerance,
+        recorder.sigma_step[sl],
+    )
+    return SimulationResult(
+        t=_ro(t_arr[sl]),
+        q=_ro(q_keep),
+        v=_ro(v_arr[sl]),
+        p=_ro(p_arr[sl]),
+        q_d=_ro(q_d),
+        tracking_error=_ro(tracking_error),
+        tau=_ro(tau_arr[sl]),
+        tau_command=_ro(tau_cmd[sl]),
+        sigma=_ro(recorder.sigma[sl]),
+        sigma_step=_ro(recorder.sigma_step[sl]),
+        hamiltonian=_ro(hamiltonian),
+        lambda_min=_ro(recorder.lambda_min[sl]),
+        status=status,
+        message=message,
+        saturation_count=int(saturation_count),
+        saturation_hits=_ro(hits),
+        control_rate=control_rate,
+        plant_rate=control_rate * substeps if integrator != "scipy" else math.nan,
+        integrator=integrator,
+        wall_time=time.perf_counter() - wall_start,
+        metrics=metrics,
+    )
+
+
+def _desired(
+    robot: RobotModel,
+    controller: Any,
+    recorder: _Recorder,
+    q: np.ndarray,
+    q_meas: np.ndarray,
+    t: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """q_d and the true tracking error q (-) q_d from the controller's q~ (or its trajectory)."""
+    n = q.shape[0]
+    model = robot.model
+    if recorder.has_error and n:
+        q_err = recorder.q_err[:n]
+        if robot.is_euclidean:
+            q_d = q_meas - q_err
+        else:  # q~ = difference(q_d, q_meas) => q_d = q_meas (+) (-q~) on 1-DoF joints
+            q_d = np.array([pin.integrate(model, q_meas[k], -q_err[k]) for k in range(n)])
+    else:
+        trajectory = getattr(controller, "trajectory", None)
+        if not callable(trajectory):
+            return np.full((n, robot.nq), np.nan), np.full((n, robot.nv), np.nan)
+        q_d = np.array([np.asarray(trajectory(tk)[0], dtype=float) for tk in t]).reshape(n, robot.nq)
+    if robot.is_euclidean:
+        return q_d, q - q_d
+    return q_d, np.array([pin.difference(model, q_d[k], q[k]) for k in range(n)]).reshape(n, robot.nv)
+
+
+def _noise(value: float | np.ndarray, name: str, nv: int) -> np.ndarray | None:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(nv, float(arr))
+    if arr.shape != (nv,):
+        raise DimensionError(name, (nv,), arr.shape)
+    if not (np.all(arr >= 0.0) and np.all(np.isfinite(arr))):
+        raise ParameterError(f"{name} must be finite and >= 0, got {arr.tolist()}")
+    return arr if np.any(arr > 0.0) else None
+
+
+def _ro(x: np.ndarray) -> np.ndarray:
+    arr = np.array(x)
+    arr.setflags(write=False)
+    return arr
