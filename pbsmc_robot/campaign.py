@@ -24,6 +24,7 @@ Comparable bandwidth (how the gains are set, :func:`controller_specs`), with
 
 from __future__ import annotations
 
+import copy
 import csv
 import io
 import math
@@ -297,6 +298,9 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
 
     start = time.perf_counter()
     nv = setup.robot.nv
+    # A private copy of the arm (and so of its pin.Data) per run: runs may share a process
+    # (thread pools) and controllers write into their robot's Pinocchio buffers.
+    setup = replace(setup, robot=copy.deepcopy(setup.robot))
     try:
         controller = factory(setup)
         options: dict[str, Any] = {}
