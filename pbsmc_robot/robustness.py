@@ -67,9 +67,7 @@ class Section5Bounds:
         e = np.asarray(eta, dtype=float)
         return float(e @ e - self.gamma_2 * unmatched_norm**2)
 
-    def nonzero_delU_margin(
-        self, grad_potential: np.ndarray, unmatched: np.ndarray, matched: np.ndarray
-    ) -> float:
+    def nonzero_delU_margin(self, grad_potential: np.ndarray, unmatched: np.ndarray, matched: np.ndarray) -> float:
         r"""``asm_nonzero_delU``: :math:`\lambda_{\min}\|\nabla U\| - \|\psi' d_{um} + T^\top d_m\|`.
 
         The assumption holds with :math:`\delta` when this exceeds :math:`\delta > 0`.
@@ -104,3 +102,97 @@ def section5_bounds(
     else:
         gamma_1 = gamma_2 = float("inf")
     return Section5Bounds(gamma_1, gamma_2, lam_min, lam_psi, lam_T, T, jac)
+
+
+@dataclass(frozen=True)
+class BoundCheck:
+    r"""Section 5's sets checked at every sample of a simulated run.
+
+    Attributes:
+        t: Sample times ``(N,)``, s.
+        b1_residual: :math:`\|(\nabla U, \nabla U + \tilde\eta)\|^2 - \gamma_1\|d\|^2` ``(N,)`` (<= 0: in B_1).
+        b2_residual: :math:`\|\tilde\eta\|^2 - \gamma_2\|d_{um}\|^2` ``(N,)`` (<= 0 with sigma = 0: in B_2).
+        delU_margin: ``asm_nonzero_delU`` left side ``(N,)``: the assumption holds where it is > delta > 0.
+        sigma_norm: :math:`\|\sigma\|` ``(N,)``.
+        entry_time: First time the state is in B_1, s (inf if never).
+        fraction_in_b1_after_entry: Share of the samples after ``entry_time`` that are in B_1.
+        worst_b1_after_entry: Largest ``b1_residual`` after ``entry_time``, relative to
+            :math:`\gamma_1\|d\|^2` there (0 when it stays inside).
+    """
+
+    t: np.ndarray
+    b1_residual: np.ndarray
+    b2_residual: np.ndarray
+    delU_margin: np.ndarray
+    sigma_norm: np.ndarray
+    entry_time: float
+    fraction_in_b1_after_entry: float
+    worst_b1_after_entry: float
+
+
+def check_bounds_along(
+    result: object,
+    controller: object,
+    matched: object | None = None,
+    unmatched: object | None = None,
+) -> BoundCheck:
+    r"""Evaluate B_1, B_2 and ``asm_nonzero_delU`` along a run of a linear-surface PBSMC controller.
+
+    The sets use the disturbance *bound* :math:`\|d\| = \sup_t \|(d_{um}(t), d_m(t))\|`
+    over the run (and :math:`\sup_t\|d_{um}\|` for B_2), as in the theorem; the
+    ``asm_nonzero_delU`` margin uses the instantaneous disturbance.
+
+    Args:
+        result: A :class:`~pbsmc_robot.simulation.SimulationResult` (t, q, p).
+        controller: The :class:`~pbsmc_robot.PBSMCController` that produced it (its model,
+            surface ``LinearSurface(K)`` with psi(q~) = K q~, and factor are used).
+        matched: The run's :math:`d_m(t, q, p)` (or None).
+        unmatched: The run's :math:`d_{um}(t, q, p)` (or None).
+    """
+    from pbsmc_robot.surfaces import LinearSurface
+
+    surface = getattr(controller, "surface", None)
+    if not isinstance(surface, LinearSurface):
+        raise DimensionError("controller.surface", "LinearSurface", type(surface).__name__)
+    robot = controller.robot  # type: ignore[attr-defined]
+    n = robot.nv
+    t = np.asarray(result.t)  # type: ignore[attr-defined]
+    count = t.shape[0]
+    b1 = np.empty(count)
+    b2 = np.empty(count)
+    margin = np.empty(count)
+    sig = np.empty(count)
+    scale = np.empty(count)
+    states = []
+    d_all = np.zeros(count)
+    d_um_all = np.zeros(count)
+    for k in range(count):
+        q = np.asarray(result.q[k])  # type: ignore[attr-defined]
+        p = np.asarray(result.p[k])  # type: ignore[attr-defined]
+        tk = float(t[k])
+        d_m = np.zeros(n) if matched is None else np.asarray(matched(tk, q, p), float)  # type: ignore[operator]
+        d_um = np.zeros(n) if unmatched is None else np.asarray(unmatched(tk, q, p), float)  # type: ignore[operator]
+        d_all[k] = float(np.linalg.norm(np.concatenate([d_um, d_m])))
+        d_um_all[k] = float(np.linalg.norm(d_um))
+        states.append((q, p, tk, d_m, d_um))
+    d_bound = float(d_all.max()) if count else 0.0
+    d_um_bound = float(d_um_all.max()) if count else 0.0
+    for k, (q, p, tk, d_m, d_um) in enumerate(states):
+        diag = controller.diagnostics(q, p, tk)  # type: ignore[attr-defined]
+        bounds = section5_bounds(robot, q, surface.K, controller.factor)  # type: ignore[attr-defined]
+        b1[k] = bounds.b1_residual(diag.grad_potential, diag.eta_err, d_bound)
+        b2[k] = bounds.b2_residual(diag.eta_err, d_um_bound)
+        margin[k] = bounds.nonzero_delU_margin(diag.grad_potential, d_um, d_m)
+        sig[k] = float(np.linalg.norm(diag.sigma))
+        scale[k] = bounds.gamma_1 * d_bound**2
+    inside = b1 <= 0.0
+    if np.any(inside):
+        first = int(np.argmax(inside))
+        after = slice(first, count)
+        fraction = float(np.mean(inside[after]))
+        rel = b1[after] / np.maximum(scale[after], 1e-300)
+        worst = float(max(0.0, rel.max()))
+        entry = float(t[first])
+    else:
+        fraction, worst, entry = 0.0, float("inf"), float("inf")
+    return BoundCheck(t, b1, b2, margin, sig, entry, fraction, worst)
