@@ -19,6 +19,14 @@ from pbsmc_robot.exceptions import (
     TrajectoryError,
     UnsupportedModelError,
 )
+from pbsmc_robot.feasibility import (
+    FeasibilityResult,
+    GainSearchResult,
+    check_surface,
+    format_gains,
+    parse_gains,
+    search_gains,
+)
 from pbsmc_robot.model import FACTORS, RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
 from pbsmc_robot.reproduction import reproduce_paper
@@ -39,6 +47,8 @@ __all__ = [
     "ConstantTrajectory",
     "ControllerDiagnostics",
     "DimensionError",
+    "FeasibilityResult",
+    "GainSearchResult",
     "KPESController",
     "L1L2Potential",
     "LambdaNotPositiveWarning",
@@ -67,6 +77,10 @@ __all__ = [
     "TrajectoryError",
     "UnsupportedModelError",
     "__version__",
+    "check_surface",
+    "format_gains",
+    "parse_gains",
+    "search_gains",
     "compute_metrics",
     "perturbed_model",
     "reproduce_paper",

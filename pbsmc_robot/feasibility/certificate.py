@@ -1,0 +1,273 @@
+r"""Certified lower bounds of :math:`\lambda_{\min}(\tilde\Lambda(q))` over a joint region.
+
+Two routes, both rigorous, neither using the sampled minimum:
+
+**Symmetric factor, K = kI.** Then :math:`\tilde\Lambda = 2k M^{-1/2}` and
+:math:`\lambda_{\min}(\tilde\Lambda) = 2k/\sqrt{\lambda_{\max}(M)} \ge 2k/\sqrt{\lambda_{\max}(B)}`
+with the chain-matrix bound of :mod:`pbsmc_robot.feasibility.inertia_bounds`, valid for every
+configuration at once (:func:`scalar_symmetric`).
+
+**Branch and bound (any factor, any K).** On a box with centre c and half-widths h, with
+:math:`L_j \ge \|\partial M/\partial q_j\|` (inertia_bounds) and :math:`\mu_c = \lambda_{\min}(M(c))`:
+
+.. math::
+    \lambda_{\min}(M(q)) \ge \mu = \mu_c - \textstyle\sum_j h_j L_j \quad (\text{Weyl}),\qquad
+    \|\partial T/\partial q_j\| \le \kappa L_j / \mu^{3/2},
+
+with :math:`\kappa = 1/2` for :math:`T = M^{-1/2}` (:math:`R\dot R + \dot R R = \dot M`, whose
+solution is bounded by :math:`\|\dot M\|/(2\sqrt{\mu})`, a Schur product with the positive
+semidefinite matrix :math:`1/(\sqrt{w_i} + \sqrt{w_k})`) and :math:`\kappa = \sqrt{n/2}` for the
+Cholesky factor (:math:`\dot T = -T Z`, :math:`Z = \mathrm{strict\_lower}(X) + \mathrm{diag}(X)/2`,
+:math:`X = T^\top \dot M T`, so :math:`\|Z\|_2 \le \|Z\|_F \le \|X\|_F/\sqrt 2 \le \sqrt{n/2}\,\|X\|_2`).
+Then, by Weyl's inequality along the segment from c,
+
+.. math::
+    \lambda_{\min}(\tilde\Lambda(q)) \ge \lambda_{\min}(\tilde\Lambda(c))
+        - 2\|K\|_2 \frac{\kappa}{\mu^{3/2}} \sum_j h_j L_j
+    \quad \text{for every } q \text{ in the box.}
+
+Boxes are split (the coordinate with the largest :math:`h_j L_j`, in half) from the lowest
+bound up, until every box's bound is within ``rtol`` of the sampled minimum, or the time
+budget runs out, or the bound has been positive (feasibility proven) for ``tighten_time``.
+The number of boxes grows like :math:`\prod_j (\text{width}_j L_j/\tau)` with
+:math:`\tau \approx \varepsilon\mu^{3/2}/(\|K\|\kappa\, d)`: fine for the planar arm, far
+beyond any budget for a 6- or 7-DoF arm whose wrist inertia is small; the number is estimated
+first from the samples and the search not started when hopeless (status
+``incomplete: budget``, with the estimate).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pbsmc_robot.feasibility.inertia_bounds import InertiaBound
+from pbsmc_robot.feasibility.region import JointRegion
+from pbsmc_robot.model import RobotModel
+
+CERTIFIED = "certified"
+INCOMPLETE = "incomplete: budget"
+NOT_ATTEMPTED = "not attempted"
+REFUTED = "refuted"
+
+
+@dataclass(frozen=True)
+class Certificate:
+    r"""Outcome of a certification attempt.
+
+    Attributes:
+        status: ``"certified"``, ``"incomplete: budget"``, ``"not attempted: <why>"`` or
+            ``"refuted"`` (a box centre with :math:`\lambda_{\min} \le 0` was found).
+        lower_bound: Certified lower bound of :math:`\lambda_{\min}(\tilde\Lambda)` over the
+            region, 1/s; ``-inf`` when none.
+        detail: How the bound was obtained, or why not.
+        n_boxes: Boxes evaluated by the branch and bound.
+        covered: Fraction of the region's volume proven to have :math:`\lambda_{\min} > 0`.
+        time_s: Time spent, s.
+        best_value: Smallest :math:`\lambda_{\min}` at an evaluated box centre (inf if none).
+        best_tangent: Tangent coordinates ``(nv,)`` of that centre, or None.
+    """
+
+    status: str
+    lower_bound: float
+    detail: str
+    n_boxes: int = 0
+    covered: float = 0.0
+    time_s: float = 0.0
+    best_value: float = math.inf
+    best_tangent: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def certified(self) -> bool:
+        """True if :attr:`lower_bound` is proven over the whole region."""
+        return self.status == CERTIFIED
+
+
+def not_attempted(why: str) -> Certificate:
+    """A certificate that was not attempted, saying why."""
+    return Certificate(status=f"{NOT_ATTEMPTED}: {why}", lower_bound=-math.inf, detail=why)
+
+
+def scalar_symmetric(k: float, bound: InertiaBound) -> Certificate:
+    r"""The closed-form certificate of the symmetric factor with :math:`K = kI`, :math:`k > 0`."""
+    lower = 2.0 * k / math.sqrt(bound.lambda_max)
+    detail = (
+        f"symmetric factor with K = {k:.6g} I: Lambda~ = 2k M^-1/2 is positive definite at every q, "
+        f"and lambda_min = 2k/sqrt(lambda_max(M)) >= 2k/sqrt({bound.lambda_max:.6g}) = {lower:.6g}, "
+        "the bound on lambda_max(M) coming from the links' masses, inertias and chain lengths "
+        "(valid for every configuration, no sampling)"
+    )
+    return Certificate(status=CERTIFIED, lower_bound=lower, detail=detail)
+
+
+def estimate_boxes(
+    values: np.ndarray,
+    inertia_min: np.ndarray,
+    half_widths: np.ndarray,
+    derivative: np.ndarray,
+    gain_norm: float,
+    kappa: float,
+) -> float:
+    r"""Estimated number of branch-and-bound boxes, from sampled :math:`\lambda_{\min}` and :math:`\mu`.
+
+    At a sample with value f and :math:`\mu`, boxes with :math:`h_j L_j \le \tau`,
+    :math:`\tau = f\mu^{3/2}/(2\|K\|\kappa d)`, prove positivity; the region needs about
+    :math:`\prod_j \max(1, w_j L_j/\tau)` of them. Returns the mean over the samples.
+    """
+    active = derivative * half_widths > 0
+    d = int(active.sum())
+    if d == 0:
+        return 1.0
+    positive = values > 0
+    if not np.any(positive):
+        return math.inf
+    tau = values[positive] * inertia_min[positive] ** 1.5 / (2.0 * gain_norm * kappa * d)
+    widths = (half_widths * derivative)[active]
+    logs = np.sum(np.log(np.maximum(1.0, widths[None, :] / tau[:, None])), axis=1)
+    top = logs.max()
+    return float(math.exp(min(top + math.log(np.mean(np.exp(logs - top))), 700.0)))
+
+
+def branch_and_bound(
+    robot: RobotModel,
+    region: JointRegion,
+    K: np.ndarray,
+    factor: str,
+    bound: InertiaBound,
+    margin: float,
+    deadline: float,
+    *,
+    rtol: float = 1e-2,
+    tighten_time: float = 2.0,
+    estimate: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Certificate:
+    """Run the branch and bound of the module docstring until ``deadline`` (``time.perf_counter``).
+
+    Args:
+        robot: The arm.
+        region: The joint region.
+        K: Surface gain ``(nv, nv)``.
+        factor: ``"cholesky"`` or ``"symmetric"``.
+        bound: Inertia bounds over ``region``.
+        margin: The sampled minimum (the target the bound tries to reach within ``rtol``).
+        deadline: ``time.perf_counter()`` value at which to stop.
+        rtol: Stop when the lower bound is within ``rtol * margin`` of ``margin``.
+        tighten_time: Seconds spent at most on tightening once the bound is positive.
+        estimate: ``(lambda_min, mu)`` at samples, to decide whether to start at all.
+    """
+    start = time.perf_counter()
+    n = robot.nv
+    kappa = 0.5 if factor == "symmetric" else math.sqrt(n / 2.0)
+    gain_norm = float(np.linalg.norm(K, 2))
+    proven = set(region.structural_inactive)
+    dims = [j for j in range(n) if j not in proven and region.upper[j] > region.lower[j]]
+    L = np.zeros(n)
+    L[dims] = bound.derivative[dims]
+    half = np.zeros(n)
+    half[dims] = 0.5 * (region.upper[dims] - region.lower[dims])
+    volume = float(np.prod(2 * half[dims])) if dims else 1.0
+
+    def evaluate(center: np.ndarray) -> tuple[float, float]:
+        q = region.configuration(robot, center)
+        mu = float(np.linalg.eigvalsh(robot.inertia(q))[0])
+        T = robot.momentum_factor(q, factor)
+        KT = K @ T
+        return float(np.linalg.eigvalsh(KT + KT.T)[0]), mu
+
+    def lower(value: float, mu: float, h: np.ndarray) -> float:
+        spread = float(h @ L)
+        mu_box = mu - spread
+        if mu_box <= 0:
+            return -math.inf
+        # The last term covers the rounding of the eigenvalues computed at the centre.
+        return (
+            value
+            - 2.0 * gain_norm * kappa * spread / mu_box**1.5
+            - 1e-12 * (abs(value) + 2.0 * gain_norm / math.sqrt(mu))
+        )
+
+    center = region.middle.copy()
+    t0 = time.perf_counter()
+    value, mu = evaluate(center)
+    per_box = max(time.perf_counter() - t0, 1e-6) * 1.5  # heap and split overhead
+    if estimate is not None:
+        needed = estimate_boxes(estimate[0], estimate[1], half, L, gain_norm, kappa)
+        affordable = max(deadline - time.perf_counter(), 0.0) / per_box
+        if needed > 30.0 * affordable:
+            detail = (
+                f"not started: the rigorous Lipschitz bound (kappa = {kappa:.3g}, ||K|| = {gain_norm:.4g}, "
+                f"bounds of ||dM/dq_j|| up to {L.max():.3g}) needs about {needed:.1e} boxes over the "
+                f"{len(dims)} joints that move M; the remaining budget allows about {affordable:.1e}"
+            )
+            return Certificate(
+                status=INCOMPLETE, lower_bound=-math.inf, detail=detail, time_s=time.perf_counter() - start
+            )
+    target = margin - rtol * abs(margin)
+    counter = 0
+    heap: list[tuple[float, int, np.ndarray, np.ndarray]] = [(lower(value, mu, half), counter, center, half.copy())]
+    best_value, best_center = value, center.copy()
+    n_boxes = 1
+    finished = False
+    positive_since = math.inf
+    while heap:
+        lb, _, c, h = heap[0]
+        if lb >= target:
+            finished = True
+            break
+        now = time.perf_counter()
+        if lb > 0 and positive_since == math.inf:
+            positive_since = now
+        if now > deadline or now > positive_since + tighten_time:
+            break
+        heapq.heappop(heap)
+        j = int(np.argmax(h * L))
+        h_child = h.copy()
+        h_child[j] *= 0.5
+        for sign in (-1.0, 1.0):
+            child = c.copy()
+            child[j] += sign * h_child[j]
+            v, m = evaluate(child)
+            n_boxes += 1
+            counter += 1
+            if v < best_value:
+                best_value, best_center = v, child.copy()
+            heapq.heappush(heap, (lower(v, m, h_child), counter, child, h_child))
+        if best_value <= 0:
+            break
+    elapsed = time.perf_counter() - start
+    positive = sum(float(np.prod(2 * hh[dims])) for lb, _, _, hh in heap if lb > 0) if dims else 0.0
+    covered = positive / volume if volume > 0 else 0.0
+    global_lb = heap[0][0] if heap else -math.inf
+
+    def outcome(status: str, lower_bound: float, detail: str) -> Certificate:
+        return Certificate(
+            status=status,
+            lower_bound=lower_bound,
+            detail=detail,
+            n_boxes=n_boxes,
+            covered=covered,
+            time_s=elapsed,
+            best_value=best_value,
+            best_tangent=best_center,
+        )
+
+    if best_value <= 0:
+        return outcome(REFUTED, -math.inf, f"a box centre has lambda_min = {best_value:.6g} <= 0")
+    how = (
+        f"branch and bound over {len(dims)} joint(s), {n_boxes} boxes, Weyl + Lipschitz bound of T "
+        f"(kappa = {kappa:.3g}) from rigorous bounds of ||dM/dq_j|| (Bernstein/Markov on the chain-matrix bound)"
+    )
+    if global_lb > 0:
+        tight = "within tolerance of" if finished else "short of"
+        detail = (
+            f"lambda_min >= {global_lb:.6g} over the whole region ({tight} the sampled minimum {margin:.6g}); {how}"
+        )
+        return outcome(CERTIFIED, global_lb, detail)
+    detail = (
+        f"budget ran out after {n_boxes} boxes with {100 * covered:.3g}% of the region's volume proven positive; {how}"
+    )
+    return outcome(INCOMPLETE, -math.inf, detail)

@@ -1,0 +1,340 @@
+r"""``check_surface``: is :math:`\tilde\Lambda` uniformly positive over the region, how much, where not.
+
+Assumption ``asm_positive_Lambda_Tracking`` asks :math:`\tilde\Lambda(q, \tilde q, \tilde\eta)
+\succ \varepsilon I` (``def:Lambda_tilde``) for every state the arm can reach. The check:
+
+1. **Samples.** Scrambled Sobol points (``scipy.stats.qmc``) of the joint region (joints that
+   do not move M left out, :mod:`~pbsmc_robot.feasibility.region`), and for a nonlinear
+   surface of the user's box of :math:`(\tilde q, \tilde\eta)` as well.
+2. **Local minimisation.** From low samples spread over the region, SLSQP and Powell
+   (``scipy.optimize``, bounded) on
+   :math:`\lambda_{\min}(\tilde\Lambda)` inside the box. The smallest value found is the
+   margin :math:`\varepsilon`; the state is ``worst_q``. It is an upper estimate of the true
+   minimum, never a proof.
+3. **Certificate** (:mod:`~pbsmc_robot.feasibility.certificate`), only for a linear surface:
+   a closed form for the symmetric factor with :math:`K = kI`, else branch and bound with a
+   rigorous Lipschitz bound, within the time budget. The status says which, or why not.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+from scipy.optimize import minimize
+
+from pbsmc_robot.exceptions import DimensionError, ModelError, ParameterError
+from pbsmc_robot.feasibility import certificate as cert
+from pbsmc_robot.feasibility import evaluation as ev
+from pbsmc_robot.feasibility.inertia_bounds import inertia_bound
+from pbsmc_robot.feasibility.region import JointRegion, joint_region
+from pbsmc_robot.feasibility.result import FeasibilityResult
+from pbsmc_robot.model import FACTORS, RobotModel
+from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
+
+Bounds = float | tuple[np.ndarray, np.ndarray] | None
+
+
+def _error_box(bounds: Bounds, n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
+    if bounds is None:
+        raise ParameterError(
+            f"a nonlinear surface's Lambda~ depends on q~ and eta~: give {name} as a half-width or "
+            "(lower, upper) arrays of shape (nv,)"
+        )
+    if np.ndim(bounds) == 0:
+        half = float(bounds)  # type: ignore[arg-type]
+        if not (math.isfinite(half) and half >= 0):
+            raise ParameterError(f"{name} half-width must be finite and >= 0, got {half}")
+        return np.full(n, -half), np.full(n, half)
+    lo, hi = (np.broadcast_to(np.asarray(b, dtype=float), (n,)).copy() for b in bounds)  # type: ignore[union-attr]
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo > hi):
+        raise ParameterError(f"{name} must be finite with lower <= upper, got {lo.tolist()}, {hi.tolist()}")
+    return lo, hi
+
+
+class _Problem:
+    """Maps points of the unit cube to states and evaluates Lambda~ there."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        region: JointRegion,
+        surface: SlidingSurface,
+        factor: str,
+        q_err_box: tuple[np.ndarray, np.ndarray] | None,
+        eta_err_box: tuple[np.ndarray, np.ndarray] | None,
+    ) -> None:
+        self.robot, self.region, self.surface, self.factor = robot, region, surface, factor
+        self.linear = isinstance(surface, LinearSurface)
+        self.K = surface.K if isinstance(surface, LinearSurface) else None
+        n = robot.nv
+        if self.linear:
+            self.err_lo = np.zeros(0)
+            self.err_hi = np.zeros(0)
+        else:
+            self.err_lo = np.concatenate([q_err_box[0], eta_err_box[0]])  # type: ignore[index]
+            self.err_hi = np.concatenate([q_err_box[1], eta_err_box[1]])  # type: ignore[index]
+        self.err_dims = np.flatnonzero(self.err_hi > self.err_lo)
+        self.dim = region.dim + self.err_dims.size
+        self.n = n
+        self.count = 0
+
+    def decode(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """Tangent q ``(nv,)`` and, for a nonlinear surface, q~ and eta~ from a unit-cube point."""
+        d = self.region.dim
+        dq = self.region.tangent(self.region.from_unit(u[:d]))
+        if self.linear:
+            return dq, None, None
+        err = self.err_lo.copy()
+        err[self.err_dims] += u[d:] * (self.err_hi - self.err_lo)[self.err_dims]
+        return dq, err[: self.n], err[self.n :]
+
+    def jacobians(self, q_err: np.ndarray | None, eta_err: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+        if self.linear:
+            return self.K, None  # type: ignore[return-value]
+        _, phi_q, phi_eta = self.surface.evaluate(q_err, eta_err)  # type: ignore[arg-type]
+        return phi_q, phi_eta
+
+    def batch(self, U: np.ndarray) -> dict[str, np.ndarray]:
+        """Evaluate at the points ``U`` ``(N, dim)``: extreme eigenvalues, gain rate, mu."""
+        decoded = [self.decode(u) for u in U]
+        qs = [self.region.configuration(self.robot, dq) for dq, _, _ in decoded]
+        T = ev.factors(self.robot, qs, self.factor)
+        self.count += len(qs)
+        if self.linear:
+            lam = ev.linear_lambda(self.K, T)  # type: ignore[arg-type]
+            rate = ev.gain_rate(self.K, None, T)  # type: ignore[arg-type]
+        else:
+            jac = [self.jacobians(qe, ee) for _, qe, ee in decoded]
+            phi_q = np.array([j[0] for j in jac])
+            phi_eta = np.array([j[1] for j in jac])
+            lam = ev.general_lambda(phi_q, phi_eta, T)
+            rate = ev.gain_rate(phi_q, phi_eta, T)
+        lam_min, lam_max, _ = ev.extreme_eigenvalues(lam)
+        mu = 1.0 / np.linalg.norm(T, 2, axis=(1, 2)) ** 2  # lambda_min(M) = 1 / ||T||^2
+        return {"lam_min": lam_min, "lam_max": lam_max, "rate": rate, "mu": mu}
+
+    def extreme(self, u: np.ndarray, largest: bool = False) -> float:
+        """lambda_min (or -lambda_max) of Lambda~ at one unit-cube point."""
+        dq, q_err, eta_err = self.decode(u)
+        T = self.robot.momentum_factor(self.region.configuration(self.robot, dq), self.factor)
+        phi_q, phi_eta = self.jacobians(q_err, eta_err)
+        A = phi_q @ T if phi_eta is None else phi_q @ T @ phi_eta.T
+        w = np.linalg.eigvalsh(A + A.T)
+        self.count += 1
+        return float(-w[-1] if largest else w[0])
+
+
+_LOCAL_METHODS = (
+    ("SLSQP", {"maxiter": 200, "ftol": 1e-15}),
+    ("Powell", {"xtol": 1e-10, "ftol": 1e-15, "maxfev": 4000}),
+)
+"""Local minimisers run from every start: a gradient method (finite differences) and a
+derivative-free one, whose line searches reach other basins. (L-BFGS-B is avoided: in
+scipy >= 1.15 its core calls multithreaded BLAS on tiny arrays and ran 4 to 15 times slower on
+a loaded 2-core machine.)"""
+
+
+def _refine(fun: Callable[[np.ndarray], float], starts: np.ndarray, dim: int) -> tuple[float, np.ndarray]:
+    """Bounded local minimisation (SLSQP, then Powell) from each start; the best value and point."""
+    best_val, best_u = math.inf, starts[0]
+    bounds = [(0.0, 1.0)] * dim
+    for u0 in starts:
+        val0 = fun(u0)
+        if val0 < best_val:
+            best_val, best_u = val0, u0.copy()
+        if dim == 0:
+            continue
+        for method, options in _LOCAL_METHODS:
+            res = minimize(fun, u0, method=method, bounds=bounds, options=options)
+            # Any solver status will do: a point is kept only for its (recomputed) value.
+            u = np.clip(res.x, 0.0, 1.0)
+            val = fun(u)
+            if np.isfinite(val) and val < best_val:
+                best_val, best_u = val, u
+    return best_val, best_u
+
+
+def refine_minima(
+    robot: RobotModel, region: JointRegion, K: np.ndarray, factor: str, tangents: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Local minima of :math:`\lambda_{\min}(K T + T^\top K^\top)` from each tangent point.
+
+    Args:
+        robot: The arm.
+        region: The joint region (the minimisation stays inside it).
+        K: Surface gain ``(nv, nv)``.
+        factor: ``"cholesky"`` or ``"symmetric"``.
+        tangents: Starting points ``(m, nv)`` in tangent coordinates.
+
+    Returns:
+        Values ``(m,)`` and the tangent points ``(m, nv)`` reached.
+    """
+    problem = _Problem(robot, region, LinearSurface(K), factor, None, None)
+    values, points = [], []
+    for dq in np.atleast_2d(tangents):
+        u0 = np.clip(region.to_unit(dq), 0.0, 1.0)
+        val, u = _refine(problem.extreme, u0[None], problem.dim)
+        values.append(val)
+        points.append(problem.decode(u)[0])
+    return np.array(values), np.array(points)
+
+
+def check_surface(
+    robot: RobotModel,
+    surface: SlidingSurface,
+    factor: str = "cholesky",
+    region: JointRegion | tuple[np.ndarray, np.ndarray] | None = None,
+    *,
+    q_err_bounds: Bounds = None,
+    eta_err_bounds: Bounds = None,
+    n_samples: int = 8192,
+    n_refine: int = 16,
+    seed: int = 0,
+    time_budget: float = 10.0,
+    certify: bool = True,
+    certificate_rtol: float = 1e-2,
+) -> FeasibilityResult:
+    r"""Check Assumption ``asm_positive_Lambda_Tracking`` for a surface over a region.
+
+    Args:
+        robot: The arm.
+        surface: A :class:`LinearSurface` (:math:`\tilde\Lambda(q) = K T + T^\top K^\top`,
+            a function of q only) or any :class:`SlidingSurface` (then also over the error box).
+        factor: The momentum factor T(q): ``"cholesky"`` (the paper's) or ``"symmetric"`` (M^-1/2).
+        region: A :class:`JointRegion`, ``(lower, upper)`` tangent coordinates ``(nv,)``
+            around the neutral configuration (rad or m), or None for the URDF joint limits.
+        q_err_bounds: Box of :math:`\tilde q` for a nonlinear surface: a half-width or
+            ``(lower, upper)``, rad or m. Ignored for a linear surface.
+        eta_err_bounds: Box of :math:`\tilde\eta`, likewise.
+        n_samples: Sobol samples (rounded up to a power of two).
+        n_refine: Local minimisations, started from low samples spread over the region
+            (:func:`~pbsmc_robot.feasibility.evaluation.spread_worst`).
+        seed: Seed of the Sobol scrambling (different seeds give independent sample sets).
+        time_budget: Seconds for the whole check; sampling and refinement always complete
+            (about 15 us per state), the certificate uses what is left.
+        certify: Attempt a certified lower bound.
+        certificate_rtol: The branch and bound stops when its bound is within this fraction
+            of the sampled minimum.
+
+    Returns:
+        A :class:`FeasibilityResult`; ``result.verify()`` recomputes the worst eigenvalue.
+
+    Raises:
+        ModelError: ``robot`` is not a RobotModel.
+        DimensionError: The surface's size is not ``robot.nv``.
+        ParameterError: Unknown factor, bad budget or sample count, nonlinear surface
+            without its error box.
+    """
+    start = time.perf_counter()
+    if not isinstance(robot, RobotModel):
+        raise ModelError(f"check_surface needs a RobotModel, got {type(robot).__name__}")
+    if not isinstance(surface, SlidingSurface):
+        raise ParameterError(
+            f"check_surface needs a SlidingSurface (e.g. LinearSurface(K)), got {type(surface).__name__}"
+        )
+    if surface.n != robot.nv:
+        raise DimensionError("surface size", (robot.nv,), (surface.n,), f"{robot.name} has nv = {robot.nv}")
+    if factor not in FACTORS:
+        raise ParameterError(f"factor must be one of {FACTORS}, got {factor!r}")
+    if not (isinstance(n_samples, int | np.integer) and n_samples >= 1):
+        raise ParameterError(f"n_samples must be a positive integer, got {n_samples!r}")
+    if not (isinstance(n_refine, int | np.integer) and n_refine >= 0):
+        raise ParameterError(f"n_refine must be a non-negative integer, got {n_refine!r}")
+    if not (time_budget > 0 and math.isfinite(time_budget)):
+        raise ParameterError(f"time_budget must be a positive number of seconds, got {time_budget!r}")
+    deadline = start + float(time_budget)
+    if not isinstance(region, JointRegion):
+        region = joint_region(robot, region)
+    linear = isinstance(surface, LinearSurface)
+    q_box = eta_box = None
+    if not linear:
+        q_box = _error_box(q_err_bounds, robot.nv, "q_err_bounds")
+        eta_box = _error_box(eta_err_bounds, robot.nv, "eta_err_bounds")
+    problem = _Problem(robot, region, surface, factor, q_box, eta_box)
+
+    # 1. Samples.
+    U = ev.sobol_unit(problem.dim, n_samples, seed)
+    values = problem.batch(U)
+    lam_min = values["lam_min"]
+    # 2. Local minimisation from the worst samples.
+    order = ev.spread_worst(U, lam_min, max(n_refine, 1))
+    margin, worst_u = _refine(problem.extreme, U[order] if n_refine else U[order[:1]], problem.dim if n_refine else 0)
+    top = np.argsort(values["lam_max"])[-2:]
+    largest, _ = _refine(
+        lambda u: problem.extreme(u, largest=True), U[top] if n_refine else U[top[-1:]], problem.dim if n_refine else 0
+    )
+    largest = max(-largest, float(values["lam_max"].max()))
+    method = (
+        f"{U.shape[0]} scrambled Sobol states (seed {seed}) over {region.dim} joint(s)"
+        + ("" if linear else f" and {problem.err_dims.size} error coordinate(s)")
+        + f", SLSQP + Powell from {order.size if n_refine else 0} low samples"
+    )
+    # 3. Certificate.
+    bound = inertia_bound(robot, region) if linear else None
+    if not certify:
+        certificate = cert.not_attempted("certify=False")
+    elif not linear:
+        certificate = cert.not_attempted(
+            "nonlinear surface: Lambda~ depends on the Jacobians of phi over the error box, for which "
+            "no rigorous bound is known to the checker"
+        )
+    elif margin <= 0:
+        certificate = cert.not_attempted(
+            f"infeasible: lambda_min = {margin:.6g} <= 0 at worst_q, a witness verify() recomputes"
+        )
+    elif bound is None:
+        kinds = sorted({k for k in region.kinds if k == "other"})
+        certificate = cert.not_attempted(
+            f"a joint kind without an inertia bound ({kinds}): only 1-DoF revolute, continuous, prismatic"
+        )
+    else:
+        K = surface.K  # type: ignore[attr-defined]
+        k = float(K[0, 0])
+        if factor == "symmetric" and k > 0 and np.array_equal(K, k * np.eye(robot.nv)):
+            certificate = cert.scalar_symmetric(k, bound)
+        else:
+            certificate = cert.branch_and_bound(
+                robot,
+                region,
+                K,
+                factor,
+                bound,
+                margin,
+                deadline,
+                rtol=certificate_rtol,
+                estimate=(lam_min, values["mu"]),
+            )
+            problem.count += certificate.n_boxes
+            if certificate.n_boxes:
+                method += f", branch and bound ({certificate.n_boxes} boxes)"
+            if certificate.best_value < margin and certificate.best_tangent is not None:
+                margin = certificate.best_value
+                worst_u = region.to_unit(certificate.best_tangent)
+    dq, q_err, eta_err = problem.decode(worst_u)
+    worst_q = region.configuration(robot, dq)
+    arrays = [worst_q, dq] + [a for a in (q_err, eta_err) if a is not None]
+    for arr in arrays:
+        arr.setflags(write=False)
+    return FeasibilityResult(
+        feasible=bool(margin > 0),
+        margin=float(margin),
+        worst_q=worst_q,
+        worst_angles=dq,
+        worst_q_err=q_err,
+        worst_eta_err=eta_err,
+        lower_bound=float(certificate.lower_bound),
+        status=certificate.status,
+        status_detail=certificate.detail,
+        n_evaluated=int(problem.count),
+        time_s=time.perf_counter() - start,
+        factor=factor,
+        method=method,
+        largest_eigenvalue=float(largest),
+        gain_rate=float(values["rate"].max()),
+        region=region,
+        surface=surface,
+        robot=robot,
+    )

@@ -1,0 +1,433 @@
+r"""``search_gains``: the surface gain K (and the factor) with the best worst-case margin.
+
+For a linear surface the margin :math:`\varepsilon(K) = \min_q \lambda_{\min}(K T(q) + T(q)^\top K^\top)`
+is concave and positively homogeneous in K. So the search works on the *direction* of K:
+
+1. **Direction.** Maximise :math:`\varepsilon/\|K\|_2` (``objective="norm"``, the margin per
+   unit gain) or :math:`\varepsilon/\max_q\lambda_{\max}(\tilde\Lambda)` (``"rate"``, the margin
+   per unit of the fastest reaching rate) over K of the requested structure, on a Sobol sample
+   of the region (:class:`~pbsmc_robot.feasibility.cutting_plane.MarginProgram`), from the
+   guesses :math:`I`, :math:`T(q_m)^{-1}` at the middle of the joint range and its diagonal;
+   then, in up to ``exchange_rounds`` rounds, minimise :math:`\lambda_{\min}` locally from the
+   worst samples, add what it finds to the sample set and solve again.
+2. **Factor** (``factor=None``). For every factor and every K,
+   :math:`\lambda_{\min}(\tilde\Lambda(q)) \le 2 v^\top K T v \le 2\|K\|_2/\sqrt{\lambda_{\max}(M(q))}`
+   (v the right singular vector of the smallest singular value of T), with equality for the
+   symmetric factor and :math:`K = kI`. So for ``"norm"`` the symmetric factor with
+   :math:`K = kI` is optimal for every arm, and is taken in closed form; the Cholesky factor is
+   still searched and reported beside it. For ``"rate"`` both are searched and the larger
+   margin per rate wins.
+3. **Scale.** With ``required_margin`` the direction is scaled to meet it with the least gain
+   (homogeneity); otherwise so that the fastest mode, about
+   :math:`\max(\lambda_{\max}(\tilde\Lambda), \rho(K T))`, is ``step_ratio`` times the control rate.
+4. **Backing.** The final K is checked by :func:`~pbsmc_robot.feasibility.check_surface` on a
+   sample set independent of the search's (another Sobol scrambling, twice as dense), with
+   local minimisation and a certificate attempt: that :class:`FeasibilityResult` is the claim.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pbsmc_robot.exceptions import ModelError, ParameterError
+from pbsmc_robot.feasibility import evaluation as ev
+from pbsmc_robot.feasibility.check import check_surface, refine_minima
+from pbsmc_robot.feasibility.cutting_plane import OBJECTIVES, STRUCTURES, MarginProgram
+from pbsmc_robot.feasibility.gains_text import format_gains
+from pbsmc_robot.feasibility.region import JointRegion, joint_region
+from pbsmc_robot.feasibility.result import FeasibilityResult
+from pbsmc_robot.model import FACTORS, RobotModel
+from pbsmc_robot.surfaces import LinearSurface
+
+_OPTIMALITY = (
+    "for every factor and every K, lambda_min(Lambda~(q)) <= 2||K||_2/sqrt(lambda_max(M(q))), with equality "
+    "for the symmetric factor and K = kI"
+)
+
+
+@dataclass(frozen=True)
+class FactorCandidate:
+    r"""The best gain direction found for one factor, as the independent check measured it.
+
+    Attributes:
+        factor: ``"cholesky"`` or ``"symmetric"``.
+        K: Gain direction ``(nv, nv)`` (normalised as the objective says).
+        feasible: The independent check found :math:`\tilde\Lambda \succ 0` everywhere it looked.
+        normalized_margin: :math:`\varepsilon/\|K\|_2` from the independent check, 1/(s kg^1/2 m).
+        margin_per_rate: :math:`\varepsilon` / fastest mode (dimensionless).
+        sampled_value: The search's own worst sampled objective (its sample set).
+        upper_bound: LP upper bound of the sampled optimum (inf if none; the closed form's own value).
+        method: How the direction was found.
+        time_s: Time spent on this factor, s.
+    """
+
+    factor: str
+    K: np.ndarray
+    feasible: bool
+    normalized_margin: float
+    margin_per_rate: float
+    sampled_value: float
+    upper_bound: float
+    method: str
+    time_s: float
+
+
+@dataclass(frozen=True)
+class GainSearchResult:
+    r"""Gains found by :func:`search_gains` and the check that backs them.
+
+    Attributes:
+        K: The surface gain ``(nv, nv)`` of :math:`\sigma = K\tilde q + \tilde\eta`.
+        factor: The momentum factor it is meant for.
+        structure: ``"scalar"``, ``"diagonal"``, ``"lower"`` or ``"full"``.
+        objective: ``"norm"`` or ``"rate"``.
+        feasibility: :func:`check_surface` of K on an independent sample set: the claim.
+        normalized_margin: :math:`\varepsilon/\|K\|_2`.
+        margin_per_rate: :math:`\varepsilon` / :attr:`fastest_mode`.
+        fastest_mode: About the law's fastest rate,
+            :math:`\max_q \max(\lambda_{\max}(\tilde\Lambda), \rho(K T))`, 1/s.
+        control_rate: Sampling rate of the controller, Hz.
+        step_ratio: Largest acceptable :attr:`fastest_mode_ratio`.
+        fastest_mode_ratio: :attr:`fastest_mode` times the control period.
+        too_fast: True if :attr:`fastest_mode_ratio` exceeds :attr:`step_ratio`.
+        verdict: One line on feasibility and speed.
+        factor_reason: Why this factor (chosen by the search or by the caller).
+        method: How K was found and how its margin was established.
+        candidates: What each factor searched gave.
+        time_s: Wall time, s.
+    """
+
+    K: np.ndarray
+    factor: str
+    structure: str
+    objective: str
+    feasibility: FeasibilityResult = field(repr=False)
+    normalized_margin: float
+    margin_per_rate: float
+    fastest_mode: float
+    control_rate: float
+    step_ratio: float
+    fastest_mode_ratio: float
+    too_fast: bool
+    verdict: str
+    factor_reason: str
+    method: str
+    candidates: tuple[FactorCandidate, ...] = field(repr=False)
+    time_s: float
+
+    @property
+    def feasible(self) -> bool:
+        """The backing check's verdict."""
+        return self.feasibility.feasible
+
+    @property
+    def margin(self) -> float:
+        r""":math:`\varepsilon` of K, 1/s (the backing check's)."""
+        return self.feasibility.margin
+
+    @property
+    def gains_text(self) -> str:
+        """K in the command-line form (:func:`~pbsmc_robot.feasibility.format_gains`)."""
+        return format_gains(self.K)
+
+    def verify(self) -> float:
+        """Recompute the worst eigenvalue at the backing check's worst pose (:meth:`FeasibilityResult.verify`)."""
+        return self.feasibility.verify()
+
+    def summary(self) -> str:
+        """A few lines for people."""
+        lines = [
+            f"gains ({self.structure}, {self.factor} factor): --gains '{self.gains_text}' --factor {self.factor}",
+            f"verdict: {self.verdict}",
+            f"factor: {self.factor_reason}",
+            f"normalised margin eps/||K||_2 = {self.normalized_margin:.6g}; "
+            f"eps / fastest mode = {self.margin_per_rate:.4g}",
+            f"method: {self.method}",
+        ]
+        for c in self.candidates:
+            lines.append(
+                f"  candidate {c.factor}: eps/||K|| = {c.normalized_margin:.6g}, "
+                f"eps/fastest = {c.margin_per_rate:.4g}, "
+                f"{'feasible' if c.feasible else 'INFEASIBLE'} ({c.time_s:.1f} s; {c.method})"
+            )
+        lines.append(f"search time {self.time_s:.1f} s")
+        return "\n".join(lines) + "\n" + self.feasibility.summary()
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+
+        def num(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "gains": self.K.tolist(),
+            "gains_text": self.gains_text,
+            "factor": self.factor,
+            "structure": self.structure,
+            "objective": self.objective,
+            "feasible": bool(self.feasible),
+            "margin": num(self.margin),
+            "normalized_margin": num(self.normalized_margin),
+            "margin_per_rate": num(self.margin_per_rate),
+            "fastest_mode": num(self.fastest_mode),
+            "control_rate": self.control_rate,
+            "step_ratio": self.step_ratio,
+            "fastest_mode_ratio": num(self.fastest_mode_ratio),
+            "too_fast": bool(self.too_fast),
+            "verdict": self.verdict,
+            "factor_reason": self.factor_reason,
+            "method": self.method,
+            "time_s": self.time_s,
+            "candidates": [
+                {
+                    "factor": c.factor,
+                    "gains": c.K.tolist(),
+                    "feasible": c.feasible,
+                    "normalized_margin": num(c.normalized_margin),
+                    "margin_per_rate": num(c.margin_per_rate),
+                    "sampled_value": num(c.sampled_value),
+                    "upper_bound": num(c.upper_bound),
+                    "method": c.method,
+                    "time_s": c.time_s,
+                }
+                for c in self.candidates
+            ],
+            "feasibility": self.feasibility.as_dict(),
+        }
+
+
+def _direction(
+    robot: RobotModel,
+    region: JointRegion,
+    factor: str,
+    structure: str,
+    objective: str,
+    n_samples: int,
+    seed: int,
+    exchange_rounds: int,
+    deadline: float,
+) -> tuple[np.ndarray, float, float, str]:
+    """Best gain direction on the search's own samples: K, sampled value, upper bound, method."""
+    n = robot.nv
+    if factor == "symmetric" and objective == "norm":
+        return np.eye(n), math.nan, math.nan, f"closed form K = kI ({_OPTIMALITY})"
+    U = ev.sobol_unit(region.dim, n_samples, seed)
+    tangents = region.tangent(region.from_unit(U))
+    T = ev.factors(robot, ev.configurations(robot, region, tangents), factor)
+    program = MarginProgram(structure, objective, n)
+    program.add_samples(T)
+    middle = region.configuration(robot, region.middle)
+    R = robot.momentum_factor_inverse(middle, factor)
+    T_mid = robot.momentum_factor(middle, factor)
+    guesses = [np.eye(n), R, np.diag(np.diag(R)), np.diag(1.0 / np.abs(np.diag(T_mid)))]
+    # Leave a fifth of the time for the exchange rounds.
+    now = time.perf_counter()
+    solution = program.solve(guesses, now + 0.8 * (deadline - now))
+    lps = solution.iterations
+    added = 0
+    rounds = 0
+    for rounds in range(1, exchange_rounds + 1):  # noqa: B007
+        if time.perf_counter() > deadline:
+            break
+        # A fresh block of samples (another scrambling) and local minima from both blocks:
+        # the LP flattens the worst samples, so narrow dips between them are looked for here.
+        U_new = ev.sobol_unit(region.dim, n_samples, seed + 1000 + rounds)
+        fresh = region.tangent(region.from_unit(U_new))
+        T_new = ev.factors(robot, ev.configurations(robot, region, fresh), factor)
+        lam_new = np.linalg.eigvalsh(ev.linear_lambda(solution.K, T_new))[:, 0]
+        lam_old = program.evaluate(solution.K)[0]
+        starts = np.concatenate(
+            [tangents[ev.spread_worst(region.to_unit(tangents), lam_old, 8)], fresh[ev.spread_worst(U_new, lam_new, 8)]]
+        )
+        values, points = refine_minima(robot, region, solution.K, factor, starts)
+        threshold = solution.value - 1e-4 * abs(solution.value)
+        dips = points[values < threshold]
+        low_new = np.argsort(lam_new)[:256]
+        low_new = low_new[lam_new[low_new] < threshold]
+        if dips.shape[0] == 0 and low_new.size == 0:
+            break
+        program.add_samples(
+            np.concatenate([ev.factors(robot, ev.configurations(robot, region, dips), factor), T_new[low_new]])
+        )
+        tangents = np.concatenate([tangents, dips, fresh[low_new]])
+        added += dips.shape[0] + low_new.size
+        solution = program.solve([solution.K] + guesses, deadline)
+        lps += solution.iterations
+    method = (
+        f"cutting-plane LPs (HiGHS) over {U.shape[0]} Sobol states (seed {seed}) + {added} states from "
+        f"{rounds} exchange round(s) (fresh blocks and local minima), {lps} LPs, {solution.status}; "
+        f"sampled objective {solution.value:.6g}, LP upper bound {solution.upper_bound:.6g}"
+    )
+    return solution.K, solution.value, solution.upper_bound, method
+
+
+def search_gains(
+    robot: RobotModel,
+    factor: str | None = None,
+    structure: str = "diagonal",
+    *,
+    objective: str = "norm",
+    control_rate: float = 1000.0,
+    step_ratio: float = 0.05,
+    required_margin: float | None = None,
+    region: JointRegion | tuple[np.ndarray, np.ndarray] | None = None,
+    n_samples: int = 4096,
+    n_check: int = 32768,
+    seed: int = 0,
+    exchange_rounds: int = 5,
+    time_budget: float = 45.0,
+) -> GainSearchResult:
+    r"""Find surface gains K with :math:`\tilde\Lambda \succ \varepsilon I` over the region (module docstring).
+
+    Args:
+        robot: The arm.
+        factor: ``"cholesky"``, ``"symmetric"``, or None to let the search choose (and say why).
+        structure: ``"scalar"`` (kI), ``"diagonal"``, ``"lower"`` (lower-triangular) or ``"full"``.
+        objective: ``"norm"`` (margin per unit ||K||_2) or ``"rate"`` (margin per unit of the
+            fastest reaching rate).
+        control_rate: Sampling rate of the controller, Hz.
+        step_ratio: Largest acceptable fastest mode times the control period; without
+            ``required_margin`` K is scaled to use exactly this.
+        required_margin: A margin :math:`\varepsilon` (1/s) to meet with the least gain.
+        region: Joint region (see :func:`check_surface`); default the URDF limits.
+        n_samples: Sobol states of the search.
+        n_check: Sobol states of the independent backing check.
+        seed: Seed of the search's samples; the backing check uses ``seed + 1``.
+        exchange_rounds: Rounds of local minimisation added to the samples.
+        time_budget: Seconds for the whole search, s.
+
+    Returns:
+        A :class:`GainSearchResult`. An infeasible request (no K of the structure found) is a
+        result with ``feasible`` False, the best margin and its worst pose, not an exception.
+
+    Raises:
+        ModelError: ``robot`` is not a RobotModel.
+        ParameterError: Unknown factor, structure or objective; non-positive rate, ratio,
+            margin or budget.
+    """
+    start = time.perf_counter()
+    if not isinstance(robot, RobotModel):
+        raise ModelError(f"search_gains needs a RobotModel, got {type(robot).__name__}")
+    if factor is not None and factor not in FACTORS:
+        raise ParameterError(f"factor must be one of {FACTORS} or None (the search chooses), got {factor!r}")
+    if structure not in STRUCTURES:
+        raise ParameterError(f"structure must be one of {STRUCTURES}, got {structure!r}")
+    if objective not in OBJECTIVES:
+        raise ParameterError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    for name, value in (("control_rate", control_rate), ("step_ratio", step_ratio), ("time_budget", time_budget)):
+        if not (value > 0 and math.isfinite(value)):
+            raise ParameterError(f"{name} must be a positive number, got {value!r}")
+    if required_margin is not None and not (required_margin > 0 and math.isfinite(required_margin)):
+        raise ParameterError(f"required_margin must be a positive number of 1/s, got {required_margin!r}")
+    deadline = start + float(time_budget)
+    if not isinstance(region, JointRegion):
+        region = joint_region(robot, region)
+    factors = [factor] if factor is not None else ["symmetric", "cholesky"]
+    candidates: list[FactorCandidate] = []
+    checks: dict[str, FeasibilityResult] = {}
+    for k, name in enumerate(factors):
+        t0 = time.perf_counter()
+        # Keep a quarter of what is left for each later factor and the final check.
+        share = (deadline - t0) * (0.75 if k == len(factors) - 1 else 0.4)
+        K_dir, value, upper, method = _direction(
+            robot, region, name, structure, objective, n_samples, seed, exchange_rounds, t0 + share
+        )
+        check = check_surface(
+            robot,
+            LinearSurface(K_dir),
+            name,
+            region,
+            n_samples=n_check,
+            seed=seed + 1,
+            certify=False,
+            time_budget=max(deadline - time.perf_counter(), 1.0),
+        )
+        checks[name] = check
+        candidates.append(
+            FactorCandidate(
+                factor=name,
+                K=K_dir,
+                feasible=check.feasible,
+                normalized_margin=check.margin / float(np.linalg.norm(K_dir, 2)),
+                margin_per_rate=check.margin / check.fastest_mode,
+                sampled_value=value,
+                upper_bound=upper,
+                method=method,
+                time_s=time.perf_counter() - t0,
+            )
+        )
+    score = (lambda c: c.normalized_margin) if objective == "norm" else (lambda c: c.margin_per_rate)
+    best = max(candidates, key=score)
+    label = "eps/||K||_2" if objective == "norm" else "eps/fastest mode"
+    if factor is not None:
+        reason = f"{factor}, as asked"
+    else:
+        others = ", ".join(f"{c.factor} {score(c):.4g}" for c in candidates if c is not best)
+        reason = f"{best.factor} has the larger worst-case {label}: {score(best):.4g} (vs {others})"
+        if objective == "norm" and best.factor == "symmetric":
+            reason += f"; no gain of any factor can do better: {_OPTIMALITY}"
+    direction_check = checks[best.factor]
+    if required_margin is not None and direction_check.margin > 0:
+        scale = required_margin / direction_check.margin
+        how_scaled = f"scaled to meet the required margin {required_margin:g} 1/s with the least gain"
+    else:
+        scale = step_ratio * control_rate / direction_check.fastest_mode
+        how_scaled = f"scaled so that the fastest mode is {step_ratio:g} x the {control_rate:g} Hz control rate"
+    K = best.K * scale
+    final = check_surface(
+        robot,
+        LinearSurface(K),
+        best.factor,
+        region,
+        n_samples=n_check,
+        seed=seed + 1,
+        time_budget=max(deadline - time.perf_counter(), 1.0),
+    )
+    fastest = final.fastest_mode
+    ratio = fastest / control_rate
+    too_fast = ratio > step_ratio * (1.0 + 1e-3)  # to rounding: the scale is set from the same samples
+    if not final.feasible:
+        verdict = (
+            f"INFEASIBLE: no {structure} gain found with Lambda~ > 0 over the region for the {best.factor} factor; "
+            f"best margin {final.margin:.6g} 1/s at the worst pose below"
+        )
+    elif too_fast:
+        verdict = (
+            f"too fast: the fastest mode {fastest:.4g} 1/s is {ratio:.3g} of the control period, above {step_ratio:g}; "
+            f"run the controller at {fastest / step_ratio:.4g} Hz or more, or ask for a smaller margin"
+        )
+    else:
+        verdict = (
+            f"feasible, margin {final.margin:.6g} 1/s; fastest mode {fastest:.4g} 1/s = {ratio:.3g} x "
+            f"the {control_rate:g} Hz rate (allowed {step_ratio:g})"
+        )
+    if required_margin is not None and direction_check.margin <= 0:
+        verdict += f"; the required margin {required_margin:g} cannot be met"
+    K.setflags(write=False)
+    method = (
+        f"{best.method}; {how_scaled}; margin from an independent check ({final.method}); certificate: {final.status}"
+    )
+    return GainSearchResult(
+        K=K,
+        factor=best.factor,
+        structure=structure,
+        objective=objective,
+        feasibility=final,
+        normalized_margin=final.margin / float(np.linalg.norm(K, 2)),
+        margin_per_rate=final.margin / fastest,
+        fastest_mode=fastest,
+        control_rate=float(control_rate),
+        step_ratio=float(step_ratio),
+        fastest_mode_ratio=ratio,
+        too_fast=bool(too_fast),
+        verdict=verdict,
+        factor_reason=reason,
+        method=method,
+        candidates=tuple(candidates),
+        time_s=time.perf_counter() - start,
+    )
