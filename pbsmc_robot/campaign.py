@@ -311,11 +311,11 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
         if scenario.unmatched:
             options["unmatched_disturbance"] = SineDisturbance(np.full(nv, 0.05), 1.5)
         if scenario.noise:
-            options["noise_q"] = 1e-4
-            options["noise_p"] = 1e-3 * float(np.mean(_mass_diag(setup)))
+            options["noise_q"] = 1e-4  # rad, encoder-like
+            options["noise_v"] = 1e-3  # rad/s
         result = simulate(
             setup.robot, controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1],
-            plant=_plant_for(setup, scenario), control_rate=scenario.control_rate, **options,
+            plant=_plant_for(setup, scenario), control_rate=scenario.control_rate, feedback="velocity", **options,
         )  # fmt: skip
     except (PbsmcError, ValueError, ArithmeticError, RuntimeError) as exc:
         nan = float("nan")

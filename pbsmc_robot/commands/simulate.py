@@ -1,0 +1,109 @@
+"""``pbsmc simulate``: any fully-actuated arm, a default trajectory, gains from the checker."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+NAME = "simulate"
+HELP = "simulate PBSMC tracking on an example-robot-data arm or a URDF; metrics, plots, replay"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``pbsmc simulate``."""
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--robot", default=None, help="example-robot-data name, e.g. ur5, panda, kinova (default ur5)")
+    source.add_argument("--urdf", default=None, help="path of a URDF file")
+    parser.add_argument("--lock-joint", action="append", default=[], metavar="JOINT", help="joint to lock (repeatable)")
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
+    parser.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
+    parser.add_argument("--control-rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
+    parser.add_argument("--k", type=float, default=2.0, help="potential gain k of U = k ||sigma||_s^r (default 2)")
+    parser.add_argument("--r", type=float, default=1.3, help="potential power r, 1 <= r < 2 (default 1.3)")
+    parser.add_argument("--s", type=float, default=2.0, help="potential norm s >= 1 (default 2)")
+    parser.add_argument(
+        "--gains", default=None, help="surface gain K ('2.5', 'diag:1,2,3', '[[..],[..]]'); default: searched"
+    )
+    parser.add_argument("--factor", choices=("cholesky", "symmetric"), default=None,
+                        help="momentum factor (default: the gain search chooses; cholesky with --gains)")  # fmt: skip
+    parser.add_argument("--amplitude", type=float, default=0.3, help="joint sinusoid amplitude, rad (default 0.3)")
+    parser.add_argument("--search-budget", type=float, default=20.0, help="seconds for the gain search (default 20)")
+    parser.add_argument("--saturate", action="store_true", help="clip torques at the URDF effort limits")
+    parser.add_argument("--no-html", action="store_true", help="do not export the meshcat replay")
+    parser.add_argument("--open", action="store_true", help="serve the replay live in meshcat and wait for Enter")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the arm, choose gains, simulate, print metrics, write outputs."""
+    from pbsmc_robot.exceptions import PbsmcError
+
+    try:
+        return _run(args)
+    except PbsmcError as exc:
+        print(f"pbsmc simulate: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
+    from pbsmc_robot import plots
+    from pbsmc_robot.commands._robots import load_robot
+    from pbsmc_robot.controllers import PBSMCController
+    from pbsmc_robot.defaults import default_gains, default_joint_trajectory
+    from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
+    from pbsmc_robot.potentials import NormPotential
+    from pbsmc_robot.run_report import run_summary
+    from pbsmc_robot.simulation import simulate
+    from pbsmc_robot.surfaces import LinearSurface
+
+    robot = load_robot(args.robot or (None if args.urdf else "ur5"), args.urdf, args.lock_joint)
+    potential = NormPotential(args.k, args.r, args.s)
+    trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
+    if args.gains:
+        K = parse_gains(args.gains, robot.nv)
+        factor = args.factor or "cholesky"
+        check = check_surface(robot, LinearSurface(K), factor=factor, region=box.widened(robot), time_budget=10.0)
+        print(f"gains given: {format_gains(K)} ({factor}); {check.summary() if hasattr(check, 'summary') else check}")
+        if not check.feasible:
+            print("warning: Lambda~ is not positive over the trajectory's region with these gains", file=sys.stderr)
+    else:
+        search = default_gains(robot, box, factor=args.factor, control_rate=args.control_rate,
+                               time_budget=args.search_budget)  # fmt: skip
+        print(search.summary())
+        if not search.feasible:
+            print("pbsmc simulate: error: no feasible gains found; pass --gains or --factor symmetric", file=sys.stderr)
+            return 2
+        K, factor = search.K, search.factor
+    controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor)
+    q0 = trajectory(0.0)[0]
+    result = simulate(robot, controller, args.duration, q0=q0, control_rate=args.control_rate, saturate=args.saturate)
+    summary = run_summary(robot, result)
+    summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential)})
+    print(f"status: {result.status} ({result.message})")
+    for line in summary["lines"]:
+        print(line)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps({k: v for k, v in summary.items() if k != "lines"}, indent=2))
+    plots.plot_tracking(result, out / "tracking.png", robot.joint_names, f"{robot.name}: joint tracking error")
+    plots.plot_sigma(result, out / "sigma.png", f"{robot.name}: sliding variables")
+    plots.plot_torques(result, out / "torques.png", robot.effort_limit, robot.joint_names, f"{robot.name}: torques")
+    written = ["metrics.json", "tracking.png", "sigma.png", "torques.png"]
+    if not args.no_html or args.open:
+        from pbsmc_robot.exceptions import ModelError
+        from pbsmc_robot.visualization import export_html, serve
+
+        try:
+            if not args.no_html:
+                export_html(robot, result, out / "replay.html")
+                written.append("replay.html")
+            if args.open:
+                viewer = serve(robot, result, open_browser=True)
+                print(f"meshcat replay at {viewer.url()}; press Enter to stop")
+                input()
+        except ModelError as exc:
+            print(f"no replay: {exc}", file=sys.stderr)
+    for name in written:
+        print(f"wrote {out / name}")
+    return 0 if result.status == "ok" else 1

@@ -1,0 +1,78 @@
+"""Sensible defaults for a new arm: a joint trajectory inside the limits, gains from the checker.
+
+Used by ``pbsmc simulate``, the example scripts and the comparison campaign, so that every
+default gain in the library comes from :func:`pbsmc_robot.feasibility.search_gains` over
+the region the arm will actually visit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.model import RobotModel
+from pbsmc_robot.trajectories import SinusoidTrajectory
+
+MARGIN = 0.2
+"""Extra tangent margin (rad or m) around a trajectory's box when gains are checked."""
+
+
+@dataclass(frozen=True)
+class JointBox:
+    """A box in tangent coordinates around the neutral configuration, ``(nv,)`` each, rad or m."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def widened(self, robot: RobotModel, margin: float = MARGIN) -> tuple[np.ndarray, np.ndarray]:
+        """The box grown by ``margin``, clipped to the joint limits, as ``(lower, upper)``."""
+        lo, hi = robot.tangent_bounds()
+        return np.maximum(self.lower - margin, lo), np.minimum(self.upper + margin, hi)
+
+
+def default_joint_trajectory(
+    robot: RobotModel, amplitude: float = 0.3, period: float = 4.0, fraction: float = 0.25
+) -> tuple[SinusoidTrajectory, JointBox]:
+    """Joint sinusoids about the middle of the joint range, inside the limits.
+
+    Each joint moves by ``min(amplitude, fraction * range / 2)`` about the centre of its
+    range (continuous joints: about zero), with periods spread around ``period`` so the
+    joints do not move in lock-step.
+
+    Returns:
+        The trajectory and the tangent box it spans.
+    """
+    if not (amplitude > 0 and period > 0 and 0 < fraction <= 1):
+        raise ParameterError("amplitude, period must be positive and 0 < fraction <= 1")
+    lo, hi = robot.tangent_bounds()
+    center = 0.5 * (lo + hi)
+    amp = np.minimum(amplitude, fraction * (hi - lo) / 2)
+    omega = 2 * np.pi / period * np.linspace(0.8, 1.2, robot.nv)
+    q_center = robot.integrate(robot.neutral(), center)
+    return SinusoidTrajectory(q_center, amp, omega, 0.0, robot=robot), JointBox(center - amp, center + amp)
+
+
+def default_gains(
+    robot: RobotModel,
+    box: JointBox | None = None,
+    *,
+    factor: str | None = None,
+    control_rate: float = 1000.0,
+    time_budget: float = 20.0,
+    seed: int = 0,
+):  # noqa: ANN201
+    """Surface gains from :func:`pbsmc_robot.feasibility.search_gains` over ``box`` (widened).
+
+    Returns:
+        The :class:`~pbsmc_robot.feasibility.GainSearchResult` (``K``, ``factor``, margin, and
+        how it was established). Check ``feasible`` before use.
+    """
+    from pbsmc_robot.feasibility import search_gains
+
+    region = None if box is None else box.widened(robot)
+    return search_gains(
+        robot, factor=factor, structure="diagonal", objective="rate", control_rate=control_rate, region=region,
+        time_budget=time_budget, seed=seed,
+    )  # fmt: skip

@@ -1,0 +1,99 @@
+"""Standard figures of one simulated run: joint tracking, sliding variables, torques.
+
+Each function writes one PNG (matplotlib, Agg backend) with labelled axes and units.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _pyplot() -> Any:  # noqa: ANN401
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _grid(n: int) -> tuple[int, int]:
+    cols = min(n, 3)
+    return (n + cols - 1) // cols, cols
+
+
+def plot_tracking(result: Any, path: Path, joint_names: list[str], title: str = "") -> Path:  # noqa: ANN401
+    """Tracking error q (-) q_d per joint (rad or m) against time (s)."""
+    plt = _pyplot()
+    n = result.tracking_error.shape[1]
+    rows, cols = _grid(n)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False, sharex=True)
+    for i in range(rows * cols):
+        ax = axes.flat[i]
+        if i >= n:
+            ax.axis("off")
+            continue
+        ax.plot(result.t, result.tracking_error[:, i], lw=1)
+        ax.set_title(joint_names[i], fontsize=9)
+        ax.set_ylabel("q - q_d [rad]")
+        ax.grid(True, alpha=0.3)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
+    fig.suptitle(title or "joint tracking error")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_sigma(result: Any, path: Path, title: str = "") -> Path:  # noqa: ANN401
+    """Sliding variables (linear scale) and their infinity norm (log scale) against time."""
+    plt = _pyplot()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3.6))
+    ax1.plot(result.t, result.sigma, lw=1)
+    ax1.set_xlabel("time t [s]")
+    ax1.set_ylabel("sigma [sqrt(J)]")
+    ax1.set_title("sliding variables")
+    ax1.grid(True, alpha=0.3)
+    norm = np.max(np.abs(result.sigma), axis=1)
+    ax2.semilogy(result.t, np.maximum(norm, 1e-16), lw=1)
+    ax2.set_xlabel("time t [s]")
+    ax2.set_ylabel("||sigma||_inf")
+    ax2.set_title("reaching and sliding band")
+    ax2.grid(True, which="both", alpha=0.3)
+    fig.suptitle(title or "sliding variables")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_torques(result: Any, path: Path, limits: np.ndarray, joint_names: list[str], title: str = "") -> Path:  # noqa: ANN401
+    """Applied torques per joint (N m) with the URDF effort limits dashed."""
+    plt = _pyplot()
+    n = result.tau.shape[1]
+    rows, cols = _grid(n)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False, sharex=True)
+    for i in range(rows * cols):
+        ax = axes.flat[i]
+        if i >= n:
+            ax.axis("off")
+            continue
+        ax.plot(result.t, result.tau[:, i], lw=0.8)
+        if np.isfinite(limits[i]) and limits[i] < 5 * max(1e-9, np.abs(result.tau[:, i]).max()):
+            for sign in (-1, 1):
+                ax.axhline(sign * limits[i], color="red", ls="--", lw=0.8)
+        ax.set_title(joint_names[i], fontsize=9)
+        ax.set_ylabel("tau [N m]")
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
+    fig.suptitle(title or "joint torques (dashed: URDF effort limits)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,79 @@
+"""What a user reads after a tracking run: joint and end-effector errors, reaching, chattering,
+torque and torque rate against the arm's limits (``pbsmc simulate`` and the example scripts).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pbsmc_robot.model import RobotModel
+
+PANDA_TORQUE_RATE_LIMIT = 1000.0
+"""N m/s: the Panda's controller rejects commanded torque rates above this."""
+
+
+def end_effector_error(robot: RobotModel, result: Any, frame: str | None = None) -> np.ndarray:  # noqa: ANN401
+    """End-effector position error ``(N,)`` (m) between the actual and the desired configuration."""
+    from pbsmc_robot.visualization import end_effector_positions
+
+    actual = end_effector_positions(robot, result.q, frame)
+    desired = end_effector_positions(robot, result.q_d, frame)
+    return np.linalg.norm(actual - desired, axis=1)
+
+
+def run_summary(robot: RobotModel, result: Any, torque_rate_limit: float | None = None) -> dict:  # noqa: ANN401
+    """A JSON-ready summary with a ``lines`` entry of printable text (errors after settling)."""
+    m = result.metrics
+    settle = result.t >= m.settling_time
+    ee = end_effector_error(robot, result)
+    ee_after = ee[settle] if np.any(settle) else ee
+    limits = robot.effort_limit
+    peak = np.asarray(m.peak_torque)
+    rate = np.asarray(m.peak_torque_rate)
+    worst = (
+        int(np.argmax(peak / np.where(np.isfinite(limits), limits, np.inf)))
+        if np.any(np.isfinite(limits))
+        else int(np.argmax(peak))
+    )
+    summary = {
+        "status": result.status,
+        "settling_time_s": float(m.settling_time),
+        "ee_error_rms_mm": float(1e3 * np.sqrt(np.mean(ee_after**2))),
+        "ee_error_max_mm": float(1e3 * ee_after.max()),
+        "joint_rmse_rad": [float(x) for x in m.tracking_rmse],
+        "joint_max_error_rad": [float(x) for x in m.tracking_max_error],
+        "reaching_time_s": [None if not np.isfinite(x) else float(x) for x in m.reaching_time],
+        "chattering_index_Nm_per_s": [float(x) for x in m.chattering_index],
+        "peak_torque_Nm": [float(x) for x in peak],
+        "effort_limit_Nm": [None if not np.isfinite(x) else float(x) for x in limits],
+        "peak_torque_rate_Nm_per_s": [float(x) for x in rate],
+        "saturation_count": int(result.saturation_count),
+        "wall_time_s": float(result.wall_time),
+    }
+    lines = [
+        f"end-effector error after {m.settling_time:.2f} s: RMS {summary['ee_error_rms_mm']:.4g} mm, "
+        f"max {summary['ee_error_max_mm']:.4g} mm",
+        f"joint RMSE [rad]: {np.array2string(np.asarray(m.tracking_rmse), precision=3)}",
+        f"sigma reaching time [s]: {np.array2string(np.asarray(m.reaching_time), precision=3)}",
+        f"chattering index [N m/s]: {np.array2string(np.asarray(m.chattering_index), precision=3)}",
+        f"peak torque [N m]: {np.array2string(peak, precision=3)}",
+        f"effort limit [N m]: {np.array2string(limits, precision=3)}  (worst joint {robot.joint_names[worst]}: "
+        f"{peak[worst]:.3g} of {limits[worst]:.3g})",
+        f"peak torque rate [N m/s]: {np.array2string(rate, precision=3)}",
+    ]
+    if torque_rate_limit is not None:
+        over = rate > torque_rate_limit
+        lines.append(
+            f"torque-rate limit {torque_rate_limit:g} N m/s: "
+            + (
+                "exceeded on joints " + ", ".join(robot.joint_names[i] for i in np.flatnonzero(over))
+                if over.any()
+                else "respected"
+            )
+        )
+        summary["torque_rate_limit_Nm_per_s"] = torque_rate_limit
+        summary["torque_rate_limit_exceeded"] = bool(over.any())
+    summary["lines"] = lines
+    return summary

@@ -1,0 +1,125 @@
+"""End-effector task tracking on a real arm, on the exact plant and on a plant with model error.
+
+The pipeline of the UR5 and Panda example scripts: an end-effector circle (or figure eight)
+in front of the arm becomes a joint spline by closed-loop IK
+(:mod:`pbsmc_robot.task_space`); the surface gains come from the feasibility checker's
+search over the box the spline visits (:func:`pbsmc_robot.defaults.default_gains`); the
+PBSMC law (``Feedback_Org2Err`` + ``Feedback_v``, gravity compensated) tracks it on the
+exact plant and on a perturbed plant (payload at the end effector, friction scaled).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.defaults import JointBox, default_gains
+from pbsmc_robot.model import RobotModel
+from pbsmc_robot.potentials import NormPotential
+from pbsmc_robot.run_report import run_summary
+from pbsmc_robot.surfaces import LinearSurface
+from pbsmc_robot.task_space import joint_trajectory_for_task, task_in_front
+
+
+@dataclass(frozen=True)
+class TaskTrackingRun:
+    """One plant's run: its label, the simulation result and the printed summary."""
+
+    label: str
+    result: Any = field(repr=False)
+    summary: dict
+
+
+@dataclass(frozen=True)
+class TaskTrackingReport:
+    """Everything a task-tracking script reports.
+
+    Attributes:
+        robot: The controller's model.
+        gains: The gain search result (K, factor, margin, method).
+        trajectory: The joint spline of the task.
+        runs: The exact plant first, then the perturbed one.
+    """
+
+    robot: RobotModel
+    gains: Any = field(repr=False)
+    trajectory: Any = field(repr=False)
+    runs: tuple[TaskTrackingRun, ...]
+
+    def text(self) -> str:
+        """Printable report of the gains and every run."""
+        lines = [repr(self.robot), self.gains.summary(), ""]
+        for run in self.runs:
+            lines.append(f"--- {run.label}: status {run.result.status}")
+            lines += run.summary["lines"]
+            lines.append("")
+        return "\n".join(lines)
+
+
+def joint_box_of(robot: RobotModel, trajectory: Any, duration: float, samples: int = 400) -> JointBox:  # noqa: ANN401
+    """Tangent box (around neutral) that ``trajectory`` visits over ``[0, duration]``."""
+    q_ref = robot.neutral()
+    offsets = np.array(
+        [pin.difference(robot.model, q_ref, trajectory(t)[0]) for t in np.linspace(0, duration, samples)]
+    )
+    return JointBox(offsets.min(axis=0), offsets.max(axis=0))
+
+
+def run_task_tracking(
+    robot: RobotModel,
+    q_start: np.ndarray,
+    *,
+    duration: float = 10.0,
+    control_rate: float = 1000.0,
+    radius: float = 0.1,
+    omega: float = 1.0,
+    shape: str = "circle",
+    potential: NormPotential | None = None,
+    payload: float = 1.0,
+    friction_scale: float = 2.0,
+    torque_rate_limit: float | None = None,
+    search_budget: float = 20.0,
+) -> TaskTrackingReport:
+    """Track an end-effector task on the exact plant and on a perturbed one.
+
+    Args:
+        robot: The arm (gravity on).
+        q_start: Start configuration ``(nq,)``; the task starts at its end effector, at rest.
+        duration: Simulated seconds per run.
+        control_rate: Controller rate, Hz (plant 5x faster).
+        radius, omega, shape: The task (:func:`pbsmc_robot.task_space.task_in_front`).
+        potential: U(sigma); default ``NormPotential(2, 1.6, 2)``.
+        payload: Perturbed plant: point mass at the end effector, kg (the controller does not know it).
+        friction_scale: Perturbed plant: factor on the URDF damping.
+        torque_rate_limit: Report the peak torque rate against this limit, N m/s.
+        search_budget: Seconds for the gain search.
+    """
+    from pbsmc_robot.simulation import perturbed_model, simulate
+
+    task = task_in_front(robot, q_start, radius=radius, omega=omega, shape=shape)
+    # The spline runs one second past the simulation, so the last samples do not see its
+    # stop (it holds the final knot at rest).
+    trajectory = joint_trajectory_for_task(robot, task, duration + 1.0, q_start)
+    box = joint_box_of(robot, trajectory, duration + 1.0)
+    gains = default_gains(robot, box, control_rate=control_rate, time_budget=search_budget)
+    potential = potential or NormPotential(2.0, 1.6, 2.0)
+    plants = [
+        ("exact plant", None),
+        (
+            f"model error: payload {payload:g} kg at the end effector, friction x{friction_scale:g}",
+            perturbed_model(robot, payload=payload, friction_scale=friction_scale),
+        ),
+    ]
+    runs = []
+    for label, plant in plants:
+        controller = PBSMCController(robot, trajectory, LinearSurface(gains.K), potential, factor=gains.factor)
+        # Encoders measure q and v: the controller forms p with its own model ("velocity").
+        result = simulate(
+            robot, controller, duration, q0=q_start, plant=plant, control_rate=control_rate, feedback="velocity"
+        )
+        runs.append(TaskTrackingRun(label, result, run_summary(robot, result, torque_rate_limit)))
+    return TaskTrackingReport(robot, gains, trajectory, tuple(runs))
