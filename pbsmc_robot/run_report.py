@@ -1,5 +1,8 @@
-"""What a user reads after a tracking run: joint and end-effector errors, reaching, chattering,
-torque and torque rate against the arm's limits (``pbsmc simulate`` and the example scripts).
+"""What a user reads after a tracking run: errors, reaching, chattering, torques against limits.
+
+Used by ``pbsmc simulate`` and the example scripts: joint and end-effector errors after the
+settling time, sigma reaching times, the chattering index, peak torque and torque rate
+against the arm's limits.
 """
 
 from __future__ import annotations
