@@ -187,13 +187,26 @@ def _report_text(result: CampaignResult, tradeoff: CampaignResult | None, robot_
     lines.append("")
     best = best_per_scenario(result)
     ct_wins = [s for s, r in best.items() if r.controller == "computed torque"]
+    smooth_wins, torque_wins = [], []
     for s, r in best.items():
-        lines.append(f"- **{s}**: lowest tracking RMSE {r.rmse:.3g} rad by {r.controller}.")
+        runs = [x for x in _ok(result.records) if x.scenario == s]
+        calm = min(runs, key=lambda x: x.chattering)
+        light = min(runs, key=lambda x: x.torque_rms)
+        if calm.controller == "computed torque":
+            smooth_wins.append(s)
+        if light.controller == "computed torque":
+            torque_wins.append(s)
+        lines.append(
+            f"- **{s}**: lowest tracking RMSE {r.rmse:.3g} rad by {r.controller}; smoothest torque "
+            f"{calm.chattering:.3g} N m/s by {calm.controller} (its RMSE {calm.rmse:.3g} rad); lowest RMS "
+            f"torque {light.torque_rms:.3g} N m by {light.controller}."
+        )
     lines.append("")
-    if ct_wins:
-        lines.append("Computed torque has the lowest tracking error in: " + ", ".join(ct_wins) + ".")
-    else:
-        lines.append("Computed torque has the lowest tracking error in no scenario.")
+    lines.append(
+        "Computed torque has the lowest tracking error in: " + (", ".join(ct_wins) if ct_wins else "no scenario")
+        + "; the smoothest torque in: " + (", ".join(smooth_wins) if smooth_wins else "no scenario")
+        + "; the lowest RMS torque in: " + (", ".join(torque_wins) if torque_wins else "no scenario") + "."
+    )  # fmt: skip
     smooth = {r.scenario: r for r in _ok(result.records) if r.controller == "computed torque"}
     pb = {r.scenario: r for r in _ok(result.records) if r.controller.startswith("PBSMC r=1.3")}
     chat_loss = [s for s in pb if s in smooth and pb[s].chattering > 10 * smooth[s].chattering]
@@ -216,7 +229,7 @@ def _report_text(result: CampaignResult, tradeoff: CampaignResult | None, robot_
                 lines.append(
                     f"- {row['controller']}: RMSE {row['rmse']:.3g} rad, chattering {row['chattering']:.3g} N m/s "
                     f"against {row['smc_chattering']:.3g} for the SMC at the same error: {verdict} "
-                    f"({row['ratio']:.2g}x)."
+                    f"({row['ratio']:.3g}x)."
                 )
             if comparable:
                 lines.append(
