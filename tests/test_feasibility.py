@@ -506,8 +506,9 @@ def test_cli_checks_the_paper_gains(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 def test_cli_locks_the_panda_gripper_and_reports_infeasible(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["check-gains", "--robot", "panda", "--samples", "512"]) == 1
-    out = capsys.readouterr().out
-    assert "locking the gripper joints panda_finger_joint1, panda_finger_joint2" in out
+    captured = capsys.readouterr()
+    out = captured.out
+    assert "locking the gripper joints panda_finger_joint1, panda_finger_joint2" in captured.err  # a notice
     assert "checking K = I" in out and "verdict: INFEASIBLE" in out and "margin eps = -" in out
 
 

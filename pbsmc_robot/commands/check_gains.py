@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import xml.etree.ElementTree as ElementTree
 from pathlib import Path
+
+from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
 
 NAME = "check-gains"
 HELP = "check that Lambda~ = K T + T^T K^T stays positive over the joint range, or --search gains that do"
@@ -25,18 +26,7 @@ HELP = "check that Lambda~ = K T + T^T K^T stays positive over the joint range, 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``pbsmc check-gains``."""
-    source = parser.add_mutually_exclusive_group()
-    source.add_argument(
-        "--robot", default=None, help="example-robot-data name (ur5, panda, z1, kinova...) or 'planar' (default)"
-    )
-    source.add_argument("--urdf", default=None, help="URDF file of the arm")
-    parser.add_argument(
-        "--lock-joint",
-        action="append",
-        default=None,
-        metavar="JOINT",
-        help="lock this joint (repeat); default: lock mimic gripper joints with a notice",
-    )
+    add_robot_arguments(parser, default="planar")
     parser.add_argument(
         "--factor",
         choices=["cholesky", "symmetric", "auto"],
@@ -76,65 +66,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the Sobol scrambling (default 0)")
     parser.add_argument("--time-budget", type=float, default=None, help="seconds (default 10 check, 45 search)")
     parser.add_argument("--out", default=None, help="folder for check_gains.json (optional)")
-
-
-def gripper_joints(urdf_path: str) -> list[str]:
-    """Joints of mimic pairs in a URDF (the mimicking joint and the one it follows), in file order."""
-    try:
-        root = ElementTree.parse(urdf_path).getroot()
-    except (ElementTree.ParseError, OSError):
-        return []
-    found: list[str] = []
-    for joint in root.iter("joint"):
-        mimic = joint.find("mimic")
-        if mimic is not None:
-            for name in (mimic.get("joint", ""), joint.get("name", "")):
-                if name and name not in found:
-                    found.append(name)
-    return found
-
-
-def load_robot(args: argparse.Namespace):  # noqa: ANN201 - RobotModel, imported lazily
-    """The arm of ``--robot`` / ``--urdf`` / ``--lock-joint``; grippers locked with a notice."""
-    from pbsmc_robot.exceptions import UnsupportedModelError
-    from pbsmc_robot.model import RobotModel
-    from pbsmc_robot.quickstart import planar_arm
-
-    locks = args.lock_joint
-    if args.urdf:
-        path = args.urdf
-        if locks is None:
-            locks = gripper_joints(path)
-            if locks:
-                print(
-                    f"note: locking the gripper joints {', '.join(locks)} (a mimic pair: the arm must be fully "
-                    "actuated); pass --lock-joint to choose"
-                )
-        return RobotModel.from_urdf(path, locked_joints=locks)
-    name = args.robot or "planar"
-    if name == "planar":
-        return planar_arm() if not locks else RobotModel.from_urdf(_planar_path(), locked_joints=locks)
-    try:
-        return RobotModel.from_example_robot_data(name, locked_joints=locks or ())
-    except UnsupportedModelError:
-        if locks is not None:
-            raise
-        import example_robot_data as erd
-
-        auto = gripper_joints(str(getattr(erd.load(name), "urdf", "") or ""))
-        if not auto:
-            raise
-        print(
-            f"note: locking the gripper joints {', '.join(auto)} of {name} (a mimic pair: the arm must be fully "
-            "actuated); pass --lock-joint to choose"
-        )
-        return RobotModel.from_example_robot_data(name, locked_joints=auto)
-
-
-def _planar_path() -> Path:
-    from pbsmc_robot.quickstart import bundled_urdf
-
-    return bundled_urdf("planar_2dof.urdf")
 
 
 def run(args: argparse.Namespace) -> int:

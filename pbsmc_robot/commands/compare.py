@@ -6,16 +6,15 @@ import argparse
 import sys
 from pathlib import Path
 
+from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
+
 NAME = "compare"
 HELP = "run every controller over the same scenarios; write a table, plots and a report"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``pbsmc compare``."""
-    source = parser.add_mutually_exclusive_group()
-    source.add_argument("--robot", default=None, help="example-robot-data name (default ur5)")
-    source.add_argument("--urdf", default=None, help="path of a URDF file")
-    parser.add_argument("--lock-joint", action="append", default=[], metavar="JOINT", help="joint to lock (repeatable)")
+    add_robot_arguments(parser, default="ur5")
     parser.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
     parser.add_argument("--quick", action="store_true", help="reduced scenario set and shorter runs")
     parser.add_argument("--duration", type=float, default=None, help="seconds per run (default 6, quick 4)")
@@ -30,9 +29,8 @@ def run(args: argparse.Namespace) -> int:
 
     from pbsmc_robot import campaign
     from pbsmc_robot.campaign_report import write_report
-    from pbsmc_robot.commands._robots import load_robot
 
-    robot = load_robot(args.robot or (None if args.urdf else "ur5"), args.urdf, args.lock_joint)
+    robot = load_robot(args)
     duration = args.duration or (4.0 if args.quick else 6.0)
     setup = campaign.default_setup(robot, duration=duration, bandwidth=args.bandwidth)
     scenarios = campaign.QUICK_SCENARIOS if args.quick else campaign.FULL_SCENARIOS

@@ -7,16 +7,15 @@ import json
 import sys
 from pathlib import Path
 
+from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
+
 NAME = "simulate"
 HELP = "simulate PBSMC tracking on an example-robot-data arm or a URDF; metrics, plots, replay"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``pbsmc simulate``."""
-    source = parser.add_mutually_exclusive_group()
-    source.add_argument("--robot", default=None, help="example-robot-data name, e.g. ur5, panda, kinova (default ur5)")
-    source.add_argument("--urdf", default=None, help="path of a URDF file")
-    parser.add_argument("--lock-joint", action="append", default=[], metavar="JOINT", help="joint to lock (repeatable)")
+    add_robot_arguments(parser, default="ur5")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
     parser.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
     parser.add_argument("--control-rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
@@ -48,7 +47,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from pbsmc_robot import plots
-    from pbsmc_robot.commands._robots import load_robot
     from pbsmc_robot.controllers import PBSMCController
     from pbsmc_robot.defaults import default_gains, default_joint_trajectory
     from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
@@ -57,7 +55,7 @@ def _run(args: argparse.Namespace) -> int:
     from pbsmc_robot.simulation import simulate
     from pbsmc_robot.surfaces import LinearSurface
 
-    robot = load_robot(args.robot or (None if args.urdf else "ur5"), args.urdf, args.lock_joint)
+    robot = load_robot(args)
     potential = NormPotential(args.k, args.r, args.s)
     trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
     if args.gains:
