@@ -25,29 +25,39 @@ def _grid(n: int) -> tuple[int, int]:
     return (n + cols - 1) // cols, cols
 
 
-def plot_tracking(result: Any, path: Path, joint_names: list[str], title: str = "") -> Path:  # noqa: ANN401
-    """Tracking error q (-) q_d per joint (rad or m) against time (s)."""
+def _per_joint(t: np.ndarray, values: np.ndarray, joint_names: list[str], ylabel: str, title: str, path: Path,
+               limits: np.ndarray | None = None) -> Path:  # fmt: skip
+    """One panel per joint of ``values (N, nv)`` against ``t``; optional +-limits dashed."""
     plt = _pyplot()
-    n = result.tracking_error.shape[1]
+    n = values.shape[1]
     rows, cols = _grid(n)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False, sharex=True)
-    for i in range(rows * cols):
-        ax = axes.flat[i]
+    for i, ax in enumerate(axes.flat):
         if i >= n:
             ax.axis("off")
             continue
-        ax.plot(result.t, result.tracking_error[:, i], lw=1)
+        ax.plot(t, values[:, i], lw=0.9)
+        if limits is not None and np.isfinite(limits[i]) and limits[i] < 5 * max(1e-9, np.abs(values[:, i]).max()):
+            for sign in (-1, 1):
+                ax.axhline(sign * limits[i], color="red", ls="--", lw=0.8)
         ax.set_title(joint_names[i], fontsize=9)
-        ax.set_ylabel("q - q_d [rad]")
+        ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
     for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
-    fig.suptitle(title or "joint tracking error")
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_tracking(result: Any, path: Path, joint_names: list[str], title: str = "") -> Path:  # noqa: ANN401
+    """Tracking error q (-) q_d per joint (rad or m) against time (s)."""
+    return _per_joint(
+        result.t, result.tracking_error, joint_names, "q - q_d [rad]", title or "joint tracking error", path
+    )
 
 
 def plot_sigma(result: Any, path: Path, title: str = "") -> Path:  # noqa: ANN401
@@ -74,26 +84,5 @@ def plot_sigma(result: Any, path: Path, title: str = "") -> Path:  # noqa: ANN40
 
 def plot_torques(result: Any, path: Path, limits: np.ndarray, joint_names: list[str], title: str = "") -> Path:  # noqa: ANN401
     """Applied torques per joint (N m) with the URDF effort limits dashed."""
-    plt = _pyplot()
-    n = result.tau.shape[1]
-    rows, cols = _grid(n)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False, sharex=True)
-    for i in range(rows * cols):
-        ax = axes.flat[i]
-        if i >= n:
-            ax.axis("off")
-            continue
-        ax.plot(result.t, result.tau[:, i], lw=0.8)
-        if np.isfinite(limits[i]) and limits[i] < 5 * max(1e-9, np.abs(result.tau[:, i]).max()):
-            for sign in (-1, 1):
-                ax.axhline(sign * limits[i], color="red", ls="--", lw=0.8)
-        ax.set_title(joint_names[i], fontsize=9)
-        ax.set_ylabel("tau [N m]")
-        ax.grid(True, alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("time t [s]")
-    fig.suptitle(title or "joint torques (dashed: URDF effort limits)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    title = title or "joint torques (dashed: URDF effort limits)"
+    return _per_joint(result.t, result.tau, joint_names, "tau [N m]", title, path, limits)
