@@ -44,8 +44,11 @@ def _per_joint(t: np.ndarray, values: np.ndarray, joint_names: list[str], ylabel
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
-    for ax in axes[-1]:
-        ax.set_xlabel("time t [s]")
+    for col in range(cols):  # the lowest panel in use of each column carries the time axis
+        last = axes[min(rows - 1, (n - 1 - col) // cols), col] if col < n else None
+        if last is not None:
+            last.xaxis.set_tick_params(labelbottom=True)
+            last.set_xlabel("time t [s]")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
