@@ -62,6 +62,14 @@ class Section5Bounds:
         e = np.asarray(eta, dtype=float)
         return float(g @ g + (g + e) @ (g + e) - self.gamma_1 * disturbance_norm**2)
 
+    def in_b1(self, grad_potential: np.ndarray, eta: np.ndarray, disturbance_norm: float) -> bool:
+        r"""Whether the state is in :math:`B_1` for the disturbance bound :math:`\|d\|`."""
+        return self.b1_residual(grad_potential, eta, disturbance_norm) <= 0.0
+
+    def in_b2(self, sigma: np.ndarray, eta: np.ndarray, unmatched_norm: float, sigma_tolerance: float = 0.0) -> bool:
+        r"""Whether the state is in :math:`B_2`: :math:`\|\sigma\| \le` tolerance and the eta ball."""
+        return bool(np.linalg.norm(sigma) <= sigma_tolerance) and self.b2_residual(eta, unmatched_norm) <= 0.0
+
     def b2_residual(self, eta: np.ndarray, unmatched_norm: float) -> float:
         r""":math:`\|\eta\|^2 - \gamma_2\|d_{um}\|^2`: <= 0 inside :math:`B_2` (with sigma = 0)."""
         e = np.asarray(eta, dtype=float)

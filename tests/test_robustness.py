@@ -55,6 +55,11 @@ def test_bounds_formulas_and_indefinite_lambda() -> None:
     assert b.lambda_min == pytest.approx(lam[0])
     assert b.gamma_2 <= b.gamma_1
     assert b.b2_residual(np.zeros(2), 1.0) < 0 < b.b2_residual(np.ones(2) * 1e3, 1.0)
+    assert b.in_b2(np.zeros(2), np.zeros(2), 1.0) and not b.in_b2(np.ones(2), np.zeros(2), 1.0)
+    # B_1 boundary from both sides: grad U = 0, eta = e with |eta|^2 = gamma_1 |d|^2 exactly
+    d = 0.3
+    e = np.array([np.sqrt(b.gamma_1) * d, 0.0])
+    assert b.in_b1(np.zeros(2), e * (1 - 1e-9), d) and not b.in_b1(np.zeros(2), e * (1 + 1e-9), d)
     assert b.nonzero_delU_margin(np.ones(2), np.zeros(2), np.zeros(2)) == pytest.approx(lam[0] * np.sqrt(2))
     bad = section5_bounds(robot, q, -K)
     assert bad.gamma_1 == float("inf")

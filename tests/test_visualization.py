@@ -77,3 +77,24 @@ def test_headless_browser_shows_the_robot(tmp_path: Path) -> None:
     control = screenshot(empty, tmp_path / "empty.png", tmp_path)
     assert orange_fraction(control) == 0.0
     assert orange_fraction(image) > 0.002, f"no orange link in the screenshot ({orange_fraction(image):.4%} of pixels)"
+
+
+def test_live_server_serves_the_replay() -> None:
+    """`pbsmc simulate --open`: meshcat's own server on 127.0.0.1 with the same scene."""
+    import urllib.request
+
+    from pbsmc_robot.visualization import serve
+
+    t, q, q_d = circle_samples(0.5)
+    viewer = serve(load_arm("planar"), replay_samples(t, q, q_d))
+    try:
+        url = viewer.url()
+        assert url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(url, timeout=10) as page:
+            assert page.status == 200 and b"meshcat" in page.read().lower()
+        assert "MeshCat.Viewer" in viewer.static_html()
+    finally:
+        proc = getattr(viewer.window, "server_proc", None)
+        if proc is not None:
+            proc.kill()
+            proc.wait(timeout=10)
