@@ -410,7 +410,7 @@ def run_campaign(
         raise ParameterError(f"unknown controllers {unknown}; known: {list(specs)}")
     tasks = [(setup, label, label, scenario, registry) for label in labels for scenario in scenarios]
     own = executor is None
-    pool = ProcessPoolExecutor(max_workers=2) if own else executor
+    pool: Executor = ProcessPoolExecutor(max_workers=2) if executor is None else executor
     records: list[RunRecord | None] = [None] * len(tasks)
     try:
         futures = {pool.submit(_run_task, task): i for i, task in enumerate(tasks)}

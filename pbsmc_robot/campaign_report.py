@@ -40,7 +40,7 @@ def chattering_at_equal_error(tradeoff: CampaignResult, scenario: str) -> list[d
     """
     runs = [r for r in _ok(tradeoff.records) if r.scenario == scenario]
     smc = sorted((r for r in runs if r.controller.startswith("SMC")), key=lambda r: r.rmse)
-    out = []
+    out: list[dict] = []
     if len(smc) < 2:
         return out
     log_e = np.log([r.rmse for r in smc])

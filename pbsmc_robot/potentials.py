@@ -177,9 +177,7 @@ class NormPotential(_CompiledPotential):
         if not (math.isfinite(k) and k > 0.0):
             raise ParameterError(f"NormPotential needs k > 0 (Assumption asm_U), got k={k}")
         if not (1.0 <= r < 2.0):
-            raise ParameterError(
-                f"NormPotential needs 1 <= r < 2 (Assumption asm_U: rho = (r-1)/r < 1/2), got r={r}"
-            )
+            raise ParameterError(f"NormPotential needs 1 <= r < 2 (Assumption asm_U: rho = (r-1)/r < 1/2), got r={r}")
         if not (s >= 1.0):
             raise ParameterError(f"NormPotential needs s >= 1 (a norm), got s={s}")
         self.k, self.r, self.s = k, r, s

@@ -26,7 +26,9 @@ in simulation and reports where they fail.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -139,10 +141,10 @@ class BoundCheck:
 
 
 def check_bounds_along(
-    result: object,
-    controller: object,
-    matched: object | None = None,
-    unmatched: object | None = None,
+    result: Any,  # noqa: ANN401 - a SimulationResult (not imported: no cycle)
+    controller: Any,  # noqa: ANN401 - a PBSMCController
+    matched: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None,
+    unmatched: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> BoundCheck:
     r"""Evaluate B_1, B_2 and ``asm_nonzero_delU`` along a run of a linear-surface PBSMC controller.
 
@@ -162,9 +164,9 @@ def check_bounds_along(
     surface = getattr(controller, "surface", None)
     if not isinstance(surface, LinearSurface):
         raise DimensionError("controller.surface", "LinearSurface", type(surface).__name__)
-    robot = controller.robot  # type: ignore[attr-defined]
+    robot = controller.robot
     n = robot.nv
-    t = np.asarray(result.t)  # type: ignore[attr-defined]
+    t = np.asarray(result.t)
     count = t.shape[0]
     b1 = np.empty(count)
     b2 = np.empty(count)
@@ -175,19 +177,19 @@ def check_bounds_along(
     d_all = np.zeros(count)
     d_um_all = np.zeros(count)
     for k in range(count):
-        q = np.asarray(result.q[k])  # type: ignore[attr-defined]
-        p = np.asarray(result.p[k])  # type: ignore[attr-defined]
+        q = np.asarray(result.q[k])
+        p = np.asarray(result.p[k])
         tk = float(t[k])
-        d_m = np.zeros(n) if matched is None else np.asarray(matched(tk, q, p), float)  # type: ignore[operator]
-        d_um = np.zeros(n) if unmatched is None else np.asarray(unmatched(tk, q, p), float)  # type: ignore[operator]
+        d_m = np.zeros(n) if matched is None else np.asarray(matched(tk, q, p), float)
+        d_um = np.zeros(n) if unmatched is None else np.asarray(unmatched(tk, q, p), float)
         d_all[k] = float(np.linalg.norm(np.concatenate([d_um, d_m])))
         d_um_all[k] = float(np.linalg.norm(d_um))
         states.append((q, p, tk, d_m, d_um))
     d_bound = float(d_all.max()) if count else 0.0
     d_um_bound = float(d_um_all.max()) if count else 0.0
     for k, (q, p, tk, d_m, d_um) in enumerate(states):
-        diag = controller.diagnostics(q, p, tk)  # type: ignore[attr-defined]
-        bounds = section5_bounds(robot, q, surface.K, controller.factor)  # type: ignore[attr-defined]
+        diag = controller.diagnostics(q, p, tk)
+        bounds = section5_bounds(robot, q, surface.K, controller.factor)
         b1[k] = bounds.b1_residual(diag.grad_potential, diag.eta_err, d_bound)
         b2[k] = bounds.b2_residual(diag.eta_err, d_um_bound)
         margin[k] = bounds.nonzero_delU_margin(diag.grad_potential, d_um, d_m)

@@ -274,9 +274,7 @@ class PlanarCircleTrajectory:
         det = a * d - b * c
         qd = np.array([d * xd[0] - b * xd[1], -c * xd[0] + a * xd[1]]) / det
         w1, w12 = qd[0], qd[0] + qd[1]
-        rhs = xdd - np.array(
-            [-l1 * c1 * w1 * w1 - l2 * c12 * w12 * w12, -l1 * s1 * w1 * w1 - l2 * s12 * w12 * w12]
-        )
+        rhs = xdd - np.array([-l1 * c1 * w1 * w1 - l2 * c12 * w12 * w12, -l1 * s1 * w1 * w1 - l2 * s12 * w12 * w12])
         qdd = np.array([d * rhs[0] - b * rhs[1], -c * rhs[0] + a * rhs[1]]) / det
         return q, qd, qdd
 
