@@ -106,7 +106,7 @@ def _plots(result: CampaignResult, tradeoff: CampaignResult | None, out: Path) -
         ("rmse", "joint tracking RMSE [rad]", "rmse.png"),
         ("chattering", "chattering index: total variation of tau [N m/s]", "chattering.png"),
     ):
-        fig, ax = plt.subplots(figsize=(11, 4.8))
+        fig, ax = plt.subplots(figsize=(12, 5.2))
         width = 0.8 / max(1, len(controllers))
         for i, c in enumerate(controllers):
             values = [getattr(table[(c, s)], metric) if (c, s) in table else np.nan for s in scenarios]
@@ -120,7 +120,7 @@ def _plots(result: CampaignResult, tradeoff: CampaignResult | None, out: Path) -
         ax.set_xticks(np.arange(len(scenarios)), scenarios, rotation=20)
         ax.set_ylabel(label)
         ax.grid(True, axis="y", which="both", alpha=0.3)
-        ax.legend(fontsize=8, ncol=4, loc="upper left")
+        ax.legend(fontsize=8, ncol=len(controllers), loc="upper center", bbox_to_anchor=(0.5, -0.2))
         fig.tight_layout()
         fig.savefig(out / name, dpi=120)
         plt.close(fig)
