@@ -44,11 +44,11 @@ from pbsmc_robot.controllers.baselines import (
     PDGravityController,
     SlotineLiController,
 )
+from pbsmc_robot.defaults import default_joint_trajectory
 from pbsmc_robot.exceptions import ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential, QuadraticPotential
 from pbsmc_robot.surfaces import LinearSurface
-from pbsmc_robot.trajectories import SinusoidTrajectory
 
 # ----------------------------------------------------------------------- disturbances
 
@@ -157,12 +157,11 @@ def default_setup(
     which :math:`K = \omega T(q_0)^{-1}` keeps Lambda~ positive over the trajectory box
     (checked with :func:`pbsmc_robot.feasibility.check_surface`, Cholesky preferred).
     """
-    lo, hi = robot.tangent_bounds()
-    center_offset = 0.5 * (lo + hi)
-    q_center = robot.integrate(robot.neutral(), center_offset)
-    amp = np.minimum(amplitude, 0.4 * (hi - lo) / 2)
-    omegas = np.linspace(0.8, 1.2, robot.nv)
-    trajectory = SinusoidTrajectory(q_center, amp, omegas, 0.0, robot=robot)
+    # omega_i = 2 pi / period * linspace(0.8, 1.2): period 2 pi gives 0.8 to 1.2 rad/s.
+    trajectory, box = default_joint_trajectory(robot, amplitude=amplitude, period=2 * np.pi, fraction=0.4)
+    center_offset = 0.5 * (box.lower + box.upper)
+    amp = 0.5 * (box.upper - box.lower)
+    q_center = trajectory(0.0)[0]
     mass0 = robot.inertia(q_center)
     factor = _feasible_factor(robot, bandwidth, q_center, center_offset, amp)
     gains = bandwidth * robot.momentum_factor_inverse(q_center, factor)

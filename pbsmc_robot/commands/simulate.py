@@ -62,7 +62,7 @@ def _run(args: argparse.Namespace) -> int:
         K = parse_gains(args.gains, robot.nv)
         factor = args.factor or "cholesky"
         check = check_surface(robot, LinearSurface(K), factor=factor, region=box.widened(robot), time_budget=10.0)
-        print(f"gains given: {format_gains(K)} ({factor}); {check.summary() if hasattr(check, 'summary') else check}")
+        print(f"gains given: {format_gains(K)} ({factor}); {check.summary()}")
         if not check.feasible:
             print("warning: Lambda~ is not positive over the trajectory's region with these gains", file=sys.stderr)
     else:
