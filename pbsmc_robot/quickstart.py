@@ -19,7 +19,7 @@ PAPER_GAINS = np.array([[2.0, 0.0], [2.0, 2.0]])
 
 def bundled_urdf(name: str = "planar_2dof.urdf") -> Path:
     """Path of a URDF bundled with the package (``urdf/`` of the repository)."""
-    packaged = resources.files("pbsmc_robot").joinpath("urdf", name)
+    packaged = resources.files("pbsmc_robot") / "urdf" / name
     if packaged.is_file():
         return Path(str(packaged))
     return Path(__file__).resolve().parent.parent / "urdf" / name

@@ -20,7 +20,9 @@ H = 1e-6
 
 
 def trajectory(robot: RobotModel) -> pr.SinusoidTrajectory:
-    return pr.SinusoidTrajectory(robot.neutral(), 0.3 * np.ones(robot.nv), np.linspace(0.7, 1.3, robot.nv), 0.2, robot=robot)
+    return pr.SinusoidTrajectory(
+        robot.neutral(), 0.3 * np.ones(robot.nv), np.linspace(0.7, 1.3, robot.nv), 0.2, robot=robot
+    )
 
 
 def flow(robot: RobotModel, controller, q: np.ndarray, v: np.ndarray, t: float, quantity, h: float = H):  # noqa: ANN001, ANN201
@@ -109,7 +111,12 @@ def test_momentum_and_velocity_calls_agree(rng: np.random.Generator) -> None:
     robot = load_arm("ur5")
     ctrl = SlotineLiController(robot, trajectory(robot), 2.0, 3.0)
     q, v, t = random_state(robot, rng)
-    np.testing.assert_allclose(ctrl.compute(q, robot.momentum_from_velocity(q, v), t), ctrl.compute_from_velocity(q, v, t), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        ctrl.compute(q, robot.momentum_from_velocity(q, v), t),
+        ctrl.compute_from_velocity(q, v, t),
+        rtol=1e-9,
+        atol=1e-9,
+    )
 
 
 def test_baseline_errors() -> None:

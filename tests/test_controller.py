@@ -107,7 +107,9 @@ def test_closed_loop_identity_sigma_dot(name: str, potential: Potential, factor:
 def test_storage_decreases_as_theorem_2_says(name: str, factor: str, rng: np.random.Generator) -> None:
     """dH_smc/dt = -|eta~ + 2 grad U|^2_Lambda / 4 - |eta~|^2_Lambda / 4 <= 0 (continuous time)."""
     robot = load_arm(name)
-    ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, factor)), SECTION6_POTENTIALS[0], factor)
+    ctrl = PBSMCController(
+        robot, trajectory(robot), LinearSurface(gains(robot, factor)), SECTION6_POTENTIALS[0], factor
+    )
     checked = 0
     for _ in range(8):
         q, v, t = random_state(robot, rng, spread=0.15)
@@ -127,7 +129,9 @@ def test_fused_and_general_paths_agree(arm: RobotModel, rng: np.random.Generator
     for factor in FACTORS:
         K = gains(arm, factor)
         fast = PBSMCController(arm, trajectory(arm), LinearSurface(K), NormPotential(2.0, 1.3, 2.0), factor)
-        slow = PBSMCController(arm, trajectory(arm), LinearSurface(K), PythonPotential(NormPotential(2.0, 1.3, 2.0)), factor)
+        slow = PBSMCController(
+            arm, trajectory(arm), LinearSurface(K), PythonPotential(NormPotential(2.0, 1.3, 2.0)), factor
+        )
         assert fast._fused and not slow._fused
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LambdaNotPositiveWarning)
@@ -165,7 +169,9 @@ def test_kpes_closed_loop(name: str, rng: np.random.Generator) -> None:
     robot = load_arm(name)
     damping_d = np.diag(np.linspace(1.0, 2.0, robot.nv))
     potential = pr.QuadraticPotential(3.0)
-    ctrl = KPESController(robot, trajectory(robot), LinearSurface(gains(robot, "cholesky")), potential, damping=damping_d)
+    ctrl = KPESController(
+        robot, trajectory(robot), LinearSurface(gains(robot, "cholesky")), potential, damping=damping_d
+    )
     for _ in range(3):
         q, v, t = random_state(robot, rng)
         now, rate = along_plant(robot, ctrl, q, v, t)
@@ -213,7 +219,9 @@ def test_nonlinear_surface_closed_loop(name: str, factor: str, rng: np.random.Ge
 
 
 def test_diagnostics_are_consistent(planar: RobotModel) -> None:
-    ctrl = PBSMCController(planar, pr.PlanarCircleTrajectory(), LinearSurface(gains(planar, "cholesky")), NormPotential(2.0, 1.3, 2.0))
+    ctrl = PBSMCController(
+        planar, pr.PlanarCircleTrajectory(), LinearSurface(gains(planar, "cholesky")), NormPotential(2.0, 1.3, 2.0)
+    )
     d = ctrl.diagnostics(np.zeros(2), np.zeros(2), 0.0)
     q_d = pr.PlanarCircleTrajectory()(0.0)[0]
     np.testing.assert_allclose(d.q_err, -q_d)
@@ -226,7 +234,9 @@ def test_diagnostics_are_consistent(planar: RobotModel) -> None:
 # ------------------------------------------------------------------------ error paths
 @pytest.fixture
 def planar_controller(planar: RobotModel) -> PBSMCController:
-    return PBSMCController(planar, pr.PlanarCircleTrajectory(), LinearSurface(gains(planar, "cholesky")), NormPotential(2.0, 1.3, 2.0))
+    return PBSMCController(
+        planar, pr.PlanarCircleTrajectory(), LinearSurface(gains(planar, "cholesky")), NormPotential(2.0, 1.3, 2.0)
+    )
 
 
 def test_bad_state_shapes_and_values(planar_controller: PBSMCController) -> None:

@@ -97,7 +97,9 @@ def test_factor_rate_matches_finite_differences(arm: RobotModel, factor: str, rn
     for _ in range(3):
         q, v = random_state(arm, rng)
         h = 1e-6
-        fd = (arm.momentum_factor(arm.integrate(q, h * v), factor) - arm.momentum_factor(arm.integrate(q, -h * v), factor)) / (2 * h)
+        fd = (
+            arm.momentum_factor(arm.integrate(q, h * v), factor) - arm.momentum_factor(arm.integrate(q, -h * v), factor)
+        ) / (2 * h)
         Tdot = arm.factor_rate(q, v, factor)
         assert np.abs(Tdot - fd).max() <= 1e-5 * max(1.0, np.abs(fd).max())
 
@@ -112,7 +114,9 @@ def test_eta_damping_definition_and_symmetric_part(arm: RobotModel, factor: str,
     np.testing.assert_allclose(D + D.T, 2 * T.T @ D0 @ T, atol=1e-9 * max(1.0, np.abs(D).max()))
     # Definition from Square_PH_sys: D = T^T D0 T - T^T C^T T - Tdot^T T^-T, Tdot by finite differences.
     h = 1e-6
-    Tdot = (arm.momentum_factor(arm.integrate(q, h * v), factor) - arm.momentum_factor(arm.integrate(q, -h * v), factor)) / (2 * h)
+    Tdot = (
+        arm.momentum_factor(arm.integrate(q, h * v), factor) - arm.momentum_factor(arm.integrate(q, -h * v), factor)
+    ) / (2 * h)
     C = arm.coriolis(q, v)
     expected = T.T @ D0 @ T - T.T @ C.T @ T - Tdot.T @ np.linalg.inv(T).T
     np.testing.assert_allclose(D, expected, atol=1e-5 * max(1.0, np.abs(expected).max()))
@@ -231,7 +235,9 @@ def test_tangent_bounds_cover_continuous_joints() -> None:
     kinova = load_arm("kinova")
     lo, hi = kinova.tangent_bounds()
     assert lo.shape == hi.shape == (6,)
-    continuous = [kinova.model.joints[j].idx_v for j in range(1, kinova.model.njoints) if kinova.model.joints[j].nq == 2]
+    continuous = [
+        kinova.model.joints[j].idx_v for j in range(1, kinova.model.njoints) if kinova.model.joints[j].nq == 2
+    ]
     assert continuous and np.all(lo[continuous] == -np.pi) and np.all(hi[continuous] == np.pi)
 
 

@@ -35,7 +35,9 @@ def test_simulate_refuses_a_floating_base(tmp_path: Path, capsys: pytest.Capture
     assert "floating base" in err and "fixed-base" in err
 
 
-def test_simulate_refuses_an_unknown_joint_and_bad_potential(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_simulate_refuses_an_unknown_joint_and_bad_potential(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert cli.main(["simulate", "--robot", "ur5", "--lock-joint", "nope", "--out", str(tmp_path)]) == 2
     assert "cannot lock unknown joint 'nope'" in capsys.readouterr().err
     assert cli.main(["simulate", "--robot", "ur5", "--r", "2.5", "--out", str(tmp_path)]) == 2

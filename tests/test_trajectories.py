@@ -48,9 +48,7 @@ def _check_derivatives(
         fd_qd = difference(q_m, q_p) / (2.0 * H)
         fd_qdd = (qd_p - qd_m) / (2.0 * H)
         np.testing.assert_allclose(qd, fd_qd, rtol=tol, atol=tol * max(1.0, np.max(np.abs(qd))), err_msg=f"t={t}")
-        np.testing.assert_allclose(
-            qdd, fd_qdd, rtol=tol, atol=tol * max(1.0, np.max(np.abs(qdd))), err_msg=f"t={t}"
-        )
+        np.testing.assert_allclose(qdd, fd_qdd, rtol=tol, atol=tol * max(1.0, np.max(np.abs(qdd))), err_msg=f"t={t}")
 
 
 # ----------------------------------------------------------------- ConstantTrajectory
@@ -296,5 +294,7 @@ def test_planar_circle_derivatives_match_finite_differences(rng: np.random.Gener
     ],
 )
 def test_planar_circle_outside_workspace_raises(kwargs: dict) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"circle radii span \[.*\] m, outside the nonsingular workspace"):
+    with pytest.raises(
+        pbsmc_robot.ParameterError, match=r"circle radii span \[.*\] m, outside the nonsingular workspace"
+    ):
         PlanarCircleTrajectory(**kwargs)

@@ -65,7 +65,9 @@ def test_bad_replays(tmp_path: Path) -> None:
         export_html(pr.RobotModel.from_pinocchio(load_arm("planar").model), replay_samples(t, q), tmp_path / "y.html")
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed (Debian package 'chromium'; .ci/run installs it)")
+@pytest.mark.skipif(
+    CHROMIUM is None, reason="headless Chromium not installed (Debian package 'chromium'; .ci/run installs it)"
+)
 def test_headless_browser_shows_the_robot(tmp_path: Path) -> None:
     t, q, q_d = circle_samples()
     html = export_html(load_arm("planar"), replay_samples(t, q, q_d), tmp_path / "replay.html")
