@@ -13,7 +13,7 @@ eta~ at the current state) and a surface's :math:`\sigma, \Phi_q, \Phi_\eta`:
 which turns the plant into the error system ``Error_PH_Sys``
 :math:`\dot{\tilde q} = T\tilde\eta,\ \dot{\tilde\eta} = -D\tilde\eta + v`.
 
-``Feedback_v`` as corrected in DESIGN.md erratum 2 (the form for which
+``Feedback_v`` as corrected in erratum 2 of ``docs/math.md`` (the form for which
 ``SMC_Error_PH_sys`` holds and which reduces to ``feedback_genPBSMC`` for a constant
 target):
 
@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pbsmc_robot import implicit as im
 from pbsmc_robot import momentum as mt
 from pbsmc_robot._jit import inline_jit, jit
 from pbsmc_robot.potentials import potential_gradient
@@ -55,16 +56,35 @@ V_LAW = mt.N_STATE_VECS + 2  # D eta_d + v (the bracket of Feedback_Org2Err less
 TAU = mt.N_STATE_VECS + 3
 POTENTIAL = mt.N_STATE_VECS + 4  # [0] holds U(sigma)
 Q_ERR = mt.N_STATE_VECS + 5
-N_VECS = mt.N_STATE_VECS + 6
+# Implicit reaching step (pbsmc_robot.implicit): estimate and predictions.
+DHAT = mt.N_STATE_VECS + 6  # disturbance estimate dhat_k (sigma coordinates, 1/s)
+DHAT_PREV = mt.N_STATE_VECS + 7  # dhat_{k-1}
+SIGMA_PRED = mt.N_STATE_VECS + 8  # x_k = sigma_k + h (dhat_k - Lambda g): predicted sigma_{k+1}
+SIGMA_PRED_PREV = mt.N_STATE_VECS + 9  # x_{k-1}
+PROX_START = mt.N_STATE_VECS + 10  # w = sigma_k + h' dhat_k
+PROX_POINT = mt.N_STATE_VECS + 11  # x = w - h' Lambda g
+N_VECS = mt.N_STATE_VECS + 12
 
-# Layout of the static configuration vector of a controller.
+# Layout of the configuration vector of a controller.
 CFG_FACTOR = 0
 CFG_LAW = 1
 CFG_POTENTIAL_KIND = 2
 CFG_PHI_Q_DIAGONAL = 3
 CFG_EUCLIDEAN = 4
-CFG_POTENTIAL_PARAMS = 5
-N_CFG = 9
+CFG_POTENTIAL_PARAMS = 5  # four slots
+CFG_IMPLICIT = 9
+CFG_PERIOD = 10  # h, s
+CFG_HORIZON = 11  # h', s
+CFG_DISTURBANCE_GAIN = 12  # alpha
+CFG_STEP_MODE = 13  # per call: STEP_RESET, STEP_ADVANCE or STEP_REPEAT
+N_CFG = 14
+
+STEP_RESET = 0.0
+"""The estimate starts again at zero (first call, a gap in time, ``reset()``)."""
+STEP_ADVANCE = 1.0
+"""One period after the previous call: the estimate and prediction move on."""
+STEP_REPEAT = 2.0
+"""The same time as the previous call: recomputed from the same prior state."""
 
 _jit = jit
 
@@ -75,11 +95,14 @@ def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def configuration(factor_code: int, law_code: int, potential_kind: int, potential_params: np.ndarray,
-                  phi_q_diagonal: bool, euclidean: bool) -> np.ndarray:  # fmt: skip
-    """Pack a controller's static choices into the kernel's configuration vector.
+                  phi_q_diagonal: bool, euclidean: bool, implicit: bool = False, period: float = 0.0,
+                  horizon: float = 0.0, disturbance_gain: float = 0.0) -> np.ndarray:  # fmt: skip
+    """Pack a controller's choices into the kernel's configuration vector.
 
     ``euclidean``: nq == nv and q~ = q - q_d (revolute and prismatic joints only), so
     the fused kernel forms q~ itself; otherwise it is given ``pin.difference(q_d, q)``.
+    ``implicit``: the PBSMC law takes the implicit reaching step (:mod:`pbsmc_robot.implicit`)
+    with control period ``period``, horizon ``horizon`` and estimate gain ``disturbance_gain``.
     """
     cfg = np.zeros(N_CFG)
     cfg[CFG_EUCLIDEAN] = float(euclidean)
@@ -89,7 +112,60 @@ def configuration(factor_code: int, law_code: int, potential_kind: int, potentia
     cfg[CFG_PHI_Q_DIAGONAL] = float(phi_q_diagonal)
     params = np.asarray(potential_params, dtype=float)
     cfg[CFG_POTENTIAL_PARAMS : CFG_POTENTIAL_PARAMS + params.size] = params
+    cfg[CFG_IMPLICIT] = float(implicit)
+    cfg[CFG_PERIOD] = period
+    cfg[CFG_HORIZON] = horizon
+    cfg[CFG_DISTURBANCE_GAIN] = disturbance_gain
     return cfg
+
+
+@inline_jit
+def implicit_gradient(vecs, lam, imats, ivecs, config):  # noqa: ANN001, ANN201
+    r"""The implicit reaching step: g into ``vecs[GRAD_U]``, the metric into ``imats[IM_L]``.
+
+    With :math:`\sigma_k` in ``vecs[SIGMA]`` and :math:`\tilde\Lambda_k` in ``lam``:
+
+    .. math::
+        \hat d_k = \hat d_{k-1} + \alpha(\sigma_k - x_{k-1})/h, \quad
+        w = \sigma_k + h'\hat d_k, \quad
+        x = w - h'\tilde\Lambda^+ g,\ g \in \partial U(x), \quad
+        x_k = \sigma_k + h(\hat d_k - \tilde\Lambda^+ g),
+
+    (:mod:`pbsmc_robot.implicit`); ``config[CFG_STEP_MODE]`` says whether the estimate
+    advances, restarts at zero or is recomputed from the same prior state.
+    """
+    n = lam.shape[0]
+    mode = config[CFG_STEP_MODE]
+    h = config[CFG_PERIOD]
+    horizon = config[CFG_HORIZON]
+    alpha = config[CFG_DISTURBANCE_GAIN]
+    sigma = vecs[SIGMA]
+    dhat = vecs[DHAT]
+    dhat_prev = vecs[DHAT_PREV]
+    x_prev = vecs[SIGMA_PRED_PREV]
+    x_pred = vecs[SIGMA_PRED]
+    w = vecs[PROX_START]
+    if mode == STEP_ADVANCE:
+        for i in range(n):
+            dhat_prev[i] = dhat[i]
+            x_prev[i] = x_pred[i]
+    for i in range(n):
+        if mode == STEP_RESET:
+            dhat[i] = 0.0
+        else:
+            dhat[i] = dhat_prev[i] + alpha * (sigma[i] - x_prev[i]) / h
+        w[i] = sigma[i] + horizon * dhat[i]
+    kind = int(config[CFG_POTENTIAL_KIND])
+    status = im.proximal_step(kind, config[CFG_POTENTIAL_PARAMS:CFG_IMPLICIT], w, lam, horizon, imats, ivecs,
+                              vecs[GRAD_U], vecs[PROX_POINT])  # fmt: skip
+    L = imats[im.IM_L]
+    g = vecs[GRAD_U]
+    for i in range(n):
+        acc = dhat[i]
+        for k in range(n):
+            acc -= L[i, k] * g[k]
+        x_pred[i] = sigma[i] + h * acc
+    return status
 
 
 @inline_jit
@@ -113,7 +189,7 @@ def _is_positive_definite(A, scratch):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):  # noqa: ANN001, ANN201
+def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config, imats, ivecs):  # noqa: ANN001, ANN201
     r"""Joint torque of the tracking law from a filled momentum workspace.
 
     Args:
@@ -123,7 +199,8 @@ def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):  # noqa: ANN001
         qdd_d: Desired acceleration :math:`\ddot q^d`, ``(n,)``.
         g: Gravity torque :math:`g(q)`, ``(n,)``.
         eta_identity: :math:`\Phi_\eta = I` (linear surface): skip the solve.
-        config: Static configuration (:func:`configuration`).
+        config: Configuration (:func:`configuration`).
+        imats, ivecs: Workspace of the implicit step (:func:`pbsmc_robot.implicit.workspace`).
 
     Returns:
         Status bits ``STATUS_NONFINITE``, ``STATUS_LAMBDA_NOT_PD``; torque in ``vecs[TAU]``.
@@ -174,12 +251,19 @@ def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):  # noqa: ANN001
                 s = lam[i, j] + lam[j, i]
                 lam[i, j] = s
                 lam[j, i] = s
+    implicit = law_code == PBSMC and config[CFG_IMPLICIT] != 0.0
+    lam_used = lam
+    if implicit:
+        # g of the implicit step replaces grad U; Lambda~ is replaced by its positive part
+        # where it is not positive definite (pbsmc_robot.implicit).
+        status |= implicit_gradient(vecs, lam, imats, ivecs, config)
+        lam_used = imats[im.IM_L]
     if law_code == PBSMC:
         # Feedback_v (erratum 2): v = D eta~ - Phi_eta^{-1} (Lambda grad U + Phi_q T eta~)
         for i in range(n):
             acc = 0.0
             for k in range(n):
-                acc += lam[i, k] * grad[k] + scratch[i, k] * eta_err[k]
+                acc += lam_used[i, k] * grad[k] + scratch[i, k] * eta_err[k]
             work[i] = acc
         if not eta_identity:
             x = np.linalg.solve(np.ascontiguousarray(phi_eta), work.copy())
@@ -221,13 +305,13 @@ def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):  # noqa: ANN001
         tau[i] = acc
         if not np.isfinite(acc):
             status |= mt.STATUS_NONFINITE
-    if law_code == PBSMC and not _is_positive_definite(lam, scratch):
+    if law_code == PBSMC and not implicit and not _is_positive_definite(lam, scratch):
         status |= mt.STATUS_LAMBDA_NOT_PD
     return status
 
 
 @_jit
-def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, config, mats, vecs):  # noqa: ANN001, ANN201
+def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, config, mats, vecs, imats, ivecs):  # noqa: ANN001, ANN201, E501
     r"""One control step for a linear surface :math:`\sigma = K\tilde q + \tilde\eta` (fused).
 
     ``q_ref`` is :math:`q^d` when ``config`` says the arm is Euclidean (then
@@ -263,4 +347,4 @@ def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_
     vecs[POTENTIAL, 0] = potential_gradient(
         int(config[CFG_POTENTIAL_KIND]), config[CFG_POTENTIAL_PARAMS:], sigma, vecs[GRAD_U]
     )
-    return tracking_torque(mats, vecs, qdd_d, g, True, config)
+    return tracking_torque(mats, vecs, qdd_d, g, True, config, imats, ivecs)

@@ -51,6 +51,7 @@ STATUS_OK = 0
 STATUS_SINGULAR = 1
 STATUS_NONFINITE = 2
 STATUS_LAMBDA_NOT_PD = 4
+STATUS_PROX_INEXACT = 8
 
 # Workspace matrix slots.
 R = 0  # T^{-1}
@@ -139,6 +140,22 @@ def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out):  # noqa: ANN001, ANN201
 
 @_jit
 def symmetric_eigen(M, V, w):  # noqa: ANN001, ANN201
+    r"""Eigendecomposition of a positive definite M by :func:`jacobi_eigen`.
+
+    Returns:
+        ``STATUS_OK``, or ``STATUS_SINGULAR`` if M is not finite or not positive definite.
+    """
+    status = jacobi_eigen(M, V, w)
+    if status != STATUS_OK:
+        return status
+    for i in range(M.shape[0]):
+        if not (w[i] > 0.0):
+            return STATUS_SINGULAR
+    return STATUS_OK
+
+
+@_jit
+def jacobi_eigen(M, V, w):  # noqa: ANN001, ANN201
     r"""Eigendecomposition :math:`M = V \mathrm{diag}(w) V^\top` by cyclic Jacobi, warm-started.
 
     ``V`` holds on entry the previous step's eigenvectors (or zeros: start from I);
@@ -150,7 +167,7 @@ def symmetric_eigen(M, V, w):  # noqa: ANN001, ANN201
     ``numpy.linalg.eigh`` at n = 7. Only the upper triangle of M is read.
 
     Returns:
-        ``STATUS_OK``, or ``STATUS_SINGULAR`` if M is not finite or not positive definite.
+        ``STATUS_OK``, or ``STATUS_SINGULAR`` if M is not finite (w unsorted, any sign).
     """
     n = M.shape[0]
     for i in range(n):
@@ -230,8 +247,6 @@ def symmetric_eigen(M, V, w):  # noqa: ANN001, ANN201
             break
     for i in range(n):
         w[i] = B[i, i]
-        if not (w[i] > 0.0):
-            return STATUS_SINGULAR
     return STATUS_OK
 
 

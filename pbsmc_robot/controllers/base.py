@@ -1,6 +1,6 @@
 r"""Controller base: one control step from (q, p, t) to joint torques.
 
-The data flow of every controller in this package (DESIGN.md):
+The data flow of every controller in this package:
 
 .. code-block:: text
 
@@ -28,13 +28,14 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot import law, momentum
+from pbsmc_robot import implicit, law, momentum
 from pbsmc_robot.exceptions import (
     DimensionError,
     LambdaNotPositiveWarning,
     NonFiniteError,
     ParameterError,
     PbsmcError,
+    PbsmcWarning,
 )
 from pbsmc_robot.model import RobotModel, as_vector, factor_code
 from pbsmc_robot.potentials import PYTHON, Potential
@@ -60,6 +61,10 @@ class ControllerDiagnostics:
         T: Momentum factor :math:`T(q)`, ``(nv, nv)``.
         D: :math:`D(q, \eta)`, ``(nv, nv)``.
         tau: Joint torque, ``(nv,)``, N m.
+        sigma_predicted: Implicit law only (else None): the sigma predicted for the next
+            sample, :math:`\sigma_k + h(\hat d_k - \tilde\Lambda g)`, ``(nv,)``.
+        disturbance_estimate: Implicit law only (else None): :math:`\hat d_k`, the
+            disturbance seen in sigma coordinates, ``(nv,)``, 1/s.
     """
 
     q_err: np.ndarray
@@ -75,6 +80,8 @@ class ControllerDiagnostics:
     T: np.ndarray
     D: np.ndarray
     tau: np.ndarray
+    sigma_predicted: np.ndarray | None = None
+    disturbance_estimate: np.ndarray | None = None
 
 
 class TrackingController(ABC):
@@ -93,7 +100,10 @@ class TrackingController(ABC):
         surface: SlidingSurface,
         potential: Potential,
         factor: str = "cholesky",
+        *,
+        implicit_step: tuple[float, float, float] | None = None,
     ) -> None:
+        """Shared set-up; ``implicit_step`` is ``(period, horizon, disturbance_gain)`` or None."""
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
         if not isinstance(surface, SlidingSurface):
@@ -119,9 +129,15 @@ class TrackingController(ABC):
         if isinstance(surface, LinearSurface):
             self._mats[law.PHI_Q] = surface.K
             phi_q_diagonal = bool(np.all(surface.K == np.diag(np.diag(surface.K))))
+        self._implicit_step = implicit_step
+        self._imats, self._ivecs = implicit.workspace(n if implicit_step is not None else 1)
+        period, horizon, gain = implicit_step if implicit_step is not None else (0.0, 0.0, 0.0)
         self._config = law.configuration(
-            self._factor_code, self._law_code, potential.kind, potential.params, phi_q_diagonal, robot.is_euclidean
-        )
+            self._factor_code, self._law_code, potential.kind, potential.params, phi_q_diagonal, robot.is_euclidean,
+            implicit_step is not None, period, horizon, gain,
+        )  # fmt: skip
+        self._t_last: float | None = None
+        self._repeat_mode = law.STEP_RESET
         self._euclidean = robot.is_euclidean
         self.lambda_violations = 0
         """Number of control steps at which Lambda~ was found not positive definite."""
@@ -150,10 +166,20 @@ class TrackingController(ABC):
         """Joint torque ``(nv,)`` from joint velocities v (rad/s) instead of momenta."""
         return self._step(q, v, t, velocity_given=True).copy()
 
+    def reset(self) -> None:
+        """Forget the previous step: the implicit law's estimate starts again at zero."""
+        self._t_last = None
+        self._repeat_mode = law.STEP_RESET
+
     def diagnostics(self, q: np.ndarray, p: np.ndarray, t: float) -> ControllerDiagnostics:
-        """The internal quantities of :meth:`compute` at the same inputs."""
+        """The internal quantities of :meth:`compute` at the same inputs.
+
+        Called at the time of the previous call, it recomputes that step from the same prior
+        state (the implicit law's estimate does not advance twice).
+        """
         tau = self._step(q, p, t, velocity_given=False).copy()
         mats, vecs = self._mats, self._vecs
+        implicit_law = self._implicit_step is not None
         lam = mats[law.LAMBDA].copy()
         eta_err = vecs[momentum.ETA_ERR].copy()
         potential = float(vecs[law.POTENTIAL, 0])
@@ -171,6 +197,8 @@ class TrackingController(ABC):
             T=mats[momentum.T].copy(),
             D=self._damping_matrix(),
             tau=tau,
+            sigma_predicted=vecs[law.SIGMA_PRED].copy() if implicit_law else None,
+            disturbance_estimate=vecs[law.DHAT].copy() if implicit_law else None,
         )
 
     # --------------------------------------------------------------- internal
@@ -207,20 +235,40 @@ class TrackingController(ABC):
         if not math.isfinite(t):
             raise NonFiniteError("t", [0])
         q_d, qd_d, qdd_d = self._sample_trajectory(t)
+        if self._implicit_step is not None:
+            mode = self._step_mode(t)
+            self._config[law.CFG_STEP_MODE] = mode
         self.robot.update_terms(q, x, velocity_given)
         if self._fused:
             # The kernel forms q~ = q - q_d itself on Euclidean arms (DESIGN: q~ by pin.difference).
             q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
             status = law.linear_surface_torque(
-                *self._buffers, x, velocity_given, q, q_ref, qd_d, qdd_d, self._config, self._mats, self._vecs
-            )
+                *self._buffers, x, velocity_given, q, q_ref, qd_d, qdd_d, self._config, self._mats, self._vecs,
+                self._imats, self._ivecs,
+            )  # fmt: skip
         else:
             q_err = self._difference(self._pin_model, q_d, q)
             self._vecs[law.Q_ERR] = q_err
             status = self._general_step(q_err, x, velocity_given, qd_d, qdd_d)
         if status:
             self._handle_status(status, q, x, t, velocity_given, (q_d, qd_d, qdd_d))
+        if self._implicit_step is not None:
+            self._t_last = t
+            if mode != law.STEP_REPEAT:
+                self._repeat_mode = law.STEP_RESET if mode == law.STEP_RESET else law.STEP_REPEAT
         return self._vecs[law.TAU]
+
+    def _step_mode(self, t: float) -> float:
+        """How the implicit law's estimate moves at time t (one period on, a repeat, or a restart)."""
+        t_last = self._t_last
+        if t_last is None:
+            return law.STEP_RESET
+        if t == t_last:
+            return self._repeat_mode
+        period = self._config[law.CFG_PERIOD]
+        if abs(t - t_last - period) <= 1e-6 * period:
+            return law.STEP_ADVANCE
+        return law.STEP_RESET
 
     def _general_step(
         self, q_err: np.ndarray, x: np.ndarray, velocity_given: bool, qd_d: np.ndarray, qdd_d: np.ndarray
@@ -245,7 +293,7 @@ class TrackingController(ABC):
         vecs[law.GRAD_U] = grad
         vecs[law.POTENTIAL, 0] = float(self.potential.value(vecs[law.SIGMA].copy()))
         identity = isinstance(self.surface, LinearSurface)
-        return int(law.tracking_torque(mats, vecs, qdd_d, robot._g, identity, self._config))
+        return int(law.tracking_torque(mats, vecs, qdd_d, robot._g, identity, self._config, self._imats, self._ivecs))
 
     def _handle_status(
         self,
@@ -256,6 +304,9 @@ class TrackingController(ABC):
         velocity_given: bool,
         sample: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> None:
+        if status == momentum.STATUS_LAMBDA_NOT_PD:  # the common case, kept cheap (flat timing)
+            self._count_lambda_violation(t)
+            return
         robot = self.robot
         inputs = [("q", q), ("v" if velocity_given else "p", x)]
         inputs += list(zip(("trajectory q_d", "trajectory qd_d", "trajectory qdd_d"), sample, strict=True))
@@ -269,18 +320,33 @@ class TrackingController(ABC):
                 f"the control law produced a non-finite torque at t = {t} from finite inputs "
                 "(overflow in the potential or a nearly singular M(q))"
             )
+        if status & momentum.STATUS_PROX_INEXACT:
+            warnings.warn(
+                f"the implicit reaching step did not meet its tolerance at t = {t:.6g}; the torque uses "
+                "the solver's last iterate (finite). Please report the potential and Lambda~",
+                PbsmcWarning,
+                stacklevel=4,
+            )
         if status & momentum.STATUS_LAMBDA_NOT_PD:
-            self.lambda_violations += 1
-            if self.lambda_violations == 1:
-                lam_min = float(np.linalg.eigvalsh(self._mats[law.LAMBDA])[0])
-                warnings.warn(
-                    f"Lambda~ is not positive definite at t = {t:.6g} (smallest eigenvalue {lam_min:.4g}): "
-                    "Assumption asm_positive_Lambda_Tracking fails here and sigma may not converge; "
-                    "check the gains with pbsmc_robot.check_surface or use factor='symmetric'. "
-                    "Warned once per controller; the count is in controller.lambda_violations",
-                    LambdaNotPositiveWarning,
-                    stacklevel=4,
-                )
+            self._count_lambda_violation(t)
+
+    def _count_lambda_violation(self, t: float) -> None:
+        self.lambda_violations += 1
+        if self.lambda_violations == 1:
+            lam_min = float(np.linalg.eigvalsh(self._mats[law.LAMBDA])[0])
+            remedy = (
+                "the implicit law used the positive part of Lambda~ in its step and torque"
+                if self._implicit_step is not None
+                else "sigma may not converge"
+            )
+            warnings.warn(
+                f"Lambda~ is not positive definite at t = {t:.6g} (smallest eigenvalue {lam_min:.4g}): "
+                f"Assumption asm_positive_Lambda_Tracking fails here; {remedy}. "
+                "Check the gains with pbsmc_robot.check_surface or use factor='symmetric'. "
+                "Warned once per controller; the count is in controller.lambda_violations",
+                LambdaNotPositiveWarning,
+                stacklevel=5,
+            )
 
     @abstractmethod
     def __repr__(self) -> str: ...

@@ -1,24 +1,39 @@
 r"""Passivity-based sliding mode controller (Theorems ``thm_stabilization``, ``thm_tracking``).
 
 The torque is ``Feedback_Org2Err`` composed with ``Feedback_v`` (in the form of
-DESIGN.md erratum 2) plus gravity compensation; see :mod:`pbsmc_robot.law`. Along
+erratum 2 of ``docs/math.md``) plus gravity compensation; see :mod:`pbsmc_robot.law`. Along
 the plant the closed loop is ``SMC_Error_PH_sys`` with the Lyapunov function
 :math:`\tilde H_{smc} = \|\tilde\eta\|^2/2 + U(\sigma)` and
 :math:`\dot\sigma = -\tilde\Lambda\nabla_\sigma U(\sigma)` (``DotSigma``), so sigma
 reaches zero in finite time when :math:`\tilde\Lambda \succ \varepsilon I`
 (``asm_positive_Lambda_Tracking``) and U satisfies ``asm_U``.
+
+Sampled with a zero-order hold, the law as printed chatters at the sampling rate; the
+implicit discretization (:mod:`pbsmc_robot.implicit`) replaces :math:`\nabla U(\sigma_k)`
+by the g of a proximal step and removes the chattering.
 """
 
 from __future__ import annotations
+
+import math
+from typing import Any
 
 import numpy as np
 
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController
+from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.potentials import Potential
+from pbsmc_robot.potentials import PYTHON, Potential
 from pbsmc_robot.surfaces import SlidingSurface
-from pbsmc_robot.trajectories import ConstantTrajectory
+from pbsmc_robot.trajectories import ConstantTrajectory, Trajectory
+
+DISCRETIZATIONS = ("explicit", "implicit")
+"""``"explicit"``: the paper's law sampled as printed; ``"implicit"``: the proximal reaching step."""
+
+DEFAULT_DISTURBANCE_GAIN = 0.3
+"""Default alpha of the implicit law's one-sample disturbance estimate (docs/math.md: chosen by
+measurement; 0.2 to 0.5 give the same tracking on the arms measured)."""
 
 
 class PBSMCController(TrackingController):
@@ -30,13 +45,47 @@ class PBSMCController(TrackingController):
         surface: Sliding surface, e.g. ``LinearSurface(K)``.
         potential: U(sigma), e.g. ``NormPotential(k=2, r=1.3, s=2)``.
         factor: ``"cholesky"`` (the paper's lower-triangular T) or ``"symmetric"`` (M^-1/2).
+        discretization: ``"explicit"`` (grad U(sigma_k), the paper's law as printed) or
+            ``"implicit"`` (the proximal reaching step of :mod:`pbsmc_robot.implicit`,
+            chattering-free under a zero-order hold).
+        period: Control period h, s; required for ``"implicit"`` (the calls of
+            :meth:`compute` are expected one period apart; any other spacing restarts the
+            disturbance estimate).
+        horizon: Prediction horizon h' of the implicit step, s (default ``period``); larger
+            values pass less measurement noise into the torque and reject disturbances
+            more slowly.
+        disturbance_gain: alpha in [0, 1] of the one-sample disturbance estimate (0: off).
+
+    Raises:
+        ParameterError: An unknown discretization, a missing or bad period, horizon or gain,
+            implicit options with ``"explicit"``, or ``"implicit"`` with a Python potential.
 
     Example:
-        >>> ctrl = PBSMCController(robot, traj, LinearSurface(K), NormPotential(2.0, 1.3, 2.0))
+        >>> ctrl = PBSMCController(robot, traj, LinearSurface(K), NormPotential(2.0, 1.0, 2.0),
+        ...                        discretization="implicit", period=1e-3)
         >>> tau = ctrl.compute(q, p, t)
     """
 
     _law_code = law.PBSMC
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        trajectory: Trajectory,
+        surface: SlidingSurface,
+        potential: Potential,
+        factor: str = "cholesky",
+        discretization: str = "explicit",
+        period: float | None = None,
+        horizon: float | None = None,
+        disturbance_gain: float | None = None,
+    ) -> None:
+        implicit_step = _implicit_options(potential, discretization, period, horizon, disturbance_gain)
+        self.discretization = discretization
+        self.period = None if implicit_step is None else implicit_step[0]
+        self.horizon = None if implicit_step is None else implicit_step[1]
+        self.disturbance_gain = None if implicit_step is None else implicit_step[2]
+        super().__init__(robot, trajectory, surface, potential, factor, implicit_step=implicit_step)
 
     @classmethod
     def regulation(
@@ -46,17 +95,65 @@ class PBSMCController(TrackingController):
         surface: SlidingSurface,
         potential: Potential,
         factor: str = "cholesky",
+        **discretization_options: Any,
     ) -> PBSMCController:
         """Regulation to a fixed configuration: ``feedback_genPBSMC`` (Theorem 1).
 
         With a constant target, eta_d = 0 and ``Feedback_Org2Err`` reduces to
         u = G^-1 v, so the tracking law is exactly ``feedback_genPBSMC`` in the
-        coordinates (q~, eta).
+        coordinates (q~, eta). ``discretization_options`` (``discretization``, ``period``,
+        ``horizon``, ``disturbance_gain``) are those of the constructor.
         """
-        return cls(robot, ConstantTrajectory(q_target, robot.nv), surface, potential, factor)
+        return cls(robot, ConstantTrajectory(q_target, robot.nv), surface, potential, factor, **discretization_options)
 
     def __repr__(self) -> str:
+        implicit = (
+            f", discretization='implicit', period={self.period:g}, horizon={self.horizon:g}, "
+            f"disturbance_gain={self.disturbance_gain:g}"
+            if self.discretization == "implicit"
+            else ""
+        )
         return (
             f"PBSMCController(robot={self.robot.name!r}, surface={self.surface!r}, "
-            f"potential={self.potential!r}, factor={self.factor!r}, trajectory={self.trajectory!r})"
+            f"potential={self.potential!r}, factor={self.factor!r}{implicit}, trajectory={self.trajectory!r})"
         )
+
+
+def _implicit_options(
+    potential: Potential,
+    discretization: str,
+    period: float | None,
+    horizon: float | None,
+    disturbance_gain: float | None,
+) -> tuple[float, float, float] | None:
+    """Check the discretization options; ``(period, horizon, gain)`` for the implicit law, else None."""
+    if discretization not in DISCRETIZATIONS:
+        raise ParameterError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
+    if discretization == "explicit":
+        given = [name for name, value in (("horizon", horizon), ("disturbance_gain", disturbance_gain))
+                 if value is not None]  # fmt: skip
+        if given:
+            raise ParameterError(f"{', '.join(given)} apply to discretization='implicit' only")
+        if period is not None:
+            _positive("period", period)
+        return None
+    if period is None:
+        raise ParameterError("discretization='implicit' needs period, the control period in s (e.g. 1e-3 at 1 kHz)")
+    if isinstance(potential, Potential) and potential.kind == PYTHON:
+        raise ParameterError(
+            "discretization='implicit' needs a library potential with a proximal solver (NormPotential, "
+            f"L1L2Potential, QuadraticPotential), got {type(potential).__name__}"
+        )
+    h = _positive("period", period)
+    h_prime = h if horizon is None else _positive("horizon", horizon)
+    gain = DEFAULT_DISTURBANCE_GAIN if disturbance_gain is None else float(disturbance_gain)
+    if not (0.0 <= gain <= 1.0):
+        raise ParameterError(f"disturbance_gain must be in [0, 1], got {disturbance_gain!r}")
+    return h, h_prime, gain
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (value > 0.0 and math.isfinite(value)):
+        raise ParameterError(f"{name} must be a positive number of seconds, got {value!r}")
+    return value

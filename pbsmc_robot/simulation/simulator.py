@@ -191,6 +191,16 @@ def simulate(
             f"duration must cover at least one control period (1/{control_rate:g} s), got {duration!r}"
         )
     dt = 1.0 / control_rate
+    if getattr(controller, "discretization", "explicit") == "implicit":
+        period = float(getattr(controller, "period", math.nan))
+        if not abs(period - dt) <= 1e-9 * dt:
+            raise ParameterError(
+                f"the implicit controller's period is {period:g} s but the simulation samples it every "
+                f"{dt:g} s (control_rate {control_rate:g} Hz); build it with period=1/control_rate"
+            )
+    reset = getattr(controller, "reset", None)
+    if callable(reset):
+        reset()  # a fresh run: no estimate carried over from an earlier one
     if plant_rate is None:
         substeps = DEFAULT_PLANT_OVERSAMPLING
     else:

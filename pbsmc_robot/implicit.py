@@ -1,0 +1,886 @@
+r"""The implicit (proximal) reaching step: PBSMC sampled without chattering.
+
+Along the plant, the PBSMC closed loop is :math:`\dot\sigma = -\tilde\Lambda\nabla U(\sigma)`
+(``DotSigma``). A controller that holds its torque for a period h and evaluates
+:math:`\nabla U(\sigma_k)` (the paper's law sampled as printed, ``discretization="explicit"``)
+chatters at the sampling rate for every :math:`1 \le r < 2`: the slope of
+:math:`\nabla U` is unbounded at :math:`\sigma = 0`. The implicit law
+(``discretization="implicit"``) discretizes the set-valued part by backward Euler
+(Acary and Brogliato, Systems & Control Letters 59(5), 2010; Huber, Acary and
+Brogliato, IEEE TAC 61(10), 2016): with a horizon :math:`h'` it uses the g that solves
+
+.. math::
+    x = w - h'\tilde\Lambda_k g, \qquad g \in \partial U(x), \qquad
+    w = \sigma_k + h'\hat d_k ,
+
+i.e. the proximal step in the :math:`\tilde\Lambda_k^{-1}` metric
+
+.. math::
+    x = \arg\min_y \tfrac12 (y - w)^\top\tilde\Lambda_k^{-1}(y - w) + h' U(y),
+
+and puts g where the explicit law puts :math:`\nabla U(\sigma_k)`. :math:`\hat d_k` is the
+one-sample disturbance estimate of Acary, Brogliato and Orlov (IEEE TAC 57(5), 2012),
+:math:`\hat d_k = \hat d_{k-1} + \alpha(\sigma_k - x^{pred}_{k-1})/h` with the prediction
+:math:`x^{pred}_k = \sigma_k + h(\hat d_k - \tilde\Lambda_k g)` of the next sample. See
+``docs/math.md`` for the derivation and the properties tested.
+
+Every potential of the library has an exact solver here, none a general-purpose optimizer
+(:math:`L = \tilde\Lambda = V\mathrm{diag}(\lambda)V^\top`, :math:`\tau = h'k`):
+
+* ``QuadraticPotential``: :math:`(I + h'kL)x = w`, diagonal in L's eigenbasis.
+* ``NormPotential``, s = 2: for :math:`x \ne 0`, :math:`x' = w'\rho/(\rho + h'kr\rho^{r-1}\lambda)`
+  in the eigenbasis with :math:`\rho = \|x\|` the root of
+  :math:`\sum_i w_i'^2/(\rho + h'kr\rho^{r-1}\lambda_i)^2 = 1` (one-dimensional, monotone);
+  for r = 1, x = 0 exactly when :math:`\|L^{-1}w\| \le h'k`.
+* ``NormPotential``, s = 1, r = 1: the dual box QP
+  :math:`\min_{\|z\|_\infty\le1} \tfrac12 \tau z^\top L z - w^\top z`, g = kz, x = w - τLz
+  (primal active set, finite, warm-started from the previous step).
+* ``NormPotential``, s = 1, r > 1: g = cz; the same box QP at :math:`\tau = h'c` and the
+  scalar root :math:`c = kr\|x(c)\|_1^{r-1}` (c increasing, :math:`\|x(c)\|_1` nonincreasing).
+* ``NormPotential``, s = inf: :math:`\min_t \min_{\|y\|_\infty \le t}` of the proximal
+  objective, a box QP in y with bounds :math:`\pm t` and the scalar root
+  :math:`\|L^{-1}(w - y(t))\|_1 = h'krt^{r-1}` (the bound multipliers balance the potential).
+* ``NormPotential``, other s: Newton's method with backtracking on the smooth, strictly
+  convex proximal objective (after the exact x = 0 test for r = 1).
+* ``L1L2Potential``: with :math:`P = (I + h'\beta L)^{-1}`, :math:`x = Pw - h'\alpha PLz`,
+  the s = 1 box QP with L replaced by PL (same eigenvectors) and w by Pw; g = αz + βx.
+
+Where :math:`\tilde\Lambda` is not positive definite the proximal problem is not well posed;
+the step then uses the positive part :math:`\tilde\Lambda^+ = V\max(\lambda, \epsilon)V^\top`
+(:math:`\epsilon = 10^{-6}\max|\lambda|`), in the step and in the torque, so that the closed
+loop is :math:`\dot\sigma = -\tilde\Lambda^+ g`, a descent direction of U.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbsmc_robot import momentum as mt
+from pbsmc_robot._jit import inline_jit, jit
+from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
+from pbsmc_robot.potentials import L1L2, NORM, PYTHON, QUADRATIC, Potential
+
+POSITIVE_PART_FLOOR = 1e-6
+"""Eigenvalues of Lambda~ below this fraction of max |lambda| are raised to it (positive part)."""
+
+# Matrix slots of the implicit workspace.
+IM_V = 0  # eigenvectors of Lambda~ (warm start of the Jacobi sweep)
+IM_L = 1  # the metric used: Lambda~, or its positive part
+IM_H = 2  # Hessian of the box QP or of Newton's step
+IM_CHOL = 3  # Cholesky factor scratch
+IM_A = 4  # L^-1 (s = inf and general s)
+IM_Q = 5  # quadratic term of Newton's problem (general s)
+N_IMATS = 6
+# Vector slots.
+IV_EIG = 0  # eigenvalues of Lambda~
+IV_EIGP = 1  # eigenvalues used (floored)
+IV_WP = 2  # V^T w
+IV_Z = 3  # box QP variable (warm start)
+IV_STATE = 4  # box QP active set: -1 lower bound, 0 free, +1 upper bound
+IV_C = 5  # box QP linear term
+IV_W = 6  # w = sigma + h' dhat (or L1L2's P w)
+IV_X = 7  # proximal point x = w - h' L g
+IV_T1 = 8
+IV_T2 = 9
+IV_T3 = 10
+IV_T4 = 11
+N_IVECS = 12
+
+MAX_BOX_ITERATIONS = 200
+MAX_ROOT_ITERATIONS = 200
+MAX_NEWTON_ITERATIONS = 100
+
+
+def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Allocate the ``(imats, ivecs)`` workspace of the implicit step for ``n`` joints."""
+    return np.zeros((N_IMATS, n, n)), np.zeros((N_IVECS, n))
+
+
+# ----------------------------------------------------------------- linear algebra
+@inline_jit
+def _cholesky(A, Lc, idx, m):  # noqa: ANN001, ANN202
+    """Lower Cholesky factor of ``A[idx[:m]][:, idx[:m]]`` into ``Lc[:m, :m]``; False if not PD."""
+    for j in range(m):
+        acc = A[idx[j], idx[j]]
+        for k in range(j):
+            acc -= Lc[j, k] * Lc[j, k]
+        if not (acc > 0.0):
+            return False
+        ljj = np.sqrt(acc)
+        Lc[j, j] = ljj
+        for i in range(j + 1, m):
+            acc = A[idx[i], idx[j]]
+            for k in range(j):
+                acc -= Lc[i, k] * Lc[j, k]
+            Lc[i, j] = acc / ljj
+    return True
+
+
+@inline_jit
+def _cholesky_solve(Lc, b, m):  # noqa: ANN001, ANN202
+    """Solve ``Lc Lc^T x = b`` in place on ``b[:m]``."""
+    for i in range(m):
+        acc = b[i]
+        for k in range(i):
+            acc -= Lc[i, k] * b[k]
+        b[i] = acc / Lc[i, i]
+    for i in range(m - 1, -1, -1):
+        acc = b[i]
+        for k in range(i + 1, m):
+            acc -= Lc[k, i] * b[k]
+        b[i] = acc / Lc[i, i]
+
+
+@inline_jit
+def _spectral(V, f, out):  # noqa: ANN001, ANN202
+    """``out = V diag(f) V^T``."""
+    n = f.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(n):
+                acc += V[i, k] * f[k] * V[j, k]
+            out[i, j] = acc
+            out[j, i] = acc
+
+
+@inline_jit
+def _to_eigenbasis(V, x, out):  # noqa: ANN001, ANN202
+    n = x.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += V[k, i] * x[k]
+        out[i] = acc
+
+
+@inline_jit
+def _from_eigenbasis(V, x, out):  # noqa: ANN001, ANN202
+    n = x.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += V[i, k] * x[k]
+        out[i] = acc
+
+
+@inline_jit
+def _matvec(A, x, out):  # noqa: ANN001, ANN202
+    n = x.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += A[i, k] * x[k]
+        out[i] = acc
+
+
+# ------------------------------------------------------------------------ box QP
+@jit
+def box_qp(H, c, lo, hi, z, state, Lc, rhs, sol, idx):  # noqa: ANN001, ANN201
+    r"""Primal active-set solution of :math:`\min \tfrac12 z^\top H z - c^\top z`, lo <= z <= hi.
+
+    H symmetric positive definite. ``z`` and ``state`` (-1 at lo, 0 free, +1 at hi) are the
+    warm start on entry and the solution on exit. Strictly convex, so the method ends in
+    finitely many changes of the active set (each one lowers the objective).
+
+    Returns:
+        The number of iterations, or -1 if it did not converge (or H is not PD on a face).
+    """
+    n = c.shape[0]
+    scale = 0.0
+    for i in range(n):
+        if state[i] < 0.0:
+            z[i] = lo[i]
+        elif state[i] > 0.0:
+            z[i] = hi[i]
+        else:
+            z[i] = min(max(z[i], lo[i]), hi[i])
+        scale = max(scale, abs(c[i]), abs(H[i, i]) * max(abs(lo[i]), abs(hi[i])))
+    tol = 1e-14 * scale
+    for it in range(MAX_BOX_ITERATIONS):
+        m = 0
+        for i in range(n):
+            if state[i] == 0.0:
+                idx[m] = i
+                m += 1
+        # Minimizer on the face: H_FF z_F = c_F - H_FB z_B.
+        if m > 0:
+            if not _cholesky(H, Lc, idx, m):
+                return -1
+            for a in range(m):
+                i = idx[a]
+                acc = c[i]
+                for j in range(n):
+                    if state[j] != 0.0:
+                        acc -= H[i, j] * z[j]
+                rhs[a] = acc
+            _cholesky_solve(Lc, rhs, m)
+        step = 1.0
+        block = -1
+        for a in range(m):
+            i = idx[a]
+            sol[a] = rhs[a]
+            d = rhs[a] - z[i]
+            if rhs[a] > hi[i] and d > 0.0:
+                s = (hi[i] - z[i]) / d
+                if s < step:
+                    step, block = s, a
+            elif rhs[a] < lo[i] and d < 0.0:
+                s = (lo[i] - z[i]) / d
+                if s < step:
+                    step, block = s, a
+        if block >= 0:
+            step = max(step, 0.0)
+            for a in range(m):
+                i = idx[a]
+                z[i] += step * (sol[a] - z[i])
+            i = idx[block]
+            if sol[block] > hi[i]:
+                z[i] = hi[i]
+                state[i] = 1.0
+            else:
+                z[i] = lo[i]
+                state[i] = -1.0
+            continue
+        for a in range(m):
+            z[idx[a]] = sol[a]
+        # Multipliers of the bounds: the gradient H z - c must point out of the box.
+        worst = tol
+        release = -1
+        for i in range(n):
+            if state[i] == 0.0:
+                continue
+            acc = -c[i]
+            for j in range(n):
+                acc += H[i, j] * z[j]
+            violation = -acc if state[i] < 0.0 else acc
+            if violation > worst:
+                worst, release = violation, i
+        if release < 0:
+            return it + 1
+        state[release] = 0.0
+    return -1
+
+
+# ------------------------------------------------------------------ s = 2: 1-D root
+@inline_jit
+def _sum_s2(wp, lam, beta, r, rho):  # noqa: ANN001, ANN202
+    """sum_i w'_i^2 / (rho + beta rho^(r-1) lam_i)^2 and its derivative in rho."""
+    f = 0.0
+    df = 0.0
+    coef = beta * (rho ** (r - 1.0)) if r != 1.0 else beta
+    dcoef = beta * (r - 1.0) * (rho ** (r - 2.0)) if r != 1.0 else 0.0
+    for i in range(wp.shape[0]):
+        den = rho + coef * lam[i]
+        term = wp[i] * wp[i] / (den * den)
+        f += term
+        df += -2.0 * term * (1.0 + dcoef * lam[i]) / den
+    return f, df
+
+
+@jit
+def _prox_norm2(k, r, h, wp, lam, gp, xp):  # noqa: ANN001, ANN202
+    """S = 2 in L's eigenbasis: g' and x' from w'. Returns the iteration count (or -1)."""
+    n = wp.shape[0]
+    wn = 0.0
+    for i in range(n):
+        wn = max(wn, abs(wp[i]))
+    if wn == 0.0:
+        for i in range(n):
+            gp[i] = 0.0
+            xp[i] = 0.0
+        return 0
+    if r == 1.0:
+        acc = 0.0
+        for i in range(n):
+            acc += (wp[i] / (wn * lam[i])) ** 2
+        if wn * np.sqrt(acc) <= h * k:  # ||L^-1 w|| <= h k: x = 0 exactly
+            for i in range(n):
+                gp[i] = wp[i] / (h * lam[i])
+                xp[i] = 0.0
+            return 0
+    # Scale out ||w||: rho = wn * u, with sum (w'/wn)^2 / (u + beta' u^(r-1) lam)^2 = 1.
+    beta = h * k * r * wn ** (r - 2.0)
+    for i in range(n):
+        gp[i] = wp[i] / wn  # scaled w' (gp is scratch until the end)
+    lo = 0.0
+    acc = 0.0
+    for i in range(n):
+        acc += gp[i] * gp[i]
+    hi = np.sqrt(acc)  # rho <= ||w||
+    u = 0.5 * hi
+    its = -1
+    for it in range(MAX_ROOT_ITERATIONS):
+        f, df = _sum_s2(gp, lam, beta, r, u)
+        # phi(u) = 1 / sqrt(f) - 1 is increasing (concave for r = 1): Newton, kept in the bracket.
+        phi = 1.0 / np.sqrt(f) - 1.0
+        if abs(phi) <= 1e-15:
+            its = it + 1
+            break
+        if phi > 0.0:
+            hi = u
+        elif phi < 0.0:
+            lo = u
+        else:
+            its = it + 1
+            break
+        dphi = -0.5 * df / (f * np.sqrt(f))
+        nxt = u - phi / dphi if dphi > 0.0 else 0.5 * (lo + hi)
+        if not (lo < nxt < hi):
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - u) <= 2e-16 * u or hi - lo <= 2e-16 * hi:
+            u = nxt
+            its = it + 1
+            break
+        u = nxt
+    rho = wn * u
+    coef = h * k * r * rho ** (r - 1.0) if r != 1.0 else h * k
+    gcoef = k * r * rho ** (r - 2.0) if r != 1.0 else k / rho
+    for i in range(n):
+        xp[i] = wp[i] * rho / (rho + coef * lam[i])
+        gp[i] = gcoef * xp[i]
+    return its
+
+
+# ------------------------------------------------------------ outer scalar roots
+@jit
+def _box_inner(mode, param, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx):  # noqa: ANN001, ANN202
+    r"""One inner box QP of the s = 1 (mode 0, param c) or s = inf (mode 1, param t) roots.
+
+    Returns (psi, its): psi increasing in the parameter and zero at the solution.
+    """
+    n = w.shape[0]
+    if mode == 0:  # z-box, H = h c L: x = w - h c L z, psi = c - k r ||x||_1^(r-1)
+        for i in range(n):
+            lo_b[i] = -1.0
+            hi_b[i] = 1.0
+            c[i] = w[i]
+            for j in range(n):
+                H[i, j] = h * param * L[i, j]
+        its = box_qp(H, c, lo_b, hi_b, z, state, Lc, t1, t2, idx)
+        nrm = 0.0
+        for i in range(n):
+            acc = w[i]
+            for j in range(n):
+                acc -= h * param * L[i, j] * z[j]
+            nrm += abs(acc)
+        return param - k * r * nrm ** (r - 1.0), its
+    # y-box |y| <= t, H = A = L^-1, c = A w: psi = h k r t^(r-1) - ||A (w - y)||_1
+    for i in range(n):
+        lo_b[i] = -param
+        hi_b[i] = param
+        acc = 0.0
+        for j in range(n):
+            acc += A[i, j] * w[j]
+        c[i] = acc
+    its = box_qp(A, c, lo_b, hi_b, z, state, Lc, t1, t2, idx)
+    nrm = 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += A[i, j] * (w[j] - z[j])
+        nrm += abs(acc)
+    return h * k * r * param ** (r - 1.0) - nrm, its
+
+
+@jit
+def _outer_root(mode, a, fa, b, fb, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx):  # noqa: ANN001, ANN202
+    """Illinois regula falsi for psi(p) = 0 on [a, b] with psi(a) < 0 < psi(b); z at the root."""
+    total = 0
+    side = 0
+    p = b
+    for _it in range(MAX_ROOT_ITERATIONS):
+        p = b - fb * (b - a) / (fb - fa)
+        if not (a < p < b):
+            p = 0.5 * (a + b)
+        fp, its = _box_inner(mode, p, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx)
+        if its < 0:
+            return p, -1
+        total += its
+        if fp == 0.0:
+            return p, total
+        if fp < 0.0:
+            a, fa = p, fp
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = p, fp
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        if b - a <= 4e-16 * b:
+            break
+    # Re-solve at the final parameter so that z belongs to it.
+    fp, its = _box_inner(mode, p, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx)
+    return p, (total + its if its >= 0 else -1)
+
+
+# ------------------------------------------------------------- Newton, general s
+@inline_jit
+def _power_norm(c, q, p, y, grad, Hs, u, want_hessian):  # noqa: ANN001, ANN202
+    """Value of c ||y||_p^q (1 < p < inf, q >= 1), its gradient and (optionally) Hessian.
+
+    At y = 0 the gradient and Hessian are taken as zero (their limits for q > 2).
+    """
+    n = y.shape[0]
+    scale = 0.0
+    for i in range(n):
+        scale = max(scale, abs(y[i]))
+    if scale == 0.0:
+        for i in range(n):
+            grad[i] = 0.0
+            if want_hessian:
+                for j in range(n):
+                    Hs[i, j] = 0.0
+        return 0.0
+    acc = 0.0
+    for i in range(n):
+        acc += (abs(y[i]) / scale) ** p
+    rho = scale * acc ** (1.0 / p)
+    for i in range(n):
+        u[i] = np.sign(y[i]) * (abs(y[i]) / rho) ** (p - 1.0)
+    gcoef = c * q * rho ** (q - 1.0)
+    for i in range(n):
+        grad[i] = gcoef * u[i]
+    if want_hessian:
+        # d2/dy2 of c rho^q = c q rho^(q-2) [(q - 1) u u^T + (p - 1)(diag(a^(p-2)) - u u^T)], a = |y|/rho
+        hcoef = c * q * rho ** (q - 2.0)
+        for i in range(n):
+            a = max(abs(y[i]) / rho, 1e-150)
+            for j in range(n):
+                Hs[i, j] = hcoef * (q - p) * u[i] * u[j]
+            Hs[i, i] += hcoef * (p - 1.0) * min(a ** (p - 2.0), 1e150)
+    return c * rho**q
+
+
+@jit
+def _newton_power(Q, b, c, q, p, y, H, Lc, grad, u, d, yt, idx):  # noqa: ANN001, ANN202
+    r"""Minimize :math:`	frac12 y^	op Q y - b^	op y + c\|y\|_p^q` (Q SPD) by Newton's method.
+
+    Armijo backtracking from the warm start ``y``; strictly convex, so the iteration converges.
+    Returns the iteration count, or -1 when the gradient did not fall below
+    :math:`10^{-13}` of its scale (working precision) within the iteration limit.
+    """
+    n = b.shape[0]
+    for i in range(n):
+        idx[i] = i
+    for it in range(MAX_NEWTON_ITERATIONS):
+        val = _power_norm(c, q, p, y, grad, H, u, True)
+        res = 0.0
+        ref = 1e-300
+        obj = val
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += Q[i, j] * y[j]
+            obj += 0.5 * acc * y[i] - b[i] * y[i]
+            d[i] = b[i] - acc - grad[i]  # minus the gradient
+            res = max(res, abs(d[i]))
+            ref = max(ref, abs(b[i]), abs(acc), abs(grad[i]))
+        if res <= 1e-13 * ref:
+            return it
+        for i in range(n):
+            for j in range(n):
+                H[i, j] = Q[i, j] + H[i, j]
+        if not _cholesky(H, Lc, idx, n):
+            return -1
+        for i in range(n):
+            u[i] = d[i]
+        _cholesky_solve(Lc, u, n)  # Newton direction
+        slope = 0.0
+        for i in range(n):
+            slope -= u[i] * d[i]
+        # Near the solution the predicted decrease is below the objective's rounding, so
+        # the line search cannot judge the step: take Newton's full step (quadratic regime).
+        accepted = -slope <= 1e-10 * abs(obj)
+        step = 1.0
+        for i in range(n):
+            yt[i] = y[i] + u[i]
+        for _ls in range(0 if accepted else 60):
+            new = _power_norm(c, q, p, yt, grad, H, d, False)
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc += Q[i, j] * yt[j]
+                new += 0.5 * acc * yt[i] - b[i] * yt[i]
+            if new <= obj + 1e-4 * step * slope:
+                accepted = True
+                break
+            step *= 0.5
+            for i in range(n):
+                yt[i] = y[i] + step * u[i]
+        if not accepted:  # no decrease left at working precision
+            return it if res <= 1e-11 * ref else -1
+        for i in range(n):
+            y[i] = yt[i]
+    return -1
+
+
+@jit
+def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, idx):  # noqa: ANN001, ANN202
+    r"""1 < s < inf, s != 2, x != 0: Newton on the primal (s > 2) or on the conjugate (s < 2).
+
+        s > 2: :math:`\min_y 	frac1{2h}(y - w)^	op L^{-1}(y - w) + k\|y\|_s^r`, whose Hessian is
+        bounded. s < 2 has an unbounded Hessian where a coordinate of y vanishes, so g is found from
+        the dual :math:`\min_g U^*(g) + 	frac h2 g^	op L g - w^	op g` (:math:`x = w - hLg`), with
+        :math:`U^*(g) = (1 - 1/r)(kr)^{-1/(r-1)}\|g\|_{s^*}^{r/(r-1)}` for r > 1, and for r = 1 the
+        ball :math:`\|g\|_{s^*} \le k`, held by a multiplier :math:`
+    u`:
+        :math:`g(
+    u) = rg\min 	frac h2 g^	op L g - w^	op g + 	frac{
+    u}{s^*}\|g\|_{s^*}^{s^*}`,
+        :math:`\|g(
+    u)\|_{s^*} = k` (a monotone scalar root).
+    """
+    n = w.shape[0]
+    if s > 2.0:
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                Q[i, j] = A[i, j] / h
+                acc += A[i, j] * w[j]
+            t1[i] = acc / h
+            x[i] = w[i]
+        its = _newton_power(Q, t1, k, r, s, x, H, Lc, t2, t3, t4, g, idx)
+        _power_norm(k, r, s, x, g, H, t3, False)  # g = grad U(x) (x = w - h L g to the tolerance)
+        return its
+    sd = s / (s - 1.0)
+    for i in range(n):
+        for j in range(n):
+            Q[i, j] = h * L[i, j]
+        g[i] = 0.0
+    if r > 1.0:
+        cd = (1.0 - 1.0 / r) * (k * r) ** (-1.0 / (r - 1.0))
+        its = _newton_power(Q, w, cd, r / (r - 1.0), sd, g, H, Lc, t2, t3, t4, x, idx)
+        _power_norm(cd, r / (r - 1.0), sd, g, x, H, t3, False)  # x = grad U*(g)
+        return its
+    else:
+        # phi(nu) = k - ||g(nu)||_{s*}: increasing; phi(0) < 0 (x != 0), bracket by doubling.
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += A[i, j] * w[j]
+            g[i] = acc / h
+        a, fa = 0.0, k - _dual_norm(g, sd)
+        b = 1.0
+        its = 0
+        fb = -1.0
+        for _grow in range(200):
+            it_b = _newton_power(Q, w, b / sd, sd, sd, g, H, Lc, t2, t3, t4, x, idx)
+            if it_b < 0:
+                return -1
+            its += it_b
+            fb = k - _dual_norm(g, sd)
+            if fb >= 0.0:
+                break
+            a, fa = b, fb
+            b *= 4.0
+        side = 0
+        last = b  # g belongs to the last multiplier evaluated
+        for _it in range(MAX_ROOT_ITERATIONS):
+            if fb == 0.0 or b - a <= 4e-16 * b:
+                break
+            nu = b - fb * (b - a) / (fb - fa)
+            if not (a < nu < b):
+                nu = 0.5 * (a + b)
+            it_n = _newton_power(Q, w, nu / sd, sd, sd, g, H, Lc, t2, t3, t4, x, idx)
+            if it_n < 0:
+                return -1
+            its += it_n
+            last = nu
+            fn = k - _dual_norm(g, sd)
+            if fn < 0.0:
+                a, fa = nu, fn
+                if side == -1:
+                    fb *= 0.5
+                side = -1
+            else:
+                b, fb = nu, fn
+                if side == 1:
+                    fa *= 0.5
+                side = 1
+            if fn == 0.0:
+                break
+        _power_norm(last / sd, sd, sd, g, x, H, t3, False)  # x = nu |g|^(s*-1) sgn g: the normal cone
+        return its
+
+
+@inline_jit
+def _dual_norm(y, p):  # noqa: ANN001, ANN202
+    """||y||_p, scaled against overflow (1 <= p <= inf)."""
+    n = y.shape[0]
+    sc = 0.0
+    for i in range(n):
+        sc = max(sc, abs(y[i]))
+    if sc == 0.0 or np.isinf(p):
+        return sc
+    acc = 0.0
+    for i in range(n):
+        acc += (abs(y[i]) / sc) ** p
+    return sc * acc ** (1.0 / p)
+
+
+@jit
+def _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x):  # noqa: ANN001, ANN202
+    """L1L2, and NormPotential with s = 1, r = 1: one box QP in z (module docstring)."""
+    n = w.shape[0]
+    H = imats[IM_H]
+    Lc = imats[IM_CHOL]
+    wp = ivecs[IV_WP]
+    t1 = ivecs[IV_T1]
+    t2 = ivecs[IV_T2]
+    t3 = ivecs[IV_T3]
+    wv = ivecs[IV_W]
+    if kind == L1L2:
+        alpha, beta = params[0], params[1]
+        # P = (I + h beta L)^-1: w <- P w, L <- P L (same eigenvectors).
+        _to_eigenbasis(V, w, wp)
+        for i in range(n):
+            t1[i] = wp[i] / (1.0 + h * beta * eigp[i])
+            t2[i] = eigp[i] / (1.0 + h * beta * eigp[i])
+        _from_eigenbasis(V, t1, wv)
+        _spectral(V, t2, H)
+    else:
+        alpha, beta = params[0], 0.0
+        for i in range(n):
+            wv[i] = w[i]
+            for j in range(n):
+                H[i, j] = L[i, j]
+    # H <- h alpha (P) L; min 1/2 z^T H z - w^T z on the unit box.
+    for i in range(n):
+        for j in range(n):
+            H[i, j] *= h * alpha
+        ivecs[IV_C, i] = wv[i]
+        t1[i] = -1.0
+        t2[i] = 1.0
+    idx = np.empty(n, dtype=np.int64)
+    its = box_qp(H, ivecs[IV_C], t1, t2, ivecs[IV_Z], ivecs[IV_STATE], Lc, t3, ivecs[IV_T4], idx)
+    z = ivecs[IV_Z]
+    for i in range(n):
+        acc = wv[i]
+        for j in range(n):
+            acc -= H[i, j] * z[j]
+        x[i] = acc  # x = P w - h alpha P L z
+    for i in range(n):
+        g[i] = alpha * z[i] + beta * x[i]
+    return its
+
+
+@jit
+def _prox_norm_other(k, r, s, h, w, V, eigp, L, imats, ivecs, g, x):  # noqa: ANN001, ANN202
+    """NormPotential with s != 2, except s = 1 with r = 1 (module docstring)."""
+    n = w.shape[0]
+    H = imats[IM_H]
+    Lc = imats[IM_CHOL]
+    t1 = ivecs[IV_T1]
+    t2 = ivecs[IV_T2]
+    t3 = ivecs[IV_T3]
+    its = 0
+    wn = 0.0
+    for i in range(n):
+        wn = max(wn, abs(w[i]))
+    if wn == 0.0:
+        for i in range(n):
+            g[i] = 0.0
+            x[i] = 0.0
+    else:
+        A = imats[IM_A]
+        for i in range(n):
+            t1[i] = 1.0 / eigp[i]
+        _spectral(V, t1, A)  # A = L^-1
+        _matvec(A, w, t2)  # L^-1 w
+        zero = False
+        if r == 1.0:
+            # x = 0 exactly when ||L^-1 w||_{s*} <= h k (s* the dual exponent).
+            sd = np.inf if s == 1.0 else (1.0 if np.isinf(s) else s / (s - 1.0))
+            zero = _dual_norm(t2, sd) <= h * k
+        idx = np.empty(n, dtype=np.int64)
+        if zero:
+            for i in range(n):
+                g[i] = t2[i] / h
+                x[i] = 0.0
+        elif s == 1.0 or np.isinf(s):
+            lo_b = ivecs[IV_T4]
+            hi_b = np.empty(n)
+            t4 = np.empty(n)
+            z = ivecs[IV_Z]
+            state = ivecs[IV_STATE]
+            c = ivecs[IV_C]
+            if s == 1.0:  # parameter c in (0, k r ||w||_1^(r-1)]
+                w1 = 0.0
+                for i in range(n):
+                    w1 += abs(w[i])
+                a, fa = 0.0, -k * r * w1 ** (r - 1.0)
+                b = k * r * w1 ** (r - 1.0)
+                fb, its_b = _box_inner(0, b, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t3, t4, idx)
+                mode = 0
+            else:  # parameter t in (0, ||w||_inf]
+                a, fa = 0.0, (h * k * r * 0.0 ** (r - 1.0) if r != 1.0 else h * k)
+                l1 = 0.0
+                for i in range(n):
+                    l1 += abs(t2[i])
+                fa -= l1
+                b = wn
+                fb, its_b = _box_inner(1, b, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t3, t4, idx)
+                mode = 1
+            if its_b < 0:
+                its = -1
+            elif fb <= 0.0:
+                p = b
+                its = its_b
+            else:
+                p, its = _outer_root(mode, a, fa, b, fb, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t3, t4, idx)
+            if mode == 0:
+                for i in range(n):
+                    g[i] = p * z[i]
+                for i in range(n):
+                    acc = w[i]
+                    for j in range(n):
+                        acc -= h * L[i, j] * g[j]
+                    x[i] = acc
+            else:
+                for i in range(n):
+                    x[i] = z[i]
+                    t4[i] = (w[i] - z[i]) / h
+                _matvec(A, t4, g)
+        else:
+            its = _prox_general_s(k, r, s, h, w, L, A, x, g, imats[IM_Q], H, Lc, t1, t3, ivecs[IV_T4], np.empty(n), idx)
+    return its
+
+
+# ------------------------------------------------------------------- the step
+@jit
+def proximal_step(kind, params, w, lam, h, imats, ivecs, g, x):  # noqa: ANN001, ANN201
+    r"""Solve :math:`x = w - h\tilde\Lambda^+ g,\ g \in \partial U(x)` (module docstring).
+
+    Args:
+        kind, params: Compiled potential (:func:`pbsmc_robot.potentials.potential_gradient`).
+        w: Start of the step, :math:`\sigma_k + h'\hat d_k`, ``(n,)``.
+        lam: :math:`\tilde\Lambda`, symmetric ``(n, n)``.
+        h: Horizon :math:`h' > 0`, s.
+        imats, ivecs: Workspace (:func:`workspace`); ``imats[IM_V]`` warm-starts the
+            eigenvectors, ``ivecs[IV_Z], ivecs[IV_STATE]`` the box QP. On exit
+            ``imats[IM_L]`` holds the metric used and ``ivecs[IV_EIG]`` Lambda~'s eigenvalues.
+        g: Output, the implicit gradient ``(n,)``.
+        x: Output, the proximal point ``(n,)``.
+
+    Returns:
+        Status bits: ``STATUS_LAMBDA_NOT_PD`` (positive part used), ``STATUS_PROX_INEXACT``,
+        ``STATUS_NONFINITE``.
+    """
+    n = w.shape[0]
+    status = mt.STATUS_OK
+    V = imats[IM_V]
+    L = imats[IM_L]
+    eig = ivecs[IV_EIG]
+    eigp = ivecs[IV_EIGP]
+    wp = ivecs[IV_WP]
+    t1 = ivecs[IV_T1]
+    t2 = ivecs[IV_T2]
+    if mt.jacobi_eigen(lam, V, eig) != mt.STATUS_OK:
+        return mt.STATUS_NONFINITE
+    top = 0.0
+    lmin = np.inf
+    for i in range(n):
+        top = max(top, abs(eig[i]))
+        lmin = min(lmin, eig[i])
+    floor = POSITIVE_PART_FLOOR * top + 1e-300
+    if not (lmin > 0.0):
+        status |= mt.STATUS_LAMBDA_NOT_PD
+    for i in range(n):
+        eigp[i] = max(eig[i], floor)
+    # The metric is rebuilt from (V, eigp) even when nothing was floored, so that it and
+    # its inverse (s = inf, Newton) agree to rounding; it equals Lambda~ to rounding then.
+    _spectral(V, eigp, L)
+    its = 0
+    if kind == QUADRATIC:
+        kq = params[0]
+        _to_eigenbasis(V, w, wp)
+        for i in range(n):
+            t1[i] = wp[i] / (1.0 + h * kq * eigp[i])
+        _from_eigenbasis(V, t1, x)
+        for i in range(n):
+            g[i] = kq * x[i]
+    elif kind == NORM and params[2] == 2.0:
+        _to_eigenbasis(V, w, wp)
+        its = _prox_norm2(params[0], params[1], h, wp, eigp, t1, t2)
+        _from_eigenbasis(V, t1, g)
+        _from_eigenbasis(V, t2, x)
+    elif kind == L1L2 or (kind == NORM and params[2] == 1.0 and params[1] == 1.0):
+        its = _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x)
+    elif kind == NORM:
+        its = _prox_norm_other(params[0], params[1], params[2], h, w, V, eigp, L, imats, ivecs, g, x)
+    for i in range(n):
+        if not (np.isfinite(x[i]) and np.isfinite(g[i])):
+            status |= mt.STATUS_NONFINITE
+    if its < 0:
+        status |= mt.STATUS_PROX_INEXACT
+    return status
+
+
+@dataclass(frozen=True)
+class ReachingStep:
+    r"""One implicit reaching step (:func:`reaching_step`).
+
+    Attributes:
+        x: Proximal point :math:`x = w - h'\tilde\Lambda^+ g`, ``(n,)``.
+        g: Implicit gradient, :math:`g \in \partial U(x)`, ``(n,)``.
+        metric: The matrix used, :math:`\tilde\Lambda` or its positive part, ``(n, n)``.
+        positive_part: Whether :math:`\tilde\Lambda` was replaced by its positive part.
+        exact: Whether the solver met its tolerance.
+    """
+
+    x: np.ndarray
+    g: np.ndarray
+    metric: np.ndarray
+    positive_part: bool
+    exact: bool
+
+
+def reaching_step(potential: Potential, w: np.ndarray, Lambda: np.ndarray, horizon: float) -> ReachingStep:
+    r"""The implicit reaching step from w with metric :math:`\tilde\Lambda` and horizon h'.
+
+    The same compiled solver the controllers run (module docstring), for tests and analysis.
+
+    Args:
+        potential: A library potential (``NormPotential``, ``L1L2Potential``, ``QuadraticPotential``).
+        w: Start point, ``(n,)`` (the controller uses :math:`\sigma_k + h'\hat d_k`).
+        Lambda: Symmetric ``(n, n)``.
+        horizon: :math:`h' > 0`, s.
+
+    Raises:
+        ParameterError: A Python potential (no proximal solver), or ``horizon <= 0``.
+        DimensionError: Shapes that do not match.
+    """
+    if not isinstance(potential, Potential) or potential.kind == PYTHON:
+        raise ParameterError(
+            "the implicit reaching step needs a library potential (NormPotential, L1L2Potential, "
+            f"QuadraticPotential), got {type(potential).__name__}"
+        )
+    w = np.ascontiguousarray(w, dtype=float)
+    lam = np.ascontiguousarray(Lambda, dtype=float)
+    if w.ndim != 1:
+        raise DimensionError("w", "(n,)", w.shape)
+    n = w.shape[0]
+    if lam.shape != (n, n):
+        raise DimensionError("Lambda", (n, n), lam.shape)
+    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(lam))):
+        raise NonFiniteError("w/Lambda", np.flatnonzero(~np.isfinite(np.concatenate([w, lam.ravel()]))))
+    horizon = float(horizon)
+    if not (horizon > 0.0 and np.isfinite(horizon)):
+        raise ParameterError(f"horizon must be positive, got {horizon!r}")
+    lam = 0.5 * (lam + lam.T)
+    imats, ivecs = workspace(n)
+    g = np.zeros(n)
+    x = np.zeros(n)
+    status = proximal_step(potential.kind, potential.params, w, lam, horizon, imats, ivecs, g, x)
+    return ReachingStep(
+        x=x,
+        g=g,
+        metric=imats[IM_L].copy(),
+        positive_part=bool(np.any(ivecs[IV_EIG] < ivecs[IV_EIGP])),
+        exact=not bool(status & (mt.STATUS_PROX_INEXACT | mt.STATUS_NONFINITE)),
+    )
