@@ -458,7 +458,7 @@ def _power_norm(c, q, p, y, grad, Hs, u, want_hessian):  # noqa: ANN001, ANN202
 
 @jit
 def _newton_power(Q, b, c, q, p, y, H, Lc, grad, u, d, yt, idx):  # noqa: ANN001, ANN202
-    r"""Minimize :math:`	frac12 y^	op Q y - b^	op y + c\|y\|_p^q` (Q SPD) by Newton's method.
+    r"""Minimize :math:`\tfrac12 y^\top Q y - b^\top y + c\|y\|_p^q` (Q SPD) by Newton's method.
 
     Armijo backtracking from the warm start ``y``; strictly convex, so the iteration converges.
     Returns the iteration count, or -1 when the gradient did not fall below
@@ -520,92 +520,136 @@ def _newton_power(Q, b, c, q, p, y, H, Lc, grad, u, d, yt, idx):  # noqa: ANN001
 
 
 @jit
-def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, idx):  # noqa: ANN001, ANN202
-    r"""1 < s < inf, s != 2, x != 0: Newton on the primal (s > 2) or on the conjugate (s < 2).
+def _general_s_residual(variant, lognu, k, r, s, h, Q, b, y, H, Lc, t2, t3, t4, t5, idx):  # noqa: ANN001, ANN202
+    """psi(log nu) of :func:`_prox_general_s` after the inner Newton solve (y updated); (psi, its)."""
+    nu = np.exp(lognu)
+    p = s if variant == 0 else s / (s - 1.0)
+    its = _newton_power(Q, b, nu / p, p, p, y, H, Lc, t2, t3, t4, t5, idx)
+    rho = _dual_norm(y, p)
+    if rho == 0.0:
+        return np.inf, its
+    if variant == 0:  # primal: nu = h k r rho^(r - s)
+        return lognu - np.log(h * k * r) + (s - r) * np.log(rho), its
+    if r > 1.0:  # dual: nu = c* r* rho^(r* - s*)
+        rd = r / (r - 1.0)
+        cd = (1.0 - 1.0 / r) * (k * r) ** (-1.0 / (r - 1.0))
+        return lognu - np.log(cd * rd) + (p - rd) * np.log(rho), its
+    return np.log(k) - np.log(rho), its  # dual, r = 1: ||g||_{s*} = k
 
-        s > 2: :math:`\min_y 	frac1{2h}(y - w)^	op L^{-1}(y - w) + k\|y\|_s^r`, whose Hessian is
-        bounded. s < 2 has an unbounded Hessian where a coordinate of y vanishes, so g is found from
-        the dual :math:`\min_g U^*(g) + 	frac h2 g^	op L g - w^	op g` (:math:`x = w - hLg`), with
-        :math:`U^*(g) = (1 - 1/r)(kr)^{-1/(r-1)}\|g\|_{s^*}^{r/(r-1)}` for r > 1, and for r = 1 the
-        ball :math:`\|g\|_{s^*} \le k`, held by a multiplier :math:`
-    u`:
-        :math:`g(
-    u) = rg\min 	frac h2 g^	op L g - w^	op g + 	frac{
-    u}{s^*}\|g\|_{s^*}^{s^*}`,
-        :math:`\|g(
-    u)\|_{s^*} = k` (a monotone scalar root).
+
+@jit
+def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, idx):  # noqa: ANN001, ANN202
+    r"""1 < s < inf, s != 2, x != 0: one scalar root over separable power proxes (exponent > 2).
+
+    With :math:`\varphi_p(y) = \sum_i |y_i|^p / p`, so that
+    :math:`\nabla\|y\|_p = \nabla\varphi_p(y) / \|y\|_p^{p-1}`:
+
+    * s > 2 (primal): :math:`x(\nu) = \arg\min \tfrac12 (y - w)^\top L^{-1}(y - w) + \nu\varphi_s(y)`
+      and :math:`\nu = h'kr\|x(\nu)\|_s^{r-s}`, so that :math:`L^{-1}(w - x) = h'\nabla U(x)`;
+    * s < 2 (dual, :math:`x = \nabla U^*(g)`, :math:`s^* = s/(s-1) > 2`):
+      :math:`g(\nu) = \arg\min \tfrac{h'}2 g^\top L g - w^\top g + \nu\varphi_{s^*}(g)` and, for r > 1,
+      :math:`\nu = c^* r^*\|g\|_{s^*}^{r^*-s^*}` with :math:`U^*(g) = c^*\|g\|_{s^*}^{r^*}`,
+      :math:`r^* = r/(r-1)`, :math:`c^* = (1 - 1/r)(kr)^{-1/(r-1)}`; for r = 1, :math:`\|g\|_{s^*} = k`.
+
+    Each inner problem has a bounded Hessian (exponent > 2), so Newton's method converges
+    from any start; the outer equation in :math:`\log\nu` has one root (the proximal point
+    is unique), found by bracketing and Illinois regula falsi.
     """
     n = w.shape[0]
-    if s > 2.0:
+    variant = 0 if s > 2.0 else 1
+    y = x if variant == 0 else g
+    t5 = np.empty(n)
+    if variant == 0:
         for i in range(n):
             acc = 0.0
             for j in range(n):
-                Q[i, j] = A[i, j] / h
+                Q[i, j] = A[i, j]
                 acc += A[i, j] * w[j]
-            t1[i] = acc / h
-            x[i] = w[i]
-        its = _newton_power(Q, t1, k, r, s, x, H, Lc, t2, t3, t4, g, idx)
-        _power_norm(k, r, s, x, g, H, t3, False)  # g = grad U(x) (x = w - h L g to the tolerance)
-        return its
-    sd = s / (s - 1.0)
-    for i in range(n):
-        for j in range(n):
-            Q[i, j] = h * L[i, j]
-        g[i] = 0.0
-    if r > 1.0:
-        cd = (1.0 - 1.0 / r) * (k * r) ** (-1.0 / (r - 1.0))
-        its = _newton_power(Q, w, cd, r / (r - 1.0), sd, g, H, Lc, t2, t3, t4, x, idx)
-        _power_norm(cd, r / (r - 1.0), sd, g, x, H, t3, False)  # x = grad U*(g)
-        return its
+            t1[i] = acc  # b = L^-1 w
+            y[i] = w[i]
+        p = s
+        lognu = np.log(h * k * r) + (r - s) * np.log(_dual_norm(w, s))
     else:
-        # phi(nu) = k - ||g(nu)||_{s*}: increasing; phi(0) < 0 (x != 0), bracket by doubling.
         for i in range(n):
-            acc = 0.0
             for j in range(n):
-                acc += A[i, j] * w[j]
-            g[i] = acc / h
-        a, fa = 0.0, k - _dual_norm(g, sd)
-        b = 1.0
-        its = 0
-        fb = -1.0
-        for _grow in range(200):
-            it_b = _newton_power(Q, w, b / sd, sd, sd, g, H, Lc, t2, t3, t4, x, idx)
-            if it_b < 0:
+                Q[i, j] = h * L[i, j]
+            t1[i] = w[i]
+            y[i] = 0.0
+        p = s / (s - 1.0)
+        lognu = np.log(max(_dual_norm(w, np.inf), 1e-300))
+    its = 0
+    fa, fb = -1.0, 1.0
+    a = b = lognu
+    f, it_f = _general_s_residual(variant, lognu, k, r, s, h, Q, t1, y, H, Lc, t2, t3, t4, t5, idx)
+    if it_f < 0:
+        return -1
+    its += it_f
+    # Bracket the root: step log nu by 2 (a factor e^2) until psi changes sign.
+    if f < 0.0:
+        a, fa = lognu, f
+        b = lognu
+        for _grow in range(400):
+            b += 2.0
+            fb, it_f = _general_s_residual(variant, b, k, r, s, h, Q, t1, y, H, Lc, t2, t3, t4, t5, idx)
+            if it_f < 0:
                 return -1
-            its += it_b
-            fb = k - _dual_norm(g, sd)
+            its += it_f
             if fb >= 0.0:
                 break
             a, fa = b, fb
-            b *= 4.0
-        side = 0
-        last = b  # g belongs to the last multiplier evaluated
-        for _it in range(MAX_ROOT_ITERATIONS):
-            if fb == 0.0 or b - a <= 4e-16 * b:
-                break
-            nu = b - fb * (b - a) / (fb - fa)
-            if not (a < nu < b):
-                nu = 0.5 * (a + b)
-            it_n = _newton_power(Q, w, nu / sd, sd, sd, g, H, Lc, t2, t3, t4, x, idx)
-            if it_n < 0:
+    else:
+        b, fb = lognu, f
+        a = lognu
+        for _grow in range(400):
+            a -= 2.0
+            fa, it_f = _general_s_residual(variant, a, k, r, s, h, Q, t1, y, H, Lc, t2, t3, t4, t5, idx)
+            if it_f < 0:
                 return -1
-            its += it_n
-            last = nu
-            fn = k - _dual_norm(g, sd)
-            if fn < 0.0:
-                a, fa = nu, fn
-                if side == -1:
-                    fb *= 0.5
-                side = -1
-            else:
-                b, fb = nu, fn
-                if side == 1:
-                    fa *= 0.5
-                side = 1
-            if fn == 0.0:
+            its += it_f
+            if fa < 0.0:
                 break
-        _power_norm(last / sd, sd, sd, g, x, H, t3, False)  # x = nu |g|^(s*-1) sgn g: the normal cone
-        return its
+            b, fb = a, fa
+    if not (fa < 0.0 <= fb):
+        return -1
+    last = b if fb == 0.0 else a
+    side = 0
+    for _it in range(MAX_ROOT_ITERATIONS):
+        if fb == 0.0 or b - a <= 1e-15 * max(1.0, abs(b)):
+            break
+        m = b - fb * (b - a) / (fb - fa)
+        if not (a < m < b):
+            m = 0.5 * (a + b)
+        fm, it_f = _general_s_residual(variant, m, k, r, s, h, Q, t1, y, H, Lc, t2, t3, t4, t5, idx)
+        if it_f < 0:
+            return -1
+        its += it_f
+        last = m
+        if fm < 0.0:
+            a, fa = m, fm
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = m, fm
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        if fm == 0.0:
+            break
+    if last != b and last != a:
+        last = b
+    # y belongs to the last parameter evaluated; re-solve at the root's final estimate.
+    f, it_f = _general_s_residual(variant, last, k, r, s, h, Q, t1, y, H, Lc, t2, t3, t4, t5, idx)
+    if it_f < 0:
+        return -1
+    if variant == 0:
+        _power_norm(k, r, s, x, g, H, t3, False)  # g = grad U(x)
+    elif r > 1.0:
+        rd = r / (r - 1.0)
+        _power_norm((1.0 - 1.0 / r) * (k * r) ** (-1.0 / (r - 1.0)), rd, p, g, x, H, t3, False)  # x = grad U*(g)
+    else:
+        _power_norm(np.exp(last) / p, p, p, g, x, H, t3, False)  # x = nu grad phi(g): the normal cone
+    return its + it_f
 
 
 @inline_jit
