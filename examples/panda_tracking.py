@@ -5,12 +5,18 @@ U = 2 ||sigma||_2^1.9 (norm-potential, r close to 2: a smooth input, because the
 controller rejects torque rates above 1000 N m/s; the report prints the peak rate against
 it). The model-error run adds a 0.6 kg payload (20% of the rated 3 kg) and doubles friction.
 
-Run: python examples/panda_tracking.py [duration_s]
+The law runs with the implicit (proximal) reaching step at the 1 kHz control period
+(horizon h' = one period, disturbance gain alpha = 0.3, the library defaults; docs/math.md,
+section "Sampled-time implementation: the implicit reaching step");
+``--discretization explicit`` runs the paper's law sampled as printed, for comparison.
+
+Run: python examples/panda_tracking.py [duration_s] [--discretization {implicit,explicit}]
+     [--horizon SECONDS] [--disturbance-gain ALPHA] [--search-budget SECONDS]
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 
 import numpy as np
 
@@ -22,16 +28,39 @@ PANDA_READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 
-def main(duration: float = 10.0, control_rate: float = 1000.0, search_budget: float = 20.0) -> TaskTrackingReport:
+def main(
+    duration: float = 10.0,
+    control_rate: float = 1000.0,
+    search_budget: float = 20.0,
+    discretization: str = "implicit",
+    horizon: float | None = None,
+    disturbance_gain: float | None = None,
+) -> TaskTrackingReport:
+    """Gains, then the exact and the perturbed plant, with the implicit law unless told ``"explicit"``."""
     robot = pr.RobotModel.from_example_robot_data("panda", locked_joints=PANDA_FINGERS)
     report = run_task_tracking(
         robot, PANDA_READY, duration=duration, control_rate=control_rate, radius=0.1, omega=1.0,
         potential=pr.NormPotential(2.0, 1.9, 2.0), payload=0.6, friction_scale=2.0,
         torque_rate_limit=PANDA_TORQUE_RATE_LIMIT, search_budget=search_budget,
+        discretization=discretization, horizon=horizon, disturbance_gain=disturbance_gain,
     )  # fmt: skip
     print(report.text())
     return report
 
 
+def cli(argv: list[str] | None = None) -> TaskTrackingReport:
+    """The command line (see the module docstring); ``argv`` default: ``sys.argv[1:]``."""
+    parser = argparse.ArgumentParser(description="Panda end-effector circle tracked by PBSMC")
+    parser.add_argument("duration", nargs="?", type=float, default=10.0, help="simulated seconds (default 10)")
+    parser.add_argument("--discretization", choices=("implicit", "explicit"), default="implicit",
+                        help="implicit: proximal reaching step (default); explicit: the law as printed")  # fmt: skip
+    parser.add_argument("--horizon", type=float, default=None, help="implicit law: h', s (default: one period)")
+    parser.add_argument("--disturbance-gain", type=float, default=None, help="implicit law: alpha (default 0.3)")
+    parser.add_argument("--search-budget", type=float, default=20.0, help="seconds for the gain search (default 20)")
+    args = parser.parse_args(argv)
+    return main(args.duration, search_budget=args.search_budget, discretization=args.discretization,
+                horizon=args.horizon, disturbance_gain=args.disturbance_gain)  # fmt: skip
+
+
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 10.0)
+    cli()

@@ -13,7 +13,11 @@ Comparable bandwidth (how the gains are set, :func:`controller_specs`), with
 * PBSMC: :math:`K = \omega R_0` so that on the surface :math:`\dot{\tilde q} = -T K\tilde q
   \approx -\omega\tilde q`; :math:`U = k\|\sigma\|_s^r` with :math:`k` giving the
   reaching speed :math:`\omega`; the factor is the one whose Lambda~ stays positive
-  (:func:`pbsmc_robot.feasibility.check_surface` over the trajectory's box).
+  (:func:`pbsmc_robot.feasibility.check_surface` over the trajectory's box). Sampled
+  ``"implicit"`` by default (the proximal reaching step, docs/math.md, "Sampled-time
+  implementation: the implicit reaching step", with period h = 1 / the scenario's control
+  rate, horizon h' and disturbance-estimate gain alpha); explicit r = 1 stays as the
+  reference row (:func:`controller_specs`).
 * KPES (Lemma 1): same K, :math:`U = \tfrac{k}{2}\|\sigma\|^2`, :math:`D_d = \omega I`.
 * Computed torque: :math:`K_p = \omega^2`, :math:`K_d = 2\omega` (critically damped).
 * PD + gravity: :math:`K_p = \omega^2 \mathrm{diag}(M_0)`, :math:`K_d = 2\omega\,\mathrm{diag}(M_0)`.
@@ -44,6 +48,7 @@ from pbsmc_robot.controllers.baselines import (
     PDGravityController,
     SlotineLiController,
 )
+from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN, DISCRETIZATIONS
 from pbsmc_robot.defaults import default_joint_trajectory
 from pbsmc_robot.exceptions import ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
@@ -115,8 +120,13 @@ QUICK_SCENARIOS: tuple[Scenario, ...] = (
     Scenario("exact"),
     Scenario("payload +20%", payload_fraction=0.2),
     Scenario("matched step", matched="step"),
+    Scenario("noise", noise=True),
     Scenario("250 Hz", control_rate=250.0),
 )
+"""The ``--quick`` set; it keeps the noise scenario, where the horizon sweep runs."""
+
+NOISE_SCENARIO = Scenario("noise", noise=True)
+"""The scenario of the horizon sweep (:func:`horizon_specs`)."""
 
 
 # ------------------------------------------------------------------------- controllers
@@ -135,6 +145,8 @@ class CampaignSetup:
         gains: PBSMC surface gain K ``(nv, nv)``.
         duration: Run length, s.
         disturbance_scale: Matched disturbance magnitude per joint ``(nv,)``, N m.
+        control_rate: Controller rate of the run, Hz; :func:`run_one` sets it to the
+            scenario's, so an implicit PBSMC is built with ``period = 1 / control_rate``.
     """
 
     robot: RobotModel
@@ -145,6 +157,12 @@ class CampaignSetup:
     gains: np.ndarray
     duration: float
     disturbance_scale: np.ndarray
+    control_rate: float = 1000.0
+
+    @property
+    def control_period(self) -> float:
+        """``1 / control_rate``, s."""
+        return 1.0 / self.control_rate
 
 
 def default_setup(
@@ -188,14 +206,47 @@ def _feasible_factor(
 ControllerFactory = Callable[[CampaignSetup], Any]
 
 
-def _pbsmc(r: float, s: float) -> ControllerFactory:
-    def build(setup: CampaignSetup) -> PBSMCController:
-        k = setup.bandwidth * 0.5  # reaching: sigma_dot = -Lambda grad U, Lambda ~ 2 omega
-        return PBSMCController(
-            setup.robot, setup.trajectory, LinearSurface(setup.gains), NormPotential(k, r, s), factor=setup.factor
-        )
+@dataclass(frozen=True)
+class PBSMCFactory:
+    r"""A PBSMC of the campaign: ``U = k ||sigma||_s^r`` with ``k = omega / 2``, sampled explicit or implicit.
 
-    return build
+    Picklable (runs go to worker processes). The implicit law gets ``period =
+    setup.control_period`` (so a scenario at another control rate gets its own period),
+    ``horizon = horizon_periods * period`` and ``disturbance_gain`` (None: the library's
+    default alpha).
+    """
+
+    r: float
+    s: float = 2.0
+    discretization: str = "implicit"
+    horizon_periods: float = 1.0
+    disturbance_gain: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.discretization not in DISCRETIZATIONS:
+            raise ParameterError(f"discretization must be one of {DISCRETIZATIONS}, got {self.discretization!r}")
+
+    def __call__(self, setup: CampaignSetup) -> PBSMCController:
+        k = setup.bandwidth * 0.5  # reaching: sigma_dot = -Lambda grad U, Lambda ~ 2 omega
+        options: dict[str, Any] = {}
+        if self.discretization == "implicit":
+            h = setup.control_period
+            options = {"discretization": "implicit", "period": h, "horizon": self.horizon_periods * h,
+                       "disturbance_gain": self.disturbance_gain}  # fmt: skip
+        return PBSMCController(
+            setup.robot, setup.trajectory, LinearSurface(setup.gains), NormPotential(k, self.r, self.s),
+            factor=setup.factor, **options,
+        )  # fmt: skip
+
+    def fields(self, period: float) -> dict[str, Any]:
+        """The record fields of this law at control period ``period`` (s)."""
+        implicit = self.discretization == "implicit"
+        gain = DEFAULT_DISTURBANCE_GAIN if self.disturbance_gain is None else float(self.disturbance_gain)
+        return {
+            "discretization": self.discretization, "r": float(self.r), "s": float(self.s),
+            "horizon": self.horizon_periods * period if implicit else math.nan,
+            "disturbance_gain": gain if implicit else math.nan,
+        }  # fmt: skip
 
 
 def _kpes(setup: CampaignSetup) -> KPESController:
@@ -225,38 +276,117 @@ def _slotine_li(setup: CampaignSetup) -> SlotineLiController:
     return SlotineLiController(setup.robot, setup.trajectory, w, w * _mass_diag(setup))
 
 
-def _smc(boundary_layer_scale: float = 0.05) -> ControllerFactory:
-    def build(setup: CampaignSetup) -> BoundaryLayerSMC:
+@dataclass(frozen=True)
+class SMCFactory:
+    """Boundary-layer SMC with layer ``phi = boundary_layer_scale * omega`` (picklable)."""
+
+    boundary_layer_scale: float = 0.05
+
+    def __call__(self, setup: CampaignSetup) -> BoundaryLayerSMC:
         w = setup.bandwidth
         return BoundaryLayerSMC(
-            setup.robot, setup.trajectory, w, 0.2 * w**2 * _mass_diag(setup), boundary_layer_scale * w
+            setup.robot, setup.trajectory, w, 0.2 * w**2 * _mass_diag(setup), self.boundary_layer_scale * w
         )
 
-    return build
+
+def _smc(boundary_layer_scale: float = 0.05) -> SMCFactory:
+    return SMCFactory(boundary_layer_scale)
 
 
-def controller_specs() -> dict[str, ControllerFactory]:
-    """The controllers of the campaign, by table label (module docstring for the gains)."""
-    return {
-        "PBSMC r=1 s=2": _pbsmc(1.0, 2.0),
-        "PBSMC r=1.3 s=2": _pbsmc(1.3, 2.0),
-        "KPES (Lemma 1)": _kpes,
+KPES_LABEL = "KPES (Lemma 1)"
+"""Label of the smooth-potential law on PBSMC's surface and factor."""
+
+
+def pbsmc_label(r: float, s: float, discretization: str) -> str:
+    """Table label of a PBSMC row of the main campaign and of the r / s sweep."""
+    return f"PBSMC r={r:g} s={s:g} {discretization}"
+
+
+def controller_specs(discretization: str = "implicit") -> dict[str, ControllerFactory]:
+    """The controllers of the campaign, by table label (module docstring for the gains).
+
+    ``"implicit"`` (default): implicit PBSMC r = 1 and r = 1.3 (s = 2, h' = h, default
+    alpha) and explicit r = 1 as the reference; ``"explicit"``: explicit r = 1 and r = 1.3.
+    """
+    if discretization not in DISCRETIZATIONS:
+        raise ParameterError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
+    pbsmc = [(1.0, "explicit"), (1.0, "implicit"), (1.3, "implicit")]
+    if discretization == "explicit":
+        pbsmc = [(1.0, "explicit"), (1.3, "explicit")]
+    specs: dict[str, ControllerFactory] = {pbsmc_label(r, 2.0, d): PBSMCFactory(r, 2.0, d) for r, d in pbsmc}
+    specs.update({
+        KPES_LABEL: _kpes,
         "computed torque": _computed_torque,
         "PD + gravity": _pd_gravity,
         "Slotine-Li": _slotine_li,
         "SMC boundary layer": _smc(0.05),
+    })  # fmt: skip
+    return specs
+
+
+TRADEOFF_EXPONENTS = (1.0, 1.1, 1.3, 1.6, 1.9)
+"""The r of the r / s sweep (s in {1, 2})."""
+BOUNDARY_LAYERS = (0.01, 0.03, 0.1, 0.3, 1.0)
+"""The boundary layers of the SMC sweep, in units of omega."""
+
+
+def tradeoff_specs(discretization: str = "implicit") -> dict[str, ControllerFactory]:
+    """PBSMC over r in :data:`TRADEOFF_EXPONENTS` and s in {1, 2}; SMC over its boundary layer.
+
+    ``"implicit"`` (default) sweeps the implicit and the explicit law (before and after);
+    ``"explicit"`` the explicit law only.
+    """
+    if discretization not in DISCRETIZATIONS:
+        raise ParameterError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
+    laws = ("explicit", "implicit") if discretization == "implicit" else ("explicit",)
+    specs: dict[str, ControllerFactory] = {}
+    for law in laws:
+        for s in (1.0, 2.0):
+            for r in TRADEOFF_EXPONENTS:
+                specs[pbsmc_label(r, s, law)] = PBSMCFactory(r, s, law)
+    for scale in BOUNDARY_LAYERS:
+        specs[f"SMC phi={scale:g}w"] = _smc(scale)
+    return specs
+
+
+HORIZON_PERIODS = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
+"""The horizons h' / h of the horizon sweep."""
+HORIZON_DISTURBANCE_GAINS = (DEFAULT_DISTURBANCE_GAIN, 0.1, 0.05, 0.0)
+"""The disturbance-estimate gains alpha of the horizon sweep (the default first; 0: estimate off)."""
+
+
+def horizon_specs(
+    r: float = 1.0,
+    s: float = 2.0,
+    horizons: Sequence[float] = HORIZON_PERIODS,
+    gains: Sequence[float] = HORIZON_DISTURBANCE_GAINS,
+) -> dict[str, ControllerFactory]:
+    """Implicit PBSMC over the horizon h' (in periods h) and the estimate gain alpha.
+
+    The 1/h' gain of the implicit step near sigma = 0 passes measurement noise into the
+    torque; a longer horizon and a smaller alpha pass less of it and reject disturbances
+    more slowly. Run under :data:`NOISE_SCENARIO` (and the matched step, for the cost).
+    """
+    return {
+        f"PBSMC r={r:g} s={s:g} implicit h'={n:g}h alpha={a:g}": PBSMCFactory(r, s, "implicit", float(n), float(a))
+        for a in gains
+        for n in horizons
     }
 
 
-def tradeoff_specs() -> dict[str, ControllerFactory]:
-    """PBSMC over r in {1, 1.1, 1.3, 1.6, 1.9} and s in {1, 2}; SMC over its boundary layer."""
-    specs: dict[str, ControllerFactory] = {}
-    for s in (1.0, 2.0):
-        for r in (1.0, 1.1, 1.3, 1.6, 1.9):
-            specs[f"PBSMC r={r:g} s={s:g}"] = _pbsmc(r, s)
-    for scale in (0.01, 0.03, 0.1, 0.3, 1.0):
-        specs[f"SMC phi={scale:g}w"] = _smc(scale)
-    return specs
+REGISTRIES = ("main", "tradeoff", "horizon")
+"""Named controller sets of :func:`run_campaign`."""
+
+
+def registry_specs(registry: str = "main", discretization: str = "implicit") -> dict[str, ControllerFactory]:
+    """The controller set ``registry`` (:data:`REGISTRIES`) for ``discretization``."""
+    if registry == "main":
+        return controller_specs(discretization)
+    if registry == "tradeoff":
+        return tradeoff_specs(discretization)
+    if registry == "horizon":
+        return horizon_specs()
+    raise ParameterError(f"registry must be one of {REGISTRIES}, got {registry!r}")
 
 
 # ---------------------------------------------------------------------------- running
@@ -264,7 +394,13 @@ def tradeoff_specs() -> dict[str, ControllerFactory]:
 
 @dataclass(frozen=True)
 class RunRecord:
-    """One row of the campaign table (tracking in rad, torques in N m)."""
+    """One row of the campaign table (tracking in rad, torques in N m).
+
+    The last fields are the law's parameters, so rows can be found by parameters rather
+    than by label: ``discretization`` (``"explicit"``/``"implicit"`` for PBSMC, ``""``
+    otherwise), the potential's ``r`` and ``s``, the implicit step's ``horizon`` h' (s)
+    and ``disturbance_gain`` alpha (nan for the others), and the ``control_period`` h (s).
+    """
 
     controller: str
     scenario: str
@@ -278,6 +414,39 @@ class RunRecord:
     reaching_time: float
     hamiltonian_increases: int
     wall_time: float
+    discretization: str = ""
+    r: float = math.nan
+    s: float = math.nan
+    horizon: float = math.nan
+    disturbance_gain: float = math.nan
+    control_period: float = math.nan
+
+    @property
+    def horizon_periods(self) -> float:
+        """The horizon in control periods, h' / h (nan unless implicit)."""
+        return self.horizon / self.control_period
+
+
+def law_fields(factory: ControllerFactory, controller: Any, period: float) -> dict[str, Any]:
+    """The parameter fields of a record: read from the built controller, else from the factory."""
+    fields: dict[str, Any] = {"control_period": period}
+    if isinstance(controller, PBSMCController):
+        potential = controller.potential
+        implicit = controller.discretization == "implicit"
+        fields.update(
+            discretization=controller.discretization,
+            r=float(getattr(potential, "r", math.nan)), s=float(getattr(potential, "s", math.nan)),
+            horizon=float(controller.horizon) if implicit else math.nan,  # type: ignore[arg-type]
+            disturbance_gain=float(controller.disturbance_gain) if implicit else math.nan,  # type: ignore[arg-type]
+        )  # fmt: skip
+    elif controller is None and isinstance(factory, PBSMCFactory):
+        fields.update(factory.fields(period))
+    return fields
+
+
+def build_controller(setup: CampaignSetup, factory: ControllerFactory, scenario: Scenario) -> Any:
+    """``factory`` applied to ``setup`` at the scenario's control rate (the implicit period follows it)."""
+    return factory(replace(setup, control_rate=scenario.control_rate))
 
 
 def _plant_for(setup: CampaignSetup, scenario: Scenario) -> RobotModel | None:
@@ -299,9 +468,11 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
     nv = setup.robot.nv
     # A private copy of the arm (and so of its pin.Data) per run: runs may share a process
     # (thread pools) and controllers write into their robot's Pinocchio buffers.
-    setup = replace(setup, robot=copy.deepcopy(setup.robot))
+    setup = replace(setup, robot=copy.deepcopy(setup.robot), control_rate=scenario.control_rate)
+    period = setup.control_period
+    controller = None
     try:
-        controller = factory(setup)
+        controller = build_controller(setup, factory, scenario)
         options: dict[str, Any] = {}
         if scenario.matched == "step":
             options["matched_disturbance"] = StepDisturbance(setup.disturbance_scale, 1.0)
@@ -319,7 +490,7 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
     except (PbsmcError, ValueError, ArithmeticError, RuntimeError) as exc:
         nan = float("nan")
         return RunRecord(label, scenario.name, "failed", f"{type(exc).__name__}: {exc}", nan, nan, nan, nan, nan,
-                         nan, 0, time.perf_counter() - start)  # fmt: skip
+                         nan, 0, time.perf_counter() - start, **law_fields(factory, controller, period))  # fmt: skip
     m = result.metrics
     tau = np.asarray(result.tau)
     return RunRecord(
@@ -335,12 +506,12 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
         reaching_time=m.reaching_time_max,
         hamiltonian_increases=int(m.hamiltonian_increases),
         wall_time=time.perf_counter() - start,
+        **law_fields(factory, controller, period),
     )
 
 
 def _run_task(args: tuple) -> RunRecord:
-    setup, label, factory_name, scenario, registry = args
-    factory = (tradeoff_specs() if registry == "tradeoff" else controller_specs())[factory_name]
+    setup, label, factory, scenario = args
     return run_one(setup, label, factory, scenario)
 
 
@@ -388,6 +559,7 @@ def run_campaign(
     scenarios: Sequence[Scenario] = FULL_SCENARIOS,
     *,
     registry: str = "main",
+    discretization: str = "implicit",
     executor: Executor | None = None,
     progress: bool = True,
 ) -> CampaignResult:
@@ -395,19 +567,21 @@ def run_campaign(
 
     Args:
         setup: Shared design (:func:`default_setup`).
-        controllers: Labels from :func:`controller_specs` (or :func:`tradeoff_specs` with
-            ``registry="tradeoff"``); default all.
+        controllers: Labels of the ``registry``'s set; default all.
         scenarios: Scenarios to run.
-        registry: ``"main"`` or ``"tradeoff"``.
+        registry: ``"main"`` (:func:`controller_specs`), ``"tradeoff"``
+            (:func:`tradeoff_specs`) or ``"horizon"`` (:func:`horizon_specs`).
+        discretization: PBSMC rows of ``"main"`` and ``"tradeoff"``: ``"implicit"``
+            (default, with explicit r = 1 as reference) or ``"explicit"`` only.
         executor: Any :class:`concurrent.futures.Executor`; tasks and results are picklable.
         progress: Print a progress bar to stderr.
     """
-    specs = tradeoff_specs() if registry == "tradeoff" else controller_specs()
+    specs = registry_specs(registry, discretization)
     labels = list(specs) if controllers is None else list(controllers)
     unknown = [c for c in labels if c not in specs]
     if unknown:
         raise ParameterError(f"unknown controllers {unknown}; known: {list(specs)}")
-    tasks = [(setup, label, label, scenario, registry) for label in labels for scenario in scenarios]
+    tasks = [(setup, label, specs[label], scenario) for label in labels for scenario in scenarios]
     own = executor is None
     pool: Executor = ProcessPoolExecutor(max_workers=2) if executor is None else executor
     records: list[RunRecord | None] = [None] * len(tasks)
@@ -418,10 +592,11 @@ def run_campaign(
             try:
                 records[i] = future.result()
             except Exception as exc:  # noqa: BLE001 - a worker crash is a table row, not a lost run
-                _, label, _, scenario, _ = tasks[i]
+                _, label, factory, scenario = tasks[i]
                 nan = float("nan")
                 records[i] = RunRecord(label, scenario.name, "failed", f"worker: {type(exc).__name__}: {exc}",
-                                       nan, nan, nan, nan, nan, nan, 0, 0.0)  # fmt: skip
+                                       nan, nan, nan, nan, nan, nan, 0, 0.0,
+                                       **law_fields(factory, None, 1.0 / scenario.control_rate))  # fmt: skip
             if progress:
                 _progress(done, len(tasks))
     finally:
@@ -444,16 +619,30 @@ def with_duration(setup: CampaignSetup, duration: float) -> CampaignSetup:
 
 
 __all__ = [
+    "BOUNDARY_LAYERS",
     "FULL_SCENARIOS",
+    "HORIZON_DISTURBANCE_GAINS",
+    "HORIZON_PERIODS",
+    "KPES_LABEL",
+    "NOISE_SCENARIO",
     "QUICK_SCENARIOS",
+    "REGISTRIES",
+    "TRADEOFF_EXPONENTS",
     "CampaignResult",
     "CampaignSetup",
+    "PBSMCFactory",
     "RunRecord",
+    "SMCFactory",
     "Scenario",
     "SineDisturbance",
     "StepDisturbance",
+    "build_controller",
     "controller_specs",
     "default_setup",
+    "horizon_specs",
+    "law_fields",
+    "pbsmc_label",
+    "registry_specs",
     "run_campaign",
     "run_one",
     "tradeoff_specs",

@@ -1,26 +1,289 @@
 """Tables, plots and the written verdicts of a comparison campaign (:mod:`pbsmc_robot.campaign`).
 
 Every sentence of the report is computed from the records: which controller tracks best
-per scenario, where computed torque wins, and where PBSMC with r > 1 beats the
+per scenario, where computed torque wins, where PBSMC with r > 1 beats the
 boundary-layer SMC on chattering at equal tracking error (interpolating the SMC's
-error-chattering curve, swept over its boundary layer, at PBSMC's error).
+error-chattering curve, swept over its boundary layer, at PBSMC's error), and the
+verdicts on the implicit law (:class:`Verdict`: its RMSE against explicit r = 1, its
+torque variation against the smoothest controller, the horizon and alpha that tame it
+under measurement noise). Rows are found by the records' parameter fields
+(``discretization``, ``r``, ``s``, ``horizon``, ``disturbance_gain``), never by label.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
-from dataclasses import asdict
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from pbsmc_robot.campaign import CampaignResult, RunRecord
+from pbsmc_robot.campaign import KPES_LABEL, CampaignResult, RunRecord
+from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
+
+RMSE_TARGET_SCENARIOS = ("matched step", "matched sine", "payload +20%")
+"""Where implicit r = 1 should track at least :data:`RMSE_TARGET_FACTOR` x better than explicit r = 1."""
+RMSE_TARGET_FACTOR = 10.0
+SMOOTH_TARGET_FACTOR = 2.0
+"""Implicit r = 1's torque variation within this factor of the smoothest controller's..."""
+SMOOTH_TARGET_EXCLUDED = ("noise",)
+"""...in every scenario except these."""
+NOISE_SCENARIO_NAME = "noise"
+NOISE_TARGET_FACTOR = 10.0
+"""Under noise: the horizon sweep's (h', alpha) that bring the variation within this factor of the smoothest."""
+COST_SCENARIO_NAME = "matched step"
+"""Where the horizon sweep's RMSE cost is also measured (the disturbance that alpha and h' reject)."""
+TIE_BAND = 0.02
+"""Chattering ratios within this of 1 count as the same (no win) in the equal-error comparison."""
+BEST_TARGET_SCENARIOS = ("matched step", "payload +20%")
+"""Where implicit PBSMC should have the lowest RMSE of all controllers."""
 
 
-def _ok(records: Sequence[RunRecord]) -> list[RunRecord]:
+def _ok(records: Iterable[RunRecord]) -> list[RunRecord]:
     return [r for r in records if r.status == "ok" and math.isfinite(r.rmse)]
+
+
+def _same(a: float, b: float) -> bool:
+    return math.isfinite(a) and math.isfinite(b) and abs(a - b) <= 1e-9 * max(1.0, abs(b))
+
+
+def find_pbsmc(
+    records: Iterable[RunRecord],
+    discretization: str,
+    r: float,
+    s: float = 2.0,
+    scenario: str | None = None,
+    horizon_periods: float = 1.0,
+    disturbance_gain: float | None = None,
+) -> list[RunRecord]:
+    """Successful PBSMC rows with these parameters (``disturbance_gain`` None: the default alpha).
+
+    ``horizon_periods`` (h' / h) and ``disturbance_gain`` apply to ``"implicit"`` rows only.
+    """
+    gain = DEFAULT_DISTURBANCE_GAIN if disturbance_gain is None else disturbance_gain
+    out = []
+    for rec in _ok(records):
+        if rec.discretization != discretization or not (_same(rec.r, r) and _same(rec.s, s)):
+            continue
+        if scenario is not None and rec.scenario != scenario:
+            continue
+        if discretization == "implicit" and not (
+            _same(rec.horizon_periods, horizon_periods) and _same(rec.disturbance_gain, gain)
+        ):
+            continue
+        out.append(rec)
+    return out
+
+
+def _one(records: Iterable[RunRecord], discretization: str, r: float, scenario: str) -> RunRecord | None:
+    found = find_pbsmc(records, discretization, r, scenario=scenario)
+    return found[0] if found else None
+
+
+def smoothest(records: Iterable[RunRecord], scenario: str) -> RunRecord | None:
+    """The successful run of ``scenario`` with the lowest torque variation."""
+    runs = [r for r in _ok(records) if r.scenario == scenario and math.isfinite(r.chattering)]
+    return min(runs, key=lambda r: r.chattering) if runs else None
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One target checked against the records.
+
+    Attributes:
+        target: What was asked, in short.
+        scenario: The scenario it was checked in.
+        met: True / False; None when the rows it needs are not in the records.
+        detail: The numbers behind it, as a sentence.
+    """
+
+    target: str
+    scenario: str
+    met: bool | None
+    detail: str
+
+    @property
+    def word(self) -> str:
+        """``met``, ``MISSED`` or ``not measured``."""
+        return "not measured" if self.met is None else ("met" if self.met else "MISSED")
+
+
+def rmse_verdicts(
+    result: CampaignResult, scenarios: Sequence[str] = RMSE_TARGET_SCENARIOS, factor: float = RMSE_TARGET_FACTOR
+) -> list[Verdict]:
+    """Implicit r = 1 (h' = h, default alpha) tracks ``factor`` x better than explicit r = 1."""
+    target = f"implicit r=1 RMSE at least {factor:g}x below explicit r=1"
+    out = []
+    for s in scenarios:
+        imp, exp = _one(result.records, "implicit", 1.0, s), _one(result.records, "explicit", 1.0, s)
+        if imp is None or exp is None:
+            out.append(Verdict(target, s, None, "the implicit or the explicit r=1 row is not in this campaign"))
+            continue
+        ratio = exp.rmse / imp.rmse if imp.rmse > 0 else math.inf
+        detail = f"implicit {imp.rmse:.3g} rad against explicit {exp.rmse:.3g} rad: {ratio:.3g}x lower"
+        out.append(Verdict(target, s, ratio >= factor, detail))
+    return out
+
+
+def smoothness_verdicts(
+    result: CampaignResult, factor: float = SMOOTH_TARGET_FACTOR, excluded: Sequence[str] = SMOOTH_TARGET_EXCLUDED
+) -> list[Verdict]:
+    """Implicit r = 1's torque variation within ``factor`` x of the smoothest run, per scenario."""
+    target = f"implicit r=1 torque variation within {factor:g}x of the smoothest controller"
+    out = []
+    for s in dict.fromkeys(r.scenario for r in result.records):
+        if s in excluded:
+            continue
+        imp, calm = _one(result.records, "implicit", 1.0, s), smoothest(result.records, s)
+        if imp is None or calm is None:
+            out.append(Verdict(target, s, None, "no successful implicit r=1 row in this scenario"))
+            continue
+        ratio = imp.chattering / calm.chattering if calm.chattering > 0 else math.inf
+        detail = f"{imp.chattering:.3g} N m/s against {calm.chattering:.3g} by {calm.controller}: {ratio:.3g}x"
+        kpes = [r for r in _ok(result.records) if r.scenario == s and r.controller == KPES_LABEL]
+        if ratio > factor and kpes:
+            # the smooth law on the same surface and factor: does the excess come from the implicit step?
+            detail += (f"; {KPES_LABEL}, the same surface and factor with a quadratic potential, varies "
+                       f"{kpes[0].chattering:.3g} N m/s ({kpes[0].chattering / calm.chattering:.3g}x)")  # fmt: skip
+        out.append(Verdict(target, s, ratio <= factor, detail))
+    return out
+
+
+def noise_verdict(result: CampaignResult, scenario: str = NOISE_SCENARIO_NAME) -> Verdict:
+    """Under measurement noise, implicit r = 1 varies less than explicit r = 1."""
+    target = "implicit r=1 torque variation below explicit r=1's"
+    imp, exp = _one(result.records, "implicit", 1.0, scenario), _one(result.records, "explicit", 1.0, scenario)
+    if imp is None or exp is None:
+        return Verdict(target, scenario, None, "the implicit or the explicit r=1 row is not in this campaign")
+    detail = (
+        f"{imp.chattering:.3g} against {exp.chattering:.3g} N m/s ({exp.chattering / imp.chattering:.3g}x less); "
+        f"RMSE {imp.rmse:.3g} against {exp.rmse:.3g} rad"
+    )
+    return Verdict(target, scenario, imp.chattering < exp.chattering, detail)
+
+
+@dataclass(frozen=True)
+class HorizonChoice:
+    """The horizon sweep's answer under noise (:func:`horizon_choice`).
+
+    Attributes:
+        verdict: Whether some (h', alpha) brings the torque variation within the factor.
+        reference: The smoothest run of the main campaign under noise.
+        qualifying: Sweep rows under noise within the factor, lowest cost first.
+        chosen: The first of them (None if none qualifies).
+        default: The sweep's h' = h, default-alpha row under noise.
+        chosen_cost: The chosen (h', alpha) in the cost scenario (None if not swept there).
+        default_cost: The default row in the cost scenario.
+    """
+
+    verdict: Verdict
+    reference: RunRecord | None
+    qualifying: tuple[RunRecord, ...]
+    chosen: RunRecord | None
+    default: RunRecord | None
+    chosen_cost: RunRecord | None
+    default_cost: RunRecord | None
+
+
+def _matching(records: Iterable[RunRecord], like: RunRecord, scenario: str) -> RunRecord | None:
+    found = find_pbsmc(records, like.discretization, like.r, like.s, scenario, like.horizon_periods,
+                       like.disturbance_gain)  # fmt: skip
+    return found[0] if found else None
+
+
+def horizon_choice(
+    result: CampaignResult,
+    horizon: CampaignResult,
+    scenario: str = NOISE_SCENARIO_NAME,
+    factor: float = NOISE_TARGET_FACTOR,
+    cost_scenario: str = COST_SCENARIO_NAME,
+) -> HorizonChoice:
+    """The sweep's (h', alpha) whose torque variation under ``scenario`` is within ``factor`` x of the smoothest.
+
+    The smoothest is the main campaign's (``result``) smoothest run under ``scenario``.
+    Among the qualifying rows the one with the lowest RMSE in ``cost_scenario`` (when the
+    sweep ran there; else in ``scenario``) is chosen; its cost is its RMSE against the
+    sweep's h' = h, default-alpha row, in both scenarios.
+    """
+    target = f"some (h', alpha) brings implicit r=1 within {factor:g}x of the smoothest torque variation"
+    calm = smoothest(result.records, scenario)
+    runs = [r for r in _ok(horizon.records) if r.scenario == scenario and r.discretization == "implicit"]
+    default_list = find_pbsmc(runs, "implicit", 1.0, scenario=scenario)
+    default = default_list[0] if default_list else None
+    default_cost = None if default is None else _matching(horizon.records, default, cost_scenario)
+    if calm is None or not runs:
+        verdict = Verdict(target, scenario, None, "no smoothest reference or no sweep rows under this scenario")
+        return HorizonChoice(verdict, calm, (), None, default, None, default_cost)
+    bound = factor * calm.chattering
+    ok = [r for r in runs if r.chattering <= bound]
+
+    def cost(rec: RunRecord) -> tuple[float, float]:
+        other = _matching(horizon.records, rec, cost_scenario)
+        return (other.rmse if other is not None else rec.rmse, rec.rmse)
+
+    ok.sort(key=cost)
+    if not ok:
+        low = min(runs, key=lambda r: r.chattering)
+        verdict = Verdict(target, scenario, False,
+                          f"the smoothest sweep point, h'={low.horizon_periods:g}h alpha={low.disturbance_gain:g}, "
+                          f"varies {low.chattering:.3g} N m/s, {low.chattering / calm.chattering:.3g}x the smoothest "
+                          f"({calm.chattering:.3g} by {calm.controller})")  # fmt: skip
+        return HorizonChoice(verdict, calm, (), None, default, None, default_cost)
+    chosen = ok[0]
+    chosen_cost = _matching(horizon.records, chosen, cost_scenario)
+    detail = (
+        f"h'={chosen.horizon_periods:g}h alpha={chosen.disturbance_gain:g}: {chosen.chattering:.3g} N m/s, "
+        f"{chosen.chattering / calm.chattering:.3g}x the smoothest ({calm.chattering:.3g} by {calm.controller}); "
+        f"RMSE {chosen.rmse:.3g} rad under {scenario}"
+    )
+    if default is not None:
+        detail += f" against {default.rmse:.3g} at h'=h alpha={default.disturbance_gain:g}"
+    if chosen_cost is not None and default_cost is not None:
+        detail += (f", and {chosen_cost.rmse:.3g} against {default_cost.rmse:.3g} rad under {cost_scenario} "
+                   f"({chosen_cost.rmse / default_cost.rmse:.3g}x)")  # fmt: skip
+    verdict = Verdict(target, scenario, True, detail)
+    return HorizonChoice(verdict, calm, tuple(ok), chosen, default, chosen_cost, default_cost)
+
+
+def best_rmse_verdicts(result: CampaignResult, scenarios: Sequence[str] = BEST_TARGET_SCENARIOS) -> list[Verdict]:
+    """Implicit PBSMC (any r) has the lowest RMSE of all controllers, or who beats it, by how much, and why."""
+    target = "implicit PBSMC has the lowest RMSE of all controllers"
+    out = []
+    for s in scenarios:
+        runs = [r for r in _ok(result.records) if r.scenario == s]
+        implicit = [r for r in runs if r.discretization == "implicit"]
+        if not runs or not implicit:
+            out.append(Verdict(target, s, None, "no successful implicit PBSMC row in this scenario"))
+            continue
+        best = min(runs, key=lambda r: r.rmse)
+        mine = min(implicit, key=lambda r: r.rmse)
+        if best.discretization == "implicit":
+            others = [r for r in runs if r.discretization != "implicit"]
+            runner = min(others, key=lambda r: r.rmse) if others else None
+            detail = f"{best.controller}: {best.rmse:.3g} rad"
+            if runner is not None:
+                detail += f", next {runner.controller} {runner.rmse:.3g} rad ({runner.rmse / best.rmse:.3g}x)"
+            out.append(Verdict(target, s, True, detail))
+            continue
+        out.append(Verdict(target, s, False, f"{best.controller} beats it: {best.rmse:.3g} rad against "
+                           f"{mine.rmse:.3g} for {mine.controller}; " + _why(best, mine)))  # fmt: skip
+    return out
+
+
+def _why(winner: RunRecord, mine: RunRecord) -> str:
+    """The reason the records give for ``winner`` tracking better than the implicit row ``mine``."""
+    rough = winner.chattering / mine.chattering if mine.chattering > 0 else math.inf
+    if winner.discretization == "explicit":
+        return (f"the explicit law switches at the sampling rate, a high-gain feedback paid in torque variation "
+                f"({winner.chattering:.3g} against {mine.chattering:.3g} N m/s, {rough:.3g}x)")  # fmt: skip
+    if rough > SMOOTH_TARGET_FACTOR:
+        return (f"it buys the error with {rough:.3g}x the torque variation ({winner.chattering:.3g} against "
+                f"{mine.chattering:.3g} N m/s)")  # fmt: skip
+    return (f"at a comparable torque variation ({winner.chattering:.3g} against {mine.chattering:.3g} N m/s): "
+            "its feedback rejects this disturbance better than the implicit step's")  # fmt: skip
 
 
 def best_per_scenario(result: CampaignResult) -> dict[str, RunRecord]:
@@ -46,7 +309,7 @@ def chattering_at_equal_error(tradeoff: CampaignResult, scenario: str) -> list[d
     log_e = np.log([r.rmse for r in smc])
     log_c = np.log([max(r.chattering, 1e-300) for r in smc])
     for r in runs:
-        if not r.controller.startswith("PBSMC") or _r_of(r.controller) <= 1.0:
+        if not r.discretization or not r.r > 1.0:
             continue
         x = math.log(r.rmse)
         if log_e[0] <= x <= log_e[-1]:
@@ -60,30 +323,40 @@ def chattering_at_equal_error(tradeoff: CampaignResult, scenario: str) -> list[d
     return out
 
 
-def _r_of(label: str) -> float:
-    for part in label.split():
-        if part.startswith("r="):
-            return float(part[2:])
-    return float("nan")
-
-
 def write_report(
-    result: CampaignResult, out: Path, tradeoff: CampaignResult | None = None, robot_label: str = ""
+    result: CampaignResult,
+    out: Path,
+    tradeoff: CampaignResult | None = None,
+    robot_label: str = "",
+    horizon: CampaignResult | None = None,
 ) -> list[Path]:
-    """Write ``table.md``, ``table.csv``, ``records.json``, the plots and ``report.md`` into ``out``."""
+    """Write ``table.md``, ``table.csv``, ``records.json``, the plots and ``report.md`` into ``out``.
+
+    ``tradeoff`` is the r / s and boundary-layer sweep, ``horizon`` the implicit law's
+    horizon / alpha sweep (``horizon.png`` and its verdict).
+    """
     out.mkdir(parents=True, exist_ok=True)
     written = []
     (out / "table.md").write_text(result.table_markdown() + "\n")
     (out / "table.csv").write_text(result.table_csv())
-    records = {"campaign": [asdict(r) for r in result.records]}
+    records = {"campaign": [_record_json(r) for r in result.records]}
     if tradeoff is not None:
-        records["tradeoff"] = [asdict(r) for r in tradeoff.records]
+        records["tradeoff"] = [_record_json(r) for r in tradeoff.records]
+    if horizon is not None:
+        records["horizon"] = [_record_json(r) for r in horizon.records]
     (out / "records.json").write_text(json.dumps(records, indent=1, default=_json_default))
     written += [out / "table.md", out / "table.csv", out / "records.json"]
     written += _plots(result, tradeoff, out)
-    (out / "report.md").write_text(_report_text(result, tradeoff, robot_label))
+    if horizon is not None:
+        written.append(_horizon_plot(result, horizon, out))
+    (out / "report.md").write_text(_report_text(result, tradeoff, robot_label, horizon))
     written.append(out / "report.md")
     return written
+
+
+def _record_json(record: RunRecord) -> dict:
+    # NaN is not JSON: write null (json.dumps would write the non-standard NaN, not call default)
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(record).items()}
 
 
 def _json_default(x: object) -> object:
@@ -106,13 +379,14 @@ def _plots(result: CampaignResult, tradeoff: CampaignResult | None, out: Path) -
         ("rmse", "joint tracking RMSE [rad]", "rmse.png"),
         ("chattering", "chattering index: total variation of tau [N m/s]", "chattering.png"),
     ):
-        fig, ax = plt.subplots(figsize=(12, 5.2))
+        fig, ax = plt.subplots(figsize=(12, 5.6))
         width = 0.8 / max(1, len(controllers))
         for i, c in enumerate(controllers):
             values = [getattr(table[(c, s)], metric) if (c, s) in table else np.nan for s in scenarios]
             failed = [(c, s) in table and table[(c, s)].status != "ok" for s in scenarios]
             xs = np.arange(len(scenarios)) + (i - (len(controllers) - 1) / 2) * width
-            ax.bar(xs, [v if v == v and v > 0 else np.nan for v in values], width, label=c)
+            ax.bar(xs, [v if v == v and v > 0 else np.nan for v in values], width, label=c,
+                   color=f"C{i % 10}")  # fmt: skip
             for x, bad in zip(xs, failed, strict=True):
                 if bad:
                     ax.text(x, ax.get_ylim()[0] if ax.get_yscale() == "log" else 0, "x", ha="center", color="red")
@@ -120,51 +394,135 @@ def _plots(result: CampaignResult, tradeoff: CampaignResult | None, out: Path) -
         ax.set_xticks(np.arange(len(scenarios)), scenarios, rotation=20)
         ax.set_ylabel(label)
         ax.grid(True, axis="y", which="both", alpha=0.3)
-        ax.legend(fontsize=8, ncol=len(controllers), loc="upper center", bbox_to_anchor=(0.5, -0.2))
+        ax.legend(fontsize=8, ncol=min(4, len(controllers)), loc="upper center", bbox_to_anchor=(0.5, -0.18))
         fig.tight_layout()
         fig.savefig(out / name, dpi=120)
         plt.close(fig)
         paths.append(out / name)
     if tradeoff is not None:
-        scen = list(dict.fromkeys(r.scenario for r in tradeoff.records))
-        fig, axes = plt.subplots(1, len(scen), figsize=(5.5 * len(scen), 4.5), squeeze=False)
-        for ax, s in zip(axes[0], scen, strict=True):
-            runs = [r for r in _ok(tradeoff.records) if r.scenario == s]
-            for prefix, style in (("PBSMC", "o-"), ("SMC", "s--")):
-                groups: dict[str, list[RunRecord]] = {}
-                for r in runs:
-                    if r.controller.startswith(prefix + " "):
-                        key = prefix + (" s=" + r.controller.split("s=")[1] if prefix == "PBSMC" else " (phi sweep)")
-                        groups.setdefault(key, []).append(r)
-                for key, items in groups.items():
-                    items.sort(key=lambda r: _r_of(r.controller) if prefix == "PBSMC" else r.rmse)
-                    ax.plot([r.rmse for r in items], [r.chattering for r in items], style, label=key)
-                    if prefix == "PBSMC":
-                        for r in items:
-                            ax.annotate(f"r={_r_of(r.controller):g}", (r.rmse, r.chattering), fontsize=7,
-                                        textcoords="offset points", xytext=(4, 4))  # fmt: skip
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel("joint tracking RMSE [rad]")
-            ax.set_ylabel("chattering index [N m/s]")
-            ax.set_title(f"robustness vs chattering: {s}")
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "tradeoff.png", dpi=120)
-        plt.close(fig)
-        paths.append(out / "tradeoff.png")
+        paths.append(_tradeoff_plot(tradeoff, out))
     return paths
 
 
-def _report_text(result: CampaignResult, tradeoff: CampaignResult | None, robot_label: str) -> str:
+def _tradeoff_plot(tradeoff: CampaignResult, out: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    scen = list(dict.fromkeys(r.scenario for r in tradeoff.records))
+    fig, axes = plt.subplots(1, len(scen), figsize=(6.5 * len(scen), 5.4), squeeze=False)
+    styles = {
+        ("explicit", 1.0): ("o-", "tab:blue"), ("explicit", 2.0): ("o-", "tab:orange"),
+        ("implicit", 1.0): ("^--", "tab:green"), ("implicit", 2.0): ("^--", "tab:red"),
+    }  # fmt: skip
+    handles: dict[str, Any] = {}
+    for ax, s in zip(axes[0], scen, strict=True):
+        runs = [r for r in _ok(tradeoff.records) if r.scenario == s]
+        groups: dict[tuple[str, float], list[RunRecord]] = {}
+        for r in runs:
+            if r.discretization:
+                groups.setdefault((r.discretization, r.s), []).append(r)
+        for key, items in groups.items():
+            items.sort(key=lambda r: r.r)
+            style, color = styles.get(key, ("x-", "tab:gray"))
+            name = f"PBSMC {key[0]} s={key[1]:g}, r = {items[0].r:g} (large open marker) ... {items[-1].r:g}"
+            (line,) = ax.plot([r.rmse for r in items], [r.chattering for r in items], style, color=color, label=name)
+            handles.setdefault(line.get_label(), line)
+            # the lowest r of the curve as a large open marker (point labels overlap where the runs cluster)
+            ax.plot([items[0].rmse], [items[0].chattering], style[0], color=color, markersize=11,
+                    markerfacecolor="none", markeredgewidth=1.5)  # fmt: skip
+        smc = sorted((r for r in runs if not r.discretization and r.controller.startswith("SMC")), key=lambda r: r.rmse)
+        if smc:
+            (line,) = ax.plot([r.rmse for r in smc], [r.chattering for r in smc], "s:", color="black",
+                              label="SMC, boundary layer phi = 0.01 ... 1 omega")  # fmt: skip
+            handles.setdefault(line.get_label(), line)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("joint tracking RMSE [rad]")
+        ax.set_ylabel("chattering index [N m/s]")
+        ax.set_title(f"robustness vs chattering: {s}")
+        ax.grid(True, which="both", alpha=0.3)
+    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=min(3, len(handles)), fontsize=9)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    fig.savefig(out / "tradeoff.png", dpi=120)
+    plt.close(fig)
+    return out / "tradeoff.png"
+
+
+def _horizon_plot(result: CampaignResult, horizon: CampaignResult, out: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scen = list(dict.fromkeys(r.scenario for r in horizon.records))
+    runs = [r for r in _ok(horizon.records) if r.discretization == "implicit"]
+    gains = sorted({r.disturbance_gain for r in runs}, reverse=True)
+    panels = [(NOISE_SCENARIO_NAME, "chattering", "chattering index [N m/s]")]
+    panels += [(s, "rmse", "joint tracking RMSE [rad]") for s in scen]
+    panels = [p for p in panels if p[0] in scen]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 4.9), squeeze=False)
+    handles: dict[str, Any] = {}
+    for ax, (s, metric, ylabel) in zip(axes[0], panels, strict=True):
+        for i, a in enumerate(gains):
+            items = sorted((r for r in runs if r.scenario == s and _same(r.disturbance_gain, a)),
+                           key=lambda r: r.horizon_periods)  # fmt: skip
+            default = " (default)" if _same(a, DEFAULT_DISTURBANCE_GAIN) else (" (estimate off)" if a == 0 else "")
+            (line,) = ax.plot([r.horizon_periods for r in items], [getattr(r, metric) for r in items], "o-",
+                              color=f"C{i}", label=f"implicit r=1, alpha={a:g}{default}")  # fmt: skip
+            handles.setdefault(line.get_label(), line)
+        refs = [("explicit r=1", _one(result.records, "explicit", 1.0, s), "tab:gray", "--")]
+        calm = smoothest(result.records, s)
+        if calm is not None:
+            refs.append(("the scenario's smoothest controller", calm, "black", ":"))
+        for name, rec, color, dash in refs:
+            if rec is not None:
+                line = ax.axhline(getattr(rec, metric), color=color, linestyle=dash, label=name)
+                handles.setdefault(name, line)
+        if metric == "chattering" and calm is not None:
+            line = ax.axhline(NOISE_TARGET_FACTOR * calm.chattering, color="tab:purple", linestyle="-.",
+                              label=f"{NOISE_TARGET_FACTOR:g}x the smoothest")  # fmt: skip
+            handles.setdefault(line.get_label(), line)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(
+            sorted({r.horizon_periods for r in runs}), [f"{x:g}" for x in sorted({r.horizon_periods for r in runs})]
+        )
+        ax.set_xlabel("horizon h' / h")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{'torque variation' if metric == 'chattering' else 'RMSE'}: {s}")
+        ax.grid(True, which="both", alpha=0.3)
+    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=3, fontsize=9)
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    fig.savefig(out / "horizon.png", dpi=120)
+    plt.close(fig)
+    return out / "horizon.png"
+
+
+def implicit_verdicts(result: CampaignResult, horizon: CampaignResult | None = None) -> list[Verdict]:
+    """Every implicit-law verdict of the report, in its order (see the module docstring)."""
+    verdicts = rmse_verdicts(result) + smoothness_verdicts(result) + [noise_verdict(result)]
+    if horizon is not None:
+        verdicts.append(horizon_choice(result, horizon).verdict)
+    return verdicts + best_rmse_verdicts(result)
+
+
+def _report_text(
+    result: CampaignResult, tradeoff: CampaignResult | None, robot_label: str, horizon: CampaignResult | None = None
+) -> str:
     setup = result.setup
+    has_implicit = any(r.discretization == "implicit" for r in result.records)
+    law = (
+        'PBSMC rows sampled implicit (the proximal reaching step of docs/math.md, "Sampled-time implementation: '
+        "the implicit reaching step\": h = the control period, h' = h, default alpha) with explicit r = 1 "
+        "as the reference"
+        if has_implicit
+        else "PBSMC rows sampled explicit (the paper's law as printed)"
+    )
     lines = [
         f"# PBSMC against the usual controllers{': ' + robot_label if robot_label else ''}",
         "",
         f"Arm `{setup.robot.name}`, joint sinusoids, {setup.duration:g} s per run, nominal bandwidth "
         f"omega = {setup.bandwidth:g} rad/s for every controller (gains in `pbsmc_robot/campaign.py`), "
-        f"PBSMC factor `{setup.factor}`. Metrics after half the run; chattering = total variation "
+        f"PBSMC factor `{setup.factor}`, {law}. Metrics after half the run; chattering = total variation "
         "of the torque per second (docs/simulation.md).",
         "",
         "![tracking RMSE](rmse.png)",
@@ -208,33 +566,103 @@ def _report_text(result: CampaignResult, tradeoff: CampaignResult | None, robot_
         + "; the lowest RMS torque in: " + (", ".join(torque_wins) if torque_wins else "no scenario") + "."
     )  # fmt: skip
     smooth = {r.scenario: r for r in _ok(result.records) if r.controller == "computed torque"}
-    pb = {r.scenario: r for r in _ok(result.records) if r.controller.startswith("PBSMC r=1.3")}
-    chat_loss = [s for s in pb if s in smooth and pb[s].chattering > 10 * smooth[s].chattering]
-    if chat_loss:
+    for label in dict.fromkeys(r.controller for r in result.records if r.discretization):
+        pb = {r.scenario: r for r in _ok(result.records) if r.controller == label}
+        chat_loss = [s for s in pb if s in smooth and pb[s].chattering > 10 * smooth[s].chattering]
         lines.append(
-            "PBSMC loses on chattering against computed torque (more than 10x the torque variation) in: "
-            + ", ".join(chat_loss) + "."
+            f"{label} varies its torque more than 10x as much as computed torque in: "
+            + (", ".join(chat_loss) if chat_loss else "no scenario") + "."
         )  # fmt: skip
     lines.append("")
+    if has_implicit:
+        lines += _implicit_section(result, horizon)
     if tradeoff is not None:
         lines += ["## Robustness against chattering", "", "![trade-off](tradeoff.png)", ""]
         for s in dict.fromkeys(r.scenario for r in tradeoff.records):
             rows = chattering_at_equal_error(tradeoff, s)
             comparable = [row for row in rows if row["ratio"] == row["ratio"]]
-            wins = [row for row in comparable if row["ratio"] < 1.0]
             lines.append(f"**{s}**: {len(comparable)} of {len(rows)} PBSMC runs with r > 1 fall inside the "
                          "error range of the SMC sweep.")  # fmt: skip
             for row in comparable:
-                verdict = "less" if row["ratio"] < 1 else "more"
+                verdict = "less" if row["ratio"] < 1 - TIE_BAND else ("more" if row["ratio"] > 1 + TIE_BAND else "same")
                 lines.append(
                     f"- {row['controller']}: RMSE {row['rmse']:.3g} rad, chattering {row['chattering']:.3g} N m/s "
                     f"against {row['smc_chattering']:.3g} for the SMC at the same error: {verdict} "
                     f"({row['ratio']:.3g}x)."
                 )
-            if comparable:
+            for law_name in ("explicit", "implicit"):
+                mine = [row for row in comparable if row["controller"].endswith(" " + law_name)]
+                if mine:
+                    wins = [row for row in mine if row["ratio"] < 1.0 - TIE_BAND]
+                    lines.append(
+                        f"{law_name.capitalize()} PBSMC with r > 1 beats the boundary-layer SMC on chattering at "
+                        f"equal error in {len(wins)} of {len(mine)} comparable points here (by more than "
+                        f"{TIE_BAND:.0%})."
+                    )
+            below = [r for r in _ok(tradeoff.records) if r.scenario == s and r.discretization]
+            smc = [r for r in _ok(tradeoff.records) if r.scenario == s and r.controller.startswith("SMC")]
+            if smc and below:
+                floor = min(r.rmse for r in smc)
+                under = [r.controller for r in below if r.rmse < floor]
                 lines.append(
-                    f"PBSMC with r > 1 beats the boundary-layer SMC on chattering at equal error in {len(wins)} "
-                    f"of {len(comparable)} comparable points here."
-                )
+                    f"Below the lowest error of the SMC sweep ({floor:.3g} rad): "
+                    + (", ".join(under) if under else "no PBSMC run") + "."
+                )  # fmt: skip
             lines.append("")
     return "\n".join(lines) + "\n"
+
+
+def _implicit_section(result: CampaignResult, horizon: CampaignResult | None) -> list[str]:
+    lines = [
+        "## The implicit law against the explicit one",
+        "",
+        "Each target checked against the records above (implicit r=1 is the h' = h row with the default "
+        f"alpha = {DEFAULT_DISTURBANCE_GAIN:g}):",
+        "",
+    ]
+    for v in implicit_verdicts(result, horizon):
+        lines.append(f"- {v.word}: {v.target}, {v.scenario}: {v.detail}.")
+    lines.append("")
+    missed = [v for v in implicit_verdicts(result, horizon) if v.met is False]
+    lines.append(
+        f"{len(missed)} target(s) missed"
+        + (": " + "; ".join(f"{v.target} ({v.scenario})" for v in missed) if missed else "")
+        + "."
+    )  # fmt: skip
+    lines.append("")
+    if horizon is None:
+        return lines
+    choice = horizon_choice(result, horizon)
+    lines += [
+        "### Horizon sweep under measurement noise",
+        "",
+        "![horizon sweep](horizon.png)",
+        "",
+        "Implicit r = 1 over the horizon h' and the estimate gain alpha. Near sigma = 0 the step's gain is "
+        "1/h': measurement noise on sigma goes into the torque through it, so the explicit law's switching "
+        "is gone but the noise stays; a longer h' and a smaller alpha pass less of it, and reject a "
+        "disturbance more slowly.",
+        "",
+        "| h' / h | alpha | chattering, noise [N m/s] | RMSE, noise [rad] | RMSE, "
+        f"{COST_SCENARIO_NAME} [rad] | within {NOISE_TARGET_FACTOR:g}x of the smoothest |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    bound = NOISE_TARGET_FACTOR * choice.reference.chattering if choice.reference is not None else math.nan
+    noise_rows = [r for r in _ok(horizon.records) if r.scenario == NOISE_SCENARIO_NAME]
+    for r in sorted(noise_rows, key=lambda r: (-r.disturbance_gain, r.horizon_periods)):
+        other = _matching(horizon.records, r, COST_SCENARIO_NAME)
+        lines.append(
+            f"| {r.horizon_periods:g} | {r.disturbance_gain:g} | {r.chattering:.3g} | {r.rmse:.3g} | "
+            f"{other.rmse if other is not None else math.nan:.3g} | {'yes' if r.chattering <= bound else 'no'} |"
+        )
+    lines.append("")
+    if choice.reference is not None:
+        lines.append(
+            f"Smoothest run of the campaign under {NOISE_SCENARIO_NAME}: {choice.reference.controller}, "
+            f"{choice.reference.chattering:.3g} N m/s (RMSE {choice.reference.rmse:.3g} rad); "
+            f"{NOISE_TARGET_FACTOR:g}x is {bound:.3g} N m/s. {len(choice.qualifying)} of {len(noise_rows)} sweep "
+            "points are within it."
+        )
+    lines.append(f"{choice.verdict.word}: {choice.verdict.detail}.")
+    lines.append("")
+    return lines

@@ -344,6 +344,8 @@ def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_
         for k in range(n):
             acc += K[i, k] * q_err[k]
         sigma[i] = acc
+        if not np.isfinite(acc):  # a NaN trajectory sample or state: reported, never a silent torque
+            return mt.STATUS_NONFINITE
     vecs[POTENTIAL, 0] = potential_gradient(
         int(config[CFG_POTENTIAL_KIND]), config[CFG_POTENTIAL_PARAMS:], sigma, vecs[GRAD_U]
     )

@@ -1,8 +1,8 @@
 """What a user reads after a tracking run: errors, reaching, chattering, torques against limits.
 
-Used by ``pbsmc simulate`` and the example scripts: joint and end-effector errors after the
-settling time, sigma reaching times, the chattering index, peak torque and torque rate
-against the arm's limits.
+Used by ``pbsmc simulate`` and the example scripts: which discretization of the law ran,
+joint and end-effector errors after the settling time, sigma reaching times, the chattering
+index, peak torque and torque rate against the arm's limits.
 """
 
 from __future__ import annotations
@@ -26,8 +26,50 @@ def end_effector_error(robot: RobotModel, result: Any, frame: str | None = None)
     return np.linalg.norm(actual - desired, axis=1)
 
 
-def run_summary(robot: RobotModel, result: Any, torque_rate_limit: float | None = None) -> dict:  # noqa: ANN401
-    """A JSON-ready summary with a ``lines`` entry of printable text (errors after settling)."""
+def law_summary(controller: Any) -> dict:  # noqa: ANN401
+    """Which discretization of the law ``controller`` runs, JSON-ready.
+
+    Keys: ``discretization`` (``"explicit"`` or ``"implicit"``), ``period_s`` (h),
+    ``horizon_s`` (h') and ``disturbance_gain`` (alpha); the last three are None for the
+    explicit law, and for controllers without a discretization (the baselines).
+    """
+    discretization = getattr(controller, "discretization", None)
+    implicit = discretization == "implicit"
+
+    def number(name: str) -> float | None:
+        value = getattr(controller, name, None) if implicit else None
+        return None if value is None else float(value)
+
+    return {
+        "discretization": discretization,
+        "period_s": number("period"),
+        "horizon_s": number("horizon"),
+        "disturbance_gain": number("disturbance_gain"),
+    }
+
+
+def law_line(law: dict) -> str:
+    """One printable line of :func:`law_summary`."""
+    if law["discretization"] == "implicit":
+        return (
+            f"law: implicit (proximal reaching step), h = {1e3 * law['period_s']:.4g} ms, "
+            f"h' = {1e3 * law['horizon_s']:.4g} ms, disturbance gain alpha = {law['disturbance_gain']:g}"
+        )
+    if law["discretization"] == "explicit":
+        return "law: explicit (grad U(sigma_k), the paper's law sampled as printed)"
+    return f"law: {law['discretization']}"
+
+
+def run_summary(
+    robot: RobotModel,
+    result: Any,  # noqa: ANN401
+    torque_rate_limit: float | None = None,
+    controller: Any = None,  # noqa: ANN401
+) -> dict:
+    """A JSON-ready summary with a ``lines`` entry of printable text (errors after settling).
+
+    With ``controller``, the summary starts with its :func:`law_summary` (keys and a line).
+    """
     m = result.metrics
     settle = result.t >= m.settling_time
     ee = end_effector_error(robot, result)
@@ -40,7 +82,9 @@ def run_summary(robot: RobotModel, result: Any, torque_rate_limit: float | None 
         if np.any(np.isfinite(limits))
         else int(np.argmax(peak))
     )
+    law = law_summary(controller) if controller is not None else None
     summary = {
+        **(law or {}),
         "status": result.status,
         "settling_time_s": float(m.settling_time),
         "ee_error_rms_mm": float(1e3 * np.sqrt(np.mean(ee_after**2))),
@@ -55,7 +99,8 @@ def run_summary(robot: RobotModel, result: Any, torque_rate_limit: float | None 
         "saturation_count": int(result.saturation_count),
         "wall_time_s": float(result.wall_time),
     }
-    lines = [
+    lines = [] if law is None else [law_line(law)]
+    lines += [
         f"end-effector error after {m.settling_time:.2f} s: RMS {summary['ee_error_rms_mm']:.4g} mm, "
         f"max {summary['ee_error_max_mm']:.4g} mm",
         f"joint RMSE [rad]: {np.array2string(np.asarray(m.tracking_rmse), precision=3)}",

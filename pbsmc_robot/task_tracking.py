@@ -6,6 +6,12 @@ in front of the arm becomes a joint spline by closed-loop IK
 search over the box the spline visits (:func:`pbsmc_robot.defaults.default_gains`); the
 PBSMC law (``Feedback_Org2Err`` + ``Feedback_v``, gravity compensated) tracks it on the
 exact plant and on a perturbed plant (payload at the end effector, friction scaled).
+
+The law is sampled with the implicit (proximal) reaching step by default
+(``discretization="implicit"``, horizon h' and disturbance gain alpha of
+:class:`~pbsmc_robot.PBSMCController`; ``docs/math.md``, section "Sampled-time
+implementation: the implicit reaching step"); ``discretization="explicit"`` runs the
+paper's law sampled as printed.
 """
 
 from __future__ import annotations
@@ -20,14 +26,15 @@ from pbsmc_robot.controllers import PBSMCController
 from pbsmc_robot.defaults import JointBox, default_gains
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
-from pbsmc_robot.run_report import run_summary
+from pbsmc_robot.run_report import law_line, law_summary, run_summary
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.task_space import joint_trajectory_for_task, task_in_front
+from pbsmc_robot.trajectories import ConstantTrajectory
 
 
 @dataclass(frozen=True)
 class TaskTrackingRun:
-    """One plant's run: its label, the simulation result and the printed summary."""
+    """One plant's run: its label, the simulation result and the summary (law keys included)."""
 
     label: str
     result: Any = field(repr=False)
@@ -43,16 +50,22 @@ class TaskTrackingReport:
         gains: The gain search result (K, factor, margin, method).
         trajectory: The joint spline of the task.
         runs: The exact plant first, then the perturbed one.
+        law: :func:`~pbsmc_robot.run_report.law_summary` of the controllers (discretization,
+            period, horizon, disturbance gain), printed once above the runs.
     """
 
     robot: RobotModel
     gains: Any = field(repr=False)
     trajectory: Any = field(repr=False)
     runs: tuple[TaskTrackingRun, ...]
+    law: dict = field(default_factory=dict)
 
     def text(self) -> str:
-        """Printable report of the gains and every run."""
-        lines = [repr(self.robot), self.gains.summary(), ""]
+        """Printable report of the gains, the law and every run."""
+        lines = [repr(self.robot), self.gains.summary()]
+        if self.law:
+            lines.append(law_line(self.law))
+        lines.append("")
         for run in self.runs:
             lines.append(f"--- {run.label}: status {run.result.status}")
             lines += run.summary["lines"]
@@ -83,6 +96,9 @@ def run_task_tracking(
     friction_scale: float = 2.0,
     torque_rate_limit: float | None = None,
     search_budget: float = 20.0,
+    discretization: str = "implicit",
+    horizon: float | None = None,
+    disturbance_gain: float | None = None,
 ) -> TaskTrackingReport:
     """Track an end-effector task on the exact plant and on a perturbed one.
 
@@ -97,16 +113,32 @@ def run_task_tracking(
         friction_scale: Perturbed plant: factor on the URDF damping.
         torque_rate_limit: Report the peak torque rate against this limit, N m/s.
         search_budget: Seconds for the gain search.
+        discretization: ``"implicit"`` (the proximal reaching step, sampled at the control
+            period) or ``"explicit"`` (the paper's law sampled as printed).
+        horizon: Implicit law: horizon h', s (default: one control period).
+        disturbance_gain: Implicit law: alpha of the disturbance estimate (default: the
+            library's, :data:`pbsmc_robot.controllers.pbsmc.DEFAULT_DISTURBANCE_GAIN`).
+
+    Raises:
+        ParameterError: A bad discretization, horizon or gain, or a horizon or gain with the
+            explicit law (checked before the gain search).
     """
     from pbsmc_robot.simulation import perturbed_model, simulate
 
+    options: dict[str, Any] = {"discretization": discretization, "horizon": horizon,
+                               "disturbance_gain": disturbance_gain}  # fmt: skip
+    if discretization == "implicit":
+        options["period"] = 1.0 / control_rate
+    potential = potential or NormPotential(2.0, 1.6, 2.0)
+    # Refuse bad law options now, not after the IK and the gain search.
+    PBSMCController(robot, ConstantTrajectory(q_start, robot.nv), LinearSurface(np.eye(robot.nv)), potential,
+                    **options)  # fmt: skip
     task = task_in_front(robot, q_start, radius=radius, omega=omega, shape=shape)
     # The spline runs one second past the simulation, so the last samples do not see its
     # stop (it holds the final knot at rest).
     trajectory = joint_trajectory_for_task(robot, task, duration + 1.0, q_start)
     box = joint_box_of(robot, trajectory, duration + 1.0)
     gains = default_gains(robot, box, control_rate=control_rate, time_budget=search_budget)
-    potential = potential or NormPotential(2.0, 1.6, 2.0)
     plants = [
         ("exact plant", None),
         (
@@ -116,10 +148,13 @@ def run_task_tracking(
     ]
     runs = []
     for label, plant in plants:
-        controller = PBSMCController(robot, trajectory, LinearSurface(gains.K), potential, factor=gains.factor)
+        controller = PBSMCController(
+            robot, trajectory, LinearSurface(gains.K), potential, factor=gains.factor, **options
+        )
         # Encoders measure q and v: the controller forms p with its own model ("velocity").
         result = simulate(
             robot, controller, duration, q0=q_start, plant=plant, control_rate=control_rate, feedback="velocity"
         )
-        runs.append(TaskTrackingRun(label, result, run_summary(robot, result, torque_rate_limit)))
-    return TaskTrackingReport(robot, gains, trajectory, tuple(runs))
+        summary = {**law_summary(controller), **run_summary(robot, result, torque_rate_limit)}
+        runs.append(TaskTrackingRun(label, result, summary))
+    return TaskTrackingReport(robot, gains, trajectory, tuple(runs), law_summary(controller))

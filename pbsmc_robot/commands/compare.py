@@ -19,8 +19,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="reduced scenario set and shorter runs")
     parser.add_argument("--duration", type=float, default=None, help="seconds per run (default 6, quick 4)")
     parser.add_argument("--bandwidth", type=float, default=5.0, help="nominal bandwidth omega, rad/s (default 5)")
+    parser.add_argument(
+        "--discretization", choices=("implicit", "explicit"), default="implicit",
+        help="PBSMC rows: 'implicit' (default: the proximal reaching step, r = 1 and 1.3, with explicit r = 1 "
+        "as the reference, and the horizon sweep) or 'explicit' (the paper's law as printed only)",
+    )  # fmt: skip
     parser.add_argument("--workers", type=int, default=2, help="processes of the local pool (default 2)")
-    parser.add_argument("--no-tradeoff", action="store_true", help="skip the r / s and boundary-layer sweeps")
+    parser.add_argument(
+        "--no-tradeoff", action="store_true", help="skip the r / s, boundary-layer and horizon sweeps"
+    )  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,15 +41,26 @@ def run(args: argparse.Namespace) -> int:
     duration = args.duration or (4.0 if args.quick else 6.0)
     setup = campaign.default_setup(robot, duration=duration, bandwidth=args.bandwidth)
     scenarios = campaign.QUICK_SCENARIOS if args.quick else campaign.FULL_SCENARIOS
-    print(f"{robot.name}: {len(campaign.controller_specs())} controllers x {len(scenarios)} scenarios, "
-          f"{duration:g} s each, factor {setup.factor}", file=sys.stderr)  # fmt: skip
+    discretization = args.discretization
+    count = len(campaign.controller_specs(discretization))
+    print(f"{robot.name}: {count} controllers x {len(scenarios)} scenarios, {duration:g} s each, "
+          f"factor {setup.factor}, PBSMC {discretization}", file=sys.stderr)  # fmt: skip
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        result = campaign.run_campaign(setup, scenarios=scenarios, executor=pool)
-        tradeoff = None
+        result = campaign.run_campaign(setup, scenarios=scenarios, discretization=discretization, executor=pool)
+        tradeoff = horizon = None
         if not args.no_tradeoff:
             sweep = [s for s in scenarios if s.name in ("exact", "matched step")]
-            tradeoff = campaign.run_campaign(setup, scenarios=sweep, registry="tradeoff", executor=pool)
-    paths = write_report(result, Path(args.out), tradeoff, robot.name)
+            tradeoff = campaign.run_campaign(
+                setup, scenarios=sweep, registry="tradeoff", discretization=discretization, executor=pool
+            )
+            if discretization == "implicit":
+                # the implicit law's horizon h' and estimate gain alpha: under noise, and under the
+                # matched step for what a longer horizon or a smaller alpha costs in rejection
+                step = [s for s in scenarios if s.name == "matched step"]
+                horizon = campaign.run_campaign(
+                    setup, scenarios=[campaign.NOISE_SCENARIO, *step], registry="horizon", executor=pool
+                )
+    paths = write_report(result, Path(args.out), tradeoff, robot.name, horizon)
     print(result.table_markdown())
     for path in paths:
         print(f"wrote {path}")

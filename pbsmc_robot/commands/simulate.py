@@ -1,13 +1,22 @@
-"""``pbsmc simulate``: any fully-actuated arm, a default trajectory, gains from the checker."""
+"""``pbsmc simulate``: any fully-actuated arm, a default trajectory, gains from the checker.
+
+The law runs with the implicit (proximal) reaching step by default, sampled at the control
+period h with horizon h' (``--horizon``, default h) and the one-sample disturbance estimate
+(``--disturbance-gain``); ``--discretization explicit`` runs the paper's law sampled as
+printed. The math of the implicit step: ``docs/math.md``, section "Sampled-time
+implementation: the implicit reaching step".
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
 from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
+from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
 
 NAME = "simulate"
 HELP = "simulate PBSMC tracking on an example-robot-data arm or a URDF; metrics, plots, replay"
@@ -29,6 +38,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="momentum factor (default: the gain search chooses; cholesky with --gains)")  # fmt: skip
     parser.add_argument("--amplitude", type=float, default=0.3, help="joint sinusoid amplitude, rad (default 0.3)")
     parser.add_argument("--search-budget", type=float, default=20.0, help="seconds for the gain search (default 20)")
+    parser.add_argument(
+        "--discretization", choices=("implicit", "explicit"), default="implicit",
+        help="implicit: proximal reaching step, no chattering (default); explicit: grad U(sigma_k), as printed",
+    )  # fmt: skip
+    parser.add_argument(
+        "--horizon", type=float, default=None, metavar="SECONDS",
+        help="implicit law: horizon h' of the reaching step, s (default: one control period); "
+        "larger passes less noise into the torque, rejects disturbances more slowly",
+    )  # fmt: skip
+    parser.add_argument(
+        "--disturbance-gain", type=float, default=None, metavar="ALPHA",
+        help=f"implicit law: gain alpha in [0, 1] of the one-sample disturbance estimate "
+        f"(default {DEFAULT_DISTURBANCE_GAIN:g}; 0: off)",
+    )  # fmt: skip
     parser.add_argument("--saturate", action="store_true", help="clip torques at the URDF effort limits")
     parser.add_argument("--no-html", action="store_true", help="do not export the meshcat replay")
     parser.add_argument("--open", action="store_true", help="serve the replay live in meshcat and wait for Enter")
@@ -45,6 +68,44 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
 
+def discretization_options(args: argparse.Namespace) -> dict:
+    """``PBSMCController`` keywords of ``--discretization``, ``--horizon``, ``--disturbance-gain``.
+
+    Checked before anything slow runs (the gain search).
+
+    Raises:
+        ParameterError: ``--horizon`` or ``--disturbance-gain`` with the explicit law, a
+            horizon that is not a positive number of seconds, a gain outside [0, 1], or a
+            control rate that is not a positive number.
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    if not (args.control_rate > 0.0 and math.isfinite(args.control_rate)):
+        raise ParameterError(f"--control-rate must be a positive number of Hz, got {args.control_rate!r}")
+    if args.discretization == "explicit":
+        given = [flag for flag, value in (("--horizon", args.horizon), ("--disturbance-gain", args.disturbance_gain))
+                 if value is not None]  # fmt: skip
+        if given:
+            verb, them = ("applies", "it") if len(given) == 1 else ("apply", "them")
+            raise ParameterError(
+                f"{' and '.join(given)} {verb} to the implicit law only; drop {them} or use --discretization implicit"
+            )
+        return {"discretization": "explicit"}
+    if args.horizon is not None and not (args.horizon > 0.0 and math.isfinite(args.horizon)):
+        raise ParameterError(
+            f"--horizon must be a positive number of seconds (e.g. {2.0 / args.control_rate:g} for two control "
+            f"periods), got {args.horizon!r}"
+        )
+    if args.disturbance_gain is not None and not (0.0 <= args.disturbance_gain <= 1.0):
+        raise ParameterError(f"--disturbance-gain must be in [0, 1] (0: no estimate), got {args.disturbance_gain!r}")
+    return {
+        "discretization": "implicit",
+        "period": 1.0 / args.control_rate,
+        "horizon": args.horizon,
+        "disturbance_gain": args.disturbance_gain,
+    }
+
+
 def _run(args: argparse.Namespace) -> int:
     from pbsmc_robot import plots
     from pbsmc_robot.controllers import PBSMCController
@@ -55,6 +116,7 @@ def _run(args: argparse.Namespace) -> int:
     from pbsmc_robot.simulation import simulate
     from pbsmc_robot.surfaces import LinearSurface
 
+    options = discretization_options(args)
     robot = load_robot(args)
     potential = NormPotential(args.k, args.r, args.s)
     trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
@@ -73,10 +135,10 @@ def _run(args: argparse.Namespace) -> int:
             print("pbsmc simulate: error: no feasible gains found; pass --gains or --factor symmetric", file=sys.stderr)
             return 2
         K, factor = search.K, search.factor
-    controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor)
+    controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor, **options)
     q0 = trajectory(0.0)[0]
     result = simulate(robot, controller, args.duration, q0=q0, control_rate=args.control_rate, saturate=args.saturate)
-    summary = run_summary(robot, result)
+    summary = run_summary(robot, result, controller=controller)
     summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential)})
     print(f"status: {result.status} ({result.message})")
     for line in summary["lines"]:

@@ -2,15 +2,19 @@
 
 :func:`reproduce_paper` is what ``pbsmc reproduce-paper`` and
 ``examples/paper_planar_arm.py`` call. It simulates both potentials of Section 6 at each
-control rate (:mod:`~pbsmc_robot.reproduction.section6`), writes the paper's four figures
-and a rate figure (:mod:`~pbsmc_robot.reproduction.figures`), ``metrics.json``, and
-``report.md`` whose verdicts are computed from the metrics
-(:mod:`~pbsmc_robot.reproduction.verdicts`, :mod:`~pbsmc_robot.reproduction.report`).
+control rate, with the paper's law sampled as printed (``discretization="explicit"``) and
+with the implicit reaching step (``discretization="implicit"``)
+(:mod:`~pbsmc_robot.reproduction.section6`), writes the paper's four figures with both laws
+side by side, a rate figure and a figure of the two laws' chattering and reaching times
+(:mod:`~pbsmc_robot.reproduction.figures`), ``metrics.json``, and ``report.md`` whose
+verdicts are computed from the metrics (:mod:`~pbsmc_robot.reproduction.verdicts`,
+:mod:`~pbsmc_robot.reproduction.report`).
 """
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,11 +25,13 @@ from pbsmc_robot.reproduction.figures import FIGURE_FILES, write_figures
 from pbsmc_robot.reproduction.report import render_report
 from pbsmc_robot.reproduction.section6 import (
     DEFAULT_RATES,
+    DISCRETIZATIONS,
     PAPER_CASES,
     PAPER_REACHING_TIME,
     PaperCase,
     PaperRun,
     reaching_time_bound,
+    run_records,
     run_section6,
 )
 from pbsmc_robot.reproduction.verdicts import Verdict, all_verdicts
@@ -36,6 +42,12 @@ DEFAULT_OUT = Path("out") / "reproduce-paper"
 DEFAULT_DURATION = 10.0
 """Simulated time of the default reproduction, s (the circle's period is 2 pi s)."""
 
+_LAW_TEXT = {
+    "explicit": "explicit (the paper's law sampled as printed: grad U(sigma_k) held over the period)",
+    "implicit": "implicit (grad U(sigma_k) replaced by the g of the backward-Euler (proximal) step "
+    "x = w - h' Lambda~ g, g in dU(x), w = sigma_k + h' dhat_k)",
+}
+
 
 @dataclass(frozen=True)
 class Reproduction:
@@ -43,9 +55,9 @@ class Reproduction:
 
     Attributes:
         out_dir: The output folder.
-        runs: The simulations, ordered by (rate, panel).
+        runs: The simulations, ordered by (rate, discretization, panel).
         records: Their JSON records (``metrics.json`` ``runs``).
-        verdicts: The five claims' verdicts.
+        verdicts: The paper's claims' verdicts, then the implicit law's.
         files: Written files by key (figure keys, ``"metrics"``, ``"report"``).
     """
 
@@ -61,6 +73,7 @@ def reproduce_paper(
     duration: float = DEFAULT_DURATION,
     control_rates: tuple[float, ...] = DEFAULT_RATES,
     plant_oversampling: int = 5,
+    discretizations: tuple[str, ...] = DISCRETIZATIONS,
 ) -> Reproduction:
     """Run Section 6 and write figures, ``metrics.json`` and ``report.md`` into ``out_dir``.
 
@@ -69,6 +82,8 @@ def reproduce_paper(
         duration: Simulated time of each run, s.
         control_rates: Controller rates, Hz; the paper's four figures use the slowest.
         plant_oversampling: Plant steps per control period.
+        discretizations: Laws to run, among ``("explicit", "implicit")``; the paper's
+            claims are checked on the explicit runs, the implicit ones against them.
 
     Returns:
         The :class:`Reproduction`.
@@ -77,8 +92,8 @@ def reproduce_paper(
 
     out = Path(DEFAULT_OUT if out_dir is None else out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    runs = tuple(run_section6(duration, tuple(control_rates), plant_oversampling))
-    records = tuple(run.as_dict() for run in runs)
+    runs = tuple(run_section6(duration, tuple(control_rates), plant_oversampling, tuple(discretizations)))
+    records = tuple(run_records(runs))
     verdict_list = tuple(all_verdicts(records, PAPER_REACHING_TIME))
     files = dict(write_figures(runs, out))
     main_rate = min(run.control_rate for run in runs)
@@ -92,11 +107,29 @@ def reproduce_paper(
         "duration": f"{duration:g} s",
         "control rates": ", ".join(f"{r:g} Hz" for r in sorted({run.control_rate for run in runs}))
         + f" (zero-order hold); the four paper figures at {main_rate:g} Hz",
-        "plant": f"semi-implicit Euler (damping implicit) at {plant_oversampling} x the control rate, pin.aba",
-        "lambda_min of Lambda~ along the runs": f"{min(run.lambda_min for run in runs):.4f} (from def:Lambda_tilde; "
-        "DESIGN.md erratum 1)",
-        "versions": f"pbsmc_robot {__version__}, pinocchio {pin.__version__}, numpy {np.__version__}",
+        "laws": "; ".join(_LAW_TEXT[d] for d in dict.fromkeys(run.discretization for run in runs)),
     }
+    implicit = [run for run in runs if run.discretization == "implicit"]
+    if implicit:
+        same_horizon = all(run.horizon is not None and math.isclose(run.horizon, 1.0 / run.control_rate)
+                           for run in implicit)  # fmt: skip
+        horizons = "h' = h" if same_horizon else ", ".join(f"{run.horizon:g} s" for run in implicit)
+        gains = sorted({f"{run.disturbance_gain:g}" for run in implicit if run.disturbance_gain is not None})
+        setup["implicit law"] = (
+            "period h = 1/control rate ("
+            + ", ".join(f"{1.0 / rate:g} s" for rate in sorted({run.control_rate for run in implicit}))
+            + "), horizon "
+            f"{horizons}, disturbance gain alpha = {', '.join(gains)} (the controller's defaults); the step is "
+            "derived in docs/math.md, 'Sampled-time implementation: the implicit reaching step'"
+        )
+    setup.update(
+        {
+            "plant": f"semi-implicit Euler (damping implicit) at {plant_oversampling} x the control rate, pin.aba",
+            "lambda_min of Lambda~ along the runs": f"{min(run.lambda_min for run in runs):.4f} (from "
+            "def:Lambda_tilde; erratum 1 of docs/math.md)",
+            "versions": f"pbsmc_robot {__version__}, pinocchio {pin.__version__}, numpy {np.__version__}",
+        }
+    )
     metrics_path = out / "metrics.json"
     payload = {
         "paper": "Sakata, Fujimoto, Maruta, Passivity-based sliding mode control for mechanical "
@@ -117,6 +150,7 @@ __all__ = [
     "DEFAULT_DURATION",
     "DEFAULT_OUT",
     "DEFAULT_RATES",
+    "DISCRETIZATIONS",
     "FIGURE_FILES",
     "PAPER_CASES",
     "PaperCase",
@@ -127,5 +161,6 @@ __all__ = [
     "reaching_time_bound",
     "render_report",
     "reproduce_paper",
+    "run_records",
     "run_section6",
 ]

@@ -7,8 +7,11 @@ kinematics (:class:`~pbsmc_robot.PlanarCircleTrajectory`), the Cholesky factor T
 :math:`\sigma = K\tilde q + \tilde\eta` with :math:`K = [[2, 0], [2, 2]]`,
 :math:`q(0) = p(0) = 0`, and the potentials ``Ex_s-norm_powered_r``
 :math:`U = 2\|\sigma\|_2^{1.3}` (a) and ``Ex_1-norm_powered_1`` :math:`U = 2\|\sigma\|_1` (b),
-each run at every requested control rate (DESIGN.md erratum 3: the reaching time is
-reported as simulated, not tuned).
+each run at every requested control rate (erratum 3 of ``docs/math.md``: the reaching time
+is reported as simulated, not tuned), with the paper's law sampled as printed
+(``discretization="explicit"``) and, side by side, with the implicit reaching step
+(``discretization="implicit"``, period = 1/control rate; ``docs/math.md``, "Sampled-time
+implementation: the implicit reaching step").
 
 :func:`reaching_time_bound` is the finite-time estimate of Theorem ``thm_tracking``
 (``inequarity_dot_U``) for the norm potentials, against which the simulated reaching
@@ -26,6 +29,7 @@ from pbsmc_robot.controllers import PBSMCController
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.quickstart import PAPER_GAINS, planar_arm
+from pbsmc_robot.reproduction.verdicts import ZERO_FRACTION
 from pbsmc_robot.simulation import SimulationResult, simulate
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.trajectories import PlanarCircleTrajectory
@@ -78,6 +82,9 @@ PAPER_REACHING_TIME = 1.0
 DEFAULT_RATES = (1000.0, 10000.0)
 """Control rates of the default reproduction, Hz: the library default and ten times faster."""
 
+DISCRETIZATIONS = ("explicit", "implicit")
+"""The laws run for every potential and rate: the paper's as printed, and the implicit step."""
+
 
 @dataclass(frozen=True)
 class PaperRun:
@@ -90,6 +97,9 @@ class PaperRun:
         sigma0_potential: :math:`U(\sigma(0))`.
         lambda_min: Smallest eigenvalue of :math:`\tilde\Lambda` along the run.
         reaching_time_bound: :func:`reaching_time_bound` with these, s.
+        discretization: ``"explicit"`` (the paper's law as printed) or ``"implicit"``.
+        horizon: h' of the implicit law, s (None for explicit).
+        disturbance_gain: alpha of the implicit law's disturbance estimate (None for explicit).
     """
 
     case: PaperCase
@@ -98,11 +108,37 @@ class PaperRun:
     sigma0_potential: float
     lambda_min: float
     reaching_time_bound: float
+    discretization: str = "explicit"
+    horizon: float | None = None
+    disturbance_gain: float | None = None
+
+    @property
+    def settled(self) -> np.ndarray:
+        """Mask of the samples at and after the settling time of the metrics (half the run)."""
+        res = self.result
+        return res.t >= res.t[0] + res.metrics.settling_time
 
     def as_dict(self) -> dict:
-        """JSON-ready record of the run (setup, theory, summary and metrics)."""
+        """JSON-ready record of the run (setup, theory, summary and metrics).
+
+        Besides the metrics of the simulation: ``sigma_final`` (|sigma_i| at the last
+        sample), ``sigma_residual`` (max |sigma_i| from the settling time on) and
+        ``torque_variation_settled`` (total variation of u per second from the settling time
+        on, summed over the joints, N m/s), ``torque_jump_max`` (the largest change of one
+        joint's torque from one sample to the next, N m) and ``torque_jump_time`` (the sample
+        it starts from, s; None with fewer than two samples).
+        """
+        res = self.result
+        settled = self.settled
+        abs_sigma = np.abs(res.sigma)
+        jumps = np.abs(np.diff(res.tau, axis=0))
+        k_jump = int(np.argmax(np.max(jumps, axis=1))) if jumps.shape[0] else None
         return {
             "panel": self.case.panel,
+            "discretization": self.discretization,
+            "period": 1.0 / self.control_rate,
+            "horizon": self.horizon,
+            "disturbance_gain": self.disturbance_gain,
             "potential": self.case.text,
             "label": self.case.label,
             "k": self.case.k,
@@ -112,9 +148,66 @@ class PaperRun:
             "potential_at_t0": self.sigma0_potential,
             "lambda_min_along_run": self.lambda_min,
             "reaching_time_bound": _finite_or_none(self.reaching_time_bound),
-            "desired_range": [float(x) for x in np.ptp(self.result.q_d, axis=0)],
-            **self.result.summary(),
+            "desired_range": [float(x) for x in np.ptp(res.q_d, axis=0)],
+            "sigma_final": [float(x) for x in abs_sigma[-1]],
+            "sigma_residual": [float(x) for x in np.max(abs_sigma[settled], axis=0)],
+            "torque_variation_settled": torque_variation(res.t[settled], res.tau[settled]),
+            "torque_jump_max": float(np.max(jumps)) if k_jump is not None else 0.0,
+            "torque_jump_time": float(res.t[k_jump] - res.t[0]) if k_jump is not None else None,
+            **res.summary(),
         }
+
+
+def torque_variation(t: np.ndarray, tau: np.ndarray) -> float:
+    """Total variation of the sampled torques per second, summed over the joints, N m/s (0 if < 2 samples)."""
+    if len(t) < 2:
+        return 0.0
+    return float(np.sum(np.abs(np.diff(tau, axis=0))) / (t[-1] - t[0]))
+
+
+def time_within(t: np.ndarray, sigma: np.ndarray, tolerance: np.ndarray) -> list[float]:
+    """Per component, the first sample time from which ``|sigma_i| <= tolerance_i`` holds to the end.
+
+    Returns:
+        Times relative to ``t[0]``, s; ``inf`` where the last sample is outside.
+    """
+    inside = np.abs(sigma) <= np.asarray(tolerance, dtype=float)
+    out = []
+    for i in range(inside.shape[1]):
+        outside = np.flatnonzero(~inside[:, i])
+        if outside.size == 0:
+            out.append(0.0)
+        elif outside[-1] + 1 < len(t):
+            out.append(float(t[outside[-1] + 1] - t[0]))
+        else:
+            out.append(math.inf)
+    return out
+
+
+def run_records(runs: list[PaperRun] | tuple[PaperRun, ...], zero_fraction: float = ZERO_FRACTION) -> list[dict]:
+    """The runs' JSON records; an implicit run's also compares it with its explicit twin.
+
+    An implicit record whose explicit run (same potential and rate) is among ``runs`` gets
+    ``zero_tolerance`` (``zero_fraction`` times the explicit sliding band of each sigma_i)
+    and ``reaching_time_to_zero`` (:func:`time_within` that tolerance; None: not reached).
+    """
+    records = [run.as_dict() for run in runs]
+    for run, rec in zip(runs, records, strict=True):
+        if run.discretization != "implicit":
+            continue
+        twin = next(
+            (o for o in runs if o.discretization == "explicit" and o.case == run.case
+             and o.control_rate == run.control_rate),
+            None,
+        )  # fmt: skip
+        if twin is None:
+            continue
+        tol = zero_fraction * np.asarray(twin.result.metrics.sliding_band, dtype=float)
+        if not np.all(np.isfinite(tol)):
+            continue
+        rec["zero_tolerance"] = [float(x) for x in tol]
+        rec["reaching_time_to_zero"] = [_finite_or_none(x) for x in time_within(run.result.t, run.result.sigma, tol)]
+    return records
 
 
 def reaching_time_bound(potential: NormPotential, sigma0: np.ndarray, lambda_min: float) -> float:
@@ -152,11 +245,28 @@ def reaching_time_bound(potential: NormPotential, sigma0: np.ndarray, lambda_min
     return u0 ** (1.0 - beta) / ((1.0 - beta) * lambda_min * c * c * r * r * k ** (2.0 - beta))
 
 
-def run_case(case: PaperCase, duration: float, control_rate: float, plant_oversampling: int = 5) -> PaperRun:
-    """Simulate one potential of Section 6 at one control rate (plant ``plant_oversampling`` x faster)."""
+def run_case(
+    case: PaperCase,
+    duration: float,
+    control_rate: float,
+    plant_oversampling: int = 5,
+    discretization: str = "explicit",
+) -> PaperRun:
+    """Simulate one potential of Section 6 at one control rate (plant ``plant_oversampling`` x faster).
+
+    ``discretization="implicit"`` runs the implicit law with period 1/control_rate and the
+    controller's default horizon (= period) and disturbance gain.
+    """
     robot = planar_arm()
+    options = {"period": 1.0 / control_rate} if discretization == "implicit" else {}
     controller = PBSMCController(
-        robot, PlanarCircleTrajectory(), LinearSurface(PAPER_GAINS), case.potential, factor="cholesky"
+        robot,
+        PlanarCircleTrajectory(),
+        LinearSurface(PAPER_GAINS),
+        case.potential,
+        factor="cholesky",
+        discretization=discretization,
+        **options,
     )
     result = simulate(
         robot,
@@ -176,23 +286,37 @@ def run_case(case: PaperCase, duration: float, control_rate: float, plant_oversa
         sigma0_potential=float(case.potential.value(sigma0)),
         lambda_min=lam,
         reaching_time_bound=reaching_time_bound(case.potential, sigma0, lam),
+        discretization=discretization,
+        horizon=controller.horizon,
+        disturbance_gain=controller.disturbance_gain,
     )
 
 
 def run_section6(
-    duration: float = 10.0, control_rates: tuple[float, ...] = DEFAULT_RATES, plant_oversampling: int = 5
+    duration: float = 10.0,
+    control_rates: tuple[float, ...] = DEFAULT_RATES,
+    plant_oversampling: int = 5,
+    discretizations: tuple[str, ...] = DISCRETIZATIONS,
 ) -> list[PaperRun]:
-    """Both potentials at every control rate, in the order (rate, case).
+    """Both potentials at every control rate with every law, in the order (rate, law, case).
 
     Raises:
-        ParameterError: No rate, or a non-positive duration.
+        ParameterError: No rate, no or an unknown discretization, or a non-positive duration.
     """
     rates = tuple(float(r) for r in control_rates)
     if not rates:
         raise ParameterError("give at least one control rate")
     if not duration > 0.0:
         raise ParameterError(f"duration must be positive, got {duration!r}")
-    return [run_case(case, duration, rate, plant_oversampling) for rate in rates for case in PAPER_CASES]
+    laws = tuple(dict.fromkeys(discretizations))
+    if not laws or any(d not in DISCRETIZATIONS for d in laws):
+        raise ParameterError(f"discretizations must be among {DISCRETIZATIONS}, got {discretizations!r}")
+    return [
+        run_case(case, duration, rate, plant_oversampling, law)
+        for rate in rates
+        for law in laws
+        for case in PAPER_CASES
+    ]
 
 
 def _finite_or_none(x: float) -> float | None:

@@ -13,6 +13,21 @@ Claims (Section 6):
 3. the input chatters with r = 1 and much less with r = 1.3;
 4. H_smc decreases monotonically (Theorem ``thm_tracking``);
 5. the angles track the desired angles with both potentials.
+
+These are checked on the runs of the paper's law sampled as printed
+(``discretization == "explicit"``). When the records also hold implicit runs (the implicit
+reaching step, ``docs/math.md``, "Sampled-time implementation: the implicit reaching
+step"), three comparisons follow, each implicit run against the explicit run of the same
+potential and rate:
+
+6. its torque total variation per second is at most :data:`IMPLICIT_TV_FRACTION` of the
+   explicit run's;
+7. its sliding variables still reach zero: on the surface by the same reaching test as the
+   explicit run, and from the settling time on within :data:`ZERO_FRACTION` of the
+   explicit run's sliding band;
+8. its reaching time is the explicit one's (within :data:`REACHING_MATCH`): the implicit
+   step removes the chattering, it does not shorten the reaching phase; the dependence on
+   the rate of both is reported.
 """
 
 from __future__ import annotations
@@ -39,6 +54,18 @@ PAPER_TIME_TOLERANCE = 0.3
 RISE_SHRINK = 2.0
 """H_smc rises 'vanish as the period shrinks' when the largest rise at the fastest rate is
 at least this many times smaller than at the slowest, for every potential."""
+
+IMPLICIT_TV_FRACTION = 0.01
+"""The implicit law 'removes the chattering' when its torque total variation per second is at
+most this fraction of the explicit law's, for every potential and rate."""
+
+ZERO_FRACTION = 0.01
+"""An implicit run's sigma 'reaches zero' when, from the settling time on, every |sigma_i| is
+within this fraction of the explicit run's sliding band of sigma_i (same potential and rate)."""
+
+REACHING_MATCH = 0.1
+"""The implicit and explicit reaching times 'agree' when they differ by at most this fraction
+of the explicit one."""
 
 CONFIRMED, PARTLY, NOT_CONFIRMED = "confirmed", "partly confirmed", "not confirmed"
 
@@ -73,6 +100,32 @@ def _inf(x: float | None) -> float:
     return math.inf if x is None else float(x)
 
 
+def discretization(record: Record) -> str:
+    """The record's law, ``"explicit"`` for records written before the implicit runs existed."""
+    return str(record.get("discretization", "explicit"))
+
+
+def explicit_records(records: Sequence[Record]) -> list[Record]:
+    """The runs of the paper's law sampled as printed."""
+    return [r for r in records if discretization(r) == "explicit"]
+
+
+def implicit_pairs(records: Sequence[Record]) -> list[tuple[Record, Record]]:
+    """(explicit, implicit) records of the same potential and rate, ordered by (rate, panel)."""
+    pairs = []
+    for imp in records:
+        if discretization(imp) != "implicit":
+            continue
+        twin = next(
+            (r for r in explicit_records(records)
+             if r["panel"] == imp["panel"] and float(r["control_rate"]) == float(imp["control_rate"])),
+            None,
+        )  # fmt: skip
+        if twin is not None:
+            pairs.append((twin, imp))
+    return sorted(pairs, key=lambda pair: (float(pair[1]["control_rate"]), pair[1]["panel"]))
+
+
 def _times(record: Record) -> list[float]:
     return [_inf(x) for x in record["metrics"]["reaching_time"]]
 
@@ -91,7 +144,8 @@ def _rates(records: Sequence[Record]) -> list[float]:
 
 
 def _pair(records: Sequence[Record], rate: float) -> tuple[Record | None, Record | None]:
-    """The (r = 1.3, s = 2) and (r = 1, s = 1) records at one rate (panels a and b)."""
+    """The explicit (r = 1.3, s = 2) and (r = 1, s = 1) records at one rate (panels a and b)."""
+    records = explicit_records(records)
     a = next((r for r in records if float(r["control_rate"]) == rate and r["panel"] == "a"), None)
     b = next((r for r in records if float(r["control_rate"]) == rate and r["panel"] == "b"), None)
     return a, b
@@ -103,8 +157,9 @@ def _status(flags: Sequence[bool]) -> str:
     return PARTLY if any(flags) else NOT_CONFIRMED
 
 
-def _label(record: Record) -> str:
-    return f"({record['panel']}) r = {record['r']:g}, s = {record['s']:g}, {_rate(record)}"
+def _label(record: Record, law: bool = False) -> str:
+    text = f"({record['panel']}) r = {record['r']:g}, s = {record['s']:g}, {_rate(record)}"
+    return f"{text}, {discretization(record)}" if law else text
 
 
 # ---------------------------------------------------------------- claims
@@ -115,7 +170,7 @@ def finite_time(records: Sequence[Record]) -> Verdict:
     smallest eigenvalue of Lambda~ met along the run.
     """
     lines, flags = [], []
-    for rec in records:
+    for rec in explicit_records(records):
         times = _times(rec)
         bound = _inf(rec.get("reaching_time_bound"))
         reached = all(math.isfinite(t) for t in times)
@@ -144,7 +199,7 @@ def finite_time(records: Sequence[Record]) -> Verdict:
 def paper_reaching_time(records: Sequence[Record], paper_time: float = 1.0) -> Verdict:
     """Claim 1b: the reaching time is about the paper's (within PAPER_TIME_TOLERANCE)."""
     lines, flags = [], []
-    for rec in records:
+    for rec in explicit_records(records):
         t_last = max(_times(rec))
         close = math.isfinite(t_last) and abs(t_last - paper_time) <= PAPER_TIME_TOLERANCE * paper_time
         flags.append(close)
@@ -155,7 +210,7 @@ def paper_reaching_time(records: Sequence[Record], paper_time: float = 1.0) -> V
     lines.append(
         f"- Tolerance {PAPER_TIME_TOLERANCE:.0%} of {paper_time:g} s. The reaching time follows from "
         "sigma_dot = -Lambda~ grad U (DotSigma) with the model of Table 1; it is reported as simulated, "
-        "not tuned (DESIGN.md erratum 3)."
+        "not tuned (erratum 3 of docs/math.md)."
     )
     return Verdict(
         "paper_reaching_time",
@@ -224,6 +279,7 @@ def chattering(records: Sequence[Record]) -> Verdict:
 
 def monotone_storage(records: Sequence[Record]) -> Verdict:
     """Claim 4: no sampled rise of H_smc; else whether the rises shrink with the period."""
+    records = explicit_records(records)
     lines = []
     any_rise = False
     for rec in records:
@@ -283,7 +339,7 @@ _H_CLAIM = "The Hamiltonians H_smc decrease monotonically (Theorem 2)."
 def tracking(records: Sequence[Record]) -> Verdict:
     """Claim 5: after the settling time every joint error within TRACKING_FRACTION of its range."""
     lines, flags = [], []
-    for rec in records:
+    for rec in explicit_records(records):
         m = rec["metrics"]
         ranges = rec["desired_range"]
         max_err = m["tracking_max_error"]
@@ -305,9 +361,126 @@ def tracking(records: Sequence[Record]) -> Verdict:
     )
 
 
+def _tv(record: Record) -> float:
+    return float(record["metrics"]["chattering_index_total"])
+
+
+def implicit_chattering(records: Sequence[Record]) -> Verdict:
+    """Claim 6: implicit TV/s at most IMPLICIT_TV_FRACTION of the explicit TV/s, each potential and rate."""
+    lines, flags = [], []
+    for exp, imp in implicit_pairs(records):
+        te, ti = _tv(exp), _tv(imp)
+        ratio = ti / te if te > 0 else math.inf
+        ok = ratio <= IMPLICIT_TV_FRACTION
+        flags.append(ok)
+        settled_e = exp.get("torque_variation_settled")
+        settled_i = imp.get("torque_variation_settled")
+        settled = (
+            f"; from the settling time on {settled_i:.4g} against {settled_e:.4g} N m/s"
+            if settled_e is not None and settled_i is not None
+            else ""
+        )
+        lines.append(
+            f"- {_label(imp)}: total variation of u per second {ti:.4g} N m/s implicit against {te:.4g} N m/s "
+            f"explicit, {ratio:.3%} ({'at most' if ok else 'more than'} {IMPLICIT_TV_FRACTION:.0%}){settled}; "
+            f"peak torque rate {max(imp['metrics']['peak_torque_rate']):.4g} against "
+            f"{max(exp['metrics']['peak_torque_rate']):.4g} N m/s."
+        )
+    return Verdict(
+        "implicit_chattering",
+        f"The implicit law's torque total variation per second is at most {IMPLICIT_TV_FRACTION:.0%} of the "
+        "explicit law's, for each potential and rate.",
+        _status(flags),
+        "\n".join(lines),
+    )
+
+
+def implicit_reaches_zero(records: Sequence[Record]) -> Verdict:
+    """Claim 7: the implicit sigma reaches the surface and stays within ZERO_FRACTION of the explicit band."""
+    lines, flags = [], []
+    for exp, imp in implicit_pairs(records):
+        times = _times(imp)
+        band = [_inf(b) if b is not None else math.nan for b in exp["metrics"]["sliding_band"]]
+        residual = [float(x) for x in imp["sigma_residual"]]
+        reached = all(math.isfinite(t) for t in times)
+        small = all(
+            math.isfinite(b) and x <= ZERO_FRACTION * b for x, b in zip(residual, band, strict=True)
+        )  # fmt: skip
+        flags.append(reached and small)
+        to_zero = imp.get("reaching_time_to_zero")
+        zero_txt = (
+            f"; within {ZERO_FRACTION:.0%} of that band from t = {', '.join(_fmt_t(_inf(t)) for t in to_zero)}"
+            if to_zero is not None
+            else ""
+        )
+        lines.append(
+            f"- {_label(imp)}: on the surface from t = {', '.join(_fmt_t(t) for t in times)}"
+            f"{zero_txt}; max |sigma_i| from t = {imp['metrics']['settling_time']:.3g} s on "
+            f"{', '.join(f'{x:.2g}' for x in residual)} against the explicit sliding band "
+            f"{', '.join(f'{b:.2g}' for b in band)} ({'within' if small else 'not within'} {ZERO_FRACTION:.0%} "
+            f"of it); |sigma(T)| = {', '.join(f'{x:.2g}' for x in imp['sigma_final'])} "
+            f"(explicit {', '.join(f'{x:.2g}' for x in exp['sigma_final'])})."
+        )
+    lines.append(
+        f"- Tolerance: reached when every sigma_i passes the reaching test of the explicit runs and, from the "
+        f"settling time (half the run) on, stays within {ZERO_FRACTION:.0%} of the sliding band of the explicit "
+        "run of the same potential and rate (the explicit law cannot get below its band)."
+    )
+    return Verdict(
+        "implicit_reaches_zero",
+        "With the implicit law the sliding variables still reach zero.",
+        _status(flags),
+        "\n".join(lines),
+    )
+
+
+def implicit_reaching_time(records: Sequence[Record]) -> Verdict:
+    """Claim 8: the implicit reaching time equals the explicit one within REACHING_MATCH, at every rate."""
+    lines, flags = [], []
+    pairs = implicit_pairs(records)
+    for exp, imp in pairs:
+        te, ti = max(_times(exp)), max(_times(imp))
+        change = (ti - te) / te if math.isfinite(te) and math.isfinite(ti) and te > 0 else math.nan
+        same = math.isfinite(change) and abs(change) <= REACHING_MATCH
+        flags.append(same)
+        lines.append(
+            f"- {_label(imp)}: last component on the surface at {_fmt_t(ti)} implicit, {_fmt_t(te)} explicit "
+            f"({change:+.1%}; {'the same' if same else 'not the same'} within {REACHING_MATCH:.0%})."
+        )
+    rates = sorted({float(imp["control_rate"]) for _, imp in pairs})
+    if len(rates) >= 2:
+        for panel in ("a", "b"):
+            ends = [
+                next(((e, i) for e, i in pairs if i["panel"] == panel and float(i["control_rate"]) == rate), None)
+                for rate in (rates[0], rates[-1])
+            ]
+            if ends[0] is None or ends[1] is None:
+                continue
+            (e0, i0), (e1, i1) = ends
+            parts = []
+            for name, slow, fast in (("explicit", e0, e1), ("implicit", i0, i1)):
+                t0, t1 = max(_times(slow)), max(_times(fast))
+                rel = (t1 - t0) / t0 if math.isfinite(t0) and math.isfinite(t1) and t0 > 0 else math.nan
+                parts.append(f"{name} {_fmt_t(t0)} -> {_fmt_t(t1)} ({rel:+.1%})")
+            lines.append(f"- ({panel}) from {_rate(i0)} to {_rate(i1)}: reaching time {'; '.join(parts)}.")
+    else:
+        lines.append("- One control rate only: the dependence on the rate is not measured.")
+    lines.append(
+        "- The reaching phase is the continuous-time dynamics sigma_dot = -Lambda~ grad U, which both laws "
+        "sample; the implicit step only changes what happens once sigma is within one step of zero."
+    )
+    return Verdict(
+        "implicit_reaching_time",
+        f"The implicit law does not shorten the reaching phase: its reaching time is the explicit law's within "
+        f"{REACHING_MATCH:.0%} at every rate.",
+        _status(flags),
+        "\n".join(lines),
+    )
+
+
 def all_verdicts(records: Sequence[Record], paper_time: float = 1.0) -> list[Verdict]:
-    """The claims, in the paper's order."""
-    return [
+    """The paper's claims in its order (explicit runs), then the implicit comparisons if there are implicit runs."""
+    out = [
         finite_time(records),
         paper_reaching_time(records, paper_time),
         simultaneity(records),
@@ -315,36 +488,55 @@ def all_verdicts(records: Sequence[Record], paper_time: float = 1.0) -> list[Ver
         monotone_storage(records),
         tracking(records),
     ]
+    if implicit_pairs(records):
+        out += [implicit_chattering(records), implicit_reaches_zero(records), implicit_reaching_time(records)]
+    return out
 
 
 def rate_dependence(records: Sequence[Record]) -> list[str]:
-    """Sentences comparing the slowest and the fastest control rate for each potential."""
+    """Sentences comparing the slowest and the fastest control rate for each potential and law."""
     rates = _rates(records)
     if len(rates) < 2:
         return ["Only one control rate was simulated."]
     lines = []
-    for panel in ("a", "b"):
-        slow = next((r for r in records if r["panel"] == panel and float(r["control_rate"]) == rates[0]), None)
-        fast = next((r for r in records if r["panel"] == panel and float(r["control_rate"]) == rates[-1]), None)
-        if slow is None or fast is None:
-            continue
-        ms, mf = slow["metrics"], fast["metrics"]
-        t_s, t_f = _inf(ms["reaching_time_max"]), _inf(mf["reaching_time_max"])
-        band_s = max((b for b in ms["sliding_band"] if b is not None), default=math.nan)
-        band_f = max((b for b in mf["sliding_band"] if b is not None), default=math.nan)
-        ci_s, ci_f = float(ms["chattering_index_total"]), float(mf["chattering_index_total"])
-        up_s, up_f = float(ms["hamiltonian_max_increase"]), float(mf["hamiltonian_max_increase"])
-        change = (t_f - t_s) / t_s if math.isfinite(t_s) and math.isfinite(t_f) and t_s > 0 else math.nan
-        lines.append(
-            f"- ({panel}) r = {slow['r']:g}, s = {slow['s']:g}, {_rate(slow)} -> {_rate(fast)}: "
-            f"reaching time {_fmt_t(t_s)} -> {_fmt_t(t_f)} ({change:+.1%}); "
-            f"sliding band {band_s:.3g} -> {band_f:.3g} ({_ratio(band_s, band_f)} smaller); "
-            f"chattering index {ci_s:.4g} -> {ci_f:.4g} N m/s ({_ratio(ci_f, ci_s)} of the slower rate's); "
-            f"H_smc rises {int(ms['hamiltonian_increases'])} -> {int(mf['hamiltonian_increases'])} "
-            f"(largest {up_s:.3g} -> {up_f:.3g}); first rise at {_fmt_t(_inf(ms['hamiltonian_first_increase_time']))} "
-            f"-> {_fmt_t(_inf(mf['hamiltonian_first_increase_time']))}."
-        )
+    laws = [d for d in ("explicit", "implicit") if any(discretization(r) == d for r in records)]
+    for law in laws:
+        for panel in ("a", "b"):
+            lines += _rate_line(records, law, panel, rates)
     return lines
+
+
+def _rate_line(records: Sequence[Record], law: str, panel: str, rates: list[float]) -> list[str]:
+    same = [r for r in records if discretization(r) == law and r["panel"] == panel]
+    slow = next((r for r in same if float(r["control_rate"]) == rates[0]), None)
+    fast = next((r for r in same if float(r["control_rate"]) == rates[-1]), None)
+    if slow is None or fast is None:
+        return []
+    ms, mf = slow["metrics"], fast["metrics"]
+    t_s, t_f = _inf(ms["reaching_time_max"]), _inf(mf["reaching_time_max"])
+    band_s = max((b for b in ms["sliding_band"] if b is not None), default=math.nan)
+    band_f = max((b for b in mf["sliding_band"] if b is not None), default=math.nan)
+    ci_s, ci_f = float(ms["chattering_index_total"]), float(mf["chattering_index_total"])
+    up_s, up_f = float(ms["hamiltonian_max_increase"]), float(mf["hamiltonian_max_increase"])
+    change = (t_f - t_s) / t_s if math.isfinite(t_s) and math.isfinite(t_f) and t_s > 0 else math.nan
+    return [
+        f"- ({panel}) r = {slow['r']:g}, s = {slow['s']:g}, {law}, {_rate(slow)} -> {_rate(fast)}: "
+        f"reaching time {_fmt_t(t_s)} -> {_fmt_t(t_f)} ({change:+.1%}); "
+        f"sliding band {band_s:.3g} -> {band_f:.3g} ({_ratio(band_s, band_f)} smaller); "
+        f"{_residual_change(slow, fast)}"
+        f"chattering index {ci_s:.4g} -> {ci_f:.4g} N m/s ({_ratio(ci_f, ci_s)} of the slower rate's); "
+        f"H_smc rises {int(ms['hamiltonian_increases'])} -> {int(mf['hamiltonian_increases'])} "
+        f"(largest {up_s:.3g} -> {up_f:.3g}); first rise at {_fmt_t(_inf(ms['hamiltonian_first_increase_time']))} "
+        f"-> {_fmt_t(_inf(mf['hamiltonian_first_increase_time']))}."
+    ]
+
+
+def _residual_change(slow: Record, fast: Record) -> str:
+    """'max |sigma| from the settling time on a -> b; ' if both records have it, else ''."""
+    if "sigma_residual" not in slow or "sigma_residual" not in fast:
+        return ""
+    r_s, r_f = max(slow["sigma_residual"]), max(fast["sigma_residual"])
+    return f"max |sigma| from the settling time on {r_s:.3g} -> {r_f:.3g}; "
 
 
 def _ratio(num: float, den: float) -> str:
