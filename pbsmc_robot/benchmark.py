@@ -3,7 +3,9 @@ r"""Speed budgets: the control step as a ratio to Pinocchio's own calls, and the
 ``pbsmc bench`` times, in one process, ``controller.compute(q, p, t)`` on the 7-DoF
 Panda (fingers locked) and the bare Pinocchio calls the law needs
 (``crba`` + ``computeCoriolisMatrix`` + ``computeGeneralizedGravity``), for both
-momentum factors, and prints the ratio. Timing: best of ``repeat`` runs of
+momentum factors and both discretizations (explicit, implicit), and prints the ratio,
+with the median and 99.9th percentile of single calls. :func:`time_pose_set` checks that
+the step costs the same where Lambda~ is not positive definite (the warning path). Timing: best of ``repeat`` runs of
 ``number`` calls each (``timeit``), the usual way to suppress scheduler noise.
 
 It also times a closed loop (:func:`time_simulation`): 10 s of the Panda tracking joint
@@ -15,6 +17,7 @@ factor (simulated time / wall time, best of ``repeat`` runs).
 from __future__ import annotations
 
 import platform
+import time
 import timeit
 from dataclasses import asdict, dataclass
 
@@ -40,30 +43,54 @@ class StepTiming:
     Attributes:
         robot: Robot name.
         factor: Momentum factor.
+        discretization: ``"explicit"`` or ``"implicit"`` (the reaching step, 1 kHz period).
         pinocchio_us: crba + computeCoriolisMatrix + computeGeneralizedGravity, microseconds.
-        compute_us: ``controller.compute(q, p, t)``, microseconds.
+        compute_us: ``controller.compute(q, p, t)``, microseconds (best of the repeats).
         ratio: ``compute_us / pinocchio_us``.
+        median_us: Median of single calls timed one by one (``per_call`` of them), microseconds.
+        p999_us: 99.9th percentile of the same single calls, microseconds.
     """
 
     robot: str
     factor: str
+    discretization: str
     pinocchio_us: float
     compute_us: float
     ratio: float
+    median_us: float = float("nan")
+    p999_us: float = float("nan")
 
 
 def _best_time_us(func, number: int, repeat: int) -> float:  # noqa: ANN001
     return min(timeit.repeat(func, number=number, repeat=repeat)) / number * 1e6
 
 
+def _single_calls_us(func, count: int) -> np.ndarray:  # noqa: ANN001
+    """Wall time of ``count`` single calls of ``func``, one by one, microseconds."""
+    clock = time.perf_counter_ns
+    out = np.empty(count)
+    for i in range(count):
+        start = clock()
+        func()
+        out[i] = clock() - start
+    return out * 1e-3
+
+
 def time_control_step(
-    robot: RobotModel | None = None, number: int = 20000, repeat: int = 7, seed: int = 0
+    robot: RobotModel | None = None,
+    number: int = 20000,
+    repeat: int = 7,
+    seed: int = 0,
+    per_call: int = 100000,
 ) -> list[StepTiming]:
-    """Time the control step on ``robot`` (default: Panda, fingers locked) for both factors.
+    """Time the control step on ``robot`` (default: Panda, fingers locked), both factors and laws.
 
     The controller tracks joint sinusoids about the neutral pose with
     ``LinearSurface(3 T(q0)^-1)`` (so Lambda~ = 6 I at q0, positive near it) and
-    ``NormPotential(2, 1.3, 2)``; the state is near q0 with a random velocity.
+    ``NormPotential(2, 1.3, 2)``; the state is near q0 with a random velocity. The explicit
+    law is called at one time; the implicit law (period 1 ms) one period later at each call,
+    so that its disturbance estimate advances as in a control loop. ``per_call`` single calls
+    (0: none) give the median and the 99.9th percentile.
     """
     if robot is None:
         robot = RobotModel.from_example_robot_data("panda", locked_joints=PANDA_FINGERS)
@@ -84,31 +111,173 @@ def time_control_step(
     results = []
     for factor in FACTORS:
         gains = 3.0 * robot.momentum_factor_inverse(q0, factor)
-        controller = PBSMCController(
-            robot, trajectory, LinearSurface(gains), NormPotential(2.0, 1.3, 2.0), factor=factor
-        )
-        controller.compute(q, p, 0.1)  # compile / warm caches
-
-        def step(controller: PBSMCController = controller) -> None:
-            controller.compute(q, p, 0.1)
-
-        # Interleave the two measurements so that both see the same machine state.
-        base_us = _best_time_us(bare, number, repeat)
-        step_us = _best_time_us(step, number, repeat)
-        base_us = min(base_us, _best_time_us(bare, number, repeat))
-        results.append(StepTiming(robot.name, factor, base_us, step_us, step_us / base_us))
+        for discretization in ("explicit", "implicit"):
+            options = {"period": PERIOD} if discretization == "implicit" else {}
+            controller = PBSMCController(
+                robot, trajectory, LinearSurface(gains), NormPotential(2.0, 1.3, 2.0), factor=factor,
+                discretization=discretization, **options,
+            )  # fmt: skip
+            step = _stepper(controller, q, p)
+            step()  # compile / warm caches
+            # Interleave the two measurements so that both see the same machine state.
+            base_us = _best_time_us(bare, number, repeat)
+            step_us = _best_time_us(step, number, repeat)
+            base_us = min(base_us, _best_time_us(bare, number, repeat))
+            single = _single_calls_us(step, per_call) if per_call > 0 else np.full(1, np.nan)
+            results.append(
+                StepTiming(
+                    robot.name, factor, discretization, base_us, step_us, step_us / base_us,
+                    float(np.median(single)), float(np.percentile(single, 99.9)),
+                )
+            )  # fmt: skip
     return results
+
+
+PERIOD = 1e-3
+"""Control period of the implicit law in the benchmarks, s (1 kHz)."""
+
+
+def _stepper(controller: PBSMCController, q: np.ndarray, p: np.ndarray):  # noqa: ANN202
+    """A no-argument call of ``compute``: at one time (explicit), one period later each call (implicit)."""
+    if controller.discretization == "explicit":
+        return lambda: controller.compute(q, p, 0.1)
+    clock = [0.1]
+
+    def step() -> None:
+        clock[0] += PERIOD
+        controller.compute(q, p, clock[0])
+
+    return step
 
 
 def report(timings: list[StepTiming]) -> str:
     """Human-readable table of :func:`time_control_step` results."""
     lines = [
         f"control step on {timings[0].robot} (python {platform.python_version()}, pinocchio {pin.__version__})",
-        f"{'factor':<10} {'pinocchio [us]':>15} {'compute [us]':>13} {'ratio':>6}",
+        f"{'factor':<10} {'law':<9} {'pinocchio [us]':>15} {'compute [us]':>13} {'ratio':>6} "
+        f"{'median [us]':>12} {'p99.9 [us]':>11}",
     ]
     for t in timings:
-        lines.append(f"{t.factor:<10} {t.pinocchio_us:>15.2f} {t.compute_us:>13.2f} {t.ratio:>6.2f}")
+        lines.append(
+            f"{t.factor:<10} {t.discretization:<9} {t.pinocchio_us:>15.2f} {t.compute_us:>13.2f} {t.ratio:>6.2f} "
+            f"{t.median_us:>12.2f} {t.p999_us:>11.2f}"
+        )
+    by_key = {(t.factor, t.discretization): t for t in timings}
+    for factor in FACTORS:
+        if (factor, "explicit") in by_key and (factor, "implicit") in by_key:
+            ratio = by_key[(factor, "implicit")].compute_us / by_key[(factor, "explicit")].compute_us
+            lines.append(f"implicit / explicit ({factor}): {ratio:.2f}")
     lines.append("pinocchio = crba + computeCoriolisMatrix + computeGeneralizedGravity (bare calls)")
+    lines.append("median and p99.9: single calls timed one by one (time.perf_counter_ns)")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class PoseSetTiming:
+    """Timing of the control step over a set of random poses, split by whether Lambda~ is PD there.
+
+    Attributes:
+        robot: Robot name.
+        factor: Momentum factor.
+        discretization: ``"explicit"`` or ``"implicit"``.
+        gain: The surface is ``LinearSurface(gain * I)``.
+        poses: Number of poses; ``not_pd`` of them have Lambda~ not positive definite.
+        not_pd: See ``poses``.
+        pd_us: Median over the PD poses of the best time of ``calls`` calls at each, microseconds.
+        not_pd_us: The same over the other poses (the warning path), microseconds.
+        pinocchio_us: Median of the bare Pinocchio calls over all poses, microseconds.
+        slowdown: ``not_pd_us / pd_us``.
+    """
+
+    robot: str
+    factor: str
+    discretization: str
+    gain: float
+    poses: int
+    not_pd: int
+    pd_us: float
+    not_pd_us: float
+    pinocchio_us: float
+    slowdown: float
+
+
+def time_pose_set(
+    robot: RobotModel | None = None,
+    factor: str = "cholesky",
+    gain: float = 3.0,
+    poses: int = 200,
+    calls: int = 200,
+    seed: int = 1,
+) -> list[PoseSetTiming]:
+    """Whether the step costs the same where Lambda~ is not PD (warning path) as where it is.
+
+    With the Cholesky factor and K = 3 I, Lambda~ is indefinite on much of the Panda's joint
+    space. For each random pose (uniform in the joint limits, random velocity) the best of
+    ``calls`` calls is kept; medians are taken over the PD and the non-PD poses, for both laws.
+    """
+    import warnings
+
+    from pbsmc_robot.exceptions import LambdaNotPositiveWarning
+
+    if robot is None:
+        robot = RobotModel.from_example_robot_data("panda", locked_joints=PANDA_FINGERS)
+    rng = np.random.default_rng(seed)
+    n = robot.nv
+    trajectory = SinusoidTrajectory(robot.neutral(), 0.2 * np.ones(n), 1.0, robot=robot)
+    states = []
+    for _ in range(poses):
+        q = robot.random_configuration(rng)
+        v = 0.2 * rng.standard_normal(n)
+        states.append((q, v, robot.momentum_from_velocity(q, v)))
+    model, data = robot.model, robot.data
+    bare_us = []
+    for q, v, _ in states:
+
+        def bare(q: np.ndarray = q, v: np.ndarray = v) -> None:
+            pin.crba(model, data, q)
+            pin.computeCoriolisMatrix(model, data, q, v)
+            pin.computeGeneralizedGravity(model, data, q)
+
+        bare_us.append(_best_time_us(bare, calls, 3))
+    results = []
+    for discretization in ("explicit", "implicit"):
+        options = {"period": PERIOD} if discretization == "implicit" else {}
+        controller = PBSMCController(
+            robot, trajectory, LinearSurface(gain, n=n), NormPotential(2.0, 1.3, 2.0), factor=factor,
+            discretization=discretization, **options,
+        )  # fmt: skip
+        pd_times: list[float] = []
+        not_pd_times: list[float] = []
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LambdaNotPositiveWarning)
+            for q, _, p in states:
+                step = _stepper(controller, q, p)
+                step()
+                before = controller.lambda_violations
+                step()
+                is_pd = controller.lambda_violations == before
+                (pd_times if is_pd else not_pd_times).append(_best_time_us(step, calls, 3))
+        pd_us = float(np.median(pd_times)) if pd_times else float("nan")
+        not_pd_us = float(np.median(not_pd_times)) if not_pd_times else float("nan")
+        results.append(
+            PoseSetTiming(
+                robot.name, factor, discretization, gain, poses, len(not_pd_times), pd_us, not_pd_us,
+                float(np.median(bare_us)), not_pd_us / pd_us,
+            )
+        )  # fmt: skip
+    return results
+
+
+def pose_set_report(timings: list[PoseSetTiming]) -> str:
+    """Human-readable account of :func:`time_pose_set`."""
+    first = timings[0]
+    lines = [
+        f"pose set on {first.robot}: {first.poses} random poses, {first.factor} factor, K = {first.gain:g} I "
+        f"(Lambda~ not PD at {first.not_pd} of them), pinocchio {first.pinocchio_us:.2f} us (median)",
+        f"{'law':<9} {'PD [us]':>8} {'not PD [us]':>12} {'not PD / PD':>12}",
+    ]
+    for t in timings:
+        lines.append(f"{t.discretization:<9} {t.pd_us:>8.2f} {t.not_pd_us:>12.2f} {t.slowdown:>12.2f}")
     return "\n".join(lines)
 
 

@@ -23,12 +23,19 @@ def test_quickstart_prints_torques(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_bench_prints_ratio_for_both_factors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     args = ["bench", "--number", "200", "--repeat", "2", "--sim-duration", "1", "--sim-repeat", "1"]
-    assert cli.main([*args, "--out", str(tmp_path)]) == 0
+    assert cli.main([*args, "--per-call", "300", "--poses", "6", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "cholesky" in out and "symmetric" in out and "ratio" in out and "real-time factor" in out
+    assert "implicit / explicit (cholesky)" in out and "not PD / PD" in out
     rows = json.loads((tmp_path / "bench.json").read_text())
-    assert {r["factor"] for r in rows} == {"cholesky", "symmetric"}
+    assert {(r["factor"], r["discretization"]) for r in rows} == {
+        (f, d) for f in ("cholesky", "symmetric") for d in ("explicit", "implicit")
+    }
     assert all(r["ratio"] == pytest.approx(r["compute_us"] / r["pinocchio_us"]) for r in rows)
+    assert all(0 < r["median_us"] <= r["p999_us"] for r in rows)
+    poses = json.loads((tmp_path / "bench_poses.json").read_text())
+    assert {p["discretization"] for p in poses} == {"explicit", "implicit"}
+    assert all(p["poses"] == 6 and 0 <= p["not_pd"] <= 6 for p in poses)
     sim = json.loads((tmp_path / "bench_simulation.json").read_text())
     assert sim["status"] == "ok" and sim["real_time_factor"] == pytest.approx(sim["duration"] / sim["wall_time"])
 
