@@ -87,7 +87,7 @@ def test_every_factory_pickles_for_process_pools() -> None:
     for registry in campaign.REGISTRIES:
         for discretization in ("implicit", "explicit"):
             for label, factory in campaign.registry_specs(registry, discretization).items():
-                assert pickle.loads(pickle.dumps(factory)) == factory or callable(factory), label
+                assert pickle.loads(pickle.dumps(factory)) == factory, label
 
 
 def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(planar_setup) -> None:  # noqa: ANN001
@@ -103,8 +103,6 @@ def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(pl
     ends = [label for label, f in specs.items() if f.horizon_periods in (1.0, 50.0) and f.disturbance_gain == 0.05]
     result = campaign.run_campaign(planar_setup, ends, (campaign.NOISE_SCENARIO,), registry="horizon",
                                    executor=ThreadPoolExecutor(2), progress=False)  # fmt: skip
-    by = {r.horizon_periods: r for r in result.records}
-    assert set(by) == {pytest.approx(1.0), pytest.approx(50.0)} or len(by) == 2
     short, long = sorted(result.records, key=lambda r: r.horizon)
     assert long.horizon_periods == pytest.approx(50.0) and long.disturbance_gain == 0.05
     assert long.chattering < 0.5 * short.chattering
