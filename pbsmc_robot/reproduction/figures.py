@@ -270,7 +270,8 @@ def figure_rate_dependence(runs: Sequence[PaperRun]) -> Figure:
             res = run.result
             label = f"{_rate_text(run.control_rate)} {run.discretization}"
             ls = LAW_STYLE.get(run.discretization, "-")
-            width = 1.5 if run.discretization == "implicit" else 0.9
+            # The implicit runs nearly coincide across rates: slower rates wider, drawn first.
+            width = 2.8 - 1.4 * rates.index(run.control_rate) / max(len(rates) - 1, 1) if ls == "--" else 0.9
             norm = np.max(np.abs(res.sigma), axis=1)
             t, n = _positive(res.t, norm)
             axes[0, col].semilogy(t, n, color=color, ls=ls, lw=width, label=label)
@@ -330,11 +331,16 @@ def figure_implicit(runs: Sequence[PaperRun]) -> Figure:
                           key=lambda r: r.control_rate)  # fmt: skip
             if not same:
                 continue
-            x = [r.control_rate for r in same]
-            y = [r.result.metrics.reaching_time_max for r in same]
-            right.plot(x, y, marker=markers[panel], ls=LAW_STYLE.get(law, "-"), color=face.get(law, "gray"),
-                       mfc="none" if law == "implicit" else face.get(law, "gray"), ms=8,
-                       label=f"({panel}) {law}")  # fmt: skip
+            right.plot(
+                [r.control_rate for r in same],
+                [r.result.metrics.reaching_time_max for r in same],
+                marker=markers[panel],
+                ls=LAW_STYLE.get(law, "-"),
+                color=face.get(law, "gray"),
+                mfc="none" if law == "implicit" else face.get(law, "gray"),
+                ms=8,
+                label=f"({panel}) {law}",
+            )
     right.set_xscale("log")
     right.set_xticks(rates, [_rate_text(r) for r in rates])
     right.set_xlabel("control rate")

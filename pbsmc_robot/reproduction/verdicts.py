@@ -450,13 +450,10 @@ def implicit_reaching_time(records: Sequence[Record]) -> Verdict:
     rates = sorted({float(imp["control_rate"]) for _, imp in pairs})
     if len(rates) >= 2:
         for panel in ("a", "b"):
-            ends = [
-                next(((e, i) for e, i in pairs if i["panel"] == panel and float(i["control_rate"]) == rate), None)
-                for rate in (rates[0], rates[-1])
-            ]
-            if ends[0] is None or ends[1] is None:
+            by_rate = {float(i["control_rate"]): (e, i) for e, i in pairs if i["panel"] == panel}
+            if rates[0] not in by_rate or rates[-1] not in by_rate:
                 continue
-            (e0, i0), (e1, i1) = ends
+            (e0, i0), (e1, i1) = by_rate[rates[0]], by_rate[rates[-1]]
             parts = []
             for name, slow, fast in (("explicit", e0, e1), ("implicit", i0, i1)):
                 t0, t1 = max(_times(slow)), max(_times(fast))
