@@ -35,14 +35,15 @@ def main(
     discretization: str = "implicit",
     horizon: float | None = None,
     disturbance_gain: float | None = None,
+    gains: pr.GainSearchResult | None = None,
 ) -> TaskTrackingReport:
-    """Gains, then the exact and the perturbed plant, with the implicit law unless told ``"explicit"``."""
+    """Gains (searched unless given), then the exact and the perturbed plant, implicit law unless told otherwise."""
     robot = pr.RobotModel.from_example_robot_data("panda", locked_joints=PANDA_FINGERS)
     report = run_task_tracking(
         robot, PANDA_READY, duration=duration, control_rate=control_rate, radius=0.1, omega=1.0,
         potential=pr.NormPotential(2.0, 1.9, 2.0), payload=0.6, friction_scale=2.0,
         torque_rate_limit=PANDA_TORQUE_RATE_LIMIT, search_budget=search_budget,
-        discretization=discretization, horizon=horizon, disturbance_gain=disturbance_gain,
+        discretization=discretization, horizon=horizon, disturbance_gain=disturbance_gain, gains=gains,
     )  # fmt: skip
     print(report.text())
     return report

@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from pbsmc_robot.controllers import PBSMCController
 from pbsmc_robot.defaults import JointBox, default_gains
+from pbsmc_robot.feasibility import GainSearchResult
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.run_report import law_line, law_summary, run_summary
@@ -99,6 +100,7 @@ def run_task_tracking(
     discretization: str = "implicit",
     horizon: float | None = None,
     disturbance_gain: float | None = None,
+    gains: GainSearchResult | None = None,
 ) -> TaskTrackingReport:
     """Track an end-effector task on the exact plant and on a perturbed one.
 
@@ -118,6 +120,8 @@ def run_task_tracking(
         horizon: Implicit law: horizon h', s (default: one control period).
         disturbance_gain: Implicit law: alpha of the disturbance estimate (default: the
             library's, :data:`pbsmc_robot.controllers.pbsmc.DEFAULT_DISTURBANCE_GAIN`).
+        gains: A previous report's ``gains`` (a gain search result with ``K`` and
+            ``factor``) to reuse instead of searching: the same task with another law.
 
     Raises:
         ParameterError: A bad discretization, horizon or gain, or a horizon or gain with the
@@ -138,7 +142,8 @@ def run_task_tracking(
     # stop (it holds the final knot at rest).
     trajectory = joint_trajectory_for_task(robot, task, duration + 1.0, q_start)
     box = joint_box_of(robot, trajectory, duration + 1.0)
-    gains = default_gains(robot, box, control_rate=control_rate, time_budget=search_budget)
+    if gains is None:
+        gains = default_gains(robot, box, control_rate=control_rate, time_budget=search_budget)
     plants = [
         ("exact plant", None),
         (

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import make_interp_spline
 
 from pbsmc_robot._jit import jit
 from pbsmc_robot.exceptions import DimensionError, ParameterError
@@ -156,10 +156,13 @@ class SinusoidTrajectory:
 
 
 class SplineTrajectory:
-    """A clamped cubic spline through waypoints (zero velocity at both ends).
+    """A quintic spline through waypoints, at rest at both ends (zero velocity and acceleration).
 
     Before the first and after the last time the trajectory holds the end
-    waypoint at rest. Derivatives are the spline's exact ones.
+    waypoint at rest, and the acceleration is continuous across both ends, so an arm
+    that starts at rest sees no step in the feed-forward torque (a clamped cubic has a
+    nonzero end acceleration: a step of ``M qdd_d`` in one control period). Derivatives
+    are the spline's exact ones (``scipy.interpolate.make_interp_spline``, k = 5).
 
     Args:
         times: Strictly increasing knot times ``(N,)``, s, N >= 2.
@@ -186,7 +189,8 @@ class SplineTrajectory:
         else:
             offsets = waypoints - waypoints[0]
         self.times = _readonly(times)
-        self._spline = CubicSpline(times, offsets, bc_type="clamped")
+        rest = [(1, np.zeros(offsets.shape[1])), (2, np.zeros(offsets.shape[1]))]
+        self._spline = make_interp_spline(times, offsets, k=5, bc_type=(rest, rest))
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
         self._zero = _readonly(np.zeros(offsets.shape[1]))

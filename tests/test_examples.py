@@ -34,32 +34,34 @@ def test_task_tracking_scripts(script: str, capsys: pytest.CaptureFixture[str]) 
         assert "torque-rate limit 1000 N m/s" in out
 
 
-@pytest.mark.xdist_group("ur5_laws")
 def test_ur5_command_line_runs_the_explicit_law_and_it_chatters(capsys: pytest.CaptureFixture[str]) -> None:
     module = load("ur5_tracking.py")
     explicit = module["cli"](["1.5", "--discretization", "explicit", "--search-budget", "4"])
     out = capsys.readouterr().out
     assert explicit.law["discretization"] == "explicit" and explicit.law["horizon_s"] is None
     assert "law: explicit" in out and "law: implicit" not in out
-    implicit = module["cli"](["1.5", "--search-budget", "4"])
+    implicit = module["main"](duration=1.5, gains=explicit.gains)  # the same gains, the default law
     assert implicit.law["discretization"] == "implicit"
     for ex, im in zip(explicit.runs, implicit.runs, strict=True):
         assert ex.result.status == "ok" and im.result.status == "ok"
+        assert ex.summary["discretization"] == "explicit"
         # Same gains and trajectory: the law is the only difference.
         np.testing.assert_allclose(ex.result.q_d, im.result.q_d)
         # The implicit law tracks no worse (a 1% allowance) ...
         assert im.summary["ee_error_rms_mm"] <= 1.01 * ex.summary["ee_error_rms_mm"]
     # ... and, on the exact plant, where sigma sits at zero and the sampled law as printed
-    # chatters, its torque variation is far lower (measured: ~3 against ~6000 N m/s over 10 s).
+    # chatters, its torque variation is far lower (measured over 10 s: ~3 against ~5900 N m/s).
     ex_exact, im_exact = explicit.runs[0].summary, implicit.runs[0].summary
     assert sum(im_exact["chattering_index_Nm_per_s"]) < 0.05 * sum(ex_exact["chattering_index_Nm_per_s"])
 
 
-def test_ur5_command_line_passes_the_horizon_and_refuses_it_with_the_explicit_law() -> None:
+def test_ur5_command_line_refuses_bad_law_options_before_the_gain_search() -> None:
     module = load("ur5_tracking.py")
     with pytest.raises(ParameterError, match="apply to discretization='implicit' only"):
         module["cli"](["1.5", "--discretization", "explicit", "--horizon", "0.002"])
     with pytest.raises(ParameterError, match="horizon must be a positive number of seconds"):
         module["main"](duration=1.5, horizon=-1.0)
+    with pytest.raises(ParameterError, match=r"disturbance_gain must be in \[0, 1\]"):
+        module["main"](duration=1.5, disturbance_gain=2.0)
     with pytest.raises(SystemExit):
         module["cli"](["--discretization", "trapezoidal"])

@@ -1,7 +1,7 @@
 """Tests of pbsmc_robot.feasibility: check_surface, search_gains, the certificates, the CLI.
 
 Every claim is checked against an independent route: the paper's closed-form T(q) for the
-planar arm (DESIGN.md erratum 1), numpy's Cholesky of inv(M) and eigh of M, finite
+planar arm (erratum 1 of docs/math.md), numpy's Cholesky of inv(M) and eigh of M, finite
 differences of M, fresh denser Sobol sets with another scrambling.
 """
 
@@ -46,7 +46,7 @@ def paper_T(q2: float) -> np.ndarray:
 
 
 def erratum_lambda(q2: float) -> np.ndarray:
-    """DESIGN.md erratum 1: Lambda~ of Section 6 from the definition, K = [[2, 0], [2, 2]]."""
+    """Erratum 1 (docs/math.md): Lambda~ of Section 6 from the definition, K = [[2, 0], [2, 2]]."""
     c = math.cos(q2)
     s = math.sqrt(16.0 - 9.0 * c * c)
     off = -6.0 * SQ3 * c / s

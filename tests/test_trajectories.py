@@ -192,9 +192,13 @@ def test_spline_passes_through_waypoints_and_holds_ends(rng: np.random.Generator
         np.testing.assert_allclose(q_d, waypoints[-1], atol=1e-12)
         np.testing.assert_array_equal(qd_d, zero)
         np.testing.assert_array_equal(qdd_d, zero)
-    # Clamped: the velocity tends to zero at both ends from inside.
-    np.testing.assert_allclose(traj(knots[0] + 1e-9)[1], zero, atol=1e-6)
-    np.testing.assert_allclose(traj(knots[-1] - 1e-9)[1], zero, atol=1e-6)
+    # At rest at both ends: velocity and acceleration tend to zero from inside (no step in qdd_d).
+    for t in (knots[0] + 1e-7, knots[-1] - 1e-7):
+        _, qd_d, qdd_d = traj(t)
+        np.testing.assert_allclose(qd_d, zero, atol=1e-6)
+        np.testing.assert_allclose(qdd_d, zero, atol=1e-4)
+    # ... and the acceleration is not identically zero near the ends (a real start, not a hold).
+    assert np.abs(traj(knots[0] + 0.2 * (knots[1] - knots[0]))[2]).max() > 1e-3
 
 
 def test_spline_continuous_joints(rng: np.random.Generator, kinova: RobotModel) -> None:

@@ -240,7 +240,7 @@ class TrackingController(ABC):
             self._config[law.CFG_STEP_MODE] = mode
         self.robot.update_terms(q, x, velocity_given)
         if self._fused:
-            # The kernel forms q~ = q - q_d itself on Euclidean arms (DESIGN: q~ by pin.difference).
+            # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
             q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
             status = law.linear_surface_torque(
                 *self._buffers, x, velocity_given, q, q_ref, qd_d, qdd_d, self._config, self._mats, self._vecs,
