@@ -63,7 +63,12 @@ SIGMA_PRED = mt.N_STATE_VECS + 8  # x_k = sigma_k + h (dhat_k - Lambda g): predi
 SIGMA_PRED_PREV = mt.N_STATE_VECS + 9  # x_{k-1}
 PROX_START = mt.N_STATE_VECS + 10  # w = sigma_k + h' dhat_k
 PROX_POINT = mt.N_STATE_VECS + 11  # x = w - h' Lambda g
-N_VECS = mt.N_STATE_VECS + 12
+N_LAW_VECS = mt.N_STATE_VECS + 12
+# The implicit step's own workspace (pbsmc_robot.implicit) follows, as views mats[IMPLICIT_MATS:]
+# and vecs[IMPLICIT_VECS:] (one argument fewer to dispatch per array in the 1 kHz call).
+IMPLICIT_MATS = N_MATS
+IMPLICIT_VECS = N_LAW_VECS
+N_VECS = N_LAW_VECS + im.N_IVECS
 
 # Layout of the configuration vector of a controller.
 CFG_FACTOR = 0
@@ -90,8 +95,13 @@ _jit = jit
 
 
 def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Allocate the ``(mats, vecs)`` workspace of one controller for ``n`` joints."""
-    return np.zeros((N_MATS, n, n)), np.zeros((N_VECS, n))
+    """Allocate the ``(mats, vecs)`` workspace of one controller for ``n`` joints (implicit step's included)."""
+    return np.zeros((N_MATS + im.N_IMATS, n, n)), np.zeros((N_VECS, n))
+
+
+def implicit_workspace(mats: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The views ``(imats, ivecs)`` of the implicit step inside a controller's workspace."""
+    return mats[IMPLICIT_MATS:], vecs[IMPLICIT_VECS:]
 
 
 def configuration(factor_code: int, law_code: int, potential_kind: int, potential_params: np.ndarray,
@@ -119,7 +129,7 @@ def configuration(factor_code: int, law_code: int, potential_kind: int, potentia
     return cfg
 
 
-@inline_jit
+@_jit
 def implicit_gradient(vecs, lam, imats, ivecs, config):  # noqa: ANN001, ANN201
     r"""The implicit reaching step: g into ``vecs[GRAD_U]``, the metric into ``imats[IM_L]``.
 
@@ -189,7 +199,7 @@ def _is_positive_definite(A, scratch):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config, imats, ivecs):  # noqa: ANN001, ANN201
+def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):  # noqa: ANN001, ANN201
     r"""Joint torque of the tracking law from a filled momentum workspace.
 
     Args:
@@ -200,7 +210,6 @@ def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config, imats, ivecs):  
         g: Gravity torque :math:`g(q)`, ``(n,)``.
         eta_identity: :math:`\Phi_\eta = I` (linear surface): skip the solve.
         config: Configuration (:func:`configuration`).
-        imats, ivecs: Workspace of the implicit step (:func:`pbsmc_robot.implicit.workspace`).
 
     Returns:
         Status bits ``STATUS_NONFINITE``, ``STATUS_LAMBDA_NOT_PD``; torque in ``vecs[TAU]``.
@@ -256,8 +265,8 @@ def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config, imats, ivecs):  
     if implicit:
         # g of the implicit step replaces grad U; Lambda~ is replaced by its positive part
         # where it is not positive definite (pbsmc_robot.implicit).
-        status |= implicit_gradient(vecs, lam, imats, ivecs, config)
-        lam_used = imats[im.IM_L]
+        status |= implicit_gradient(vecs, lam, mats[IMPLICIT_MATS:], vecs[IMPLICIT_VECS:], config)
+        lam_used = mats[IMPLICIT_MATS + im.IM_L]
     if law_code == PBSMC:
         # Feedback_v (erratum 2): v = D eta~ - Phi_eta^{-1} (Lambda grad U + Phi_q T eta~)
         for i in range(n):
@@ -311,7 +320,7 @@ def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config, imats, ivecs):  
 
 
 @_jit
-def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, config, mats, vecs, imats, ivecs):  # noqa: ANN001, ANN201, E501
+def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, config, mats, vecs):  # noqa: ANN001, ANN201
     r"""One control step for a linear surface :math:`\sigma = K\tilde q + \tilde\eta` (fused).
 
     ``q_ref`` is :math:`q^d` when ``config`` says the arm is Euclidean (then
@@ -349,4 +358,4 @@ def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_
     vecs[POTENTIAL, 0] = potential_gradient(
         int(config[CFG_POTENTIAL_KIND]), config[CFG_POTENTIAL_PARAMS:], sigma, vecs[GRAD_U]
     )
-    return tracking_torque(mats, vecs, qdd_d, g, True, config, imats, ivecs)
+    return tracking_torque(mats, vecs, qdd_d, g, True, config)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot import implicit, law, momentum
+from pbsmc_robot import law, momentum
 from pbsmc_robot.exceptions import (
     DimensionError,
     LambdaNotPositiveWarning,
@@ -130,7 +130,6 @@ class TrackingController(ABC):
             self._mats[law.PHI_Q] = surface.K
             phi_q_diagonal = bool(np.all(surface.K == np.diag(np.diag(surface.K))))
         self._implicit_step = implicit_step
-        self._imats, self._ivecs = implicit.workspace(n if implicit_step is not None else 1)
         period, horizon, gain = implicit_step if implicit_step is not None else (0.0, 0.0, 0.0)
         self._config = law.configuration(
             self._factor_code, self._law_code, potential.kind, potential.params, phi_q_diagonal, robot.is_euclidean,
@@ -243,9 +242,8 @@ class TrackingController(ABC):
             # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
             q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
             status = law.linear_surface_torque(
-                *self._buffers, x, velocity_given, q, q_ref, qd_d, qdd_d, self._config, self._mats, self._vecs,
-                self._imats, self._ivecs,
-            )  # fmt: skip
+                *self._buffers, x, velocity_given, q, q_ref, qd_d, qdd_d, self._config, self._mats, self._vecs
+            )
         else:
             q_err = self._difference(self._pin_model, q_d, q)
             self._vecs[law.Q_ERR] = q_err
@@ -293,7 +291,7 @@ class TrackingController(ABC):
         vecs[law.GRAD_U] = grad
         vecs[law.POTENTIAL, 0] = float(self.potential.value(vecs[law.SIGMA].copy()))
         identity = isinstance(self.surface, LinearSurface)
-        return int(law.tracking_torque(mats, vecs, qdd_d, robot._g, identity, self._config, self._imats, self._ivecs))
+        return int(law.tracking_torque(mats, vecs, qdd_d, robot._g, identity, self._config))
 
     def _handle_status(
         self,
