@@ -55,6 +55,33 @@ class UnsupportedModelError(ModelError):
     """The model is not a fully-actuated arm of 1-DoF joints (free-flyer, spherical, mimic...)."""
 
 
+class MimicJointError(UnsupportedModelError):
+    """Joints that follow another joint (URDF ``<mimic>``) would stay active: the arm is not fully actuated.
+
+    Attributes:
+        robot: Name of the arm.
+        joints: Every such joint, mapped to the joint it follows, in model order.
+        gripper: The joints ``lock_grippers=True`` locks, in model order; empty when a mimic
+            pair is part of the arm chain (then the loader cannot lock it for you).
+        arm_joints: For a mimic pair inside the arm chain, the arm joints that move with it
+            (empty otherwise).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        robot: str,
+        joints: dict[str, str],
+        gripper: tuple[str, ...] = (),
+        arm_joints: tuple[str, ...] = (),
+    ) -> None:
+        self.robot = robot
+        self.joints = dict(joints)
+        self.gripper = tuple(gripper)
+        self.arm_joints = tuple(arm_joints)
+        super().__init__(message)
+
+
 class SingularInertiaError(PbsmcError, ValueError):
     """The joint-space inertia matrix M(q) is singular or not positive definite.
 

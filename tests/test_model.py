@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import PLANAR_URDF, load_arm
+from conftest import PANDA_FINGERS, PLANAR_URDF, load_arm
 
 from pbsmc_robot import (
     DimensionError,
@@ -161,6 +161,7 @@ def test_locked_fingers_and_example_robot_data() -> None:
     panda = load_arm("panda")
     assert (panda.nq, panda.nv) == (7, 7)
     assert "panda_finger_joint1" not in panda.joint_names
+    assert [(lock.name, lock.reason) for lock in panda.locked_joints] == [(j, "requested") for j in PANDA_FINGERS]
     kinova = load_arm("kinova")
     assert (kinova.nq, kinova.nv) == (9, 6) and not kinova.is_euclidean
 
@@ -179,7 +180,7 @@ def test_missing_and_unparseable_urdf(tmp_path) -> None:  # noqa: ANN001
         RobotModel.from_urdf(tmp_path / "nope.urdf")
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'></robot")
-    with pytest.raises(ModelError, match="could not parse"):
+    with pytest.raises(ModelError, match=r"could not parse URDF .*bad\.urdf': unclosed token: line 1, column 31"):
         RobotModel.from_urdf(bad)
 
 
@@ -205,7 +206,7 @@ def test_multi_dof_joint_is_refused() -> None:
 
 
 def test_active_mimic_joint_is_refused() -> None:
-    with pytest.raises(UnsupportedModelError, match="panda_finger_joint2.*mimic"):
+    with pytest.raises(UnsupportedModelError, match=r"panda_finger_joint2 \(mimic of panda_finger_joint1\)"):
         RobotModel.from_example_robot_data("panda")
 
 
@@ -251,3 +252,4 @@ def test_pickle_round_trip_keeps_the_dynamics(rng: np.random.Generator) -> None:
     np.testing.assert_allclose(copy.coriolis(q, v), robot.coriolis(q, v), atol=1e-14)
     np.testing.assert_allclose(copy.gravity_torque(q), robot.gravity_torque(q), atol=1e-14)
     assert copy.name == robot.name and copy.data is not robot.data
+    assert copy.locked_joints == robot.locked_joints

@@ -1,22 +1,24 @@
-"""The arm named on a command line: ``--robot NAME`` | ``--urdf PATH``, ``--lock-joint J``.
+"""The arm named on a command line: ``--robot NAME`` | ``--urdf PATH``, ``--lock-joint J``, ``--keep-gripper``.
 
 Shared by ``pbsmc check-gains``, ``simulate`` and ``compare``. ``--robot`` takes an
-example-robot-data name or ``planar`` (the bundled paper arm). Joints of mimic pairs
-(grippers) are locked automatically, with a notice, unless ``--lock-joint`` is given: the
-arm must be fully actuated.
+example-robot-data name or ``planar`` (the bundled paper arm). The gripper is locked, with a
+notice naming each joint and why, unless ``--keep-gripper`` is given: the rule of
+``RobotModel.from_urdf(..., lock_grippers=True)`` (mimic joints, the joints they follow,
+joints named like a finger, gripper or knuckle, when no arm joint moves below them).
+``--lock-joint`` locks more joints. Loading errors are worded with these options.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-import xml.etree.ElementTree as ElementTree
 
+from pbsmc_robot.exceptions import MimicJointError, UnsupportedModelError
 from pbsmc_robot.model import RobotModel
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser, default: str) -> None:
-    """``--robot`` / ``--urdf`` (exclusive) and ``--lock-joint`` (repeatable)."""
+    """``--robot`` / ``--urdf`` (exclusive), ``--lock-joint`` (repeatable) and ``--keep-gripper``."""
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
         "--robot", default=None,
@@ -25,59 +27,72 @@ def add_robot_arguments(parser: argparse.ArgumentParser, default: str) -> None:
     source.add_argument("--urdf", default=None, help="URDF file of the arm")
     parser.add_argument(
         "--lock-joint", action="append", default=None, metavar="JOINT",
-        help="lock this joint (repeat); default: lock mimic gripper joints with a notice",
+        help="lock this joint (repeat); the gripper is locked anyway unless --keep-gripper",
+    )  # fmt: skip
+    parser.add_argument(
+        "--keep-gripper", action="store_true",
+        help="do not lock the gripper (mimic joints, the joints they follow, finger/gripper/knuckle joints with "
+        "no arm joint below); the arm must then be fully actuated as loaded",
     )  # fmt: skip
     parser.set_defaults(robot_default=default)
 
 
-def gripper_joints(urdf_path: str) -> list[str]:
-    """Joints of mimic pairs in a URDF (the mimicking joint and the one it follows), in file order."""
-    try:
-        root = ElementTree.parse(urdf_path).getroot()
-    except (ElementTree.ParseError, OSError):
-        return []
-    found: list[str] = []
-    for joint in root.iter("joint"):
-        mimic = joint.find("mimic")
-        if mimic is not None:
-            for name in (mimic.get("joint", ""), joint.get("name", "")):
-                if name and name not in found:
-                    found.append(name)
-    return found
+def _flags(joints: tuple[str, ...] | list[str]) -> str:
+    return " ".join(f"--lock-joint {joint}" for joint in joints)
 
 
-def _notice(joints: list[str], what: str) -> None:
-    print(
-        f"note: locking the gripper joints {', '.join(joints)}{what} (a mimic pair: the arm must be fully "
-        "actuated); pass --lock-joint to choose",
-        file=sys.stderr,
+def cli_message(error: MimicJointError, keep_gripper: bool) -> str:
+    """The library's mimic-joint error in command-line terms (``--lock-joint J``, ``--keep-gripper``)."""
+    listing = ", ".join(f"{j} (mimic of {leader})" if leader else j for j, leader in error.joints.items())
+    if error.arm_joints or not error.gripper:
+        moving = f" (arm joints move with it: {', '.join(error.arm_joints)})" if error.arm_joints else ""
+        return (
+            f"{error.robot!r}: {listing}: a URDF <mimic> pair inside the arm chain{moving} is a coupled joint, "
+            "which this library does not control and the automatic gripper locking leaves alone; lock the "
+            "joints you do not need with --lock-joint JOINT or remove the <mimic> tag"
+        )
+    count = len(error.joints)
+    head = (
+        f"{error.robot!r} is not fully actuated: {count} joint{'s' if count > 1 else ''} "
+        f"follow{'' if count > 1 else 's'} another joint through a URDF <mimic> tag: {listing}"
     )
+    lock = "leave out --keep-gripper to lock the gripper, or pass" if keep_gripper else "lock the gripper with"
+    return f"{head}; {lock} {_flags(error.gripper)}"
+
+
+def _notice(robot: RobotModel) -> None:
+    auto = [lock for lock in robot.locked_joints if lock.reason != "requested"]
+    if not auto:
+        return
+    joints = f"joints {', '.join(lock.name for lock in auto)}" if len(auto) > 1 else f"joint {auto[0].name}"
+    lines = [
+        f"note: locking the gripper {joints} of {robot.name} (the arm must be fully actuated; "
+        f"--keep-gripper keeps {'them' if len(auto) > 1 else 'it'}):"
+    ]
+    lines += [f"  {lock.name}: {lock.reason}" for lock in auto]
+    print("\n".join(lines), file=sys.stderr)
 
 
 def load_robot(args: argparse.Namespace) -> RobotModel:
-    """The arm of ``--robot`` / ``--urdf`` / ``--lock-joint`` (see the module docstring)."""
-    from pbsmc_robot.exceptions import UnsupportedModelError
+    """The arm of ``--robot`` / ``--urdf`` / ``--lock-joint`` / ``--keep-gripper`` (see the module docstring).
+
+    Raises:
+        UnsupportedModelError: Mimic joints left active (``--keep-gripper``) or inside the arm
+            chain, worded with the command's options; the library's other loading errors.
+    """
     from pbsmc_robot.quickstart import bundled_urdf
 
-    locks = args.lock_joint
-    if args.urdf:
-        if locks is None:
-            locks = gripper_joints(args.urdf)
-            if locks:
-                _notice(locks, "")
-        return RobotModel.from_urdf(args.urdf, locked_joints=locks)
+    locks = list(args.lock_joint or ())
+    keep = bool(getattr(args, "keep_gripper", False))
     name = args.robot or getattr(args, "robot_default", "ur5")
-    if name == "planar":
-        return RobotModel.from_urdf(bundled_urdf("planar_2dof.urdf"), locked_joints=locks or ())
     try:
-        return RobotModel.from_example_robot_data(name, locked_joints=locks or ())
-    except UnsupportedModelError:
-        if locks is not None:
-            raise
-        import example_robot_data as erd
-
-        auto = gripper_joints(str(getattr(erd.load(name), "urdf", "") or ""))
-        if not auto:
-            raise
-        _notice(auto, f" of {name}")
-        return RobotModel.from_example_robot_data(name, locked_joints=auto)
+        if args.urdf:
+            robot = RobotModel.from_urdf(args.urdf, locked_joints=locks, lock_grippers=not keep)
+        elif name == "planar":
+            robot = RobotModel.from_urdf(bundled_urdf("planar_2dof.urdf"), locked_joints=locks, lock_grippers=not keep)
+        else:
+            robot = RobotModel.from_example_robot_data(name, locked_joints=locks, lock_grippers=not keep)
+    except MimicJointError as exc:
+        raise UnsupportedModelError(cli_message(exc, keep)) from exc
+    _notice(robot)
+    return robot
