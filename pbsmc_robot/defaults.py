@@ -32,14 +32,20 @@ class JointBox:
         return np.maximum(self.lower - margin, lo), np.minimum(self.upper + margin, hi)
 
 
+RAMP = 1.0
+"""Start-up of the default trajectory, s: it starts at rest with zero acceleration."""
+
+
 def default_joint_trajectory(
-    robot: RobotModel, amplitude: float = 0.3, period: float = 4.0, fraction: float = 0.25
+    robot: RobotModel, amplitude: float = 0.3, period: float = 4.0, fraction: float = 0.25, ramp: float = RAMP
 ) -> tuple[SinusoidTrajectory, JointBox]:
-    """Joint sinusoids about the middle of the joint range, inside the limits.
+    """Joint sinusoids about the middle of the joint range, inside the limits, started at rest.
 
     Each joint moves by ``min(amplitude, fraction * range / 2)`` about the centre of its
     range (continuous joints: about zero), with periods spread around ``period`` so the
-    joints do not move in lock-step.
+    joints do not move in lock-step. Over the first ``ramp`` seconds the motion rises from
+    rest (zero velocity and acceleration at t = 0), so an arm started at rest on
+    ``trajectory(0)`` has no initial error to absorb.
 
     Returns:
         The trajectory and the tangent box it spans.
@@ -51,7 +57,8 @@ def default_joint_trajectory(
     amp = np.minimum(amplitude, fraction * (hi - lo) / 2)
     omega = 2 * np.pi / period * np.linspace(0.8, 1.2, robot.nv)
     q_center = robot.integrate(robot.neutral(), center)
-    return SinusoidTrajectory(q_center, amp, omega, 0.0, robot=robot), JointBox(center - amp, center + amp)
+    trajectory = SinusoidTrajectory(q_center, amp, omega, 0.0, robot=robot, ramp=ramp)
+    return trajectory, JointBox(center - amp, center + amp)
 
 
 def default_gains(
@@ -60,19 +67,22 @@ def default_gains(
     *,
     factor: str | None = None,
     control_rate: float = 1000.0,
-    time_budget: float = 20.0,
+    time_budget: float | None = None,
     seed: int = 0,
 ):  # noqa: ANN201
     """Surface gains from :func:`pbsmc_robot.feasibility.search_gains` over ``box`` (widened).
 
+    The same policy as ``search_gains(robot)``
+    (:data:`~pbsmc_robot.feasibility.search.DEFAULT_POLICY`), over the region the arm will visit.
+    Deterministic for a given seed unless ``time_budget`` (s) stops it (then said in the verdict).
+
     Returns:
-        The :class:`~pbsmc_robot.feasibility.GainSearchResult` (``K``, ``factor``, margin, and
-        how it was established). Check ``feasible`` before use.
+        The :class:`~pbsmc_robot.feasibility.GainSearchResult` (``K``, ``factor``, margin, surface
+        modes, and how it was established). Check ``feasible`` before use.
     """
     from pbsmc_robot.feasibility import search_gains
 
     region = None if box is None else box.widened(robot)
     return search_gains(
-        robot, factor=factor, structure="diagonal", objective="rate", control_rate=control_rate, region=region,
-        time_budget=time_budget, seed=seed,
-    )  # fmt: skip
+        robot, factor=factor, control_rate=control_rate, region=region, time_budget=time_budget, seed=seed
+    )

@@ -69,19 +69,34 @@ class _TangentMap:
 
 @jit
 def _sinusoid(t, params, add_base, out):  # noqa: ANN001, ANN202
-    """Rows of ``out (3, n)``: offset (plus the base when ``add_base``), velocity, acceleration.
+    r"""Rows of ``out (3, n)``: offset (plus the base when ``add_base``), velocity, acceleration.
 
     ``params`` rows: base configuration (Euclidean case), amplitude, omega, phase,
-    offset at t = 0.
+    offset at t = 0, ramp duration (0: none). With a ramp the oscillation is multiplied by the
+    quintic smoothstep :math:`b(\tau) = 10\tau^3 - 15\tau^4 + 6\tau^5`, :math:`\tau = t/t_r`
+    clipped to [0, 1], whose value, slope and curvature vanish at 0.
     """
+    ramp = params[5, 0]
+    b, db, ddb = 1.0, 0.0, 0.0
+    if ramp > 0.0:
+        if t <= 0.0:
+            b = 0.0
+        elif t < ramp:
+            x = t / ramp
+            b = x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+            db = 30.0 * x * x * (1.0 - x) * (1.0 - x) / ramp
+            ddb = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) / (ramp * ramp)
     for i in range(params.shape[1]):
         a = params[1, i]
         w = params[2, i]
         angle = w * t + params[3, i]
         s = np.sin(angle)
-        out[0, i] = a * s - params[4, i] + (params[0, i] if add_base else 0.0)
-        out[1, i] = a * w * np.cos(angle)
-        out[2, i] = -a * w * w * s
+        f = a * s - params[4, i]
+        df = a * w * np.cos(angle)
+        ddf = -a * w * w * s
+        out[0, i] = b * f + (params[0, i] if add_base else 0.0)
+        out[1, i] = db * f + b * df
+        out[2, i] = ddb * f + 2.0 * db * df + b * ddf
 
 
 class ConstantTrajectory:
@@ -108,10 +123,13 @@ class ConstantTrajectory:
 
 
 class SinusoidTrajectory:
-    r"""Joint sinusoids :math:`q^d = q_c \oplus a\,(\sin(\omega t + \varphi) - \sin\varphi)`.
+    r"""Joint sinusoids :math:`q^d = q_c \oplus b(t)\,a\,(\sin(\omega t + \varphi) - \sin\varphi)`.
 
     Starts at :math:`q_c` at t = 0 (so a controller started at rest on ``q_c`` has no
-    initial offset). Derivatives are exact.
+    initial offset). With ``ramp`` > 0 the envelope :math:`b` rises from 0 to 1 over the first
+    ``ramp`` seconds as a quintic smoothstep, so the trajectory also starts at rest with zero
+    acceleration (no initial velocity error, no step in the feed-forward torque); without it
+    :math:`b = 1`. Derivatives are exact.
 
     Args:
         q_center: Centre configuration ``(nq,)``.
@@ -119,6 +137,7 @@ class SinusoidTrajectory:
         omega: Angular frequencies ``(nv,)`` or scalar, rad/s.
         phase: Phases ``(nv,)`` or scalar, rad.
         robot: Needed for continuous joints (nq != nv).
+        ramp: Duration of the start-up envelope, s (0: none).
     """
 
     def __init__(
@@ -128,6 +147,7 @@ class SinusoidTrajectory:
         omega: np.ndarray | float = 1.0,
         phase: np.ndarray | float = 0.0,
         robot: RobotModel | None = None,
+        ramp: float = 0.0,
     ) -> None:
         self._map = _TangentMap(q_center, robot)
         n = self._map.nv
@@ -137,10 +157,13 @@ class SinusoidTrajectory:
         for name, arr in (("amplitude", self.amplitude), ("omega", self.omega), ("phase", self.phase)):
             if not np.all(np.isfinite(arr)):
                 raise ParameterError(f"SinusoidTrajectory {name} must be finite")
+        self.ramp = float(ramp)
+        if not (self.ramp >= 0.0 and np.isfinite(self.ramp)):
+            raise ParameterError(f"SinusoidTrajectory ramp must be a non-negative number of seconds, got {ramp!r}")
         self._offset0 = self.amplitude * np.sin(self.phase)
         self._euclidean = self._map.is_euclidean
         base = self._map.q_base if self._euclidean else np.zeros(n)
-        self._params = np.vstack([base, self.amplitude, self.omega, self.phase, self._offset0])
+        self._params = np.vstack([base, self.amplitude, self.omega, self.phase, self._offset0, np.full(n, self.ramp)])
         self._shape = (3, n)
 
     def __call__(self, t: float) -> TrajectorySample:
@@ -151,7 +174,8 @@ class SinusoidTrajectory:
     def __repr__(self) -> str:
         return (
             f"SinusoidTrajectory(q_center={self._map.q_base.tolist()}, amplitude={self.amplitude.tolist()}, "
-            f"omega={self.omega.tolist()}, phase={self.phase.tolist()})"
+            f"omega={self.omega.tolist()}, phase={self.phase.tolist()}"
+            + (f", ramp={self.ramp:g})" if self.ramp else ")")
         )
 
 

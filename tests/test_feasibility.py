@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -397,11 +396,8 @@ def confirm_with_fresh_samples(robot: RobotModel, K: np.ndarray, factor: str, cl
 )
 def test_gain_search_ends_feasible_and_is_confirmed(name: str, factor: str | None, structure: str) -> None:
     robot = load_arm(name)
-    t0 = time.perf_counter()
-    result = search_gains(robot, factor, structure)
-    elapsed = time.perf_counter() - t0
-    assert elapsed < 60.0
-    assert result.feasible and result.margin > 0
+    result = search_gains(robot, factor, structure, objective="norm")
+    assert result.feasible and result.margin > 0 and not result.stopped_by_time_limit
     assert result.verify() == pytest.approx(result.margin, abs=1e-12)
     assert result.normalized_margin == pytest.approx(result.margin / np.linalg.norm(result.K, 2))
     assert not result.too_fast and result.fastest_mode_ratio <= result.step_ratio * (1 + 1e-3)
@@ -419,7 +415,7 @@ def test_gain_search_ends_feasible_and_is_confirmed(name: str, factor: str | Non
         assert chol.feasible and chol.normalized_margin <= result.normalized_margin
         confirm_with_fresh_samples(robot, chol.K, "cholesky", chol.normalized_margin * np.linalg.norm(chol.K, 2))
     else:
-        assert result.factor == factor and result.feasibility.status == "incomplete: budget"
+        assert result.factor == factor and result.feasibility.status.startswith("incomplete")
     confirm_with_fresh_samples(robot, K, result.factor, result.margin)
 
 
@@ -550,3 +546,37 @@ def test_cli_urdf_with_a_locked_joint(capsys: pytest.CaptureFixture[str]) -> Non
     # Lambda~ = 2 k T = 4 / sqrt(M2) for the single remaining joint.
     margin = float(out.split("margin eps = ")[1].split()[0])
     assert margin == pytest.approx(4.0 / math.sqrt(M2), rel=1e-5)
+
+
+def test_search_is_deterministic_and_balanced_by_default() -> None:
+    """search_gains(robot) twice gives the same K (no wall clock decides); the default policy
+    ('rate') keeps the UR10's surface modes within 10x, where 'norm' leaves one 150x slower."""
+    robot = RobotModel.from_example_robot_data("ur10")
+    first = search_gains(robot, n_samples=1024, n_check=4096)
+    again = search_gains(robot, n_samples=1024, n_check=4096)
+    np.testing.assert_array_equal(first.K, again.K)
+    assert first.factor == again.factor and first.objective == "rate"
+    assert first.modes is not None and not first.modes.slow and first.modes.spread < 10.0
+    norm = search_gains(robot, objective="norm", n_samples=1024, n_check=4096)
+    assert norm.modes is not None and norm.modes.slow and norm.modes.spread > 100.0
+    assert "slow surface mode" in norm.verdict and norm.modes.slowest_joint in norm.verdict
+    # Independent states (numpy's RNG, numpy's eig): the slowest and fastest rates seen there agree
+    # with the reported ones to within the sampling (the region is the URDF box).
+    rng = np.random.default_rng(7)
+    lo, hi = robot.tangent_bounds()
+    rates = np.concatenate(
+        [
+            np.linalg.eigvals(
+                robot.momentum_factor(robot.integrate(robot.neutral(), rng.uniform(lo, hi)), norm.factor) @ norm.K
+            ).real
+            for _ in range(300)
+        ]
+    )
+    assert 0.5 * norm.modes.slowest <= rates.min() <= 2.0 * norm.modes.slowest
+    assert 0.5 * norm.modes.fastest <= rates.max() <= 2.0 * norm.modes.fastest
+
+
+def test_a_time_limit_that_stops_the_search_is_said() -> None:
+    robot = load_arm("panda")
+    result = search_gains(robot, "cholesky", n_samples=1024, n_check=2048, time_budget=1e-3)
+    assert result.stopped_by_time_limit and "stopped at the time limit" in result.verdict

@@ -91,6 +91,27 @@ def test_sinusoid_derivatives_match_finite_differences(rng: np.random.Generator,
     _check_derivatives(traj, rng.uniform(-5.0, 20.0, 10))
 
 
+@pytest.mark.parametrize("n", [1, 4])
+def test_ramped_sinusoid_derivatives_and_rest_start(rng: np.random.Generator, n: int) -> None:
+    """With a ramp: exact derivatives (inside and across the ramp) and a start at rest, zero acceleration."""
+    q_center = rng.standard_normal(n)
+    kwargs = dict(amplitude=rng.uniform(0.1, 1.0, n), omega=rng.uniform(0.5, 3.0, n), phase=rng.uniform(-np.pi, np.pi, n))
+    ramped = SinusoidTrajectory(q_center, ramp=1.5, **kwargs)
+    plain = SinusoidTrajectory(q_center, **kwargs)
+    _check_derivatives(ramped, np.concatenate([rng.uniform(0.01, 1.49, 8), rng.uniform(1.51, 10.0, 4)]))
+    for t in (-1.0, 0.0):
+        q_d, qd_d, qdd_d = ramped(t)
+        np.testing.assert_allclose(q_d, q_center, atol=1e-15)
+        np.testing.assert_array_equal(qd_d, np.zeros(n))
+        np.testing.assert_array_equal(qdd_d, np.zeros(n))
+    assert np.abs(ramped(1e-3)[2]).max() < 1e-3 * np.abs(plain(1e-3)[2] + 1e-9).max() + 1e-4
+    for t in (1.5, 2.0, 7.3):  # after the ramp it is the plain sinusoid
+        for a, b in zip(ramped(t), plain(t), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
+    with pytest.raises(pbsmc_robot.ParameterError, match="ramp must be a non-negative"):
+        SinusoidTrajectory(q_center, ramp=-1.0, **kwargs)
+
+
 def test_sinusoid_scalar_omega_and_phase(rng: np.random.Generator) -> None:
     traj = SinusoidTrajectory(np.zeros(3), amplitude=0.5, omega=2.0, phase=0.3)
     np.testing.assert_array_equal(traj.amplitude, np.full(3, 0.5))

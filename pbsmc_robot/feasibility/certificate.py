@@ -28,7 +28,7 @@ Then, by Weyl's inequality along the segment from c,
 
 Boxes are split (the coordinate with the largest :math:`h_j L_j`, in half) from the lowest
 bound up, until every box's bound is within ``rtol`` of the sampled minimum, or the time
-budget runs out, or the bound has been positive (feasibility proven) for ``tighten_time``.
+budget runs out, or the bound has been positive (feasibility proven) for ``tighten_boxes`` boxes.
 The number of boxes grows like :math:`\prod_j (\text{width}_j L_j/\tau)` with
 :math:`\tau \approx \varepsilon\mu^{3/2}/(\|K\|\kappa\, d)`: fine for the planar arm, far
 beyond any budget for a 6- or 7-DoF arm whose wrist inertia is small; the number is estimated
@@ -139,13 +139,14 @@ def branch_and_bound(
     factor: str,
     bound: InertiaBound,
     margin: float,
-    deadline: float,
+    deadline: float | None = None,
     *,
     rtol: float = 1e-2,
-    tighten_time: float = 2.0,
+    max_boxes: int = 50000,
+    tighten_boxes: int = 20000,
     estimate: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Certificate:
-    """Run the branch and bound of the module docstring until ``deadline`` (``time.perf_counter``).
+    """Run the branch and bound of the module docstring for at most ``max_boxes`` boxes.
 
     Args:
         robot: The arm.
@@ -154,9 +155,11 @@ def branch_and_bound(
         factor: ``"cholesky"`` or ``"symmetric"``.
         bound: Inertia bounds over ``region``.
         margin: The sampled minimum (the target the bound tries to reach within ``rtol``).
-        deadline: ``time.perf_counter()`` value at which to stop.
+        deadline: Optional ``time.perf_counter()`` value at which to stop (said in the detail);
+            without it the outcome depends only on the inputs and the box budgets.
         rtol: Stop when the lower bound is within ``rtol * margin`` of ``margin``.
-        tighten_time: Seconds spent at most on tightening once the bound is positive.
+        max_boxes: Boxes evaluated at most.
+        tighten_boxes: Boxes spent at most on tightening once the bound is positive.
         estimate: ``(lambda_min, mu)`` at samples, to decide whether to start at all.
     """
     start = time.perf_counter()
@@ -191,17 +194,15 @@ def branch_and_bound(
         )
 
     center = region.middle.copy()
-    t0 = time.perf_counter()
     value, mu = evaluate(center)
-    per_box = max(time.perf_counter() - t0, 1e-6) * 1.5  # heap and split overhead
     if estimate is not None:
         needed = estimate_boxes(estimate[0], estimate[1], half, L, gain_norm, kappa)
-        affordable = max(deadline - time.perf_counter(), 0.0) / per_box
+        affordable = float(max_boxes)
         if needed > 30.0 * affordable:
             detail = (
                 f"not started: the rigorous Lipschitz bound (kappa = {kappa:.3g}, ||K|| = {gain_norm:.4g}, "
                 f"bounds of ||dM/dq_j|| up to {L.max():.3g}) needs about {needed:.1e} boxes over the "
-                f"{len(dims)} joints that move M; the remaining budget allows about {affordable:.1e}"
+                f"{len(dims)} joints that move M; the budget is {max_boxes} boxes"
             )
             return Certificate(
                 status=INCOMPLETE, lower_bound=-math.inf, detail=detail, time_s=time.perf_counter() - start
@@ -212,16 +213,19 @@ def branch_and_bound(
     best_value, best_center = value, center.copy()
     n_boxes = 1
     finished = False
-    positive_since = math.inf
+    timed_out = False
+    positive_since = -1
     while heap:
         lb, _, c, h = heap[0]
         if lb >= target:
             finished = True
             break
-        now = time.perf_counter()
-        if lb > 0 and positive_since == math.inf:
-            positive_since = now
-        if now > deadline or now > positive_since + tighten_time:
+        if lb > 0 and positive_since < 0:
+            positive_since = n_boxes
+        if n_boxes >= max_boxes or (positive_since >= 0 and n_boxes - positive_since >= tighten_boxes):
+            break
+        if deadline is not None and time.perf_counter() > deadline:
+            timed_out = True
             break
         heapq.heappop(heap)
         j = int(np.argmax(h * L))
@@ -267,7 +271,6 @@ def branch_and_bound(
             f"lambda_min >= {global_lb:.6g} over the whole region ({tight} the sampled minimum {margin:.6g}); {how}"
         )
         return outcome(CERTIFIED, global_lb, detail)
-    detail = (
-        f"budget ran out after {n_boxes} boxes with {100 * covered:.3g}% of the region's volume proven positive; {how}"
-    )
+    stop = "the time limit stopped it" if timed_out else f"the box budget ({max_boxes}) ran out"
+    detail = f"{stop} after {n_boxes} boxes with {100 * covered:.3g}% of the region's volume proven positive; {how}"
     return outcome(INCOMPLETE, -math.inf, detail)

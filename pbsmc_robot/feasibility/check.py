@@ -193,9 +193,10 @@ def check_surface(
     n_samples: int = 8192,
     n_refine: int = 16,
     seed: int = 0,
-    time_budget: float = 10.0,
+    time_budget: float | None = None,
     certify: bool = True,
     certificate_rtol: float = 1e-2,
+    max_boxes: int = 50000,
 ) -> FeasibilityResult:
     r"""Check Assumption ``asm_positive_Lambda_Tracking`` for a surface over a region.
 
@@ -213,11 +214,14 @@ def check_surface(
         n_refine: Local minimisations, started from low samples spread over the region
             (:func:`~pbsmc_robot.feasibility.evaluation.spread_worst`).
         seed: Seed of the Sobol scrambling (different seeds give independent sample sets).
-        time_budget: Seconds for the whole check; sampling and refinement always complete
-            (about 15 us per state), the certificate uses what is left.
+        time_budget: Optional time limit for the certificate, s (sampling and refinement always
+            complete, about 15 us per state). Without it the result depends only on the inputs,
+            the seed and the sample and box budgets (the same on a loaded machine); a certificate
+            stopped by the limit says so in its detail.
         certify: Attempt a certified lower bound.
         certificate_rtol: The branch and bound stops when its bound is within this fraction
             of the sampled minimum.
+        max_boxes: Box budget of the certificate's branch and bound.
 
     Returns:
         A :class:`FeasibilityResult`; ``result.verify()`` recomputes the worst eigenvalue.
@@ -243,9 +247,11 @@ def check_surface(
         raise ParameterError(f"n_samples must be a positive integer, got {n_samples!r}")
     if not (isinstance(n_refine, int | np.integer) and n_refine >= 0):
         raise ParameterError(f"n_refine must be a non-negative integer, got {n_refine!r}")
-    if not (time_budget > 0 and math.isfinite(time_budget)):
-        raise ParameterError(f"time_budget must be a positive number of seconds, got {time_budget!r}")
-    deadline = start + float(time_budget)
+    if time_budget is not None and not (time_budget > 0 and math.isfinite(time_budget)):
+        raise ParameterError(f"time_budget must be a positive number of seconds or None, got {time_budget!r}")
+    if not (isinstance(max_boxes, int | np.integer) and max_boxes >= 1):
+        raise ParameterError(f"max_boxes must be a positive integer, got {max_boxes!r}")
+    deadline = None if time_budget is None else start + float(time_budget)
     if not isinstance(region, JointRegion):
         region = joint_region(robot, region)
     linear = isinstance(surface, LinearSurface)
@@ -305,6 +311,7 @@ def check_surface(
                 margin,
                 deadline,
                 rtol=certificate_rtol,
+                max_boxes=int(max_boxes),
                 estimate=(lam_min, values["mu"]),
             )
             problem.count += certificate.n_boxes

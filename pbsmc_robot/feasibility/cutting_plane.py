@@ -183,18 +183,19 @@ class MarginProgram:
     def solve(
         self,
         guesses: list[np.ndarray],
-        deadline: float,
+        deadline: float | None = None,
         *,
         rtol: float = 1e-3,
         max_iterations: int = 400,
         per_round: int = 10,
         max_cuts: int = 2500,
     ) -> CuttingPlaneSolution:
-        """Maximise the objective from the best of ``guesses`` until ``deadline`` (perf_counter).
+        """Maximise the objective from the best of ``guesses`` (deterministic but for ``deadline``).
 
         Args:
             guesses: Starting gains ``(n, n)``, projected on the structure.
-            deadline: ``time.perf_counter()`` value at which to stop.
+            deadline: Optional ``time.perf_counter()`` value at which to stop (status "time limit");
+                without it the result depends only on the samples and the limits below.
             rtol: Stop when the LP promises less than this relative improvement.
             max_iterations: Linear programs at most.
             per_round: Cuts added per sample kind and iteration.
@@ -225,8 +226,8 @@ class MarginProgram:
         status = "iteration limit"
         iterations = 0
         for iterations in range(1, max_iterations + 1):  # noqa: B007
-            if time.perf_counter() > deadline:
-                status = "time budget"
+            if deadline is not None and time.perf_counter() > deadline:
+                status = "time limit"
                 break
             lo = np.maximum(lo_global, best_z - radius)
             hi = np.minimum(hi_global, best_z + radius)

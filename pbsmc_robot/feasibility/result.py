@@ -3,6 +3,7 @@ r"""The result of a feasibility check: :class:`FeasibilityResult`."""
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -89,13 +90,87 @@ class FeasibilityResult:
         A = phi_q @ T @ phi_eta.T
         return float(np.linalg.eigvalsh(A + A.T)[0])
 
-    def summary(self) -> str:
-        """A few lines for people: verdict, margin, worst pose, certificate."""
+    def certificate_text(self) -> str:
+        """The certificate in words: what is proven, and what the margin rests on when nothing is.
+
+        For example ``"not certified: a rigorous bound over the whole joint range would need
+        about 4.1e28 pieces of it checked, the budget allows 20000; Lambda~ > 0 is established at
+        the 32799 states evaluated, not between them: the margin is an estimate, not a proof"``.
+        """
+        detail = self.status_detail
+        sampled = (
+            f"Lambda~ > 0 is established at the {self.n_evaluated} states evaluated, not between them: "
+            "the margin is an estimate, not a proof"
+            if self.feasible
+            else "the worst pose found is a counterexample"
+        )
+        if self.certified:
+            how = (
+                "from the links' masses, inertias and lengths (a bound, not samples)"
+                if "branch and bound" not in detail
+                else "by covering it with pieces on each of which a rigorous bound limits how far Lambda~ can fall"
+            )
+            return (
+                f"certified: lambda_min(Lambda~) >= {self.lower_bound:.6g} 1/s at every configuration of the "
+                f"joint range, proven {how}"
+            )
+        if self.status.startswith("not attempted: infeasible") or (self.status == "refuted" and not self.feasible):
+            return (
+                f"none needed: the worst pose is a counterexample, lambda_min(Lambda~) = {self.margin:.6g} "
+                "1/s <= 0 there (recomputed directly, not estimated)"
+            )
+        if self.status.startswith("incomplete"):
+            needed = re.search(r"needs about ([0-9.]+(?:e[+-]?[0-9]+)?) boxes", detail)
+            if needed:
+                budget = re.search(r"budget is ([0-9]+) boxes|allows about ([0-9.]+(?:e[+-]?[0-9]+)?)", detail)
+                allowed = f", the budget allows {_plain(next(g for g in budget.groups() if g))}" if budget else ""
+                return (
+                    "not certified: a rigorous bound over the whole joint range would need about "
+                    f"{_plain(needed.group(1))} pieces of it checked{allowed}; {sampled}"
+                )
+            covered = re.search(r"with ([0-9.]+)% of the region's volume proven positive", detail)
+            share = f"{covered.group(1)}% of" if covered else "part of"
+            budget = re.search(r"box budget \(([0-9]+)\)", detail)
+            if "time limit" in detail:
+                stop = "the time limit was reached"
+            else:
+                stop = f"its budget of {budget.group(1)} pieces ran out" if budget else "its budget ran out"
+            if covered and float(covered.group(1)) == 0.0:
+                return (
+                    f"not certified: {stop} before the rigorous bound proved Lambda~ > 0 on any part of the joint "
+                    f"range; {sampled}"
+                )
+            return (
+                f"not certified: the rigorous bound proved Lambda~ > 0 on {share} the joint range before {stop}; "
+                f"{sampled}"
+            )
+        if self.status.startswith("not attempted"):
+            why = self.status.split(":", 1)[1].strip() if ":" in self.status else detail
+            if why.startswith("nonlinear surface"):
+                why = "no rigorous bound is known for a nonlinear surface's Jacobians"
+            elif why.startswith("a joint kind without an inertia bound"):
+                why = (
+                    "a joint of this arm has no inertia bound (only 1-DoF revolute, continuous and prismatic joints do)"
+                )
+            return f"not attempted ({why}); {sampled}"
+        return f"{self.status}; {sampled}"
+
+    def summary(self, verbose: bool = False, *, headline: bool = True) -> str:
+        """A few plain lines for people: verdict, margin, worst pose, the certificate in words.
+
+        Args:
+            verbose: Add the solver's details: the certificate's status and how it was
+                obtained (boxes of the branch and bound), the fastest mode's two parts, the
+                method (Sobol states, local minimisation) and every note on the region.
+            headline: Start with the verdict line (``verdict: FEASIBLE (...)``).
+        """
         verdict = "FEASIBLE" if self.feasible else "INFEASIBLE"
         names = self.region.joint_names
         pose = ", ".join(f"{name}={angle:+.4f}" for name, angle in zip(names, self.worst_angles, strict=True))
-        lines = [
-            f"verdict: {verdict} ({self.factor} factor, {self.robot.name}, nv = {self.robot.nv})",
+        lines = (
+            [f"verdict: {verdict} ({self.factor} factor, {self.robot.name}, nv = {self.robot.nv})"] if headline else []
+        )
+        lines += [
             f"margin eps = {self.margin:.6g} 1/s (smallest eigenvalue of Lambda~ found, {self.n_evaluated} states, "
             f"{self.time_s:.2f} s)",
             f"worst pose (rad/m): {pose}",
@@ -104,8 +179,14 @@ class FeasibilityResult:
             q_err = np.round(self.worst_q_err, 4).tolist()
             eta_err = np.round(self.worst_eta_err, 4).tolist()  # type: ignore[arg-type]
             lines.append(f"worst q~ = {q_err}, eta~ = {eta_err}")
+        lines.append(f"certificate: {self.certificate_text()}")
+        region = self.region.describe().splitlines()
+        if not verbose:
+            lines.append(f"fastest mode ~ {self.fastest_mode:.4g} 1/s")
+            lines += [f"region: {line}" for line in region if line.startswith("not sampled")]
+            return "\n".join(lines)
         bound = f"{self.lower_bound:.6g}" if math.isfinite(self.lower_bound) else "none"
-        lines.append(f"certificate: {self.status}; lower bound {bound}")
+        lines.append(f"certificate status: {self.status}; lower bound {bound}")
         if not self.status.endswith(self.status_detail):
             lines.append(f"  {self.status_detail}")
         lines += [
@@ -113,9 +194,7 @@ class FeasibilityResult:
             f"spectral radius of K T {self.gain_rate:.4g})",
             f"method: {self.method}",
         ]
-        region = self.region.describe()
-        if region:
-            lines += [f"region: {line}" for line in region.splitlines()]
+        lines += [f"region: {line}" for line in region]
         return "\n".join(lines)
 
     def as_dict(self) -> dict[str, Any]:
@@ -154,3 +233,12 @@ class FeasibilityResult:
                 "folded": [self.region.joint_names[j] for j in self.region.folded],
             },
         }
+
+
+def _plain(number: str) -> str:
+    """``"4.1e+28"`` as ``"4.1e28"``, ``"2.0e+04"`` as ``"20000"``: numbers for reading."""
+    value = float(number)
+    if value < 1e6:
+        return f"{value:.0f}"
+    mantissa, exponent = f"{value:.1e}".split("e")
+    return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"

@@ -39,10 +39,16 @@ from pbsmc_robot.feasibility import evaluation as ev
 from pbsmc_robot.feasibility.check import check_surface, refine_minima
 from pbsmc_robot.feasibility.cutting_plane import OBJECTIVES, STRUCTURES, MarginProgram
 from pbsmc_robot.feasibility.gains_text import format_gains
+from pbsmc_robot.feasibility.modes import SurfaceModes, surface_modes
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
 from pbsmc_robot.model import FACTORS, RobotModel
 from pbsmc_robot.surfaces import LinearSurface
+
+DEFAULT_POLICY = "objective 'rate', diagonal K, the factor with the larger margin per rate"
+"""How :func:`search_gains` and :func:`pbsmc_robot.defaults.default_gains` choose K by default: the
+margin of Lambda~ per unit of the fastest mode is maximised, which keeps the slowest and fastest
+modes close (``"norm"`` maximises the margin per unit ||K|| and leaves heavy joints slow)."""
 
 _OPTIMALITY = (
     "for every factor and every K, lambda_min(Lambda~(q)) <= 2||K||_2/sqrt(lambda_max(M(q))), with equality "
@@ -100,6 +106,10 @@ class GainSearchResult:
         method: How K was found and how its margin was established.
         candidates: What each factor searched gave.
         time_s: Wall time, s.
+        modes: The surface modes of K (:class:`~pbsmc_robot.feasibility.modes.SurfaceModes`):
+            slowest and fastest, time constants, the joint each mostly moves, whether one is slow.
+        stopped_by_time_limit: The optional time limit stopped part of the search (the result
+            then depends on the machine's speed).
     """
 
     K: np.ndarray
@@ -119,6 +129,8 @@ class GainSearchResult:
     method: str
     candidates: tuple[FactorCandidate, ...] = field(repr=False)
     time_s: float
+    modes: SurfaceModes | None = None
+    stopped_by_time_limit: bool = False
 
     @property
     def feasible(self) -> bool:
@@ -155,6 +167,8 @@ class GainSearchResult:
                 f"eps/fastest = {c.margin_per_rate:.4g}, "
                 f"{'feasible' if c.feasible else 'INFEASIBLE'} ({c.time_s:.1f} s; {c.method})"
             )
+        if self.modes is not None:
+            lines.append(self.modes.summary())
         lines.append(f"search time {self.time_s:.1f} s")
         return "\n".join(lines) + "\n" + self.feasibility.summary()
 
@@ -198,6 +212,8 @@ class GainSearchResult:
                 for c in self.candidates
             ],
             "feasibility": self.feasibility.as_dict(),
+            "modes": None if self.modes is None else self.modes.as_dict(),
+            "stopped_by_time_limit": self.stopped_by_time_limit,
         }
 
 
@@ -210,7 +226,7 @@ def _direction(
     n_samples: int,
     seed: int,
     exchange_rounds: int,
-    deadline: float,
+    deadline: float | None,
 ) -> tuple[np.ndarray, float, float, str]:
     """Best gain direction on the search's own samples: K, sampled value, upper bound, method."""
     n = robot.nv
@@ -225,14 +241,16 @@ def _direction(
     R = robot.momentum_factor_inverse(middle, factor)
     T_mid = robot.momentum_factor(middle, factor)
     guesses = [np.eye(n), R, np.diag(np.diag(R)), np.diag(1.0 / np.abs(np.diag(T_mid)))]
-    # Leave a fifth of the time for the exchange rounds.
+    # With a time limit, leave a fifth of the time for the exchange rounds.
     now = time.perf_counter()
-    solution = program.solve(guesses, now + 0.8 * (deadline - now))
+    solution = program.solve(guesses, None if deadline is None else now + 0.8 * (deadline - now))
+    timed_out = solution.status == "time limit"
     lps = solution.iterations
     added = 0
     rounds = 0
     for rounds in range(1, exchange_rounds + 1):  # noqa: B007
-        if time.perf_counter() > deadline:
+        if deadline is not None and time.perf_counter() > deadline:
+            timed_out = True
             break
         # A fresh block of samples (another scrambling) and local minima from both blocks:
         # the LP flattens the worst samples, so narrow dips between them are looked for here.
@@ -257,11 +275,13 @@ def _direction(
         tangents = np.concatenate([tangents, dips, fresh[low_new]])
         added += dips.shape[0] + low_new.size
         solution = program.solve([solution.K] + guesses, deadline)
+        timed_out = timed_out or solution.status == "time limit"
         lps += solution.iterations
     method = (
         f"cutting-plane LPs (HiGHS) over {U.shape[0]} Sobol states (seed {seed}) + {added} states from "
         f"{rounds} exchange round(s) (fresh blocks and local minima), {lps} LPs, {solution.status}; "
         f"sampled objective {solution.value:.6g}, LP upper bound {solution.upper_bound:.6g}"
+        + ("; stopped by the time limit" if timed_out else "")
     )
     return solution.K, solution.value, solution.upper_bound, method
 
@@ -271,7 +291,7 @@ def search_gains(
     factor: str | None = None,
     structure: str = "diagonal",
     *,
-    objective: str = "norm",
+    objective: str = "rate",
     control_rate: float = 1000.0,
     step_ratio: float = 0.05,
     required_margin: float | None = None,
@@ -280,7 +300,7 @@ def search_gains(
     n_check: int = 32768,
     seed: int = 0,
     exchange_rounds: int = 5,
-    time_budget: float = 45.0,
+    time_budget: float | None = None,
 ) -> GainSearchResult:
     r"""Find surface gains K with :math:`\tilde\Lambda \succ \varepsilon I` over the region (module docstring).
 
@@ -288,18 +308,24 @@ def search_gains(
         robot: The arm.
         factor: ``"cholesky"``, ``"symmetric"``, or None to let the search choose (and say why).
         structure: ``"scalar"`` (kI), ``"diagonal"``, ``"lower"`` (lower-triangular) or ``"full"``.
-        objective: ``"norm"`` (margin per unit ||K||_2) or ``"rate"`` (margin per unit of the
-            fastest reaching rate).
+        objective: ``"rate"`` (default: margin per unit of the fastest rate, which balances the
+            slowest and fastest modes; :data:`DEFAULT_POLICY`) or ``"norm"`` (margin per unit
+            ||K||_2, which on arms with a wide inertia spread leaves heavy joints slow).
         control_rate: Sampling rate of the controller, Hz.
-        step_ratio: Largest acceptable fastest mode times the control period; without
-            ``required_margin`` K is scaled to use exactly this.
+        step_ratio: Bound on :attr:`GainSearchResult.fastest_mode_ratio`, the fastest mode
+            :math:`\max_q \max(\lambda_{\max}(\tilde\Lambda(q)), \rho(K T(q)))` (1/s, over the backing
+            check's samples) times the control period :math:`1/f_c`; without ``required_margin``
+            K is scaled so that this ratio equals ``step_ratio``, and ``too_fast`` says when it
+            exceeds it.
         required_margin: A margin :math:`\varepsilon` (1/s) to meet with the least gain.
         region: Joint region (see :func:`check_surface`); default the URDF limits.
         n_samples: Sobol states of the search.
         n_check: Sobol states of the independent backing check.
         seed: Seed of the search's samples; the backing check uses ``seed + 1``.
         exchange_rounds: Rounds of local minimisation added to the samples.
-        time_budget: Seconds for the whole search, s.
+        time_budget: Optional time limit, s. Without it (the default) the result depends only
+            on the arm, the options, ``seed`` and the sample budgets: the same on a loaded
+            machine as on an idle one. A search that the limit stops says so in its verdict.
 
     Returns:
         A :class:`GainSearchResult`. An infeasible request (no K of the structure found) is a
@@ -319,33 +345,30 @@ def search_gains(
         raise ParameterError(f"structure must be one of {STRUCTURES}, got {structure!r}")
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    for name, value in (("control_rate", control_rate), ("step_ratio", step_ratio), ("time_budget", time_budget)):
+    for name, value in (("control_rate", control_rate), ("step_ratio", step_ratio)):
         if not (value > 0 and math.isfinite(value)):
             raise ParameterError(f"{name} must be a positive number, got {value!r}")
+    if time_budget is not None and not (time_budget > 0 and math.isfinite(time_budget)):
+        raise ParameterError(f"time_budget must be a positive number of seconds or None, got {time_budget!r}")
     if required_margin is not None and not (required_margin > 0 and math.isfinite(required_margin)):
         raise ParameterError(f"required_margin must be a positive number of 1/s, got {required_margin!r}")
-    deadline = start + float(time_budget)
+    deadline = None if time_budget is None else start + float(time_budget)
     if not isinstance(region, JointRegion):
         region = joint_region(robot, region)
     factors = [factor] if factor is not None else ["symmetric", "cholesky"]
     candidates: list[FactorCandidate] = []
     checks: dict[str, FeasibilityResult] = {}
+    timed_out = False
     for k, name in enumerate(factors):
         t0 = time.perf_counter()
-        # Keep a quarter of what is left for each later factor and the final check.
-        share = (deadline - t0) * (0.75 if k == len(factors) - 1 else 0.4)
+        # With a time limit, keep a quarter of what is left for each later factor and the final check.
+        share = None if deadline is None else t0 + (deadline - t0) * (0.75 if k == len(factors) - 1 else 0.4)
         K_dir, value, upper, method = _direction(
-            robot, region, name, structure, objective, n_samples, seed, exchange_rounds, t0 + share
+            robot, region, name, structure, objective, n_samples, seed, exchange_rounds, share
         )
+        timed_out = timed_out or "time limit" in method
         check = check_surface(
-            robot,
-            LinearSurface(K_dir),
-            name,
-            region,
-            n_samples=n_check,
-            seed=seed + 1,
-            certify=False,
-            time_budget=max(deadline - time.perf_counter(), 1.0),
+            robot, LinearSurface(K_dir), name, region, n_samples=n_check, seed=seed + 1, certify=False
         )
         checks[name] = check
         candidates.append(
@@ -379,15 +402,12 @@ def search_gains(
         scale = step_ratio * control_rate / direction_check.fastest_mode
         how_scaled = f"scaled so that the fastest mode is {step_ratio:g} x the {control_rate:g} Hz control rate"
     K = best.K * scale
+    remaining = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
     final = check_surface(
-        robot,
-        LinearSurface(K),
-        best.factor,
-        region,
-        n_samples=n_check,
-        seed=seed + 1,
-        time_budget=max(deadline - time.perf_counter(), 1.0),
+        robot, LinearSurface(K), best.factor, region, n_samples=n_check, seed=seed + 1, time_budget=remaining
     )
+    timed_out = timed_out or "time limit" in final.status_detail
+    modes = surface_modes(robot, region, K, best.factor, seed=seed + 2)
     fastest = final.fastest_mode
     ratio = fastest / control_rate
     too_fast = ratio > step_ratio * (1.0 + 1e-3)  # to rounding: the scale is set from the same samples
@@ -408,6 +428,13 @@ def search_gains(
         )
     if required_margin is not None and direction_check.margin <= 0:
         verdict += f"; the required margin {required_margin:g} cannot be met"
+    if modes.slow:
+        verdict += f"; {modes.slow_reason}"
+    if timed_out:
+        verdict += (
+            f"; stopped at the time limit of {time_budget:g} s, so the result depends on this machine's speed "
+            "(no time_budget: a deterministic search)"
+        )
     K.setflags(write=False)
     method = (
         f"{best.method}; {how_scaled}; margin from an independent check ({final.method}); certificate: {final.status}"
@@ -430,4 +457,6 @@ def search_gains(
         method=method,
         candidates=tuple(candidates),
         time_s=time.perf_counter() - start,
+        modes=modes,
+        stopped_by_time_limit=timed_out,
     )
