@@ -2,7 +2,8 @@
 
 Used by ``pbsmc simulate`` and the example scripts: which discretization of the law ran,
 joint and end-effector errors after the settling time, sigma reaching times, the chattering
-index, peak torque and torque rate against the arm's limits.
+index, peak torque and torque rate against the arm's limits, and the run's verdict
+(:mod:`pbsmc_robot.simulation.verdict`).
 """
 
 from __future__ import annotations
@@ -69,8 +70,12 @@ def run_summary(
     """A JSON-ready summary with a ``lines`` entry of printable text (errors after settling).
 
     With ``controller``, the summary starts with its :func:`law_summary` (keys and a line).
+    ``verdict`` is the result's :class:`~pbsmc_robot.simulation.RunVerdict` as a dictionary
+    (None for a result without one); with ``torque_rate_limit`` and a verdict that did not
+    check the torque rate, the verdict is recomputed with that limit and its other thresholds.
     """
     m = result.metrics
+    verdict = _verdict(result, torque_rate_limit)
     settle = result.t >= m.settling_time
     ee = end_effector_error(robot, result)
     ee_after = ee[settle] if np.any(settle) else ee
@@ -98,6 +103,7 @@ def run_summary(
         "peak_torque_rate_Nm_per_s": [float(x) for x in rate],
         "saturation_count": int(result.saturation_count),
         "wall_time_s": float(result.wall_time),
+        "verdict": None if verdict is None else verdict.as_dict(),
     }
     lines = [] if law is None else [law_line(law)]
     lines += [
@@ -125,3 +131,19 @@ def run_summary(
         summary["torque_rate_limit_exceeded"] = bool(over.any())
     summary["lines"] = lines
     return summary
+
+
+def _verdict(result: Any, torque_rate_limit: float | None) -> Any:  # noqa: ANN401
+    """The result's verdict; recomputed with ``torque_rate_limit`` if it did not check one."""
+    verdict = getattr(result, "verdict", None)
+    if verdict is None or torque_rate_limit is None or verdict.torque_rate_limit is not None:
+        return verdict
+    from pbsmc_robot.simulation.verdict import run_verdict
+
+    return run_verdict(
+        result,
+        tolerance=None if verdict.default_tolerance else verdict.tolerance,
+        torque_rate_limit=torque_rate_limit,
+        effort_limit=verdict.effort_limit,
+        settling_time=verdict.settling_time,
+    )

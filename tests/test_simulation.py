@@ -66,7 +66,16 @@ def test_result_layout_and_recorded_quantities(planar: pr.RobotModel) -> None:
         q_d = controller.trajectory(res.t[k])[0]
         np.testing.assert_allclose(res.q_d[k], q_d, atol=1e-12)
         np.testing.assert_allclose(res.tracking_error[k], res.q[k] - q_d, atol=1e-12)
-    json.dumps(res.summary(), allow_nan=False)
+    # Every result carries its verdict with the default thresholds.
+    assert res.verdict is not None and res.verdict.default_tolerance
+    np.testing.assert_array_equal(res.effort_limit, planar.effort_limit)
+    np.testing.assert_allclose(res.desired_range, np.ptp(res.q_d, axis=0))
+    np.testing.assert_allclose(res.verdict.tolerance, np.maximum(0.01 * np.ptp(res.q_d, axis=0), 1e-3))
+    assert res.verdict.settling_time == res.metrics.settling_time
+    assert [f.kind for f in res.verdict.findings] == ["tolerance", "convergence", "effort", "saturation", "completion"]
+    assert not res.effort_limit.flags.writeable and not res.desired_range.flags.writeable
+    summary = json.loads(json.dumps(res.summary(), allow_nan=False))
+    assert summary["verdict"]["status"] == res.verdict.status
 
 
 def test_input_errors_are_clear(planar: pr.RobotModel) -> None:
@@ -115,6 +124,20 @@ def test_planar_arm_tracks_the_circle(planar: pr.RobotModel) -> None:
     late = np.max(np.abs(res.tracking_error[res.t >= 2.5]))
     mid = np.max(np.abs(res.tracking_error[(res.t >= 1.0) & (res.t < 1.5)]))
     assert late < mid
+
+
+def test_a_run_still_converging_is_reported_as_such(planar: pr.RobotModel) -> None:
+    """From rest at q = 0, off the circle: a 3 s run ends inside the transient, a 6 s run settles."""
+    short = simulate(planar, paper_controller(planar, 1.3, 2.0), 3.0, q0=np.zeros(2))
+    assert short.ok and short.verdict is not None
+    assert short.verdict.status == "still_converging" and short.verdict.exit_code == 3
+    finding = short.verdict.finding("convergence")
+    assert finding is not None and not finding.passed and finding.measured < finding.reference / 2
+    assert finding.measured > finding.threshold
+    long = simulate(planar, paper_controller(planar, 1.3, 2.0), 6.0, q0=np.zeros(2))
+    assert long.verdict is not None and long.verdict.passed and long.verdict.exit_code == 0
+    # The same short run with a window opened after the transient, and a loose tolerance, passes.
+    assert short.with_verdict(tolerance=0.1).verdict.passed  # type: ignore[union-attr]
 
 
 def test_ur5_with_gravity_tracks_with_the_symmetric_factor() -> None:
@@ -256,10 +279,26 @@ def test_torque_saturation_is_honoured(planar: pr.RobotModel) -> None:
         res.tau[bound], np.sign(res.tau_command[bound]) * np.broadcast_to(limit, bound.shape)[bound]
     )
     assert res.saturation_count == np.count_nonzero(bound.any(axis=1))
+    # The verdict: clipped, not exceeded (the torque_limit is also the effort check's limit).
+    assert res.verdict is not None and "saturated" in res.verdict.failure_names
+    assert "exceeded_effort" not in res.verdict.failure_names and res.verdict.exit_code == 4
+    np.testing.assert_array_equal(res.effort_limit, limit)
     urdf = simulate(planar, paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2), saturate=True)
     assert urdf.saturation_count == 0  # the URDF's 100 N m never binds here
     free = simulate(planar, paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2))
     assert free.saturation_count == 0 and np.array_equal(free.tau, free.tau_command)
+    assert free.verdict is not None and free.verdict.finding("effort").passed  # type: ignore[union-attr]
+    # Without saturation a torque_limit is only the verdict's: the same run exceeds it.
+    unclipped = simulate(planar, paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2), torque_limit=limit)
+    np.testing.assert_array_equal(unclipped.tau, free.tau)
+    assert unclipped.verdict is not None and "exceeded_effort" in unclipped.verdict.failure_names
+    effort = unclipped.verdict.finding("effort")
+    assert effort is not None and effort.measured == pytest.approx(np.max(np.abs(free.tau[:, effort.joint])))
+    assert effort.threshold == limit[effort.joint] and effort.count == np.count_nonzero(
+        np.any(np.abs(free.tau) > limit, axis=1)
+    )
+    with pytest.raises(pr.ParameterError, match="torque_limit must be positive"):
+        simulate(planar, paper_controller(planar, 1.0, 1.0), 0.1, torque_limit=[1.0, 0.0])
 
 
 def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
@@ -277,6 +316,9 @@ def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
     for name in ("q", "v", "p", "tau", "sigma"):
         assert getattr(res, name).shape[0] == res.t.size and np.all(np.isfinite(getattr(res, name)))
     json.dumps(res.summary(), allow_nan=False)
+    assert res.verdict is not None and res.verdict.status == "diverged" and res.verdict.exit_code == 5
+    completion = res.verdict.finding("completion")
+    assert completion is not None and not completion.passed and completion.measured == pytest.approx(res.t[-1])
 
 
 def test_a_failing_controller_ends_the_run_with_its_samples(planar: pr.RobotModel) -> None:
@@ -289,6 +331,8 @@ def test_a_failing_controller_ends_the_run_with_its_samples(planar: pr.RobotMode
     res = simulate(planar, FailsLater([0.1, 0.0]), 0.2, control_rate=1000.0)
     assert res.status == "controller_error" and "singular" in res.message
     assert res.t.size == 50 and res.t[-1] == pytest.approx(0.049)
+    assert res.verdict is not None and res.verdict.status == "incomplete" and res.verdict.exit_code == 5
+    assert res.verdict.finding("tolerance") is None  # a constant torque has no desired trajectory
     with pytest.raises(pr.DimensionError, match="controller torque"):
         simulate(planar, ConstantTorque([1.0, 2.0, 3.0]), 0.1)
 
@@ -357,6 +401,10 @@ def test_continuous_joints_are_integrated_on_the_manifold() -> None:
         if joint.nq == 2:
             np.testing.assert_allclose(np.linalg.norm(res.q[:, joint.idx_q : joint.idx_q + 2], axis=1), 1.0, atol=1e-12)
     np.testing.assert_allclose(res.q_d[10], traj(res.t[10])[0], atol=1e-12)
+    # The default tolerance's range is in tangent coordinates (about q_c, no wrap at 0.1 rad).
+    tangent = np.array([pin.difference(kinova.model, q_c, traj(t)[0]) for t in res.t])
+    assert np.all(np.ptp(tangent, axis=0) > 0.02)
+    np.testing.assert_allclose(res.desired_range, np.ptp(tangent, axis=0), rtol=1e-9, atol=1e-12)
 
 
 # ----------------------------------------------------------------------- metrics

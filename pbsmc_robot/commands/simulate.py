@@ -5,25 +5,52 @@ period h with horizon h' (``--horizon``, default h) and the one-sample disturban
 (``--disturbance-gain``); ``--discretization explicit`` runs the paper's law sampled as
 printed. The math of the implicit step: ``docs/math.md``, section "Sampled-time
 implementation: the implicit reaching step".
+
+Every run ends with a verdict (:mod:`pbsmc_robot.simulation.verdict`): PASS, or FAIL with
+one line per failed check naming its threshold; the exit code says which (:data:`EXIT_HELP`).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
 from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
 
+if TYPE_CHECKING:
+    from pbsmc_robot.simulation.verdict import RunVerdict
+
 NAME = "simulate"
-HELP = "simulate PBSMC tracking on an example-robot-data arm or a URDF; metrics, plots, replay"
+HELP = "simulate PBSMC tracking on an example-robot-data arm or a URDF; metrics, verdict, plots, replay"
+
+EXIT_HELP = """\
+verdict and exit codes:
+  The run ends with "verdict: PASS" or "verdict: FAIL (...)" and one line per check.
+  Tracking: the largest joint error after the settling time (half the run) against
+  --tolerance (default per joint: 1% of the peak-to-peak range of the desired
+  trajectory, at least 1e-3 rad); still converging: that error is above the tolerance
+  and fell by more than half between the two halves of the window. Limits: the applied
+  torque against the URDF effort limits, the torque rate against --torque-rate-limit
+  (not checked by default), torque clipped by --saturate.
+  0  pass
+  2  bad arguments, no feasible gains, or a library error (nothing simulated)
+  3  tracking: missed the tolerance, or still converging
+  4  a limit: effort limit exceeded, torque-rate limit exceeded, or torque saturated
+  5  the run did not complete (diverged, controller or integrator failure)
+  With several failures the highest code is returned.
+"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``pbsmc simulate``."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EXIT_HELP
     add_robot_arguments(parser, default="ur5")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
     parser.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
@@ -51,6 +78,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--disturbance-gain", type=float, default=None, metavar="ALPHA",
         help=f"implicit law: gain alpha in [0, 1] of the one-sample disturbance estimate "
         f"(default {DEFAULT_DISTURBANCE_GAIN:g}; 0: off)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--tolerance", type=float, default=None, metavar="RAD",
+        help="tracking tolerance of the verdict, rad (m for prismatic joints), on the largest joint error after "
+        "the settling time (default per joint: 1%% of the range of the desired trajectory, at least 1e-3)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--torque-rate-limit", type=float, default=None, metavar="NM_PER_S",
+        help="torque-rate limit of the verdict, N m/s (default: not checked; the Panda's is 1000)",
     )  # fmt: skip
     parser.add_argument("--saturate", action="store_true", help="clip torques at the URDF effort limits")
     parser.add_argument("--no-html", action="store_true", help="do not export the meshcat replay")
@@ -106,6 +142,41 @@ def discretization_options(args: argparse.Namespace) -> dict:
     }
 
 
+def verdict_options(args: argparse.Namespace) -> dict:
+    """:func:`~pbsmc_robot.simulation.run_verdict` keywords of ``--tolerance``, ``--torque-rate-limit``.
+
+    Checked before anything slow runs (the gain search).
+
+    Raises:
+        ParameterError: A tolerance or a torque-rate limit that is not a positive number.
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    if args.tolerance is not None and not (args.tolerance > 0.0 and math.isfinite(args.tolerance)):
+        raise ParameterError(
+            f"--tolerance must be a positive number of rad (e.g. 1e-3), got {args.tolerance!r}; "
+            "leave it out for the default (1% of the range of the desired trajectory)"
+        )
+    rate = args.torque_rate_limit
+    if rate is not None and not (rate > 0.0 and math.isfinite(rate)):
+        raise ParameterError(f"--torque-rate-limit must be a positive number of N m/s (e.g. 1000), got {rate!r}")
+    return {"tolerance": args.tolerance, "torque_rate_limit": rate}
+
+
+def verdict_lines(verdict: RunVerdict, joint_names: list[str]) -> list[str]:
+    """The printed verdict block: ``verdict: PASS``/``FAIL (...)`` with the exit code, one line per check."""
+    from pbsmc_robot.simulation.verdict import DEFAULT_TOLERANCE_FLOOR, DEFAULT_TOLERANCE_FRACTION
+
+    rule = f"{100 * DEFAULT_TOLERANCE_FRACTION:g}% of the range of q_d, at least {DEFAULT_TOLERANCE_FLOOR:g} rad"
+    tol_hint = "--tolerance" if not verdict.default_tolerance else f"default: {rule}; set --tolerance"
+    hints = {"tolerance": tol_hint, "convergence": tol_hint, "torque_rate": "--torque-rate-limit"}
+    lines = verdict.lines(joint_names, hints)
+    lines[0] += f" -> exit {verdict.exit_code}"
+    if verdict.torque_rate_limit is None:
+        lines.append("  ----  torque rate not checked (no --torque-rate-limit)")
+    return lines
+
+
 def _run(args: argparse.Namespace) -> int:
     from pbsmc_robot import plots
     from pbsmc_robot.controllers import PBSMCController
@@ -113,10 +184,11 @@ def _run(args: argparse.Namespace) -> int:
     from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
     from pbsmc_robot.potentials import NormPotential
     from pbsmc_robot.run_report import run_summary
-    from pbsmc_robot.simulation import simulate
+    from pbsmc_robot.simulation import run_verdict, simulate
     from pbsmc_robot.surfaces import LinearSurface
 
     options = discretization_options(args)
+    thresholds = verdict_options(args)
     robot = load_robot(args)
     potential = NormPotential(args.k, args.r, args.s)
     trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
@@ -138,9 +210,12 @@ def _run(args: argparse.Namespace) -> int:
     controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor, **options)
     q0 = trajectory(0.0)[0]
     result = simulate(robot, controller, args.duration, q0=q0, control_rate=args.control_rate, saturate=args.saturate)
-    summary = run_summary(robot, result, controller=controller)
+    verdict = run_verdict(result, **thresholds)
+    result = dataclasses.replace(result, verdict=verdict)
+    summary = run_summary(robot, result, torque_rate_limit=args.torque_rate_limit, controller=controller)
     summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential)})
-    print(f"status: {result.status} ({result.message})")
+    outcome = "PASS" if verdict.passed else f"FAIL ({', '.join(verdict.failure_names)}), see below"
+    print(f"status: {result.status} ({result.message}); verdict: {outcome}")
     for line in summary["lines"]:
         print(line)
     out = Path(args.out)
@@ -166,4 +241,7 @@ def _run(args: argparse.Namespace) -> int:
             print(f"no replay: {exc}", file=sys.stderr)
     for name in written:
         print(f"wrote {out / name}")
-    return 0 if result.status == "ok" else 1
+    print()
+    for line in verdict_lines(verdict, robot.joint_names):
+        print(line)
+    return verdict.exit_code

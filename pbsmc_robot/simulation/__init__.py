@@ -4,6 +4,8 @@
   the URDF damping implicit (:mod:`pbsmc_robot.simulation.plant`), disturbances,
   noise, saturation, divergence detection;
 * :class:`SimulationResult`, :class:`SimulationMetrics`, :func:`compute_metrics`;
+* :class:`RunVerdict`, :func:`run_verdict`: whether a run tracked within a tolerance and the
+  arm's limits (every result carries one);
 * :func:`perturbed_model`: a plant with a payload, other friction, other masses.
 
 See docs/simulation.md.
@@ -14,15 +16,21 @@ from pbsmc_robot.simulation.model_error import perturbed_model
 from pbsmc_robot.simulation.plant import INTEGRATORS, Plant
 from pbsmc_robot.simulation.result import STATUSES, SimulationResult
 from pbsmc_robot.simulation.simulator import FEEDBACKS, simulate
+from pbsmc_robot.simulation.verdict import EXIT_CODES, VERDICT_STATUSES, Finding, RunVerdict, run_verdict
 
 __all__ = [
+    "EXIT_CODES",
     "FEEDBACKS",
     "INTEGRATORS",
     "STATUSES",
+    "VERDICT_STATUSES",
+    "Finding",
     "Plant",
+    "RunVerdict",
     "SimulationMetrics",
     "SimulationResult",
     "compute_metrics",
     "perturbed_model",
+    "run_verdict",
     "simulate",
 ]

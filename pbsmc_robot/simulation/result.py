@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from pbsmc_robot.simulation.metrics import SimulationMetrics, _jsonable
+from pbsmc_robot.simulation.verdict import RunVerdict, run_verdict
 
 STATUSES = ("ok", "diverged", "controller_error", "integrator_failed")
 """Possible :attr:`SimulationResult.status` values.
@@ -15,6 +16,8 @@ STATUSES = ("ok", "diverged", "controller_error", "integrator_failed")
 non-finite or exceeded the velocity bound. ``controller_error``: the controller raised a
 library error at a finite state (singular inertia, non-finite torque). ``integrator_failed``:
 the adaptive integrator gave up. In every case the samples before the event are kept.
+Whether a completed run was *good* is its :attr:`SimulationResult.verdict`
+(:mod:`pbsmc_robot.simulation.verdict`).
 """
 
 
@@ -50,6 +53,14 @@ class SimulationResult:
         integrator: Plant integrator name.
         wall_time: Wall-clock time of the run, s.
         metrics: :class:`~pbsmc_robot.simulation.SimulationMetrics` of the kept samples.
+        effort_limit: Effort limits of the verdict's effort check ``(nv,)``, N m (``inf``: none):
+            the plant's URDF limits, or ``torque_limit`` of :func:`~pbsmc_robot.simulation.simulate`;
+            None if unknown (no effort check).
+        desired_range: Peak-to-peak range of :math:`q^d` over the run per joint ``(nv,)``, in
+            tangent coordinates, rad or m (the scale of the default tolerance); None if unknown.
+        verdict: :class:`~pbsmc_robot.simulation.RunVerdict` with the default thresholds
+            (:func:`~pbsmc_robot.simulation.run_verdict`); :meth:`with_verdict` recomputes it
+            with others. None only for a result built without one.
     """
 
     t: np.ndarray
@@ -73,11 +84,36 @@ class SimulationResult:
     integrator: str
     wall_time: float
     metrics: SimulationMetrics
+    effort_limit: np.ndarray | None = None
+    desired_range: np.ndarray | None = None
+    verdict: RunVerdict | None = None
 
     @property
     def ok(self) -> bool:
-        """Whether the run covered its whole duration."""
+        """Whether the run covered its whole duration (not whether it was good: see :attr:`verdict`)."""
         return self.status == "ok"
+
+    @property
+    def passed(self) -> bool:
+        """Whether the run's verdict passed (computed with the defaults if the result has none)."""
+        verdict = self.verdict if self.verdict is not None else run_verdict(self)
+        return verdict.passed
+
+    def with_verdict(
+        self,
+        tolerance: float | np.ndarray | None = None,
+        torque_rate_limit: float | np.ndarray | None = None,
+        effort_limit: float | np.ndarray | None = None,
+        settling_time: float | None = None,
+    ) -> SimulationResult:
+        """A copy of this result whose verdict uses these thresholds (None: the default).
+
+        The arguments are those of :func:`~pbsmc_robot.simulation.run_verdict`: tolerance (rad,
+        m for prismatic joints), torque-rate limit (N m/s; default not checked), effort limit
+        (N m; default :attr:`effort_limit`), settling time (s; default the metrics').
+        """
+        verdict = run_verdict(self, tolerance, torque_rate_limit, effort_limit, settling_time)
+        return replace(self, verdict=verdict)
 
     @property
     def duration(self) -> float:
@@ -90,7 +126,7 @@ class SimulationResult:
         return self.duration / self.wall_time if self.wall_time > 0 else float("inf")
 
     def summary(self) -> dict:
-        """JSON-ready summary: status, rates, timing and the metrics."""
+        """JSON-ready summary: status, rates, timing, the metrics and the verdict."""
         return {
             "status": self.status,
             "message": self.message,
@@ -107,10 +143,12 @@ class SimulationResult:
             if np.any(np.isfinite(self.lambda_min))
             else None,
             "metrics": self.metrics.as_dict(),
+            "verdict": None if self.verdict is None else self.verdict.as_dict(),
         }
 
     def __repr__(self) -> str:
         return (
             f"SimulationResult(status={self.status!r}, samples={self.t.size}, duration={self.duration:g} s, "
-            f"control_rate={self.control_rate:g} Hz, integrator={self.integrator!r})"
+            f"control_rate={self.control_rate:g} Hz, integrator={self.integrator!r}, "
+            f"verdict={None if self.verdict is None else self.verdict.status!r})"
         )

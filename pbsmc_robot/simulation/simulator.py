@@ -5,13 +5,15 @@ simulator measures the plant (optionally with noise), asks the controller for a 
 saturates it if asked, records the sample, and holds that torque while the plant
 (:class:`~pbsmc_robot.simulation.plant.Plant`) is integrated to :math:`t_{k+1}` with
 :math:`\Delta t / h` fixed steps (default :math:`h = \Delta t / 5`) or adaptively.
-A run that blows up stops with a status and keeps its samples (docs/simulation.md).
+A run that blows up stops with a status and keeps its samples (docs/simulation.md); every
+result carries a verdict with the default thresholds (:mod:`pbsmc_robot.simulation.verdict`).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -24,6 +26,7 @@ from pbsmc_robot.model import RobotModel, as_vector
 from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.plant import Disturbance, IntegrationFailed, Plant
 from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.verdict import run_verdict
 
 FEEDBACKS = ("momentum", "velocity")
 """What the controller is given besides q: the plant's momentum p, or its velocity v."""
@@ -146,7 +149,8 @@ def simulate(
         integrator: ``"semi-implicit"`` (damping implicit, default), ``"explicit"`` or
             ``"scipy"`` (:mod:`pbsmc_robot.simulation.plant`).
         saturate: Clip the torque to ``torque_limit`` (and count the hits).
-        torque_limit: Limits ``(nv,)``, N m; default ``robot.effort_limit`` (URDF).
+        torque_limit: Limits ``(nv,)``, N m, of the saturation (default ``robot.effort_limit``,
+            URDF) and of the verdict's effort check (default the plant's ``effort_limit``).
         matched_disturbance: :math:`d_m(t, q, p)` added to :math:`\dot p`, N m
             (``Original_PH_sys_with_disturbance``).
         unmatched_disturbance: :math:`d_{um}(t, q, p)` added to :math:`\dot q`, rad/s.
@@ -159,13 +163,16 @@ def simulate(
         seed: Seed of the noise generator.
         max_velocity: A velocity beyond this (rad/s), or any non-finite state, ends the
             run with status ``"diverged"``.
-        settling_time: Start of the tracking-error window of the metrics, s (default T/2).
+        settling_time: Start of the tracking-error window of the metrics and the verdict, s
+            (default T/2).
         sigma_tolerance: Band of the reaching-time metric (default: from the run,
             :mod:`pbsmc_robot.simulation.metrics`).
         scipy_method, rtol, atol: ``solve_ivp`` options for ``integrator="scipy"``.
 
     Returns:
-        A :class:`~pbsmc_robot.simulation.SimulationResult`; check its ``status``.
+        A :class:`~pbsmc_robot.simulation.SimulationResult`; its ``status`` says whether the run
+        completed, its ``verdict`` (default thresholds, :func:`~pbsmc_robot.simulation.run_verdict`;
+        ``result.with_verdict(...)`` for others) whether it tracked within the limits.
 
     Raises:
         ParameterError: Bad rates, duration, options, or a controller without ``compute``.
@@ -219,10 +226,11 @@ def simulate(
     q = robot.neutral() if q0 is None else as_vector(q0, "q0", nq).copy()
     v = np.zeros(nv) if v0 is None else as_vector(v0, "v0", nv).copy()
     limit = None
+    given_limit = None if torque_limit is None else as_vector(torque_limit, "torque_limit", nv)
+    if given_limit is not None and not np.all(given_limit > 0):
+        raise ParameterError(f"torque_limit must be positive, got {given_limit.tolist()}")
     if saturate:
-        limit = robot.effort_limit if torque_limit is None else as_vector(torque_limit, "torque_limit", nv)
-        if np.any(limit <= 0):
-            raise ParameterError(f"torque_limit must be positive, got {limit.tolist()}")
+        limit = robot.effort_limit if given_limit is None else given_limit
     std_q = _noise(noise_q, "noise_q", nv)
     std_p = _noise(noise_p, "noise_p", nv)
     std_v = _noise(noise_v, "noise_v", nv)
@@ -323,7 +331,7 @@ def simulate(
         sigma_tolerance,
         recorder.sigma_step[sl],
     )
-    return SimulationResult(
+    result = SimulationResult(
         t=_ro(t_arr[sl]),
         q=_ro(q_keep),
         v=_ro(v_arr[sl]),
@@ -345,7 +353,24 @@ def simulate(
         integrator=integrator,
         wall_time=time.perf_counter() - wall_start,
         metrics=metrics,
+        effort_limit=_ro(plant_robot.effort_limit if given_limit is None else given_limit),
+        desired_range=_ro(_desired_range(robot, q_d)),
     )
+    return replace(result, verdict=run_verdict(result))
+
+
+def _desired_range(robot: RobotModel, q_d: np.ndarray) -> np.ndarray:
+    """Peak-to-peak range of q_d per joint ``(nv,)`` in tangent coordinates (continuous joints unwrapped)."""
+    n = q_d.shape[0]
+    if n == 0 or not np.all(np.isfinite(q_d)):
+        return np.full(robot.nv, np.nan)
+    if robot.is_euclidean:
+        return np.ptp(q_d, axis=0)
+    model = robot.model
+    steps = np.zeros((n, robot.nv))
+    for k in range(1, n):
+        steps[k] = pin.difference(model, q_d[k - 1], q_d[k])
+    return np.ptp(np.cumsum(steps, axis=0), axis=0)
 
 
 def _desired(

@@ -1,0 +1,570 @@
+r"""The verdict of a closed-loop run: did it track, and did it stay within the arm's limits?
+
+:attr:`SimulationResult.status <pbsmc_robot.simulation.SimulationResult.status>` says whether
+the run *completed*; the verdict says whether it was *good*. :func:`run_verdict` computes it
+from the result's arrays alone (no model, no re-simulation) with these checks, each giving
+one :class:`Finding` (docs/simulation.md has the same definitions):
+
+* ``tolerance``: the largest :math:`|\tilde q_i|` over the settling window
+  :math:`t \ge t_s` (the metrics' window, default the second half of the run) against the
+  tolerance :math:`\varepsilon_i`, rad (m for prismatic joints). Default per joint
+  :math:`\varepsilon_i = \max(0.01\,\Delta_i,\ 10^{-3})` with :math:`\Delta_i` the peak-to-peak
+  range of :math:`q^d_i` over the run, in tangent coordinates
+  (:data:`DEFAULT_TOLERANCE_FRACTION`, :data:`DEFAULT_TOLERANCE_FLOOR`). Fails when some
+  joint's error exceeds its tolerance.
+* ``convergence``: the settling window is cut in two halves at
+  :math:`t_m = (t_s + T)/2`; with :math:`A_i` and :math:`B_i` the largest :math:`|\tilde q_i|`
+  in the earlier and the later half, joint i is *still converging* when
+  :math:`B_i > \varepsilon_i` and :math:`B_i < A_i / 2` (:data:`DECAY_FACTOR`): its error is
+  above the tolerance and fell by more than half over the last part of the run. A longer run
+  would tell whether it settles; the window opened inside the transient.
+* ``effort``: the applied torque :math:`|\tau_i|` against the effort limit (the plant's URDF
+  ``effort``, or ``torque_limit`` of :func:`~pbsmc_robot.simulation.simulate`), N m (N for
+  prismatic joints). Fails when a sample exceeds a limit; counts those samples and names the
+  joint with the largest peak/limit ratio.
+* ``torque_rate`` (only with a limit): :math:`|\tau_i(t_{k+1}) - \tau_i(t_k)|/\Delta t`
+  against ``torque_rate_limit``, N m/s; counts the control steps above it.
+* ``saturation``: fails when the torque was clipped at a limit (``saturate=True``) at any
+  control step: the controller asked for more than the arm can give.
+* ``completion``: fails when the run did not cover its duration (status ``diverged``,
+  ``controller_error`` or ``integrator_failed``).
+
+A controller without a desired trajectory (``q_d`` all nan) gets no ``tolerance`` or
+``convergence`` finding. The verdict's :attr:`RunVerdict.status` is the most severe failure
+(:data:`VERDICT_STATUSES`, most severe last), ``"ok"`` when every check passed, and
+:attr:`RunVerdict.exit_code` the exit code of ``pbsmc simulate`` (:data:`EXIT_CODES`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from pbsmc_robot.exceptions import DimensionError, ParameterError
+
+if TYPE_CHECKING:
+    from pbsmc_robot.simulation.result import SimulationResult
+
+DEFAULT_TOLERANCE_FRACTION = 0.01
+"""Default tolerance: this fraction of each joint's peak-to-peak range of q_d over the run."""
+
+DEFAULT_TOLERANCE_FLOOR = 1e-3
+"""Smallest default tolerance, rad (m for prismatic joints): a still or slow q_d gets this."""
+
+DECAY_FACTOR = 2.0
+"""An error above the tolerance that fell by more than this factor between the two halves of
+the settling window is still converging."""
+
+CheckKind = Literal["tolerance", "convergence", "effort", "torque_rate", "saturation", "completion"]
+"""What a :class:`Finding` checked."""
+
+VerdictStatus = Literal[
+    "ok",
+    "missed_tolerance",
+    "still_converging",
+    "saturated",
+    "exceeded_torque_rate",
+    "exceeded_effort",
+    "incomplete",
+    "diverged",
+]
+"""A :attr:`RunVerdict.status`."""
+
+VERDICT_STATUSES: tuple[VerdictStatus, ...] = (
+    "ok",
+    "missed_tolerance",
+    "still_converging",
+    "saturated",
+    "exceeded_torque_rate",
+    "exceeded_effort",
+    "incomplete",
+    "diverged",
+)
+"""Possible :attr:`RunVerdict.status` values, least severe first; the verdict names the most
+severe failure. ``incomplete``: the run stopped on a controller or integrator error."""
+
+EXIT_CODES: Mapping[VerdictStatus, int] = {
+    "ok": 0,
+    "missed_tolerance": 3,
+    "still_converging": 3,
+    "saturated": 4,
+    "exceeded_torque_rate": 4,
+    "exceeded_effort": 4,
+    "incomplete": 5,
+    "diverged": 5,
+}
+"""Exit code of ``pbsmc simulate`` per verdict status: 0 pass, 3 tracking (missed tolerance,
+still converging), 4 a limit (effort, torque rate, saturation), 5 the run did not complete
+(2 stays: bad arguments or a library error)."""
+
+_FAILURE: Mapping[CheckKind, VerdictStatus] = {
+    "tolerance": "missed_tolerance",
+    "convergence": "still_converging",
+    "effort": "exceeded_effort",
+    "torque_rate": "exceeded_torque_rate",
+    "saturation": "saturated",
+    "completion": "diverged",
+}
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One check of a run.
+
+    Attributes:
+        kind: What was checked (:data:`CheckKind`).
+        passed: Whether the check passed.
+        measured: The measured value of the worst joint: ``tolerance``: its largest error after
+            settling; ``convergence``: its largest error in the later half of the window;
+            ``effort``: its peak torque; ``torque_rate``: its peak torque rate;
+            ``saturation``: the saturated control steps; ``completion``: the simulated time
+            covered, s.
+        threshold: What ``measured`` was held against: the joint's tolerance (``tolerance``,
+            ``convergence``), its effort limit (``inf``: none), the torque-rate limit, 0
+            saturated steps; ``nan`` for ``completion``.
+        joint: Index of the worst joint (largest measured/threshold), None if not per joint.
+        count: How many broke the check: samples after settling with an error above the
+            tolerance; still-converging joints; samples with a torque above its limit;
+            control steps above the torque-rate limit; saturated control steps; 1 for an
+            incomplete run.
+        unit: Unit of ``measured`` and ``threshold``.
+        time: First time the check broke, s (``nan`` if it did not, or for ``convergence``).
+        reference: ``convergence``: the worst joint's largest error in the earlier half of the
+            window; ``tolerance``: the start of the window :math:`t_s`; else ``nan``.
+        status: ``completion``: the result's status; else ``""``.
+    """
+
+    kind: CheckKind
+    passed: bool
+    measured: float
+    threshold: float
+    joint: int | None = None
+    count: int = 0
+    unit: str = ""
+    time: float = math.nan
+    reference: float = math.nan
+    status: str = ""
+
+    @property
+    def failure(self) -> VerdictStatus:
+        """The verdict status this check gives when it fails."""
+        if self.kind == "completion" and self.status != "diverged":
+            return "incomplete"
+        return _FAILURE[self.kind]
+
+    @property
+    def ratio(self) -> float:
+        """How far: ``measured / threshold`` (``nan`` without a finite positive threshold)."""
+        if not (math.isfinite(self.threshold) and self.threshold > 0):
+            return math.nan
+        return self.measured / self.threshold
+
+    def describe(self, joint_names: Sequence[str] | None = None, hint: str | None = None) -> str:
+        """One sentence naming what was measured and the threshold, e.g. for a console.
+
+        Args:
+            joint_names: Names of the joints (default ``joint 0``, ``joint 1``...).
+            hint: Appended in parentheses after the threshold (e.g. the option that sets it).
+        """
+        where = "" if self.joint is None else f" on {_joint(self.joint, joint_names)}"
+        note = f" ({hint})" if hint else ""
+        u = self.unit
+        if self.kind == "tolerance":
+            head = f"tracking error {self.measured:.3g} {u}{where} after settling (t >= {self.reference:.3g} s)"
+            if self.passed:
+                return f"{head} within the tolerance {self.threshold:.3g} {u}{note}"
+            return (
+                f"{head} exceeds the tolerance {self.threshold:.3g} {u}{note}: {self.ratio:.3g} times it, "
+                f"{_n(self.count, 'sample')} over from t = {self.time:.3g} s"
+            )
+        if self.kind == "convergence":
+            if not math.isfinite(self.measured):
+                return "convergence not assessed (too few samples after settling)"
+            halves = (
+                f"max error {self.reference:.3g} then {self.measured:.3g} {u}{where} in the two halves of the window"
+            )
+            if self.passed:
+                if self.measured <= self.threshold:
+                    return f"settled: {halves}, within the tolerance {self.threshold:.3g} {u}{note}"
+                if self.measured >= self.reference:
+                    return f"error not decaying: {halves}"
+                return f"error settled or decaying slowly: {halves} (fell by less than a factor {DECAY_FACTOR:g})"
+            return (
+                f"still converging: {halves}, a fall by more than a factor {DECAY_FACTOR:g}, still above the "
+                f"tolerance {self.threshold:.3g} {u}{note}, on {_n(self.count, 'joint')}: "
+                "run longer or start closer to q_d"
+            )
+        if self.kind == "effort":
+            if not math.isfinite(self.threshold):
+                return f"peak torque {self.measured:.3g} {u}{where}; no effort limit{note}"
+            if self.passed:
+                return (
+                    f"peak torque {self.measured:.3g} {u}{where} within its effort limit {self.threshold:.3g} {u}{note}"
+                )
+            return (
+                f"torque {self.measured:.3g} {u}{where} exceeds its effort limit {self.threshold:.3g} {u}{note} "
+                f"by {self.measured - self.threshold:.3g} {u} ({self.ratio:.3g} times it), "
+                f"{_n(self.count, 'sample')} over from t = {self.time:.3g} s"
+            )
+        if self.kind == "torque_rate":
+            if self.passed:
+                return (
+                    f"peak torque rate {self.measured:.4g} {u}{where} within the limit {self.threshold:.4g} {u}{note}"
+                )
+            return (
+                f"torque rate {self.measured:.4g} {u}{where} exceeds the limit {self.threshold:.4g} {u}{note}: "
+                f"{self.ratio:.3g} times it, {_n(self.count, 'control step')} over from t = {self.time:.3g} s"
+            )
+        if self.kind == "saturation":
+            if self.passed:
+                return f"no torque clipped at a limit{note}"
+            return (
+                f"torque clipped at its limit at {_n(self.count, 'control step')} (most{where}) from "
+                f"t = {self.time:.3g} s: the controller asked for more than the limit{note}"
+            )
+        if self.passed:
+            return f"run completed ({self.measured:.4g} s)"
+        return f"run {self.status}: stopped at t = {self.measured:.4g} s{note}"
+
+    def as_dict(self) -> dict:
+        """JSON-ready dictionary (``inf``/``nan`` as ``None``)."""
+        return {
+            "kind": self.kind,
+            "passed": self.passed,
+            "failure": None if self.passed else self.failure,
+            "measured": _num(self.measured),
+            "threshold": _num(self.threshold),
+            "ratio": _num(self.ratio),
+            "joint": self.joint,
+            "count": self.count,
+            "unit": self.unit,
+            "time": _num(self.time),
+            "reference": _num(self.reference),
+            "status": self.status or None,
+        }
+
+
+@dataclass(frozen=True)
+class RunVerdict:
+    """Whether a run was good, from :func:`run_verdict`.
+
+    Attributes:
+        status: ``"ok"`` or the most severe failure (:data:`VERDICT_STATUSES`).
+        findings: One :class:`Finding` per check made, in the order tolerance, convergence,
+            effort, torque rate, saturation, completion.
+        tolerance: Per-joint tolerance used ``(nv,)``, rad (m for prismatic joints).
+        default_tolerance: Whether ``tolerance`` is the default rule (else it was given).
+        settling_time: Start :math:`t_s` of the window of the tracking checks, s.
+        effort_limit: Per-joint effort limit used ``(nv,)``, N m (``inf``: none).
+        torque_rate_limit: Per-joint torque-rate limit ``(nv,)``, N m/s, or None (not checked).
+    """
+
+    status: VerdictStatus
+    findings: tuple[Finding, ...]
+    tolerance: np.ndarray
+    default_tolerance: bool
+    settling_time: float
+    effort_limit: np.ndarray
+    torque_rate_limit: np.ndarray | None
+
+    @property
+    def passed(self) -> bool:
+        """Whether every check passed."""
+        return self.status == "ok"
+
+    @property
+    def failed(self) -> tuple[Finding, ...]:
+        """The findings that failed."""
+        return tuple(f for f in self.findings if not f.passed)
+
+    @property
+    def failures(self) -> tuple[VerdictStatus, ...]:
+        """The failure of every failed finding, in the order of :attr:`findings`."""
+        return tuple(f.failure for f in self.failed)
+
+    @property
+    def failure_names(self) -> tuple[VerdictStatus, ...]:
+        """The distinct failures, most severe first (the first is :attr:`status`)."""
+        return tuple(sorted(set(self.failures), key=VERDICT_STATUSES.index, reverse=True))
+
+    @property
+    def exit_code(self) -> int:
+        """Exit code of ``pbsmc simulate`` (:data:`EXIT_CODES`): the highest over the failures."""
+        return max((EXIT_CODES[s] for s in self.failures), default=0)
+
+    def finding(self, kind: CheckKind) -> Finding | None:
+        """The finding of one check, None if it was not made."""
+        return next((f for f in self.findings if f.kind == kind), None)
+
+    def lines(self, joint_names: Sequence[str] | None = None, hints: Mapping[str, str] | None = None) -> list[str]:
+        """Printable lines: ``verdict: PASS`` or ``verdict: FAIL (...)``, then one line per check.
+
+        Failed checks come first, marked ``FAIL``; passed ones are marked ``pass``.
+
+        Args:
+            joint_names: Names of the joints.
+            hints: Per :data:`CheckKind`, text appended after the threshold (e.g. the option
+                that sets it).
+        """
+        hints = hints or {}
+        if self.passed:
+            head = "verdict: PASS"
+        else:
+            head = f"verdict: FAIL ({', '.join(self.failure_names)})"
+        ordered = list(self.failed) + [f for f in self.findings if f.passed]
+        return [head] + [
+            f"  {'FAIL' if not f.passed else 'pass'}  {f.describe(joint_names, hints.get(f.kind))}" for f in ordered
+        ]
+
+    def as_dict(self) -> dict:
+        """JSON-ready dictionary (arrays as lists, ``inf``/``nan`` as ``None``)."""
+        return {
+            "status": self.status,
+            "passed": self.passed,
+            "exit_code": self.exit_code,
+            "failures": list(self.failure_names),
+            "tolerance": [_num(x) for x in self.tolerance],
+            "default_tolerance": self.default_tolerance,
+            "settling_time": _num(self.settling_time),
+            "effort_limit": [_num(x) for x in self.effort_limit],
+            "torque_rate_limit": None if self.torque_rate_limit is None else [_num(x) for x in self.torque_rate_limit],
+            "findings": [f.as_dict() for f in self.findings],
+        }
+
+
+def default_tolerance(desired_range: np.ndarray) -> np.ndarray:
+    """Per-joint default tolerance: ``max(0.01 * range, 1e-3)`` (rad or m; nan range: the floor)."""
+    span = np.asarray(desired_range, dtype=float)
+    span = np.where(np.isfinite(span), span, 0.0)
+    return np.maximum(DEFAULT_TOLERANCE_FRACTION * span, DEFAULT_TOLERANCE_FLOOR)
+
+
+def run_verdict(
+    result: SimulationResult,
+    tolerance: float | np.ndarray | None = None,
+    torque_rate_limit: float | np.ndarray | None = None,
+    effort_limit: float | np.ndarray | None = None,
+    settling_time: float | None = None,
+) -> RunVerdict:
+    r"""The verdict of a run from its arrays (module docstring for the checks).
+
+    Args:
+        result: The run (its ``t``, ``tracking_error``, ``tau``, ``status``,
+            ``saturation_count``/``saturation_hits`` and ``metrics.control_period``).
+        tolerance: Tracking tolerance, rad (m for prismatic joints), a number or ``(nv,)``;
+            default ``max(0.01 * peak-to-peak range of q_d, 1e-3)`` per joint, the range from
+            ``result.desired_range`` (or from ``q_d`` when ``nq == nv``).
+        torque_rate_limit: N m/s, a number or ``(nv,)``; default none (not checked).
+        effort_limit: N m, a number or ``(nv,)`` (``inf``: none); default
+            ``result.effort_limit`` (the plant's URDF limits, or ``torque_limit``).
+        settling_time: Start of the window of the tracking checks, s; default the metrics'
+            (``result.metrics.settling_time``).
+
+    Raises:
+        ParameterError: A tolerance or a limit that is not positive, a negative settling time.
+        DimensionError: A per-joint argument of the wrong length.
+    """
+    t = np.asarray(result.t, dtype=float)
+    error = np.asarray(result.tracking_error, dtype=float)
+    tau = np.asarray(result.tau, dtype=float)
+    nv = tau.shape[1]
+    t0 = float(t[0]) if t.size else 0.0
+    settle = float(result.metrics.settling_time) if settling_time is None else float(settling_time)
+    if not settle >= 0.0:
+        raise ParameterError(f"settling_time must be >= 0, got {settling_time!r}")
+
+    if tolerance is None:
+        tol = default_tolerance(_desired_range(result, nv))
+    else:
+        tol = _per_joint(tolerance, "tolerance", nv)
+    findings: list[Finding] = []
+
+    if t.size and np.any(np.isfinite(error)):
+        findings += _tracking_findings(t - t0, np.abs(error), tol, settle)
+
+    limits = getattr(result, "effort_limit", None) if effort_limit is None else effort_limit
+    eff = np.full(nv, math.inf) if limits is None else _per_joint(limits, "effort_limit", nv, allow_inf=True)
+    findings.append(_effort_finding(t - t0, np.abs(tau), eff))
+
+    rate_limit = None if torque_rate_limit is None else _per_joint(torque_rate_limit, "torque_rate_limit", nv)
+    if rate_limit is not None:
+        findings.append(_torque_rate_finding(t - t0, tau, float(result.metrics.control_period), rate_limit))
+
+    hits = np.asarray(result.saturation_hits, dtype=float)
+    count = int(result.saturation_count)
+    findings.append(
+        Finding(
+            "saturation",
+            passed=count == 0,
+            measured=float(count),
+            threshold=0.0,
+            joint=int(np.argmax(hits)) if count else None,
+            count=count,
+            unit="control steps",
+            time=_first_saturation(result, t - t0) if count else math.nan,
+        )
+    )
+    done = result.status == "ok"
+    findings.append(
+        Finding(
+            "completion",
+            passed=done,
+            measured=float(t[-1] - t0) if t.size else 0.0,
+            threshold=math.nan,
+            count=0 if done else 1,
+            unit="s",
+            time=math.nan if done else (float(t[-1] - t0) if t.size else 0.0),
+            status=result.status,
+        )
+    )
+    failures = {f.failure for f in findings if not f.passed}
+    status = max(failures, key=VERDICT_STATUSES.index) if failures else "ok"
+    return RunVerdict(
+        status=status,
+        findings=tuple(findings),
+        tolerance=_frozen(tol),
+        default_tolerance=tolerance is None,
+        settling_time=settle,
+        effort_limit=_frozen(eff),
+        torque_rate_limit=None if rate_limit is None else _frozen(rate_limit),
+    )
+
+
+def _tracking_findings(t: np.ndarray, err: np.ndarray, tol: np.ndarray, settle: float) -> list[Finding]:
+    """The ``tolerance`` and ``convergence`` findings of ``|q~|`` ``(N, nv)`` after ``settle``."""
+    after = t >= settle
+    if not np.any(after):
+        after = t >= t[-1]
+    t_s = float(t[after][0])
+    window = err[after]
+    t_window = t[after]
+    with np.errstate(invalid="ignore"):
+        peak = np.nanmax(np.where(np.isfinite(window), window, -np.inf), axis=0)
+        over = window > tol
+    worst = int(np.argmax(peak / tol))
+    rows = np.flatnonzero(over.any(axis=1))
+    findings = [
+        Finding(
+            "tolerance",
+            passed=rows.size == 0,
+            measured=float(peak[worst]),
+            threshold=float(tol[worst]),
+            joint=worst,
+            count=int(rows.size),
+            unit="rad",
+            time=float(t_window[rows[0]]) if rows.size else math.nan,
+            reference=t_s,
+        )
+    ]
+    t_mid = 0.5 * (t_s + float(t[-1]))
+    early, late = window[t_window < t_mid], window[t_window >= t_mid]
+    if early.shape[0] == 0 or late.shape[0] == 0:
+        findings.append(Finding("convergence", passed=True, measured=math.nan, threshold=math.nan, unit="rad"))
+        return findings
+    a = np.max(np.where(np.isfinite(early), early, 0.0), axis=0)
+    b = np.max(np.where(np.isfinite(late), late, 0.0), axis=0)
+    still = (b > tol) & (b * DECAY_FACTOR < a)
+    candidates = np.flatnonzero(still) if still.any() else np.arange(b.size)
+    j = int(candidates[np.argmax(b[candidates] / tol[candidates])])
+    findings.append(
+        Finding(
+            "convergence",
+            passed=not still.any(),
+            measured=float(b[j]),
+            threshold=float(tol[j]),
+            joint=j,
+            count=int(np.count_nonzero(still)),
+            unit="rad",
+            reference=float(a[j]),
+        )
+    )
+    return findings
+
+
+def _effort_finding(t: np.ndarray, abs_tau: np.ndarray, limit: np.ndarray) -> Finding:
+    peak = np.max(abs_tau, axis=0) if abs_tau.shape[0] else np.zeros(limit.size)
+    over = abs_tau > limit
+    rows = np.flatnonzero(over.any(axis=1))
+    if np.any(np.isfinite(limit)):
+        worst = int(np.argmax(np.where(np.isfinite(limit), peak / limit, -np.inf)))
+    else:
+        worst = int(np.argmax(peak))
+    return Finding(
+        "effort",
+        passed=rows.size == 0,
+        measured=float(peak[worst]),
+        threshold=float(limit[worst]),
+        joint=worst,
+        count=int(rows.size),
+        unit="N m",
+        time=float(t[rows[0]]) if rows.size else math.nan,
+    )
+
+
+def _torque_rate_finding(t: np.ndarray, tau: np.ndarray, dt: float, limit: np.ndarray) -> Finding:
+    rate = np.abs(np.diff(tau, axis=0)) / dt
+    peak = np.max(rate, axis=0) if rate.shape[0] else np.zeros(limit.size)
+    steps = np.flatnonzero((rate > limit).any(axis=1))
+    worst = int(np.argmax(peak / limit))
+    return Finding(
+        "torque_rate",
+        passed=steps.size == 0,
+        measured=float(peak[worst]),
+        threshold=float(limit[worst]),
+        joint=worst,
+        count=int(steps.size),
+        unit="N m/s",
+        time=float(t[steps[0]]) if steps.size else math.nan,
+    )
+
+
+def _first_saturation(result: SimulationResult, t: np.ndarray) -> float:
+    clipped = np.flatnonzero(np.any(np.asarray(result.tau) != np.asarray(result.tau_command), axis=1))
+    return float(t[clipped[0]]) if clipped.size else math.nan
+
+
+def _desired_range(result: SimulationResult, nv: int) -> np.ndarray:
+    """Peak-to-peak range of q_d per joint: ``result.desired_range``, else from q_d when nq == nv."""
+    given = getattr(result, "desired_range", None)
+    if given is not None:
+        return np.asarray(given, dtype=float)
+    q_d = np.asarray(result.q_d, dtype=float)
+    if q_d.ndim == 2 and q_d.shape[1] == nv and q_d.shape[0] and np.all(np.isfinite(q_d)):
+        return np.ptp(q_d, axis=0)
+    return np.full(nv, math.nan)
+
+
+def _per_joint(value: float | np.ndarray, name: str, nv: int, allow_inf: bool = False) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(nv, float(arr))
+    if arr.shape != (nv,):
+        raise DimensionError(name, (nv,), arr.shape)
+    ok = (arr > 0) & (np.isfinite(arr) | (allow_inf & (arr == math.inf)))
+    if not np.all(ok):
+        raise ParameterError(f"{name} must be positive{'' if allow_inf else ' and finite'}, got {arr.tolist()}")
+    return arr
+
+
+def _n(count: int, word: str) -> str:
+    return f"{count} {word}" + ("" if count == 1 else "s")
+
+
+def _joint(index: int, names: Sequence[str] | None) -> str:
+    if names is not None and 0 <= index < len(names):
+        return f"joint {names[index]}"
+    return f"joint {index}"
+
+
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _frozen(x: np.ndarray) -> np.ndarray:
+    arr = np.array(x, dtype=float)
+    arr.setflags(write=False)
+    return arr
