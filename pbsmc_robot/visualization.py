@@ -11,14 +11,18 @@ Two ways to look at a run:
 
 The arm is drawn by Pinocchio's ``MeshcatVisualizer``; the animation plays at real time
 (``speed = 1``) or slower (``speed < 1``). The desired path is drawn green, the actual
-path orange, with a sphere on the desired point.
+path orange, with a sphere on the desired point. The camera (:func:`camera_view`) looks at
+the arm from above a floor grid sized to it, with the whole arm, over the whole motion, in view.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 import os
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -144,15 +148,150 @@ def _frame_times(t: np.ndarray, speed: float, fps: float) -> np.ndarray:
     return t[0] + np.arange(count) * speed / fps
 
 
-def _frame_camera(viewer: Any, points: np.ndarray) -> None:  # noqa: ANN401
-    """Aim meshcat's orbit camera at the scene's points (m, world frame) from the front-right."""
-    center = 0.5 * (points.min(axis=0) + points.max(axis=0))
-    radius = max(0.25, float(np.linalg.norm(points - center, axis=1).max()))
-    viewer["/Cameras/default"].set_transform(pin.SE3(np.eye(3), center).homogeneous)
+CAMERA_DIRECTION = np.array([1.0, -1.0, 0.95]) / np.linalg.norm([1.0, -1.0, 0.95])
+"""From the arm's centre towards the camera, world frame: front-right and above (34 degrees down)."""
+
+CAMERA_FOV = 45.0
+"""Vertical field of view of the replay's camera, degrees (meshcat's default is 75)."""
+
+FLOOR_COLOR = 0x8A8A8A
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """Where the replay's camera is and what it looks at, in the world frame of the arm (z up, m).
+
+    Attributes:
+        target: The point looked at and orbited: the centre of the arm's bounding box and the floor.
+        position: The camera, above the floor (``position[2] > floor_height``).
+        fov: Vertical field of view, degrees.
+        box: ``(lower, upper)`` corners of the bounding box of the arm (links' meshes over the
+            replayed motion) and of the end-effector paths.
+        floor: ``(x0, x1, y0, y1)`` of the floor grid; its lines are ``spacing`` apart and pass
+            under the base.
+        floor_height: z of the floor grid: 0 (the base's plane), or the lowest point of the box
+            when the arm reaches below its base, so that the whole arm is above the floor.
+        spacing: Distance between floor lines, m.
+    """
+
+    target: np.ndarray
+    position: np.ndarray
+    fov: float
+    box: tuple[np.ndarray, np.ndarray]
+    floor: tuple[float, float, float, float]
+    floor_height: float
+    spacing: float
+
+    def depth(self, points: np.ndarray) -> np.ndarray:
+        """Distance in front of the camera, along its axis, of world points ``(N, 3)``; m."""
+        axis = (self.target - self.position) / np.linalg.norm(self.target - self.position)
+        return (np.atleast_2d(points) - self.position) @ axis
+
+    def floor_corners(self) -> np.ndarray:
+        """The floor grid's four corners ``(4, 3)``."""
+        x0, x1, y0, y1 = self.floor
+        z = self.floor_height
+        return np.array([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]])
+
+
+def arm_box(robot: RobotModel, q: np.ndarray, points: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding box ``(lower, upper)`` (m, world frame) of the arm's visual meshes along ``q (N, nq)``.
+
+    Up to 40 configurations of ``q`` are used; ``points`` ``(M, 3)`` (the end-effector paths) and
+    the base's origin are included. A mesh without a bounding box counts as its origin plus 5 cm.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    model = robot.model
+    data = model.createData()
+    geometry = robot.visual_model()
+    geometry_data = pin.GeometryData(geometry)
+    local: list[np.ndarray] = []
+    for obj in geometry.geometryObjects:
+        try:
+            obj.geometry.computeLocalAABB()
+            lo, hi = np.asarray(obj.geometry.aabb_local.min_), np.asarray(obj.geometry.aabb_local.max_)
+        except (AttributeError, RuntimeError):
+            lo, hi = np.full(3, -0.05), np.full(3, 0.05)
+        local.append(np.array(list(itertools.product(*zip(lo, hi, strict=True)))))  # the 8 corners
+    found = [np.zeros((1, 3))] + ([] if points is None else [np.atleast_2d(points)])
+    for qi in q[np.unique(np.linspace(0, q.shape[0] - 1, min(40, q.shape[0])).astype(int))]:
+        pin.forwardKinematics(model, data, qi)
+        pin.updateGeometryPlacements(model, data, geometry, geometry_data)
+        for corners, placement in zip(local, geometry_data.oMg, strict=True):
+            found.append(corners @ placement.rotation.T + placement.translation)
+        found.append(np.array([oMi.translation for oMi in data.oMi]))
+    every = np.vstack(found)
+    return every.min(axis=0), every.max(axis=0)
+
+
+def camera_view(box: tuple[np.ndarray, np.ndarray], aspect: float = 4.0 / 3.0) -> CameraView:
+    """The replay's camera for an arm in ``box`` (:func:`arm_box`): from above the floor, on the arm.
+
+    The floor grid covers the box's footprint with a margin, at z = 0 or under the box's lowest
+    point. The camera looks from :data:`CAMERA_DIRECTION` at the centre of the box and the floor
+    together, close enough for both to fill about 90% of a :data:`CAMERA_FOV`-degree view in a
+    window ``aspect`` times as wide as high. Everything drawn is then in front of the camera: a
+    line that passes behind it is not drawn by some WebGL renderers (headless Chromium's among
+    them), which with meshcat's own 20 m grid left only the grid's far edge, above the arm.
+    """
+    lower, upper = (np.asarray(b, dtype=float) for b in box)
+    size = max(0.2, float(np.linalg.norm(upper - lower)))
+    # Floor: the footprint and a margin, lines under the base at a 1-2-5 spacing (8 to 20 squares across).
+    margin = 0.1 * size
+    width = float(np.max(upper[:2] - lower[:2])) + 2 * margin
+    decade = 10.0 ** math.floor(math.log10(width / 20))
+    spacing = next(m * decade for m in (1.0, 2.0, 5.0, 10.0) if m * decade >= width / 20)
+    x0, y0 = (np.floor((lower[:2] - margin) / spacing) * spacing).tolist()
+    x1, y1 = (np.ceil((upper[:2] + margin) / spacing) * spacing).tolist()
+    height = min(0.0, float(lower[2]))
+    floor = (float(x0), float(x1), float(y0), float(y1))
+    # The view: the box and the floor, centred, from u (towards the camera); right and up on the screen.
+    floor_corners = np.array([[x, y, height] for x in (x0, x1) for y in (y0, y1)])
+    scene = np.vstack([np.array(list(itertools.product(*zip(lower, upper, strict=True)))), floor_corners])
+    target = 0.5 * (scene.min(axis=0) + scene.max(axis=0))
+    u = CAMERA_DIRECTION
+    right = np.cross(-u, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -u)
+    rel = scene - target
+    along, across, high = rel @ u, np.abs(rel @ right), np.abs(rel @ up)
+    tan_v = 0.92 * math.tan(math.radians(CAMERA_FOV) / 2)
+    distance = float(np.max(along + np.maximum(across / (tan_v * aspect), high / tan_v)))
+    return CameraView(target, target + distance * u, CAMERA_FOV, (lower, upper), floor, height, float(spacing))
+
+
+def _floor_lines(view: CameraView) -> np.ndarray:
+    """Segments ``(3, 2 m)`` of the floor grid of ``view`` (meshcat's LineSegments layout)."""
+    x0, x1, y0, y1 = view.floor
+    s = view.spacing
+    xs = np.arange(round(x0 / s), round(x1 / s) + 1) * s
+    ys = np.arange(round(y0 / s), round(y1 / s) + 1) * s
+    segments = [((x, y0), (x, y1)) for x in xs] + [((x0, y), (x1, y)) for y in ys]
+    return np.array([[a[0], a[1], view.floor_height] for pair in segments for a in pair]).T
+
+
+def _frame_camera(viewer: Any, view: CameraView) -> None:  # noqa: ANN401
+    """Point meshcat's orbit camera at ``view.target`` from ``view.position``; draw the floor grid.
+
+    meshcat's orbit camera always looks at (and turns about) the scene's origin, so the scene is
+    drawn shifted by ``-target``: the arm and its paths (``/meshcat``), the floor (``/Grid``,
+    replaced by a grid sized to the arm) and the world axes (``/Axes``) alike. What is seen is
+    the arm in its world frame, looked at from ``view.position``.
+    """
+    mc = _meshcat()
+    shift = pin.SE3(np.eye(3), -view.target).homogeneous
+    for path in ("/meshcat", "/Grid", "/Axes"):
+        viewer[path].set_transform(shift)
+    viewer["/Grid"].set_object(
+        mc.geometry.LineSegments(
+            mc.geometry.PointsGeometry(_floor_lines(view)), mc.geometry.LineBasicMaterial(color=FLOOR_COLOR)
+        )
+    )
+    offset = view.position - view.target
+    camera = viewer["/Cameras/default/rotated/<object>"]
     # three.js axes under /Cameras/default/rotated: x, y up, z = -world y.
-    distance = 2.8 * radius
-    position = [0.75 * distance, 0.55 * distance, 0.75 * distance]
-    viewer["/Cameras/default/rotated/<object>"].set_property("position", position)
+    camera.set_property("position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+    camera.set_property("fov", view.fov)
 
 
 def _build_scene(
@@ -186,7 +325,8 @@ def _build_scene(
             )
         )
     target = paths[0][1]
-    _frame_camera(viewer, np.vstack([points for _, points, _ in paths] + [np.zeros((1, 3))]))
+    motion = q if q_desired is None else np.vstack([q, q_desired])
+    _frame_camera(viewer, camera_view(arm_box(robot, motion, np.vstack([p for _, p, _ in paths]))))
     viewer["paths/target"].set_object(mc.geometry.Sphere(0.02), mc.geometry.MeshLambertMaterial(color=paths[0][2]))
     viewer["paths/target"].set_transform(pin.SE3(np.eye(3), target[0]).homogeneous)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import runpy
 import subprocess
 import sys
@@ -50,3 +51,32 @@ def test_help_of_the_installed_program() -> None:
 def test_quickstart_example_runs() -> None:
     namespace = runpy.run_path(str(REPO / "examples" / "quickstart.py"))
     assert "tau" in namespace["main"]()
+
+
+def test_reproduce_paper_ends_with_the_report_and_why_claims_are_not_confirmed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Short runs (0.3 s): tracking, the t ~ 1 s reaching time... are not confirmed, and the last lines say why."""
+    from pbsmc_robot.commands.reproduce_paper import why_not_confirmed
+    from pbsmc_robot.reproduction import Verdict
+
+    out = tmp_path / "paper"
+    args = ["reproduce-paper", "--duration", "0.3", "--rates", "500,1000", "--laws", "explicit", "--out", str(out)]
+    assert cli.main(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    payload = json.loads((out / "metrics.json").read_text())
+    doubtful = [v for v in payload["verdicts"] if v["status"] != "confirmed"]
+    assert doubtful, "a 0.3 s run confirms every claim?"
+    report = next(i for i, line in enumerate(lines) if line.startswith("report: "))
+    assert lines[report].startswith(f"report: {out / 'report.md'}")
+    assert all(not line.startswith("wrote ") for line in lines[report:])  # the closing lines
+    why = lines[report + 2 : report + 2 + len(doubtful)]
+    assert lines[report + 1].startswith("not confirmed:")
+    for verdict, line in zip(doubtful, why, strict=True):
+        assert f"({verdict['status']}): measured: " in line, line
+    reaching = next(line for line in why if line.lstrip().startswith("reaching time"))
+    assert "the paper: t ~ 1.0 s" in reaching and re.search(r"at [0-9.]+( to [0-9.]+)? s", reaching)
+    # Every claim has its line, whatever its status (the paper's claims: against the paper's words).
+    for v in payload["verdicts"]:
+        text = why_not_confirmed(Verdict(**v), payload["runs"])
+        assert "measured: " in text and ("the paper: " in text or "the claim: " in text), text

@@ -95,7 +95,9 @@ def test_sinusoid_derivatives_match_finite_differences(rng: np.random.Generator,
 def test_ramped_sinusoid_derivatives_and_rest_start(rng: np.random.Generator, n: int) -> None:
     """With a ramp: exact derivatives (inside and across the ramp) and a start at rest, zero acceleration."""
     q_center = rng.standard_normal(n)
-    kwargs = dict(amplitude=rng.uniform(0.1, 1.0, n), omega=rng.uniform(0.5, 3.0, n), phase=rng.uniform(-np.pi, np.pi, n))
+    kwargs = dict(
+        amplitude=rng.uniform(0.1, 1.0, n), omega=rng.uniform(0.5, 3.0, n), phase=rng.uniform(-np.pi, np.pi, n)
+    )
     ramped = SinusoidTrajectory(q_center, ramp=1.5, **kwargs)
     plain = SinusoidTrajectory(q_center, **kwargs)
     _check_derivatives(ramped, np.concatenate([rng.uniform(0.01, 1.49, 8), rng.uniform(1.51, 10.0, 4)]))

@@ -151,26 +151,36 @@ class GainSearchResult:
         """Recompute the worst eigenvalue at the backing check's worst pose (:meth:`FeasibilityResult.verify`)."""
         return self.feasibility.verify()
 
-    def summary(self) -> str:
-        """A few lines for people."""
+    def summary(self, verbose: bool = False) -> str:
+        """A few plain lines for people; ``verbose`` adds how K was found (LPs, Sobol states, candidates).
+
+        Always: the gains as a command-line argument, the verdict, why this factor, the surface
+        modes (slowest and fastest, and a warning when one is slow), then the backing check's
+        margin, worst pose and certificate in words (:meth:`FeasibilityResult.summary`).
+        """
         lines = [
             f"gains ({self.structure}, {self.factor} factor): --gains '{self.gains_text}' --factor {self.factor}",
             f"verdict: {self.verdict}",
             f"factor: {self.factor_reason}",
-            f"normalised margin eps/||K||_2 = {self.normalized_margin:.6g}; "
-            f"eps / fastest mode = {self.margin_per_rate:.4g}",
-            f"method: {self.method}",
         ]
-        for c in self.candidates:
-            lines.append(
-                f"  candidate {c.factor}: eps/||K|| = {c.normalized_margin:.6g}, "
-                f"eps/fastest = {c.margin_per_rate:.4g}, "
-                f"{'feasible' if c.feasible else 'INFEASIBLE'} ({c.time_s:.1f} s; {c.method})"
-            )
         if self.modes is not None:
             lines.append(self.modes.summary())
-        lines.append(f"search time {self.time_s:.1f} s")
-        return "\n".join(lines) + "\n" + self.feasibility.summary()
+        if verbose:
+            lines += [
+                f"normalised margin eps/||K||_2 = {self.normalized_margin:.6g}; "
+                f"eps / fastest mode = {self.margin_per_rate:.4g}",
+                f"method: {self.method}",
+            ]
+            for c in self.candidates:
+                lines.append(
+                    f"  candidate {c.factor}: eps/||K|| = {c.normalized_margin:.6g}, "
+                    f"eps/fastest = {c.margin_per_rate:.4g}, "
+                    f"{'feasible' if c.feasible else 'INFEASIBLE'} ({c.time_s:.1f} s; {c.method})"
+                )
+            lines.append(f"search time {self.time_s:.1f} s")
+        lines.append("check of these gains on states the search did not use:")
+        lines += ["  " + line for line in self.feasibility.summary(verbose, headline=False).splitlines()]
+        return "\n".join(lines)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
