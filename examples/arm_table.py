@@ -48,6 +48,7 @@ class ArmRow:
     modes: pr.feasibility.modes.SurfaceModes
     modes_norm: pr.feasibility.modes.SurfaceModes
     factor: str
+    gains_verdict: str
 
     def markdown(self) -> str:
         locked = ", ".join(self.locked) or "none"
@@ -85,6 +86,7 @@ def run_arm(robot: pr.RobotModel, duration: float = 2.0, control_rate: float = 1
         name=robot.name, nv=robot.nv, locked=tuple(j.name for j in robot.locked_joints),
         max_error=float(per_joint.max()), worst_joint=robot.joint_names[int(per_joint.argmax())],
         verdict=str(verdict), modes=gains.modes, modes_norm=modes_norm, factor=gains.factor,
+        gains_verdict=gains.verdict,
     )  # fmt: skip
 
 
