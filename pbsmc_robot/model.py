@@ -531,7 +531,12 @@ class RobotModel:
                 q_ref = np.asarray(reference_configuration, float)
             if q_ref.shape != (full.nq,):
                 raise DimensionError("reference_configuration", (full.nq,), q_ref.shape)
-            model = pin.buildReducedModel(full, ids, q_ref)
+            try:
+                model = pin.buildReducedModel(full, ids, q_ref)
+            except ValueError as exc:  # e.g. a joint and a link that share a name
+                raise UnsupportedModelError(
+                    f"Pinocchio could not lock {[lock.name for lock in locks]} of {name!r}: {exc}"
+                ) from exc
         if not gravity:
             model.gravity.setZero()
         robot = cls(model, name=name)

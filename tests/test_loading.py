@@ -367,3 +367,9 @@ def test_cli_errors_use_cli_options(gripper_urdf: Path, tmp_path: Path, capsys: 
     err = capsys.readouterr().err
     assert "--lock-joint panda_finger_joint1 --lock-joint panda_finger_joint2" in err
     assert "locked_joints" not in err and "lock_grippers" not in err
+
+
+def test_a_model_pinocchio_cannot_reduce_is_refused_with_the_reason() -> None:
+    """so100 has a joint and a link both named 'gripper': Pinocchio's reduction fails; we say why."""
+    with pytest.raises(UnsupportedModelError, match="Pinocchio could not lock .*gripper"):
+        RobotModel.from_example_robot_data("so100", lock_grippers=True)
