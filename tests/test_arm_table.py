@@ -37,6 +37,8 @@ def test_default_pipeline_tracks(name: str) -> None:
         robot = TABLE["load"](name)
     except pr.UnsupportedModelError as exc:
         pytest.skip(f"not a fully-actuated fixed-base arm: {str(exc).splitlines()[0][:120]}")
+    except pr.ModelError as exc:  # example-robot-data lists it but cannot load it here
+        pytest.skip(f"example-robot-data cannot load it: {str(exc).splitlines()[0][:120]}")
     if not TABLE["serial_chain"](robot):
         pytest.skip(f"not a serial arm: its {robot.nv} joints branch")
     row = TABLE["run_arm"](robot)
