@@ -31,7 +31,7 @@ PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 def main(
     duration: float = 10.0,
     control_rate: float = 1000.0,
-    search_budget: float = 20.0,
+    search_budget: float | None = None,
     discretization: str = "implicit",
     horizon: float | None = None,
     disturbance_gain: float | None = None,
@@ -57,7 +57,8 @@ def cli(argv: list[str] | None = None) -> TaskTrackingReport:
                         help="implicit: proximal reaching step (default); explicit: the law as printed")  # fmt: skip
     parser.add_argument("--horizon", type=float, default=None, help="implicit law: h', s (default: one period)")
     parser.add_argument("--disturbance-gain", type=float, default=None, help="implicit law: alpha (default 0.3)")
-    parser.add_argument("--search-budget", type=float, default=20.0, help="seconds for the gain search (default 20)")
+    parser.add_argument("--search-budget", type=float, default=None,
+                        help="optional time limit of the gain search, s (default: none)")  # fmt: skip
     args = parser.parse_args(argv)
     return main(args.duration, search_budget=args.search_budget, discretization=args.discretization,
                 horizon=args.horizon, disturbance_gain=args.disturbance_gain)  # fmt: skip

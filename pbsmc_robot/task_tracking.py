@@ -96,7 +96,7 @@ def run_task_tracking(
     payload: float = 1.0,
     friction_scale: float = 2.0,
     torque_rate_limit: float | None = None,
-    search_budget: float = 20.0,
+    search_budget: float | None = None,
     discretization: str = "implicit",
     horizon: float | None = None,
     disturbance_gain: float | None = None,
@@ -114,7 +114,7 @@ def run_task_tracking(
         payload: Perturbed plant: point mass at the end effector, kg (the controller does not know it).
         friction_scale: Perturbed plant: factor on the URDF damping.
         torque_rate_limit: Report the peak torque rate against this limit, N m/s.
-        search_budget: Seconds for the gain search.
+        search_budget: Optional time limit of the gain search, s (default none: deterministic).
         discretization: ``"implicit"`` (the proximal reaching step, sampled at the control
             period) or ``"explicit"`` (the paper's law sampled as printed).
         horizon: Implicit law: horizon h', s (default: one control period).

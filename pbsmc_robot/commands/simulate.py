@@ -64,7 +64,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--factor", choices=("cholesky", "symmetric"), default=None,
                         help="momentum factor (default: the gain search chooses; cholesky with --gains)")  # fmt: skip
     parser.add_argument("--amplitude", type=float, default=0.3, help="joint sinusoid amplitude, rad (default 0.3)")
-    parser.add_argument("--search-budget", type=float, default=20.0, help="seconds for the gain search (default 20)")
+    parser.add_argument("--search-budget", type=float, default=None,
+                        help="optional time limit of the gain search, s (default: none)")  # fmt: skip
     parser.add_argument(
         "--discretization", choices=("implicit", "explicit"), default="implicit",
         help="implicit: proximal reaching step, no chattering (default); explicit: grad U(sigma_k), as printed",
