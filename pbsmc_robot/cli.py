@@ -38,9 +38,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``pbsmc`` program."""
+    """Entry point of the ``pbsmc`` program.
+
+    The one boundary where a library error (:class:`~pbsmc_robot.exceptions.PbsmcError`) of any
+    subcommand becomes a message on stderr and exit code 2, instead of a traceback.
+    """
+    from pbsmc_robot.exceptions import PbsmcError
+
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except PbsmcError as exc:
+        print(f"pbsmc {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

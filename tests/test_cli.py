@@ -80,3 +80,11 @@ def test_reproduce_paper_ends_with_the_report_and_why_claims_are_not_confirmed(
     for v in payload["verdicts"]:
         text = why_not_confirmed(Verdict(**v), payload["runs"])
         assert "measured: " in text and ("the paper: " in text or "the claim: " in text), text
+
+
+@pytest.mark.parametrize("command", ["compare", "simulate", "check-gains"])
+def test_a_library_error_is_a_message_and_exit_2(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Every subcommand: an unknown robot gives 'pbsmc CMD: error: ...' on stderr, no traceback."""
+    assert cli.main([command, "--robot", "no_such_robot", "--out", "/tmp/pbsmc-no-such-robot"]) == 2
+    err = capsys.readouterr().err
+    assert f"pbsmc {command}: error: " in err and "no_such_robot" in err and "Traceback" not in err
