@@ -61,11 +61,11 @@ class StepTiming:
     p999_us: float = float("nan")
 
 
-def _best_time_us(func, number: int, repeat: int) -> float:  # noqa: ANN001
+def _best_time_us(func, number: int, repeat: int) -> float:
     return min(timeit.repeat(func, number=number, repeat=repeat)) / number * 1e6
 
 
-def _single_calls_us(func, count: int) -> np.ndarray:  # noqa: ANN001
+def _single_calls_us(func, count: int) -> np.ndarray:
     """Wall time of ``count`` single calls of ``func``, one by one, microseconds."""
     clock = time.perf_counter_ns
     out = np.empty(count)
@@ -137,7 +137,7 @@ PERIOD = 1e-3
 """Control period of the implicit law in the benchmarks, s (1 kHz)."""
 
 
-def _stepper(controller: PBSMCController, q: np.ndarray, p: np.ndarray):  # noqa: ANN202
+def _stepper(controller: PBSMCController, q: np.ndarray, p: np.ndarray):
     """A no-argument call of ``compute``: at one time (explicit), one period later each call (implicit)."""
     if controller.discretization == "explicit":
         return lambda: controller.compute(q, p, 0.1)

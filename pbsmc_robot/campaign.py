@@ -591,7 +591,7 @@ def run_campaign(
             i = futures[future]
             try:
                 records[i] = future.result()
-            except Exception as exc:  # noqa: BLE001 - a worker crash is a table row, not a lost run
+            except Exception as exc:
                 _, label, factory, scenario = tasks[i]
                 nan = float("nan")
                 records[i] = RunRecord(label, scenario.name, "failed", f"worker: {type(exc).__name__}: {exc}",

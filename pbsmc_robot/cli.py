@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pbsmc_robot import commands
 
 
-def _command_modules() -> list:  # noqa: ANN401
+def _command_modules() -> list:
     found = []
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"{commands.__name__}.{info.name}")

@@ -69,7 +69,7 @@ def default_gains(
     control_rate: float = 1000.0,
     time_budget: float | None = None,
     seed: int = 0,
-):  # noqa: ANN201
+):
     """Surface gains from :func:`pbsmc_robot.feasibility.search_gains` over ``box`` (widened).
 
     The same policy as ``search_gains(robot)``

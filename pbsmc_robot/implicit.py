@@ -100,7 +100,7 @@ def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 # ----------------------------------------------------------------- linear algebra
 @inline_jit
-def _cholesky(A, Lc, idx, m):  # noqa: ANN001, ANN202
+def _cholesky(A, Lc, idx, m):
     """Lower Cholesky factor of ``A[idx[:m]][:, idx[:m]]`` into ``Lc[:m, :m]``; False if not PD."""
     for j in range(m):
         acc = A[idx[j], idx[j]]
@@ -119,7 +119,7 @@ def _cholesky(A, Lc, idx, m):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def _cholesky_solve(Lc, b, m):  # noqa: ANN001, ANN202
+def _cholesky_solve(Lc, b, m):
     """Solve ``Lc Lc^T x = b`` in place on ``b[:m]``."""
     for i in range(m):
         acc = b[i]
@@ -134,7 +134,7 @@ def _cholesky_solve(Lc, b, m):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def _spectral(V, f, out):  # noqa: ANN001, ANN202
+def _spectral(V, f, out):
     """``out = V diag(f) V^T``."""
     n = f.shape[0]
     for i in range(n):
@@ -147,7 +147,7 @@ def _spectral(V, f, out):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def _to_eigenbasis(V, x, out):  # noqa: ANN001, ANN202
+def _to_eigenbasis(V, x, out):
     n = x.shape[0]
     for i in range(n):
         acc = 0.0
@@ -157,7 +157,7 @@ def _to_eigenbasis(V, x, out):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def _from_eigenbasis(V, x, out):  # noqa: ANN001, ANN202
+def _from_eigenbasis(V, x, out):
     n = x.shape[0]
     for i in range(n):
         acc = 0.0
@@ -167,7 +167,7 @@ def _from_eigenbasis(V, x, out):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def _matvec(A, x, out):  # noqa: ANN001, ANN202
+def _matvec(A, x, out):
     n = x.shape[0]
     for i in range(n):
         acc = 0.0
@@ -178,7 +178,7 @@ def _matvec(A, x, out):  # noqa: ANN001, ANN202
 
 # ------------------------------------------------------------------------ box QP
 @jit
-def box_qp(H, c, lo, hi, z, state, Lc, rhs, sol, idx):  # noqa: ANN001, ANN201
+def box_qp(H, c, lo, hi, z, state, Lc, rhs, sol, idx):
     r"""Primal active-set solution of :math:`\min \tfrac12 z^\top H z - c^\top z`, lo <= z <= hi.
 
     H symmetric positive definite. ``z`` and ``state`` (-1 at lo, 0 free, +1 at hi) are the
@@ -266,7 +266,7 @@ def box_qp(H, c, lo, hi, z, state, Lc, rhs, sol, idx):  # noqa: ANN001, ANN201
 
 # ------------------------------------------------------------------ s = 2: 1-D root
 @inline_jit
-def _sum_s2(wp, lam, beta, r, rho):  # noqa: ANN001, ANN202
+def _sum_s2(wp, lam, beta, r, rho):
     """sum_i w'_i^2 / (rho + beta rho^(r-1) lam_i)^2 and its derivative in rho."""
     f = 0.0
     df = 0.0
@@ -281,7 +281,7 @@ def _sum_s2(wp, lam, beta, r, rho):  # noqa: ANN001, ANN202
 
 
 @jit
-def _prox_norm2(k, r, h, wp, lam, gp, xp):  # noqa: ANN001, ANN202
+def _prox_norm2(k, r, h, wp, lam, gp, xp):
     """S = 2 in L's eigenbasis: g' and x' from w'. Returns the iteration count (or -1)."""
     n = wp.shape[0]
     wn = 0.0
@@ -346,7 +346,7 @@ def _prox_norm2(k, r, h, wp, lam, gp, xp):  # noqa: ANN001, ANN202
 
 # ------------------------------------------------------------ outer scalar roots
 @jit
-def _box_inner(mode, param, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx):  # noqa: ANN001, ANN202
+def _box_inner(mode, param, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx):
     r"""One inner box QP of the s = 1 (mode 0, param c) or s = inf (mode 1, param t) roots.
 
     Returns (psi, its): psi increasing in the parameter and zero at the solution.
@@ -386,7 +386,7 @@ def _box_inner(mode, param, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1
 
 
 @jit
-def _outer_root(mode, a, fa, b, fb, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx):  # noqa: ANN001, ANN202
+def _outer_root(mode, a, fa, b, fb, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx):
     """Illinois regula falsi for psi(p) = 0 on [a, b] with psi(a) < 0 < psi(b); z at the root."""
     total = 0
     side = 0
@@ -420,7 +420,7 @@ def _outer_root(mode, a, fa, b, fb, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H
 
 # ------------------------------------------------------------- Newton, general s
 @inline_jit
-def _power_norm(c, q, p, y, grad, Hs, u, want_hessian):  # noqa: ANN001, ANN202
+def _power_norm(c, q, p, y, grad, Hs, u, want_hessian):
     """Value of c ||y||_p^q (1 < p < inf, q >= 1), its gradient and (optionally) Hessian.
 
     At y = 0 the gradient and Hessian are taken as zero (their limits for q > 2).
@@ -457,7 +457,7 @@ def _power_norm(c, q, p, y, grad, Hs, u, want_hessian):  # noqa: ANN001, ANN202
 
 
 @jit
-def _newton_power(Q, b, c, q, p, y, H, Lc, grad, u, d, yt, idx):  # noqa: ANN001, ANN202
+def _newton_power(Q, b, c, q, p, y, H, Lc, grad, u, d, yt, idx):
     r"""Minimize :math:`\tfrac12 y^\top Q y - b^\top y + c\|y\|_p^q` (Q SPD) by Newton's method.
 
     Armijo backtracking from the warm start ``y``; strictly convex, so the iteration converges.
@@ -520,7 +520,7 @@ def _newton_power(Q, b, c, q, p, y, H, Lc, grad, u, d, yt, idx):  # noqa: ANN001
 
 
 @jit
-def _general_s_residual(variant, lognu, k, r, s, h, Q, b, y, H, Lc, t2, t3, t4, t5, idx):  # noqa: ANN001, ANN202
+def _general_s_residual(variant, lognu, k, r, s, h, Q, b, y, H, Lc, t2, t3, t4, t5, idx):
     """psi(log nu) of :func:`_prox_general_s` after the inner Newton solve (y updated); (psi, its)."""
     nu = np.exp(lognu)
     p = s if variant == 0 else s / (s - 1.0)
@@ -538,7 +538,7 @@ def _general_s_residual(variant, lognu, k, r, s, h, Q, b, y, H, Lc, t2, t3, t4, 
 
 
 @jit
-def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, idx):  # noqa: ANN001, ANN202
+def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, idx):
     r"""1 < s < inf, s != 2, x != 0: one scalar root over separable power proxes (exponent > 2).
 
     With :math:`\varphi_p(y) = \sum_i |y_i|^p / p`, so that
@@ -653,7 +653,7 @@ def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, idx):  
 
 
 @inline_jit
-def _dual_norm(y, p):  # noqa: ANN001, ANN202
+def _dual_norm(y, p):
     """||y||_p, scaled against overflow (1 <= p <= inf)."""
     n = y.shape[0]
     sc = 0.0
@@ -668,7 +668,7 @@ def _dual_norm(y, p):  # noqa: ANN001, ANN202
 
 
 @jit
-def _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x):  # noqa: ANN001, ANN202
+def _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x):
     """L1L2, and NormPotential with s = 1, r = 1: one box QP in z (module docstring)."""
     n = w.shape[0]
     H = imats[IM_H]
@@ -714,7 +714,7 @@ def _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x):  # noqa: ANN0
 
 
 @jit
-def _prox_norm_other(k, r, s, h, w, V, eigp, L, imats, ivecs, g, x):  # noqa: ANN001, ANN202
+def _prox_norm_other(k, r, s, h, w, V, eigp, L, imats, ivecs, g, x):
     """NormPotential with s != 2, except s = 1 with r = 1 (module docstring)."""
     n = w.shape[0]
     H = imats[IM_H]
@@ -797,7 +797,7 @@ def _prox_norm_other(k, r, s, h, w, V, eigp, L, imats, ivecs, g, x):  # noqa: AN
 
 # ------------------------------------------------------------------- the step
 @jit
-def proximal_step(kind, params, w, lam, h, imats, ivecs, g, x):  # noqa: ANN001, ANN201
+def proximal_step(kind, params, w, lam, h, imats, ivecs, g, x):
     r"""Solve :math:`x = w - h\tilde\Lambda^+ g,\ g \in \partial U(x)` (module docstring).
 
     Args:

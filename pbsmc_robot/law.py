@@ -130,7 +130,7 @@ def configuration(factor_code: int, law_code: int, potential_kind: int, potentia
 
 
 @_jit
-def implicit_gradient(vecs, lam, imats, ivecs, config):  # noqa: ANN001, ANN201
+def implicit_gradient(vecs, lam, imats, ivecs, config):
     r"""The implicit reaching step: g into ``vecs[GRAD_U]``, the metric into ``imats[IM_L]``.
 
     With :math:`\sigma_k` in ``vecs[SIGMA]`` and :math:`\tilde\Lambda_k` in ``lam``:
@@ -179,7 +179,7 @@ def implicit_gradient(vecs, lam, imats, ivecs, config):  # noqa: ANN001, ANN201
 
 
 @inline_jit
-def _is_positive_definite(A, scratch):  # noqa: ANN001, ANN202
+def _is_positive_definite(A, scratch):
     """Cholesky attempt on a symmetric matrix; True when it succeeds."""
     n = A.shape[0]
     for j in range(n):
@@ -199,7 +199,7 @@ def _is_positive_definite(A, scratch):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):  # noqa: ANN001, ANN201
+def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):
     r"""Joint torque of the tracking law from a filled momentum workspace.
 
     Args:
@@ -320,7 +320,7 @@ def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):  # noqa: ANN001
 
 
 @_jit
-def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, config, mats, vecs):  # noqa: ANN001, ANN201
+def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, config, mats, vecs):
     r"""One control step for a linear surface :math:`\sigma = K\tilde q + \tilde\eta` (fused).
 
     ``q_ref`` is :math:`q^d` when ``config`` says the arm is Euclidean (then

@@ -79,7 +79,7 @@ _jit = inline_jit
 
 
 @_jit
-def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out):  # noqa: ANN001, ANN201
+def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out):
     r"""Fill :math:`R = T^{-1}` and :math:`T` (``Definition_T``) for the chosen factor.
 
     Args:
@@ -139,7 +139,7 @@ def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out):  # noqa: ANN001, ANN201
 
 
 @_jit
-def symmetric_eigen(M, V, w):  # noqa: ANN001, ANN201
+def symmetric_eigen(M, V, w):
     r"""Eigendecomposition of a positive definite M by :func:`jacobi_eigen`.
 
     Returns:
@@ -155,7 +155,7 @@ def symmetric_eigen(M, V, w):  # noqa: ANN001, ANN201
 
 
 @_jit
-def jacobi_eigen(M, V, w):  # noqa: ANN001, ANN201
+def jacobi_eigen(M, V, w):
     r"""Eigendecomposition :math:`M = V \mathrm{diag}(w) V^\top` by cyclic Jacobi, warm-started.
 
     ``V`` holds on entry the previous step's eigenvectors (or zeros: start from I);
@@ -251,7 +251,7 @@ def jacobi_eigen(M, V, w):  # noqa: ANN001, ANN201
 
 
 @inline_jit
-def rate_data(C, T_, sqrt_w, V, code, rate, scratch):  # noqa: ANN001, ANN201
+def rate_data(C, T_, sqrt_w, V, code, rate, scratch):
     r"""Fill the matrix from which :math:`Z = \dot R T` is applied (module docstring).
 
     Cholesky: :math:`S = T^\top C T` (T lower triangular). Symmetric:
@@ -294,7 +294,7 @@ def rate_data(C, T_, sqrt_w, V, code, rate, scratch):  # noqa: ANN001, ANN201
 
 
 @inline_jit
-def z_apply(code, mats, x, out, transpose, tmp):  # noqa: ANN001, ANN201
+def z_apply(code, mats, x, out, transpose, tmp):
     r"""``out = Z x`` (or :math:`Z^\top x` when ``transpose``), :math:`Z = \dot R T`."""
     n = x.shape[0]
     rate = mats[RATE]
@@ -331,7 +331,7 @@ def z_apply(code, mats, x, out, transpose, tmp):  # noqa: ANN001, ANN201
 
 
 @inline_jit
-def d_apply(code, mats, C, damping, x, out, tmp, tmp2):  # noqa: ANN001, ANN201
+def d_apply(code, mats, C, damping, x, out, tmp, tmp2):
     r"""``out = D x`` with :math:`D = T^\top D_0 T - T^\top C^\top T + Z^\top` (``Square_PH_sys``)."""
     n = x.shape[0]
     Tm = mats[T]
@@ -354,7 +354,7 @@ def d_apply(code, mats, C, damping, x, out, tmp, tmp2):  # noqa: ANN001, ANN201
 
 
 @_jit
-def momentum_state(M, U, d, C, x, velocity_given, qd_d, code, need_d_eta_d, mats, vecs):  # noqa: ANN001, ANN201
+def momentum_state(M, U, d, C, x, velocity_given, qd_d, code, need_d_eta_d, mats, vecs):
     r"""One control step's momentum terms (``Square_PH_sys`` and the error system).
 
     Fills R, T, the rate matrix, and the vectors p, eta = T^T p, v = T eta,
@@ -415,7 +415,7 @@ def momentum_state(M, U, d, C, x, velocity_given, qd_d, code, need_d_eta_d, mats
 
 
 @_jit
-def z_matrix(code, mats, out):  # noqa: ANN001, ANN201
+def z_matrix(code, mats, out):
     r"""Form :math:`Z = \dot R T` ``(n, n)`` from a filled workspace (column by column)."""
     n = out.shape[0]
     e = np.zeros(n)
@@ -429,7 +429,7 @@ def z_matrix(code, mats, out):  # noqa: ANN001, ANN201
 
 
 @_jit
-def d_matrix(code, mats, C, damping, out):  # noqa: ANN001, ANN201
+def d_matrix(code, mats, C, damping, out):
     r"""Form :math:`D(q, \eta)` ``(n, n)`` from a filled workspace (column by column)."""
     n = out.shape[0]
     e = np.zeros(n)

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 
-def _pyplot() -> Any:  # noqa: ANN401
+def _pyplot() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,14 +56,14 @@ def _per_joint(t: np.ndarray, values: np.ndarray, joint_names: list[str], ylabel
     return path
 
 
-def plot_tracking(result: Any, path: Path, joint_names: list[str], title: str = "") -> Path:  # noqa: ANN401
+def plot_tracking(result: Any, path: Path, joint_names: list[str], title: str = "") -> Path:
     """Tracking error q (-) q_d per joint (rad or m) against time (s)."""
     return _per_joint(
         result.t, result.tracking_error, joint_names, "q - q_d [rad]", title or "joint tracking error", path
     )
 
 
-def plot_sigma(result: Any, path: Path, title: str = "") -> Path:  # noqa: ANN401
+def plot_sigma(result: Any, path: Path, title: str = "") -> Path:
     """Sliding variables (linear scale) and their infinity norm (log scale) against time."""
     plt = _pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3.6))
@@ -85,7 +85,7 @@ def plot_sigma(result: Any, path: Path, title: str = "") -> Path:  # noqa: ANN40
     return path
 
 
-def plot_torques(result: Any, path: Path, limits: np.ndarray, joint_names: list[str], title: str = "") -> Path:  # noqa: ANN401
+def plot_torques(result: Any, path: Path, limits: np.ndarray, joint_names: list[str], title: str = "") -> Path:
     """Applied torques per joint (N m) with the URDF effort limits dashed."""
     title = title or "joint torques (dashed: URDF effort limits)"
     return _per_joint(result.t, result.tau, joint_names, "tau [N m]", title, path, limits)

@@ -39,7 +39,7 @@ _jit = jit
 
 
 @inline_jit
-def _pow(x, e):  # noqa: ANN001, ANN202
+def _pow(x, e):
     """x**e with the exponents of common potentials (0, 1/2, 1, 2) done without pow."""
     if e == 1.0:
         return x
@@ -53,7 +53,7 @@ def _pow(x, e):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def _norm_potential_grad(k, r, s, sigma, out):  # noqa: ANN001, ANN202
+def _norm_potential_grad(k, r, s, sigma, out):
     n = sigma.shape[0]
     scale = 0.0
     for i in range(n):
@@ -88,7 +88,7 @@ def _norm_potential_grad(k, r, s, sigma, out):  # noqa: ANN001, ANN202
 
 
 @inline_jit
-def potential_gradient(kind, params, sigma, out):  # noqa: ANN001, ANN201
+def potential_gradient(kind, params, sigma, out):
     r"""Write :math:`\nabla_\sigma U(\sigma)` into ``out`` and return :math:`U(\sigma)`.
 
     Args:

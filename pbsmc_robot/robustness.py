@@ -141,8 +141,8 @@ class BoundCheck:
 
 
 def check_bounds_along(
-    result: Any,  # noqa: ANN401 - a SimulationResult (not imported: no cycle)
-    controller: Any,  # noqa: ANN401 - a PBSMCController
+    result: Any,
+    controller: Any,
     matched: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None,
     unmatched: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> BoundCheck:

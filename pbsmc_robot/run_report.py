@@ -18,7 +18,7 @@ PANDA_TORQUE_RATE_LIMIT = 1000.0
 """N m/s: the Panda's controller rejects commanded torque rates above this."""
 
 
-def end_effector_error(robot: RobotModel, result: Any, frame: str | None = None) -> np.ndarray:  # noqa: ANN401
+def end_effector_error(robot: RobotModel, result: Any, frame: str | None = None) -> np.ndarray:
     """End-effector position error ``(N,)`` (m) between the actual and the desired configuration."""
     from pbsmc_robot.visualization import end_effector_positions
 
@@ -27,7 +27,7 @@ def end_effector_error(robot: RobotModel, result: Any, frame: str | None = None)
     return np.linalg.norm(actual - desired, axis=1)
 
 
-def law_summary(controller: Any) -> dict:  # noqa: ANN401
+def law_summary(controller: Any) -> dict:
     """Which discretization of the law ``controller`` runs, JSON-ready.
 
     Keys: ``discretization`` (``"explicit"`` or ``"implicit"``), ``period_s`` (h),
@@ -63,9 +63,9 @@ def law_line(law: dict) -> str:
 
 def run_summary(
     robot: RobotModel,
-    result: Any,  # noqa: ANN401
+    result: Any,
     torque_rate_limit: float | None = None,
-    controller: Any = None,  # noqa: ANN401
+    controller: Any = None,
 ) -> dict:
     """A JSON-ready summary with a ``lines`` entry of printable text (errors after settling).
 
@@ -133,7 +133,7 @@ def run_summary(
     return summary
 
 
-def _verdict(result: Any, torque_rate_limit: float | None) -> Any:  # noqa: ANN401
+def _verdict(result: Any, torque_rate_limit: float | None) -> Any:
     """The result's verdict; recomputed with ``torque_rate_limit`` if it did not check one."""
     verdict = getattr(result, "verdict", None)
     if verdict is None or torque_rate_limit is None or verdict.torque_rate_limit is not None:

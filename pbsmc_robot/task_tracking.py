@@ -74,7 +74,7 @@ class TaskTrackingReport:
         return "\n".join(lines)
 
 
-def joint_box_of(robot: RobotModel, trajectory: Any, duration: float, samples: int = 400) -> JointBox:  # noqa: ANN401
+def joint_box_of(robot: RobotModel, trajectory: Any, duration: float, samples: int = 400) -> JointBox:
     """Tangent box (around neutral) that ``trajectory`` visits over ``[0, duration]``."""
     q_ref = robot.neutral()
     offsets = np.array(

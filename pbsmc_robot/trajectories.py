@@ -68,7 +68,7 @@ class _TangentMap:
 
 
 @jit
-def _sinusoid(t, params, add_base, out):  # noqa: ANN001, ANN202
+def _sinusoid(t, params, add_base, out):
     r"""Rows of ``out (3, n)``: offset (plus the base when ``add_base``), velocity, acceleration.
 
     ``params`` rows: base configuration (Euclidean case), amplitude, omega, phase,

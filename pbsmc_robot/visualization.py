@@ -36,7 +36,7 @@ DESIRED_COLOR = 0x22AA22
 ACTUAL_COLOR = 0xFF8800
 
 
-def _meshcat() -> Any:  # noqa: ANN401
+def _meshcat() -> Any:
     try:
         with warnings.catch_warnings():  # meshcat's server module imports pyzmq's deprecated ioloop
             warnings.simplefilter("ignore", DeprecationWarning)
@@ -65,7 +65,7 @@ class OfflineWindow:
 
         self._tree = SceneTree()
 
-    def send(self, command: Any) -> None:  # noqa: ANN401
+    def send(self, command: Any) -> None:
         """Record one meshcat command (``SetObject``, ``SetTransform``...)."""
         import umsgpack
         from meshcat.servers.tree import SceneTree, find_node
@@ -270,7 +270,7 @@ def _floor_lines(view: CameraView) -> np.ndarray:
     return np.array([[a[0], a[1], view.floor_height] for pair in segments for a in pair]).T
 
 
-def _frame_camera(viewer: Any, view: CameraView) -> None:  # noqa: ANN401
+def _frame_camera(viewer: Any, view: CameraView) -> None:
     """Point meshcat's orbit camera at ``view.target`` from ``view.position``; draw the floor grid.
 
     meshcat's orbit camera always looks at (and turns about) the scene's origin, so the scene is
@@ -295,7 +295,7 @@ def _frame_camera(viewer: Any, view: CameraView) -> None:  # noqa: ANN401
 
 
 def _build_scene(
-    viewer: Any,  # noqa: ANN401
+    viewer: Any,
     robot: RobotModel,
     t: np.ndarray,
     q: np.ndarray,
@@ -345,7 +345,7 @@ def _build_scene(
 
 def export_html(
     robot: RobotModel,
-    result: Any,  # noqa: ANN401
+    result: Any,
     path: str | os.PathLike[str],
     *,
     speed: float = 1.0,
@@ -378,14 +378,14 @@ def export_html(
 
 def serve(
     robot: RobotModel,
-    result: Any,  # noqa: ANN401
+    result: Any,
     *,
     open_browser: bool = False,
     speed: float = 1.0,
     fps: float = 25.0,
     frame: str | None = None,
     zmq_url: str | None = None,
-) -> Any:  # noqa: ANN401
+) -> Any:
     """Replay ``result`` in a live meshcat viewer (a local server on 127.0.0.1).
 
     Returns:
@@ -401,7 +401,7 @@ def serve(
 
 def replay_samples(
     t: Sequence[float], q: Sequence[Sequence[float]], q_d: Sequence[Sequence[float]] | None = None
-) -> Any:  # noqa: ANN401
+) -> Any:
     """A minimal result-like object for :func:`export_html` from raw arrays."""
     from types import SimpleNamespace
 

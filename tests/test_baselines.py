@@ -25,7 +25,7 @@ def trajectory(robot: RobotModel) -> pr.SinusoidTrajectory:
     )
 
 
-def flow(robot: RobotModel, controller, q: np.ndarray, v: np.ndarray, t: float, quantity, h: float = H):  # noqa: ANN001, ANN201
+def flow(robot: RobotModel, controller, q: np.ndarray, v: np.ndarray, t: float, quantity, h: float = H):
     """quantity(q, v, t) now and its time derivative along the closed loop (central differences)."""
     tau = controller.compute_from_velocity(q, v, t)
     a = pin.aba(robot.model, robot.data, q, v, tau - robot.damping * v)
@@ -36,12 +36,12 @@ def flow(robot: RobotModel, controller, q: np.ndarray, v: np.ndarray, t: float, 
     return np.asarray(quantity(q, v, t)), (at(h) - at(-h)) / (2 * h)
 
 
-def errors(robot: RobotModel, traj, q: np.ndarray, v: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+def errors(robot: RobotModel, traj, q: np.ndarray, v: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
     q_d, qd_d, _ = traj(t)
     return robot.difference(q_d, q), v - qd_d
 
 
-def random_state(robot: RobotModel, rng: np.random.Generator):  # noqa: ANN201
+def random_state(robot: RobotModel, rng: np.random.Generator):
     return robot.random_configuration(rng), rng.normal(size=robot.nv), float(rng.uniform(0, 5))
 
 

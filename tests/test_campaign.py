@@ -33,7 +33,7 @@ def planar_setup() -> campaign.CampaignSetup:
     return campaign.default_setup(load_arm("planar"), duration=1.5)
 
 
-def test_campaign_runs_every_controller_through_the_given_executor(planar_setup, tmp_path: Path) -> None:  # noqa: ANN001
+def test_campaign_runs_every_controller_through_the_given_executor(planar_setup, tmp_path: Path) -> None:
     scenarios = (campaign.Scenario("exact"), STEP)
     result = campaign.run_campaign(planar_setup, scenarios=scenarios, executor=ThreadPoolExecutor(2), progress=False)
     assert len(result.records) == len(campaign.controller_specs()) * 2
@@ -53,7 +53,7 @@ def test_campaign_runs_every_controller_through_the_given_executor(planar_setup,
     assert {row["discretization"] for row in records["campaign"]} == {"explicit", "implicit", ""}
 
 
-def test_default_campaign_is_implicit_with_an_explicit_reference(planar_setup) -> None:  # noqa: ANN001
+def test_default_campaign_is_implicit_with_an_explicit_reference(planar_setup) -> None:
     labels = [c for c in campaign.controller_specs() if c.startswith("PBSMC")]
     result = campaign.run_campaign(planar_setup, labels, (STEP,), executor=ThreadPoolExecutor(2), progress=False)
     rows = {(r.discretization, r.r) for r in result.records}
@@ -73,7 +73,7 @@ def test_default_campaign_is_implicit_with_an_explicit_reference(planar_setup) -
     assert sum(isinstance(f, campaign.PBSMCFactory) for f in explicit.values()) == 2
 
 
-def test_controller_at_another_control_rate_gets_the_matching_period(planar_setup) -> None:  # noqa: ANN001
+def test_controller_at_another_control_rate_gets_the_matching_period(planar_setup) -> None:
     slow = campaign.Scenario("250 Hz", control_rate=250.0)
     ctrl = campaign.build_controller(planar_setup, campaign.PBSMCFactory(1.0, horizon_periods=10.0), slow)
     assert ctrl.period == pytest.approx(1 / 250) and ctrl.horizon == pytest.approx(10 / 250)
@@ -90,7 +90,7 @@ def test_every_factory_pickles_for_process_pools() -> None:
                 assert pickle.loads(pickle.dumps(factory)) == factory, label
 
 
-def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(planar_setup) -> None:  # noqa: ANN001
+def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(planar_setup) -> None:
     specs = campaign.horizon_specs()
     factories = [f for f in specs.values() if isinstance(f, campaign.PBSMCFactory)]
     assert len(factories) == len(specs)
@@ -108,15 +108,15 @@ def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(pl
     assert long.chattering < 0.5 * short.chattering
 
 
-def test_a_failing_run_is_a_row_not_an_exception(planar_setup) -> None:  # noqa: ANN001
-    def broken(setup: campaign.CampaignSetup):  # noqa: ANN202
+def test_a_failing_run_is_a_row_not_an_exception(planar_setup) -> None:
+    def broken(setup: campaign.CampaignSetup):
         raise ValueError("gains out of range")
 
     record = campaign.run_one(planar_setup, "broken", broken, campaign.Scenario("exact"))
     assert record.status == "failed" and "gains out of range" in record.message and np.isnan(record.rmse)
 
 
-def test_diverging_run_is_recorded_as_diverged(planar_setup) -> None:  # noqa: ANN001
+def test_diverging_run_is_recorded_as_diverged(planar_setup) -> None:
     from pbsmc_robot.controllers.baselines import PDGravityController
 
     def unstable(setup: campaign.CampaignSetup) -> PDGravityController:
@@ -130,7 +130,7 @@ def test_diverging_run_is_recorded_as_diverged(planar_setup) -> None:  # noqa: A
     assert record.status == "diverged"
 
 
-def test_tradeoff_interpolates_the_smc_curve(planar_setup) -> None:  # noqa: ANN001
+def test_tradeoff_interpolates_the_smc_curve(planar_setup) -> None:
     labels = ["PBSMC r=1.6 s=2 implicit", "PBSMC r=1.9 s=2 explicit", "SMC phi=0.01w", "SMC phi=0.1w", "SMC phi=1w"]
     result = campaign.run_campaign(planar_setup, labels, (STEP,), registry="tradeoff",
                                    executor=ThreadPoolExecutor(2), progress=False)  # fmt: skip
@@ -143,7 +143,7 @@ def test_tradeoff_interpolates_the_smc_curve(planar_setup) -> None:  # noqa: ANN
             assert min(r.chattering for r in smc) <= row["smc_chattering"] <= max(r.chattering for r in smc)
 
 
-def test_unknown_controller_is_refused(planar_setup) -> None:  # noqa: ANN001
+def test_unknown_controller_is_refused(planar_setup) -> None:
     with pytest.raises(ValueError, match="unknown controllers"):
         campaign.run_campaign(planar_setup, ["nope"], progress=False)
 
@@ -173,7 +173,7 @@ def _pair(scenario: str, rmse_imp: float, rmse_exp: float, chat_imp: float = 1.0
     ]
 
 
-def test_rmse_verdict_crosses_the_10x_threshold_both_ways(planar_setup) -> None:  # noqa: ANN001
+def test_rmse_verdict_crosses_the_10x_threshold_both_ways(planar_setup) -> None:
     records = _pair("matched step", 1e-4, 1.1e-3) + _pair("payload +20%", 1e-4, 0.9e-3)
     # a decoy implicit row with another horizon must not be taken for the default one
     records.append(_rec("imp h'=50h", "payload +20%", 1e-6, 1.0, "implicit", periods=50.0))
@@ -183,7 +183,7 @@ def test_rmse_verdict_crosses_the_10x_threshold_both_ways(planar_setup) -> None:
     assert verdicts["matched sine"].met is None  # not in these records
 
 
-def test_smoothness_verdict_against_the_smoothest_excludes_noise(planar_setup) -> None:  # noqa: ANN001
+def test_smoothness_verdict_against_the_smoothest_excludes_noise(planar_setup) -> None:
     records = [
         _rec("imp", "exact", 1e-5, 1.9, "implicit"), _rec("PD", "exact", 1e-2, 1.0),
         _rec("imp", "unmatched", 1e-5, 2.1, "implicit"), _rec("SL", "unmatched", 1e-2, 1.0),
@@ -196,12 +196,12 @@ def test_smoothness_verdict_against_the_smoothest_excludes_noise(planar_setup) -
     assert campaign.KPES_LABEL in verdicts["unmatched"].detail  # the same-surface smooth law, for the why
 
 
-def test_noise_verdict_both_ways(planar_setup) -> None:  # noqa: ANN001
+def test_noise_verdict_both_ways(planar_setup) -> None:
     assert noise_verdict(_result(_pair("noise", 1e-5, 1e-4, 3e4, 1e5), planar_setup)).met is True
     assert noise_verdict(_result(_pair("noise", 1e-5, 1e-4, 2e5, 1e5), planar_setup)).met is False
 
 
-def test_horizon_choice_picks_the_cheapest_setting_within_10x(planar_setup) -> None:  # noqa: ANN001
+def test_horizon_choice_picks_the_cheapest_setting_within_10x(planar_setup) -> None:
     main = _result([_rec("PD", "noise", 1e-2, 100.0)] + _pair("noise", 1e-5, 1e-4, 3e4, 1e5), planar_setup)
     sweep = [
         (1.0, 0.3, 3e4, 4e-6),
@@ -224,7 +224,7 @@ def test_horizon_choice_picks_the_cheapest_setting_within_10x(planar_setup) -> N
     assert missed.verdict.met is False and missed.chosen is None
 
 
-def test_best_rmse_verdict_names_who_beats_implicit(planar_setup) -> None:  # noqa: ANN001
+def test_best_rmse_verdict_names_who_beats_implicit(planar_setup) -> None:
     won = _pair("matched step", 1e-6, 1e-3) + [_rec("SMC", "matched step", 1e-2, 10.0)]
     lost = _pair("payload +20%", 1e-4, 1e-5, chat_exp=5e4) + [_rec("SMC", "payload +20%", 1e-2, 10.0)]
     verdicts = {v.scenario: v for v in best_rmse_verdicts(_result(won + lost, planar_setup))}
@@ -233,7 +233,7 @@ def test_best_rmse_verdict_names_who_beats_implicit(planar_setup) -> None:  # no
     assert verdicts["payload +20%"].detail.startswith("exp beats it") and "switches" in verdicts["payload +20%"].detail
 
 
-def test_report_says_missed_plainly(planar_setup, tmp_path: Path) -> None:  # noqa: ANN001
+def test_report_says_missed_plainly(planar_setup, tmp_path: Path) -> None:
     records = _pair("matched step", 1e-4, 5e-4) + [_rec("PD", "matched step", 1e-2, 1.0)]
     write_report(_result(records, planar_setup), tmp_path, None, "synthetic")
     report = (tmp_path / "report.md").read_text()

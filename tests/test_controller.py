@@ -59,7 +59,7 @@ class PythonPotential(Potential):
         return self.inner.gradient(sigma)
 
 
-def along_plant(robot: RobotModel, controller: pr.TrackingController, q: np.ndarray, v: np.ndarray, t: float):  # noqa: ANN201
+def along_plant(robot: RobotModel, controller: pr.TrackingController, q: np.ndarray, v: np.ndarray, t: float):
     """Diagnostics now, and d/dt of any diagnostics field along the closed-loop plant (ABA)."""
 
     def diag_at(qs: np.ndarray, vs: np.ndarray, ts: float) -> pr.ControllerDiagnostics:
@@ -79,7 +79,7 @@ def along_plant(robot: RobotModel, controller: pr.TrackingController, q: np.ndar
     return now, rate
 
 
-def random_state(robot: RobotModel, rng: np.random.Generator, spread: float = 1.0):  # noqa: ANN201
+def random_state(robot: RobotModel, rng: np.random.Generator, spread: float = 1.0):
     lo, hi = robot.tangent_bounds()
     dq = spread * rng.uniform(np.maximum(lo, -1.5), np.minimum(hi, 1.5))
     return robot.integrate(robot.neutral(), dq), rng.normal(size=robot.nv), float(rng.uniform(0.0, 10.0))

@@ -52,7 +52,7 @@ def erratum_lambda(q2: float) -> np.ndarray:
     return np.array([[8.0 * SQ3 / s, off], [off, 4.0 * SQ3]])
 
 
-def min_over_q2(f) -> float:  # noqa: ANN001
+def min_over_q2(f) -> float:
     """min over q2 in [-pi, pi] of f(q2): dense grid, then a bounded scalar minimisation."""
     grid = np.linspace(-math.pi, math.pi, 20001)
     vals = np.array([f(x) for x in grid])

@@ -119,7 +119,7 @@ def first_residual(x: np.ndarray, g: np.ndarray, w: np.ndarray, lam: np.ndarray,
     return float(np.abs(x - (w - h * lam @ g)).max() / scale)
 
 
-def prox_objective(potential: pr.Potential, w: np.ndarray, lam: np.ndarray, h: float):  # noqa: ANN201
+def prox_objective(potential: pr.Potential, w: np.ndarray, lam: np.ndarray, h: float):
     inv = np.linalg.inv(lam)
     return lambda y: 0.5 * (y - w) @ inv @ (y - w) + h * potential.value(y)
 
@@ -249,7 +249,7 @@ def test_reaching_step_refuses_bad_input() -> None:
 # ------------------------------------------------------------------ the controller
 
 
-def implicit(robot: pr.RobotModel, factor: str = "symmetric", potential: pr.Potential | None = None, **options):  # noqa: ANN003, ANN201
+def implicit(robot: pr.RobotModel, factor: str = "symmetric", potential: pr.Potential | None = None, **options):
     options.setdefault("period", 1e-3)
     return PBSMCController(
         robot,
@@ -333,7 +333,7 @@ def test_general_path_matches_the_fused_kernel(name: str, rng: np.random.Generat
 
 def _aba_step(
     robot: pr.RobotModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, d: np.ndarray | None = None
-):  # noqa: ANN201
+):
     """Hold tau for h on the ABA plant (RK4, 200 substeps), optional matched disturbance d."""
     model, data = robot.model, robot.data
     extra = np.zeros(robot.nv) if d is None else d

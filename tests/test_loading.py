@@ -335,7 +335,7 @@ def test_urdf_errors_name_the_element_and_its_line(tmp_path: Path, capfd: pytest
 
 
 # ------------------------------------------------------------------------------ CLI
-def _args(*argv: str):  # noqa: ANN202
+def _args(*argv: str):
     return cli.build_parser().parse_args(["check-gains", *argv])
 
 

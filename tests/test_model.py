@@ -175,7 +175,7 @@ def test_from_pinocchio_copies_and_gravity_switch(rng: np.random.Generator) -> N
     assert np.abs(load_arm("ur5").gravity_torque(ur5.random_configuration(rng))).max() > 1.0
 
 
-def test_missing_and_unparseable_urdf(tmp_path) -> None:  # noqa: ANN001
+def test_missing_and_unparseable_urdf(tmp_path) -> None:
     with pytest.raises(ModelError, match="not found"):
         RobotModel.from_urdf(tmp_path / "nope.urdf")
     bad = tmp_path / "bad.urdf"
@@ -210,7 +210,7 @@ def test_active_mimic_joint_is_refused() -> None:
         RobotModel.from_example_robot_data("panda")
 
 
-def test_zero_mass_chain_is_refused(tmp_path) -> None:  # noqa: ANN001
+def test_zero_mass_chain_is_refused(tmp_path) -> None:
     text = PLANAR_URDF.read_text()
     start = text.index('<link name="link2">')
     end = text.index("</link>", start) + len("</link>")

@@ -27,7 +27,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def short_reproduction(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
+def short_reproduction(tmp_path_factory: pytest.TempPathFactory):
     """A short reproduction (both potentials, two rates, both laws) shared by the tests of this module."""
     return reproduce_paper(tmp_path_factory.mktemp("paper"), duration=0.6, control_rates=(500.0, 1000.0))
 
@@ -53,7 +53,7 @@ def test_reaching_time_bound_is_the_time_the_comparison_ode_hits_zero(r: float, 
     assert math.isinf(reaching_time_bound(potential, sigma0, 0.0))
 
 
-def test_reproduce_paper_writes_figures_metrics_and_report(short_reproduction) -> None:  # noqa: ANN001
+def test_reproduce_paper_writes_figures_metrics_and_report(short_reproduction) -> None:
     out = short_reproduction.out_dir
     for name in FIGURE_FILES.values():
         data = (out / name).read_bytes()
@@ -75,7 +75,7 @@ def test_reproduce_paper_writes_figures_metrics_and_report(short_reproduction) -
         assert f"]({name})" in report
 
 
-def test_section6_runs_show_the_papers_qualitative_claims(short_reproduction) -> None:  # noqa: ANN001
+def test_section6_runs_show_the_papers_qualitative_claims(short_reproduction) -> None:
     by_key = {v.key: v for v in short_reproduction.verdicts}
     assert list(by_key)[:6] == ["finite_time", "paper_reaching_time", "simultaneity", "chattering",
                                 "monotone_storage", "tracking"]  # fmt: skip
@@ -88,11 +88,11 @@ def test_section6_runs_show_the_papers_qualitative_claims(short_reproduction) ->
         assert np.nanmin(run.result.lambda_min) > 0
 
 
-def _records(short_reproduction) -> list[dict]:  # noqa: ANN001
+def _records(short_reproduction) -> list[dict]:
     return copy.deepcopy(list(short_reproduction.records))
 
 
-def test_verdicts_follow_the_metrics(short_reproduction) -> None:  # noqa: ANN001
+def test_verdicts_follow_the_metrics(short_reproduction) -> None:
     records = _records(short_reproduction)
     # Chattering: make r = 1 chatter less than twice r = 1.3 at every rate.
     for rec in records:
@@ -122,7 +122,7 @@ def test_verdicts_follow_the_metrics(short_reproduction) -> None:  # noqa: ANN00
     assert vd.tracking(records).status == vd.PARTLY
 
 
-def test_storage_verdict_reads_the_rate_trend(short_reproduction) -> None:  # noqa: ANN001
+def test_storage_verdict_reads_the_rate_trend(short_reproduction) -> None:
     records = _records(short_reproduction)
     for rec in records:
         rec["metrics"]["hamiltonian_increases"] = 3
@@ -164,7 +164,7 @@ def test_example_main_runs(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------- the implicit law side by side
-def _twins(short_reproduction):  # noqa: ANN001, ANN202
+def _twins(short_reproduction):
     """(explicit run, implicit run, implicit record) of the same potential and rate."""
     runs = short_reproduction.runs
     out = []
@@ -185,7 +185,7 @@ def _total_variation_per_second(t: np.ndarray, tau: np.ndarray) -> float:
     return total / (float(t[-1]) - float(t[0]))
 
 
-def test_implicit_records_match_the_result_arrays(short_reproduction) -> None:  # noqa: ANN001
+def test_implicit_records_match_the_result_arrays(short_reproduction) -> None:
     """TV/s, residual, |sigma(T)| and the time to 'zero' recomputed by loops over the samples."""
     for explicit, implicit, rec in _twins(short_reproduction):
         res = implicit.result
@@ -215,7 +215,7 @@ def test_implicit_records_match_the_result_arrays(short_reproduction) -> None:  
         )
 
 
-def test_implicit_law_removes_the_chattering_and_keeps_the_reaching_phase(short_reproduction) -> None:  # noqa: ANN001
+def test_implicit_law_removes_the_chattering_and_keeps_the_reaching_phase(short_reproduction) -> None:
     """After the settling time the implicit torque varies < 1% as much, sigma is far inside the band; same t_reach."""
     for explicit, implicit, _ in _twins(short_reproduction):
         e, i = explicit.result, implicit.result
@@ -231,7 +231,7 @@ def test_implicit_law_removes_the_chattering_and_keeps_the_reaching_phase(short_
         assert np.max(np.abs(i.sigma[before] - e.sigma[before])) <= 0.02 * np.max(np.abs(e.sigma[0]))
 
 
-def test_implicit_verdicts_on_the_short_run_follow_independent_numbers(short_reproduction) -> None:  # noqa: ANN001
+def test_implicit_verdicts_on_the_short_run_follow_independent_numbers(short_reproduction) -> None:
     by_key = {v.key: v for v in short_reproduction.verdicts}
     assert by_key["implicit_reaches_zero"].status == vd.CONFIRMED
     assert by_key["implicit_reaching_time"].status == vd.CONFIRMED
@@ -250,7 +250,7 @@ def _implicit(records: list[dict]) -> list[tuple[dict, dict]]:
     return vd.implicit_pairs(records)  # type: ignore[return-value]
 
 
-def test_implicit_chattering_verdict_flips_at_its_threshold(short_reproduction) -> None:  # noqa: ANN001
+def test_implicit_chattering_verdict_flips_at_its_threshold(short_reproduction) -> None:
     records = _records(short_reproduction)
     pairs = _implicit(records)
     for factor, status in ((0.999, vd.CONFIRMED), (1.001, vd.NOT_CONFIRMED)):
@@ -264,7 +264,7 @@ def test_implicit_chattering_verdict_flips_at_its_threshold(short_reproduction) 
     assert verdict.status == vd.PARTLY and "0.000%" in verdict.evidence and "1.001%" in verdict.evidence
 
 
-def test_implicit_zero_verdict_flips_at_its_tolerance(short_reproduction) -> None:  # noqa: ANN001
+def test_implicit_zero_verdict_flips_at_its_tolerance(short_reproduction) -> None:
     records = _records(short_reproduction)
     pairs = _implicit(records)
     for factor, status in ((0.99, vd.CONFIRMED), (1.01, vd.NOT_CONFIRMED)):
@@ -277,7 +277,7 @@ def test_implicit_zero_verdict_flips_at_its_tolerance(short_reproduction) -> Non
     assert vd.implicit_reaches_zero(records).status == vd.PARTLY
 
 
-def test_implicit_reaching_time_verdict_flips_at_its_threshold(short_reproduction) -> None:  # noqa: ANN001
+def test_implicit_reaching_time_verdict_flips_at_its_threshold(short_reproduction) -> None:
     records = _records(short_reproduction)
     pairs = _implicit(records)
     for factor, status in (
@@ -294,7 +294,7 @@ def test_implicit_reaching_time_verdict_flips_at_its_threshold(short_reproductio
     assert "(-50.0%)" in vd.implicit_reaching_time(records).evidence
 
 
-def test_paper_claims_are_checked_on_the_explicit_runs_only(short_reproduction) -> None:  # noqa: ANN001
+def test_paper_claims_are_checked_on_the_explicit_runs_only(short_reproduction) -> None:
     records = _records(short_reproduction)
     explicit = [r for r in records if r["discretization"] == "explicit"]
     only_explicit = all_verdicts(explicit)
@@ -318,7 +318,7 @@ def test_time_within_is_the_start_of_the_final_run_inside() -> None:
     assert math.isinf(time_within(t, sigma + 1.0, np.array([0.1, 0.1, 0.1]))[0])
 
 
-def test_report_says_what_the_implicit_law_changes_and_does_not_test(short_reproduction) -> None:  # noqa: ANN001
+def test_report_says_what_the_implicit_law_changes_and_does_not_test(short_reproduction) -> None:
     out = short_reproduction.out_dir
     report = (out / "report.md").read_text()
     assert "## The implicit law side by side" in report

@@ -30,7 +30,7 @@ def _away_from_kinks(rng: np.random.Generator, n: int, s: float) -> np.ndarray:
     return sigma
 
 
-def _central_fd(f, x: np.ndarray, h: float) -> np.ndarray:  # noqa: ANN001
+def _central_fd(f, x: np.ndarray, h: float) -> np.ndarray:
     grad = np.empty_like(x)
     for i in range(x.size):
         e = np.zeros_like(x)

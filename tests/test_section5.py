@@ -22,7 +22,7 @@ D_M = SineDisturbance(np.array([0.8, -0.5]), 0.7)
 D_UM = SineDisturbance(np.array([0.02, 0.03]), 0.5)
 
 
-def disturbed_run(potential: pr.Potential, rate: float = 1000.0):  # noqa: ANN201
+def disturbed_run(potential: pr.Potential, rate: float = 1000.0):
     ctrl = paper_controller(potential)
     q_d0, qd_d0, _ = ctrl.trajectory(0.0)
     result = simulate(ctrl.robot, ctrl, 8.0, q0=q_d0 + 0.3, v0=qd_d0, control_rate=rate,

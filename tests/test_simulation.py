@@ -225,7 +225,7 @@ def _paper_disturbances() -> tuple:
     return d_m, d_um
 
 
-def _reference_qp(planar: pr.RobotModel, tau: np.ndarray, d_m, d_um, t_end: float) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+def _reference_qp(planar: pr.RobotModel, tau: np.ndarray, d_m, d_um, t_end: float) -> tuple[np.ndarray, np.ndarray]:
     """Original_PH_sys_with_disturbance in (q, p), with grad_q H0 by central differences of H0."""
     model, data = planar.model, planar.model.createData()
     damping = planar.damping

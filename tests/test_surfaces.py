@@ -133,7 +133,7 @@ def nonlinear_surface() -> NonlinearSurface:
     return NonlinearSurface(_phi, _phi_q, _phi_eta, N)
 
 
-def _fd_jacobian(f, x: np.ndarray, h: float = 1e-6) -> np.ndarray:  # noqa: ANN001
+def _fd_jacobian(f, x: np.ndarray, h: float = 1e-6) -> np.ndarray:
     cols = []
     for i in range(x.size):
         e = np.zeros_like(x)

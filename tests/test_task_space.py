@@ -15,7 +15,7 @@ UR5_START = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
 PANDA_START = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
 
 
-def ee_error(robot, traj, task, times) -> float:  # noqa: ANN001
+def ee_error(robot, traj, task, times) -> float:
     data = robot.model.createData()
     fid = robot.model.getFrameId(robot.end_effector_frame())
     worst = 0.0

@@ -106,7 +106,7 @@ class RecordingWindow(OfflineWindow):
         super().__init__()
         self.commands: list = []
 
-    def send(self, command) -> None:  # noqa: ANN001
+    def send(self, command) -> None:
         self.commands.append(command)
         super().send(command)
 

@@ -43,7 +43,7 @@ SEARCH_ONLY = ("structure", "objective", "required_margin", "step_ratio", "contr
 """Options that only ``--search`` uses (a check notes them as ignored)."""
 
 
-def _number(kind: str, test: Any, text: str) -> float:  # noqa: ANN401
+def _number(kind: str, test: Any, text: str) -> float:
     try:
         value = float(text)
     except ValueError:

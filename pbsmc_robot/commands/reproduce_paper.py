@@ -188,7 +188,7 @@ _WHY: dict[str, tuple[str, Callable[[Sequence[Mapping[str, Any]]], str]]] = {
 """The paper's claims: a short name, and the measured value against the paper's in one line."""
 
 
-def why_not_confirmed(verdict: Any, records: Sequence[Mapping[str, Any]]) -> str:  # noqa: ANN401
+def why_not_confirmed(verdict: Any, records: Sequence[Mapping[str, Any]]) -> str:
     """One line: the claim's short name, its status, what was measured against what was claimed.
 
     The paper's claims are summarised from the explicit runs' records; the others (the implicit

@@ -258,7 +258,7 @@ def _direction(
     lps = solution.iterations
     added = 0
     rounds = 0
-    for rounds in range(1, exchange_rounds + 1):  # noqa: B007
+    for rounds in range(1, exchange_rounds + 1):
         if deadline is not None and time.perf_counter() > deadline:
             timed_out = True
             break
