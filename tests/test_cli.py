@@ -88,3 +88,9 @@ def test_a_library_error_is_a_message_and_exit_2(command: str, capsys: pytest.Ca
     assert cli.main([command, "--robot", "no_such_robot", "--out", "/tmp/pbsmc-no-such-robot"]) == 2
     err = capsys.readouterr().err
     assert f"pbsmc {command}: error: " in err and "no_such_robot" in err and "Traceback" not in err
+
+
+def test_importing_the_package_does_not_import_matplotlib() -> None:
+    """Plots are drawn on demand: a controller in a 1 kHz process does not load a plotting stack."""
+    code = "import pbsmc_robot, sys; assert 'matplotlib' not in sys.modules, 'matplotlib imported'"
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -21,8 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot.reproduction.figures import FIGURE_FILES, write_figures
-from pbsmc_robot.reproduction.report import render_report
+from pbsmc_robot.reproduction.report import FIGURE_FILES, render_report
 from pbsmc_robot.reproduction.section6 import (
     DEFAULT_RATES,
     DISCRETIZATIONS,
@@ -95,6 +94,8 @@ def reproduce_paper(
     runs = tuple(run_section6(duration, tuple(control_rates), plant_oversampling, tuple(discretizations)))
     records = tuple(run_records(runs))
     verdict_list = tuple(all_verdicts(records, PAPER_REACHING_TIME))
+    from pbsmc_robot.reproduction.figures import write_figures  # matplotlib, only when figures are drawn
+
     files = dict(write_figures(runs, out))
     main_rate = min(run.control_rate for run in runs)
     setup = {

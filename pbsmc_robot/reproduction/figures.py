@@ -23,17 +23,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from pbsmc_robot.reproduction.report import FIGURE_FILES
 from pbsmc_robot.reproduction.section6 import ZERO_FRACTION, PaperRun
-
-FIGURE_FILES = {
-    "angles": "fig_angles.png",
-    "sliding_variables": "fig_sliding_variables.png",
-    "inputs": "fig_inputs.png",
-    "hamiltonians": "fig_hamiltonians.png",
-    "rate_dependence": "fig_rate_dependence.png",
-    "implicit": "fig_implicit_vs_explicit.png",
-}
-"""File name of each figure in the output folder."""
 
 SIGMA_UNIT = r"$\sqrt{\mathrm{J}}$"
 COLORS = ("tab:blue", "tab:orange")

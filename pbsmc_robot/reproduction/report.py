@@ -13,7 +13,16 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 
 from pbsmc_robot.reproduction import verdicts as vd
-from pbsmc_robot.reproduction.figures import FIGURE_FILES
+
+FIGURE_FILES = {
+    "angles": "fig_angles.png",
+    "sliding_variables": "fig_sliding_variables.png",
+    "inputs": "fig_inputs.png",
+    "hamiltonians": "fig_hamiltonians.png",
+    "rate_dependence": "fig_rate_dependence.png",
+    "implicit": "fig_implicit_vs_explicit.png",
+}
+"""File name of each figure in the output folder."""
 
 FIGURE_CAPTIONS = {
     "angles": "Angles q (solid) and desired angles q^d (dotted), the paper's fig:angle; bottom: tracking errors "
