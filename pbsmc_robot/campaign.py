@@ -190,10 +190,8 @@ def default_setup(
 def _feasible_factor(
     robot: RobotModel, bandwidth: float, q_center: np.ndarray, offset: np.ndarray, amp: np.ndarray
 ) -> str:
-    try:
-        from pbsmc_robot.feasibility import check_surface
-    except ImportError:  # pragma: no cover - the checker ships with the package
-        return "symmetric"
+    from pbsmc_robot.feasibility import check_surface
+
     box = (offset - 1.5 * amp, offset + 1.5 * amp)
     for factor in ("cholesky", "symmetric"):
         gains = bandwidth * robot.momentum_factor_inverse(q_center, factor)

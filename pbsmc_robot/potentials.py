@@ -25,7 +25,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from pbsmc_robot._jit import inline_jit, jit
+from pbsmc_robot._jit import inline_jit
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 
 NORM = 0
@@ -35,7 +35,6 @@ PYTHON = -1
 
 # The norm kernel divides by max|sigma_i| so that tiny sigma neither underflows nor
 # overflows (see pbsmc_robot._jit: no fast-math).
-_jit = jit
 
 
 @inline_jit
@@ -136,7 +135,7 @@ class Potential(ABC):
 
     @property
     def is_smooth(self) -> bool:
-        """Whether U is continuously differentiable (needed by the KPES law, Lemma 1)."""
+        """Whether U is continuously differentiable (the KPES law, Lemma 1, warns when it is not)."""
         return False
 
 

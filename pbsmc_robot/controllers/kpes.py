@@ -15,11 +15,13 @@ purely passivity-based member of the family (no sliding mode).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController, as_damping_matrix
-from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.exceptions import ParameterError, PbsmcWarning
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import Potential
 from pbsmc_robot.surfaces import SlidingSurface
@@ -36,6 +38,9 @@ class KPESController(TrackingController):
 
     Raises:
         ParameterError: :math:`D_d + D_d^\top` not positive definite.
+
+    Warns:
+        PbsmcWarning: A potential that is not continuously differentiable (``is_smooth`` False).
     """
 
     _law_code = law.KPES
@@ -50,6 +55,14 @@ class KPESController(TrackingController):
         factor: str = "cholesky",
     ) -> None:
         super().__init__(robot, trajectory, surface, potential, factor)
+        if not potential.is_smooth:
+            warnings.warn(
+                f"KPES (Lemma 1, lem_genKPES) needs a continuously differentiable U; {potential!r} is not, "
+                "so the KPES input is discontinuous where grad U is (use QuadraticPotential, or PBSMC for "
+                "sliding-mode potentials)",
+                PbsmcWarning,
+                stacklevel=2,
+            )
         damping_d = as_damping_matrix(damping, robot.nv)
         smallest = float(np.linalg.eigvalsh(damping_d + damping_d.T)[0])
         if not smallest > 0.0:

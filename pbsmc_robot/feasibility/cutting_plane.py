@@ -116,11 +116,6 @@ class MarginProgram:
         w, V = np.linalg.eigh(KT + np.swapaxes(KT, 1, 2))
         return w[:, 0], V[:, :, 0], w[:, -1], V[:, :, -1]
 
-    def normalise(self, K: np.ndarray) -> tuple[np.ndarray, float]:
-        """K scaled to the objective's unit (||K||_2 = 1 or max lambda_max = 1) and its g."""
-        Kn, g, _ = self._measure(K)
-        return Kn, g
-
     def _measure(self, K: np.ndarray) -> tuple[np.ndarray, float, tuple[np.ndarray, ...]]:
         """Normalised K, its g, and the eigen-extremes of the unnormalised K (one eigh)."""
         extremes = self.evaluate(K)
