@@ -7,6 +7,7 @@ import math
 import pickle
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
@@ -100,7 +101,12 @@ def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(pl
     assert DEFAULT_DISTURBANCE_GAIN in gains and 0.0 in gains
     # every horizon with every alpha
     assert len(specs) == len({f.horizon_periods for f in factories}) * len(gains)
-    ends = [label for label, f in specs.items() if f.horizon_periods in (1.0, 50.0) and f.disturbance_gain == 0.05]
+    ends = [
+        label
+        for label, f in specs.items()
+        if cast(campaign.PBSMCFactory, f).horizon_periods in (1.0, 50.0)
+        and cast(campaign.PBSMCFactory, f).disturbance_gain == 0.05
+    ]
     result = campaign.run_campaign(planar_setup, ends, (campaign.NOISE_SCENARIO,), registry="horizon",
                                    executor=ThreadPoolExecutor(2), progress=False)  # fmt: skip
     short, long = sorted(result.records, key=lambda r: r.horizon)

@@ -74,7 +74,9 @@ def test_certificate_beyond_the_budget_is_said_in_words(capsys: pytest.CaptureFi
     assert re.search(
         r"not certified: a rigorous bound over the whole joint range would need about [0-9.]+e\d+ pieces", line
     )
-    n = int(re.search(r"margin eps = \S+ 1/s \(smallest eigenvalue of Lambda~ found, (\d+) states", out).group(1))
+    match = re.search(r"margin eps = \S+ 1/s \(smallest eigenvalue of Lambda~ found, (\d+) states", out)
+    assert match is not None
+    n = int(match.group(1))
     assert f"Lambda~ > 0 is established at the {n} states evaluated, not between them" in line
     assert line.endswith("the margin is an estimate, not a proof")
     assert solver_words(out) == []

@@ -261,7 +261,7 @@ def test_bad_trajectories(planar: RobotModel) -> None:
     with pytest.raises(DimensionError, match=r"trajectory q_d must have shape \(2,\), got \(3,\)"):
         PBSMCController(planar, lambda t: (np.zeros(3), np.zeros(2), np.zeros(2)), K, U)
     with pytest.raises(ParameterError, match="must return"):
-        PBSMCController(planar, lambda t: np.zeros(2), K, U)
+        PBSMCController(planar, lambda t: np.zeros(2), K, U)  # type: ignore[arg-type, return-value]
     with pytest.raises(ParameterError, match="callable"):
         PBSMCController(planar, np.zeros(2), K, U)  # type: ignore[arg-type]
     nan_late = PBSMCController(planar, lambda t: (np.full(2, np.nan if t > 1 else 0.0), np.zeros(2), np.zeros(2)), K, U)

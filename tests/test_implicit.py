@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import warnings
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -153,7 +154,8 @@ def test_zero_is_reached_exactly_inside_the_dual_ball(potential: pr.Potential, r
     if isinstance(potential, L1L2Potential):
         k, sd = potential.alpha, INF
     else:
-        k, sd = potential.k, dual_exponent(potential.s)
+        norm = cast(NormPotential, potential)
+        k, sd = norm.k, dual_exponent(norm.s)
     boundary = h * k / np.linalg.norm(np.linalg.solve(lam, direction), sd)  # w = t * direction on the boundary
     inside = reaching_step(potential, (1 - 1e-6) * boundary * direction, lam, h)
     outside = reaching_step(potential, (1 + 1e-3) * boundary * direction, lam, h)
@@ -386,6 +388,7 @@ def test_estimate_converges_to_the_disturbance_in_sigma_coordinates(name: str, f
     assert result.status == "ok" and np.abs(result.v[-1]).max() < 1e-2
     q, p, t = result.q[-1], result.p[-1], float(result.t[-1])
     last = ctrl.diagnostics(q, p, t)  # same time as the last step: recomputed, not advanced
+    assert last.disturbance_estimate is not None
     expected = robot.momentum_factor(q, factor).T @ d
     np.testing.assert_allclose(last.disturbance_estimate, expected, rtol=1e-4, atol=1e-6 * np.abs(expected).max())
     assert np.abs(result.sigma[-100:]).max() < 1e-6 * np.abs(result.sigma[0]).max()

@@ -229,7 +229,7 @@ def test_bad_inputs_to_model_queries(planar: RobotModel) -> None:
     with pytest.raises(ParameterError, match="factor must be one of"):
         planar.momentum_factor(np.zeros(2), "qr")
     with pytest.raises(ModelError, match="expected a pinocchio.Model"):
-        RobotModel.from_pinocchio("ur5")  # type: ignore[arg-type]
+        RobotModel.from_pinocchio("ur5")
 
 
 def test_tangent_bounds_cover_continuous_joints() -> None:

@@ -12,6 +12,7 @@ import json
 import math
 import runpy
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -46,7 +47,8 @@ def test_reaching_time_bound_is_the_time_the_comparison_ode_hits_zero(r: float, 
     def hit_zero(t: float, u: np.ndarray) -> float:
         return u[0] - 1e-12
 
-    hit_zero.terminal = True
+    event: Any = hit_zero  # solve_ivp reads the 'terminal' attribute of an event function
+    event.terminal = True
     sol = solve_ivp(lambda t, u: [-rate * max(u[0], 0.0) ** beta], (0, 10 * bound), [potential.value(sigma0)],
                     events=hit_zero, rtol=1e-10, atol=1e-14)  # fmt: skip
     assert sol.t_events[0][0] == pytest.approx(bound, rel=1e-3)

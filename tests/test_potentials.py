@@ -166,12 +166,12 @@ def test_norm_potential_asm_U_bounded_below(rng: np.random.Generator, r: float, 
     """For every norm the asm_U ratio stays above a positive constant over many scales."""
     rho = (r - 1.0) / r
     pot = NormPotential(1.3, r, s)
-    ratios = []
+    ratio_list: list[float] = []
     for scale in np.logspace(-8, 3, 23):
         for n in SIZES:
             sigma = scale * rng.standard_normal(n)
-            ratios.append(np.linalg.norm(pot.gradient(sigma)) / pot.value(sigma) ** rho)
-    ratios = np.asarray(ratios)
+            ratio_list.append(np.linalg.norm(pot.gradient(sigma)) / pot.value(sigma) ** rho)
+    ratios = np.asarray(ratio_list)
     assert np.all(np.isfinite(ratios))
     # Norm equivalence on R^7 bounds the ratio below; 1e-2 is far below the true bound.
     assert ratios.min() > 1e-2
@@ -223,8 +223,8 @@ def test_quadratic_potential(rng: np.random.Generator, k: float, n: int) -> None
 
 
 def test_gradient_accepts_lists_and_ints() -> None:
-    np.testing.assert_allclose(QuadraticPotential(2.0).gradient([1, -2]), [2.0, -4.0])
-    np.testing.assert_allclose(NormPotential(1.0, 1.0, 2.0).gradient([3, 4]), [0.6, 0.8])
+    np.testing.assert_allclose(QuadraticPotential(2.0).gradient([1, -2]), [2.0, -4.0])  # type: ignore[arg-type]
+    np.testing.assert_allclose(NormPotential(1.0, 1.0, 2.0).gradient([3, 4]), [0.6, 0.8])  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------------------ errors

@@ -37,7 +37,9 @@ def test_matched_disturbance_obeys_the_B1_inequality(name: str, factor: str, rng
         h_dot = (storage(H) - storage(-H)) / (2 * H)
         bounds = section5_bounds(robot, q, K, factor)
         assert bounds.lambda_min > 0
-        bound = -0.25 * bounds.lambda_min * bounds.b1_residual(now.grad_potential, now.eta_err, np.linalg.norm(d_m))
+        bound = (
+            -0.25 * bounds.lambda_min * bounds.b1_residual(now.grad_potential, now.eta_err, float(np.linalg.norm(d_m)))
+        )
         assert h_dot <= bound + 1e-6 * max(1.0, abs(bound))
         # and exactly: the closed-loop decrease plus the supplied power (grad_eta H)^T T^T d_m
         lam, e, g = now.Lambda, now.eta_err, now.grad_potential

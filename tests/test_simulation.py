@@ -5,11 +5,13 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import load_arm
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 import pbsmc_robot as pr
@@ -20,7 +22,7 @@ from pbsmc_robot.simulation import SimulationResult, compute_metrics, perturbed_
 class ConstantTorque:
     """A 'controller' that applies a fixed torque: isolates the plant."""
 
-    def __init__(self, tau: np.ndarray) -> None:
+    def __init__(self, tau: ArrayLike) -> None:
         self.tau = np.asarray(tau, dtype=float)
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
@@ -69,6 +71,7 @@ def test_result_layout_and_recorded_quantities(planar: pr.RobotModel) -> None:
     # Every result carries its verdict with the default thresholds.
     assert res.verdict is not None and res.verdict.default_tolerance
     np.testing.assert_array_equal(res.effort_limit, planar.effort_limit)
+    assert res.effort_limit is not None and res.desired_range is not None
     np.testing.assert_allclose(res.desired_range, np.ptp(res.q_d, axis=0))
     np.testing.assert_allclose(res.verdict.tolerance, np.maximum(0.01 * np.ptp(res.q_d, axis=0), 1e-3))
     assert res.verdict.settling_time == res.metrics.settling_time
@@ -235,7 +238,7 @@ def _reference_qp(planar: pr.RobotModel, tau: np.ndarray, d_m, d_um, t_end: floa
         return np.triu(M) + np.triu(M, 1).T
 
     def h0(q: np.ndarray, p: np.ndarray) -> float:
-        return 0.5 * p @ np.linalg.solve(inertia(q), p)
+        return float(0.5 * p @ np.linalg.solve(inertia(q), p))
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         q, p = y[:2], y[2:]
@@ -298,7 +301,7 @@ def test_torque_saturation_is_honoured(planar: pr.RobotModel) -> None:
         np.any(np.abs(free.tau) > limit, axis=1)
     )
     with pytest.raises(pr.ParameterError, match="torque_limit must be positive"):
-        simulate(planar, paper_controller(planar, 1.0, 1.0), 0.1, torque_limit=[1.0, 0.0])
+        simulate(planar, paper_controller(planar, 1.0, 1.0), 0.1, torque_limit=np.array([1.0, 0.0]))
 
 
 def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
@@ -367,11 +370,11 @@ def test_perturbed_model_changes_what_it_says(planar: pr.RobotModel, rng: np.ran
     with pytest.raises(pr.ParameterError, match="payload"):
         perturbed_model(planar, payload=-1.0)
     with pytest.raises(pr.DimensionError, match="friction_scale"):
-        perturbed_model(planar, friction_scale=[1.0, 2.0, 3.0])
+        perturbed_model(planar, friction_scale=np.array([1.0, 2.0, 3.0]))
 
 
 def test_measurement_noise_is_seeded_and_feedback_modes_agree(planar: pr.RobotModel) -> None:
-    base = dict(q0=np.zeros(2), control_rate=500.0)
+    base: dict[str, Any] = dict(q0=np.zeros(2), control_rate=500.0)
     a = simulate(planar, paper_controller(planar, 1.3, 2.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=1, **base)
     b = simulate(planar, paper_controller(planar, 1.3, 2.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=1, **base)
     c = simulate(planar, paper_controller(planar, 1.3, 2.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=2, **base)
@@ -404,6 +407,7 @@ def test_continuous_joints_are_integrated_on_the_manifold() -> None:
     # The default tolerance's range is in tangent coordinates (about q_c, no wrap at 0.1 rad).
     tangent = np.array([pin.difference(kinova.model, q_c, traj(t)[0]) for t in res.t])
     assert np.all(np.ptp(tangent, axis=0) > 0.02)
+    assert res.desired_range is not None
     np.testing.assert_allclose(res.desired_range, np.ptp(tangent, axis=0), rtol=1e-9, atol=1e-12)
 
 

@@ -66,7 +66,7 @@ def test_linear_surface_scalar_gain_needs_n() -> None:
 
 
 def test_linear_surface_vector_gain_is_diagonal() -> None:
-    surface = LinearSurface([1.0, 2.0, 3.0])
+    surface = LinearSurface(np.array([1.0, 2.0, 3.0]))
     assert surface.n == 3
     np.testing.assert_array_equal(surface.K, np.diag([1.0, 2.0, 3.0]))
     sigma = surface(np.ones(3), np.array([0.5, 0.0, -1.0]))

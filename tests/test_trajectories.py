@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -95,7 +96,7 @@ def test_sinusoid_derivatives_match_finite_differences(rng: np.random.Generator,
 def test_ramped_sinusoid_derivatives_and_rest_start(rng: np.random.Generator, n: int) -> None:
     """With a ramp: exact derivatives (inside and across the ramp) and a start at rest, zero acceleration."""
     q_center = rng.standard_normal(n)
-    kwargs = dict(
+    kwargs: dict[str, Any] = dict(
         amplitude=rng.uniform(0.1, 1.0, n), omega=rng.uniform(0.5, 3.0, n), phase=rng.uniform(-np.pi, np.pi, n)
     )
     ramped = SinusoidTrajectory(q_center, ramp=1.5, **kwargs)
@@ -115,7 +116,7 @@ def test_ramped_sinusoid_derivatives_and_rest_start(rng: np.random.Generator, n:
 
 
 def test_sinusoid_scalar_omega_and_phase(rng: np.random.Generator) -> None:
-    traj = SinusoidTrajectory(np.zeros(3), amplitude=0.5, omega=2.0, phase=0.3)
+    traj = SinusoidTrajectory(np.zeros(3), amplitude=np.asarray(0.5), omega=2.0, phase=0.3)
     np.testing.assert_array_equal(traj.amplitude, np.full(3, 0.5))
     t = 0.7
     q_d, qd_d, qdd_d = traj(t)
@@ -134,15 +135,15 @@ def test_sinusoid_starts_at_center(rng: np.random.Generator, phase: float) -> No
 
 def test_sinusoid_starts_at_center_on_continuous_joints(kinova: RobotModel) -> None:
     q_center = kinova.neutral()
-    traj = SinusoidTrajectory(q_center, amplitude=0.4, omega=1.0, phase=0.8, robot=kinova)
+    traj = SinusoidTrajectory(q_center, amplitude=np.asarray(0.4), omega=1.0, phase=0.8, robot=kinova)
     np.testing.assert_allclose(traj(0.0)[0], q_center, rtol=0, atol=1e-15)
 
 
 def test_sinusoid_rejects_non_finite_parameters() -> None:
     with pytest.raises(pbsmc_robot.ParameterError, match="SinusoidTrajectory omega must be finite"):
-        SinusoidTrajectory(np.zeros(2), amplitude=0.1, omega=np.inf)
+        SinusoidTrajectory(np.zeros(2), amplitude=np.asarray(0.1), omega=np.inf)
     with pytest.raises(pbsmc_robot.ParameterError, match="SinusoidTrajectory amplitude must be finite"):
-        SinusoidTrajectory(np.zeros(2), amplitude=[0.1, np.nan])
+        SinusoidTrajectory(np.zeros(2), amplitude=np.array([0.1, np.nan]))
 
 
 def test_sinusoid_does_not_alias_caller_arrays() -> None:
@@ -172,7 +173,7 @@ def test_sinusoid_continuous_joints(rng: np.random.Generator, kinova: RobotModel
 
 def test_sinusoid_continuous_joints_wrong_center_shape(kinova: RobotModel) -> None:
     with pytest.raises(pbsmc_robot.DimensionError, match=r"q_center must have shape \(9,\), got \(6,\)"):
-        SinusoidTrajectory(np.zeros(6), amplitude=0.1, robot=kinova)
+        SinusoidTrajectory(np.zeros(6), amplitude=np.asarray(0.1), robot=kinova)
 
 
 # ------------------------------------------------------------------- SplineTrajectory

@@ -26,6 +26,7 @@ def circle_samples(duration: float = 2.0) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 def screenshot(html: Path, png: Path, tmp_path: Path) -> np.ndarray:
+    assert CHROMIUM is not None
     cmd = [
         CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
         "--use-angle=swiftshader", "--disable-quic", "--no-first-run", "--disable-background-networking",
@@ -56,7 +57,9 @@ def orange_fraction(image: np.ndarray) -> float:
 
 def test_export_is_self_contained(tmp_path: Path) -> None:
     t, q, q_d = circle_samples()
-    out = export_html(load_arm("planar"), replay_samples(t, q, q_d), tmp_path / "replay.html")
+    out = export_html(
+        load_arm("planar"), replay_samples(t.tolist(), q.tolist(), q_d.tolist()), tmp_path / "replay.html"
+    )
     text = out.read_text()
     assert "MeshCat.Viewer" in text and "handle_command" in text
     assert "http://" not in text.split("<script>")[0] and "<script src" not in text  # nothing fetched
@@ -72,9 +75,15 @@ def test_end_effector_positions_follow_the_paper_circle() -> None:
 def test_bad_replays(tmp_path: Path) -> None:
     t, q, q_d = circle_samples()
     with pytest.raises(ParameterError, match="real time or slower"):
-        export_html(load_arm("planar"), replay_samples(t, q, q_d), tmp_path / "x.html", speed=2.0)
+        export_html(
+            load_arm("planar"), replay_samples(t.tolist(), q.tolist(), q_d.tolist()), tmp_path / "x.html", speed=2.0
+        )
     with pytest.raises(ModelError, match="no visual geometry"):
-        export_html(pr.RobotModel.from_pinocchio(load_arm("planar").model), replay_samples(t, q), tmp_path / "y.html")
+        export_html(
+            pr.RobotModel.from_pinocchio(load_arm("planar").model),
+            replay_samples(t.tolist(), q.tolist()),
+            tmp_path / "y.html",
+        )
 
 
 @pytest.mark.skipif(
@@ -82,7 +91,9 @@ def test_bad_replays(tmp_path: Path) -> None:
 )
 def test_headless_browser_shows_the_robot(tmp_path: Path) -> None:
     t, q, q_d = circle_samples()
-    html = export_html(load_arm("planar"), replay_samples(t, q, q_d), tmp_path / "replay.html")
+    html = export_html(
+        load_arm("planar"), replay_samples(t.tolist(), q.tolist(), q_d.tolist()), tmp_path / "replay.html"
+    )
     image = screenshot(html, tmp_path / "shot.png", tmp_path)
     # Link 2 is orange (0.9, 0.5, 0.1) in urdf/planar_2dof.urdf; meshcat's background and grid
     # have no such pixel, as the empty scene (the control) shows.
@@ -127,7 +138,7 @@ def recorded_scene(robot: pr.RobotModel, t: np.ndarray, q: np.ndarray, tmp_path:
         return windows[-1]
 
     monkeypatch.setattr(visualization, "OfflineWindow", window)
-    export_html(robot, replay_samples(t, q, q), tmp_path / "replay.html")
+    export_html(robot, replay_samples(t.tolist(), q.tolist(), q.tolist()), tmp_path / "replay.html")
     transforms = {"/Cameras/default": np.eye(4), "/meshcat": np.eye(4), "/Grid": np.eye(4)}
     camera, fov, floor = np.array([3.0, 1.0, 0.0]), 75.0, None
     for c in windows[0].commands:
@@ -230,7 +241,7 @@ def test_live_server_serves_the_replay() -> None:
     from pbsmc_robot.visualization import serve
 
     t, q, q_d = circle_samples(0.5)
-    viewer = serve(load_arm("planar"), replay_samples(t, q, q_d))
+    viewer = serve(load_arm("planar"), replay_samples(t.tolist(), q.tolist(), q_d.tolist()))
     try:
         url = viewer.url()
         assert url.startswith("http://127.0.0.1:")

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.feasibility import evaluation as ev
 from pbsmc_robot.feasibility.region import JointRegion
 from pbsmc_robot.model import RobotModel
@@ -80,18 +81,14 @@ class SurfaceModes:
 
     def as_dict(self) -> dict[str, float | str | bool | int | None]:
         """JSON-ready dictionary (inf as None)."""
-
-        def num(x: float) -> float | None:
-            return float(x) if np.isfinite(x) else None
-
         return {
-            "slowest": num(self.slowest),
-            "fastest": num(self.fastest),
-            "slowest_time_constant": num(self.slowest_time_constant),
-            "fastest_time_constant": num(self.fastest_time_constant),
+            "slowest": finite_or_none(self.slowest),
+            "fastest": finite_or_none(self.fastest),
+            "slowest_time_constant": finite_or_none(self.slowest_time_constant),
+            "fastest_time_constant": finite_or_none(self.fastest_time_constant),
             "slowest_joint": self.slowest_joint,
             "fastest_joint": self.fastest_joint,
-            "spread": num(self.spread),
+            "spread": finite_or_none(self.spread),
             "slow": self.slow,
             "samples": self.samples,
         }

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.feasibility.region import JointRegion
 from pbsmc_robot.model import RobotModel
@@ -199,10 +200,6 @@ class FeasibilityResult:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (arrays as lists, infinities as None)."""
-
-        def num(x: float) -> float | None:
-            return float(x) if math.isfinite(x) else None
-
         return {
             "robot": self.robot.name,
             "joint_names": list(self.region.joint_names),
@@ -210,19 +207,19 @@ class FeasibilityResult:
             "surface": repr(self.surface),
             "gains": self.surface.K.tolist() if isinstance(self.surface, LinearSurface) else None,
             "feasible": bool(self.feasible),
-            "margin": num(self.margin),
+            "margin": finite_or_none(self.margin),
             "worst_q": self.worst_q.tolist(),
             "worst_angles": self.worst_angles.tolist(),
             "worst_q_err": None if self.worst_q_err is None else self.worst_q_err.tolist(),
             "worst_eta_err": None if self.worst_eta_err is None else self.worst_eta_err.tolist(),
-            "lower_bound": num(self.lower_bound),
+            "lower_bound": finite_or_none(self.lower_bound),
             "status": self.status,
             "status_detail": self.status_detail,
             "n_evaluated": int(self.n_evaluated),
             "time_s": float(self.time_s),
             "method": self.method,
-            "largest_eigenvalue": num(self.largest_eigenvalue),
-            "gain_rate": num(self.gain_rate),
+            "largest_eigenvalue": finite_or_none(self.largest_eigenvalue),
+            "gain_rate": finite_or_none(self.gain_rate),
             "region": {
                 "lower": self.region.lower.tolist(),
                 "upper": self.region.upper.tolist(),

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import ModelError, ParameterError
 from pbsmc_robot.feasibility import evaluation as ev
 from pbsmc_robot.feasibility.check import check_surface, refine_minima
@@ -184,10 +185,6 @@ class GainSearchResult:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
-
-        def num(x: float) -> float | None:
-            return float(x) if math.isfinite(x) else None
-
         return {
             "gains": self.K.tolist(),
             "gains_text": self.gains_text,
@@ -195,13 +192,13 @@ class GainSearchResult:
             "structure": self.structure,
             "objective": self.objective,
             "feasible": bool(self.feasible),
-            "margin": num(self.margin),
-            "normalized_margin": num(self.normalized_margin),
-            "margin_per_rate": num(self.margin_per_rate),
-            "fastest_mode": num(self.fastest_mode),
+            "margin": finite_or_none(self.margin),
+            "normalized_margin": finite_or_none(self.normalized_margin),
+            "margin_per_rate": finite_or_none(self.margin_per_rate),
+            "fastest_mode": finite_or_none(self.fastest_mode),
             "control_rate": self.control_rate,
             "step_ratio": self.step_ratio,
-            "fastest_mode_ratio": num(self.fastest_mode_ratio),
+            "fastest_mode_ratio": finite_or_none(self.fastest_mode_ratio),
             "too_fast": bool(self.too_fast),
             "verdict": self.verdict,
             "factor_reason": self.factor_reason,
@@ -212,10 +209,10 @@ class GainSearchResult:
                     "factor": c.factor,
                     "gains": c.K.tolist(),
                     "feasible": c.feasible,
-                    "normalized_margin": num(c.normalized_margin),
-                    "margin_per_rate": num(c.margin_per_rate),
-                    "sampled_value": num(c.sampled_value),
-                    "upper_bound": num(c.upper_bound),
+                    "normalized_margin": finite_or_none(c.normalized_margin),
+                    "margin_per_rate": finite_or_none(c.margin_per_rate),
+                    "sampled_value": finite_or_none(c.sampled_value),
+                    "upper_bound": finite_or_none(c.upper_bound),
                     "method": c.method,
                     "time_s": c.time_s,
                 }

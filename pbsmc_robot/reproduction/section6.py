@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.controllers import PBSMCController
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.potentials import NormPotential
@@ -147,7 +148,7 @@ class PaperRun:
             "control_rate": self.control_rate,
             "potential_at_t0": self.sigma0_potential,
             "lambda_min_along_run": self.lambda_min,
-            "reaching_time_bound": _finite_or_none(self.reaching_time_bound),
+            "reaching_time_bound": finite_or_none(self.reaching_time_bound),
             "desired_range": [float(x) for x in np.ptp(res.q_d, axis=0)],
             "sigma_final": [float(x) for x in abs_sigma[-1]],
             "sigma_residual": [float(x) for x in np.max(abs_sigma[settled], axis=0)],
@@ -206,7 +207,7 @@ def run_records(runs: list[PaperRun] | tuple[PaperRun, ...], zero_fraction: floa
         if not np.all(np.isfinite(tol)):
             continue
         rec["zero_tolerance"] = [float(x) for x in tol]
-        rec["reaching_time_to_zero"] = [_finite_or_none(x) for x in time_within(run.result.t, run.result.sigma, tol)]
+        rec["reaching_time_to_zero"] = [finite_or_none(x) for x in time_within(run.result.t, run.result.sigma, tol)]
     return records
 
 
@@ -317,7 +318,3 @@ def run_section6(
         for law in laws
         for case in PAPER_CASES
     ]
-
-
-def _finite_or_none(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None

@@ -43,6 +43,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from pbsmc_robot._json import jsonable
 from pbsmc_robot.exceptions import ParameterError
 
 H_ROUNDOFF = 1e-12
@@ -112,10 +113,10 @@ class SimulationMetrics:
 
     def as_dict(self) -> dict:
         """JSON-ready dictionary (arrays as lists, ``inf``/``nan`` as ``None``)."""
-        out = {f.name: _jsonable(getattr(self, f.name)) for f in fields(self)}
+        out = {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
         out["reached"] = self.reached
-        out["reaching_time_max"] = _jsonable(self.reaching_time_max)
-        out["chattering_index_total"] = _jsonable(self.chattering_index_total)
+        out["reaching_time_max"] = jsonable(self.reaching_time_max)
+        out["chattering_index_total"] = jsonable(self.chattering_index_total)
         return out
 
 
@@ -245,13 +246,3 @@ def _frozen(x: np.ndarray) -> np.ndarray:
     arr = np.array(x, dtype=float)
     arr.setflags(write=False)
     return arr
-
-
-def _jsonable(x: object) -> object:
-    if isinstance(x, np.ndarray):
-        return [_jsonable(float(v)) for v in x.ravel()] if x.ndim <= 1 else [_jsonable(r) for r in x]
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    return x

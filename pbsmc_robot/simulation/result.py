@@ -6,7 +6,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pbsmc_robot.simulation.metrics import SimulationMetrics, _jsonable
+from pbsmc_robot._json import jsonable
+from pbsmc_robot.simulation.metrics import SimulationMetrics
 from pbsmc_robot.simulation.verdict import RunVerdict, run_verdict
 
 STATUSES = ("ok", "diverged", "controller_error", "integrator_failed")
@@ -133,13 +134,13 @@ class SimulationResult:
             "samples": int(self.t.size),
             "duration": self.duration,
             "control_rate": self.control_rate,
-            "plant_rate": _jsonable(self.plant_rate),
+            "plant_rate": jsonable(self.plant_rate),
             "integrator": self.integrator,
             "saturation_count": self.saturation_count,
             "saturation_hits": [int(x) for x in self.saturation_hits],
             "wall_time": self.wall_time,
-            "real_time_factor": _jsonable(self.real_time_factor),
-            "lambda_min_min": _jsonable(float(np.nanmin(self.lambda_min)))
+            "real_time_factor": jsonable(self.real_time_factor),
+            "lambda_min_min": jsonable(float(np.nanmin(self.lambda_min)))
             if np.any(np.isfinite(self.lambda_min))
             else None,
             "metrics": self.metrics.as_dict(),

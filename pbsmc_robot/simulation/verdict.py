@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 
 if TYPE_CHECKING:
@@ -236,14 +237,14 @@ class Finding:
             "kind": self.kind,
             "passed": self.passed,
             "failure": None if self.passed else self.failure,
-            "measured": _num(self.measured),
-            "threshold": _num(self.threshold),
-            "ratio": _num(self.ratio),
+            "measured": finite_or_none(self.measured),
+            "threshold": finite_or_none(self.threshold),
+            "ratio": finite_or_none(self.ratio),
             "joint": self.joint,
             "count": self.count,
             "unit": self.unit,
-            "time": _num(self.time),
-            "reference": _num(self.reference),
+            "time": finite_or_none(self.time),
+            "reference": finite_or_none(self.reference),
             "status": self.status or None,
         }
 
@@ -327,11 +328,13 @@ class RunVerdict:
             "passed": self.passed,
             "exit_code": self.exit_code,
             "failures": list(self.failure_names),
-            "tolerance": [_num(x) for x in self.tolerance],
+            "tolerance": [finite_or_none(x) for x in self.tolerance],
             "default_tolerance": self.default_tolerance,
-            "settling_time": _num(self.settling_time),
-            "effort_limit": [_num(x) for x in self.effort_limit],
-            "torque_rate_limit": None if self.torque_rate_limit is None else [_num(x) for x in self.torque_rate_limit],
+            "settling_time": finite_or_none(self.settling_time),
+            "effort_limit": [finite_or_none(x) for x in self.effort_limit],
+            "torque_rate_limit": None
+            if self.torque_rate_limit is None
+            else [finite_or_none(x) for x in self.torque_rate_limit],
             "findings": [f.as_dict() for f in self.findings],
         }
 
@@ -558,10 +561,6 @@ def _joint(index: int, names: Sequence[str] | None) -> str:
     if names is not None and 0 <= index < len(names):
         return f"joint {names[index]}"
     return f"joint {index}"
-
-
-def _num(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
 
 
 def _frozen(x: np.ndarray) -> np.ndarray:
