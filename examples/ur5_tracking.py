@@ -23,6 +23,7 @@ import argparse
 import numpy as np
 
 import pbsmc_robot as pr
+from pbsmc_robot.commands._law import add_law_arguments
 from pbsmc_robot.task_tracking import TaskTrackingReport, run_task_tracking
 
 UR5_START = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
@@ -53,12 +54,7 @@ def cli(argv: list[str] | None = None) -> TaskTrackingReport:
     """The command line (see the module docstring); ``argv`` default: ``sys.argv[1:]``."""
     parser = argparse.ArgumentParser(description="UR5 end-effector circle tracked by PBSMC")
     parser.add_argument("duration", nargs="?", type=float, default=10.0, help="simulated seconds (default 10)")
-    parser.add_argument("--discretization", choices=("implicit", "explicit"), default="implicit",
-                        help="implicit: proximal reaching step (default); explicit: the law as printed")  # fmt: skip
-    parser.add_argument("--horizon", type=float, default=None, help="implicit law: h', s (default: one period)")
-    parser.add_argument("--disturbance-gain", type=float, default=None, help="implicit law: alpha (default 0.3)")
-    parser.add_argument("--search-budget", type=float, default=None,
-                        help="optional time limit of the gain search, s (default: none)")  # fmt: skip
+    add_law_arguments(parser)
     args = parser.parse_args(argv)
     return main(args.duration, search_budget=args.search_budget, discretization=args.discretization,
                 horizon=args.horizon, disturbance_gain=args.disturbance_gain)  # fmt: skip

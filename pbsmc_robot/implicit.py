@@ -157,16 +157,6 @@ def _to_eigenbasis(V, x, out):
 
 
 @inline_jit
-def _from_eigenbasis(V, x, out):
-    n = x.shape[0]
-    for i in range(n):
-        acc = 0.0
-        for k in range(n):
-            acc += V[i, k] * x[k]
-        out[i] = acc
-
-
-@inline_jit
 def _matvec(A, x, out):
     n = x.shape[0]
     for i in range(n):
@@ -685,7 +675,7 @@ def _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x):
         for i in range(n):
             t1[i] = wp[i] / (1.0 + h * beta * eigp[i])
             t2[i] = eigp[i] / (1.0 + h * beta * eigp[i])
-        _from_eigenbasis(V, t1, wv)
+        _matvec(V, t1, wv)
         _spectral(V, t2, H)
     else:
         alpha, beta = params[0], 0.0
@@ -845,14 +835,14 @@ def proximal_step(kind, params, w, lam, h, imats, ivecs, g, x):
         _to_eigenbasis(V, w, wp)
         for i in range(n):
             t1[i] = wp[i] / (1.0 + h * kq * eigp[i])
-        _from_eigenbasis(V, t1, x)
+        _matvec(V, t1, x)
         for i in range(n):
             g[i] = kq * x[i]
     elif kind == NORM and params[2] == 2.0:
         _to_eigenbasis(V, w, wp)
         its = _prox_norm2(params[0], params[1], h, wp, eigp, t1, t2)
-        _from_eigenbasis(V, t1, g)
-        _from_eigenbasis(V, t2, x)
+        _matvec(V, t1, g)
+        _matvec(V, t2, x)
     elif kind == L1L2 or (kind == NORM and params[2] == 1.0 and params[1] == 1.0):
         its = _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x)
     elif kind == NORM:

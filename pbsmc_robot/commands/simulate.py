@@ -20,8 +20,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from pbsmc_robot.commands._law import add_law_arguments
 from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
-from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
 
 if TYPE_CHECKING:
     from pbsmc_robot.simulation.verdict import RunVerdict
@@ -64,22 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--factor", choices=("cholesky", "symmetric"), default=None,
                         help="momentum factor (default: the gain search chooses; cholesky with --gains)")  # fmt: skip
     parser.add_argument("--amplitude", type=float, default=0.3, help="joint sinusoid amplitude, rad (default 0.3)")
-    parser.add_argument("--search-budget", type=float, default=None,
-                        help="optional time limit of the gain search, s (default: none)")  # fmt: skip
-    parser.add_argument(
-        "--discretization", choices=("implicit", "explicit"), default="implicit",
-        help="implicit: proximal reaching step, no chattering (default); explicit: grad U(sigma_k), as printed",
-    )  # fmt: skip
-    parser.add_argument(
-        "--horizon", type=float, default=None, metavar="SECONDS",
-        help="implicit law: horizon h' of the reaching step, s (default: one control period); "
-        "larger passes less noise into the torque, rejects disturbances more slowly",
-    )  # fmt: skip
-    parser.add_argument(
-        "--disturbance-gain", type=float, default=None, metavar="ALPHA",
-        help=f"implicit law: gain alpha in [0, 1] of the one-sample disturbance estimate "
-        f"(default {DEFAULT_DISTURBANCE_GAIN:g}; 0: off)",
-    )  # fmt: skip
+    add_law_arguments(parser)
     parser.add_argument(
         "--tolerance", type=float, default=None, metavar="RAD",
         help="tracking tolerance of the verdict, rad (m for prismatic joints), on the largest joint error after "
