@@ -22,8 +22,8 @@ import numpy as np
 
 import pbsmc_robot as pr
 from pbsmc_robot.commands._law import add_law_arguments
-from pbsmc_robot.run_report import PANDA_TORQUE_RATE_LIMIT
-from pbsmc_robot.task_tracking import TaskTrackingReport, run_task_tracking
+from pbsmc_robot.studies.run_report import PANDA_TORQUE_RATE_LIMIT
+from pbsmc_robot.studies.task_tracking import TaskTrackingReport, run_task_tracking
 
 PANDA_READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")

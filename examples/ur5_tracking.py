@@ -24,7 +24,7 @@ import numpy as np
 
 import pbsmc_robot as pr
 from pbsmc_robot.commands._law import add_law_arguments
-from pbsmc_robot.task_tracking import TaskTrackingReport, run_task_tracking
+from pbsmc_robot.studies.task_tracking import TaskTrackingReport, run_task_tracking
 
 UR5_START = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
 """Elbow up, tool pointing forward: away from the UR5's singularities."""

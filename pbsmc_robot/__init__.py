@@ -29,8 +29,8 @@ from pbsmc_robot.feasibility import (
 )
 from pbsmc_robot.model import FACTORS, RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
-from pbsmc_robot.reproduction import reproduce_paper
 from pbsmc_robot.simulation import SimulationMetrics, SimulationResult, compute_metrics, perturbed_model, simulate
+from pbsmc_robot.studies.reproduction import reproduce_paper
 from pbsmc_robot.surfaces import LinearSurface, NonlinearSurface, SlidingSurface
 from pbsmc_robot.trajectories import (
     ConstantTrajectory,
@@ -41,6 +41,16 @@ from pbsmc_robot.trajectories import (
 )
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> object:
+    """``reproduce_paper`` is a study (:mod:`pbsmc_robot.studies.reproduction`), imported when first used."""
+    if name == "reproduce_paper":
+        from pbsmc_robot.studies.reproduction import reproduce_paper
+
+        return reproduce_paper
+    raise AttributeError(f"module 'pbsmc_robot' has no attribute {name!r}")
+
 
 __all__ = [
     "FACTORS",

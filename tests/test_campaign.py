@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 from conftest import load_arm
 
-from pbsmc_robot import campaign
-from pbsmc_robot.campaign_report import (
+from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
+from pbsmc_robot.studies import campaign
+from pbsmc_robot.studies.campaign.report import (
     best_per_scenario,
     best_rmse_verdicts,
     chattering_at_equal_error,
@@ -24,7 +25,6 @@ from pbsmc_robot.campaign_report import (
     smoothness_verdicts,
     write_report,
 )
-from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
 
 STEP = campaign.Scenario("matched step", matched="step")
 

@@ -58,7 +58,7 @@ def test_reproduce_paper_ends_with_the_report_and_why_claims_are_not_confirmed(
 ) -> None:
     """Short runs (0.3 s): tracking, the t ~ 1 s reaching time... are not confirmed, and the last lines say why."""
     from pbsmc_robot.commands.reproduce_paper import why_not_confirmed
-    from pbsmc_robot.reproduction import Verdict
+    from pbsmc_robot.studies.reproduction import Verdict
 
     out = tmp_path / "paper"
     args = ["reproduce-paper", "--duration", "0.3", "--rates", "500,1000", "--laws", "explicit", "--out", str(out)]

@@ -18,6 +18,7 @@ from conftest import PLANAR_URDF, load_arm
 from scipy.optimize import brentq, minimize_scalar
 
 from pbsmc_robot import LinearSurface, NonlinearSurface, ParameterError, RobotModel, cli
+from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.exceptions import DimensionError
 from pbsmc_robot.feasibility import (
     check_surface,
@@ -27,7 +28,6 @@ from pbsmc_robot.feasibility import (
     search_gains,
 )
 from pbsmc_robot.feasibility.inertia_bounds import inertia_bound
-from pbsmc_robot.quickstart import PAPER_GAINS
 
 ALL_ARMS = ("planar", "ur5", "panda", "kinova", "z1")
 SQ3 = math.sqrt(3.0)

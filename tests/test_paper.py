@@ -19,9 +19,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pbsmc_robot import NormPotential, cli
-from pbsmc_robot.reproduction import FIGURE_FILES, all_verdicts, reaching_time_bound, reproduce_paper
-from pbsmc_robot.reproduction import verdicts as vd
-from pbsmc_robot.reproduction.section6 import time_within
+from pbsmc_robot.studies.reproduction import FIGURE_FILES, all_verdicts, reaching_time_bound, reproduce_paper
+from pbsmc_robot.studies.reproduction import verdicts as vd
+from pbsmc_robot.studies.reproduction.section6 import time_within
 
 REPO = Path(__file__).resolve().parent.parent
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -9,7 +9,7 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_robot import DimensionError, LinearSurface, NormPotential, PBSMCController
-from pbsmc_robot.robustness import section5_bounds
+from pbsmc_robot.studies.robustness import section5_bounds
 
 H = 1e-6
 

@@ -8,10 +8,10 @@ import pytest
 from conftest import load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot.campaign import SineDisturbance
-from pbsmc_robot.quickstart import PAPER_GAINS
-from pbsmc_robot.robustness import check_bounds_along
+from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.simulation import simulate
+from pbsmc_robot.studies.campaign import SineDisturbance
+from pbsmc_robot.studies.robustness import check_bounds_along
 
 
 def paper_controller(potential: pr.Potential) -> pr.PBSMCController:

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 import pbsmc_robot as pr
-from pbsmc_robot.quickstart import PAPER_GAINS
+from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.simulation import SimulationResult, compute_metrics, perturbed_model, simulate
 
 

@@ -80,7 +80,7 @@ def load_robot(args: argparse.Namespace) -> RobotModel:
         UnsupportedModelError: Mimic joints left active (``--keep-gripper``) or inside the arm
             chain, worded with the command's options; the library's other loading errors.
     """
-    from pbsmc_robot.quickstart import bundled_urdf
+    from pbsmc_robot.bundled import bundled_urdf
 
     locks = list(args.lock_joint or ())
     keep = bool(getattr(args, "keep_gripper", False))

@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     """Time the control step and print the table (and bench.json with ``--out``)."""
     from dataclasses import asdict
 
-    from pbsmc_robot import benchmark
+    from pbsmc_robot.studies import benchmark
 
     timings = benchmark.time_control_step(number=args.number, repeat=args.repeat, per_call=args.per_call)
     print(benchmark.report(timings))

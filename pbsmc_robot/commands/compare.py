@@ -34,8 +34,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the campaign and write its report."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from pbsmc_robot import campaign
-    from pbsmc_robot.campaign_report import write_report
+    from pbsmc_robot.studies import campaign
+    from pbsmc_robot.studies.campaign.report import write_report
 
     robot = load_robot(args)
     duration = args.duration or (4.0 if args.quick else 6.0)

@@ -14,7 +14,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the quickstart report."""
-    from pbsmc_robot.quickstart import run_quickstart
+    from pbsmc_robot.studies.quickstart import run_quickstart
 
     print(run_quickstart())
     return 0

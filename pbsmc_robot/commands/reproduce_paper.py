@@ -96,8 +96,8 @@ def _why_finite_time(records: Sequence[Mapping[str, Any]]) -> str:
 
 
 def _why_reaching_time(records: Sequence[Mapping[str, Any]]) -> str:
-    from pbsmc_robot.reproduction.section6 import PAPER_REACHING_TIME
-    from pbsmc_robot.reproduction.verdicts import PAPER_TIME_TOLERANCE
+    from pbsmc_robot.studies.reproduction.section6 import PAPER_REACHING_TIME
+    from pbsmc_robot.studies.reproduction.verdicts import PAPER_TIME_TOLERANCE
 
     return (
         f"measured: sigma reaches the surface at {_range([_last_reaching(r) for r in records], 's')}; the paper: "
@@ -106,7 +106,7 @@ def _why_reaching_time(records: Sequence[Mapping[str, Any]]) -> str:
 
 
 def _why_simultaneity(records: Sequence[Mapping[str, Any]]) -> str:
-    from pbsmc_robot.reproduction.verdicts import SIMULTANEOUS_FRACTION
+    from pbsmc_robot.studies.reproduction.verdicts import SIMULTANEOUS_FRACTION
 
     def spread(r: Mapping[str, Any]) -> float:
         times = [math.inf if t is None else float(t) for t in r["metrics"]["reaching_time"]]
@@ -123,7 +123,7 @@ def _why_simultaneity(records: Sequence[Mapping[str, Any]]) -> str:
 
 
 def _why_chattering(records: Sequence[Mapping[str, Any]]) -> str:
-    from pbsmc_robot.reproduction.verdicts import CHATTER_FACTOR
+    from pbsmc_robot.studies.reproduction.verdicts import CHATTER_FACTOR
 
     ratios = []
     for rate in sorted({float(r["control_rate"]) for r in records}):
@@ -163,7 +163,7 @@ def _why_monotone(records: Sequence[Mapping[str, Any]]) -> str:
 
 
 def _why_tracking(records: Sequence[Mapping[str, Any]]) -> str:
-    from pbsmc_robot.reproduction.verdicts import TRACKING_FRACTION
+    from pbsmc_robot.studies.reproduction.verdicts import TRACKING_FRACTION
 
     share, err, settle = -1.0, math.nan, math.nan
     for r in records:
@@ -194,7 +194,7 @@ def why_not_confirmed(verdict: Any, records: Sequence[Mapping[str, Any]]) -> str
     The paper's claims are summarised from the explicit runs' records; the others (the implicit
     law's) by the first piece of their evidence that fails its threshold.
     """
-    from pbsmc_robot.reproduction.verdicts import explicit_records
+    from pbsmc_robot.studies.reproduction.verdicts import explicit_records
 
     name, why = _WHY.get(verdict.key, (verdict.key.replace("_", " "), None))
     text = ""
@@ -213,7 +213,7 @@ def why_not_confirmed(verdict: Any, records: Sequence[Mapping[str, Any]]) -> str
 
 def run(args: argparse.Namespace) -> int:
     """Run the reproduction and print the verdicts and the written files."""
-    from pbsmc_robot.reproduction import DEFAULT_DURATION, DEFAULT_OUT, reproduce_paper
+    from pbsmc_robot.studies.reproduction import DEFAULT_DURATION, DEFAULT_OUT, reproduce_paper
 
     if args.plant_oversampling < 1:
         print("error: --plant-oversampling must be >= 1")

@@ -164,13 +164,13 @@ def verdict_lines(verdict: RunVerdict, joint_names: list[str]) -> list[str]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from pbsmc_robot import plots
     from pbsmc_robot.controllers import PBSMCController
-    from pbsmc_robot.defaults import default_gains, default_joint_trajectory
     from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
     from pbsmc_robot.potentials import NormPotential
-    from pbsmc_robot.run_report import run_summary
     from pbsmc_robot.simulation import run_verdict, simulate
+    from pbsmc_robot.studies import plots
+    from pbsmc_robot.studies.defaults import default_gains, default_joint_trajectory
+    from pbsmc_robot.studies.run_report import run_summary
     from pbsmc_robot.surfaces import LinearSurface
 
     options = discretization_options(args)

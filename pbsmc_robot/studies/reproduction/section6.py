@@ -1,7 +1,7 @@
 r"""Section 6 of the paper: the planar arm on a circle, two potentials, simulated.
 
 Setup (the paper's): the two-link horizontal arm of Table 1
-(:func:`pbsmc_robot.quickstart.planar_arm`, ``urdf/planar_2dof.urdf``), the tip on the
+(:func:`pbsmc_robot.bundled.planar_arm`, ``urdf/planar_2dof.urdf``), the tip on the
 circle :math:`x^d = 1 + 0.5\cos t`, :math:`y^d = 0.5\sin t` through the paper's inverse
 kinematics (:class:`~pbsmc_robot.PlanarCircleTrajectory`), the Cholesky factor T(q),
 :math:`\sigma = K\tilde q + \tilde\eta` with :math:`K = [[2, 0], [2, 2]]`,
@@ -26,12 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbsmc_robot._json import finite_or_none
+from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
 from pbsmc_robot.controllers import PBSMCController
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.potentials import NormPotential
-from pbsmc_robot.quickstart import PAPER_GAINS, planar_arm
-from pbsmc_robot.reproduction.verdicts import ZERO_FRACTION
 from pbsmc_robot.simulation import SimulationResult, simulate
+from pbsmc_robot.studies.reproduction.verdicts import ZERO_FRACTION
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.trajectories import PlanarCircleTrajectory
 

@@ -23,8 +23,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from pbsmc_robot.reproduction.report import FIGURE_FILES
-from pbsmc_robot.reproduction.section6 import ZERO_FRACTION, PaperRun
+from pbsmc_robot.studies.reproduction.report import FIGURE_FILES
+from pbsmc_robot.studies.reproduction.section6 import ZERO_FRACTION, PaperRun
 
 SIGMA_UNIT = r"$\sqrt{\mathrm{J}}$"
 COLORS = ("tab:blue", "tab:orange")

@@ -3,7 +3,7 @@
 The pipeline of the UR5 and Panda example scripts: an end-effector circle (or figure eight)
 in front of the arm becomes a joint spline by closed-loop IK
 (:mod:`pbsmc_robot.task_space`); the surface gains come from the feasibility checker's
-search over the box the spline visits (:func:`pbsmc_robot.defaults.default_gains`); the
+search over the box the spline visits (:func:`pbsmc_robot.studies.defaults.default_gains`); the
 PBSMC law (``Feedback_Org2Err`` + ``Feedback_v``, gravity compensated) tracks it on the
 exact plant and on a perturbed plant (payload at the end effector, friction scaled).
 
@@ -23,11 +23,11 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot.controllers import PBSMCController
-from pbsmc_robot.defaults import JointBox, default_gains
 from pbsmc_robot.feasibility import GainSearchResult
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
-from pbsmc_robot.run_report import law_line, law_summary, run_summary
+from pbsmc_robot.studies.defaults import JointBox, default_gains
+from pbsmc_robot.studies.run_report import law_line, law_summary, run_summary
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.task_space import joint_trajectory_for_task, task_in_front
 from pbsmc_robot.trajectories import ConstantTrajectory
@@ -51,7 +51,7 @@ class TaskTrackingReport:
         gains: The gain search result (K, factor, margin, method).
         trajectory: The joint spline of the task.
         runs: The exact plant first, then the perturbed one.
-        law: :func:`~pbsmc_robot.run_report.law_summary` of the controllers (discretization,
+        law: :func:`~pbsmc_robot.studies.run_report.law_summary` of the controllers (discretization,
             period, horizon, disturbance gain), printed once above the runs.
     """
 

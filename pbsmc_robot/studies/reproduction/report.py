@@ -1,7 +1,7 @@
 """The markdown report of a reproduction: setup, verdicts, the implicit law, rate dependence, figures.
 
 Everything in it is formatted from the run records of ``metrics.json`` and the verdicts
-computed from them (:mod:`pbsmc_robot.reproduction.verdicts`); no sentence about the
+computed from them (:mod:`pbsmc_robot.studies.reproduction.verdicts`); no sentence about the
 results is written ahead of the numbers. What the example does not test (measurement
 noise, model error, torque limits) is stated as such, with the gain the implicit law
 would pass noise with.
@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 
-from pbsmc_robot.reproduction import verdicts as vd
+from pbsmc_robot.studies.reproduction import verdicts as vd
 
 FIGURE_FILES = {
     "angles": "fig_angles.png",
@@ -315,7 +315,7 @@ def render_report(
         "",
         "Sakata, Fujimoto, Maruta, *Passivity-based sliding mode control for mechanical port-Hamiltonian "
         "systems*, Section 6 (numerical example), simulated with `pbsmc_robot`. Every number and verdict "
-        "below is computed from `metrics.json` by `pbsmc_robot.reproduction`.",
+        "below is computed from `metrics.json` by `pbsmc_robot.studies.reproduction`.",
         "",
         "## Setup",
         "",

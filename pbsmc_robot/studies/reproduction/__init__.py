@@ -4,11 +4,11 @@
 ``examples/paper_planar_arm.py`` call. It simulates both potentials of Section 6 at each
 control rate, with the paper's law sampled as printed (``discretization="explicit"``) and
 with the implicit reaching step (``discretization="implicit"``)
-(:mod:`~pbsmc_robot.reproduction.section6`), writes the paper's four figures with both laws
+(:mod:`~pbsmc_robot.studies.reproduction.section6`), writes the paper's four figures with both laws
 side by side, a rate figure and a figure of the two laws' chattering and reaching times
-(:mod:`~pbsmc_robot.reproduction.figures`), ``metrics.json``, and ``report.md`` whose
-verdicts are computed from the metrics (:mod:`~pbsmc_robot.reproduction.verdicts`,
-:mod:`~pbsmc_robot.reproduction.report`).
+(:mod:`~pbsmc_robot.studies.reproduction.figures`), ``metrics.json``, and ``report.md`` whose
+verdicts are computed from the metrics (:mod:`~pbsmc_robot.studies.reproduction.verdicts`,
+:mod:`~pbsmc_robot.studies.reproduction.report`).
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot.reproduction.report import FIGURE_FILES, render_report
-from pbsmc_robot.reproduction.section6 import (
+from pbsmc_robot.studies.reproduction.report import FIGURE_FILES, render_report
+from pbsmc_robot.studies.reproduction.section6 import (
     DEFAULT_RATES,
     DISCRETIZATIONS,
     PAPER_CASES,
@@ -33,7 +33,7 @@ from pbsmc_robot.reproduction.section6 import (
     run_records,
     run_section6,
 )
-from pbsmc_robot.reproduction.verdicts import Verdict, all_verdicts
+from pbsmc_robot.studies.reproduction.verdicts import Verdict, all_verdicts
 
 DEFAULT_OUT = Path("out") / "reproduce-paper"
 """Folder written when no output folder is given (relative to the working directory)."""
@@ -94,7 +94,7 @@ def reproduce_paper(
     runs = tuple(run_section6(duration, tuple(control_rates), plant_oversampling, tuple(discretizations)))
     records = tuple(run_records(runs))
     verdict_list = tuple(all_verdicts(records, PAPER_REACHING_TIME))
-    from pbsmc_robot.reproduction.figures import write_figures  # matplotlib, only when figures are drawn
+    from pbsmc_robot.studies.reproduction.figures import write_figures  # matplotlib, only when figures are drawn
 
     files = dict(write_figures(runs, out))
     main_rate = min(run.control_rate for run in runs)

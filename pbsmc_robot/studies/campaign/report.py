@@ -1,4 +1,4 @@
-"""Tables, plots and the written verdicts of a comparison campaign (:mod:`pbsmc_robot.campaign`).
+"""Tables, plots and the written verdicts of a comparison campaign (:mod:`pbsmc_robot.studies.campaign`).
 
 Every sentence of the report is computed from the records: which controller tracks best
 per scenario, where computed torque wins, where PBSMC with r > 1 beats the
@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from pbsmc_robot.campaign import KPES_LABEL, CampaignResult, RunRecord
 from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
+from pbsmc_robot.studies.campaign.runner import KPES_LABEL, CampaignResult, RunRecord
 
 RMSE_TARGET_SCENARIOS = ("matched step", "matched sine", "payload +20%")
 """Where implicit r = 1 should track at least :data:`RMSE_TARGET_FACTOR` x better than explicit r = 1."""

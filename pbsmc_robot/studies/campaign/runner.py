@@ -49,10 +49,10 @@ from pbsmc_robot.controllers.baselines import (
     SlotineLiController,
 )
 from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN, DISCRETIZATIONS
-from pbsmc_robot.defaults import default_joint_trajectory
 from pbsmc_robot.exceptions import ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential, QuadraticPotential
+from pbsmc_robot.studies.defaults import default_joint_trajectory
 from pbsmc_robot.surfaces import LinearSurface
 
 # ----------------------------------------------------------------------- disturbances

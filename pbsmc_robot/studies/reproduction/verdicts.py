@@ -1,7 +1,7 @@
 r"""Section 6's claims checked against the simulated metrics.
 
 Each function takes the run records written to ``metrics.json`` (dictionaries of
-:meth:`~pbsmc_robot.reproduction.section6.PaperRun.as_dict`) and returns a
+:meth:`~pbsmc_robot.studies.reproduction.section6.PaperRun.as_dict`) and returns a
 :class:`Verdict` whose status and text are computed from those numbers only. The
 thresholds that turn a number into a verdict are the constants below, quoted in the
 report.
@@ -166,7 +166,7 @@ def _label(record: Record, law: bool = False) -> str:
 def finite_time(records: Sequence[Record]) -> Verdict:
     """Claim 1: every component of sigma reaches the surface, within the theorem's bound.
 
-    The bound is :func:`~pbsmc_robot.reproduction.section6.reaching_time_bound` with the
+    The bound is :func:`~pbsmc_robot.studies.reproduction.section6.reaching_time_bound` with the
     smallest eigenvalue of Lambda~ met along the run.
     """
     lines, flags = [], []

@@ -2,32 +2,13 @@
 
 from __future__ import annotations
 
-from importlib import resources
-from pathlib import Path
-
 import numpy as np
 
+from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
 from pbsmc_robot.controllers import PBSMCController
-from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.trajectories import PlanarCircleTrajectory
-
-PAPER_GAINS = np.array([[2.0, 0.0], [2.0, 2.0]])
-"""The surface gain K of Section 6: sigma = K q~ + eta~."""
-
-
-def bundled_urdf(name: str = "planar_2dof.urdf") -> Path:
-    """Path of a URDF bundled with the package (``urdf/`` of the repository)."""
-    packaged = resources.files("pbsmc_robot") / "urdf" / name
-    if packaged.is_file():
-        return Path(str(packaged))
-    return Path(__file__).resolve().parent.parent / "urdf" / name
-
-
-def planar_arm() -> RobotModel:
-    """The two-link horizontal arm of Section 6 (Table 1), from the bundled URDF."""
-    return RobotModel.from_urdf(bundled_urdf("planar_2dof.urdf"))
 
 
 def run_quickstart() -> str:
