@@ -30,11 +30,11 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot import momentum
+from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import (
     DimensionError,
     MimicJointError,
     ModelError,
-    NonFiniteError,
     SingularInertiaError,
     UnsupportedModelError,
 )
@@ -63,21 +63,6 @@ def factor_code(factor: str) -> int:
     if factor == "symmetric":
         return momentum.SYMMETRIC
     raise ParameterError(f"factor must be one of {FACTORS}, got {factor!r}")
-
-
-def as_vector(x: Any, name: str, size: int) -> np.ndarray:
-    """Coerce ``x`` to a finite float vector of shape ``(size,)``.
-
-    Raises:
-        DimensionError: If the shape is not ``(size,)``.
-        NonFiniteError: If an entry is NaN or infinite.
-    """
-    arr = np.asarray(x, dtype=float)
-    if arr.shape != (size,):
-        raise DimensionError(name, (size,), arr.shape)
-    if not np.all(np.isfinite(arr)):
-        raise NonFiniteError(name, np.flatnonzero(~np.isfinite(arr)))
-    return arr
 
 
 def _reduced_visuals(

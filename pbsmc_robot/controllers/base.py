@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot import law, momentum
+from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import (
     DimensionError,
     LambdaNotPositiveWarning,
@@ -37,7 +38,7 @@ from pbsmc_robot.exceptions import (
     PbsmcError,
     PbsmcWarning,
 )
-from pbsmc_robot.model import RobotModel, as_vector, factor_code
+from pbsmc_robot.model import RobotModel, factor_code
 from pbsmc_robot.potentials import PYTHON, Potential
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
 from pbsmc_robot.trajectories import Trajectory

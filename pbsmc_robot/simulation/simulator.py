@@ -20,9 +20,10 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot import law, momentum
+from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.exceptions import DimensionError, ParameterError, PbsmcError
-from pbsmc_robot.model import RobotModel, as_vector
+from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.plant import Disturbance, IntegrationFailed, Plant
 from pbsmc_robot.simulation.result import SimulationResult
