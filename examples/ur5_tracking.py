@@ -12,53 +12,34 @@ The law runs with the implicit (proximal) reaching step at the 1 kHz control per
 section "Sampled-time implementation: the implicit reaching step");
 ``--discretization explicit`` runs the paper's law sampled as printed, for comparison.
 
+The pipeline is :func:`pbsmc_robot.studies.task_tracking.run_task_tracking`; this script
+only names the arm and its settings.
+
 Run: python examples/ur5_tracking.py [duration_s] [--discretization {implicit,explicit}]
      [--horizon SECONDS] [--disturbance-gain ALPHA] [--search-budget SECONDS]
 """
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
 import pbsmc_robot as pr
-from pbsmc_robot.commands._law import add_law_arguments
-from pbsmc_robot.studies.task_tracking import TaskTrackingReport, run_task_tracking
+from pbsmc_robot.studies.task_tracking import TaskTrackingExample
 
 UR5_START = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
 """Elbow up, tool pointing forward: away from the UR5's singularities."""
 
-
-def main(
-    duration: float = 10.0,
-    control_rate: float = 1000.0,
-    search_budget: float | None = None,
-    discretization: str = "implicit",
-    horizon: float | None = None,
-    disturbance_gain: float | None = None,
-    gains: pr.GainSearchResult | None = None,
-) -> TaskTrackingReport:
-    """Gains (searched unless given), then the exact and the perturbed plant, implicit law unless told otherwise."""
-    robot = pr.RobotModel.from_example_robot_data("ur5")
-    report = run_task_tracking(
-        robot, UR5_START, duration=duration, control_rate=control_rate, radius=0.1, omega=1.0,
-        potential=pr.NormPotential(2.0, 1.6, 2.0), payload=1.0, friction_scale=2.0, search_budget=search_budget,
-        discretization=discretization, horizon=horizon, disturbance_gain=disturbance_gain, gains=gains,
-    )  # fmt: skip
-    print(report.text())
-    return report
-
-
-def cli(argv: list[str] | None = None) -> TaskTrackingReport:
-    """The command line (see the module docstring); ``argv`` default: ``sys.argv[1:]``."""
-    parser = argparse.ArgumentParser(description="UR5 end-effector circle tracked by PBSMC")
-    parser.add_argument("duration", nargs="?", type=float, default=10.0, help="simulated seconds (default 10)")
-    add_law_arguments(parser)
-    args = parser.parse_args(argv)
-    return main(args.duration, search_budget=args.search_budget, discretization=args.discretization,
-                horizon=args.horizon, disturbance_gain=args.disturbance_gain)  # fmt: skip
-
+UR5 = TaskTrackingExample(
+    "ur5",
+    UR5_START,
+    pr.NormPotential(2.0, 1.6, 2.0),
+    payload=1.0,
+    description="UR5 end-effector circle tracked by PBSMC",
+)
+main = UR5.main
+"""``main(duration=10.0, control_rate=1000.0, search_budget=None, discretization="implicit", ...)``: the report."""
+cli = UR5.cli
+"""The command line (see the module docstring); ``cli(argv)``, default ``sys.argv[1:]``."""
 
 if __name__ == "__main__":
     cli()

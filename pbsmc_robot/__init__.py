@@ -5,7 +5,14 @@ mechanical port-Hamiltonian systems" on Pinocchio models. See ``docs/math.md`` f
 the map from the paper's equation labels to the code.
 """
 
-from pbsmc_robot.controllers import ControllerDiagnostics, KPESController, PBSMCController, TrackingController
+from pbsmc_robot.controllers import (
+    Controller,
+    ControllerDiagnostics,
+    ControlStep,
+    KPESController,
+    PBSMCController,
+    TrackingController,
+)
 from pbsmc_robot.exceptions import (
     DimensionError,
     LambdaNotPositiveWarning,
@@ -27,7 +34,7 @@ from pbsmc_robot.feasibility import (
     parse_gains,
     search_gains,
 )
-from pbsmc_robot.model import FACTORS, RobotModel
+from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
 from pbsmc_robot.simulation import SimulationMetrics, SimulationResult, compute_metrics, perturbed_model, simulate
 from pbsmc_robot.studies.reproduction import reproduce_paper
@@ -39,6 +46,7 @@ from pbsmc_robot.trajectories import (
     SplineTrajectory,
     Trajectory,
 )
+from pbsmc_robot.transform import FACTORS, MomentumTransform
 
 __version__ = "0.1.0"
 
@@ -55,6 +63,8 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "FACTORS",
     "ConstantTrajectory",
+    "ControlStep",
+    "Controller",
     "ControllerDiagnostics",
     "DimensionError",
     "FeasibilityResult",
@@ -63,6 +73,7 @@ __all__ = [
     "L1L2Potential",
     "LambdaNotPositiveWarning",
     "LinearSurface",
+    "MomentumTransform",
     "ModelError",
     "NonFiniteError",
     "NonlinearSurface",

@@ -12,5 +12,12 @@ import numba
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 """Compiled kernel, cached on disk next to the source."""
 
+kernel_jit = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+"""A control-step kernel: no allocation and no reference counting (numba's runtime off).
+
+Its arrays all come from the caller's workspace; counting references to each view costed
+about a third of the step (measured on the 7-DoF Panda, ``docs/performance.md``).
+"""
+
 inline_jit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 """For small helpers called inside kernels: inlined at numba IR level."""

@@ -54,48 +54,103 @@ loop is :math:`\dot\sigma = -\tilde\Lambda^+ g`, a descent direction of U.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from pbsmc_robot import momentum as mt
-from pbsmc_robot._jit import inline_jit, jit
+from pbsmc_robot._jit import inline_jit, kernel_jit
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
 from pbsmc_robot.potentials import L1L2, NORM, PYTHON, QUADRATIC, Potential
 
 POSITIVE_PART_FLOOR = 1e-6
 """Eigenvalues of Lambda~ below this fraction of max |lambda| are raised to it (positive part)."""
 
-# Matrix slots of the implicit workspace.
-IM_V = 0  # eigenvectors of Lambda~ (warm start of the Jacobi sweep)
-IM_L = 1  # the metric used: Lambda~, or its positive part
-IM_H = 2  # Hessian of the box QP or of Newton's step
-IM_CHOL = 3  # Cholesky factor scratch
-IM_A = 4  # L^-1 (s = inf and general s)
-IM_Q = 5  # quadratic term of Newton's problem (general s)
-N_IMATS = 6
-# Vector slots.
-IV_EIG = 0  # eigenvalues of Lambda~
-IV_EIGP = 1  # eigenvalues used (floored)
-IV_WP = 2  # V^T w
-IV_Z = 3  # box QP variable (warm start)
-IV_STATE = 4  # box QP active set: -1 lower bound, 0 free, +1 upper bound
-IV_C = 5  # box QP linear term
-IV_W = 6  # w = sigma + h' dhat (or L1L2's P w)
-IV_X = 7  # proximal point x = w - h' L g
-IV_T1 = 8
-IV_T2 = 9
-IV_T3 = 10
-IV_T4 = 11
-N_IVECS = 12
+
+class ImplicitWorkspace(NamedTuple):
+    """Named views of the implicit step's workspace: matrices ``(n, n)``, vectors ``(n,)``.
+
+    The solver branches (quadratic, s = 2, box QP, s = 1 or inf with r > 1, general s)
+    exclude one another, so the four ``work_*`` vectors are each one branch's own.
+    """
+
+    eigvec: np.ndarray
+    r"""Eigenvectors of :math:`\tilde\Lambda` (warm start of the next step's Jacobi sweep)."""
+    metric: np.ndarray
+    r"""The metric used: :math:`\tilde\Lambda`, or its positive part."""
+    hessian: np.ndarray
+    """Hessian of the box QP or of Newton's step."""
+    cholesky: np.ndarray
+    """Cholesky factor of ``hessian``'s free block."""
+    metric_inverse: np.ndarray
+    """The metric's inverse (s = 1 or inf with r > 1, general s)."""
+    newton_quadratic: np.ndarray
+    """Quadratic term of Newton's problem (general s)."""
+    jacobi_mv: np.ndarray
+    r""":func:`pbsmc_robot.momentum.jacobi_eigen` on :math:`\tilde\Lambda`: the product with V."""
+    jacobi_rotated: np.ndarray
+    r""":func:`pbsmc_robot.momentum.jacobi_eigen` on :math:`\tilde\Lambda`: the matrix rotated to diagonal."""
+    eig: np.ndarray
+    r"""Eigenvalues of :math:`\tilde\Lambda`."""
+    eig_used: np.ndarray
+    """The eigenvalues used (floored: the positive part)."""
+    start_basis: np.ndarray
+    r""":math:`V^\top w`."""
+    qp_z: np.ndarray
+    """Box QP variable (warm start)."""
+    qp_state: np.ndarray
+    """Box QP active set: -1 lower bound, 0 free, +1 upper bound."""
+    qp_linear: np.ndarray
+    """Box QP linear term."""
+    start: np.ndarray
+    """The box QP's start: w, or L1L2's P w."""
+    point: np.ndarray
+    """Proximal point scratch of the branches."""
+    work_a: np.ndarray
+    """Eigenbasis coefficients of g (quadratic, s = 2), the box's lower bounds, 1/eig (others)."""
+    work_b: np.ndarray
+    r"""Eigenbasis coefficients of x (s = 2), the box's upper bounds, :math:`\tilde\Lambda^{-1} w` (others)."""
+    work_c: np.ndarray
+    """Right-hand side of the QP and Newton solves."""
+    work_d: np.ndarray
+    """Solution of the QP and Newton solves; the outer root's lower bounds."""
+    bound_hi: np.ndarray
+    """The outer root's upper bounds (s = 1 or inf with r > 1)."""
+    work_e: np.ndarray
+    """The outer root's second solve vector; general s: Newton's trial point."""
+    work_f: np.ndarray
+    """General s: the outer residual's scratch."""
+    index: np.ndarray
+    """Box QP and Newton: indices of the free variables (a float row viewed as int64)."""
+
+
+N_MATRICES = 8
+"""Matrix fields of :class:`ImplicitWorkspace` (its first eight)."""
+N_VECTORS = len(ImplicitWorkspace._fields) - N_MATRICES
+"""Vector fields of :class:`ImplicitWorkspace`."""
 
 MAX_BOX_ITERATIONS = 200
 MAX_ROOT_ITERATIONS = 200
 MAX_NEWTON_ITERATIONS = 100
 
 
-def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Allocate the ``(imats, ivecs)`` workspace of the implicit step for ``n`` joints."""
-    return np.zeros((N_IMATS, n, n)), np.zeros((N_IVECS, n))
+def allocate(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Storage ``(mats (N_MATRICES, n, n), vecs (N_VECTORS, n))`` of the implicit step for ``n`` joints."""
+    return np.zeros((N_MATRICES, n, n)), np.zeros((N_VECTORS, n))
+
+
+@inline_jit
+def views(mats, vecs, m=0, v=0):
+    """The :class:`ImplicitWorkspace` of storage rows ``mats[m:m + N_MATRICES]``, ``vecs[v:v + N_VECTORS]``.
+
+    Rows by integer index (C layout kept, see :func:`pbsmc_robot.momentum.views`).
+    """
+    return ImplicitWorkspace(
+        mats[m], mats[m + 1], mats[m + 2], mats[m + 3], mats[m + 4], mats[m + 5], mats[m + 6], mats[m + 7],
+        vecs[v], vecs[v + 1], vecs[v + 2], vecs[v + 3], vecs[v + 4], vecs[v + 5], vecs[v + 6], vecs[v + 7],
+        vecs[v + 8], vecs[v + 9], vecs[v + 10], vecs[v + 11], vecs[v + 12], vecs[v + 13], vecs[v + 14],
+        vecs[v + 15].view(np.int64),
+    )  # fmt: skip
 
 
 # ----------------------------------------------------------------- linear algebra
@@ -167,7 +222,7 @@ def _matvec(A, x, out):
 
 
 # ------------------------------------------------------------------------ box QP
-@jit
+@kernel_jit
 def box_qp(H, c, lo, hi, z, state, Lc, rhs, sol, idx):
     r"""Primal active-set solution of :math:`\min \tfrac12 z^\top H z - c^\top z`, lo <= z <= hi.
 
@@ -270,7 +325,7 @@ def _sum_s2(wp, lam, beta, r, rho):
     return f, df
 
 
-@jit
+@kernel_jit
 def _prox_norm2(k, r, h, wp, lam, gp, xp):
     """S = 2 in L's eigenbasis: g' and x' from w'. Returns the iteration count (or -1)."""
     n = wp.shape[0]
@@ -335,7 +390,7 @@ def _prox_norm2(k, r, h, wp, lam, gp, xp):
 
 
 # ------------------------------------------------------------ outer scalar roots
-@jit
+@kernel_jit
 def _box_inner(mode, param, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx):
     r"""One inner box QP of the s = 1 (mode 0, param c) or s = inf (mode 1, param t) roots.
 
@@ -375,7 +430,7 @@ def _box_inner(mode, param, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1
     return h * k * r * param ** (r - 1.0) - nrm, its
 
 
-@jit
+@kernel_jit
 def _outer_root(mode, a, fa, b, fb, h, k, r, L, A, w, lo_b, hi_b, z, state, c, H, Lc, t1, t2, idx):
     """Illinois regula falsi for psi(p) = 0 on [a, b] with psi(a) < 0 < psi(b); z at the root."""
     total = 0
@@ -446,7 +501,7 @@ def _power_norm(c, q, p, y, grad, Hs, u, want_hessian):
     return c * rho**q
 
 
-@jit
+@kernel_jit
 def _newton_power(Q, b, c, q, p, y, H, Lc, grad, u, d, yt, idx):
     r"""Minimize :math:`\tfrac12 y^\top Q y - b^\top y + c\|y\|_p^q` (Q SPD) by Newton's method.
 
@@ -509,7 +564,7 @@ def _newton_power(Q, b, c, q, p, y, H, Lc, grad, u, d, yt, idx):
     return -1
 
 
-@jit
+@kernel_jit
 def _general_s_residual(variant, lognu, k, r, s, h, Q, b, y, H, Lc, t2, t3, t4, t5, idx):
     """psi(log nu) of :func:`_prox_general_s` after the inner Newton solve (y updated); (psi, its)."""
     nu = np.exp(lognu)
@@ -527,8 +582,8 @@ def _general_s_residual(variant, lognu, k, r, s, h, Q, b, y, H, Lc, t2, t3, t4, 
     return np.log(k) - np.log(rho), its  # dual, r = 1: ||g||_{s*} = k
 
 
-@jit
-def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, idx):
+@kernel_jit
+def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, t5, idx):
     r"""1 < s < inf, s != 2, x != 0: one scalar root over separable power proxes (exponent > 2).
 
     With :math:`\varphi_p(y) = \sum_i |y_i|^p / p`, so that
@@ -548,7 +603,6 @@ def _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t2, t3, t4, idx):
     n = w.shape[0]
     variant = 0 if s > 2.0 else 1
     y = x if variant == 0 else g
-    t5 = np.empty(n)
     if variant == 0:
         for i in range(n):
             acc = 0.0
@@ -657,17 +711,17 @@ def _dual_norm(y, p):
     return sc * acc ** (1.0 / p)
 
 
-@jit
-def _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x):
+@kernel_jit
+def _prox_box(kind, params, h, w, V, eigp, L, iw, g, x):
     """L1L2, and NormPotential with s = 1, r = 1: one box QP in z (module docstring)."""
     n = w.shape[0]
-    H = imats[IM_H]
-    Lc = imats[IM_CHOL]
-    wp = ivecs[IV_WP]
-    t1 = ivecs[IV_T1]
-    t2 = ivecs[IV_T2]
-    t3 = ivecs[IV_T3]
-    wv = ivecs[IV_W]
+    H = iw.hessian
+    Lc = iw.cholesky
+    wp = iw.start_basis
+    t1 = iw.work_a
+    t2 = iw.work_b
+    t3 = iw.work_c
+    wv = iw.start
     if kind == L1L2:
         alpha, beta = params[0], params[1]
         # P = (I + h beta L)^-1: w <- P w, L <- P L (same eigenvectors).
@@ -687,12 +741,12 @@ def _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x):
     for i in range(n):
         for j in range(n):
             H[i, j] *= h * alpha
-        ivecs[IV_C, i] = wv[i]
+        iw.qp_linear[i] = wv[i]
         t1[i] = -1.0
         t2[i] = 1.0
-    idx = np.empty(n, dtype=np.int64)
-    its = box_qp(H, ivecs[IV_C], t1, t2, ivecs[IV_Z], ivecs[IV_STATE], Lc, t3, ivecs[IV_T4], idx)
-    z = ivecs[IV_Z]
+    idx = iw.index
+    its = box_qp(H, iw.qp_linear, t1, t2, iw.qp_z, iw.qp_state, Lc, t3, iw.work_d, idx)
+    z = iw.qp_z
     for i in range(n):
         acc = wv[i]
         for j in range(n):
@@ -703,15 +757,15 @@ def _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x):
     return its
 
 
-@jit
-def _prox_norm_other(k, r, s, h, w, V, eigp, L, imats, ivecs, g, x):
+@kernel_jit
+def _prox_norm_other(k, r, s, h, w, V, eigp, L, iw, g, x):
     """NormPotential with s != 2, except s = 1 with r = 1 (module docstring)."""
     n = w.shape[0]
-    H = imats[IM_H]
-    Lc = imats[IM_CHOL]
-    t1 = ivecs[IV_T1]
-    t2 = ivecs[IV_T2]
-    t3 = ivecs[IV_T3]
+    H = iw.hessian
+    Lc = iw.cholesky
+    t1 = iw.work_a
+    t2 = iw.work_b
+    t3 = iw.work_c
     its = 0
     wn = 0.0
     for i in range(n):
@@ -721,7 +775,7 @@ def _prox_norm_other(k, r, s, h, w, V, eigp, L, imats, ivecs, g, x):
             g[i] = 0.0
             x[i] = 0.0
     else:
-        A = imats[IM_A]
+        A = iw.metric_inverse
         for i in range(n):
             t1[i] = 1.0 / eigp[i]
         _spectral(V, t1, A)  # A = L^-1
@@ -731,18 +785,18 @@ def _prox_norm_other(k, r, s, h, w, V, eigp, L, imats, ivecs, g, x):
             # x = 0 exactly when ||L^-1 w||_{s*} <= h k (s* the dual exponent).
             sd = np.inf if s == 1.0 else (1.0 if np.isinf(s) else s / (s - 1.0))
             zero = _dual_norm(t2, sd) <= h * k
-        idx = np.empty(n, dtype=np.int64)
+        idx = iw.index
         if zero:
             for i in range(n):
                 g[i] = t2[i] / h
                 x[i] = 0.0
         elif s == 1.0 or np.isinf(s):
-            lo_b = ivecs[IV_T4]
-            hi_b = np.empty(n)
-            t4 = np.empty(n)
-            z = ivecs[IV_Z]
-            state = ivecs[IV_STATE]
-            c = ivecs[IV_C]
+            lo_b = iw.work_d
+            hi_b = iw.bound_hi
+            t4 = iw.work_e
+            z = iw.qp_z
+            state = iw.qp_state
+            c = iw.qp_linear
             if s == 1.0:  # parameter c in (0, k r ||w||_1^(r-1)]
                 w1 = 0.0
                 for i in range(n):
@@ -781,13 +835,14 @@ def _prox_norm_other(k, r, s, h, w, V, eigp, L, imats, ivecs, g, x):
                     t4[i] = (w[i] - z[i]) / h
                 _matvec(A, t4, g)
         else:
-            its = _prox_general_s(k, r, s, h, w, L, A, x, g, imats[IM_Q], H, Lc, t1, t3, ivecs[IV_T4], np.empty(n), idx)
+            Q = iw.newton_quadratic
+            its = _prox_general_s(k, r, s, h, w, L, A, x, g, Q, H, Lc, t1, t3, iw.work_d, iw.work_e, iw.work_f, idx)
     return its
 
 
 # ------------------------------------------------------------------- the step
-@jit
-def proximal_step(kind, params, w, lam, h, imats, ivecs, g, x):
+@kernel_jit
+def proximal_step(kind, params, w, lam, h, iw, g, x):
     r"""Solve :math:`x = w - h\tilde\Lambda^+ g,\ g \in \partial U(x)` (module docstring).
 
     Args:
@@ -795,9 +850,9 @@ def proximal_step(kind, params, w, lam, h, imats, ivecs, g, x):
         w: Start of the step, :math:`\sigma_k + h'\hat d_k`, ``(n,)``.
         lam: :math:`\tilde\Lambda`, symmetric ``(n, n)``.
         h: Horizon :math:`h' > 0`, s.
-        imats, ivecs: Workspace (:func:`workspace`); ``imats[IM_V]`` warm-starts the
-            eigenvectors, ``ivecs[IV_Z], ivecs[IV_STATE]`` the box QP. On exit
-            ``imats[IM_L]`` holds the metric used and ``ivecs[IV_EIG]`` Lambda~'s eigenvalues.
+        iw: :class:`ImplicitWorkspace`; ``iw.eigvec`` warm-starts the
+            eigenvectors, ``iw.qp_z, iw.qp_state`` the box QP. On exit
+            ``iw.metric`` holds the metric used and ``iw.eig`` Lambda~'s eigenvalues.
         g: Output, the implicit gradient ``(n,)``.
         x: Output, the proximal point ``(n,)``.
 
@@ -807,14 +862,14 @@ def proximal_step(kind, params, w, lam, h, imats, ivecs, g, x):
     """
     n = w.shape[0]
     status = mt.STATUS_OK
-    V = imats[IM_V]
-    L = imats[IM_L]
-    eig = ivecs[IV_EIG]
-    eigp = ivecs[IV_EIGP]
-    wp = ivecs[IV_WP]
-    t1 = ivecs[IV_T1]
-    t2 = ivecs[IV_T2]
-    if mt.jacobi_eigen(lam, V, eig) != mt.STATUS_OK:
+    V = iw.eigvec
+    L = iw.metric
+    eig = iw.eig
+    eigp = iw.eig_used
+    wp = iw.start_basis
+    t1 = iw.work_a
+    t2 = iw.work_b
+    if mt.jacobi_eigen(lam, V, eig, iw.jacobi_mv, iw.jacobi_rotated) != mt.STATUS_OK:
         return mt.STATUS_NONFINITE
     top = 0.0
     lmin = np.inf
@@ -844,9 +899,9 @@ def proximal_step(kind, params, w, lam, h, imats, ivecs, g, x):
         _matvec(V, t1, g)
         _matvec(V, t2, x)
     elif kind == L1L2 or (kind == NORM and params[2] == 1.0 and params[1] == 1.0):
-        its = _prox_box(kind, params, h, w, V, eigp, L, imats, ivecs, g, x)
+        its = _prox_box(kind, params, h, w, V, eigp, L, iw, g, x)
     elif kind == NORM:
-        its = _prox_norm_other(params[0], params[1], params[2], h, w, V, eigp, L, imats, ivecs, g, x)
+        its = _prox_norm_other(params[0], params[1], params[2], h, w, V, eigp, L, iw, g, x)
     for i in range(n):
         if not (np.isfinite(x[i]) and np.isfinite(g[i])):
             status |= mt.STATUS_NONFINITE
@@ -907,14 +962,14 @@ def reaching_step(potential: Potential, w: np.ndarray, Lambda: np.ndarray, horiz
     if not (horizon > 0.0 and np.isfinite(horizon)):
         raise ParameterError(f"horizon must be positive, got {horizon!r}")
     lam = 0.5 * (lam + lam.T)
-    imats, ivecs = workspace(n)
+    iw = views(*allocate(n))
     g = np.zeros(n)
     x = np.zeros(n)
-    status = proximal_step(potential.kind, potential.params, w, lam, horizon, imats, ivecs, g, x)
+    status = proximal_step(potential.kind, potential.params, w, lam, horizon, iw, g, x)
     return ReachingStep(
         x=x,
         g=g,
-        metric=imats[IM_L].copy(),
-        positive_part=bool(np.any(ivecs[IV_EIG] < ivecs[IV_EIGP])),
+        metric=iw.metric.copy(),
+        positive_part=bool(np.any(iw.eig < iw.eig_used)),
         exact=not bool(status & (mt.STATUS_PROX_INEXACT | mt.STATUS_NONFINITE)),
     )

@@ -34,106 +34,165 @@ giving ``General_KPES_sys`` in the error coordinates.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from pbsmc_robot import implicit as im
 from pbsmc_robot import momentum as mt
-from pbsmc_robot._jit import inline_jit, jit
+from pbsmc_robot._jit import inline_jit, kernel_jit
 from pbsmc_robot.potentials import potential_gradient
 
 PBSMC = 0
 KPES = 1
 
-# Workspace slots after the momentum ones.
-LAMBDA = mt.N_STATE_MATS
-PHI_Q = mt.N_STATE_MATS + 1
-PHI_ETA = mt.N_STATE_MATS + 2
-DAMPING_D = mt.N_STATE_MATS + 3
-N_MATS = mt.N_STATE_MATS + 4
-SIGMA = mt.N_STATE_VECS
-GRAD_U = mt.N_STATE_VECS + 1
-V_LAW = mt.N_STATE_VECS + 2  # D eta_d + v (the bracket of Feedback_Org2Err less Z eta_d, R qdd_d)
-TAU = mt.N_STATE_VECS + 3
-POTENTIAL = mt.N_STATE_VECS + 4  # [0] holds U(sigma)
-Q_ERR = mt.N_STATE_VECS + 5
-# Implicit reaching step (pbsmc_robot.implicit): estimate and predictions.
-DHAT = mt.N_STATE_VECS + 6  # disturbance estimate dhat_k (sigma coordinates, 1/s)
-DHAT_PREV = mt.N_STATE_VECS + 7  # dhat_{k-1}
-SIGMA_PRED = mt.N_STATE_VECS + 8  # x_k = sigma_k + h (dhat_k - Lambda g): predicted sigma_{k+1}
-SIGMA_PRED_PREV = mt.N_STATE_VECS + 9  # x_{k-1}
-PROX_START = mt.N_STATE_VECS + 10  # w = sigma_k + h' dhat_k
-PROX_POINT = mt.N_STATE_VECS + 11  # x = w - h' Lambda g
-N_LAW_VECS = mt.N_STATE_VECS + 12
-# The implicit step's own workspace (pbsmc_robot.implicit) follows, as views mats[IMPLICIT_MATS:]
-# and vecs[IMPLICIT_VECS:] (one argument fewer to dispatch per array in the 1 kHz call).
-IMPLICIT_MATS = N_MATS
-IMPLICIT_VECS = N_LAW_VECS
-N_VECS = N_LAW_VECS + im.N_IVECS
 
-# Layout of the configuration vector of a controller.
-CFG_FACTOR = 0
-CFG_LAW = 1
-CFG_POTENTIAL_KIND = 2
-CFG_PHI_Q_DIAGONAL = 3
-CFG_EUCLIDEAN = 4
-CFG_POTENTIAL_PARAMS = 5  # four slots
-CFG_IMPLICIT = 9
-CFG_PERIOD = 10  # h, s
-CFG_HORIZON = 11  # h', s
-CFG_DISTURBANCE_GAIN = 12  # alpha
-CFG_STEP_MODE = 13  # per call: STEP_RESET, STEP_ADVANCE or STEP_REPEAT
-N_CFG = 14
+class LawWorkspace(NamedTuple):
+    r"""Named views of one controller's workspace: matrices ``(n, n)``, vectors ``(n,)``.
 
-STEP_RESET = 0.0
+    Holds the momentum terms (:class:`pbsmc_robot.momentum.MomentumWorkspace`), the implicit
+    step's (:class:`pbsmc_robot.implicit.ImplicitWorkspace`) and the law's own arrays, one
+    per purpose. Storage from :func:`allocate`, views from :func:`views`.
+    """
+
+    momentum: mt.MomentumWorkspace
+    """The momentum terms of the step."""
+    implicit: im.ImplicitWorkspace
+    """The implicit reaching step's arrays."""
+    Lambda: np.ndarray
+    r""":math:`\tilde\Lambda` (``def:Lambda_tilde``)."""
+    phi_q: np.ndarray
+    r""":math:`\Phi_q = \partial\phi/\partial\tilde q` (K of a linear surface)."""
+    phi_eta: np.ndarray
+    r""":math:`\Phi_\eta = \partial\phi/\partial\tilde\eta` (I of a linear surface)."""
+    damping_d: np.ndarray
+    """:math:`D_d` of the KPES law."""
+    phi_q_t: np.ndarray
+    r""":math:`\Phi_q T`."""
+    pd_factor: np.ndarray
+    r"""Cholesky factor of the positive-definiteness test of :math:`\tilde\Lambda`."""
+    phi_eta_lu: np.ndarray
+    r"""LU factors of :math:`\Phi_\eta` (a nonlinear surface's solve)."""
+    sigma: np.ndarray
+    r"""Sliding variable :math:`\sigma`."""
+    grad: np.ndarray
+    r""":math:`\nabla U(\sigma)`, or the implicit step's g: the gradient the torque uses."""
+    v_law: np.ndarray
+    r""":math:`D\eta^d + v` (the bracket of ``Feedback_Org2Err`` less :math:`Z\eta^d` and :math:`R\ddot q^d`)."""
+    tau: np.ndarray
+    """Joint torque, N m."""
+    potential: np.ndarray
+    r"""``(1,)``: :math:`U(\sigma)`."""
+    q_err: np.ndarray
+    r""":math:`\tilde q = q \ominus q^d`."""
+    dhat: np.ndarray
+    r"""Disturbance estimate :math:`\hat d_k` (sigma coordinates, 1/s)."""
+    dhat_prev: np.ndarray
+    r""":math:`\hat d_{k-1}`."""
+    sigma_pred: np.ndarray
+    r""":math:`x_k = \sigma_k + h(\hat d_k - \tilde\Lambda g)`, the predicted :math:`\sigma_{k+1}`."""
+    sigma_pred_prev: np.ndarray
+    r""":math:`x_{k-1}`."""
+    prox_start: np.ndarray
+    r""":math:`w = \sigma_k + h'\hat d_k`."""
+    prox_point: np.ndarray
+    r""":math:`x = w - h'\tilde\Lambda g`."""
+    feedback: np.ndarray
+    r"""PBSMC: :math:`\Phi_\eta^{-1}(\tilde\Lambda\nabla U + \Phi_q T\tilde\eta)`.
+
+    KPES: the part of v without :math:`D_d\Phi_\eta^\top\nabla U`.
+    """
+    phi_eta_grad: np.ndarray
+    r"""KPES: :math:`\Phi_\eta^\top\nabla U`."""
+    bracket: np.ndarray
+    r"""The bracket of ``Feedback_Org2Err``: :math:`D\eta^d + Z\eta^d + T^{-1}\ddot q^d + v`."""
+
+
+N_MATRICES = 7
+"""The law's own matrix fields of :class:`LawWorkspace`."""
+N_VECTORS = len(LawWorkspace._fields) - 2 - N_MATRICES
+"""The law's own vector fields of :class:`LawWorkspace`."""
+
+CONFIG = np.dtype(
+    [
+        ("factor", np.int64),
+        ("law", np.int64),
+        ("potential_kind", np.int64),
+        ("potential_params", np.float64, (4,)),
+        ("phi_q_diagonal", np.bool_),
+        ("euclidean", np.bool_),
+        ("implicit", np.bool_),
+        ("period", np.float64),
+        ("horizon", np.float64),
+        ("disturbance_gain", np.float64),
+    ],
+    align=True,
+)
+"""The configuration record of a controller (:func:`configuration`), read by the kernels."""
+
+STEP_RESET = 0
 """The estimate starts again at zero (first call, a gap in time, ``reset()``)."""
-STEP_ADVANCE = 1.0
+STEP_ADVANCE = 1
 """One period after the previous call: the estimate and prediction move on."""
-STEP_REPEAT = 2.0
+STEP_REPEAT = 2
 """The same time as the previous call: recomputed from the same prior state."""
 
-_jit = jit
+
+def allocate(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Storage ``(mats, vecs)`` of one controller's :class:`LawWorkspace` for ``n`` joints.
+
+    Rows: the momentum workspace's, the law's own, then the implicit step's.
+    """
+    rows_m = mt.N_MATRICES + N_MATRICES + im.N_MATRICES
+    rows_v = mt.N_VECTORS + N_VECTORS + im.N_VECTORS
+    return np.zeros((rows_m, n, n)), np.zeros((rows_v, n))
 
 
-def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Allocate the ``(mats, vecs)`` workspace of one controller for ``n`` joints (implicit step's included)."""
-    return np.zeros((N_MATS + im.N_IMATS, n, n)), np.zeros((N_VECS, n))
-
-
-def implicit_workspace(mats: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The views ``(imats, ivecs)`` of the implicit step inside a controller's workspace."""
-    return mats[IMPLICIT_MATS:], vecs[IMPLICIT_VECS:]
+@inline_jit
+def views(mats, vecs):
+    """The :class:`LawWorkspace` of storage from :func:`allocate` (rows by integer index: C layout kept)."""
+    m = mt.N_MATRICES
+    v = mt.N_VECTORS
+    return LawWorkspace(
+        mt.views(mats, vecs, 0, 0),
+        im.views(mats, vecs, m + N_MATRICES, v + N_VECTORS),
+        mats[m], mats[m + 1], mats[m + 2], mats[m + 3], mats[m + 4], mats[m + 5], mats[m + 6],
+        vecs[v], vecs[v + 1], vecs[v + 2], vecs[v + 3], vecs[v + 4, 0:1], vecs[v + 5], vecs[v + 6], vecs[v + 7],
+        vecs[v + 8], vecs[v + 9], vecs[v + 10], vecs[v + 11], vecs[v + 12], vecs[v + 13], vecs[v + 14],
+    )  # fmt: skip
 
 
 def configuration(factor_code: int, law_code: int, potential_kind: int, potential_params: np.ndarray,
                   phi_q_diagonal: bool, euclidean: bool, implicit: bool = False, period: float = 0.0,
                   horizon: float = 0.0, disturbance_gain: float = 0.0) -> np.ndarray:  # fmt: skip
-    """Pack a controller's choices into the kernel's configuration vector.
+    """Pack a controller's choices into the kernels' configuration record (shape ``(1,)``, :data:`CONFIG`).
 
     ``euclidean``: nq == nv and q~ = q - q_d (revolute and prismatic joints only), so
     the fused kernel forms q~ itself; otherwise it is given ``pin.difference(q_d, q)``.
     ``implicit``: the PBSMC law takes the implicit reaching step (:mod:`pbsmc_robot.implicit`)
     with control period ``period``, horizon ``horizon`` and estimate gain ``disturbance_gain``.
     """
-    cfg = np.zeros(N_CFG)
-    cfg[CFG_EUCLIDEAN] = float(euclidean)
-    cfg[CFG_FACTOR] = factor_code
-    cfg[CFG_LAW] = law_code
-    cfg[CFG_POTENTIAL_KIND] = potential_kind
-    cfg[CFG_PHI_Q_DIAGONAL] = float(phi_q_diagonal)
+    cfg = np.zeros(1, dtype=CONFIG)
+    record = cfg[0]
+    record["factor"] = factor_code
+    record["law"] = law_code
+    record["potential_kind"] = potential_kind
     params = np.asarray(potential_params, dtype=float)
-    cfg[CFG_POTENTIAL_PARAMS : CFG_POTENTIAL_PARAMS + params.size] = params
-    cfg[CFG_IMPLICIT] = float(implicit)
-    cfg[CFG_PERIOD] = period
-    cfg[CFG_HORIZON] = horizon
-    cfg[CFG_DISTURBANCE_GAIN] = disturbance_gain
+    record["potential_params"][: params.size] = params
+    record["phi_q_diagonal"] = phi_q_diagonal
+    record["euclidean"] = euclidean
+    record["implicit"] = implicit
+    record["period"] = period
+    record["horizon"] = horizon
+    record["disturbance_gain"] = disturbance_gain
     return cfg
 
 
-@_jit
-def implicit_gradient(vecs, lam, imats, ivecs, config):
-    r"""The implicit reaching step: g into ``vecs[GRAD_U]``, the metric into ``imats[IM_L]``.
+@kernel_jit
+def implicit_gradient(ws, step_mode, cfg):
+    r"""The implicit reaching step: g into ``ws.grad``, the metric into ``ws.implicit.metric``.
 
-    With :math:`\sigma_k` in ``vecs[SIGMA]`` and :math:`\tilde\Lambda_k` in ``lam``:
+    With :math:`\sigma_k` in ``ws.sigma`` and :math:`\tilde\Lambda_k` in ``ws.Lambda``:
 
     .. math::
         \hat d_k = \hat d_{k-1} + \alpha(\sigma_k - x_{k-1})/h, \quad
@@ -141,41 +200,79 @@ def implicit_gradient(vecs, lam, imats, ivecs, config):
         x = w - h'\tilde\Lambda^+ g,\ g \in \partial U(x), \quad
         x_k = \sigma_k + h(\hat d_k - \tilde\Lambda^+ g),
 
-    (:mod:`pbsmc_robot.implicit`); ``config[CFG_STEP_MODE]`` says whether the estimate
-    advances, restarts at zero or is recomputed from the same prior state.
+    (:mod:`pbsmc_robot.implicit`); ``step_mode`` (``STEP_*``) says whether the estimate
+    advances, restarts at zero or is recomputed from the same prior state. ``cfg`` is one
+    :data:`CONFIG` record.
     """
+    lam = ws.Lambda
     n = lam.shape[0]
-    mode = config[CFG_STEP_MODE]
-    h = config[CFG_PERIOD]
-    horizon = config[CFG_HORIZON]
-    alpha = config[CFG_DISTURBANCE_GAIN]
-    sigma = vecs[SIGMA]
-    dhat = vecs[DHAT]
-    dhat_prev = vecs[DHAT_PREV]
-    x_prev = vecs[SIGMA_PRED_PREV]
-    x_pred = vecs[SIGMA_PRED]
-    w = vecs[PROX_START]
-    if mode == STEP_ADVANCE:
+    h = cfg.period
+    horizon = cfg.horizon
+    alpha = cfg.disturbance_gain
+    sigma = ws.sigma
+    dhat = ws.dhat
+    dhat_prev = ws.dhat_prev
+    x_prev = ws.sigma_pred_prev
+    x_pred = ws.sigma_pred
+    w = ws.prox_start
+    if step_mode == STEP_ADVANCE:
         for i in range(n):
             dhat_prev[i] = dhat[i]
             x_prev[i] = x_pred[i]
     for i in range(n):
-        if mode == STEP_RESET:
+        if step_mode == STEP_RESET:
             dhat[i] = 0.0
         else:
             dhat[i] = dhat_prev[i] + alpha * (sigma[i] - x_prev[i]) / h
         w[i] = sigma[i] + horizon * dhat[i]
-    kind = int(config[CFG_POTENTIAL_KIND])
-    status = im.proximal_step(kind, config[CFG_POTENTIAL_PARAMS:CFG_IMPLICIT], w, lam, horizon, imats, ivecs,
-                              vecs[GRAD_U], vecs[PROX_POINT])  # fmt: skip
-    L = imats[im.IM_L]
-    g = vecs[GRAD_U]
+    status = im.proximal_step(cfg.potential_kind, cfg.potential_params, w, lam, horizon, ws.implicit, ws.grad,
+                              ws.prox_point)  # fmt: skip
+    L = ws.implicit.metric
+    g = ws.grad
     for i in range(n):
         acc = dhat[i]
         for k in range(n):
             acc -= L[i, k] * g[k]
         x_pred[i] = sigma[i] + h * acc
     return status
+
+
+@inline_jit
+def _solve_in_place(A, b, lu):
+    """``b <- A^-1 b`` by Gaussian elimination with partial pivoting in ``lu`` (no allocation).
+
+    A singular A leaves non-finite entries in b (reported by the torque's finiteness test).
+    """
+    n = b.shape[0]
+    for i in range(n):
+        for j in range(n):
+            lu[i, j] = A[i, j]
+    for col in range(n):
+        piv = col
+        big = abs(lu[col, col])
+        for i in range(col + 1, n):
+            if abs(lu[i, col]) > big:
+                big = abs(lu[i, col])
+                piv = i
+        if piv != col:
+            for j in range(n):
+                tmp = lu[col, j]
+                lu[col, j] = lu[piv, j]
+                lu[piv, j] = tmp
+            tmp = b[col]
+            b[col] = b[piv]
+            b[piv] = tmp
+        pivot = lu[col, col]
+        for i in range(col + 1, n):
+            f = lu[i, col] / pivot
+            for j in range(col, n):
+                lu[i, j] -= f * lu[col, j]
+            b[i] -= f * b[col]
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= lu[i, j] * b[j]
+        b[i] = acc / lu[i, i]
 
 
 @inline_jit
@@ -199,53 +296,56 @@ def _is_positive_definite(A, scratch):
 
 
 @inline_jit
-def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):
+def tracking_torque(ws, qdd_d, g, eta_identity, step_mode, cfg):
     r"""Joint torque of the tracking law from a filled momentum workspace.
 
     Args:
-        mats, vecs: Workspace from :func:`pbsmc_robot.momentum.momentum_state`, with
-            ``PHI_Q``, ``PHI_ETA`` (surface Jacobians), ``DAMPING_D`` (:math:`D_d`, KPES)
-            and ``GRAD_U`` filled.
+        ws: :class:`LawWorkspace` after :func:`pbsmc_robot.momentum.momentum_state`, with
+            ``phi_q``, ``phi_eta`` (surface Jacobians), ``damping_d`` (:math:`D_d`, KPES)
+            and ``grad`` filled.
         qdd_d: Desired acceleration :math:`\ddot q^d`, ``(n,)``.
         g: Gravity torque :math:`g(q)`, ``(n,)``.
         eta_identity: :math:`\Phi_\eta = I` (linear surface): skip the solve.
-        config: Configuration (:func:`configuration`).
+        step_mode: ``STEP_*`` of the implicit law.
+        cfg: One :data:`CONFIG` record.
 
     Returns:
-        Status bits ``STATUS_NONFINITE``, ``STATUS_LAMBDA_NOT_PD``; torque in ``vecs[TAU]``.
+        Status bits ``STATUS_NONFINITE``, ``STATUS_LAMBDA_NOT_PD``; torque in ``ws.tau``.
     """
     n = qdd_d.shape[0]
-    law_code = int(config[CFG_LAW])
-    Rm = mats[mt.R]
-    Tm = mats[mt.T]
-    lam = mats[LAMBDA]
-    phi_q = mats[PHI_Q]
-    phi_eta = mats[PHI_ETA]
-    scratch = mats[mt.SCRATCH]
-    eta_err = vecs[mt.ETA_ERR]
-    grad = vecs[GRAD_U]
-    v_law = vecs[V_LAW]
-    tau = vecs[TAU]
-    work = vecs[mt.VSCRATCH]
+    law_code = cfg.law
+    mws = ws.momentum
+    Rm = mws.R
+    Tm = mws.T
+    lam = ws.Lambda
+    phi_q = ws.phi_q
+    phi_eta = ws.phi_eta
+    phi_q_t = ws.phi_q_t
+    eta_err = mws.eta_err
+    grad = ws.grad
+    v_law = ws.v_law
+    tau = ws.tau
+    feedback = ws.feedback
+    bracket = ws.bracket
     status = mt.STATUS_OK
-    # scratch = Phi_q T (row i of Phi_q is one entry when it is diagonal).
+    # phi_q_t = Phi_q T (row i of Phi_q is one entry when it is diagonal).
     for i in range(n):
         for j in range(n):
-            scratch[i, j] = 0.0
-        if config[CFG_PHI_Q_DIAGONAL] != 0.0:
+            phi_q_t[i, j] = 0.0
+        if cfg.phi_q_diagonal:
             a = phi_q[i, i]
             for j in range(n):
-                scratch[i, j] = a * Tm[i, j]
+                phi_q_t[i, j] = a * Tm[i, j]
         else:
             for k in range(n):
                 a = phi_q[i, k]
                 for j in range(n):
-                    scratch[i, j] += a * Tm[k, j]
+                    phi_q_t[i, j] += a * Tm[k, j]
     # def:Lambda_tilde: Lambda = Phi_q T Phi_eta^T + Phi_eta T^T Phi_q^T
     if eta_identity:
         for i in range(n):
             for j in range(i + 1):
-                s = scratch[i, j] + scratch[j, i]
+                s = phi_q_t[i, j] + phi_q_t[j, i]
                 lam[i, j] = s
                 lam[j, i] = s
     else:
@@ -253,101 +353,120 @@ def tracking_torque(mats, vecs, qdd_d, g, eta_identity, config):
             for j in range(n):
                 acc = 0.0
                 for k in range(n):
-                    acc += scratch[i, k] * phi_eta[j, k]
+                    acc += phi_q_t[i, k] * phi_eta[j, k]
                 lam[i, j] = acc
         for i in range(n):
             for j in range(i + 1):
                 s = lam[i, j] + lam[j, i]
                 lam[i, j] = s
                 lam[j, i] = s
-    implicit = law_code == PBSMC and config[CFG_IMPLICIT] != 0.0
+    implicit = law_code == PBSMC and cfg.implicit
     lam_used = lam
     if implicit:
         # g of the implicit step replaces grad U; Lambda~ is replaced by its positive part
         # where it is not positive definite (pbsmc_robot.implicit).
-        status |= implicit_gradient(vecs, lam, mats[IMPLICIT_MATS:], vecs[IMPLICIT_VECS:], config)
-        lam_used = mats[IMPLICIT_MATS + im.IM_L]
+        status |= implicit_gradient(ws, step_mode, cfg)
+        lam_used = ws.implicit.metric
     if law_code == PBSMC:
         # Feedback_v (erratum 2): v = D eta~ - Phi_eta^{-1} (Lambda grad U + Phi_q T eta~)
         for i in range(n):
             acc = 0.0
             for k in range(n):
-                acc += lam_used[i, k] * grad[k] + scratch[i, k] * eta_err[k]
-            work[i] = acc
+                acc += lam_used[i, k] * grad[k] + phi_q_t[i, k] * eta_err[k]
+            feedback[i] = acc
         if not eta_identity:
-            x = np.linalg.solve(np.ascontiguousarray(phi_eta), work.copy())
-            for i in range(n):
-                work[i] = x[i]
-        # D eta_d + v = D eta - work (D eta_d is not formed for PBSMC)
+            _solve_in_place(phi_eta, feedback, ws.phi_eta_lu)
+        # D eta_d + v = D eta - feedback (D eta_d is not formed for PBSMC)
         for i in range(n):
-            v_law[i] = vecs[mt.D_ETA, i] - work[i]
+            v_law[i] = mws.d_eta[i] - feedback[i]
     else:
         # General_KPES_input on the error system:
         # v = -(D_d - D) eta~ - (T^T Phi_q^T + D_d Phi_eta^T) grad U
-        damping_d = mats[DAMPING_D]
+        damping_d = ws.damping_d
+        phi_eta_grad = ws.phi_eta_grad
         for i in range(n):
-            acc = vecs[mt.D_ETA, i] - vecs[mt.D_ETA_D, i]
+            acc = mws.d_eta[i] - mws.d_eta_d[i]
             for k in range(n):
-                acc -= damping_d[i, k] * eta_err[k] + scratch[k, i] * grad[k]
-            work[i] = acc
-        for k in range(n):  # vecs[VSCRATCH2] = Phi_eta^T grad U
+                acc -= damping_d[i, k] * eta_err[k] + phi_q_t[k, i] * grad[k]
+            feedback[i] = acc
+        for k in range(n):
             acc = 0.0
             for m in range(n):
                 acc += phi_eta[m, k] * grad[m]
-            vecs[mt.VSCRATCH2, k] = acc
+            phi_eta_grad[k] = acc
         for i in range(n):
-            acc = work[i]
+            acc = feedback[i]
             for k in range(n):
-                acc -= damping_d[i, k] * vecs[mt.VSCRATCH2, k]
-            v_law[i] = acc + vecs[mt.D_ETA_D, i]
+                acc -= damping_d[i, k] * phi_eta_grad[k]
+            v_law[i] = acc + mws.d_eta_d[i]
     # Feedback_Org2Err: u = T^{-T} (D eta_d + Z eta_d + T^{-1} qdd_d + v), tau = u + g;
     # v_law holds D eta_d + v here (both laws).
     for i in range(n):
-        acc = vecs[mt.Z_ETA_D, i] + v_law[i]
+        acc = mws.z_eta_d[i] + v_law[i]
         for k in range(n):
             acc += Rm[i, k] * qdd_d[k]
-        work[i] = acc
+        bracket[i] = acc
     for i in range(n):
         acc = g[i]
         for k in range(n):
-            acc += Rm[k, i] * work[k]
+            acc += Rm[k, i] * bracket[k]
         tau[i] = acc
         if not np.isfinite(acc):
             status |= mt.STATUS_NONFINITE
-    if law_code == PBSMC and not implicit and not _is_positive_definite(lam, scratch):
+    if law_code == PBSMC and not implicit and not _is_positive_definite(lam, ws.pd_factor):
         status |= mt.STATUS_LAMBDA_NOT_PD
     return status
 
 
-@_jit
-def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, config, mats, vecs):
+@kernel_jit
+def general_torque(g, qdd_d, eta_identity, step_mode, config, mats, vecs):
+    r"""The law's torque once the surface and the potential are in the workspace (general path).
+
+    After :func:`general_momentum` and the Python-side surface and potential. Returns the
+    status bits; the torque is in the workspace's ``tau``.
+    """
+    return tracking_torque(views(mats, vecs), qdd_d, g, eta_identity, step_mode, config[0])
+
+
+@kernel_jit
+def general_momentum(M, U, d, C, x, velocity_given, qd_d, config, mats, vecs):
+    """The momentum terms of the general path (:func:`pbsmc_robot.momentum.momentum_state`)."""
+    cfg = config[0]
+    ws = views(mats, vecs)
+    return mt.momentum_state(M, U, d, C, x, velocity_given, qd_d, cfg.factor, cfg.law == KPES, ws.momentum)
+
+
+@kernel_jit
+def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, step_mode, config, mats, vecs):
     r"""One control step for a linear surface :math:`\sigma = K\tilde q + \tilde\eta` (fused).
 
-    ``q_ref`` is :math:`q^d` when ``config`` says the arm is Euclidean (then
+    ``q_ref`` is :math:`q^d` when the configuration says the arm is Euclidean (then
     :math:`\tilde q = q - q^d` here), else :math:`\tilde q` itself (``pin.difference``).
+    ``mats, vecs``: storage from :func:`allocate`; ``config``: from :func:`configuration`;
+    ``step_mode``: ``STEP_*`` of the implicit law.
 
-    Composes :func:`pbsmc_robot.momentum.momentum_state`, the surface (K in
-    ``mats[PHI_Q]``), the potential gradient
-    (:func:`pbsmc_robot.potentials.potential_gradient`) and :func:`tracking_torque` in
-    one compiled call. Returns the status bits; the torque is in ``vecs[TAU]``.
+    Composes :func:`pbsmc_robot.momentum.momentum_state`, the surface (K in ``phi_q``),
+    the potential gradient (:func:`pbsmc_robot.potentials.potential_gradient`) and
+    :func:`tracking_torque` in one compiled call. Returns the status bits; the torque is
+    in the workspace's ``tau``.
     """
-    law_code = int(config[CFG_LAW])
-    status = mt.momentum_state(
-        M, U, d, C, x, velocity_given, qd_d, int(config[CFG_FACTOR]), law_code == KPES, mats, vecs
-    )
+    cfg = config[0]
+    ws = views(mats, vecs)
+    mws = ws.momentum
+    status = mt.momentum_state(M, U, d, C, x, velocity_given, qd_d, cfg.factor, cfg.law == KPES, mws)
     if status != mt.STATUS_OK:
         return status
     n = qd_d.shape[0]
-    q_err = vecs[Q_ERR]
-    if config[CFG_EUCLIDEAN] != 0.0:
+    q_err = ws.q_err
+    if cfg.euclidean:
         for i in range(n):
             q_err[i] = q[i] - q_ref[i]
     else:
         for i in range(n):
             q_err[i] = q_ref[i]
-    K = mats[PHI_Q]
-    sigma = vecs[SIGMA]
-    eta_err = vecs[mt.ETA_ERR]
+    K = ws.phi_q
+    sigma = ws.sigma
+    eta_err = mws.eta_err
     for i in range(n):
         acc = eta_err[i]
         for k in range(n):
@@ -355,7 +474,5 @@ def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_
         sigma[i] = acc
         if not np.isfinite(acc):  # a NaN trajectory sample or state: reported, never a silent torque
             return mt.STATUS_NONFINITE
-    vecs[POTENTIAL, 0] = potential_gradient(
-        int(config[CFG_POTENTIAL_KIND]), config[CFG_POTENTIAL_PARAMS:], sigma, vecs[GRAD_U]
-    )
-    return tracking_torque(mats, vecs, qdd_d, g, True, config)
+    ws.potential[0] = potential_gradient(cfg.potential_kind, cfg.potential_params, sigma, ws.grad)
+    return tracking_torque(ws, qdd_d, g, True, step_mode, cfg)

@@ -2,12 +2,12 @@ r"""Model layer: a fully-actuated arm described by Pinocchio.
 
 :class:`RobotModel` wraps a ``pin.Model`` of 1-DoF joints (revolute, prismatic,
 continuous) and supplies every dynamic quantity the controllers need: the inertia
-matrix :math:`M(q)`, its momentum factor :math:`T(q)` with
-:math:`T T^\top = M^{-1}` (``Definition_T``), the Coriolis matrix :math:`C(q, v)`,
-gravity :math:`g(q)`, the URDF joint damping :math:`D_0`, the factor rate
-:math:`\dot T` and the momentum-coordinate damping :math:`D(q, \eta)` of
-``Square_PH_sys``. Nothing about a particular arm is derived by hand: it all comes
-from Pinocchio (CRBA, its :math:`U D U^\top` factorization, RNEA-based Coriolis).
+matrix :math:`M(q)` and its :math:`U D U^\top` factorization, the Coriolis matrix
+:math:`C(q, v)`, gravity :math:`g(q)` and the URDF joint damping :math:`D_0`
+(:meth:`RobotModel.update_terms` returns read-only views of Pinocchio's buffers). Nothing
+about a particular arm is derived by hand: it all comes from Pinocchio. The momentum
+factor :math:`T(q)` and the terms built on it belong to :mod:`pbsmc_robot.transform`;
+the methods ``momentum_factor``, ``eta_from_momentum``, ... here delegate to it.
 
 Units: SI. ``q`` has shape ``(nq,)``; ``v``, ``p``, ``eta`` shape ``(nv,)``; with
 continuous joints ``nq != nv`` and differences of configurations are taken with
@@ -29,7 +29,6 @@ from xml.parsers import expat
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot import momentum
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import (
     DimensionError,
@@ -39,10 +38,6 @@ from pbsmc_robot.exceptions import (
     UnsupportedModelError,
 )
 
-FACTORS = ("cholesky", "symmetric")
-"""Names of the momentum factors T(q): the paper's lower-triangular one and M^{-1/2}."""
-
-# Bound once: the control step calls them at 1 kHz.
 _crba = pin.crba
 _decompose = pin.cholesky.decompose
 _solve = pin.cholesky.solve
@@ -50,19 +45,28 @@ _coriolis = pin.computeCoriolisMatrix
 _gravity = pin.computeGeneralizedGravity
 
 
-def factor_code(factor: str) -> int:
-    """Map a factor name to the integer code used inside the compiled kernels.
+class DynamicsTerms(NamedTuple):
+    """Read-only views of Pinocchio's buffers after :meth:`RobotModel.update_terms`.
 
-    Raises:
-        ParameterError: If ``factor`` is not ``"cholesky"`` or ``"symmetric"``.
+    Views, not copies: the next update overwrites them. M has its upper triangle filled (CRBA).
     """
-    from pbsmc_robot.exceptions import ParameterError
 
-    if factor == "cholesky":
-        return momentum.CHOLESKY
-    if factor == "symmetric":
-        return momentum.SYMMETRIC
-    raise ParameterError(f"factor must be one of {FACTORS}, got {factor!r}")
+    M: np.ndarray
+    """Inertia :math:`M(q)`, ``(nv, nv)``, upper triangle."""
+    U: np.ndarray
+    """Unit upper-triangular U of :math:`M = U D U^T`, ``(nv, nv)``."""
+    D: np.ndarray
+    """Pivots of that factorization, ``(nv,)``."""
+    C: np.ndarray
+    r"""Coriolis matrix :math:`C(q, v)`, ``(nv, nv)``, with :math:`\dot M = C + C^\top`."""
+    g: np.ndarray
+    """Generalized gravity :math:`g(q)`, ``(nv,)``."""
+
+
+def _read_only(x: np.ndarray) -> np.ndarray:
+    view = x.view()
+    view.flags.writeable = False
+    return view
 
 
 def _reduced_visuals(
@@ -356,11 +360,9 @@ class RobotModel:
         self.is_euclidean = self.nq == self.nv
         # Views on the Pinocchio buffers: their storage is allocated once by
         # createData, so the views stay valid and save an attribute access per call.
-        self._M = self.data.M
-        self._U = self.data.U
-        self._D = self.data.D
-        self._C = self.data.C
-        self._g = self.data.g
+        data = self.data
+        self.terms = DynamicsTerms(*(_read_only(x) for x in (data.M, data.U, data.D, data.C, data.g)))
+        """Read-only views of Pinocchio's M, U, D, C, g (:meth:`update_terms` fills them)."""
         self._check_inertia()
         self._visual_loader: Callable[[], pin.GeometryModel] | None = None
         self._visual_model: pin.GeometryModel | None = None
@@ -672,7 +674,7 @@ class RobotModel:
         """Joint-space inertia :math:`M(q)`, symmetric ``(nv, nv)``, from CRBA."""
         q = as_vector(q, "q", self.nq)
         pin.crba(self.model, self.data, q)
-        upper = np.triu(self._M)
+        upper = np.triu(self.terms.M)
         return upper + np.triu(upper, 1).T
 
     def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -696,82 +698,50 @@ class RobotModel:
         """:math:`p = M(q) v`, shape ``(nv,)``."""
         return self.inertia(q) @ as_vector(v, "v", self.nv)
 
-    def momentum_factor(self, q: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r"""The factor :math:`T(q)` of ``Definition_T``: :math:`T T^\top = M^{-1}`, ``(nv, nv)``.
+    # ------------------------------------------- momentum transform (delegates)
+    def _transform(self, factor: str) -> Any:
+        from pbsmc_robot.transform import MomentumTransform
 
-        ``"cholesky"``: the paper's lower-triangular factor (Section 6),
-        :math:`T = U^{-\top} D^{-1/2}` from Pinocchio's :math:`M = U D U^\top`.
-        ``"symmetric"``: :math:`T = M^{-1/2}` from the eigendecomposition of M.
+        return MomentumTransform(self, factor)
+
+    def momentum_factor(self, q: np.ndarray, factor: str = "cholesky") -> np.ndarray:
+        r"""The factor :math:`T(q)` of ``Definition_T``, ``(nv, nv)``.
+
+        Delegates to :class:`pbsmc_robot.transform.MomentumTransform` (``"cholesky"`` or ``"symmetric"``).
         """
-        return self._factor(q, factor)[1].copy()
+        return np.array(self._transform(factor).factor_at(q).T)
 
     def momentum_factor_inverse(self, q: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r""":math:`R = T(q)^{-1}` with :math:`R^\top R = M(q)`, ``(nv, nv)``."""
-        return self._factor(q, factor)[0].copy()
+        r""":math:`R = T(q)^{-1}` with :math:`R^\top R = M(q)`, ``(nv, nv)`` (delegate)."""
+        return np.array(self._transform(factor).factor_at(q).T_inv)
 
     def eta_from_momentum(self, q: np.ndarray, p: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r"""Momentum transform ``Def_suqare_coordinate``: :math:`\eta = T(q)^\top p`, ``(nv,)``."""
-        return self._factor(q, factor)[1].T @ as_vector(p, "p", self.nv)
+        r"""``Def_suqare_coordinate``: :math:`\eta = T(q)^\top p`, ``(nv,)`` (delegate)."""
+        return self._transform(factor).eta(q, p)
 
     def momentum_from_eta(self, q: np.ndarray, eta: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r"""Inverse momentum transform :math:`p = T(q)^{-\top} \eta = R^\top \eta`, ``(nv,)``."""
-        return self._factor(q, factor)[0].T @ as_vector(eta, "eta", self.nv)
+        r"""Inverse momentum transform :math:`p = T(q)^{-\top} \eta`, ``(nv,)`` (delegate)."""
+        return self._transform(factor).momentum(q, eta)
 
     def factor_rate(self, q: np.ndarray, v: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r"""Time derivative :math:`\dot T` of the factor along the motion with velocity v.
-
-        Closed form (no finite differences): :math:`\dot T = -T Z` with
-        :math:`Z = \dot R T` from :func:`pbsmc_robot.momentum.factor_rate_product`.
-        """
-        state = self.momentum_terms(q, v=v, factor=factor)
-        return -state["T"] @ state["Z"]
+        r""":math:`\dot T` along the motion with velocity v, closed form (delegate)."""
+        return np.array(self._transform(factor).rate(q, v))
 
     def eta_damping(self, q: np.ndarray, eta: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r""":math:`D(q, \eta)` of ``Square_PH_sys``: damping plus gyroscopic terms, ``(nv, nv)``.
-
-        :math:`D = T^\top D_0 T - T^\top C^\top T - \dot T^\top T^{-\top}`, so that
-        :math:`D + D^\top = 2 T^\top D_0 T`.
-        """
-        q = as_vector(q, "q", self.nq)
-        T = self._factor(q, factor)[1]
-        v = T @ as_vector(eta, "eta", self.nv)
-        return self.momentum_terms(q, v=v, factor=factor)["D"]
+        r""":math:`D(q, \eta)` of ``Square_PH_sys``, ``(nv, nv)`` (delegate)."""
+        return np.array(self._transform(factor).damping(q, eta))
 
     def momentum_terms(
         self, q: np.ndarray, v: np.ndarray, factor: str = "cholesky", qd_d: np.ndarray | None = None
     ) -> dict[str, np.ndarray]:
-        """All momentum-coordinate terms at ``(q, v)`` as copies: R, T, Z, D, eta, eta_d.
-
-        Calls the same compiled kernel as the controllers
-        (:func:`pbsmc_robot.momentum.momentum_state`).
-        """
-        q = as_vector(q, "q", self.nq)
-        v = as_vector(v, "v", self.nv)
-        qd_d = np.zeros(self.nv) if qd_d is None else as_vector(qd_d, "qd_d", self.nv)
-        code = factor_code(factor)
-        n = self.nv
-        mats = np.zeros((momentum.N_STATE_MATS, n, n))
-        vecs = np.zeros((momentum.N_STATE_VECS, n))
-        vecs[momentum.DAMPING] = self.damping
-        self.update_terms(q, v, True)
-        status = momentum.momentum_state(self._M, self._U, self._D, self._C, v, True, qd_d, code, True, mats, vecs)
-        self.raise_for_status(status)
-        Z = np.zeros((n, n))
-        D = np.zeros((n, n))
-        momentum.z_matrix(code, mats, Z)
-        momentum.d_matrix(code, mats, self._C, self.damping, D)
-        return {
-            "R": mats[momentum.R].copy(),
-            "T": mats[momentum.T].copy(),
-            "Z": Z,
-            "D": D,
-            "eta": vecs[momentum.ETA].copy(),
-            "eta_d": vecs[momentum.ETA_D].copy(),
-        }
+        """All momentum-coordinate terms at ``(q, v)`` as copies: R, T, Z, D, eta, eta_d (delegate)."""
+        state = self._transform(factor).state(q, v, qd_d)
+        fields = {"R": state.T_inv, "T": state.T, "Z": state.Z, "D": state.D, "eta": state.eta, "eta_d": state.eta_d}
+        return {name: np.array(value) for name, value in fields.items()}
 
     # ------------------------------------------------------- hot-path helpers
-    def update_terms(self, q: np.ndarray, x: np.ndarray, velocity_given: bool = False) -> None:
-        """Fill Pinocchio's M, U D U^T, C(q, v) and g(q) buffers for one control step.
+    def update_terms(self, q: np.ndarray, x: np.ndarray, velocity_given: bool = False) -> DynamicsTerms:
+        """Fill Pinocchio's M, U D U^T, C(q, v) and g(q) buffers for one control step; return :attr:`terms`.
 
         Args:
             q: Configuration ``(nq,)``.
@@ -785,38 +755,33 @@ class RobotModel:
         _decompose(model, data)
         _coriolis(model, data, q, x if velocity_given else _solve(model, data, x))
         _gravity(model, data, q)
+        return self.terms
 
-    def raise_for_status(self, status: int) -> None:
-        """Turn a kernel status code into the library's exception."""
-        if status == momentum.STATUS_SINGULAR:
-            pivots = np.asarray(self._D, dtype=float)
-            raise SingularInertiaError(
-                f"M(q) of {self.name!r} is singular or not positive definite "
-                f"(smallest U D U^T pivot {pivots.min():.3e}); a chain of zero-mass links?",
-                float(pivots.min()),
-            )
+    def update_inertia(self, q: np.ndarray) -> DynamicsTerms:
+        """Fill M and its U D U^T factorization only (C and g keep their values); return :attr:`terms`."""
+        _crba(self.model, self.data, q)
+        _decompose(self.model, self.data)
+        return self.terms
+
+    def singular_inertia_error(self) -> SingularInertiaError:
+        """The error for an M(q) found not positive definite at the last update (its smallest pivot)."""
+        pivots = np.asarray(self.terms.D, dtype=float)
+        return SingularInertiaError(
+            f"M(q) of {self.name!r} is singular or not positive definite "
+            f"(smallest U D U^T pivot {pivots.min():.3e}); a chain of zero-mass links?",
+            float(pivots.min()),
+        )
 
     def _factorize(self, q: np.ndarray) -> None:
         pin.crba(self.model, self.data, q)
         pin.cholesky.decompose(self.model, self.data)
 
-    def _factor(self, q: np.ndarray, factor: str) -> tuple[np.ndarray, np.ndarray]:
-        q = as_vector(q, "q", self.nq)
-        code = factor_code(factor)
-        self._factorize(q)
-        n = self.nv
-        R = np.zeros((n, n))
-        T = np.zeros((n, n))
-        status = momentum.factor(self._M, self._U, self._D, code, R, T, np.zeros(n), np.zeros((n, n)))
-        self.raise_for_status(status)
-        return R, T
-
     def _check_inertia(self) -> None:
         rng = np.random.default_rng(0)
         for q in (self.neutral(), self.random_configuration(rng)):
             self._factorize(q)
-            pivots = np.asarray(self._D, dtype=float)
-            scale = max(float(np.abs(np.diag(self._M)).max()), 1e-300)
+            pivots = np.asarray(self.terms.D, dtype=float)
+            scale = max(float(np.abs(np.diag(self.terms.M)).max()), 1e-300)
             if not np.all(np.isfinite(pivots)) or pivots.min() <= 1e-12 * scale:
                 raise SingularInertiaError(
                     f"M(q) of {self.name!r} is singular at q = {np.round(q, 4).tolist()}: smallest "

@@ -30,15 +30,17 @@ and :math:`D + D^\top = 2 T^\top D_0 T` (the gyroscopic part is skew). Only
   :math:`X = V^\top \dot M V`, and :math:`Z = V \dot R' \mathrm{diag}(w)^{-1/2} V^\top`.
 
 Everything here runs inside one compiled call per control step (numba), writing
-into a preallocated workspace: ``mats`` of shape ``(N_MATS, nv, nv)`` and ``vecs``
-of shape ``(N_VECS, nv)`` indexed by the constants below. The law needs only the
+into a preallocated workspace, a :class:`MomentumWorkspace` of named views (one array
+per purpose) on storage from :func:`allocate`, built by :func:`views`. The law needs only the
 products :math:`D\eta`, :math:`D\eta^d` and :math:`Z\eta^d`, so D and Z are
 applied as operators (:func:`d_apply`, :func:`z_apply`) and never formed in the
 control step; :func:`d_matrix` and :func:`z_matrix` form them, column by column from
-the same operators, for the model layer and the tests.
+the same operators, for :class:`pbsmc_robot.transform.MomentumTransform` and the tests.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -53,33 +55,85 @@ STATUS_NONFINITE = 2
 STATUS_LAMBDA_NOT_PD = 4
 STATUS_PROX_INEXACT = 8
 
-# Workspace matrix slots.
-R = 0  # T^{-1}
-T = 1  # T
-EIGVEC = 2  # V (symmetric factor)
-RATE = 3  # S = T^T C T (Cholesky) or Rdot' diag(w)^{-1/2} in M's eigenbasis (symmetric)
-SCRATCH = 4
-N_STATE_MATS = 5
-# Workspace vector slots.
-P = 0  # momentum p
-ETA = 1  # eta = T^T p
-VEL = 2  # v = T eta
-ETA_D = 3  # eta_d = T^{-1} qd_d
-ETA_ERR = 4  # eta~ = eta - eta_d
-SQRT_W = 5  # sqrt of the pivots (Cholesky) or eigenvalues (symmetric) of M
-D_ETA = 6  # D eta
-D_ETA_D = 7  # D eta_d
-Z_ETA_D = 8  # Z eta_d = (d eta_d / dq) T eta
-DAMPING = 9  # D_0 diagonal
-VSCRATCH = 10
-VSCRATCH2 = 11
-N_STATE_VECS = 12
+
+class MomentumWorkspace(NamedTuple):
+    r"""Named views of one momentum workspace: matrices ``(n, n)``, vectors ``(n,)``.
+
+    One array per purpose; nothing is reused for two things within a step.
+    """
+
+    R: np.ndarray
+    """:math:`R = T^{-1}`."""
+    T: np.ndarray
+    """The factor :math:`T(q)`."""
+    eigvec: np.ndarray
+    """Eigenvectors V of M (symmetric factor; warm start of the next step's Jacobi sweep)."""
+    rate: np.ndarray
+    r""":math:`S = T^\top C T` (Cholesky) or :math:`\dot R' \mathrm{diag}(w)^{-1/2}` in M's eigenbasis."""
+    rate_product: np.ndarray
+    r""":math:`C T` (Cholesky) or :math:`(C + C^\top) V` (symmetric), on the way to ``rate``."""
+    jacobi_mv: np.ndarray
+    """:func:`jacobi_eigen`: M V."""
+    jacobi_rotated: np.ndarray
+    r""":func:`jacobi_eigen`: :math:`V^\top M V`, rotated to diagonal."""
+    p: np.ndarray
+    """Momentum p."""
+    eta: np.ndarray
+    r""":math:`\eta = T^\top p`."""
+    v: np.ndarray
+    r"""Velocity :math:`v = T\eta`."""
+    eta_d: np.ndarray
+    r""":math:`\eta^d = T^{-1}\dot q^d`."""
+    eta_err: np.ndarray
+    r""":math:`\tilde\eta = \eta - \eta^d`."""
+    sqrt_w: np.ndarray
+    """Square roots of the pivots (Cholesky) or eigenvalues (symmetric) of M."""
+    d_eta: np.ndarray
+    r""":math:`D\eta`."""
+    d_eta_d: np.ndarray
+    r""":math:`D\eta^d` (KPES only)."""
+    z_eta_d: np.ndarray
+    r""":math:`Z\eta^d = (\partial\eta^d/\partial q) T\eta`."""
+    damping: np.ndarray
+    """:math:`D_0`, the joint damping diagonal (set once)."""
+    t_x: np.ndarray
+    """:func:`d_apply`: T x."""
+    damping_force: np.ndarray
+    r""":func:`d_apply`: :math:`D_0 T x - C^\top T x`."""
+    basis: np.ndarray
+    r""":func:`z_apply`: :math:`V^\top x` (symmetric factor)."""
+
+
+N_MATRICES = 7
+"""Matrix fields of :class:`MomentumWorkspace` (its first seven)."""
+N_VECTORS = len(MomentumWorkspace._fields) - N_MATRICES
+"""Vector fields of :class:`MomentumWorkspace`."""
+
+
+def allocate(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Storage ``(mats (N_MATRICES, n, n), vecs (N_VECTORS, n))`` of one workspace for ``n`` joints."""
+    return np.zeros((N_MATRICES, n, n)), np.zeros((N_VECTORS, n))
+
 
 _jit = inline_jit
 
 
+@inline_jit
+def views(mats, vecs, m=0, v=0):
+    """The :class:`MomentumWorkspace` of storage rows ``mats[m:m + N_MATRICES]``, ``vecs[v:v + N_VECTORS]``.
+
+    Rows are taken by integer index, never by slice, so that every view keeps the storage's
+    C layout (a sliced view is typed with any layout and compiles to slower loops).
+    """
+    return MomentumWorkspace(
+        mats[m], mats[m + 1], mats[m + 2], mats[m + 3], mats[m + 4], mats[m + 5], mats[m + 6],
+        vecs[v], vecs[v + 1], vecs[v + 2], vecs[v + 3], vecs[v + 4], vecs[v + 5], vecs[v + 6], vecs[v + 7],
+        vecs[v + 8], vecs[v + 9], vecs[v + 10], vecs[v + 11], vecs[v + 12],
+    )  # fmt: skip
+
+
 @_jit
-def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out):
+def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out, W, B):
     r"""Fill :math:`R = T^{-1}` and :math:`T` (``Definition_T``) for the chosen factor.
 
     Args:
@@ -90,6 +144,7 @@ def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out):
         R_out, T_out: Outputs ``(n, n)``.
         sqrt_w: Output ``(n,)``: :math:`\sqrt{d}` or :math:`\sqrt{w}` (eigenvalues of M).
         V_out: Output ``(n, n)``: eigenvectors of M (symmetric factor only).
+        W, B: Scratch ``(n, n)`` of the eigendecomposition (:func:`jacobi_eigen`).
 
     Returns:
         ``STATUS_OK`` or ``STATUS_SINGULAR``.
@@ -117,7 +172,7 @@ def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out):
             for j in range(i + 1):
                 T_out[i, j] /= sqrt_w[j]
         return STATUS_OK
-    status = symmetric_eigen(M, V_out, sqrt_w)
+    status = symmetric_eigen(M, V_out, sqrt_w, W, B)
     if status != STATUS_OK:
         return status
     for i in range(n):
@@ -139,13 +194,13 @@ def factor(M, U, d, code, R_out, T_out, sqrt_w, V_out):
 
 
 @_jit
-def symmetric_eigen(M, V, w):
+def symmetric_eigen(M, V, w, W, B):
     r"""Eigendecomposition of a positive definite M by :func:`jacobi_eigen`.
 
     Returns:
         ``STATUS_OK``, or ``STATUS_SINGULAR`` if M is not finite or not positive definite.
     """
-    status = jacobi_eigen(M, V, w)
+    status = jacobi_eigen(M, V, w, W, B)
     if status != STATUS_OK:
         return status
     for i in range(M.shape[0]):
@@ -155,10 +210,11 @@ def symmetric_eigen(M, V, w):
 
 
 @_jit
-def jacobi_eigen(M, V, w):
+def jacobi_eigen(M, V, w, W, B):
     r"""Eigendecomposition :math:`M = V \mathrm{diag}(w) V^\top` by cyclic Jacobi, warm-started.
 
-    ``V`` holds on entry the previous step's eigenvectors (or zeros: start from I);
+    ``V`` holds on entry the previous step's eigenvectors (or zeros: start from I); ``W`` and
+    ``B`` are scratch ``(n, n)`` (no allocation in the control step);
     they are re-orthonormalized, :math:`B = V^\top M V` is formed and rotated to
     diagonal until every off-diagonal entry satisfies
     :math:`|b_{pq}| \le 10^{-16}\sqrt{|b_{pp} b_{qq}|}` (full working accuracy).
@@ -196,9 +252,7 @@ def jacobi_eigen(M, V, w):
         for i in range(n):
             for j in range(n):
                 V[i, j] = 1.0 if i == j else 0.0
-    # B = V^T M V with M symmetric from its upper triangle.
-    W = np.empty((n, n))
-    B = np.empty((n, n))
+    # B = V^T M V with M symmetric from its upper triangle (W, B: the caller's scratch).
     for i in range(n):
         for j in range(n):
             acc = 0.0
@@ -294,10 +348,10 @@ def rate_data(C, T_, sqrt_w, V, code, rate, scratch):
 
 
 @inline_jit
-def z_apply(code, mats, x, out, transpose, tmp):
-    r"""``out = Z x`` (or :math:`Z^\top x` when ``transpose``), :math:`Z = \dot R T`."""
+def z_apply(code, ws, x, out, transpose):
+    r"""``out = Z x`` (or :math:`Z^\top x` when ``transpose``), :math:`Z = \dot R T`, from ``ws``."""
     n = x.shape[0]
-    rate = mats[RATE]
+    rate = ws.rate
     if code == CHOLESKY:
         # Z = strict_lower(S + S^T) + diag(S)
         for i in range(n):
@@ -310,7 +364,8 @@ def z_apply(code, mats, x, out, transpose, tmp):
                     acc += (rate[i, j] + rate[j, i]) * x[j]
             out[i] = acc
         return
-    V = mats[EIGVEC]
+    V = ws.eigvec
+    tmp = ws.basis
     for i in range(n):  # tmp = V^T x
         acc = 0.0
         for k in range(n):
@@ -331,10 +386,13 @@ def z_apply(code, mats, x, out, transpose, tmp):
 
 
 @inline_jit
-def d_apply(code, mats, C, damping, x, out, tmp, tmp2):
+def d_apply(code, ws, C, x, out):
     r"""``out = D x`` with :math:`D = T^\top D_0 T - T^\top C^\top T + Z^\top` (``Square_PH_sys``)."""
     n = x.shape[0]
-    Tm = mats[T]
+    Tm = ws.T
+    damping = ws.damping
+    tmp = ws.t_x
+    tmp2 = ws.damping_force
     for i in range(n):  # tmp = T x
         acc = 0.0
         for k in range(n):
@@ -345,7 +403,7 @@ def d_apply(code, mats, C, damping, x, out, tmp, tmp2):
         for k in range(n):
             acc -= C[k, i] * tmp[k]
         tmp2[i] = acc
-    z_apply(code, mats, x, out, True, tmp)
+    z_apply(code, ws, x, out, True)
     for i in range(n):
         acc = out[i]
         for k in range(n):
@@ -354,7 +412,7 @@ def d_apply(code, mats, C, damping, x, out, tmp, tmp2):
 
 
 @_jit
-def momentum_state(M, U, d, C, x, velocity_given, qd_d, code, need_d_eta_d, mats, vecs):
+def momentum_state(M, U, d, C, x, velocity_given, qd_d, code, need_d_eta_d, ws):
     r"""One control step's momentum terms (``Square_PH_sys`` and the error system).
 
     Fills R, T, the rate matrix, and the vectors p, eta = T^T p, v = T eta,
@@ -368,18 +426,18 @@ def momentum_state(M, U, d, C, x, velocity_given, qd_d, code, need_d_eta_d, mats
         qd_d: Desired joint velocity :math:`\dot q^d`, ``(n,)``.
         code: ``CHOLESKY`` or ``SYMMETRIC``.
         need_d_eta_d: Also form D eta_d (the KPES law needs it; PBSMC only D eta).
-        mats, vecs: Workspace (module docstring); ``vecs[DAMPING]`` holds :math:`D_0`.
+        ws: :class:`MomentumWorkspace`; ``ws.damping`` holds :math:`D_0`.
 
     Returns:
         ``STATUS_OK`` or ``STATUS_SINGULAR``.
     """
     n = M.shape[0]
-    Rm = mats[R]
-    Tm = mats[T]
-    status = factor(M, U, d, code, Rm, Tm, vecs[SQRT_W], mats[EIGVEC])
+    Rm = ws.R
+    Tm = ws.T
+    status = factor(M, U, d, code, Rm, Tm, ws.sqrt_w, ws.eigvec, ws.jacobi_mv, ws.jacobi_rotated)
     if status != STATUS_OK:
         return status
-    p = vecs[P]
+    p = ws.p
     if velocity_given:
         for i in range(n):
             acc = 0.0
@@ -389,8 +447,9 @@ def momentum_state(M, U, d, C, x, velocity_given, qd_d, code, need_d_eta_d, mats
     else:
         for i in range(n):
             p[i] = x[i]
-    eta = vecs[ETA]
-    eta_d = vecs[ETA_D]
+    eta = ws.eta
+    eta_d = ws.eta_d
+    eta_err = ws.eta_err
     for i in range(n):
         acc_e = 0.0
         acc_d = 0.0
@@ -399,45 +458,42 @@ def momentum_state(M, U, d, C, x, velocity_given, qd_d, code, need_d_eta_d, mats
             acc_d += Rm[i, k] * qd_d[k]
         eta[i] = acc_e
         eta_d[i] = acc_d
-        vecs[ETA_ERR, i] = acc_e - acc_d
+        eta_err[i] = acc_e - acc_d
+    vel = ws.v
     for i in range(n):
         acc = 0.0
         for k in range(n):
             acc += Tm[i, k] * eta[k]
-        vecs[VEL, i] = acc
-    rate_data(C, Tm, vecs[SQRT_W], mats[EIGVEC], code, mats[RATE], mats[SCRATCH])
-    damping = vecs[DAMPING]
-    d_apply(code, mats, C, damping, eta, vecs[D_ETA], vecs[VSCRATCH], vecs[VSCRATCH2])
+        vel[i] = acc
+    rate_data(C, Tm, ws.sqrt_w, ws.eigvec, code, ws.rate, ws.rate_product)
+    d_apply(code, ws, C, eta, ws.d_eta)
     if need_d_eta_d:
-        d_apply(code, mats, C, damping, eta_d, vecs[D_ETA_D], vecs[VSCRATCH], vecs[VSCRATCH2])
-    z_apply(code, mats, eta_d, vecs[Z_ETA_D], False, vecs[VSCRATCH])
+        d_apply(code, ws, C, eta_d, ws.d_eta_d)
+    z_apply(code, ws, eta_d, ws.z_eta_d, False)
     return STATUS_OK
 
 
 @_jit
-def z_matrix(code, mats, out):
+def z_matrix(code, ws, out):
     r"""Form :math:`Z = \dot R T` ``(n, n)`` from a filled workspace (column by column)."""
     n = out.shape[0]
     e = np.zeros(n)
     col = np.empty(n)
-    tmp = np.empty(n)
     for j in range(n):
         e[:] = 0.0
         e[j] = 1.0
-        z_apply(code, mats, e, col, False, tmp)
+        z_apply(code, ws, e, col, False)
         out[:, j] = col
 
 
 @_jit
-def d_matrix(code, mats, C, damping, out):
+def d_matrix(code, ws, C, out):
     r"""Form :math:`D(q, \eta)` ``(n, n)`` from a filled workspace (column by column)."""
     n = out.shape[0]
     e = np.zeros(n)
     col = np.empty(n)
-    tmp = np.empty(n)
-    tmp2 = np.empty(n)
     for j in range(n):
         e[:] = 0.0
         e[j] = 1.0
-        d_apply(code, mats, C, damping, e, col, tmp, tmp2)
+        d_apply(code, ws, C, e, col)
         out[:, j] = col

@@ -20,6 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pbsmc_robot._arrays import as_square_matrix
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError, SurfaceError
 
 _SINGULAR_COND = 1e12
@@ -65,13 +66,15 @@ class LinearSurface(SlidingSurface):
         if K_arr.ndim == 0:
             if n is None:
                 raise ParameterError("LinearSurface(k) with a scalar k needs n (the number of joints)")
-            K_arr = float(K_arr) * np.eye(n)
-        elif K_arr.ndim == 1:
-            K_arr = np.diag(K_arr)
-        if K_arr.ndim != 2 or K_arr.shape[0] != K_arr.shape[1]:
+            size = int(n)
+        elif K_arr.ndim == 1 or (K_arr.ndim == 2 and K_arr.shape[0] == K_arr.shape[1]):
+            size = K_arr.shape[0]
+        else:
             raise ParameterError(f"LinearSurface needs a square K, got shape {K_arr.shape}")
-        if not np.all(np.isfinite(K_arr)):
-            raise ParameterError("LinearSurface needs a finite K")
+        try:
+            K_arr = as_square_matrix(K_arr, "K", size)
+        except NonFiniteError as exc:
+            raise ParameterError("LinearSurface needs a finite K") from exc
         if np.linalg.cond(K_arr) > _SINGULAR_COND:
             raise ParameterError(
                 "LinearSurface needs a nonsingular K (dphi/dq~ must be invertible, Lemma lem_genKPES); "

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import csv
+import io
+import itertools
 import json
 import math
 import pickle
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 from typing import cast
 
@@ -13,7 +17,16 @@ import numpy as np
 import pytest
 from conftest import load_arm
 
+from pbsmc_robot.controllers import KPESController, PBSMCController
+from pbsmc_robot.controllers.baselines import (
+    BoundaryLayerSMC,
+    ComputedTorqueController,
+    PDGravityController,
+    SlotineLiController,
+)
 from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
+from pbsmc_robot.potentials import NormPotential
+from pbsmc_robot.simulation import SineDisturbance, StepDisturbance
 from pbsmc_robot.studies import campaign
 from pbsmc_robot.studies.campaign.report import (
     best_per_scenario,
@@ -37,21 +50,23 @@ def planar_setup() -> campaign.CampaignSetup:
 def test_campaign_runs_every_controller_through_the_given_executor(planar_setup, tmp_path: Path) -> None:
     scenarios = (campaign.Scenario("exact"), STEP)
     result = campaign.run_campaign(planar_setup, scenarios=scenarios, executor=ThreadPoolExecutor(2), progress=False)
-    assert len(result.records) == len(campaign.controller_specs()) * 2
+    labels = list(campaign.controller_specs())
+    # controller-major, in the registry's order, one row per scenario
+    assert [(r.controller, r.scenario) for r in result.records] == [(c, s.name) for c in labels for s in scenarios]
     assert {r.status for r in result.records} == {"ok"}
-    best = best_per_scenario(result)
-    assert best["exact"].rmse == min(r.rmse for r in result.records if r.scenario == "exact")
     # the disturbance really acts: every controller tracks worse under it
     by = {(r.controller, r.scenario): r for r in result.records}
-    assert all(by[(c, "matched step")].rmse > by[(c, "exact")].rmse for c in campaign.controller_specs())
+    assert all(by[(c, "matched step")].rmse > by[(c, "exact")].rmse for c in labels)
     written = write_report(result, tmp_path, None, "planar")
-    assert (tmp_path / "table.csv").read_text().count("\n") == len(result.records) + 1
-    report = (tmp_path / "report.md").read_text()
-    assert f"{best['exact'].rmse:.3g}" in report and best["exact"].controller in report
     assert all(p.exists() for p in written)
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "table.csv").read_text())))
+    assert [(row["controller"], row["family"]) for row in rows] == [(r.controller, r.family) for r in result.records]
+    assert json.loads(rows[0]["params"]) == result.records[0].params
     # standard JSON: the nan parameters of the non-PBSMC rows are written as null, not NaN
     records = json.loads((tmp_path / "records.json").read_text(), parse_constant=lambda c: pytest.fail(c))
     assert {row["discretization"] for row in records["campaign"]} == {"explicit", "implicit", ""}
+    assert {row["family"] for row in records["campaign"]} == set(campaign.FAMILIES) - {campaign.CUSTOM_FAMILY}
+    assert all(row["params"] for row in records["campaign"])
 
 
 def test_default_campaign_is_implicit_with_an_explicit_reference(planar_setup) -> None:
@@ -69,9 +84,10 @@ def test_default_campaign_is_implicit_with_an_explicit_reference(planar_setup) -
     # the implicit step removes the sampled switching and rejects the step (docs/compare.md)
     assert by[("implicit", 1.0)].chattering < 0.01 * by[("explicit", 1.0)].chattering
     assert by[("implicit", 1.0)].rmse < 0.1 * by[("explicit", 1.0)].rmse
+    assert {r.family for r in result.records} == {campaign.PBSMC_FAMILY}
     explicit = campaign.controller_specs("explicit")
-    assert [getattr(f, "discretization", "") for f in explicit.values()].count("implicit") == 0
-    assert sum(isinstance(f, campaign.PBSMCFactory) for f in explicit.values()) == 2
+    pbsmc = [f for f in explicit.values() if isinstance(f, campaign.PBSMCFactory)]
+    assert sorted((f.r, f.discretization) for f in pbsmc) == [(1.0, "explicit"), (1.3, "explicit")]
 
 
 def test_controller_at_another_control_rate_gets_the_matching_period(planar_setup) -> None:
@@ -82,6 +98,7 @@ def test_controller_at_another_control_rate_gets_the_matching_period(planar_setu
     record = campaign.run_one(campaign.with_duration(planar_setup, 0.5), "imp", campaign.PBSMCFactory(1.0), slow)
     assert record.status == "ok", record.message
     assert record.control_period == pytest.approx(1 / 250) and record.horizon_periods == pytest.approx(1.0)
+    assert record.family == campaign.PBSMC_FAMILY and record.params["horizon"] == pytest.approx(1 / 250)
 
 
 def test_every_factory_pickles_for_process_pools() -> None:
@@ -99,8 +116,9 @@ def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(pl
     assert min(f.horizon_periods for f in factories) == 1.0 and max(f.horizon_periods for f in factories) == 50.0
     gains = {f.disturbance_gain for f in factories}
     assert DEFAULT_DISTURBANCE_GAIN in gains and 0.0 in gains
-    # every horizon with every alpha
-    assert len(specs) == len({f.horizon_periods for f in factories}) * len(gains)
+    # every horizon with every alpha, once
+    pairs = [(f.horizon_periods, f.disturbance_gain) for f in factories]
+    assert sorted(pairs) == sorted(itertools.product(campaign.HORIZON_PERIODS, campaign.HORIZON_DISTURBANCE_GAINS))
     ends = [
         label
         for label, f in specs.items()
@@ -120,6 +138,7 @@ def test_a_failing_run_is_a_row_not_an_exception(planar_setup) -> None:
 
     record = campaign.run_one(planar_setup, "broken", broken, campaign.Scenario("exact"))
     assert record.status == "failed" and "gains out of range" in record.message and np.isnan(record.rmse)
+    assert record.family == campaign.CUSTOM_FAMILY and record.params == {}  # a plain callable describes nothing
 
 
 def test_diverging_run_is_recorded_as_diverged(planar_setup) -> None:
@@ -142,11 +161,14 @@ def test_tradeoff_interpolates_the_smc_curve(planar_setup) -> None:
                                    executor=ThreadPoolExecutor(2), progress=False)  # fmt: skip
     rows = chattering_at_equal_error(result, "matched step")
     assert {row["controller"] for row in rows} == {"PBSMC r=1.6 s=2 implicit", "PBSMC r=1.9 s=2 explicit"}
-    smc = sorted((r for r in result.records if r.controller.startswith("SMC")), key=lambda r: r.rmse)
-    for row in rows:
-        if row["ratio"] == row["ratio"]:
-            assert smc[0].rmse <= row["rmse"] <= smc[-1].rmse
-            assert min(r.chattering for r in smc) <= row["smc_chattering"] <= max(r.chattering for r in smc)
+    assert {row["discretization"] for row in rows} == {"implicit", "explicit"}
+    smc = sorted((r for r in result.records if r.family == campaign.SMC_FAMILY), key=lambda r: r.rmse)
+    assert [r.params["boundary_layer_scale"] for r in smc] == [0.01, 0.1, 1.0]  # a wider layer tracks worse
+    comparable = [row for row in rows if row["ratio"] == row["ratio"]]
+    assert comparable  # the implicit r = 1.6 point falls inside the SMC's error range on this arm
+    for row in comparable:
+        assert smc[0].rmse <= row["rmse"] <= smc[-1].rmse
+        assert min(r.chattering for r in smc) <= row["smc_chattering"] <= max(r.chattering for r in smc)
 
 
 def test_unknown_controller_is_refused(planar_setup) -> None:
@@ -158,13 +180,16 @@ def test_unknown_controller_is_refused(planar_setup) -> None:
 
 
 def _rec(controller: str, scenario: str, rmse: float, chattering: float, law: str = "", r: float = 1.0,
-         periods: float = 1.0, alpha: float = DEFAULT_DISTURBANCE_GAIN) -> campaign.RunRecord:  # fmt: skip
+         periods: float = 1.0, alpha: float = DEFAULT_DISTURBANCE_GAIN, family: str | None = None,
+         status: str = "ok", torque_rms: float = math.nan, params: dict | None = None) -> campaign.RunRecord:  # fmt: skip
+    """A hand-made record; ``law`` (a discretization) makes it a PBSMC row, else ``family`` says what it is."""
     nan = math.nan
     implicit = law == "implicit"
     return campaign.RunRecord(
-        controller, scenario, "ok", "", rmse, nan, chattering, nan, nan, nan, 0, 0.0, discretization=law,
+        controller, scenario, status, "", rmse, nan, chattering, torque_rms, nan, nan, 0, 0.0, discretization=law,
         r=r if law else nan, s=2.0 if law else nan, horizon=periods * 1e-3 if implicit else nan,
         disturbance_gain=alpha if implicit else nan, control_period=1e-3,
+        family=family or (campaign.PBSMC_FAMILY if law else campaign.PD_GRAVITY_FAMILY), params=params or {},
     )  # fmt: skip
 
 
@@ -193,13 +218,16 @@ def test_smoothness_verdict_against_the_smoothest_excludes_noise(planar_setup) -
     records = [
         _rec("imp", "exact", 1e-5, 1.9, "implicit"), _rec("PD", "exact", 1e-2, 1.0),
         _rec("imp", "unmatched", 1e-5, 2.1, "implicit"), _rec("SL", "unmatched", 1e-2, 1.0),
-        _rec(campaign.KPES_LABEL, "unmatched", 1e-5, 2.0),
+        _rec("smooth law", "unmatched", 1e-5, 2.0, family=campaign.KPES_FAMILY),
+        _rec("KPES (Lemma 1)", "unmatched", 1e-5, 9.0, family=campaign.SLOTINE_LI_FAMILY),  # not KPES, whatever its label
         _rec("imp", "noise", 1e-5, 1e3, "implicit"), _rec("PD", "noise", 1e-2, 1.0),
     ]  # fmt: skip
     verdicts = {v.scenario: v for v in smoothness_verdicts(_result(records, planar_setup))}
     assert set(verdicts) == {"exact", "unmatched"}
     assert verdicts["exact"].met is True and verdicts["unmatched"].met is False
-    assert campaign.KPES_LABEL in verdicts["unmatched"].detail  # the same-surface smooth law, for the why
+    # the same-surface smooth law, for the why: found by its family, cited by its label
+    assert "smooth law, the same surface and factor" in verdicts["unmatched"].detail
+    assert "varies 2 N m/s" in verdicts["unmatched"].detail
 
 
 def test_noise_verdict_both_ways(planar_setup) -> None:
@@ -245,3 +273,128 @@ def test_report_says_missed_plainly(planar_setup, tmp_path: Path) -> None:
     report = (tmp_path / "report.md").read_text()
     assert "- MISSED: implicit r=1 RMSE at least 10x below explicit r=1, matched step" in report
     assert "target(s) missed: " in report
+
+
+def test_best_per_scenario_on_records_whose_best_is_known(planar_setup) -> None:
+    records = [
+        _rec("a", "exact", 3e-3, 1.0),
+        _rec("b", "exact", 1e-3, 1.0),  # the best
+        _rec("c", "exact", 1e-3, 1.0),  # ties with b, comes later: b stays
+        _rec("d", "exact", 1e-9, 1.0, status="diverged"),  # lower, but did not finish
+        _rec("e", "exact", math.nan, 1.0),  # status ok, no RMSE
+        _rec("f", "payload +20%", math.nan, 1.0),
+        _rec("g", "payload +20%", 2e-2, 1.0),  # the only finite one
+        _rec("h", "noise", 1e-6, 1.0, status="failed"),  # no successful run: no entry
+    ]
+    best = best_per_scenario(_result(records, planar_setup))
+    assert {s: r.controller for s, r in best.items()} == {"exact": "b", "payload +20%": "g"}
+
+
+def test_report_finds_rows_by_family_not_by_label(planar_setup, tmp_path: Path) -> None:
+    # the computed-torque, SMC and PBSMC rows under labels the code never saw; decoys named like others
+    ct = campaign.COMPUTED_TORQUE_FAMILY
+    step = [
+        _rec("CT (tuned)", "matched step", 1e-6, 1.0, family=ct, torque_rms=1.0),
+        _rec("computed torque", "matched step", 1e-2, 5.0, family=campaign.SLOTINE_LI_FAMILY, torque_rms=2.0),
+        _rec("law A", "matched step", 1e-4, 50.0, "implicit", torque_rms=3.0),
+        _rec("law B", "matched step", 1e-3, 5e4, "explicit", torque_rms=3.0),
+    ]
+    write_report(_result(step, planar_setup), tmp_path, None, "relabelled")
+    report = (tmp_path / "report.md").read_text()
+    assert "Computed torque has the lowest tracking error in: matched step; the smoothest torque in: matched step; " \
+           "the lowest RMS torque in: matched step." in report  # fmt: skip
+    assert "law A varies its torque more than 10x as much as computed torque in: matched step." in report
+    assert "law B varies its torque more than 10x" in report and "CT (tuned) varies" not in report
+    assert "- met: implicit r=1 RMSE at least 10x below explicit r=1, matched step" in report
+    # the trade-off: SMC found by family, PBSMC by family and discretization
+    smc = campaign.SMC_FAMILY
+    sweep = [
+        _rec("wide layer", "matched step", 1e-1, 1.0, family=smc, params={"boundary_layer_scale": 1.0}),
+        _rec("narrow layer", "matched step", 1e-3, 100.0, family=smc, params={"boundary_layer_scale": 0.01}),
+        _rec("SMC decoy", "matched step", 1e-2, 1e9),  # named like an SMC, a PD row: not on the curve
+        _rec("law C", "matched step", 1e-2, 5.0, "implicit", r=1.3),  # the curve gives 10 at 1e-2: 0.5x
+        _rec("law D", "matched step", 1e-2, 20.0, "explicit", r=1.9),  # 2x
+        _rec("law E", "matched step", 1e-5, 1.0, "implicit", r=1.6),  # outside the SMC's range
+        _rec("law F", "matched step", 1e-2, 1.0, "implicit", r=1.0),  # r = 1: not in the comparison
+    ]
+    tradeoff = _result(sweep, planar_setup)
+    rows = {row["controller"]: row for row in chattering_at_equal_error(tradeoff, "matched step")}
+    assert set(rows) == {"law C", "law D", "law E"}
+    assert rows["law C"]["smc_chattering"] == pytest.approx(10.0) and rows["law C"]["ratio"] == pytest.approx(0.5)
+    assert rows["law D"]["ratio"] == pytest.approx(2.0) and rows["law D"]["discretization"] == "explicit"
+    assert math.isnan(rows["law E"]["ratio"])
+    write_report(_result(step, planar_setup), tmp_path, tradeoff, "relabelled")
+    report = (tmp_path / "report.md").read_text()
+    assert "Implicit PBSMC with r > 1 beats the boundary-layer SMC on chattering at equal error in 1 of 1" in report
+    assert "Explicit PBSMC with r > 1 beats the boundary-layer SMC on chattering at equal error in 0 of 1" in report
+    assert "Below the lowest error of the SMC sweep (0.001 rad): law E." in report
+
+
+def test_every_registry_factory_declares_its_family_and_the_params_it_builds_with(planar_setup) -> None:
+    setup = campaign.with_duration(planar_setup, 1.0)
+    w = setup.bandwidth
+    m0 = np.diag(setup.robot.inertia(setup.q0))
+    main = {
+        "PBSMC r=1 s=2 explicit": campaign.PBSMC_FAMILY, "PBSMC r=1 s=2 implicit": campaign.PBSMC_FAMILY,
+        "PBSMC r=1.3 s=2 implicit": campaign.PBSMC_FAMILY, "KPES (Lemma 1)": campaign.KPES_FAMILY,
+        "computed torque": campaign.COMPUTED_TORQUE_FAMILY, "PD + gravity": campaign.PD_GRAVITY_FAMILY,
+        "Slotine-Li": campaign.SLOTINE_LI_FAMILY, "SMC boundary layer": campaign.SMC_FAMILY,
+    }  # fmt: skip
+    assert {label: campaign.describe(f, setup)[0] for label, f in campaign.controller_specs().items()} == main
+    slow = campaign.Scenario("250 Hz", control_rate=250.0)
+    for registry in campaign.REGISTRIES:
+        for discretization in ("implicit", "explicit"):
+            for label, factory in campaign.registry_specs(registry, discretization).items():
+                family, params = campaign.describe(factory, replace(setup, control_rate=slow.control_rate))
+                assert family in campaign.FAMILIES and family != campaign.CUSTOM_FAMILY, label
+                ctrl = campaign.build_controller(setup, factory, slow)
+                if family == campaign.PBSMC_FAMILY:
+                    f = cast(campaign.PBSMCFactory, factory)
+                    assert isinstance(ctrl, PBSMCController) and params["discretization"] == ctrl.discretization
+                    assert (params["k"], params["r"], params["s"]) == (w / 2, f.r, f.s), label
+                    pot = cast(NormPotential, ctrl.potential)
+                    assert (pot.k, pot.r, pot.s) == (w / 2, f.r, f.s), label
+                    if f.discretization == "implicit":
+                        assert params["horizon"] == pytest.approx(f.horizon_periods / 250) == ctrl.horizon, label
+                        assert params["disturbance_gain"] == ctrl.disturbance_gain, label
+                    else:
+                        assert "horizon" not in params and "disturbance_gain" not in params, label
+                elif family == campaign.SMC_FAMILY:
+                    assert isinstance(ctrl, BoundaryLayerSMC)
+                    scale = cast(campaign.SMCFactory, factory).boundary_layer_scale
+                    assert params["boundary_layer_scale"] == scale and ctrl.boundary_layer == pytest.approx(scale * w)
+                    assert params["boundary_layer"] == pytest.approx(scale * w), label
+                    np.testing.assert_allclose(ctrl.gain, 0.2 * w**2 * m0)
+                elif family == campaign.KPES_FAMILY:
+                    assert isinstance(ctrl, KPESController) and params == {"k": w, "damping": w}
+                elif family == campaign.COMPUTED_TORQUE_FAMILY:
+                    assert isinstance(ctrl, ComputedTorqueController) and params == {"kp": w**2, "kd": 2 * w}
+                    np.testing.assert_allclose(ctrl.kp, w**2 * np.eye(setup.robot.nv))
+                elif family == campaign.PD_GRAVITY_FAMILY:
+                    assert isinstance(ctrl, PDGravityController)
+                    np.testing.assert_allclose(np.diag(ctrl.kp), float(params["kp_over_inertia"]) * m0)
+                    np.testing.assert_allclose(np.diag(ctrl.kd), 2 * w * m0)
+                else:
+                    assert isinstance(ctrl, SlotineLiController) and params["slope"] == w
+                    np.testing.assert_allclose(np.diag(ctrl.kd), w * m0)
+
+
+def test_scenarios_apply_their_disturbances_and_noise(planar_setup) -> None:
+    q, p = planar_setup.q0, np.zeros(planar_setup.robot.nv)  # the disturbances depend on t only
+    scale = planar_setup.disturbance_scale
+    assert campaign.Scenario("exact").simulation_options(planar_setup) == {}
+    assert campaign.Scenario("exact").plant(planar_setup) is None
+    step = STEP.simulation_options(planar_setup)["matched_disturbance"]
+    assert isinstance(step, StepDisturbance)
+    np.testing.assert_array_equal(step(0.999, q, p), np.zeros_like(scale))
+    np.testing.assert_array_equal(step(1.0, q, p), scale)
+    sine = campaign.Scenario("s", matched="sine").simulation_options(planar_setup)["matched_disturbance"]
+    np.testing.assert_allclose(sine(0.125, q, p), scale)  # 2 Hz: the crest at 1/8 s
+    unmatched = campaign.Scenario("u", unmatched=True).simulation_options(planar_setup)["unmatched_disturbance"]
+    np.testing.assert_allclose(unmatched(1 / 6, q, p), np.full(planar_setup.robot.nv, 0.05))  # 1.5 Hz
+    assert campaign.NOISE_SCENARIO.simulation_options(planar_setup) == {"noise_q": 1e-4, "noise_v": 1e-3}
+    heavy = campaign.Scenario("payload", payload_fraction=0.2).plant(planar_setup)
+    mass = [sum(i.mass for i in arm.model.inertias) for arm in (planar_setup.robot, heavy) if arm is not None]
+    assert len(mass) == 2 and mass[1] == pytest.approx(1.2 * mass[0])
+    d = pickle.loads(pickle.dumps(SineDisturbance(np.array([1.0, 2.0]), 0.5)))
+    np.testing.assert_allclose(d(0.5, q, p), [1.0, 2.0])

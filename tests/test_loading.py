@@ -43,6 +43,27 @@ def _mimic(leader: str) -> str:
     return f'<mimic joint="{leader}" multiplier="1" offset="0"/>'
 
 
+def _write_robot(path: Path, name: str, *elements: str) -> Path:
+    """Write ``<robot name="name">`` holding ``elements`` (one a line) to ``path``; return it."""
+    path.write_text("\n".join([f'<robot name="{name}">', *elements, "</robot>"]))
+    return path
+
+
+def _three_joint_chain(tmp_path: Path, name: str, middle: str, middle_extra: str = "") -> Path:
+    """Chain base -joint1- a -``middle``- b -wrist- c (``middle_extra`` inside ``middle``), as ``name.urdf``."""
+    return _write_robot(
+        tmp_path / f"{name}.urdf",
+        name,
+        _link("base", 2.0),
+        _link("a"),
+        _link("b"),
+        _link("c"),
+        _joint("joint1", "revolute", "base", "a"),
+        _joint(middle, "revolute", "a", "b", middle_extra, axis="0 1 0"),
+        _joint("wrist", "revolute", "b", "c", axis="1 0 0"),
+    )
+
+
 def gripper_arm_urdf(robot_name: str = "two_link_with_gripper") -> str:
     """A 2-joint arm with an xArm-like gripper: drive_joint and two fingers that mimic it.
 
@@ -164,21 +185,7 @@ def test_requested_locks_come_first_and_are_not_repeated() -> None:
 
 def test_a_finger_named_joint_with_an_arm_joint_below_is_kept(tmp_path: Path) -> None:
     """Rule 3 needs a leaf: 'finger_mount' carries the arm's last joint, so it is an arm joint."""
-    text = "\n".join(
-        [
-            '<robot name="mount">',
-            _link("base", 2.0),
-            _link("a"),
-            _link("b"),
-            _link("c"),
-            _joint("joint1", "revolute", "base", "a"),
-            _joint("finger_mount", "revolute", "a", "b", axis="0 1 0"),
-            _joint("wrist", "revolute", "b", "c", axis="1 0 0"),
-            "</robot>",
-        ]
-    )
-    path = tmp_path / "mount.urdf"
-    path.write_text(text)
+    path = _three_joint_chain(tmp_path, "mount", "finger_mount")
     robot = RobotModel.from_urdf(path, lock_grippers=True)
     assert robot.locked_joints == () and robot.joint_names == ["joint1", "finger_mount", "wrist"]
     # With the wrist locked, finger_mount is a leaf of what moves: then it is a gripper joint.
@@ -187,21 +194,7 @@ def test_a_finger_named_joint_with_an_arm_joint_below_is_kept(tmp_path: Path) ->
 
 
 def test_a_mimic_pair_inside_the_arm_chain_is_refused_even_with_lock_grippers(tmp_path: Path) -> None:
-    text = "\n".join(
-        [
-            '<robot name="coupled">',
-            _link("base", 2.0),
-            _link("a"),
-            _link("b"),
-            _link("c"),
-            _joint("joint1", "revolute", "base", "a"),
-            _joint("elbow", "revolute", "a", "b", _mimic("joint1"), axis="0 1 0"),
-            _joint("wrist", "revolute", "b", "c", axis="1 0 0"),
-            "</robot>",
-        ]
-    )
-    path = tmp_path / "coupled.urdf"
-    path.write_text(text)
+    path = _three_joint_chain(tmp_path, "coupled", "elbow", _mimic("joint1"))
     with pytest.raises(
         MimicJointError, match=r"elbow \(mimic of joint1\): a URDF <mimic> pair inside the arm chain"
     ) as info:
@@ -240,21 +233,17 @@ def test_the_name_is_the_urdf_robot_name(gripper_urdf: Path) -> None:
 
 
 def test_prismatic_joints_are_in_metres_and_newtons(tmp_path: Path) -> None:
-    text = "\n".join(
-        [
-            '<robot name="gantry">',
-            _link("base", 2.0),
-            _link("carriage"),
-            _link("arm"),
-            '<joint name="rail" type="prismatic"><parent link="base"/><child link="carriage"/>'
-            '<axis xyz="1 0 0"/><limit effort="150" lower="0" upper="0.5" velocity="1"/>'
-            '<dynamics damping="2.5"/></joint>',
-            _joint("shoulder", "revolute", "carriage", "arm"),
-            "</robot>",
-        ]
+    path = _write_robot(
+        tmp_path / "gantry.urdf",
+        "gantry",
+        _link("base", 2.0),
+        _link("carriage"),
+        _link("arm"),
+        '<joint name="rail" type="prismatic"><parent link="base"/><child link="carriage"/>'
+        '<axis xyz="1 0 0"/><limit effort="150" lower="0" upper="0.5" velocity="1"/>'
+        '<dynamics damping="2.5"/></joint>',
+        _joint("shoulder", "revolute", "carriage", "arm"),
     )
-    path = tmp_path / "gantry.urdf"
-    path.write_text(text)
     robot = RobotModel.from_urdf(path)
     assert robot.joint_types == ["prismatic", "revolute"]
     assert robot.position_units == ["m", "rad"] and robot.effort_units == ["N", "N m"]

@@ -9,8 +9,7 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_robot.bundled import PAPER_GAINS
-from pbsmc_robot.simulation import simulate
-from pbsmc_robot.studies.campaign import SineDisturbance
+from pbsmc_robot.simulation import SineDisturbance, simulate
 from pbsmc_robot.studies.robustness import check_bounds_along
 
 

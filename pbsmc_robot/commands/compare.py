@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from pbsmc_robot.studies import campaign
-    from pbsmc_robot.studies.campaign.report import write_report
+    from pbsmc_robot.studies.campaign.report import table_markdown, write_report
 
     robot = load_robot(args)
     duration = args.duration or (4.0 if args.quick else 6.0)
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
                     setup, scenarios=[campaign.NOISE_SCENARIO, *step], registry="horizon", executor=pool
                 )
     paths = write_report(result, Path(args.out), tradeoff, robot.name, horizon)
-    print(result.table_markdown())
+    print(table_markdown(result))
     for path in paths:
         print(f"wrote {path}")
     return 0

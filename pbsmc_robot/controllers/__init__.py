@@ -1,7 +1,16 @@
-"""Controllers: the PBSMC law, the KPES law, and their shared step machinery."""
+"""Controllers: the PBSMC law, the KPES law, the baselines' protocol and their shared step machinery."""
 
 from pbsmc_robot.controllers.base import ControllerDiagnostics, TrackingController
 from pbsmc_robot.controllers.kpes import KPESController
 from pbsmc_robot.controllers.pbsmc import PBSMCController
+from pbsmc_robot.controllers.step import Controller, ControlStep
 
-__all__ = ["ControllerDiagnostics", "KPESController", "PBSMCController", "TrackingController"]
+__all__ = [
+    "ControlStep",
+    "Controller",
+    "ControllerDiagnostics",
+    "KPESController",
+    "ObservedController",
+    "PBSMCController",
+    "TrackingController",
+]

@@ -29,7 +29,8 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot import law, momentum
-from pbsmc_robot._arrays import as_vector
+from pbsmc_robot._arrays import as_square_matrix
+from pbsmc_robot.controllers.step import ControlStep
 from pbsmc_robot.exceptions import (
     DimensionError,
     LambdaNotPositiveWarning,
@@ -38,10 +39,11 @@ from pbsmc_robot.exceptions import (
     PbsmcError,
     PbsmcWarning,
 )
-from pbsmc_robot.model import RobotModel, factor_code
+from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import PYTHON, Potential
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
 from pbsmc_robot.trajectories import Trajectory
+from pbsmc_robot.transform import factor_code
 
 
 @dataclass(frozen=True)
@@ -122,19 +124,29 @@ class TrackingController(ABC):
         self.factor = factor
         self._factor_code = factor_code(factor)
         n = robot.nv
-        self._mats, self._vecs = law.workspace(n)
-        self._vecs[momentum.DAMPING] = robot.damping
-        self._mats[law.PHI_ETA] = np.eye(n)
+        self._mats, self._vecs = law.allocate(n)
+        ws = self._ws = law.views(self._mats, self._vecs)
+        ws.momentum.damping[:] = robot.damping
+        ws.phi_eta[:] = np.eye(n)
         self._fused = isinstance(surface, LinearSurface) and potential.kind != PYTHON
         phi_q_diagonal = False
         if isinstance(surface, LinearSurface):
-            self._mats[law.PHI_Q] = surface.K
+            ws.phi_q[:] = surface.K
             phi_q_diagonal = bool(np.all(surface.K == np.diag(np.diag(surface.K))))
         self._implicit_step = implicit_step
         period, horizon, gain = implicit_step if implicit_step is not None else (0.0, 0.0, 0.0)
+        self._period = period
         self._config = law.configuration(
             self._factor_code, self._law_code, potential.kind, potential.params, phi_q_diagonal, robot.is_euclidean,
             implicit_step is not None, period, horizon, gain,
+        )  # fmt: skip
+        mws = ws.momentum
+        implicit_law = implicit_step is not None
+        self._last_step = ControlStep(
+            ws.tau, np.full(robot.nq, np.nan), ws.q_err, sigma=ws.sigma, grad_potential=ws.grad,
+            potential=ws.potential, eta=mws.eta, eta_d=mws.eta_d, eta_err=mws.eta_err, Lambda=ws.Lambda, T=mws.T,
+            sigma_predicted=ws.sigma_pred if implicit_law else None,
+            disturbance_estimate=ws.dhat if implicit_law else None,
         )  # fmt: skip
         self._t_last: float | None = None
         self._repeat_mode = law.STEP_RESET
@@ -145,11 +157,16 @@ class TrackingController(ABC):
         self._shape_v = (robot.nv,)
         self._pin_model = robot.model
         self._difference = pin.difference
-        self._buffers = (robot._M, robot._U, robot._D, robot._C, robot._g)
+        self._terms = robot.terms
         self._sample_trajectory(0.0)
 
     def _set_damping_d(self, damping_d: np.ndarray) -> None:
-        self._mats[law.DAMPING_D] = damping_d
+        self._ws.damping_d[:] = damping_d
+
+    @property
+    def last_step(self) -> ControlStep:
+        """Read-only views of the last control step's quantities (no copies; the next step overwrites them)."""
+        return self._last_step
 
     # ---------------------------------------------------------------- public
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
@@ -178,33 +195,34 @@ class TrackingController(ABC):
         state (the implicit law's estimate does not advance twice).
         """
         tau = self._step(q, p, t, velocity_given=False).copy()
-        mats, vecs = self._mats, self._vecs
+        ws = self._ws
+        mws = ws.momentum
         implicit_law = self._implicit_step is not None
-        lam = mats[law.LAMBDA].copy()
-        eta_err = vecs[momentum.ETA_ERR].copy()
-        potential = float(vecs[law.POTENTIAL, 0])
+        lam = ws.Lambda.copy()
+        eta_err = mws.eta_err.copy()
+        potential = float(ws.potential[0])
         return ControllerDiagnostics(
-            q_err=vecs[law.Q_ERR].copy(),
-            eta=vecs[momentum.ETA].copy(),
-            eta_d=vecs[momentum.ETA_D].copy(),
+            q_err=ws.q_err.copy(),
+            eta=mws.eta.copy(),
+            eta_d=mws.eta_d.copy(),
             eta_err=eta_err,
-            sigma=vecs[law.SIGMA].copy(),
-            grad_potential=vecs[law.GRAD_U].copy(),
+            sigma=ws.sigma.copy(),
+            grad_potential=ws.grad.copy(),
             potential=potential,
             hamiltonian=0.5 * float(eta_err @ eta_err) + potential,
             Lambda=lam,
             lambda_min=float(np.linalg.eigvalsh(lam)[0]),
-            T=mats[momentum.T].copy(),
+            T=mws.T.copy(),
             D=self._damping_matrix(),
             tau=tau,
-            sigma_predicted=vecs[law.SIGMA_PRED].copy() if implicit_law else None,
-            disturbance_estimate=vecs[law.DHAT].copy() if implicit_law else None,
+            sigma_predicted=ws.sigma_pred.copy() if implicit_law else None,
+            disturbance_estimate=ws.dhat.copy() if implicit_law else None,
         )
 
     # --------------------------------------------------------------- internal
     def _damping_matrix(self) -> np.ndarray:
         out = np.zeros((self.robot.nv, self.robot.nv))
-        momentum.d_matrix(self._factor_code, self._mats, self.robot._C, self.robot.damping, out)
+        momentum.d_matrix(self._factor_code, self._ws.momentum, self._terms.C, out)
         return out
 
     def _sample_trajectory(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -235,64 +253,61 @@ class TrackingController(ABC):
         if not math.isfinite(t):
             raise NonFiniteError("t", [0])
         q_d, qd_d, qdd_d = self._sample_trajectory(t)
-        if self._implicit_step is not None:
-            mode = self._step_mode(t)
-            self._config[law.CFG_STEP_MODE] = mode
+        mode = self._step_mode(t) if self._implicit_step is not None else law.STEP_RESET
+        self._last_step.q_d = q_d
         self.robot.update_terms(q, x, velocity_given)
         if self._fused:
             # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
             q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
             status = law.linear_surface_torque(
-                *self._buffers, x, velocity_given, q, q_ref, qd_d, qdd_d, self._config, self._mats, self._vecs
+                *self._terms, x, velocity_given, q, q_ref, qd_d, qdd_d, mode, self._config, self._mats, self._vecs
             )
         else:
             q_err = self._difference(self._pin_model, q_d, q)
-            self._vecs[law.Q_ERR] = q_err
-            status = self._general_step(q_err, x, velocity_given, qd_d, qdd_d)
+            self._ws.q_err[:] = q_err
+            status = self._general_step(q_err, x, velocity_given, qd_d, qdd_d, mode)
         if status:
             self._handle_status(status, q, x, t, velocity_given, (q_d, qd_d, qdd_d))
         if self._implicit_step is not None:
             self._t_last = t
             if mode != law.STEP_REPEAT:
                 self._repeat_mode = law.STEP_RESET if mode == law.STEP_RESET else law.STEP_REPEAT
-        return self._vecs[law.TAU]
+        return self._ws.tau
 
-    def _step_mode(self, t: float) -> float:
+    def _step_mode(self, t: float) -> int:
         """How the implicit law's estimate moves at time t (one period on, a repeat, or a restart)."""
         t_last = self._t_last
         if t_last is None:
             return law.STEP_RESET
         if t == t_last:
             return self._repeat_mode
-        period = self._config[law.CFG_PERIOD]
+        period = self._period
         if abs(t - t_last - period) <= 1e-6 * period:
             return law.STEP_ADVANCE
         return law.STEP_RESET
 
     def _general_step(
-        self, q_err: np.ndarray, x: np.ndarray, velocity_given: bool, qd_d: np.ndarray, qdd_d: np.ndarray
+        self, q_err: np.ndarray, x: np.ndarray, velocity_given: bool, qd_d: np.ndarray, qdd_d: np.ndarray, mode: int
     ) -> int:
-        robot = self.robot
-        mats, vecs = self._mats, self._vecs
-        status = momentum.momentum_state(
-            robot._M, robot._U, robot._D, robot._C, x, velocity_given, qd_d, self._factor_code,
-            self._law_code == law.KPES, mats, vecs,
-        )  # fmt: skip
+        terms, ws = self._terms, self._ws
+        mats, vecs, config = self._mats, self._vecs, self._config
+        status = law.general_momentum(terms.M, terms.U, terms.D, terms.C, x, velocity_given, qd_d, config, mats, vecs)
         if status != momentum.STATUS_OK:
             return int(status)
-        if not (np.all(np.isfinite(q_err)) and np.all(np.isfinite(vecs[momentum.ETA_ERR]))):
+        eta_err = ws.momentum.eta_err
+        if not (np.all(np.isfinite(q_err)) and np.all(np.isfinite(eta_err))):
             return momentum.STATUS_NONFINITE
-        sigma, phi_q, phi_eta = self.surface.evaluate(q_err, vecs[momentum.ETA_ERR].copy())
-        vecs[law.SIGMA] = sigma
-        mats[law.PHI_Q] = phi_q
-        mats[law.PHI_ETA] = phi_eta
-        grad = np.asarray(self.potential.gradient(vecs[law.SIGMA].copy()), dtype=float)
-        if grad.shape != (robot.nv,):
-            raise DimensionError("potential gradient", (robot.nv,), grad.shape)
-        vecs[law.GRAD_U] = grad
-        vecs[law.POTENTIAL, 0] = float(self.potential.value(vecs[law.SIGMA].copy()))
+        sigma, phi_q, phi_eta = self.surface.evaluate(q_err, eta_err.copy())
+        ws.sigma[:] = sigma
+        ws.phi_q[:] = phi_q
+        ws.phi_eta[:] = phi_eta
+        grad = np.asarray(self.potential.gradient(ws.sigma.copy()), dtype=float)
+        if grad.shape != (self.robot.nv,):
+            raise DimensionError("potential gradient", (self.robot.nv,), grad.shape)
+        ws.grad[:] = grad
+        ws.potential[0] = float(self.potential.value(ws.sigma.copy()))
         identity = isinstance(self.surface, LinearSurface)
-        return int(law.tracking_torque(mats, vecs, qdd_d, robot._g, identity, self._config))
+        return int(law.general_torque(terms.g, qdd_d, identity, mode, config, mats, vecs))
 
     def _handle_status(
         self,
@@ -313,7 +328,8 @@ class TrackingController(ABC):
             arr = np.asarray(arr, dtype=float)
             if not np.all(np.isfinite(arr)):
                 raise NonFiniteError(name, np.flatnonzero(~np.isfinite(arr)))
-        robot.raise_for_status(status & momentum.STATUS_SINGULAR)
+        if status & momentum.STATUS_SINGULAR:
+            raise robot.singular_inertia_error()
         if status & momentum.STATUS_NONFINITE:
             raise PbsmcError(
                 f"the control law produced a non-finite torque at t = {t} from finite inputs "
@@ -332,7 +348,7 @@ class TrackingController(ABC):
     def _count_lambda_violation(self, t: float) -> None:
         self.lambda_violations += 1
         if self.lambda_violations == 1:
-            lam_min = float(np.linalg.eigvalsh(self._mats[law.LAMBDA])[0])
+            lam_min = float(np.linalg.eigvalsh(self._ws.Lambda)[0])
             remedy = (
                 "the implicit law used the positive part of Lambda~ in its step and torque"
                 if self._implicit_step is not None
@@ -353,13 +369,4 @@ class TrackingController(ABC):
 
 def as_damping_matrix(damping: np.ndarray | float, n: int) -> np.ndarray:
     """Coerce a scalar, vector or matrix to an ``(n, n)`` damping matrix."""
-    arr = np.asarray(damping, dtype=float)
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(n)
-    elif arr.ndim == 1:
-        arr = np.diag(as_vector(arr, "damping", n))
-    if arr.shape != (n, n):
-        raise DimensionError("damping", (n, n), arr.shape)
-    if not np.all(np.isfinite(arr)):
-        raise NonFiniteError("damping", np.flatnonzero(~np.isfinite(arr.ravel())))
-    return np.ascontiguousarray(arr)
+    return as_square_matrix(damping, "damping", n)

@@ -28,23 +28,18 @@ from abc import ABC, abstractmethod
 import numpy as np
 import pinocchio as pin
 
+from pbsmc_robot._arrays import as_square_matrix
+from pbsmc_robot.controllers.step import ControlStep, read_only
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.trajectories import Trajectory
 
 
 def _gain_matrix(gain: np.ndarray | float, n: int, name: str, positive: bool = True) -> np.ndarray:
-    arr = np.asarray(gain, dtype=float)
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(n)
-    elif arr.ndim == 1:
-        if arr.shape != (n,):
-            raise DimensionError(name, (n,), arr.shape)
-        arr = np.diag(arr)
-    if arr.shape != (n, n):
-        raise DimensionError(name, (n, n), arr.shape)
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite")
+    try:
+        arr = as_square_matrix(gain, name, n)
+    except NonFiniteError as exc:
+        raise ParameterError(f"{name} must be finite") from exc
     if positive and not np.linalg.eigvalsh(0.5 * (arr + arr.T))[0] > 0.0:
         raise ParameterError(f"{name} must be positive definite, got eigenvalues {np.linalg.eigvals(arr)}")
     return arr
@@ -64,18 +59,34 @@ class JointSpaceController(ABC):
         self.robot = robot
         self.trajectory = trajectory
         self._data = robot.model.createData()
+        nan_v = np.full(robot.nv, np.nan)
+        self._last_step = ControlStep(nan_v, np.full(robot.nq, np.nan), nan_v)
+
+    @property
+    def last_step(self) -> ControlStep:
+        """The last step's torque, q_d and q~ (the baselines have no sigma, eta or Lambda~)."""
+        return self._last_step
+
+    def reset(self) -> None:
+        """Nothing to forget: the baselines are static laws."""
+        return None
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
         """Joint torque ``(nv,)`` at configuration q, momentum p = M v, time t."""
         q, p = self._check(q, p, "p", t)
         pin.crba(self.robot.model, self._data, q)
         mass = np.triu(self._data.M) + np.triu(self._data.M, 1).T
-        return self._torque(q, np.linalg.solve(mass, p), t)
+        return self._record(self._torque(q, np.linalg.solve(mass, p), t))
 
     def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
         """Joint torque ``(nv,)`` from joint velocities v."""
         q, v = self._check(q, v, "v", t)
-        return self._torque(q, v, t)
+        return self._record(self._torque(q, v, t))
+
+    def _record(self, tau: np.ndarray) -> np.ndarray:
+        step = self._last_step
+        step.tau = read_only(tau)
+        return tau
 
     def _check(self, q: np.ndarray, x: np.ndarray, name: str, t: float) -> tuple[np.ndarray, np.ndarray]:
         robot = self.robot
@@ -100,6 +111,9 @@ class JointSpaceController(ABC):
         if q_d.shape != (self.robot.nq,):
             raise DimensionError("trajectory q_d", (self.robot.nq,), q_d.shape)
         e = pin.difference(self.robot.model, q_d, q)
+        step = self._last_step
+        step.q_d = q_d
+        step.q_err = read_only(e)
         return e, v - qd_d, qd_d, qdd_d
 
     def _dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -31,8 +31,9 @@ from pbsmc_robot.feasibility import evaluation as ev
 from pbsmc_robot.feasibility.inertia_bounds import inertia_bound
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
-from pbsmc_robot.model import FACTORS, RobotModel
+from pbsmc_robot.model import RobotModel
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
+from pbsmc_robot.transform import FACTORS
 
 Bounds = float | tuple[np.ndarray, np.ndarray] | None
 

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import ast
 import json
+from typing import Any
 
 import numpy as np
 
-from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot._arrays import as_square_matrix
+from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
 
 _FORMS = "'2.5', 'scalar:2.5', 'diag:1,2,3', '[1,2,3]' or '[[2,0],[2,2]]'"
 
@@ -26,25 +28,27 @@ def parse_gains(text: str, n: int) -> np.ndarray:
         ParameterError: Unparseable text, wrong size, non-finite entries.
     """
     spec = text.strip()
+    value: Any
     try:
         if spec.lower().startswith("scalar:"):
-            K = float(spec[7:]) * np.eye(n)
+            value = float(spec[7:])
         elif spec.lower().startswith("diag:"):
-            K = np.diag([float(x) for x in spec[5:].split(",") if x.strip()])
+            value = [float(x) for x in spec[5:].split(",") if x.strip()]
         else:
             try:
                 value = json.loads(spec)
             except json.JSONDecodeError:
                 value = ast.literal_eval(spec)
-            arr = np.asarray(value, dtype=float)
-            K = float(arr) * np.eye(n) if arr.ndim == 0 else (np.diag(arr) if arr.ndim == 1 else arr)
+        arr = np.asarray(value, dtype=float)
     except (ValueError, SyntaxError, TypeError) as exc:
         raise ParameterError(f"cannot read gains {text!r}: use {_FORMS}") from exc
-    if K.shape != (n, n):
-        raise ParameterError(f"gains {text!r} give a {K.shape} matrix, the arm needs ({n}, {n}); use {_FORMS}")
-    if not np.all(np.isfinite(K)):
-        raise ParameterError(f"gains {text!r} are not all finite")
-    return K
+    try:
+        return as_square_matrix(arr, "K", n)
+    except DimensionError:
+        shape = (arr.size, arr.size) if arr.ndim == 1 else arr.shape  # a list is the diagonal
+        raise ParameterError(f"gains {text!r} give a {shape} matrix, the arm needs ({n}, {n}); use {_FORMS}") from None
+    except NonFiniteError:
+        raise ParameterError(f"gains {text!r} are not all finite") from None
 
 
 def format_gains(K: np.ndarray, digits: int = 6) -> str:

@@ -43,8 +43,9 @@ from pbsmc_robot.feasibility.gains_text import format_gains
 from pbsmc_robot.feasibility.modes import SurfaceModes, surface_modes
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
-from pbsmc_robot.model import FACTORS, RobotModel
+from pbsmc_robot.model import RobotModel
 from pbsmc_robot.surfaces import LinearSurface
+from pbsmc_robot.transform import FACTORS
 
 DEFAULT_POLICY = "objective 'rate', diagonal K, the factor with the larger margin per rate"
 """How :func:`search_gains` and :func:`pbsmc_robot.studies.defaults.default_gains` choose K by default: the

@@ -6,11 +6,14 @@
 * :class:`SimulationResult`, :class:`SimulationMetrics`, :func:`compute_metrics`;
 * :class:`RunVerdict`, :func:`run_verdict`: whether a run tracked within a tolerance and the
   arm's limits (every result carries one);
-* :func:`perturbed_model`: a plant with a payload, other friction, other masses.
+* :func:`perturbed_model`: a plant with a payload, other friction, other masses;
+* :class:`StepDisturbance`, :class:`SineDisturbance`: picklable matched or unmatched
+  disturbances ``d(t, q, p)``.
 
 See docs/simulation.md.
 """
 
+from pbsmc_robot.simulation.disturbances import SineDisturbance, StepDisturbance
 from pbsmc_robot.simulation.metrics import SimulationMetrics, compute_metrics
 from pbsmc_robot.simulation.model_error import perturbed_model
 from pbsmc_robot.simulation.plant import INTEGRATORS, Plant
@@ -29,6 +32,8 @@ __all__ = [
     "RunVerdict",
     "SimulationMetrics",
     "SimulationResult",
+    "SineDisturbance",
+    "StepDisturbance",
     "compute_metrics",
     "perturbed_model",
     "run_verdict",

@@ -19,9 +19,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot import law, momentum
 from pbsmc_robot._arrays import as_vector
-from pbsmc_robot.controllers.base import TrackingController
+from pbsmc_robot.controllers.step import Controller, ControlStep
 from pbsmc_robot.exceptions import DimensionError, ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.metrics import compute_metrics
@@ -39,61 +38,56 @@ _LAMBDA_CHUNK = 1024
 
 
 class _Recorder:
-    """Reads sigma, eta~, U(sigma), Lambda~ and q~ of the controller's last step.
+    """Copies each step's quantities from the controller's :class:`~pbsmc_robot.controllers.ControlStep`.
 
-    For the library's controllers it copies rows of their workspace (no recomputation);
-    for other controllers it calls ``diagnostics(q, p, t)`` if they have it, else leaves nan.
+    The step holds read-only views of the controller's arrays, so a sample is a copy of a
+    few rows (no recomputation). A controller without ``last_step`` (or a quantity its
+    step does not have) leaves NaN; q_d then comes from its ``trajectory`` if it has one.
     """
 
-    def __init__(self, controller: Any, n_samples: int, nv: int, dt: float) -> None:
-        self.nv = nv
+    def __init__(self, controller: Any, n_samples: int, nq: int, nv: int, dt: float) -> None:
         self.dt = dt
         self.sigma = np.full((n_samples, nv), np.nan)
         self.grad = np.full((n_samples, nv), np.nan)
         self.sigma_step = np.full((n_samples, nv), np.nan)
         self.eta_err = np.full((n_samples, nv), np.nan)
         self.potential = np.full(n_samples, np.nan)
-        self.q_err = np.full((n_samples, nv), np.nan)
+        self.q_d = np.full((n_samples, nq), np.nan)
         self.lambda_min = np.full(n_samples, np.nan)
-        self._lam = np.zeros((_LAMBDA_CHUNK, nv, nv))
+        step = getattr(controller, "last_step", None)
+        self.step: ControlStep | None = step if isinstance(step, ControlStep) else None
+        self.has_q_d = self.step is not None
+        self._pairs: list[tuple[np.ndarray, np.ndarray]] = []
+        self._lam: np.ndarray | None = None
         self._lam_start = 0
-        self._fast = isinstance(controller, TrackingController)
-        self._diagnostics = None if self._fast else getattr(controller, "diagnostics", None)
-        self.has_error = self._fast or self._diagnostics is not None
-        if self._fast:
-            vecs, mats = controller._vecs, controller._mats
-            self._v_sigma = vecs[law.SIGMA]
-            self._v_grad = vecs[law.GRAD_U]
-            self._v_eta_err = vecs[momentum.ETA_ERR]
-            self._v_q_err = vecs[law.Q_ERR]
-            self._v_pot = vecs[law.POTENTIAL]
-            self._m_lam = mats[law.LAMBDA]
+        if self.step is not None:
+            for dest, src in ((self.sigma, self.step.sigma), (self.grad, self.step.grad_potential),
+                              (self.eta_err, self.step.eta_err)):  # fmt: skip
+                if src is not None:
+                    self._pairs.append((dest, src))
+            if self.step.Lambda is not None:
+                self._lam = np.zeros((_LAMBDA_CHUNK, nv, nv))
 
-    def record(self, k: int, q: np.ndarray, p: np.ndarray, t: float) -> None:
-        if self._fast:
-            self.sigma[k] = self._v_sigma
-            self.grad[k] = self._v_grad
-            self.eta_err[k] = self._v_eta_err
-            self.q_err[k] = self._v_q_err
-            self.potential[k] = self._v_pot[0]
+    def record(self, k: int) -> None:
+        step = self.step
+        if step is None:
+            return
+        for dest, src in self._pairs:
+            dest[k] = src
+        self.q_d[k] = step.q_d
+        potential = step.potential
+        if potential is not None:
+            self.potential[k] = potential
+        if self._lam is not None and step.Lambda is not None:
             j = k - self._lam_start
             if j == _LAMBDA_CHUNK:
                 self._flush(k)
                 j = 0
-            self._lam[j] = self._m_lam
-        elif self._diagnostics is not None:
-            diag = self._diagnostics(q, p, t)
-            self.sigma[k] = diag.sigma
-            self.grad[k] = diag.grad_potential
-            self.sigma_step[k] = self.dt * (np.abs(diag.Lambda) @ np.abs(diag.grad_potential))
-            self.eta_err[k] = diag.eta_err
-            self.q_err[k] = diag.q_err
-            self.potential[k] = diag.potential
-            self.lambda_min[k] = diag.lambda_min
+            self._lam[j] = step.Lambda
 
     def _flush(self, stop: int) -> None:
         count = stop - self._lam_start
-        if count > 0:
+        if count > 0 and self._lam is not None:
             sl = slice(self._lam_start, stop)
             lam = self._lam[:count]
             self.lambda_min[sl] = np.linalg.eigvalsh(lam)[:, 0]
@@ -101,13 +95,12 @@ class _Recorder:
         self._lam_start = stop
 
     def finish(self, n_kept: int) -> None:
-        if self._fast:
-            self._flush(n_kept)
+        self._flush(n_kept)
 
 
 def simulate(
     robot: RobotModel,
-    controller: Any,
+    controller: Controller,
     duration: float,
     q0: np.ndarray | None = None,
     v0: np.ndarray | None = None,
@@ -250,10 +243,9 @@ def simulate(
     p_arr = np.empty((n_samples, nv))
     tau_cmd = np.empty((n_samples, nv))
     tau_arr = np.empty((n_samples, nv)) if saturate else tau_cmd
-    q_meas_arr = np.empty((n_samples, nq)) if std_q is not None else q_arr
     hits = np.zeros(nv, dtype=np.int64)
     saturation_count = 0
-    recorder = _Recorder(controller, n_samples, nv, dt)
+    recorder = _Recorder(controller, n_samples, nq, nv, dt)
     model = robot.model
     integrate = pin.integrate
     momentum_of = sim.momentum
@@ -285,9 +277,7 @@ def simulate(
             v_arr[k] = v
             p_arr[k] = p
             tau_cmd[k] = tau
-            if std_q is not None:
-                q_meas_arr[k] = q_meas
-            record(k, q_meas, x_meas if feedback == "momentum" else p, t)
+            record(k)
             if limit is not None:
                 over = np.abs(tau) > limit
                 if over.any():
@@ -318,8 +308,8 @@ def simulate(
     recorder.finish(kept)
 
     sl = slice(0, kept)
-    q_keep, q_meas_keep = q_arr[sl], q_meas_arr[sl]
-    q_d, tracking_error = _desired(robot, controller, recorder, q_keep, q_meas_keep, t_arr[sl])
+    q_keep = q_arr[sl]
+    q_d, tracking_error = _desired(robot, controller, recorder, q_keep, t_arr[sl])
     hamiltonian = 0.5 * np.einsum("ij,ij->i", recorder.eta_err[sl], recorder.eta_err[sl]) + recorder.potential[sl]
     metrics = compute_metrics(
         t_arr[sl],
@@ -375,22 +365,13 @@ def _desired_range(robot: RobotModel, q_d: np.ndarray) -> np.ndarray:
 
 
 def _desired(
-    robot: RobotModel,
-    controller: Any,
-    recorder: _Recorder,
-    q: np.ndarray,
-    q_meas: np.ndarray,
-    t: np.ndarray,
+    robot: RobotModel, controller: Any, recorder: _Recorder, q: np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """q_d and the true tracking error q (-) q_d from the controller's q~ (or its trajectory)."""
+    """q_d as the controller sampled it (or from its trajectory) and the true tracking error q (-) q_d."""
     n = q.shape[0]
     model = robot.model
-    if recorder.has_error and n:
-        q_err = recorder.q_err[:n]
-        if robot.is_euclidean:
-            q_d = q_meas - q_err
-        else:  # q~ = difference(q_d, q_meas) => q_d = q_meas (+) (-q~) on 1-DoF joints
-            q_d = np.array([pin.integrate(model, q_meas[k], -q_err[k]) for k in range(n)])
+    if recorder.has_q_d:
+        q_d = recorder.q_d[:n].copy()
     else:
         trajectory = getattr(controller, "trajectory", None)
         if not callable(trajectory):

@@ -25,10 +25,11 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot.controllers import PBSMCController
-from pbsmc_robot.model import FACTORS, RobotModel
+from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.trajectories import SinusoidTrajectory
+from pbsmc_robot.transform import FACTORS
 
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 

@@ -1,6 +1,7 @@
 """Standard figures of one simulated run: joint tracking, sliding variables, torques.
 
-Each function writes one PNG (matplotlib, Agg backend) with labelled axes and units.
+Each function writes one PNG in the studies' figure style (:mod:`pbsmc_robot.studies._figure`:
+its own Agg canvas, no pyplot) with labelled axes and units.
 """
 
 from __future__ import annotations
@@ -10,17 +11,11 @@ from typing import Any
 
 import numpy as np
 
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from pbsmc_robot.studies._figure import GRID_ALPHA, new_figure, save_figure
 
 
 def _grid(n: int) -> tuple[int, int]:
+    """Rows and columns (at most three) of ``n`` panels."""
     cols = min(n, 3)
     return (n + cols - 1) // cols, cols
 
@@ -28,10 +23,9 @@ def _grid(n: int) -> tuple[int, int]:
 def _per_joint(t: np.ndarray, values: np.ndarray, joint_names: list[str], ylabel: str, title: str, path: Path,
                limits: np.ndarray | None = None) -> Path:  # fmt: skip
     """One panel per joint of ``values (N, nv)`` against ``t``; optional +-limits dashed."""
-    plt = _pyplot()
     n = values.shape[1]
     rows, cols = _grid(n)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False, sharex=True)
+    fig, axes = new_figure(rows, cols, (4.2 * cols, 2.6 * rows), title, sharex=True)
     for i, ax in enumerate(axes.flat):
         if i >= n:
             ax.axis("off")
@@ -42,18 +36,14 @@ def _per_joint(t: np.ndarray, values: np.ndarray, joint_names: list[str], ylabel
                 ax.axhline(sign * limits[i], color="red", ls="--", lw=0.8)
         ax.set_title(joint_names[i], fontsize=9)
         ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
+        ax.grid(True, alpha=GRID_ALPHA)
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
     for col in range(cols):  # the lowest panel in use of each column carries the time axis
         last = axes[min(rows - 1, (n - 1 - col) // cols), col] if col < n else None
         if last is not None:
             last.xaxis.set_tick_params(labelbottom=True)
             last.set_xlabel("time t [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_tracking(result: Any, path: Path, joint_names: list[str], title: str = "") -> Path:
@@ -65,24 +55,20 @@ def plot_tracking(result: Any, path: Path, joint_names: list[str], title: str = 
 
 def plot_sigma(result: Any, path: Path, title: str = "") -> Path:
     """Sliding variables (linear scale) and their infinity norm (log scale) against time."""
-    plt = _pyplot()
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3.6))
+    fig, axes = new_figure(1, 2, (11.0, 3.6), title or "sliding variables")
+    ax1, ax2 = axes[0]
     ax1.plot(result.t, result.sigma, lw=1)
     ax1.set_xlabel("time t [s]")
     ax1.set_ylabel("sigma [sqrt(J)]")
     ax1.set_title("sliding variables")
-    ax1.grid(True, alpha=0.3)
+    ax1.grid(True, alpha=GRID_ALPHA)
     norm = np.max(np.abs(result.sigma), axis=1)
     ax2.semilogy(result.t, np.maximum(norm, 1e-16), lw=1)
     ax2.set_xlabel("time t [s]")
     ax2.set_ylabel("||sigma||_inf")
     ax2.set_title("reaching and sliding band")
-    ax2.grid(True, which="both", alpha=0.3)
-    fig.suptitle(title or "sliding variables")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    ax2.grid(True, which="both", alpha=GRID_ALPHA)
+    return save_figure(fig, path)
 
 
 def plot_torques(result: Any, path: Path, limits: np.ndarray, joint_names: list[str], title: str = "") -> Path:

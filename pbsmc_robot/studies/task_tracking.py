@@ -12,10 +12,14 @@ The law is sampled with the implicit (proximal) reaching step by default
 :class:`~pbsmc_robot.PBSMCController`; ``docs/math.md``, section "Sampled-time
 implementation: the implicit reaching step"); ``discretization="explicit"`` runs the
 paper's law sampled as printed.
+
+:class:`TaskTrackingExample` is the whole of an example script: the arm, its start pose and
+the task's settings, with the script's ``main`` and its command line.
 """
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -163,3 +167,62 @@ def run_task_tracking(
         summary = {**law_summary(controller), **run_summary(robot, result, torque_rate_limit)}
         runs.append(TaskTrackingRun(label, result, summary))
     return TaskTrackingReport(robot, gains, trajectory, tuple(runs), law_summary(controller))
+
+
+@dataclass(frozen=True, eq=False)
+class TaskTrackingExample:
+    """One arm's task-tracking script: what differs between ``examples/ur5_tracking.py`` and the Panda's.
+
+    Attributes:
+        robot: example-robot-data name of the arm.
+        q_start: Start configuration ``(nq,)``, away from singularities.
+        potential: U(sigma).
+        payload: Perturbed plant: point mass at the end effector, kg.
+        description: One line for the command line's help.
+        locked_joints: Joints frozen when the arm is loaded (a gripper's fingers).
+        torque_rate_limit: Report the peak torque rate against this limit, N m/s.
+    """
+
+    robot: str
+    q_start: np.ndarray
+    potential: NormPotential
+    payload: float
+    description: str
+    locked_joints: tuple[str, ...] = ()
+    torque_rate_limit: float | None = None
+
+    def main(
+        self,
+        duration: float = 10.0,
+        control_rate: float = 1000.0,
+        search_budget: float | None = None,
+        discretization: str = "implicit",
+        horizon: float | None = None,
+        disturbance_gain: float | None = None,
+        gains: GainSearchResult | None = None,
+    ) -> TaskTrackingReport:
+        """Gains (searched unless given), then the exact and the perturbed plant, implicit law unless told otherwise.
+
+        A 10 cm circle at 1 rad/s, friction doubled on the perturbed plant; the report is
+        printed and returned. Arguments as :func:`run_task_tracking`.
+        """
+        robot = RobotModel.from_example_robot_data(self.robot, locked_joints=self.locked_joints)
+        report = run_task_tracking(
+            robot, self.q_start, duration=duration, control_rate=control_rate, radius=0.1, omega=1.0,
+            potential=self.potential, payload=self.payload, friction_scale=2.0,
+            torque_rate_limit=self.torque_rate_limit, search_budget=search_budget,
+            discretization=discretization, horizon=horizon, disturbance_gain=disturbance_gain, gains=gains,
+        )  # fmt: skip
+        print(report.text())
+        return report
+
+    def cli(self, argv: list[str] | None = None) -> TaskTrackingReport:
+        """The script's command line: ``[duration_s]`` and the law options; ``argv`` default: ``sys.argv[1:]``."""
+        from pbsmc_robot.commands._law import add_law_arguments  # the options' one spelling, as pbsmc simulate
+
+        parser = argparse.ArgumentParser(description=self.description)
+        parser.add_argument("duration", nargs="?", type=float, default=10.0, help="simulated seconds (default 10)")
+        add_law_arguments(parser)
+        args = parser.parse_args(argv)
+        return self.main(args.duration, search_budget=args.search_budget, discretization=args.discretization,
+                         horizon=args.horizon, disturbance_gain=args.disturbance_gain)  # fmt: skip

@@ -1,17 +1,22 @@
 """Tables, plots and the written verdicts of a comparison campaign (:mod:`pbsmc_robot.studies.campaign`).
 
-Every sentence of the report is computed from the records: which controller tracks best
-per scenario, where computed torque wins, where PBSMC with r > 1 beats the
-boundary-layer SMC on chattering at equal tracking error (interpolating the SMC's
-error-chattering curve, swept over its boundary layer, at PBSMC's error), and the
-verdicts on the implicit law (:class:`Verdict`: its RMSE against explicit r = 1, its
-torque variation against the smoothest controller, the horizon and alpha that tame it
-under measurement noise). Rows are found by the records' parameter fields
-(``discretization``, ``r``, ``s``, ``horizon``, ``disturbance_gain``), never by label.
+:func:`table_markdown` and :func:`table_csv` are the campaign's tables; :func:`write_report`
+writes them with the records (JSON), the plots and ``report.md``. Every sentence of the
+report is computed from the records: which controller tracks best per scenario, where
+computed torque wins, where PBSMC with r > 1 beats the boundary-layer SMC on chattering
+at equal tracking error (interpolating the SMC's error-chattering curve, swept over its
+boundary layer, at PBSMC's error), and the verdicts on the implicit law
+(:class:`Verdict`: its RMSE against explicit r = 1, its torque variation against the
+smoothest controller, the horizon and alpha that tame it under measurement noise). Rows
+are found by the records' ``family`` and parameter fields (``discretization``, ``r``,
+``s``, ``horizon``, ``disturbance_gain``, ``params``), never by their label, which is for
+display only.
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 from collections.abc import Iterable, Sequence
@@ -22,7 +27,9 @@ from typing import Any
 import numpy as np
 
 from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
-from pbsmc_robot.studies.campaign.runner import KPES_LABEL, CampaignResult, RunRecord
+from pbsmc_robot.studies._figure import GRID_ALPHA, new_figure, save_figure
+from pbsmc_robot.studies.campaign.runner import CampaignResult, RunRecord
+from pbsmc_robot.studies.campaign.tuning import COMPUTED_TORQUE_FAMILY, KPES_FAMILY, PBSMC_FAMILY, SMC_FAMILY
 
 RMSE_TARGET_SCENARIOS = ("matched step", "matched sine", "payload +20%")
 """Where implicit r = 1 should track at least :data:`RMSE_TARGET_FACTOR` x better than explicit r = 1."""
@@ -42,8 +49,53 @@ BEST_TARGET_SCENARIOS = ("matched step", "payload +20%")
 """Where implicit PBSMC should have the lowest RMSE of all controllers."""
 
 
+def table_markdown(result: CampaignResult) -> str:
+    """Markdown table of ``result``: one row per controller and scenario, in record order."""
+    head = (
+        "| controller | scenario | status | RMSE [rad] | max err [rad] | chattering [N m/s] "
+        "| RMS tau [N m] | peak tau [N m] |"
+    )
+    lines = [head, "|" + " --- |" * 8]
+    for r in result.records:
+        lines.append(
+            f"| {r.controller} | {r.scenario} | {r.status} | {_fmt(r.rmse)} | {_fmt(r.max_error)} | "
+            f"{_fmt(r.chattering)} | {_fmt(r.torque_rms)} | {_fmt(r.torque_peak)} |"
+        )
+    return "\n".join(lines)
+
+
+def table_csv(result: CampaignResult) -> str:
+    """CSV of every field of every record (``params`` as a JSON object)."""
+    buffer = io.StringIO()
+    names = list(asdict(result.records[0]).keys()) if result.records else []
+    writer = csv.DictWriter(buffer, fieldnames=names)
+    writer.writeheader()
+    for r in result.records:
+        writer.writerow({**asdict(r), "params": json.dumps(r.as_dict()["params"], allow_nan=False)})
+    return buffer.getvalue()
+
+
+def _fmt(x: float) -> str:
+    if x is None or not math.isfinite(x):
+        return "-"
+    return f"{x:.3g}"
+
+
 def _ok(records: Iterable[RunRecord]) -> list[RunRecord]:
     return [r for r in records if r.status == "ok" and math.isfinite(r.rmse)]
+
+
+def _is_pbsmc(record: RunRecord, discretization: str | None = None) -> bool:
+    return record.family == PBSMC_FAMILY and discretization in (None, record.discretization)
+
+
+def _pbsmc(records: Iterable[RunRecord], discretization: str | None = None) -> list[RunRecord]:
+    """The successful PBSMC runs (of ``discretization``, if given)."""
+    return [r for r in _ok(records) if _is_pbsmc(r, discretization)]
+
+
+def _family(records: Iterable[RunRecord], family: str) -> list[RunRecord]:
+    return [r for r in _ok(records) if r.family == family]
 
 
 def _same(a: float, b: float) -> bool:
@@ -65,8 +117,8 @@ def find_pbsmc(
     """
     gain = DEFAULT_DISTURBANCE_GAIN if disturbance_gain is None else disturbance_gain
     out = []
-    for rec in _ok(records):
-        if rec.discretization != discretization or not (_same(rec.r, r) and _same(rec.s, s)):
+    for rec in _pbsmc(records, discretization):
+        if not (_same(rec.r, r) and _same(rec.s, s)):
             continue
         if scenario is not None and rec.scenario != scenario:
             continue
@@ -143,10 +195,10 @@ def smoothness_verdicts(
             continue
         ratio = imp.chattering / calm.chattering if calm.chattering > 0 else math.inf
         detail = f"{imp.chattering:.3g} N m/s against {calm.chattering:.3g} by {calm.controller}: {ratio:.3g}x"
-        kpes = [r for r in _ok(result.records) if r.scenario == s and r.controller == KPES_LABEL]
+        kpes = [r for r in _family(result.records, KPES_FAMILY) if r.scenario == s]
         if ratio > factor and kpes:
             # the smooth law on the same surface and factor: does the excess come from the implicit step?
-            detail += (f"; {KPES_LABEL}, the same surface and factor with a quadratic potential, varies "
+            detail += (f"; {kpes[0].controller}, the same surface and factor with a quadratic potential, varies "
                        f"{kpes[0].chattering:.3g} N m/s ({kpes[0].chattering / calm.chattering:.3g}x)")  # fmt: skip
         out.append(Verdict(target, s, ratio <= factor, detail))
     return out
@@ -210,7 +262,7 @@ def horizon_choice(
     """
     target = f"some (h', alpha) brings implicit r=1 within {factor:g}x of the smoothest torque variation"
     calm = smoothest(result.records, scenario)
-    runs = [r for r in _ok(horizon.records) if r.scenario == scenario and r.discretization == "implicit"]
+    runs = [r for r in _pbsmc(horizon.records, "implicit") if r.scenario == scenario]
     default_list = find_pbsmc(runs, "implicit", 1.0, scenario=scenario)
     default = default_list[0] if default_list else None
     default_cost = None if default is None else _matching(horizon.records, default, cost_scenario)
@@ -254,14 +306,14 @@ def best_rmse_verdicts(result: CampaignResult, scenarios: Sequence[str] = BEST_T
     out = []
     for s in scenarios:
         runs = [r for r in _ok(result.records) if r.scenario == s]
-        implicit = [r for r in runs if r.discretization == "implicit"]
+        implicit = _pbsmc(runs, "implicit")
         if not runs or not implicit:
             out.append(Verdict(target, s, None, "no successful implicit PBSMC row in this scenario"))
             continue
         best = min(runs, key=lambda r: r.rmse)
         mine = min(implicit, key=lambda r: r.rmse)
-        if best.discretization == "implicit":
-            others = [r for r in runs if r.discretization != "implicit"]
+        if _is_pbsmc(best, "implicit"):
+            others = [r for r in runs if not _is_pbsmc(r, "implicit")]
             runner = min(others, key=lambda r: r.rmse) if others else None
             detail = f"{best.controller}: {best.rmse:.3g} rad"
             if runner is not None:
@@ -276,7 +328,7 @@ def best_rmse_verdicts(result: CampaignResult, scenarios: Sequence[str] = BEST_T
 def _why(winner: RunRecord, mine: RunRecord) -> str:
     """The reason the records give for ``winner`` tracking better than the implicit row ``mine``."""
     rough = winner.chattering / mine.chattering if mine.chattering > 0 else math.inf
-    if winner.discretization == "explicit":
+    if _is_pbsmc(winner, "explicit"):
         return (f"the explicit law switches at the sampling rate, a high-gain feedback paid in torque variation "
                 f"({winner.chattering:.3g} against {mine.chattering:.3g} N m/s, {rough:.3g}x)")  # fmt: skip
     if rough > SMOOTH_TARGET_FACTOR:
@@ -287,7 +339,7 @@ def _why(winner: RunRecord, mine: RunRecord) -> str:
 
 
 def best_per_scenario(result: CampaignResult) -> dict[str, RunRecord]:
-    """The lowest-RMSE successful run of each scenario."""
+    """The lowest-RMSE successful run of each scenario (status ok, finite RMSE; on a tie the first in record order)."""
     best: dict[str, RunRecord] = {}
     for r in _ok(result.records):
         if r.scenario not in best or r.rmse < best[r.scenario].rmse:
@@ -298,18 +350,19 @@ def best_per_scenario(result: CampaignResult) -> dict[str, RunRecord]:
 def chattering_at_equal_error(tradeoff: CampaignResult, scenario: str) -> list[dict]:
     """For each PBSMC point with r > 1: the SMC's chattering at the same RMSE (log-log interpolation).
 
-    Returns dicts with ``controller``, ``rmse``, ``chattering``, ``smc_chattering`` (nan when
-    the PBSMC error is outside the range the SMC sweep covers) and ``ratio``.
+    Returns dicts with ``controller``, ``discretization``, ``rmse``, ``chattering``,
+    ``smc_chattering`` (nan when the PBSMC error is outside the range the SMC sweep covers)
+    and ``ratio``.
     """
     runs = [r for r in _ok(tradeoff.records) if r.scenario == scenario]
-    smc = sorted((r for r in runs if r.controller.startswith("SMC")), key=lambda r: r.rmse)
+    smc = sorted(_family(runs, SMC_FAMILY), key=lambda r: r.rmse)
     out: list[dict] = []
     if len(smc) < 2:
         return out
     log_e = np.log([r.rmse for r in smc])
     log_c = np.log([max(r.chattering, 1e-300) for r in smc])
-    for r in runs:
-        if not r.discretization or not r.r > 1.0:
+    for r in _pbsmc(runs):
+        if not r.r > 1.0:
             continue
         x = math.log(r.rmse)
         if log_e[0] <= x <= log_e[-1]:
@@ -317,7 +370,8 @@ def chattering_at_equal_error(tradeoff: CampaignResult, scenario: str) -> list[d
         else:
             smc_chat = float("nan")
         out.append(
-            {"controller": r.controller, "rmse": r.rmse, "chattering": r.chattering, "smc_chattering": smc_chat,
+            {"controller": r.controller, "discretization": r.discretization, "rmse": r.rmse,
+             "chattering": r.chattering, "smc_chattering": smc_chat,
              "ratio": r.chattering / smc_chat if smc_chat == smc_chat else float("nan")}
         )  # fmt: skip
     return out
@@ -337,14 +391,14 @@ def write_report(
     """
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    (out / "table.md").write_text(result.table_markdown() + "\n")
-    (out / "table.csv").write_text(result.table_csv())
-    records = {"campaign": [_record_json(r) for r in result.records]}
+    (out / "table.md").write_text(table_markdown(result) + "\n")
+    (out / "table.csv").write_text(table_csv(result))
+    records = {"campaign": [r.as_dict() for r in result.records]}
     if tradeoff is not None:
-        records["tradeoff"] = [_record_json(r) for r in tradeoff.records]
+        records["tradeoff"] = [r.as_dict() for r in tradeoff.records]
     if horizon is not None:
-        records["horizon"] = [_record_json(r) for r in horizon.records]
-    (out / "records.json").write_text(json.dumps(records, indent=1, default=_json_default))
+        records["horizon"] = [r.as_dict() for r in horizon.records]
+    (out / "records.json").write_text(json.dumps(records, indent=1, allow_nan=False))
     written += [out / "table.md", out / "table.csv", out / "records.json"]
     written += _plots(result, tradeoff, out)
     if horizon is not None:
@@ -354,23 +408,7 @@ def write_report(
     return written
 
 
-def _record_json(record: RunRecord) -> dict:
-    # NaN is not JSON: write null (json.dumps would write the non-standard NaN, not call default)
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(record).items()}
-
-
-def _json_default(x: object) -> object:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return str(x)
-
-
 def _plots(result: CampaignResult, tradeoff: CampaignResult | None, out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     paths = []
     controllers = list(dict.fromkeys(r.controller for r in result.records))
     scenarios = list(dict.fromkeys(r.scenario for r in result.records))
@@ -379,7 +417,9 @@ def _plots(result: CampaignResult, tradeoff: CampaignResult | None, out: Path) -
         ("rmse", "joint tracking RMSE [rad]", "rmse.png"),
         ("chattering", "chattering index: total variation of tau [N m/s]", "chattering.png"),
     ):
-        fig, ax = plt.subplots(figsize=(12, 5.6))
+        fig, axes = new_figure(1, 1, (12, 5.6))
+        ax = axes[0, 0]
+        ax.set_yscale("log")
         width = 0.8 / max(1, len(controllers))
         for i, c in enumerate(controllers):
             values = [getattr(table[(c, s)], metric) if (c, s) in table else np.nan for s in scenarios]
@@ -388,27 +428,21 @@ def _plots(result: CampaignResult, tradeoff: CampaignResult | None, out: Path) -
             ax.bar(xs, [v if v == v and v > 0 else np.nan for v in values], width, label=c,
                    color=f"C{i % 10}")  # fmt: skip
             for x, bad in zip(xs, failed, strict=True):
-                if bad:
-                    ax.text(x, ax.get_ylim()[0] if ax.get_yscale() == "log" else 0, "x", ha="center", color="red")
-        ax.set_yscale("log")
+                if bad:  # a red x at the foot of the axes where the run did not finish
+                    ax.text(x, 0.01, "x", ha="center", color="red", transform=ax.get_xaxis_transform())
         ax.set_xticks(np.arange(len(scenarios)), scenarios, rotation=20)
         ax.set_ylabel(label)
-        ax.grid(True, axis="y", which="both", alpha=0.3)
-        ax.legend(fontsize=8, ncol=min(4, len(controllers)), loc="upper center", bbox_to_anchor=(0.5, -0.18))
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=120)
-        plt.close(fig)
-        paths.append(out / name)
+        ax.grid(True, axis="y", which="both", alpha=GRID_ALPHA)
+        fig.legend(loc="outside lower center", fontsize=8, ncol=min(4, len(controllers)))
+        paths.append(save_figure(fig, out / name))
     if tradeoff is not None:
         paths.append(_tradeoff_plot(tradeoff, out))
     return paths
 
 
 def _tradeoff_plot(tradeoff: CampaignResult, out: Path) -> Path:
-    import matplotlib.pyplot as plt
-
     scen = list(dict.fromkeys(r.scenario for r in tradeoff.records))
-    fig, axes = plt.subplots(1, len(scen), figsize=(6.5 * len(scen), 5.4), squeeze=False)
+    fig, axes = new_figure(1, len(scen), (6.5 * len(scen), 5.4))
     styles = {
         ("explicit", 1.0): ("o-", "tab:blue"), ("explicit", 2.0): ("o-", "tab:orange"),
         ("implicit", 1.0): ("^--", "tab:green"), ("implicit", 2.0): ("^--", "tab:red"),
@@ -417,9 +451,8 @@ def _tradeoff_plot(tradeoff: CampaignResult, out: Path) -> Path:
     for ax, s in zip(axes[0], scen, strict=True):
         runs = [r for r in _ok(tradeoff.records) if r.scenario == s]
         groups: dict[tuple[str, float], list[RunRecord]] = {}
-        for r in runs:
-            if r.discretization:
-                groups.setdefault((r.discretization, r.s), []).append(r)
+        for r in _pbsmc(runs):
+            groups.setdefault((r.discretization, r.s), []).append(r)
         for key, items in groups.items():
             items.sort(key=lambda r: r.r)
             style, color = styles.get(key, ("x-", "tab:gray"))
@@ -429,37 +462,39 @@ def _tradeoff_plot(tradeoff: CampaignResult, out: Path) -> Path:
             # the lowest r of the curve as a large open marker (point labels overlap where the runs cluster)
             ax.plot([items[0].rmse], [items[0].chattering], style[0], color=color, markersize=11,
                     markerfacecolor="none", markeredgewidth=1.5)  # fmt: skip
-        smc = sorted((r for r in runs if not r.discretization and r.controller.startswith("SMC")), key=lambda r: r.rmse)
+        smc = sorted(_family(runs, SMC_FAMILY), key=lambda r: r.rmse)
         if smc:
             (line,) = ax.plot([r.rmse for r in smc], [r.chattering for r in smc], "s:", color="black",
-                              label="SMC, boundary layer phi = 0.01 ... 1 omega")  # fmt: skip
+                              label=_smc_sweep_name(smc))  # fmt: skip
             handles.setdefault(line.get_label(), line)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("joint tracking RMSE [rad]")
         ax.set_ylabel("chattering index [N m/s]")
         ax.set_title(f"robustness vs chattering: {s}")
-        ax.grid(True, which="both", alpha=0.3)
-    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=min(3, len(handles)), fontsize=9)
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
-    fig.savefig(out / "tradeoff.png", dpi=120)
-    plt.close(fig)
-    return out / "tradeoff.png"
+        ax.grid(True, which="both", alpha=GRID_ALPHA)
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=min(3, len(handles)),
+               fontsize=9)  # fmt: skip
+    return save_figure(fig, out / "tradeoff.png")
+
+
+def _smc_sweep_name(smc: Sequence[RunRecord]) -> str:
+    """Legend of the SMC curve: the range of its boundary layers (``params``), in units of omega."""
+    scales = [float(r.params["boundary_layer_scale"]) for r in smc if "boundary_layer_scale" in r.params]
+    if not scales:
+        return "SMC, boundary layer"
+    return f"SMC, boundary layer phi = {min(scales):g} ... {max(scales):g} omega"
 
 
 def _horizon_plot(result: CampaignResult, horizon: CampaignResult, out: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     scen = list(dict.fromkeys(r.scenario for r in horizon.records))
-    runs = [r for r in _ok(horizon.records) if r.discretization == "implicit"]
+    runs = _pbsmc(horizon.records, "implicit")
     gains = sorted({r.disturbance_gain for r in runs}, reverse=True)
     panels = [(NOISE_SCENARIO_NAME, "chattering", "chattering index [N m/s]")]
     panels += [(s, "rmse", "joint tracking RMSE [rad]") for s in scen]
     panels = [p for p in panels if p[0] in scen]
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 4.9), squeeze=False)
+    fig, axes = new_figure(1, len(panels), (5.6 * len(panels), 4.9))
+    horizons = sorted({r.horizon_periods for r in runs})
     handles: dict[str, Any] = {}
     for ax, (s, metric, ylabel) in zip(axes[0], panels, strict=True):
         for i, a in enumerate(gains):
@@ -483,18 +518,13 @@ def _horizon_plot(result: CampaignResult, horizon: CampaignResult, out: Path) ->
             handles.setdefault(line.get_label(), line)
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xticks(
-            sorted({r.horizon_periods for r in runs}), [f"{x:g}" for x in sorted({r.horizon_periods for r in runs})]
-        )
+        ax.set_xticks(horizons, [f"{x:g}" for x in horizons])
         ax.set_xlabel("horizon h' / h")
         ax.set_ylabel(ylabel)
         ax.set_title(f"{'torque variation' if metric == 'chattering' else 'RMSE'}: {s}")
-        ax.grid(True, which="both", alpha=0.3)
-    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=3, fontsize=9)
-    fig.tight_layout(rect=(0, 0.16, 1, 1))
-    fig.savefig(out / "horizon.png", dpi=120)
-    plt.close(fig)
-    return out / "horizon.png"
+        ax.grid(True, which="both", alpha=GRID_ALPHA)
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=3, fontsize=9)
+    return save_figure(fig, out / "horizon.png")
 
 
 def implicit_verdicts(result: CampaignResult, horizon: CampaignResult | None = None) -> list[Verdict]:
@@ -509,7 +539,7 @@ def _report_text(
     result: CampaignResult, tradeoff: CampaignResult | None, robot_label: str, horizon: CampaignResult | None = None
 ) -> str:
     setup = result.setup
-    has_implicit = any(r.discretization == "implicit" for r in result.records)
+    has_implicit = any(_is_pbsmc(r, "implicit") for r in result.records)
     law = (
         'PBSMC rows sampled implicit (the proximal reaching step of docs/math.md, "Sampled-time implementation: '
         "the implicit reaching step\": h = the control period, h' = h, default alpha) with explicit r = 1 "
@@ -521,7 +551,7 @@ def _report_text(
         f"# PBSMC against the usual controllers{': ' + robot_label if robot_label else ''}",
         "",
         f"Arm `{setup.robot.name}`, joint sinusoids, {setup.duration:g} s per run, nominal bandwidth "
-        f"omega = {setup.bandwidth:g} rad/s for every controller (gains in `pbsmc_robot/campaign.py`), "
+        f"omega = {setup.bandwidth:g} rad/s for every controller (gains in `pbsmc_robot/studies/campaign/tuning.py`), "
         f"PBSMC factor `{setup.factor}`, {law}. Metrics after half the run; chattering = total variation "
         "of the torque per second (docs/simulation.md).",
         "",
@@ -531,7 +561,7 @@ def _report_text(
         "",
         "## Table",
         "",
-        result.table_markdown(),
+        table_markdown(result),
         "",
         "## What the numbers say",
         "",
@@ -544,15 +574,15 @@ def _report_text(
         lines.append("Every run finished (status ok).")
     lines.append("")
     best = best_per_scenario(result)
-    ct_wins = [s for s, r in best.items() if r.controller == "computed torque"]
+    ct_wins = [s for s, r in best.items() if r.family == COMPUTED_TORQUE_FAMILY]
     smooth_wins, torque_wins = [], []
     for s, r in best.items():
         runs = [x for x in _ok(result.records) if x.scenario == s]
         calm = min(runs, key=lambda x: x.chattering)
         light = min(runs, key=lambda x: x.torque_rms)
-        if calm.controller == "computed torque":
+        if calm.family == COMPUTED_TORQUE_FAMILY:
             smooth_wins.append(s)
-        if light.controller == "computed torque":
+        if light.family == COMPUTED_TORQUE_FAMILY:
             torque_wins.append(s)
         lines.append(
             f"- **{s}**: lowest tracking RMSE {r.rmse:.3g} rad by {r.controller}; smoothest torque "
@@ -565,8 +595,8 @@ def _report_text(
         + "; the smoothest torque in: " + (", ".join(smooth_wins) if smooth_wins else "no scenario")
         + "; the lowest RMS torque in: " + (", ".join(torque_wins) if torque_wins else "no scenario") + "."
     )  # fmt: skip
-    smooth = {r.scenario: r for r in _ok(result.records) if r.controller == "computed torque"}
-    for label in dict.fromkeys(r.controller for r in result.records if r.discretization):
+    smooth = {r.scenario: r for r in _family(result.records, COMPUTED_TORQUE_FAMILY)}
+    for label in dict.fromkeys(r.controller for r in result.records if _is_pbsmc(r)):
         pb = {r.scenario: r for r in _ok(result.records) if r.controller == label}
         chat_loss = [s for s in pb if s in smooth and pb[s].chattering > 10 * smooth[s].chattering]
         lines.append(
@@ -591,7 +621,7 @@ def _report_text(
                     f"({row['ratio']:.3g}x)."
                 )
             for law_name in ("explicit", "implicit"):
-                mine = [row for row in comparable if row["controller"].endswith(" " + law_name)]
+                mine = [row for row in comparable if row["discretization"] == law_name]
                 if mine:
                     wins = [row for row in mine if row["ratio"] < 1.0 - TIE_BAND]
                     lines.append(
@@ -599,8 +629,8 @@ def _report_text(
                         f"equal error in {len(wins)} of {len(mine)} comparable points here (by more than "
                         f"{TIE_BAND:.0%})."
                     )
-            below = [r for r in _ok(tradeoff.records) if r.scenario == s and r.discretization]
-            smc = [r for r in _ok(tradeoff.records) if r.scenario == s and r.controller.startswith("SMC")]
+            below = [r for r in _pbsmc(tradeoff.records) if r.scenario == s]
+            smc = [r for r in _family(tradeoff.records, SMC_FAMILY) if r.scenario == s]
             if smc and below:
                 floor = min(r.rmse for r in smc)
                 under = [r.controller for r in below if r.rmse < floor]

@@ -8,7 +8,8 @@ each with panel (a) :math:`U = 2\|\sigma\|_2^{1.3}` in the left column and (b)
 law only say which in their title. Two more figures: the dependence on the control rate,
 and the two laws' torque total variation and reaching times.
 
-Matplotlib's object API with the Agg canvas (no pyplot state, no display needed).
+The studies' figure style (:mod:`pbsmc_robot.studies._figure`: matplotlib's object API on its
+own Agg canvas, no pyplot state, no display needed).
 Units: angles rad, :math:`\sigma` and :math:`\tilde\eta` in :math:`\sqrt{\mathrm{J}}`
 (:math:`\|\eta\|^2 = p^\top M^{-1} p` is twice the kinetic energy), torques N m, H J.
 """
@@ -20,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from pbsmc_robot.studies._figure import GRID_ALPHA, new_figure, save_figure
 from pbsmc_robot.studies.reproduction.report import FIGURE_FILES
 from pbsmc_robot.studies.reproduction.section6 import ZERO_FRACTION, PaperRun
 
@@ -38,7 +39,8 @@ LAW_WIDTH = {"explicit": 2.2, "implicit": 1.4}
 LAW_ALPHA = {"explicit": 0.65, "implicit": 1.0}
 ZOOM = 0.05
 """Length of the zoom on the inputs, s."""
-DPI = 120
+WIDTH = 11.5
+"""Width of every figure, inches."""
 
 Column = Sequence[PaperRun]
 """The runs of one panel (one potential, one rate), one per law, explicit first."""
@@ -56,11 +58,7 @@ def _style(run: PaperRun) -> dict:
 
 def _panels(title: str, rows: int = 1) -> tuple[Figure, np.ndarray]:
     """Figure with panel (a) in the left column and (b) in the right, ``rows`` rows."""
-    fig = Figure(figsize=(11.5, {1: 4.2, 2: 7.4}.get(rows, 3.3 * rows)), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = np.asarray(fig.subplots(rows, 2, squeeze=False))
-    fig.suptitle(title)
-    return fig, axes
+    return new_figure(rows, 2, (WIDTH, {1: 4.2, 2: 7.4}.get(rows, 3.3 * rows)), title)
 
 
 def _finish(
@@ -70,7 +68,7 @@ def _finish(
     ax.set_xlabel("time $t$ [s]")
     ax.set_ylabel(ylabel)
     ax.set_xlim(*(xlim if xlim is not None else (run.result.t[0], run.result.t[-1])))
-    ax.grid(True, alpha=0.3)
+    ax.grid(True, alpha=GRID_ALPHA)
 
 
 def _rate_text(rate: float) -> str:
@@ -113,7 +111,7 @@ def figure_angles(columns: Sequence[Column]) -> Figure:
                 )
         _finish(bottom, main, r"$|q_i - q^d_i|$ [rad]", f"tracking errors, {_laws_text(columns)}")
         bottom.legend(loc="upper right", ncol=2, fontsize=8)
-        bottom.grid(True, which="both", alpha=0.3)
+        bottom.grid(True, which="both", alpha=GRID_ALPHA)
     return fig
 
 
@@ -164,7 +162,7 @@ def figure_sliding_variables(columns: Sequence[Column]) -> Figure:
                            label=f"{ZERO_FRACTION:.0%} of it ('zero')")  # fmt: skip
         _finish(bottom, main, rf"$|\sigma_i|$ [{SIGMA_UNIT}]", f"$|\\sigma_i|$, log scale, {_laws_text(columns)}")
         bottom.legend(loc="lower left", fontsize=7, ncol=2)
-        bottom.grid(True, which="both", alpha=0.3)
+        bottom.grid(True, which="both", alpha=GRID_ALPHA)
     return fig
 
 
@@ -239,18 +237,17 @@ def figure_hamiltonians(columns: Sequence[Column]) -> Figure:
         top.set_ylim(bottom=0.0)
         top.legend(loc="upper right", fontsize=8)
         bottom.legend(loc="upper right", fontsize=8)
-        bottom.grid(True, which="both", alpha=0.3)
+        bottom.grid(True, which="both", alpha=GRID_ALPHA)
     return fig
 
 
 def figure_rate_dependence(runs: Sequence[PaperRun]) -> Figure:
     r"""Sliding band :math:`\|\sigma\|_\infty`, :math:`\tilde H_{smc}` and a torque zoom at each rate and law."""
-    fig = Figure(figsize=(11.5, 10.0), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(3, 2)
     laws = list(dict.fromkeys(run.discretization for run in runs))
     style_text = "; explicit solid, implicit dashed" if len(laws) > 1 else ""
-    fig.suptitle(f"Dependence on the control rate (zero-order hold; plant integrated 5x faster){style_text}")
+    fig, axes = new_figure(
+        3, 2, (WIDTH, 10.0), f"Dependence on the control rate (zero-order hold; plant integrated 5x faster){style_text}"
+    )
     rates = sorted({run.control_rate for run in runs})
     for col, panel in enumerate(("a", "b")):
         cases = [run for run in runs if run.case.panel == panel]
@@ -279,7 +276,7 @@ def figure_rate_dependence(runs: Sequence[PaperRun]) -> Figure:
         axes[2, col].set_ylabel("torque $u_1$ [N m]")
         for row in range(3):
             axes[row, col].set_xlabel("time $t$ [s]")
-            axes[row, col].grid(True, which="both", alpha=0.3)
+            axes[row, col].grid(True, which="both", alpha=GRID_ALPHA)
             axes[row, col].legend(loc="upper right", fontsize=8, ncol=2)
         axes[2, col].margins(y=0.35)
         axes[2, col].legend(loc="upper center", ncol=2, fontsize=8)
@@ -289,10 +286,8 @@ def figure_rate_dependence(runs: Sequence[PaperRun]) -> Figure:
 
 def figure_implicit(runs: Sequence[PaperRun]) -> Figure:
     """Torque total variation per second (left, log) and reaching times (right) of both laws at each rate."""
-    fig = Figure(figsize=(11.5, 4.6), layout="constrained")
-    FigureCanvasAgg(fig)
-    left, right = fig.subplots(1, 2)
-    fig.suptitle("Explicit (the paper's law as printed) against implicit reaching step")
+    fig, axes = new_figure(1, 2, (WIDTH, 4.6), "Explicit (the paper's law as printed) against implicit reaching step")
+    left, right = axes[0]
     rates = sorted({run.control_rate for run in runs})
     laws = list(dict.fromkeys(run.discretization for run in runs))
     groups = [(panel, rate) for panel in ("a", "b") for rate in rates]
@@ -313,7 +308,7 @@ def figure_implicit(runs: Sequence[PaperRun]) -> Figure:
     left.set_xticks(np.arange(len(groups)), [f"({panel}) {_rate_text(rate)}" for panel, rate in groups])
     left.set_ylabel("total variation of u per second [N m/s]")
     left.set_title("torque total variation per second (whole run, both joints)", fontsize=10)
-    left.grid(True, axis="y", which="both", alpha=0.3)
+    left.grid(True, axis="y", which="both", alpha=GRID_ALPHA)
     left.legend(loc="upper left", fontsize=9)
     markers = {"a": "o", "b": "s"}
     for panel in ("a", "b"):
@@ -338,7 +333,7 @@ def figure_implicit(runs: Sequence[PaperRun]) -> Figure:
     right.set_ylabel("reaching time of the last component [s]")
     right.set_title("reaching time against the control rate", fontsize=10)
     right.set_ylim(bottom=0.0)
-    right.grid(True, which="both", alpha=0.3)
+    right.grid(True, which="both", alpha=GRID_ALPHA)
     right.legend(loc="lower right", fontsize=9, ncol=2)
     return fig
 
@@ -374,11 +369,8 @@ def write_figures(runs: Sequence[PaperRun], out_dir: Path, main_rate: float | No
     }
     paths = {}
     for key, maker in makers.items():
-        paths[key] = out_dir / FIGURE_FILES[key]
-        maker(columns).savefig(paths[key], dpi=DPI)
-    paths["rate_dependence"] = out_dir / FIGURE_FILES["rate_dependence"]
-    figure_rate_dependence(runs).savefig(paths["rate_dependence"], dpi=DPI)
+        paths[key] = save_figure(maker(columns), out_dir / FIGURE_FILES[key])
+    paths["rate_dependence"] = save_figure(figure_rate_dependence(runs), out_dir / FIGURE_FILES["rate_dependence"])
     if len({run.discretization for run in runs}) > 1:
-        paths["implicit"] = out_dir / FIGURE_FILES["implicit"]
-        figure_implicit(runs).savefig(paths["implicit"], dpi=DPI)
+        paths["implicit"] = save_figure(figure_implicit(runs), out_dir / FIGURE_FILES["implicit"])
     return paths
