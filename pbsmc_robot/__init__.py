@@ -10,6 +10,7 @@ from pbsmc_robot.controllers import (
     ControllerDiagnostics,
     ControlStep,
     KPESController,
+    ObservedController,
     PBSMCController,
     TrackingController,
 )
@@ -78,6 +79,7 @@ __all__ = [
     "NonFiniteError",
     "NonlinearSurface",
     "NormPotential",
+    "ObservedController",
     "PBSMCController",
     "ParameterError",
     "PbsmcError",

@@ -120,7 +120,7 @@ class ImplicitWorkspace(NamedTuple):
     """The outer root's second solve vector; general s: Newton's trial point."""
     work_f: np.ndarray
     """General s: the outer residual's scratch."""
-    index: np.ndarray
+    free_index: np.ndarray
     """Box QP and Newton: indices of the free variables (a float row viewed as int64)."""
 
 
@@ -744,7 +744,7 @@ def _prox_box(kind, params, h, w, V, eigp, L, iw, g, x):
         iw.qp_linear[i] = wv[i]
         t1[i] = -1.0
         t2[i] = 1.0
-    idx = iw.index
+    idx = iw.free_index
     its = box_qp(H, iw.qp_linear, t1, t2, iw.qp_z, iw.qp_state, Lc, t3, iw.work_d, idx)
     z = iw.qp_z
     for i in range(n):
@@ -785,7 +785,7 @@ def _prox_norm_other(k, r, s, h, w, V, eigp, L, iw, g, x):
             # x = 0 exactly when ||L^-1 w||_{s*} <= h k (s* the dual exponent).
             sd = np.inf if s == 1.0 else (1.0 if np.isinf(s) else s / (s - 1.0))
             zero = _dual_norm(t2, sd) <= h * k
-        idx = iw.index
+        idx = iw.free_index
         if zero:
             for i in range(n):
                 g[i] = t2[i] / h

@@ -336,6 +336,10 @@ class RobotModel:
         locked_joints: The joints the loader froze, each a :class:`LockedJoint` ``(name, reason)``:
             those of ``locked_joints=`` first (reason ``"requested"``), then those locked by
             ``lock_grippers=True`` in model order.
+        terms: Read-only views of Pinocchio's M, U, D, C, g (:class:`DynamicsTerms`).
+
+    ``visual_loader`` (constructor): a callable returning the arm's ``pin.GeometryModel``
+    for the meshcat replay, called once when first needed (the loaders set it).
     """
 
     def __init__(
@@ -344,6 +348,7 @@ class RobotModel:
         *,
         name: str = "",
         mimic_joints: Sequence[str] = (),
+        visual_loader: Callable[[], pin.GeometryModel] | None = None,
     ) -> None:
         if not isinstance(model, pin.Model):
             raise ModelError(f"expected a pinocchio.Model, got {type(model).__name__}")
@@ -364,7 +369,7 @@ class RobotModel:
         self.terms = DynamicsTerms(*(_read_only(x) for x in (data.M, data.U, data.D, data.C, data.g)))
         """Read-only views of Pinocchio's M, U, D, C, g (:meth:`update_terms` fills them)."""
         self._check_inertia()
-        self._visual_loader: Callable[[], pin.GeometryModel] | None = None
+        self._visual_loader = visual_loader
         self._visual_model: pin.GeometryModel | None = None
 
     # ------------------------------------------------------------------ loaders
@@ -526,10 +531,9 @@ class RobotModel:
                 ) from exc
         if not gravity:
             model.gravity.setZero()
-        robot = cls(model, name=name)
+        loader = partial(_reduced_visuals, full, ids, q_ref, visuals) if visuals is not None else None
+        robot = cls(model, name=name, visual_loader=loader)
         robot.locked_joints = tuple(locks)
-        if visuals is not None:
-            robot._visual_loader = partial(_reduced_visuals, full, ids, q_ref, visuals)
         return robot
 
     # ------------------------------------------------------------ properties

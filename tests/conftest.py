@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,16 @@ PLANAR_URDF = REPO / "urdf" / "planar_2dof.urdf"
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 ARMS = ("planar", "ur5", "panda", "kinova")
+
+
+def section6_lambda(q2: float) -> np.ndarray:
+    """Erratum 1 of docs/math.md: Lambda~ of Section 6 in closed form, K = [[2, 0], [2, 2]], Cholesky T."""
+    c = math.cos(q2)
+    s = math.sqrt(16.0 - 9.0 * c * c)
+    off = -6.0 * math.sqrt(3.0) * c / s
+    return np.array([[8.0 * math.sqrt(3.0) / s, off], [off, 4.0 * math.sqrt(3.0)]])
+
+
 """The four arms of the core tests: the paper's, a 6-DoF, a 7-DoF with locked fingers, and
 an arm with continuous joints (nq != nv)."""
 

@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ARMS, load_arm
+from conftest import ARMS, load_arm, section6_lambda
 
 import pbsmc_robot as pr
 from pbsmc_robot import (
@@ -227,8 +227,16 @@ def test_diagnostics_are_consistent(planar: RobotModel) -> None:
     np.testing.assert_allclose(d.q_err, -q_d)
     np.testing.assert_allclose(d.sigma, gains(planar, "cholesky") @ d.q_err + d.eta_err)
     assert d.hamiltonian == pytest.approx(0.5 * d.eta_err @ d.eta_err + 2.0 * np.linalg.norm(d.sigma) ** 1.3)
-    assert d.lambda_min == pytest.approx(np.linalg.eigvalsh(d.Lambda)[0])
-    np.testing.assert_allclose(d.tau, ctrl.compute(np.zeros(2), np.zeros(2), 0.0))
+    # Lambda~ and its smallest eigenvalue against the paper's arm in closed form (erratum 1), at
+    # q2 = 0 and at a second configuration; tau against a second call.
+    for q in (np.zeros(2), np.array([0.3, -1.1])):
+        d = ctrl.diagnostics(q, np.zeros(2), 0.0)
+        closed = section6_lambda(float(q[1]))
+        np.testing.assert_allclose(d.Lambda, closed, atol=1e-12)
+        assert d.lambda_min == pytest.approx(float(np.linalg.eigvalsh(closed)[0]), abs=1e-12)
+        assert ctrl.last_step.Lambda is not None
+        np.testing.assert_array_equal(ctrl.last_step.Lambda, d.Lambda)
+    np.testing.assert_allclose(d.tau, ctrl.compute(np.array([0.3, -1.1]), np.zeros(2), 0.0))
 
 
 # ------------------------------------------------------------------------ error paths

@@ -86,7 +86,7 @@ def test_input_errors_are_clear(planar: pr.RobotModel) -> None:
     with pytest.raises(pr.DimensionError, match="q0"):
         simulate(planar, controller, 0.1, q0=np.zeros(3))
     with pytest.raises(pr.ParameterError, match="compute"):
-        simulate(planar, object(), 0.1)
+        simulate(planar, object(), 0.1)  # type: ignore[arg-type]
     with pytest.raises(pr.ParameterError, match="control period"):
         simulate(planar, controller, 1e-5)
     with pytest.raises(pr.ParameterError, match="integrator"):

@@ -3,7 +3,7 @@
 from pbsmc_robot.controllers.base import ControllerDiagnostics, TrackingController
 from pbsmc_robot.controllers.kpes import KPESController
 from pbsmc_robot.controllers.pbsmc import PBSMCController
-from pbsmc_robot.controllers.step import Controller, ControlStep
+from pbsmc_robot.controllers.step import Controller, ControlStep, ObservedController
 
 __all__ = [
     "ControlStep",
