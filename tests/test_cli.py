@@ -58,7 +58,7 @@ def test_reproduce_paper_ends_with_the_report_and_why_claims_are_not_confirmed(
 ) -> None:
     """Short runs (0.3 s): tracking, the t ~ 1 s reaching time... are not confirmed, and the last lines say why."""
     from pbsmc_robot.commands.reproduce_paper import why_not_confirmed
-    from pbsmc_robot.studies.reproduction import Verdict
+    from pbsmc_robot.studies.reproduction import Status, all_verdicts
 
     out = tmp_path / "paper"
     args = ["reproduce-paper", "--duration", "0.3", "--rates", "500,1000", "--laws", "explicit", "--out", str(out)]
@@ -76,9 +76,13 @@ def test_reproduce_paper_ends_with_the_report_and_why_claims_are_not_confirmed(
         assert f"({verdict['status']}): measured: " in line, line
     reaching = next(line for line in why if line.lstrip().startswith("reaching time"))
     assert "the paper: t ~ 1.0 s" in reaching and re.search(r"at [0-9.]+( to [0-9.]+)? s", reaching)
-    # Every claim has its line, whatever its status (the paper's claims: against the paper's words).
-    for v in payload["verdicts"]:
-        text = why_not_confirmed(Verdict(**v), payload["runs"])
+    # Every claim has its line, whatever its status (the paper's claims: against the paper's words),
+    # from the verdicts of the written records.
+    verdicts = all_verdicts(payload["runs"])
+    assert [v.status.value for v in verdicts] == [v["status"] for v in payload["verdicts"]]
+    assert [f"  {why_not_confirmed(v)}" for v in verdicts if v.status is not Status.CONFIRMED] == why
+    for v in verdicts:
+        text = why_not_confirmed(v)
         assert "measured: " in text and ("the paper: " in text or "the claim: " in text), text
 
 

@@ -21,12 +21,17 @@ from pbsmc_robot import LinearSurface, NonlinearSurface, ParameterError, RobotMo
 from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.exceptions import DimensionError
 from pbsmc_robot.feasibility import (
+    certificate,
+    check,
     check_surface,
+    cutting_plane,
     format_gains,
     joint_region,
     parse_gains,
+    search,
     search_gains,
 )
+from pbsmc_robot.feasibility.certificate import CertificateStatus, SkipReason, StopReason
 from pbsmc_robot.feasibility.inertia_bounds import inertia_bound
 
 ALL_ARMS = ("planar", "ur5", "panda", "kinova", "z1")
@@ -92,7 +97,7 @@ def test_planar_paper_gains_feasible_certified_and_match_erratum_closed_form() -
     expected = min_over_q2(lambda x: float(np.linalg.eigvalsh(erratum_lambda(x))[0]))
     assert result.feasible
     assert abs(result.margin - expected) <= 1e-9
-    assert result.certified and result.status == "certified"
+    assert result.certified and result.status is CertificateStatus.CERTIFIED and result.status_text == "certified"
     assert 0 < result.lower_bound <= result.margin
     assert result.lower_bound >= 0.98 * result.margin  # certificate_rtol = 1e-2
     assert result.verify() == pytest.approx(result.margin, abs=1e-12)
@@ -130,7 +135,7 @@ def test_planar_feasibility_boundary_from_both_sides(side: float) -> None:
         assert result.certified and 0 < result.lower_bound <= result.margin
     else:
         assert result.verify() <= 0
-        assert result.status.startswith("not attempted: infeasible")
+        assert result.status is CertificateStatus.NOT_ATTEMPTED and result.certificate.skip is SkipReason.INFEASIBLE
         assert planar_lambda_min(_boundary_gain(b), float(result.worst_angles[1])) <= 0
 
 
@@ -154,7 +159,8 @@ def test_identity_gain_with_cholesky_factor_is_reported_infeasible(name: str) ->
     assert not result.feasible and result.margin < 0
     assert result.verify() == pytest.approx(result.margin, abs=1e-12)
     assert numpy_lambda_min(robot, K, result.worst_q, "cholesky") == pytest.approx(result.margin, rel=1e-8)
-    assert result.status.startswith("not attempted: infeasible")
+    assert result.status is CertificateStatus.NOT_ATTEMPTED and result.certificate.skip is SkipReason.INFEASIBLE
+    assert result.status_text == f"not attempted: {result.status_detail}"  # the text and JSON form
     assert math.isinf(result.lower_bound)
     assert "INFEASIBLE" in result.summary()
 
@@ -303,9 +309,13 @@ def test_user_region_and_its_errors() -> None:
 def test_cholesky_certificate_on_a_7dof_arm_says_honestly_why_not() -> None:
     robot = load_arm("panda")
     K = np.diag([4.7, 4.7, 1.4, 1.1, 0.14, 0.2, 0.077])  # a feasible diagonal gain (search below)
-    result = check_surface(robot, LinearSurface(K), n_samples=2048, time_budget=3.0)
+    result = check_surface(robot, LinearSurface(K), n_samples=2048)
     assert result.feasible
-    assert result.status == "incomplete: budget"
+    assert result.status is CertificateStatus.INCOMPLETE and result.status_text == "incomplete: budget"
+    # Not started: the estimated number of boxes is far beyond the budget (no clock decides it).
+    cert = result.certificate
+    assert cert.stop is StopReason.NOT_STARTED and cert.n_boxes == 0
+    assert cert.boxes_needed > 30 * cert.max_boxes and cert.max_boxes == 50000
     assert "boxes" in result.status_detail and math.isinf(result.lower_bound)
     assert not result.certified
 
@@ -325,7 +335,8 @@ def test_nonlinear_surface_checked_over_the_error_box(alpha: float) -> None:
     robot = load_arm("planar")
     surface = _tanh_surface(PAPER_GAINS, alpha)
     result = check_surface(robot, surface, q_err_bounds=0.5, eta_err_bounds=1.0, n_samples=1024)
-    assert result.status.startswith("not attempted: nonlinear surface")
+    assert result.status is CertificateStatus.NOT_ATTEMPTED
+    assert result.certificate.skip is SkipReason.NONLINEAR_SURFACE
     assert result.worst_q_err is not None and np.all(np.abs(result.worst_q_err) <= 0.5 + 1e-12)
     assert result.verify() == pytest.approx(result.margin, abs=1e-12)
     # Independent route: Phi_q = K + alpha diag(sech^2 q~) with the paper's T.
@@ -415,14 +426,14 @@ def test_gain_search_ends_feasible_and_is_confirmed(name: str, factor: str | Non
         assert chol.feasible and chol.normalized_margin <= result.normalized_margin
         confirm_with_fresh_samples(robot, chol.K, "cholesky", chol.normalized_margin * np.linalg.norm(chol.K, 2))
     else:
-        assert result.factor == factor and result.feasibility.status.startswith("incomplete")
+        assert result.factor == factor and result.feasibility.status is CertificateStatus.INCOMPLETE
     confirm_with_fresh_samples(robot, K, result.factor, result.margin)
 
 
 def test_infeasible_search_returns_a_clear_result() -> None:
     robot = load_arm("panda")
-    result = search_gains(robot, "cholesky", "scalar", n_samples=1024, n_check=2048, time_budget=20.0)
-    assert not result.feasible and result.margin < 0
+    result = search_gains(robot, "cholesky", "scalar", n_samples=1024, n_check=2048)
+    assert not result.feasible and result.margin < 0 and not result.stopped_by_time_limit
     assert "INFEASIBLE" in result.verdict and "worst pose" in result.verdict
     assert result.verify() <= 0
     assert numpy_lambda_min(robot, np.asarray(result.K), result.feasibility.worst_q, "cholesky") < 0
@@ -498,6 +509,7 @@ def test_cli_checks_the_paper_gains(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert data["mode"] == "check" and data["feasible"] is True
     assert abs(data["margin"] - expected) <= 1e-9
     assert data["lower_bound"] <= data["margin"] and data["status"] == "certified"
+    assert data["status"] == CertificateStatus.CERTIFIED.value
 
 
 def test_cli_locks_the_panda_gripper_and_reports_infeasible(capsys: pytest.CaptureFixture[str]) -> None:
@@ -580,3 +592,59 @@ def test_a_time_limit_that_stops_the_search_is_said() -> None:
     robot = load_arm("panda")
     result = search_gains(robot, "cholesky", n_samples=1024, n_check=2048, time_budget=1e-3)
     assert result.stopped_by_time_limit and "stopped at the time limit" in result.verdict
+
+
+# --------------------------------------------------------------- no clock decides
+class _SlowClock:
+    """A clock on which every call to perf_counter is 1000 s after the last: an extremely loaded machine."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def perf_counter(self) -> float:
+        self.now += 1000.0
+        return self.now
+
+
+def _on_a_slow_machine(monkeypatch: pytest.MonkeyPatch) -> None:
+    for module in (certificate, check, search, cutting_plane):
+        monkeypatch.setattr(module, "time", _SlowClock())
+
+
+def _certificate_outcome(result) -> tuple:
+    """Everything of a check but the times: margin, worst pose, bound, status, boxes, covered volume, words."""
+    cert = result.certificate
+    return (result.margin, result.worst_q.tolist(), result.n_evaluated, cert.lower_bound, cert.status, cert.stop,
+            cert.n_boxes, cert.covered, cert.best_value, cert.detail, result.certificate_text())  # fmt: skip
+
+
+@pytest.mark.parametrize("max_boxes", [300, 50000], ids=["box-budget", "certified"])
+def test_a_certificate_is_the_same_on_a_loaded_machine(max_boxes: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Twice, then with a clock that jumps 1000 s per reading: the same bounds, boxes and words."""
+    robot = load_arm("planar")
+    runs = [check_surface(robot, LinearSurface(PAPER_GAINS), n_samples=1024, max_boxes=max_boxes) for _ in range(2)]
+    _on_a_slow_machine(monkeypatch)
+    runs.append(check_surface(robot, LinearSurface(PAPER_GAINS), n_samples=1024, max_boxes=max_boxes))
+    first = _certificate_outcome(runs[0])
+    assert all(_certificate_outcome(r) == first for r in runs[1:])
+    cert = runs[0].certificate
+    if max_boxes == 300:
+        assert cert.status is CertificateStatus.INCOMPLETE and cert.stop is StopReason.BOX_BUDGET
+        assert cert.n_boxes == 301  # the budget is checked after each split, which adds two boxes
+    else:
+        assert cert.status is CertificateStatus.CERTIFIED and cert.stop is None and cert.n_boxes > 1000
+        assert 0 < cert.lower_bound <= runs[0].margin and cert.covered == pytest.approx(1.0)
+    # The slow clock reaches the checker: with a time budget the same call stops on it.
+    timed = check_surface(robot, LinearSurface(PAPER_GAINS), n_samples=1024, max_boxes=max_boxes, time_budget=1.0)
+    assert timed.certificate.stop is StopReason.TIME_LIMIT
+    assert "the time limit was reached" in timed.certificate_text()
+
+
+def test_a_search_is_the_same_on_a_loaded_machine(monkeypatch: pytest.MonkeyPatch) -> None:
+    robot = load_arm("planar")
+    idle = search_gains(robot, "cholesky", "lower", n_samples=256, n_check=1024)
+    _on_a_slow_machine(monkeypatch)
+    loaded = search_gains(robot, "cholesky", "lower", n_samples=256, n_check=1024)
+    np.testing.assert_array_equal(loaded.K, idle.K)
+    assert _certificate_outcome(loaded.feasibility) == _certificate_outcome(idle.feasibility)
+    assert (loaded.verdict, loaded.method) == (idle.verdict, idle.method) and not loaded.stopped_by_time_limit

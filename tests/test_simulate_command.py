@@ -14,12 +14,14 @@ ARMS = ["ur3", "ur5", "ur10", "panda", "kinova", "z1", "double_pendulum"]
 
 @pytest.mark.parametrize("name", ARMS)
 def test_simulate_runs_unchanged_on_every_arm(name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    args = ["simulate", "--robot", name, "--duration", "0.3", "--search-budget", "4", "--out", str(tmp_path)]
+    """No --search-budget: the gains, hence the run, are the same on a loaded machine as on an idle one."""
+    args = ["simulate", "--robot", name, "--duration", "0.3", "--out", str(tmp_path)]
     if name != "ur5":
         args.append("--no-html")
     assert cli.main(args) == 0
     out = capsys.readouterr().out
     assert "end-effector error" in out and "peak torque" in out and "gains (diagonal" in out
+    assert "stopped at the time limit" not in out
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["status"] == "ok" and metrics["robot"] == name
     assert len(metrics["peak_torque_Nm"]) == len(metrics["joint_rmse_rad"])
@@ -54,11 +56,16 @@ def test_simulate_with_given_gains_on_the_bundled_urdf(tmp_path: Path, capsys: p
 
 
 def _simulate_planar(out: Path, *extra: str) -> dict:
-    """metrics.json of a short run of the bundled 2-DoF arm (0.3 s, searched gains)."""
-    args = ["simulate", "--robot", "planar", "--duration", "0.3", "--search-budget", "2", "--no-html",
-            "--out", str(out), *extra]  # fmt: skip
+    """metrics.json of a short run of the bundled 2-DoF arm (0.3 s, searched gains: the same for every call)."""
+    args = ["simulate", "--robot", "planar", "--duration", "0.3", "--no-html", "--out", str(out), *extra]
     assert cli.main(args) == 0
     return json.loads((out / "metrics.json").read_text())
+
+
+def test_a_search_budget_limits_the_gain_search_and_is_said(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    metrics = _simulate_planar(tmp_path, "--search-budget", "0.001")
+    out = capsys.readouterr().out
+    assert "stopped at the time limit of 0.001 s" in out and metrics["status"] == "ok"
 
 
 def test_simulate_defaults_to_the_implicit_law_and_runs_explicit_on_request(

@@ -11,7 +11,16 @@ import pytest
 import pbsmc_robot as pr
 from pbsmc_robot.simulation import EXIT_CODES, VERDICT_STATUSES, RunVerdict, SimulationResult, run_verdict
 from pbsmc_robot.simulation.metrics import compute_metrics
-from pbsmc_robot.simulation.verdict import DECAY_FACTOR, DEFAULT_TOLERANCE_FLOOR, default_tolerance
+from pbsmc_robot.simulation.verdict import (
+    DECAY_FACTOR,
+    DEFAULT_TOLERANCE_FLOOR,
+    CheckKind,
+    Finding,
+    VerdictStatus,
+    default_tolerance,
+    describe_finding,
+    verdict_lines,
+)
 
 DT = 1e-3
 
@@ -58,11 +67,11 @@ def test_tracking_error_against_a_given_tolerance_both_sides() -> None:
     error[:500] = 0.5  # before the settling time (t < 0.5 s): not counted
     result = synthetic(error)
     below = run_verdict(result, tolerance=2.5e-3)
-    assert below.passed and below.status == "ok" and below.exit_code == 0
+    assert below.passed and below.status is VerdictStatus.OK and below.exit_code == 0
     tol = below.finding("tolerance")
     assert tol is not None and tol.passed and tol.measured == pytest.approx(2e-3) and tol.joint == 1
     above = run_verdict(result, tolerance=1.5e-3)
-    assert not above.passed and above.status == "missed_tolerance" and above.exit_code == 3
+    assert not above.passed and above.status is VerdictStatus.MISSED_TOLERANCE and above.exit_code == 3
     tol = above.finding("tolerance")
     assert tol is not None and not tol.passed
     assert tol.measured == pytest.approx(2e-3) and tol.threshold == 1.5e-3 and tol.joint == 1
@@ -111,8 +120,8 @@ def test_still_converging_both_sides_of_the_decay_factor() -> None:
     fast = _decaying(rate=4.0 * math.log(DECAY_FACTOR) * 1.2)  # fell by more than the factor
     slow = _decaying(rate=4.0 * math.log(DECAY_FACTOR) * 0.8)  # by less
     converging = run_verdict(synthetic(fast), tolerance=1e-3)
-    assert converging.status == "still_converging" and converging.exit_code == 3
-    assert converging.failure_names == ("still_converging", "missed_tolerance")
+    assert converging.status is VerdictStatus.STILL_CONVERGING and converging.exit_code == 3
+    assert converging.failure_names == (VerdictStatus.STILL_CONVERGING, VerdictStatus.MISSED_TOLERANCE)
     finding = converging.finding("convergence")
     assert finding is not None and not finding.passed and finding.count == 2
     assert finding.measured == pytest.approx(fast[750, 0]) and finding.reference == pytest.approx(fast[500, 0])
@@ -147,7 +156,7 @@ def test_effort_limit_both_sides() -> None:
     assert under.passed and finding is not None and finding.passed and finding.joint == 1  # 0.9 of its limit
     over = run_verdict(synthetic(error, tau, effort_limit=np.array([5.0, 8.0])))
     finding = over.finding("effort")
-    assert over.status == "exceeded_effort" and over.exit_code == 4
+    assert over.status is VerdictStatus.EXCEEDED_EFFORT and over.exit_code == 4
     assert finding is not None and not finding.passed and finding.joint == 1 and finding.count == 10
     assert finding.measured == 9.0 and finding.threshold == 8.0 and finding.time == pytest.approx(0.3)
     assert "exceeds its effort limit 8 N m by 1 N m" in finding.describe()
@@ -168,7 +177,7 @@ def test_torque_rate_limit_both_sides() -> None:
     assert ok.passed and finding is not None and finding.measured == pytest.approx(500.0)
     bad = run_verdict(result, torque_rate_limit=400.0)
     finding = bad.finding("torque_rate")
-    assert bad.status == "exceeded_torque_rate" and bad.exit_code == 4
+    assert bad.status is VerdictStatus.EXCEEDED_TORQUE_RATE and bad.exit_code == 4
     assert finding is not None and finding.count == 1 and finding.joint == 0 and finding.time == pytest.approx(0.399)
     assert "torque rate 500 N m/s on joint 0 exceeds the limit 400 N m/s" in finding.describe()
 
@@ -182,7 +191,7 @@ def test_saturated_steps_fail_the_verdict() -> None:
                   effort_limit=np.array([10.0, 10.0]))
     )  # fmt: skip
     finding = verdict.finding("saturation")
-    assert verdict.status == "saturated" and verdict.exit_code == 4
+    assert verdict.status is VerdictStatus.SATURATED and verdict.exit_code == 4
     assert finding is not None and finding.count == 20 and finding.joint == 1 and finding.time == pytest.approx(0.1)
     assert verdict.finding("effort").passed  # type: ignore[union-attr]
     assert run_verdict(synthetic(constant(0.0), tau)).finding("saturation").passed  # type: ignore[union-attr]
@@ -194,7 +203,7 @@ def test_saturated_steps_fail_the_verdict() -> None:
 def test_an_incomplete_run_fails_whatever_its_error(status: str, verdict_status: str) -> None:
     verdict = run_verdict(synthetic(constant(0.0, n=40), status=status), tolerance=1.0)
     finding = verdict.finding("completion")
-    assert verdict.status == verdict_status and verdict.exit_code == 5
+    assert verdict.status is VerdictStatus(verdict_status) and verdict.exit_code == 5
     assert finding is not None and not finding.passed and finding.measured == pytest.approx(0.039)
     assert run_verdict(synthetic(constant(0.0, n=40)), tolerance=1.0).finding("completion").passed  # type: ignore[union-attr]
 
@@ -205,8 +214,12 @@ def test_the_most_severe_failure_names_the_verdict() -> None:
         synthetic(constant(1.0, n=100), tau, status="diverged", effort_limit=np.array([10.0, 10.0])),
         tolerance=1e-3, torque_rate_limit=1.0,
     )  # fmt: skip
-    assert verdict.status == "diverged" and verdict.exit_code == 5
-    assert verdict.failure_names == ("diverged", "exceeded_effort", "missed_tolerance")
+    assert verdict.status is VerdictStatus.DIVERGED and verdict.exit_code == 5
+    assert verdict.failure_names == (
+        VerdictStatus.DIVERGED,
+        VerdictStatus.EXCEEDED_EFFORT,
+        VerdictStatus.MISSED_TOLERANCE,
+    )
     lines = verdict.lines()
     assert lines[0] == "verdict: FAIL (diverged, exceeded_effort, missed_tolerance)"
     assert [line.split()[0] for line in lines[1:]] == ["FAIL"] * 3 + ["pass"] * 3
@@ -242,3 +255,56 @@ def test_bad_thresholds_are_refused(kwargs: dict, message: str) -> None:
         run_verdict(synthetic(constant(0.0)), **kwargs)
     with pytest.raises(pr.DimensionError, match="tolerance"):
         run_verdict(synthetic(constant(0.0)), tolerance=np.ones(3))
+
+
+# ------------------------------------------------------------- findings as values
+def test_statuses_and_kinds_are_enums_that_read_as_their_strings() -> None:
+    assert [s.value for s in VERDICT_STATUSES] == ["ok", "missed_tolerance", "still_converging", "saturated",
+                                                   "exceeded_torque_rate", "exceeded_effort", "incomplete", "diverged"]  # fmt: skip
+    assert [s.severity for s in VERDICT_STATUSES] == list(range(8))
+    assert EXIT_CODES["missed_tolerance"] == 3 and VerdictStatus("diverged") is VerdictStatus.DIVERGED  # type: ignore[index]
+    assert {CheckKind.EFFORT: 1}["effort"] == 1 and f"{CheckKind.TORQUE_RATE}" == "torque_rate"  # type: ignore[index]
+    assert repr(VerdictStatus.OK) == "'ok'"  # so SimulationResult's repr reads as before
+    # A kind given by its string becomes the enum: the prose and the failure read it by identity.
+    finding = Finding("effort", passed=False, measured=9.0, threshold=8.0, joint=1, count=2, unit="N m", time=0.3)  # type: ignore[arg-type]
+    assert finding.kind is CheckKind.EFFORT and finding.failure is VerdictStatus.EXCEEDED_EFFORT
+    assert finding.as_dict()["kind"] == "effort" and finding.as_dict()["failure"] == "exceeded_effort"
+    assert describe_finding(finding) == finding.describe()
+    incomplete = Finding(
+        CheckKind.COMPLETION, passed=False, measured=0.2, threshold=math.nan, status="controller_error"
+    )
+    assert incomplete.failure is VerdictStatus.INCOMPLETE
+
+
+def test_the_verdict_numbers_come_from_the_arrays_and_the_lines_from_those_numbers() -> None:
+    """Each finding's numbers recomputed by loops over the samples; the printed lines are verdict_lines'."""
+    rng = np.random.default_rng(3)
+    error = np.abs(rng.normal(0.0, 1e-3, size=(1001, 3)))
+    tau = rng.normal(0.0, 3.0, size=(1001, 3))
+    limit = np.array([8.0, 9.0, np.inf])
+    verdict = run_verdict(synthetic(error, tau, effort_limit=limit), tolerance=2.5e-3, torque_rate_limit=4000.0)
+    # Tolerance: the worst joint by peak / tolerance over t >= 0.5 s, the samples with any joint over.
+    after = [k for k in range(1001) if k * DT >= 0.5 - 1e-12]
+    peaks = [max(error[k, j] for k in after) for j in range(3)]
+    over = [k for k in after if any(error[k, j] > 2.5e-3 for j in range(3))]
+    tol = verdict.finding(CheckKind.TOLERANCE)
+    assert tol is not None and tol.joint == int(np.argmax(peaks)) and tol.measured == max(peaks)
+    assert tol.count == len(over) and tol.passed is (not over)
+    # Effort: the worst joint among those with a finite limit.
+    eff = verdict.finding(CheckKind.EFFORT)
+    ratios = [max(abs(tau[k, j]) for k in range(1001)) / limit[j] for j in range(2)]
+    assert eff is not None and eff.joint == int(np.argmax(ratios)) and eff.ratio == pytest.approx(max(ratios))
+    assert eff.count == sum(1 for k in range(1001) if abs(tau[k, 0]) > 8.0 or abs(tau[k, 1]) > 9.0)
+    # Torque rate: the control steps over the limit, from the step they start at.
+    rate = verdict.finding(CheckKind.TORQUE_RATE)
+    steps = [k for k in range(1000) if any(abs(tau[k + 1, j] - tau[k, j]) / DT > 4000.0 for j in range(3))]
+    assert rate is not None and rate.count == len(steps) and rate.time == pytest.approx(steps[0] * DT)
+    assert verdict.lines() == verdict_lines(verdict)
+    assert verdict.lines()[0] == "verdict: FAIL (" + ", ".join(s.value for s in verdict.failure_names) + ")"
+
+
+def test_a_nan_error_is_no_peak_and_never_over_the_tolerance() -> None:
+    error = constant(1e-4)
+    error[700, 0] = np.nan
+    finding = run_verdict(synthetic(error), tolerance=1e-3).finding(CheckKind.TOLERANCE)
+    assert finding is not None and finding.passed and finding.measured == pytest.approx(1e-4)

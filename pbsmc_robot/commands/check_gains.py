@@ -183,17 +183,6 @@ def search_suggestions(args: argparse.Namespace, found: GainSearchResult) -> lis
     return _try(tries or [(f"{arm}", "let the search choose the factor")])
 
 
-def run(args: argparse.Namespace) -> int:
-    """Check the given gains (or search them with ``--search``) and print the verdict."""
-    from pbsmc_robot.exceptions import PbsmcError
-
-    try:
-        return _run(args)
-    except PbsmcError as exc:
-        print(f"pbsmc check-gains: error: {exc}", file=sys.stderr)
-        return 2
-
-
 def _notes(args: argparse.Namespace) -> None:
     """Options that do nothing in this mode, said on stderr."""
     if args.search:
@@ -208,7 +197,11 @@ def _notes(args: argparse.Namespace) -> None:
               file=sys.stderr)  # fmt: skip
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Check the given gains (or search them with ``--search``) and print the verdict.
+
+    A library error propagates to ``cli.main``, which prints it and returns 2.
+    """
     import numpy as np
 
     from pbsmc_robot.feasibility import check_surface, parse_gains, search_gains

@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pbsmc_robot.studies.reproduction.verdicts import Check, Verdict
 
 NAME = "reproduce-paper"
 HELP = (
@@ -76,108 +79,75 @@ def _range(values: Sequence[float], unit: str, digits: str = ".3g") -> str:
     return text + (" (and never in some runs)" if len(finite) < len(values) else "")
 
 
-def _last_reaching(record: Mapping[str, Any]) -> float:
-    return max(math.inf if t is None else float(t) for t in record["metrics"]["reaching_time"])
+def _why_finite_time(verdict: Verdict) -> str:
+    def excess(check: Check) -> float:
+        if not check.conditions["reached"]:
+            return math.inf
+        return check.measured["reaching_time_max"] - check.measured["bound"]
 
-
-def _why_finite_time(records: Sequence[Mapping[str, Any]]) -> str:
-    def bound_of(r: Mapping[str, Any]) -> float:
-        return math.inf if r.get("reaching_time_bound") is None else float(r["reaching_time_bound"])
-
-    worst = max(
-        records, key=lambda r: _last_reaching(r) - bound_of(r) if math.isfinite(_last_reaching(r)) else math.inf
-    )
-    t, bound = _last_reaching(worst), bound_of(worst)
+    worst = max(verdict.checks, key=excess)
+    t, bound, (rec,) = worst.measured["reaching_time_max"], worst.measured["bound"], worst.runs
     when = "never" if not math.isfinite(t) else f"at {t:.3g} s"
     return (
-        f"measured: sigma on the surface {when} in ({worst['panel']}) at {worst['control_rate']:g} Hz, against the "
+        f"measured: sigma on the surface {when} in ({rec.panel}) at {rec.control_rate:g} Hz, against the "
         f"theorem's bound {bound:.3g} s; the paper: in finite time, within the bound"
     )
 
 
-def _why_reaching_time(records: Sequence[Mapping[str, Any]]) -> str:
-    from pbsmc_robot.studies.reproduction.section6 import PAPER_REACHING_TIME
-    from pbsmc_robot.studies.reproduction.verdicts import PAPER_TIME_TOLERANCE
-
+def _why_reaching_time(verdict: Verdict) -> str:
+    times = [c.measured["reaching_time_max"] for c in verdict.checks]
     return (
-        f"measured: sigma reaches the surface at {_range([_last_reaching(r) for r in records], 's')}; the paper: "
-        f"t ~ {PAPER_REACHING_TIME:.1f} s (tolerance {PAPER_TIME_TOLERANCE:.0%})"
+        f"measured: sigma reaches the surface at {_range(times, 's')}; the paper: "
+        f"t ~ {verdict.thresholds['paper_time']:.1f} s (tolerance {verdict.thresholds['tolerance']:.0%})"
     )
 
 
-def _why_simultaneity(records: Sequence[Mapping[str, Any]]) -> str:
-    from pbsmc_robot.studies.reproduction.verdicts import SIMULTANEOUS_FRACTION
-
-    def spread(r: Mapping[str, Any]) -> float:
-        times = [math.inf if t is None else float(t) for t in r["metrics"]["reaching_time"]]
-        return (max(times) - min(times)) / max(times) if all(map(math.isfinite, times)) else math.nan
-
+def _why_simultaneity(verdict: Verdict) -> str:
     parts = [
-        f"{_range([100 * spread(r) for r in records if r['panel'] == panel], '%', '.3g')} with s = {s_value:g}"
+        f"{_range([100 * c.measured['spread_' + panel] for c in verdict.checks], '%', '.3g')} with s = {s_value:g}"
         for panel, s_value in (("a", 2), ("b", 1))
     ]
     return (
         f"measured: the reaching times of the two components differ by {' and '.join(parts)}; the paper: "
-        f"simultaneous with s = 2, independent with s = 1 (threshold {SIMULTANEOUS_FRACTION:.0%})"
+        f"simultaneous with s = 2, independent with s = 1 (threshold {verdict.thresholds['fraction']:.0%})"
     )
 
 
-def _why_chattering(records: Sequence[Mapping[str, Any]]) -> str:
-    from pbsmc_robot.studies.reproduction.verdicts import CHATTER_FACTOR
-
-    ratios = []
-    for rate in sorted({float(r["control_rate"]) for r in records}):
-        pair = {r["panel"]: float(r["metrics"]["chattering_index_total"]) for r in records
-                if float(r["control_rate"]) == rate}  # fmt: skip
-        if "a" in pair and "b" in pair and pair["a"] > 0:
-            ratios.append(pair["b"] / pair["a"])
+def _why_chattering(verdict: Verdict) -> str:
+    ratios = [c.measured["ratio"] for c in verdict.checks if c.measured["chattering_a"] > 0]
     return (
         f"measured: the torque varies {_range(ratios, 'times')} as fast with r = 1 as with r = 1.3; the paper: "
-        f"chattering with r = 1, alleviated with r = 1.3 (threshold {CHATTER_FACTOR:g} times)"
+        f"chattering with r = 1, alleviated with r = 1.3 (threshold {verdict.thresholds['factor']:g} times)"
     )
 
 
-def _why_monotone(records: Sequence[Mapping[str, Any]]) -> str:
-    rises = [int(r["metrics"]["hamiltonian_increases"]) for r in records]
-    largest = max(
-        float(r["metrics"]["hamiltonian_max_increase"]) / float(r["metrics"]["hamiltonian_initial"]) for r in records
-    )
-    rates = sorted({float(r["control_rate"]) for r in records})
+def _why_monotone(verdict: Verdict) -> str:
+    rises = [c.runs[0].hamiltonian_increases for c in verdict.checks]
+    factors = [f"({t.runs[0].panel}) {t.measured['shrink']:.3g}" for t in verdict.trends
+               if math.isfinite(t.measured["shrink"])]  # fmt: skip
     shrink = ""
-    if len(rates) >= 2:
-        factors = []
-        for panel in ("a", "b"):
-            rise = {float(r["control_rate"]): float(r["metrics"]["hamiltonian_max_increase"]) for r in records
-                    if r["panel"] == panel}  # fmt: skip
-            if rates[0] in rise and rates[-1] in rise and rise[rates[-1]] > 0:
-                factors.append(f"({panel}) {rise[rates[0]] / rise[rates[-1]]:.3g}")
-        if factors:
-            shrink = (
-                f"; the largest rise is {' and '.join(factors)} times smaller at {rates[-1]:g} Hz than at "
-                f"{rates[0]:g} Hz"
-            )
+    if factors:
+        slow, fast = verdict.trends[0].runs
+        shrink = (
+            f"; the largest rise is {' and '.join(factors)} times smaller at {fast.control_rate:g} Hz than at "
+            f"{slow.control_rate:g} Hz"
+        )
     return (
-        f"measured: H_smc rises at {_range(rises, 'sampled steps', 'd')} of a run, by at most {largest:.2g} H(0)"
-        f"{shrink}; the paper: H_smc decreases monotonically"
+        f"measured: H_smc rises at {_range(rises, 'sampled steps', 'd')} of a run, by at most "
+        f"{verdict.measured['max_increase_fraction']:.2g} H(0){shrink}; the paper: H_smc decreases monotonically"
     )
 
 
-def _why_tracking(records: Sequence[Mapping[str, Any]]) -> str:
-    from pbsmc_robot.studies.reproduction.verdicts import TRACKING_FRACTION
-
-    share, err, settle = -1.0, math.nan, math.nan
-    for r in records:
-        for e, span in zip(r["metrics"]["tracking_max_error"], r["desired_range"], strict=True):
-            value = math.inf if e is None else float(e)
-            if value / float(span) > share:
-                share, err, settle = value / float(span), value, float(r["metrics"]["settling_time"])
+def _why_tracking(verdict: Verdict) -> str:
+    m = verdict.measured
     return (
-        f"measured: a joint error up to {err:.2g} rad after t = {settle:.3g} s, {share:.0%} of that joint's desired "
-        f"range; the paper: the angles track (threshold {TRACKING_FRACTION:.0%} of the range)"
+        f"measured: a joint error up to {m['error']:.2g} rad after t = {m['settling_time']:.3g} s, "
+        f"{m['error_share_max']:.0%} of that joint's desired range; the paper: the angles track (threshold "
+        f"{verdict.thresholds['fraction']:.0%} of the range)"
     )
 
 
-_WHY: dict[str, tuple[str, Callable[[Sequence[Mapping[str, Any]]], str]]] = {
+_WHY: dict[str, tuple[str, Callable[[Verdict], str]]] = {
     "finite_time": ("finite-time convergence", _why_finite_time),
     "paper_reaching_time": ("reaching time", _why_reaching_time),
     "simultaneity": ("simultaneous / independent convergence", _why_simultaneity),
@@ -188,32 +158,29 @@ _WHY: dict[str, tuple[str, Callable[[Sequence[Mapping[str, Any]]], str]]] = {
 """The paper's claims: a short name, and the measured value against the paper's in one line."""
 
 
-def why_not_confirmed(verdict: Any, records: Sequence[Mapping[str, Any]]) -> str:
+def why_not_confirmed(verdict: Verdict) -> str:
     """One line: the claim's short name, its status, what was measured against what was claimed.
 
-    The paper's claims are summarised from the explicit runs' records; the others (the implicit
-    law's) by the first piece of their evidence that fails its threshold.
+    The paper's claims are summarised from the verdict's checks (the explicit runs); the others
+    (the implicit law's, or a claim without checks) by the evidence sentence of their first
+    failed check (else the first of their evidence), up to its first semicolon.
     """
-    from pbsmc_robot.studies.reproduction.verdicts import explicit_records
+    from pbsmc_robot.studies.reproduction.report import check_sentence, evidence
 
     name, why = _WHY.get(verdict.key, (verdict.key.replace("_", " "), None))
-    text = ""
-    if why is not None:
-        try:
-            text = why(explicit_records(records))
-        except (KeyError, TypeError, ValueError, ZeroDivisionError):
-            text = ""
-    if not text:
-        bullets = [line[2:].strip() for line in verdict.evidence.splitlines() if line.startswith("- ")]
-        failing = [b for b in bullets if any(word in b for word in ("not ", "more than", "never", "later than"))]
-        text = "measured: " + ((failing or bullets or [verdict.claim])[0]).replace("`", "").split("; ")[0]
-        text += f"; the claim: {verdict.claim}"
-    return f"{name} ({verdict.status}): {text}"
+    if why is not None and verdict.checks:
+        text = why(verdict)
+    else:
+        failed = [check_sentence(verdict, c) for c in verdict.failed]
+        bullets = failed or [line for line in evidence(verdict).splitlines() if line.startswith("- ")]
+        first = bullets[0][2:].strip() if bullets else verdict.claim
+        text = f"measured: {first.replace('`', '').split('; ')[0]}; the claim: {verdict.claim}"
+    return f"{name} ({verdict.status.value}): {text}"
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the reproduction and print the verdicts and the written files."""
-    from pbsmc_robot.studies.reproduction import DEFAULT_DURATION, DEFAULT_OUT, reproduce_paper
+    from pbsmc_robot.studies.reproduction import DEFAULT_DURATION, DEFAULT_OUT, Status, reproduce_paper
 
     if args.plant_oversampling < 1:
         print("error: --plant-oversampling must be >= 1")
@@ -226,15 +193,15 @@ def run(args: argparse.Namespace) -> int:
         args.laws,
     )
     for verdict in result.verdicts:
-        print(f"{verdict.status:>17}: {verdict.claim}")
+        print(f"{verdict.status.value:>17}: {verdict.claim}")
     for key, path in result.files.items():
         print(f"wrote {path}  ({key})")
     print(f"report: {result.files['report']} (the evidence behind every verdict, with the figures)")
-    doubtful = [v for v in result.verdicts if v.status != "confirmed"]
+    doubtful = [v for v in result.verdicts if v.status is not Status.CONFIRMED]
     if doubtful:
         print("not confirmed: what was measured, against the paper's claim:")
         for verdict in doubtful:
-            print(f"  {why_not_confirmed(verdict, result.records)}")
+            print(f"  {why_not_confirmed(verdict)}")
     if doubtful and args.duration < DEFAULT_DURATION:
         print(
             f"note: runs of {args.duration:g} s, shorter than the default {DEFAULT_DURATION:g} s: tracking and the "

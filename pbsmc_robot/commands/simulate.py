@@ -79,17 +79,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--open", action="store_true", help="serve the replay live in meshcat and wait for Enter")
 
 
-def run(args: argparse.Namespace) -> int:
-    """Load the arm, choose gains, simulate, print metrics, write outputs."""
-    from pbsmc_robot.exceptions import PbsmcError
-
-    try:
-        return _run(args)
-    except PbsmcError as exc:
-        print(f"pbsmc simulate: error: {exc}", file=sys.stderr)
-        return 2
-
-
 def discretization_options(args: argparse.Namespace) -> dict:
     """``PBSMCController`` keywords of ``--discretization``, ``--horizon``, ``--disturbance-gain``.
 
@@ -163,7 +152,11 @@ def verdict_lines(verdict: RunVerdict, joint_names: list[str]) -> list[str]:
     return lines
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Load the arm, choose gains, simulate, print metrics, write outputs.
+
+    A library error propagates to ``cli.main``, which prints it and returns 2.
+    """
     from pbsmc_robot.controllers import PBSMCController
     from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
     from pbsmc_robot.potentials import NormPotential
@@ -181,7 +174,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.gains:
         K = parse_gains(args.gains, robot.nv)
         factor = args.factor or "cholesky"
-        check = check_surface(robot, LinearSurface(K), factor=factor, region=box.widened(robot), time_budget=10.0)
+        # No time limit: the check (and its certificate, within the library's box budget) is the same on any machine.
+        check = check_surface(robot, LinearSurface(K), factor=factor, region=box.widened(robot))
         print(f"gains given: {format_gains(K)} ({factor}); {check.summary()}")
         if not check.feasible:
             print("warning: Lambda~ is not positive over the trajectory's region with these gains", file=sys.stderr)
@@ -200,7 +194,7 @@ def _run(args: argparse.Namespace) -> int:
     result = dataclasses.replace(result, verdict=verdict)
     summary = run_summary(robot, result, torque_rate_limit=args.torque_rate_limit, controller=controller)
     summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential)})
-    outcome = "PASS" if verdict.passed else f"FAIL ({', '.join(verdict.failure_names)}), see below"
+    outcome = "PASS" if verdict.passed else f"FAIL ({', '.join(s.value for s in verdict.failure_names)}), see below"
     print(f"status: {result.status} ({result.message}); verdict: {outcome}")
     for line in summary["lines"]:
         print(line)

@@ -25,6 +25,7 @@ Modules: :mod:`.region` (the joint box, joints that do not move M), :mod:`.evalu
 problem as linear programs), :mod:`.search`, :mod:`.gains_text`.
 """
 
+from pbsmc_robot.feasibility.certificate import Certificate, CertificateStatus, SkipReason, StopReason
 from pbsmc_robot.feasibility.check import check_surface
 from pbsmc_robot.feasibility.gains_text import format_gains, parse_gains
 from pbsmc_robot.feasibility.region import InactiveJoint, JointRegion, joint_region
@@ -32,6 +33,10 @@ from pbsmc_robot.feasibility.result import FeasibilityResult
 from pbsmc_robot.feasibility.search import FactorCandidate, GainSearchResult, search_gains
 
 __all__ = [
+    "Certificate",
+    "CertificateStatus",
+    "SkipReason",
+    "StopReason",
     "FactorCandidate",
     "FeasibilityResult",
     "GainSearchResult",

@@ -27,13 +27,19 @@ Then, by Weyl's inequality along the segment from c,
     \quad \text{for every } q \text{ in the box.}
 
 Boxes are split (the coordinate with the largest :math:`h_j L_j`, in half) from the lowest
-bound up, until every box's bound is within ``rtol`` of the sampled minimum, or the time
-budget runs out, or the bound has been positive (feasibility proven) for ``tighten_boxes`` boxes.
+bound up, until every box's bound is within ``rtol`` of the sampled minimum, or the box budget
+runs out (or the optional time limit), or the bound has been positive (feasibility proven) for
+``tighten_boxes`` boxes. Without a time limit the outcome depends only on the inputs and the box
+budgets: the same on a loaded machine as on an idle one.
 The number of boxes grows like :math:`\prod_j (\text{width}_j L_j/\tau)` with
 :math:`\tau \approx \varepsilon\mu^{3/2}/(\|K\|\kappa\, d)`: fine for the planar arm, far
 beyond any budget for a 6- or 7-DoF arm whose wrist inertia is small; the number is estimated
 first from the samples and the search not started when hopeless (status
 ``incomplete: budget``, with the estimate).
+
+The outcome is a :class:`Certificate` whose :class:`CertificateStatus` is an enum with the
+strings of the text and JSON output as values; why a certificate is incomplete or was not
+attempted is a :class:`StopReason` or :class:`SkipReason`, never parsed from the detail text.
 """
 
 from __future__ import annotations
@@ -45,14 +51,45 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pbsmc_robot._enum import TextEnum
 from pbsmc_robot.feasibility.inertia_bounds import InertiaBound
 from pbsmc_robot.feasibility.region import JointRegion
 from pbsmc_robot.model import RobotModel
 
-CERTIFIED = "certified"
-INCOMPLETE = "incomplete: budget"
-NOT_ATTEMPTED = "not attempted"
-REFUTED = "refuted"
+
+class CertificateStatus(TextEnum):
+    """How a certification attempt ended; compares, hashes, prints and serialises as its value."""
+
+    CERTIFIED = "certified"
+    INCOMPLETE = "incomplete: budget"
+    NOT_ATTEMPTED = "not attempted"
+    REFUTED = "refuted"
+
+
+class SkipReason(TextEnum):
+    """Why a certificate was not attempted (the start of its detail text)."""
+
+    NOT_ASKED = "certify=False"
+    NONLINEAR_SURFACE = "nonlinear surface"
+    INFEASIBLE = "infeasible"
+    NO_INERTIA_BOUND = "a joint kind without an inertia bound"
+
+
+class StopReason(TextEnum):
+    """Why a branch and bound ended :attr:`~CertificateStatus.INCOMPLETE`."""
+
+    NOT_STARTED = "not started"
+    """The number of boxes it would need (estimated from the samples) is far beyond the budget."""
+    BOX_BUDGET = "box budget"
+    """``max_boxes`` boxes were evaluated."""
+    TIME_LIMIT = "time limit"
+    """The optional deadline passed."""
+
+
+CERTIFIED = CertificateStatus.CERTIFIED
+INCOMPLETE = CertificateStatus.INCOMPLETE
+NOT_ATTEMPTED = CertificateStatus.NOT_ATTEMPTED
+REFUTED = CertificateStatus.REFUTED
 
 
 @dataclass(frozen=True)
@@ -60,8 +97,8 @@ class Certificate:
     r"""Outcome of a certification attempt.
 
     Attributes:
-        status: ``"certified"``, ``"incomplete: budget"``, ``"not attempted: <why>"`` or
-            ``"refuted"`` (a box centre with :math:`\lambda_{\min} \le 0` was found).
+        status: :class:`CertificateStatus`: certified, incomplete (budget), not attempted, or
+            refuted (a box centre with :math:`\lambda_{\min} \le 0` was found).
         lower_bound: Certified lower bound of :math:`\lambda_{\min}(\tilde\Lambda)` over the
             region, 1/s; ``-inf`` when none.
         detail: How the bound was obtained, or why not.
@@ -70,9 +107,14 @@ class Certificate:
         time_s: Time spent, s.
         best_value: Smallest :math:`\lambda_{\min}` at an evaluated box centre (inf if none).
         best_tangent: Tangent coordinates ``(nv,)`` of that centre, or None.
+        skip: Why it was not attempted (status :attr:`~CertificateStatus.NOT_ATTEMPTED`), else None.
+        stop: Why it is incomplete (status :attr:`~CertificateStatus.INCOMPLETE`), else None.
+        boxes_needed: The estimated number of boxes (:func:`estimate_boxes`) when the branch
+            and bound was not started for it (``nan`` otherwise).
+        max_boxes: The box budget of the branch and bound (0: none was run).
     """
 
-    status: str
+    status: CertificateStatus
     lower_bound: float
     detail: str
     n_boxes: int = 0
@@ -80,16 +122,30 @@ class Certificate:
     time_s: float = 0.0
     best_value: float = math.inf
     best_tangent: np.ndarray | None = field(default=None, repr=False)
+    skip: SkipReason | None = None
+    stop: StopReason | None = None
+    boxes_needed: float = math.nan
+    max_boxes: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", CertificateStatus(self.status))  # a status given by its value
 
     @property
     def certified(self) -> bool:
         """True if :attr:`lower_bound` is proven over the whole region."""
-        return self.status == CERTIFIED
+        return self.status is CertificateStatus.CERTIFIED
+
+    @property
+    def status_text(self) -> str:
+        """The status as the text and JSON output write it: ``"not attempted: <detail>"`` or the status's value."""
+        if self.status is CertificateStatus.NOT_ATTEMPTED:
+            return f"{self.status.value}: {self.detail}"
+        return self.status.value
 
 
-def not_attempted(why: str) -> Certificate:
-    """A certificate that was not attempted, saying why."""
-    return Certificate(status=f"{NOT_ATTEMPTED}: {why}", lower_bound=-math.inf, detail=why)
+def not_attempted(skip: SkipReason, why: str) -> Certificate:
+    """A certificate that was not attempted: the reason, and the detail saying why (it starts with ``skip``'s value)."""
+    return Certificate(status=NOT_ATTEMPTED, lower_bound=-math.inf, detail=why, skip=skip)
 
 
 def scalar_symmetric(k: float, bound: InertiaBound) -> Certificate:
@@ -205,7 +261,13 @@ def branch_and_bound(
                 f"{len(dims)} joints that move M; the budget is {max_boxes} boxes"
             )
             return Certificate(
-                status=INCOMPLETE, lower_bound=-math.inf, detail=detail, time_s=time.perf_counter() - start
+                status=INCOMPLETE,
+                lower_bound=-math.inf,
+                detail=detail,
+                time_s=time.perf_counter() - start,
+                stop=StopReason.NOT_STARTED,
+                boxes_needed=needed,
+                max_boxes=max_boxes,
             )
     target = margin - rtol * abs(margin)
     counter = 0
@@ -247,7 +309,9 @@ def branch_and_bound(
     covered = positive / volume if volume > 0 else 0.0
     global_lb = heap[0][0] if heap else -math.inf
 
-    def outcome(status: str, lower_bound: float, detail: str) -> Certificate:
+    def outcome(
+        status: CertificateStatus, lower_bound: float, detail: str, stop: StopReason | None = None
+    ) -> Certificate:
         return Certificate(
             status=status,
             lower_bound=lower_bound,
@@ -257,6 +321,8 @@ def branch_and_bound(
             time_s=elapsed,
             best_value=best_value,
             best_tangent=best_center,
+            stop=stop,
+            max_boxes=max_boxes,
         )
 
     if best_value <= 0:
@@ -271,6 +337,7 @@ def branch_and_bound(
             f"lambda_min >= {global_lb:.6g} over the whole region ({tight} the sampled minimum {margin:.6g}); {how}"
         )
         return outcome(CERTIFIED, global_lb, detail)
-    stop = "the time limit stopped it" if timed_out else f"the box budget ({max_boxes}) ran out"
-    detail = f"{stop} after {n_boxes} boxes with {100 * covered:.3g}% of the region's volume proven positive; {how}"
-    return outcome(INCOMPLETE, -math.inf, detail)
+    stop = StopReason.TIME_LIMIT if timed_out else StopReason.BOX_BUDGET
+    why = "the time limit stopped it" if timed_out else f"the box budget ({max_boxes}) ran out"
+    detail = f"{why} after {n_boxes} boxes with {100 * covered:.3g}% of the region's volume proven positive; {how}"
+    return outcome(INCOMPLETE, -math.inf, detail, stop)

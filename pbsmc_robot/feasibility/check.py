@@ -13,7 +13,12 @@ Assumption ``asm_positive_Lambda_Tracking`` asks :math:`\tilde\Lambda(q, \tilde 
    minimum, never a proof.
 3. **Certificate** (:mod:`~pbsmc_robot.feasibility.certificate`), only for a linear surface:
    a closed form for the symmetric factor with :math:`K = kI`, else branch and bound with a
-   rigorous Lipschitz bound, within the time budget. The status says which, or why not.
+   rigorous Lipschitz bound, within the box budget (and the optional time limit). The status
+   (:class:`~pbsmc_robot.feasibility.certificate.CertificateStatus`) says which, or why not.
+
+No step reads the clock to decide anything unless ``time_budget`` is given: for a given
+seed and budgets the result (margin, worst state, certificate, boxes) is the same on a loaded
+machine as on an idle one; only the reported times differ.
 """
 
 from __future__ import annotations
@@ -281,21 +286,24 @@ def check_surface(
     )
     # 3. Certificate.
     bound = inertia_bound(robot, region) if linear else None
+    skip = cert.SkipReason
     if not certify:
-        certificate = cert.not_attempted("certify=False")
+        certificate = cert.not_attempted(skip.NOT_ASKED, "certify=False")
     elif not linear:
         certificate = cert.not_attempted(
+            skip.NONLINEAR_SURFACE,
             "nonlinear surface: Lambda~ depends on the Jacobians of phi over the error box, for which "
-            "no rigorous bound is known to the checker"
+            "no rigorous bound is known to the checker",
         )
     elif margin <= 0:
         certificate = cert.not_attempted(
-            f"infeasible: lambda_min = {margin:.6g} <= 0 at worst_q, a witness verify() recomputes"
+            skip.INFEASIBLE, f"infeasible: lambda_min = {margin:.6g} <= 0 at worst_q, a witness verify() recomputes"
         )
     elif bound is None:
         kinds = sorted({k for k in region.kinds if k == "other"})
         certificate = cert.not_attempted(
-            f"a joint kind without an inertia bound ({kinds}): only 1-DoF revolute, continuous, prismatic"
+            skip.NO_INERTIA_BOUND,
+            f"a joint kind without an inertia bound ({kinds}): only 1-DoF revolute, continuous, prismatic",
         )
     else:
         K = surface.K  # type: ignore[attr-defined]
@@ -333,9 +341,7 @@ def check_surface(
         worst_angles=dq,
         worst_q_err=q_err,
         worst_eta_err=eta_err,
-        lower_bound=float(certificate.lower_bound),
-        status=certificate.status,
-        status_detail=certificate.detail,
+        certificate=certificate,
         n_evaluated=int(problem.count),
         time_s=time.perf_counter() - start,
         factor=factor,

@@ -73,7 +73,7 @@ class CuttingPlaneSolution:
         upper_bound: LP bound on the sampled optimum (inf if the last LP failed).
         iterations: Linear programs solved.
         n_cuts: Cuts in the pool at the end.
-        status: ``"converged"``, ``"time budget"``, ``"iteration limit"`` or the LP's failure.
+        status: ``"converged"``, ``"time limit"`` (only with a deadline), ``"iteration limit"`` or the LP's failure.
     """
 
     K: np.ndarray

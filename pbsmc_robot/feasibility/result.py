@@ -3,7 +3,6 @@ r"""The result of a feasibility check: :class:`FeasibilityResult`."""
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -11,6 +10,7 @@ import numpy as np
 
 from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.feasibility.certificate import Certificate, CertificateStatus, SkipReason, StopReason
 from pbsmc_robot.feasibility.region import JointRegion
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
@@ -22,18 +22,16 @@ class FeasibilityResult:
 
     Attributes:
         feasible: True if every evaluated state has :math:`\lambda_{\min}(\tilde\Lambda) > 0`.
-            A sampled verdict unless :attr:`status` is ``"certified"``.
+            A sampled verdict unless :attr:`status` is :attr:`~CertificateStatus.CERTIFIED`.
         margin: :math:`\varepsilon`, the smallest eigenvalue of :math:`\tilde\Lambda` found, 1/s.
         worst_q: Configuration where it occurs, shape ``(nq,)`` (Pinocchio's q).
         worst_angles: The same in tangent coordinates around the neutral configuration,
             shape ``(nv,)``, rad or m (joint angles; continuous joints as angles).
         worst_q_err: :math:`\tilde q` there, shape ``(nv,)`` (nonlinear surfaces; None otherwise).
         worst_eta_err: :math:`\tilde\eta` there, shape ``(nv,)`` (nonlinear surfaces; None otherwise).
-        lower_bound: Certified lower bound of :math:`\lambda_{\min}` over the region, 1/s
-            (``-inf`` unless certified).
-        status: ``"certified"``, ``"incomplete: budget"``, ``"not attempted: <why>"`` or
-            ``"refuted"``.
-        status_detail: How the bound was obtained, or why not.
+        certificate: The certification attempt: its :class:`CertificateStatus`, bound, detail,
+            boxes and why it stopped (:attr:`status`, :attr:`lower_bound`, :attr:`status_detail`
+            read it).
         n_evaluated: Number of states at which :math:`\tilde\Lambda` was evaluated.
         time_s: Wall time of the check, s.
         factor: The momentum factor, ``"cholesky"`` or ``"symmetric"``.
@@ -51,9 +49,7 @@ class FeasibilityResult:
     worst_angles: np.ndarray
     worst_q_err: np.ndarray | None
     worst_eta_err: np.ndarray | None
-    lower_bound: float
-    status: str
-    status_detail: str
+    certificate: Certificate
     n_evaluated: int
     time_s: float
     factor: str
@@ -65,9 +61,29 @@ class FeasibilityResult:
     robot: RobotModel = field(repr=False)
 
     @property
+    def status(self) -> CertificateStatus:
+        """The certificate's status, str-valued (``"certified"``, ``"incomplete: budget"``...)."""
+        return self.certificate.status
+
+    @property
+    def status_text(self) -> str:
+        """The status as the output writes it: ``"not attempted: <why>"``, else the status's value."""
+        return self.certificate.status_text
+
+    @property
+    def status_detail(self) -> str:
+        """How the bound was obtained, or why not."""
+        return self.certificate.detail
+
+    @property
+    def lower_bound(self) -> float:
+        r"""Certified lower bound of :math:`\lambda_{\min}` over the region, 1/s (``-inf`` unless certified)."""
+        return float(self.certificate.lower_bound)
+
+    @property
     def certified(self) -> bool:
         """True if :attr:`lower_bound` is proven over the whole region."""
-        return self.status == "certified"
+        return self.status is CertificateStatus.CERTIFIED
 
     @property
     def fastest_mode(self) -> float:
@@ -98,63 +114,41 @@ class FeasibilityResult:
         about 4.1e28 pieces of it checked, the budget allows 20000; Lambda~ > 0 is established at
         the 32799 states evaluated, not between them: the margin is an estimate, not a proof"``.
         """
-        detail = self.status_detail
+        cert = self.certificate
         sampled = (
             f"Lambda~ > 0 is established at the {self.n_evaluated} states evaluated, not between them: "
             "the margin is an estimate, not a proof"
             if self.feasible
             else "the worst pose found is a counterexample"
         )
-        if self.certified:
+        if cert.status is CertificateStatus.CERTIFIED:
             how = (
-                "from the links' masses, inertias and lengths (a bound, not samples)"
-                if "branch and bound" not in detail
-                else "by covering it with pieces on each of which a rigorous bound limits how far Lambda~ can fall"
+                "by covering it with pieces on each of which a rigorous bound limits how far Lambda~ can fall"
+                if cert.n_boxes
+                else "from the links' masses, inertias and lengths (a bound, not samples)"
             )
             return (
                 f"certified: lambda_min(Lambda~) >= {self.lower_bound:.6g} 1/s at every configuration of the "
                 f"joint range, proven {how}"
             )
-        if self.status.startswith("not attempted: infeasible") or (self.status == "refuted" and not self.feasible):
+        if cert.skip is SkipReason.INFEASIBLE or (cert.status is CertificateStatus.REFUTED and not self.feasible):
             return (
                 f"none needed: the worst pose is a counterexample, lambda_min(Lambda~) = {self.margin:.6g} "
                 "1/s <= 0 there (recomputed directly, not estimated)"
             )
-        if self.status.startswith("incomplete"):
-            needed = re.search(r"needs about ([0-9.]+(?:e[+-]?[0-9]+)?) boxes", detail)
-            if needed:
-                budget = re.search(r"budget is ([0-9]+) boxes|allows about ([0-9.]+(?:e[+-]?[0-9]+)?)", detail)
-                allowed = f", the budget allows {_plain(next(g for g in budget.groups() if g))}" if budget else ""
-                return (
-                    "not certified: a rigorous bound over the whole joint range would need about "
-                    f"{_plain(needed.group(1))} pieces of it checked{allowed}; {sampled}"
-                )
-            covered = re.search(r"with ([0-9.]+)% of the region's volume proven positive", detail)
-            share = f"{covered.group(1)}% of" if covered else "part of"
-            budget = re.search(r"box budget \(([0-9]+)\)", detail)
-            if "time limit" in detail:
-                stop = "the time limit was reached"
-            else:
-                stop = f"its budget of {budget.group(1)} pieces ran out" if budget else "its budget ran out"
-            if covered and float(covered.group(1)) == 0.0:
-                return (
-                    f"not certified: {stop} before the rigorous bound proved Lambda~ > 0 on any part of the joint "
-                    f"range; {sampled}"
-                )
-            return (
-                f"not certified: the rigorous bound proved Lambda~ > 0 on {share} the joint range before {stop}; "
-                f"{sampled}"
-            )
-        if self.status.startswith("not attempted"):
-            why = self.status.split(":", 1)[1].strip() if ":" in self.status else detail
-            if why.startswith("nonlinear surface"):
+        if cert.status is CertificateStatus.INCOMPLETE:
+            return f"not certified: {_incomplete_words(cert)}; {sampled}"
+        if cert.status is CertificateStatus.NOT_ATTEMPTED:
+            if cert.skip is SkipReason.NONLINEAR_SURFACE:
                 why = "no rigorous bound is known for a nonlinear surface's Jacobians"
-            elif why.startswith("a joint kind without an inertia bound"):
+            elif cert.skip is SkipReason.NO_INERTIA_BOUND:
                 why = (
                     "a joint of this arm has no inertia bound (only 1-DoF revolute, continuous and prismatic joints do)"
                 )
+            else:
+                why = cert.detail
             return f"not attempted ({why}); {sampled}"
-        return f"{self.status}; {sampled}"
+        return f"{cert.status_text}; {sampled}"
 
     def summary(self, verbose: bool = False, *, headline: bool = True) -> str:
         """A few plain lines for people: verdict, margin, worst pose, the certificate in words.
@@ -187,8 +181,8 @@ class FeasibilityResult:
             lines += [f"region: {line}" for line in region if line.startswith("not sampled")]
             return "\n".join(lines)
         bound = f"{self.lower_bound:.6g}" if math.isfinite(self.lower_bound) else "none"
-        lines.append(f"certificate status: {self.status}; lower bound {bound}")
-        if not self.status.endswith(self.status_detail):
+        lines.append(f"certificate status: {self.status_text}; lower bound {bound}")
+        if self.status is not CertificateStatus.NOT_ATTEMPTED:  # whose status text ends with the detail
             lines.append(f"  {self.status_detail}")
         lines += [
             f"fastest mode ~ {self.fastest_mode:.4g} 1/s (lambda_max(Lambda~) {self.largest_eigenvalue:.4g}, "
@@ -213,7 +207,7 @@ class FeasibilityResult:
             "worst_q_err": None if self.worst_q_err is None else self.worst_q_err.tolist(),
             "worst_eta_err": None if self.worst_eta_err is None else self.worst_eta_err.tolist(),
             "lower_bound": finite_or_none(self.lower_bound),
-            "status": self.status,
+            "status": self.status_text,
             "status_detail": self.status_detail,
             "n_evaluated": int(self.n_evaluated),
             "time_s": float(self.time_s),
@@ -230,6 +224,25 @@ class FeasibilityResult:
                 "folded": [self.region.joint_names[j] for j in self.region.folded],
             },
         }
+
+
+def _incomplete_words(cert: Certificate) -> str:
+    """Why an incomplete certificate stopped, and how much it proved, in words."""
+    if cert.stop is StopReason.NOT_STARTED:
+        needed, allowed = _plain(f"{cert.boxes_needed:.1e}"), _plain(str(cert.max_boxes))
+        return (
+            f"a rigorous bound over the whole joint range would need about {needed} pieces of it checked, "
+            f"the budget allows {allowed}"
+        )
+    if cert.stop is StopReason.TIME_LIMIT:
+        stop = "the time limit was reached"
+    else:
+        stop = f"its budget of {cert.max_boxes} pieces ran out" if cert.max_boxes else "its budget ran out"
+    if cert.covered == 0.0:
+        return f"{stop} before the rigorous bound proved Lambda~ > 0 on any part of the joint range"
+    percent = f"{100 * cert.covered:.3g}"  # as the detail writes it; "part of" when it needs an exponent
+    share = "part of" if "e" in percent else f"{percent}% of"
+    return f"the rigorous bound proved Lambda~ > 0 on {share} the joint range before {stop}"
 
 
 def _plain(number: str) -> str:

@@ -37,6 +37,7 @@ import numpy as np
 from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import ModelError, ParameterError
 from pbsmc_robot.feasibility import evaluation as ev
+from pbsmc_robot.feasibility.certificate import StopReason
 from pbsmc_robot.feasibility.check import check_surface, refine_minima
 from pbsmc_robot.feasibility.cutting_plane import OBJECTIVES, STRUCTURES, MarginProgram
 from pbsmc_robot.feasibility.gains_text import format_gains
@@ -235,11 +236,14 @@ def _direction(
     seed: int,
     exchange_rounds: int,
     deadline: float | None,
-) -> tuple[np.ndarray, float, float, str]:
-    """Best gain direction on the search's own samples: K, sampled value, upper bound, method."""
+) -> tuple[np.ndarray, float, float, str, bool]:
+    """Best gain direction on the search's own samples: K, sampled value, upper bound, method, timed out.
+
+    Without ``deadline`` nothing here reads the clock: the direction depends only on the inputs.
+    """
     n = robot.nv
     if factor == "symmetric" and objective == "norm":
-        return np.eye(n), math.nan, math.nan, f"closed form K = kI ({_OPTIMALITY})"
+        return np.eye(n), math.nan, math.nan, f"closed form K = kI ({_OPTIMALITY})", False
     U = ev.sobol_unit(region.dim, n_samples, seed)
     tangents = region.tangent(region.from_unit(U))
     T = ev.factors(robot, ev.configurations(robot, region, tangents), factor)
@@ -250,8 +254,11 @@ def _direction(
     T_mid = robot.momentum_factor(middle, factor)
     guesses = [np.eye(n), R, np.diag(np.diag(R)), np.diag(1.0 / np.abs(np.diag(T_mid)))]
     # With a time limit, leave a fifth of the time for the exchange rounds.
-    now = time.perf_counter()
-    solution = program.solve(guesses, None if deadline is None else now + 0.8 * (deadline - now))
+    first_deadline = None
+    if deadline is not None:
+        now = time.perf_counter()
+        first_deadline = now + 0.8 * (deadline - now)
+    solution = program.solve(guesses, first_deadline)
     timed_out = solution.status == "time limit"
     lps = solution.iterations
     added = 0
@@ -291,7 +298,7 @@ def _direction(
         f"sampled objective {solution.value:.6g}, LP upper bound {solution.upper_bound:.6g}"
         + ("; stopped by the time limit" if timed_out else "")
     )
-    return solution.K, solution.value, solution.upper_bound, method
+    return solution.K, solution.value, solution.upper_bound, method, timed_out
 
 
 def search_gains(
@@ -371,10 +378,10 @@ def search_gains(
         t0 = time.perf_counter()
         # With a time limit, keep a quarter of what is left for each later factor and the final check.
         share = None if deadline is None else t0 + (deadline - t0) * (0.75 if k == len(factors) - 1 else 0.4)
-        K_dir, value, upper, method = _direction(
+        K_dir, value, upper, method, stopped = _direction(
             robot, region, name, structure, objective, n_samples, seed, exchange_rounds, share
         )
-        timed_out = timed_out or "time limit" in method
+        timed_out = timed_out or stopped
         check = check_surface(
             robot, LinearSurface(K_dir), name, region, n_samples=n_check, seed=seed + 1, certify=False
         )
@@ -414,7 +421,7 @@ def search_gains(
     final = check_surface(
         robot, LinearSurface(K), best.factor, region, n_samples=n_check, seed=seed + 1, time_budget=remaining
     )
-    timed_out = timed_out or "time limit" in final.status_detail
+    timed_out = timed_out or final.certificate.stop is StopReason.TIME_LIMIT
     modes = surface_modes(robot, region, K, best.factor, seed=seed + 2)
     fastest = final.fastest_mode
     ratio = fastest / control_rate
@@ -445,7 +452,8 @@ def search_gains(
         )
     K.setflags(write=False)
     method = (
-        f"{best.method}; {how_scaled}; margin from an independent check ({final.method}); certificate: {final.status}"
+        f"{best.method}; {how_scaled}; margin from an independent check ({final.method}); "
+        f"certificate: {final.status_text}"
     )
     return GainSearchResult(
         K=K,

@@ -19,7 +19,15 @@ from pbsmc_robot.simulation.model_error import perturbed_model
 from pbsmc_robot.simulation.plant import INTEGRATORS, Plant
 from pbsmc_robot.simulation.result import STATUSES, SimulationResult
 from pbsmc_robot.simulation.simulator import FEEDBACKS, simulate
-from pbsmc_robot.simulation.verdict import EXIT_CODES, VERDICT_STATUSES, Finding, RunVerdict, run_verdict
+from pbsmc_robot.simulation.verdict import (
+    EXIT_CODES,
+    VERDICT_STATUSES,
+    CheckKind,
+    Finding,
+    RunVerdict,
+    VerdictStatus,
+    run_verdict,
+)
 
 __all__ = [
     "EXIT_CODES",
@@ -27,6 +35,7 @@ __all__ = [
     "INTEGRATORS",
     "STATUSES",
     "VERDICT_STATUSES",
+    "CheckKind",
     "Finding",
     "Plant",
     "RunVerdict",
@@ -34,6 +43,7 @@ __all__ = [
     "SimulationResult",
     "SineDisturbance",
     "StepDisturbance",
+    "VerdictStatus",
     "compute_metrics",
     "perturbed_model",
     "run_verdict",

@@ -33,6 +33,10 @@ A controller without a desired trajectory (``q_d`` all nan) gets no ``tolerance`
 ``convergence`` finding. The verdict's :attr:`RunVerdict.status` is the most severe failure
 (:data:`VERDICT_STATUSES`, most severe last), ``"ok"`` when every check passed, and
 :attr:`RunVerdict.exit_code` the exit code of ``pbsmc simulate`` (:data:`EXIT_CODES`).
+
+Findings and verdicts are values: a :class:`CheckKind` and a :class:`VerdictStatus` (enums that
+compare, print and serialise as the strings above) with the measured numbers and thresholds.
+The sentences are written in one place, :func:`describe_finding` and :func:`verdict_lines`.
 """
 
 from __future__ import annotations
@@ -40,10 +44,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pbsmc_robot._enum import TextEnum
 from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 
@@ -60,64 +65,73 @@ DECAY_FACTOR = 2.0
 """An error above the tolerance that fell by more than this factor between the two halves of
 the settling window is still converging."""
 
-CheckKind = Literal["tolerance", "convergence", "effort", "torque_rate", "saturation", "completion"]
-"""What a :class:`Finding` checked."""
 
-VerdictStatus = Literal[
-    "ok",
-    "missed_tolerance",
-    "still_converging",
-    "saturated",
-    "exceeded_torque_rate",
-    "exceeded_effort",
-    "incomplete",
-    "diverged",
-]
-"""A :attr:`RunVerdict.status`."""
+class CheckKind(TextEnum):
+    """What a :class:`Finding` checked; compares, hashes, prints and serialises as its value (``"tolerance"``...)."""
 
-VERDICT_STATUSES: tuple[VerdictStatus, ...] = (
-    "ok",
-    "missed_tolerance",
-    "still_converging",
-    "saturated",
-    "exceeded_torque_rate",
-    "exceeded_effort",
-    "incomplete",
-    "diverged",
-)
+    TOLERANCE = "tolerance"
+    CONVERGENCE = "convergence"
+    EFFORT = "effort"
+    TORQUE_RATE = "torque_rate"
+    SATURATION = "saturation"
+    COMPLETION = "completion"
+
+
+class VerdictStatus(TextEnum):
+    """A :attr:`RunVerdict.status`: ``ok`` or the failure of a check; behaves as its value (``"ok"``...)."""
+
+    OK = "ok"
+    MISSED_TOLERANCE = "missed_tolerance"
+    STILL_CONVERGING = "still_converging"
+    SATURATED = "saturated"
+    EXCEEDED_TORQUE_RATE = "exceeded_torque_rate"
+    EXCEEDED_EFFORT = "exceeded_effort"
+    INCOMPLETE = "incomplete"
+    DIVERGED = "diverged"
+
+    @property
+    def severity(self) -> int:
+        """Rank in :data:`VERDICT_STATUSES`: 0 for ``ok``, the higher the more severe."""
+        return VERDICT_STATUSES.index(self)
+
+
+VERDICT_STATUSES: tuple[VerdictStatus, ...] = tuple(VerdictStatus)
 """Possible :attr:`RunVerdict.status` values, least severe first; the verdict names the most
 severe failure. ``incomplete``: the run stopped on a controller or integrator error."""
 
 EXIT_CODES: Mapping[VerdictStatus, int] = {
-    "ok": 0,
-    "missed_tolerance": 3,
-    "still_converging": 3,
-    "saturated": 4,
-    "exceeded_torque_rate": 4,
-    "exceeded_effort": 4,
-    "incomplete": 5,
-    "diverged": 5,
+    VerdictStatus.OK: 0,
+    VerdictStatus.MISSED_TOLERANCE: 3,
+    VerdictStatus.STILL_CONVERGING: 3,
+    VerdictStatus.SATURATED: 4,
+    VerdictStatus.EXCEEDED_TORQUE_RATE: 4,
+    VerdictStatus.EXCEEDED_EFFORT: 4,
+    VerdictStatus.INCOMPLETE: 5,
+    VerdictStatus.DIVERGED: 5,
 }
 """Exit code of ``pbsmc simulate`` per verdict status: 0 pass, 3 tracking (missed tolerance,
 still converging), 4 a limit (effort, torque rate, saturation), 5 the run did not complete
 (2 stays: bad arguments or a library error)."""
 
-_FAILURE: Mapping[CheckKind, VerdictStatus] = {
-    "tolerance": "missed_tolerance",
-    "convergence": "still_converging",
-    "effort": "exceeded_effort",
-    "torque_rate": "exceeded_torque_rate",
-    "saturation": "saturated",
-    "completion": "diverged",
+FAILURES: Mapping[CheckKind, VerdictStatus] = {
+    CheckKind.TOLERANCE: VerdictStatus.MISSED_TOLERANCE,
+    CheckKind.CONVERGENCE: VerdictStatus.STILL_CONVERGING,
+    CheckKind.EFFORT: VerdictStatus.EXCEEDED_EFFORT,
+    CheckKind.TORQUE_RATE: VerdictStatus.EXCEEDED_TORQUE_RATE,
+    CheckKind.SATURATION: VerdictStatus.SATURATED,
+    CheckKind.COMPLETION: VerdictStatus.DIVERGED,
 }
+"""The verdict status each check gives when it fails (``completion``: ``incomplete`` unless the run diverged)."""
 
 
 @dataclass(frozen=True)
 class Finding:
-    """One check of a run.
+    """One check of a run: what was measured against which threshold, and whether it passed.
+
+    A value without prose: :func:`describe_finding` writes its sentence.
 
     Attributes:
-        kind: What was checked (:data:`CheckKind`).
+        kind: What was checked (:class:`CheckKind`).
         passed: Whether the check passed.
         measured: The measured value of the worst joint: ``tolerance``: its largest error after
             settling; ``convergence``: its largest error in the later half of the window;
@@ -150,12 +164,15 @@ class Finding:
     reference: float = math.nan
     status: str = ""
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", CheckKind(self.kind))  # a kind given by its value
+
     @property
     def failure(self) -> VerdictStatus:
         """The verdict status this check gives when it fails."""
-        if self.kind == "completion" and self.status != "diverged":
-            return "incomplete"
-        return _FAILURE[self.kind]
+        if self.kind is CheckKind.COMPLETION and self.status != "diverged":
+            return VerdictStatus.INCOMPLETE
+        return FAILURES[self.kind]
 
     @property
     def ratio(self) -> float:
@@ -165,78 +182,15 @@ class Finding:
         return self.measured / self.threshold
 
     def describe(self, joint_names: Sequence[str] | None = None, hint: str | None = None) -> str:
-        """One sentence naming what was measured and the threshold, e.g. for a console.
-
-        Args:
-            joint_names: Names of the joints (default ``joint 0``, ``joint 1``...).
-            hint: Appended in parentheses after the threshold (e.g. the option that sets it).
-        """
-        where = "" if self.joint is None else f" on {_joint(self.joint, joint_names)}"
-        note = f" ({hint})" if hint else ""
-        u = self.unit
-        if self.kind == "tolerance":
-            head = f"tracking error {self.measured:.3g} {u}{where} after settling (t >= {self.reference:.3g} s)"
-            if self.passed:
-                return f"{head} within the tolerance {self.threshold:.3g} {u}{note}"
-            return (
-                f"{head} exceeds the tolerance {self.threshold:.3g} {u}{note}: {self.ratio:.3g} times it, "
-                f"{_n(self.count, 'sample')} over from t = {self.time:.3g} s"
-            )
-        if self.kind == "convergence":
-            if not math.isfinite(self.measured):
-                return "convergence not assessed (too few samples after settling)"
-            halves = (
-                f"max error {self.reference:.3g} then {self.measured:.3g} {u}{where} in the two halves of the window"
-            )
-            if self.passed:
-                if self.measured <= self.threshold:
-                    return f"settled: {halves}, within the tolerance {self.threshold:.3g} {u}{note}"
-                if self.measured >= self.reference:
-                    return f"error not decaying: {halves}"
-                return f"error settled or decaying slowly: {halves} (fell by less than a factor {DECAY_FACTOR:g})"
-            return (
-                f"still converging: {halves}, a fall by more than a factor {DECAY_FACTOR:g}, still above the "
-                f"tolerance {self.threshold:.3g} {u}{note}, on {_n(self.count, 'joint')}: "
-                "run longer or start closer to q_d"
-            )
-        if self.kind == "effort":
-            if not math.isfinite(self.threshold):
-                return f"peak torque {self.measured:.3g} {u}{where}; no effort limit{note}"
-            if self.passed:
-                return (
-                    f"peak torque {self.measured:.3g} {u}{where} within its effort limit {self.threshold:.3g} {u}{note}"
-                )
-            return (
-                f"torque {self.measured:.3g} {u}{where} exceeds its effort limit {self.threshold:.3g} {u}{note} "
-                f"by {self.measured - self.threshold:.3g} {u} ({self.ratio:.3g} times it), "
-                f"{_n(self.count, 'sample')} over from t = {self.time:.3g} s"
-            )
-        if self.kind == "torque_rate":
-            if self.passed:
-                return (
-                    f"peak torque rate {self.measured:.4g} {u}{where} within the limit {self.threshold:.4g} {u}{note}"
-                )
-            return (
-                f"torque rate {self.measured:.4g} {u}{where} exceeds the limit {self.threshold:.4g} {u}{note}: "
-                f"{self.ratio:.3g} times it, {_n(self.count, 'control step')} over from t = {self.time:.3g} s"
-            )
-        if self.kind == "saturation":
-            if self.passed:
-                return f"no torque clipped at a limit{note}"
-            return (
-                f"torque clipped at its limit at {_n(self.count, 'control step')} (most{where}) from "
-                f"t = {self.time:.3g} s: the controller asked for more than the limit{note}"
-            )
-        if self.passed:
-            return f"run completed ({self.measured:.4g} s)"
-        return f"run {self.status}: stopped at t = {self.measured:.4g} s{note}"
+        """One sentence naming what was measured and the threshold (:func:`describe_finding`)."""
+        return describe_finding(self, joint_names, hint)
 
     def as_dict(self) -> dict:
         """JSON-ready dictionary (``inf``/``nan`` as ``None``)."""
         return {
-            "kind": self.kind,
+            "kind": self.kind.value,
             "passed": self.passed,
-            "failure": None if self.passed else self.failure,
+            "failure": None if self.passed else self.failure.value,
             "measured": finite_or_none(self.measured),
             "threshold": finite_or_none(self.threshold),
             "ratio": finite_or_none(self.ratio),
@@ -254,7 +208,7 @@ class RunVerdict:
     """Whether a run was good, from :func:`run_verdict`.
 
     Attributes:
-        status: ``"ok"`` or the most severe failure (:data:`VERDICT_STATUSES`).
+        status: :attr:`VerdictStatus.OK` or the most severe failure (:data:`VERDICT_STATUSES`).
         findings: One :class:`Finding` per check made, in the order tolerance, convergence,
             effort, torque rate, saturation, completion.
         tolerance: Per-joint tolerance used ``(nv,)``, rad (m for prismatic joints).
@@ -272,10 +226,13 @@ class RunVerdict:
     effort_limit: np.ndarray
     torque_rate_limit: np.ndarray | None
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", VerdictStatus(self.status))  # a status given by its value
+
     @property
     def passed(self) -> bool:
         """Whether every check passed."""
-        return self.status == "ok"
+        return self.status is VerdictStatus.OK
 
     @property
     def failed(self) -> tuple[Finding, ...]:
@@ -290,44 +247,28 @@ class RunVerdict:
     @property
     def failure_names(self) -> tuple[VerdictStatus, ...]:
         """The distinct failures, most severe first (the first is :attr:`status`)."""
-        return tuple(sorted(set(self.failures), key=VERDICT_STATUSES.index, reverse=True))
+        return tuple(sorted(set(self.failures), key=lambda s: s.severity, reverse=True))
 
     @property
     def exit_code(self) -> int:
         """Exit code of ``pbsmc simulate`` (:data:`EXIT_CODES`): the highest over the failures."""
         return max((EXIT_CODES[s] for s in self.failures), default=0)
 
-    def finding(self, kind: CheckKind) -> Finding | None:
+    def finding(self, kind: CheckKind | str) -> Finding | None:
         """The finding of one check, None if it was not made."""
         return next((f for f in self.findings if f.kind == kind), None)
 
     def lines(self, joint_names: Sequence[str] | None = None, hints: Mapping[str, str] | None = None) -> list[str]:
-        """Printable lines: ``verdict: PASS`` or ``verdict: FAIL (...)``, then one line per check.
-
-        Failed checks come first, marked ``FAIL``; passed ones are marked ``pass``.
-
-        Args:
-            joint_names: Names of the joints.
-            hints: Per :data:`CheckKind`, text appended after the threshold (e.g. the option
-                that sets it).
-        """
-        hints = hints or {}
-        if self.passed:
-            head = "verdict: PASS"
-        else:
-            head = f"verdict: FAIL ({', '.join(self.failure_names)})"
-        ordered = list(self.failed) + [f for f in self.findings if f.passed]
-        return [head] + [
-            f"  {'FAIL' if not f.passed else 'pass'}  {f.describe(joint_names, hints.get(f.kind))}" for f in ordered
-        ]
+        """Printable lines: the verdict, then one line per check (:func:`verdict_lines`)."""
+        return verdict_lines(self, joint_names, hints)
 
     def as_dict(self) -> dict:
         """JSON-ready dictionary (arrays as lists, ``inf``/``nan`` as ``None``)."""
         return {
-            "status": self.status,
+            "status": self.status.value,
             "passed": self.passed,
             "exit_code": self.exit_code,
-            "failures": list(self.failure_names),
+            "failures": [s.value for s in self.failure_names],
             "tolerance": [finite_or_none(x) for x in self.tolerance],
             "default_tolerance": self.default_tolerance,
             "settling_time": finite_or_none(self.settling_time),
@@ -339,6 +280,96 @@ class RunVerdict:
         }
 
 
+# ------------------------------------------------------------------------ the prose
+def verdict_lines(
+    verdict: RunVerdict, joint_names: Sequence[str] | None = None, hints: Mapping[str, str] | None = None
+) -> list[str]:
+    """Printable lines: ``verdict: PASS`` or ``verdict: FAIL (...)``, then one line per check.
+
+    Failed checks come first, marked ``FAIL``; passed ones are marked ``pass``.
+
+    Args:
+        verdict: The verdict.
+        joint_names: Names of the joints.
+        hints: Per :class:`CheckKind` (its value), text appended after the threshold (e.g. the
+            option that sets it).
+    """
+    hints = hints or {}
+    if verdict.passed:
+        head = "verdict: PASS"
+    else:
+        head = f"verdict: FAIL ({', '.join(s.value for s in verdict.failure_names)})"
+    ordered = list(verdict.failed) + [f for f in verdict.findings if f.passed]
+    return [head] + [
+        f"  {'FAIL' if not f.passed else 'pass'}  {describe_finding(f, joint_names, hints.get(f.kind.value))}"
+        for f in ordered
+    ]
+
+
+def describe_finding(finding: Finding, joint_names: Sequence[str] | None = None, hint: str | None = None) -> str:
+    """One sentence naming what was measured and the threshold, e.g. for a console.
+
+    Args:
+        finding: The finding.
+        joint_names: Names of the joints (default ``joint 0``, ``joint 1``...).
+        hint: Appended in parentheses after the threshold (e.g. the option that sets it).
+    """
+    f = finding
+    where = "" if f.joint is None else f" on {_joint(f.joint, joint_names)}"
+    note = f" ({hint})" if hint else ""
+    u = f.unit
+    if f.kind is CheckKind.TOLERANCE:
+        head = f"tracking error {f.measured:.3g} {u}{where} after settling (t >= {f.reference:.3g} s)"
+        if f.passed:
+            return f"{head} within the tolerance {f.threshold:.3g} {u}{note}"
+        return (
+            f"{head} exceeds the tolerance {f.threshold:.3g} {u}{note}: {f.ratio:.3g} times it, "
+            f"{_n(f.count, 'sample')} over from t = {f.time:.3g} s"
+        )
+    if f.kind is CheckKind.CONVERGENCE:
+        if not math.isfinite(f.measured):
+            return "convergence not assessed (too few samples after settling)"
+        halves = f"max error {f.reference:.3g} then {f.measured:.3g} {u}{where} in the two halves of the window"
+        if f.passed:
+            if f.measured <= f.threshold:
+                return f"settled: {halves}, within the tolerance {f.threshold:.3g} {u}{note}"
+            if f.measured >= f.reference:
+                return f"error not decaying: {halves}"
+            return f"error settled or decaying slowly: {halves} (fell by less than a factor {DECAY_FACTOR:g})"
+        return (
+            f"still converging: {halves}, a fall by more than a factor {DECAY_FACTOR:g}, still above the "
+            f"tolerance {f.threshold:.3g} {u}{note}, on {_n(f.count, 'joint')}: run longer or start closer to q_d"
+        )
+    if f.kind is CheckKind.EFFORT:
+        if not math.isfinite(f.threshold):
+            return f"peak torque {f.measured:.3g} {u}{where}; no effort limit{note}"
+        if f.passed:
+            return f"peak torque {f.measured:.3g} {u}{where} within its effort limit {f.threshold:.3g} {u}{note}"
+        return (
+            f"torque {f.measured:.3g} {u}{where} exceeds its effort limit {f.threshold:.3g} {u}{note} "
+            f"by {f.measured - f.threshold:.3g} {u} ({f.ratio:.3g} times it), "
+            f"{_n(f.count, 'sample')} over from t = {f.time:.3g} s"
+        )
+    if f.kind is CheckKind.TORQUE_RATE:
+        if f.passed:
+            return f"peak torque rate {f.measured:.4g} {u}{where} within the limit {f.threshold:.4g} {u}{note}"
+        return (
+            f"torque rate {f.measured:.4g} {u}{where} exceeds the limit {f.threshold:.4g} {u}{note}: "
+            f"{f.ratio:.3g} times it, {_n(f.count, 'control step')} over from t = {f.time:.3g} s"
+        )
+    if f.kind is CheckKind.SATURATION:
+        if f.passed:
+            return f"no torque clipped at a limit{note}"
+        return (
+            f"torque clipped at its limit at {_n(f.count, 'control step')} (most{where}) from "
+            f"t = {f.time:.3g} s: the controller asked for more than the limit{note}"
+        )
+    if f.passed:
+        return f"run completed ({f.measured:.4g} s)"
+    return f"run {f.status}: stopped at t = {f.measured:.4g} s{note}"
+
+
+# ------------------------------------------------------------------------ the checks
 def default_tolerance(desired_range: np.ndarray) -> np.ndarray:
     """Per-joint default tolerance: ``max(0.01 * range, 1e-3)`` (rad or m; nan range: the floor)."""
     span = np.asarray(desired_range, dtype=float)
@@ -385,49 +416,50 @@ def run_verdict(
     else:
         tol = _per_joint(tolerance, "tolerance", nv)
     findings: list[Finding] = []
+    t = t - t0
 
     if t.size and np.any(np.isfinite(error)):
-        findings += _tracking_findings(t - t0, np.abs(error), tol, settle)
+        findings += _tracking_findings(t, np.abs(error), tol, settle)
 
     limits = getattr(result, "effort_limit", None) if effort_limit is None else effort_limit
     eff = np.full(nv, math.inf) if limits is None else _per_joint(limits, "effort_limit", nv, allow_inf=True)
-    findings.append(_effort_finding(t - t0, np.abs(tau), eff))
+    findings.append(_limit_finding(CheckKind.EFFORT, t, np.abs(tau), eff, "N m"))
 
     rate_limit = None if torque_rate_limit is None else _per_joint(torque_rate_limit, "torque_rate_limit", nv)
     if rate_limit is not None:
-        findings.append(_torque_rate_finding(t - t0, tau, float(result.metrics.control_period), rate_limit))
+        rate = np.abs(np.diff(tau, axis=0)) / float(result.metrics.control_period)
+        findings.append(_limit_finding(CheckKind.TORQUE_RATE, t, rate, rate_limit, "N m/s"))
 
-    hits = np.asarray(result.saturation_hits, dtype=float)
     count = int(result.saturation_count)
     findings.append(
         Finding(
-            "saturation",
+            CheckKind.SATURATION,
             passed=count == 0,
             measured=float(count),
             threshold=0.0,
-            joint=int(np.argmax(hits)) if count else None,
+            joint=int(np.argmax(np.asarray(result.saturation_hits, dtype=float))) if count else None,
             count=count,
             unit="control steps",
-            time=_first_saturation(result, t - t0) if count else math.nan,
+            time=_first_saturation(result, t) if count else math.nan,
         )
     )
     done = result.status == "ok"
+    covered = float(t[-1]) if t.size else 0.0
     findings.append(
         Finding(
-            "completion",
+            CheckKind.COMPLETION,
             passed=done,
-            measured=float(t[-1] - t0) if t.size else 0.0,
+            measured=covered,
             threshold=math.nan,
             count=0 if done else 1,
             unit="s",
-            time=math.nan if done else (float(t[-1] - t0) if t.size else 0.0),
+            time=math.nan if done else covered,
             status=result.status,
         )
     )
-    failures = {f.failure for f in findings if not f.passed}
-    status = max(failures, key=VERDICT_STATUSES.index) if failures else "ok"
+    failures = [f.failure for f in findings if not f.passed]
     return RunVerdict(
-        status=status,
+        status=max(failures, key=lambda s: s.severity, default=VerdictStatus.OK),
         findings=tuple(findings),
         tolerance=_frozen(tol),
         default_tolerance=tolerance is None,
@@ -437,36 +469,67 @@ def run_verdict(
     )
 
 
+def _limit_finding(
+    kind: CheckKind,
+    t: np.ndarray,
+    values: np.ndarray,
+    limit: np.ndarray,
+    unit: str,
+    *,
+    peak: np.ndarray | None = None,
+    reference: float = math.nan,
+) -> Finding:
+    """A finding of per-joint values against per-joint limits: passed when no sample exceeds its limit.
+
+    Args:
+        kind: The check.
+        t: Sample times ``(N,)``, s from the start; row k of ``values`` is at ``t[k]``.
+        values: Non-negative values ``(M, nv)``, ``M <= N`` (``|q~|``, ``|tau|``, ``|dtau/dt|``).
+        limit: Per-joint limits ``(nv,)`` (``inf``: none), in ``unit``.
+        unit: Unit of values and limits.
+        peak: Per-joint peaks ``(nv,)`` to report (default the largest value of each column).
+        reference: :attr:`Finding.reference`.
+
+    Returns:
+        The worst joint's peak (largest peak/limit among the finite limits, else the largest peak)
+        against its limit, the number of rows with a value over its limit and the first one's time.
+    """
+    if peak is None:
+        peak = np.max(values, axis=0) if values.shape[0] else np.zeros(limit.size)
+    with np.errstate(invalid="ignore"):
+        rows = np.flatnonzero((values > limit).any(axis=1))
+    if np.any(np.isfinite(limit)):
+        worst = int(np.argmax(np.where(np.isfinite(limit), peak / limit, -np.inf)))
+    else:
+        worst = int(np.argmax(peak))
+    return Finding(
+        kind,
+        passed=rows.size == 0,
+        measured=float(peak[worst]),
+        threshold=float(limit[worst]),
+        joint=worst,
+        count=int(rows.size),
+        unit=unit,
+        time=float(t[rows[0]]) if rows.size else math.nan,
+        reference=reference,
+    )
+
+
 def _tracking_findings(t: np.ndarray, err: np.ndarray, tol: np.ndarray, settle: float) -> list[Finding]:
     """The ``tolerance`` and ``convergence`` findings of ``|q~|`` ``(N, nv)`` after ``settle``."""
     after = t >= settle
     if not np.any(after):
         after = t >= t[-1]
-    t_s = float(t[after][0])
-    window = err[after]
     t_window = t[after]
-    with np.errstate(invalid="ignore"):
-        peak = np.nanmax(np.where(np.isfinite(window), window, -np.inf), axis=0)
-        over = window > tol
-    worst = int(np.argmax(peak / tol))
-    rows = np.flatnonzero(over.any(axis=1))
+    window = err[after]
+    peak = np.max(np.where(np.isfinite(window), window, -np.inf), axis=0)  # nan (a joint without q_d): no peak
     findings = [
-        Finding(
-            "tolerance",
-            passed=rows.size == 0,
-            measured=float(peak[worst]),
-            threshold=float(tol[worst]),
-            joint=worst,
-            count=int(rows.size),
-            unit="rad",
-            time=float(t_window[rows[0]]) if rows.size else math.nan,
-            reference=t_s,
-        )
+        _limit_finding(CheckKind.TOLERANCE, t_window, window, tol, "rad", peak=peak, reference=float(t_window[0]))
     ]
-    t_mid = 0.5 * (t_s + float(t[-1]))
+    t_mid = 0.5 * (float(t_window[0]) + float(t[-1]))
     early, late = window[t_window < t_mid], window[t_window >= t_mid]
     if early.shape[0] == 0 or late.shape[0] == 0:
-        findings.append(Finding("convergence", passed=True, measured=math.nan, threshold=math.nan, unit="rad"))
+        findings.append(Finding(CheckKind.CONVERGENCE, passed=True, measured=math.nan, threshold=math.nan, unit="rad"))
         return findings
     a = np.max(np.where(np.isfinite(early), early, 0.0), axis=0)
     b = np.max(np.where(np.isfinite(late), late, 0.0), axis=0)
@@ -475,7 +538,7 @@ def _tracking_findings(t: np.ndarray, err: np.ndarray, tol: np.ndarray, settle: 
     j = int(candidates[np.argmax(b[candidates] / tol[candidates])])
     findings.append(
         Finding(
-            "convergence",
+            CheckKind.CONVERGENCE,
             passed=not still.any(),
             measured=float(b[j]),
             threshold=float(tol[j]),
@@ -486,43 +549,6 @@ def _tracking_findings(t: np.ndarray, err: np.ndarray, tol: np.ndarray, settle: 
         )
     )
     return findings
-
-
-def _effort_finding(t: np.ndarray, abs_tau: np.ndarray, limit: np.ndarray) -> Finding:
-    peak = np.max(abs_tau, axis=0) if abs_tau.shape[0] else np.zeros(limit.size)
-    over = abs_tau > limit
-    rows = np.flatnonzero(over.any(axis=1))
-    if np.any(np.isfinite(limit)):
-        worst = int(np.argmax(np.where(np.isfinite(limit), peak / limit, -np.inf)))
-    else:
-        worst = int(np.argmax(peak))
-    return Finding(
-        "effort",
-        passed=rows.size == 0,
-        measured=float(peak[worst]),
-        threshold=float(limit[worst]),
-        joint=worst,
-        count=int(rows.size),
-        unit="N m",
-        time=float(t[rows[0]]) if rows.size else math.nan,
-    )
-
-
-def _torque_rate_finding(t: np.ndarray, tau: np.ndarray, dt: float, limit: np.ndarray) -> Finding:
-    rate = np.abs(np.diff(tau, axis=0)) / dt
-    peak = np.max(rate, axis=0) if rate.shape[0] else np.zeros(limit.size)
-    steps = np.flatnonzero((rate > limit).any(axis=1))
-    worst = int(np.argmax(peak / limit))
-    return Finding(
-        "torque_rate",
-        passed=steps.size == 0,
-        measured=float(peak[worst]),
-        threshold=float(limit[worst]),
-        joint=worst,
-        count=int(steps.size),
-        unit="N m/s",
-        time=float(t[steps[0]]) if steps.size else math.nan,
-    )
 
 
 def _first_saturation(result: SimulationResult, t: np.ndarray) -> float:

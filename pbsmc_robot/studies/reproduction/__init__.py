@@ -7,8 +7,9 @@ with the implicit reaching step (``discretization="implicit"``)
 (:mod:`~pbsmc_robot.studies.reproduction.section6`), writes the paper's four figures with both laws
 side by side, a rate figure and a figure of the two laws' chattering and reaching times
 (:mod:`~pbsmc_robot.studies.reproduction.figures`), ``metrics.json``, and ``report.md`` whose
-verdicts are computed from the metrics (:mod:`~pbsmc_robot.studies.reproduction.verdicts`,
-:mod:`~pbsmc_robot.studies.reproduction.report`).
+verdicts are computed from the metrics (:mod:`~pbsmc_robot.studies.reproduction.verdicts`: a
+:class:`Status` and the numbers behind it, no prose) and written out by
+:mod:`~pbsmc_robot.studies.reproduction.report`.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot.studies.reproduction.report import FIGURE_FILES, render_report
+from pbsmc_robot.studies.reproduction.report import FIGURE_FILES, render_report, verdict_record
 from pbsmc_robot.studies.reproduction.section6 import (
     DEFAULT_RATES,
     DISCRETIZATIONS,
@@ -33,7 +34,7 @@ from pbsmc_robot.studies.reproduction.section6 import (
     run_records,
     run_section6,
 )
-from pbsmc_robot.studies.reproduction.verdicts import Verdict, all_verdicts
+from pbsmc_robot.studies.reproduction.verdicts import Check, RunRecord, Status, Verdict, all_verdicts
 
 DEFAULT_OUT = Path("out") / "reproduce-paper"
 """Folder written when no output folder is given (relative to the working directory)."""
@@ -56,7 +57,8 @@ class Reproduction:
         out_dir: The output folder.
         runs: The simulations, ordered by (rate, discretization, panel).
         records: Their JSON records (``metrics.json`` ``runs``).
-        verdicts: The paper's claims' verdicts, then the implicit law's.
+        verdicts: The paper's claims' verdicts, then the implicit law's (``metrics.json`` has
+            them with their evidence, :func:`~pbsmc_robot.studies.reproduction.report.verdict_record`).
         files: Written files by key (figure keys, ``"metrics"``, ``"report"``).
     """
 
@@ -137,7 +139,7 @@ def reproduce_paper(
         "port-Hamiltonian systems, Section 6",
         "setup": setup,
         "runs": list(records),
-        "verdicts": [v.as_dict() for v in verdict_list],
+        "verdicts": [verdict_record(v) for v in verdict_list],
     }
     metrics_path.write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
     files["metrics"] = metrics_path
@@ -156,7 +158,10 @@ __all__ = [
     "PAPER_CASES",
     "PaperCase",
     "PaperRun",
+    "Check",
     "Reproduction",
+    "RunRecord",
+    "Status",
     "Verdict",
     "all_verdicts",
     "reaching_time_bound",

@@ -1,10 +1,12 @@
-r"""Section 6's claims checked against the simulated metrics.
+r"""Section 6's claims checked against the simulated metrics: verdicts as values.
 
-Each function takes the run records written to ``metrics.json`` (dictionaries of
-:meth:`~pbsmc_robot.studies.reproduction.section6.PaperRun.as_dict`) and returns a
-:class:`Verdict` whose status and text are computed from those numbers only. The
-thresholds that turn a number into a verdict are the constants below, quoted in the
-report.
+Each claim function takes the run records written to ``metrics.json`` (dictionaries of
+:meth:`~pbsmc_robot.studies.reproduction.section6.PaperRun.as_dict`, or :class:`RunRecord`)
+and returns a :class:`Verdict`: a :class:`Status`, the numbers measured, the thresholds they
+were held against and one :class:`Check` per comparison behind the status, computed from
+those numbers only. No sentence is written here: the report
+(:mod:`~pbsmc_robot.studies.reproduction.report`) writes the evidence from the verdicts. The
+thresholds that turn a number into a verdict are the constants below, quoted in the report.
 
 Claims (Section 6):
 
@@ -33,9 +35,12 @@ potential and rate:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
+
+from pbsmc_robot._enum import TextEnum
+from pbsmc_robot._json import finite_or_none
 
 SIMULTANEOUS_FRACTION = 0.1
 """Components reach 'simultaneously' when their reaching times differ by at most this
@@ -67,10 +72,243 @@ REACHING_MATCH = 0.1
 """The implicit and explicit reaching times 'agree' when they differ by at most this fraction
 of the explicit one."""
 
-CONFIRMED, PARTLY, NOT_CONFIRMED = "confirmed", "partly confirmed", "not confirmed"
+PANELS = ("a", "b")
+"""The panels of Section 6: (a) r = 1.3, s = 2 and (b) r = 1, s = 1."""
 
-Record = Mapping[str, Any]
-"""A run record of ``metrics.json``."""
+
+class Status(TextEnum):
+    """How far the simulation confirms a claim; compares, hashes, prints and serialises as the report's word."""
+
+    CONFIRMED = "confirmed"
+    PARTLY = "partly confirmed"
+    NOT_CONFIRMED = "not confirmed"
+
+    @classmethod
+    def of(cls, passed: Sequence[bool]) -> Status:
+        """Confirmed when every comparison passed (and there is one), partly when some did, else not."""
+        if passed and all(passed):
+            return cls.CONFIRMED
+        return cls.PARTLY if any(passed) else cls.NOT_CONFIRMED
+
+
+CONFIRMED, PARTLY, NOT_CONFIRMED = Status.CONFIRMED, Status.PARTLY, Status.NOT_CONFIRMED
+
+
+# ---------------------------------------------------------------- the records, typed
+def time_or_inf(x: float | None) -> float:
+    """A time of a record, s: ``inf`` for None (``metrics.json`` writes 'never' as null)."""
+    return math.inf if x is None else float(x)
+
+
+def number_or_nan(x: float | None) -> float:
+    """A number of a record: ``nan`` for None (``metrics.json`` writes non-finite numbers as null)."""
+    return math.nan if x is None else float(x)
+
+
+def _times(values: Iterable[float | None]) -> tuple[float, ...]:
+    return tuple(time_or_inf(x) for x in values)
+
+
+def _numbers(values: Iterable[float | None]) -> tuple[float, ...]:
+    return tuple(number_or_nan(x) for x in values)
+
+
+def _optional(values: Iterable[float | None] | None) -> tuple[float, ...] | None:
+    return None if values is None else _numbers(values)
+
+
+def _optional_number(x: float | None) -> float | None:
+    return None if x is None else float(x)
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    r"""The numbers of one run record of ``metrics.json`` that the verdicts and the report read.
+
+    Built by :meth:`from_dict`. Per-component tuples have one entry per sliding variable (or
+    joint), ``(n,)``. Times that ``metrics.json`` writes as null ('never') are ``inf``,
+    other missing numbers ``nan``; fields the record may lack (older files, explicit runs)
+    are None.
+
+    Attributes:
+        panel: ``"a"`` or ``"b"``.
+        discretization: ``"explicit"`` or ``"implicit"`` (``"explicit"`` when absent).
+        r, s: The potential's power and norm.
+        control_rate: Hz.
+        samples: Samples of the run.
+        status: The simulation's status (``"ok"``...).
+        wall_time: Wall time of the run, s.
+        reaching_time: Per component, s (``inf``: never).
+        reaching_time_max: The last of them, s.
+        reaching_time_bound: The finite-time bound of Theorem 2, s (``inf``: none).
+        sliding_band: Per component, max ``|sigma_i|`` after reaching (``nan``: not reached).
+        chattering_index_total: Total variation of u per second, summed over the joints, N m/s.
+        peak_torque_rate: Per joint, N m/s.
+        hamiltonian_increases: Sampled rises of H_smc.
+        hamiltonian_initial, hamiltonian_final: H_smc(0), H_smc(T), J.
+        hamiltonian_max_increase, hamiltonian_total_increase: Largest and summed rise, J.
+        hamiltonian_first_increase_time: s (``inf``: none).
+        tracking_rmse, tracking_max_error: Per joint after the settling time, rad.
+        settling_time: Start of the settled window, s.
+        desired_range: Per joint, peak-to-peak range of q_d, rad.
+        lambda_min_along_run: Smallest eigenvalue of Lambda~ along the run, 1/s.
+        sigma_residual, sigma_final: Per component, max ``|sigma_i|`` after the settling time
+            and ``|sigma_i(T)|``.
+        torque_variation_settled: TV/s of u after the settling time, N m/s.
+        torque_jump_max, torque_jump_time: Largest one-step torque change, N m, and when, s.
+        horizon: h' of the implicit law, s.
+        reaching_time_to_zero: Implicit runs, per component: from when within
+            :data:`ZERO_FRACTION` of the explicit band, s (``inf``: never).
+    """
+
+    panel: str
+    discretization: str
+    r: float
+    s: float
+    control_rate: float
+    samples: int
+    status: str
+    wall_time: float
+    reaching_time: tuple[float, ...]
+    reaching_time_max: float
+    reaching_time_bound: float
+    sliding_band: tuple[float, ...]
+    chattering_index_total: float
+    peak_torque_rate: tuple[float, ...]
+    hamiltonian_increases: int
+    hamiltonian_initial: float
+    hamiltonian_final: float
+    hamiltonian_max_increase: float
+    hamiltonian_total_increase: float
+    hamiltonian_first_increase_time: float
+    tracking_rmse: tuple[float, ...]
+    tracking_max_error: tuple[float, ...]
+    settling_time: float
+    desired_range: tuple[float, ...]
+    lambda_min_along_run: float
+    sigma_residual: tuple[float, ...] | None = None
+    sigma_final: tuple[float, ...] | None = None
+    torque_variation_settled: float | None = None
+    torque_jump_max: float | None = None
+    torque_jump_time: float | None = None
+    horizon: float | None = None
+    reaching_time_to_zero: tuple[float, ...] | None = None
+
+    @classmethod
+    def from_dict(cls, record: Mapping[str, Any]) -> RunRecord:
+        """The typed view of one record of ``metrics.json`` (``runs``)."""
+        m = record["metrics"]
+        to_zero = record.get("reaching_time_to_zero")
+        return cls(
+            panel=str(record["panel"]),
+            discretization=str(record.get("discretization", "explicit")),
+            r=float(record["r"]),
+            s=float(record["s"]),
+            control_rate=float(record["control_rate"]),
+            samples=int(record.get("samples", 0)),
+            status=str(record.get("status", "")),
+            wall_time=number_or_nan(record.get("wall_time")),
+            reaching_time=_times(m["reaching_time"]),
+            reaching_time_max=time_or_inf(m.get("reaching_time_max", max(_times(m["reaching_time"])))),
+            reaching_time_bound=time_or_inf(record.get("reaching_time_bound")),
+            sliding_band=_numbers(m["sliding_band"]),
+            chattering_index_total=float(m["chattering_index_total"]),
+            peak_torque_rate=_numbers(m["peak_torque_rate"]),
+            hamiltonian_increases=int(m["hamiltonian_increases"]),
+            hamiltonian_initial=number_or_nan(m.get("hamiltonian_initial")),
+            hamiltonian_final=number_or_nan(m.get("hamiltonian_final")),
+            hamiltonian_max_increase=number_or_nan(m.get("hamiltonian_max_increase")),
+            hamiltonian_total_increase=number_or_nan(m.get("hamiltonian_total_increase")),
+            hamiltonian_first_increase_time=time_or_inf(m.get("hamiltonian_first_increase_time")),
+            tracking_rmse=_numbers(m["tracking_rmse"]),
+            tracking_max_error=_times(m["tracking_max_error"]),
+            settling_time=number_or_nan(m.get("settling_time")),
+            desired_range=_numbers(record["desired_range"]),
+            lambda_min_along_run=number_or_nan(record.get("lambda_min_along_run")),
+            sigma_residual=_optional(record.get("sigma_residual")),
+            sigma_final=_optional(record.get("sigma_final")),
+            torque_variation_settled=_optional_number(record.get("torque_variation_settled")),
+            torque_jump_max=_optional_number(record.get("torque_jump_max")),
+            torque_jump_time=_optional_number(record.get("torque_jump_time")),
+            horizon=_optional_number(record.get("horizon")),
+            reaching_time_to_zero=None if to_zero is None else _times(to_zero),
+        )
+
+
+Record = Mapping[str, Any] | RunRecord
+"""A run record: a dictionary of ``metrics.json`` or its :class:`RunRecord`."""
+
+
+def as_runs(records: Iterable[Record]) -> list[RunRecord]:
+    """The records as :class:`RunRecord` (those already typed pass through)."""
+    return [r if isinstance(r, RunRecord) else RunRecord.from_dict(r) for r in records]
+
+
+def discretization(record: Record) -> str:
+    """The record's law, ``"explicit"`` for records written before the implicit runs existed."""
+    if isinstance(record, RunRecord):
+        return record.discretization
+    return str(record.get("discretization", "explicit"))
+
+
+def explicit_records(records: Iterable[Record]) -> list[RunRecord]:
+    """The runs of the paper's law sampled as printed."""
+    return [r for r in as_runs(records) if r.discretization == "explicit"]
+
+
+def implicit_pairs(records: Iterable[Record]) -> list[tuple[RunRecord, RunRecord]]:
+    """(explicit, implicit) records of the same potential and rate, ordered by (rate, panel)."""
+    runs = as_runs(records)
+    explicit = [r for r in runs if r.discretization == "explicit"]
+    pairs = []
+    for imp in runs:
+        if imp.discretization != "implicit":
+            continue
+        twin = next((r for r in explicit if r.panel == imp.panel and r.control_rate == imp.control_rate), None)
+        if twin is not None:
+            pairs.append((twin, imp))
+    return sorted(pairs, key=lambda pair: (pair[1].control_rate, pair[1].panel))
+
+
+def control_rates(records: Iterable[Record]) -> list[float]:
+    """The distinct control rates of the records, Hz, slowest first."""
+    return sorted({r.control_rate for r in as_runs(records)})
+
+
+def find_run(records: Iterable[RunRecord], panel: str, rate: float, law: str = "explicit") -> RunRecord | None:
+    """The record of one panel, control rate and law, None if absent."""
+    return next((r for r in records if r.panel == panel and r.control_rate == rate and r.discretization == law), None)
+
+
+def relative_change(before: float, after: float) -> float:
+    """``(after - before) / before``; ``nan`` unless both are finite and ``before > 0``."""
+    if math.isfinite(before) and math.isfinite(after) and before > 0:
+        return (after - before) / before
+    return math.nan
+
+
+# ---------------------------------------------------------------- verdicts as values
+@dataclass(frozen=True)
+class Check:
+    """One comparison behind a verdict.
+
+    Attributes:
+        runs: The records compared: one run; panels (a, b) at one rate; the (explicit,
+            implicit) runs of one potential and rate; or the (slowest, fastest) rate of one
+            panel and law.
+        measured: The numbers measured, by name (units in each claim function's docstring).
+        conditions: Each condition the claim asks of these runs and whether it holds; empty
+            for a comparison that is only reported.
+    """
+
+    runs: tuple[RunRecord, ...]
+    measured: dict[str, float]
+    conditions: dict[str, bool] = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        """Whether every condition holds."""
+        return all(self.conditions.values())
 
 
 @dataclass(frozen=True)
@@ -79,464 +317,390 @@ class Verdict:
 
     Attributes:
         key: Short identifier (``finite_time``, ``paper_reaching_time``, ``simultaneity``,
-            ``chattering``, ``monotone_storage``, ``tracking``).
+            ``chattering``, ``monotone_storage``, ``tracking``, ``implicit_chattering``,
+            ``implicit_reaches_zero``, ``implicit_reaching_time``).
         claim: The claim as the paper states it.
-        status: ``"confirmed"``, ``"partly confirmed"`` or ``"not confirmed"``.
-        evidence: Sentences with the numbers (markdown).
+        status: :class:`Status`.
+        measured: The claim's numbers over all its comparisons (extremes, counts), by name;
+            ``nan`` where none.
+        thresholds: What they were held against, by name (the module's constants).
+        checks: The comparisons that decide the status.
+        trends: Comparisons of the slowest and the fastest control rate (one per panel);
+            they decide the status of ``monotone_storage`` only, and are reported elsewhere.
     """
 
     key: str
     claim: str
-    status: str
-    evidence: str
+    status: Status
+    measured: dict[str, float]
+    thresholds: dict[str, float]
+    checks: tuple[Check, ...] = ()
+    trends: tuple[Check, ...] = ()
 
-    def as_dict(self) -> dict:
-        """JSON-ready form."""
-        return {"key": self.key, "claim": self.claim, "status": self.status, "evidence": self.evidence}
+    @property
+    def failed(self) -> tuple[Check, ...]:
+        """The checks that did not pass."""
+        return tuple(c for c in self.checks if not c.passed)
 
-
-# ---------------------------------------------------------------- helpers
-def _inf(x: float | None) -> float:
-    return math.inf if x is None else float(x)
-
-
-def discretization(record: Record) -> str:
-    """The record's law, ``"explicit"`` for records written before the implicit runs existed."""
-    return str(record.get("discretization", "explicit"))
-
-
-def explicit_records(records: Sequence[Record]) -> list[Record]:
-    """The runs of the paper's law sampled as printed."""
-    return [r for r in records if discretization(r) == "explicit"]
-
-
-def implicit_pairs(records: Sequence[Record]) -> list[tuple[Record, Record]]:
-    """(explicit, implicit) records of the same potential and rate, ordered by (rate, panel)."""
-    pairs = []
-    for imp in records:
-        if discretization(imp) != "implicit":
-            continue
-        twin = next(
-            (r for r in explicit_records(records)
-             if r["panel"] == imp["panel"] and float(r["control_rate"]) == float(imp["control_rate"])),
-            None,
-        )  # fmt: skip
-        if twin is not None:
-            pairs.append((twin, imp))
-    return sorted(pairs, key=lambda pair: (float(pair[1]["control_rate"]), pair[1]["panel"]))
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready key, claim, status, measured and thresholds (non-finite numbers as None)."""
+        return {
+            "key": self.key,
+            "claim": self.claim,
+            "status": self.status.value,
+            "measured": {k: finite_or_none(v) for k, v in self.measured.items()},
+            "thresholds": {k: finite_or_none(v) for k, v in self.thresholds.items()},
+        }
 
 
-def _times(record: Record) -> list[float]:
-    return [_inf(x) for x in record["metrics"]["reaching_time"]]
+def _extremes(name: str, values: Iterable[float]) -> dict[str, float]:
+    """``{name_min, name_max}`` over the finite values (``nan`` if none)."""
+    finite = [v for v in values if math.isfinite(v)]
+    return {f"{name}_min": min(finite, default=math.nan), f"{name}_max": max(finite, default=math.nan)}
 
 
-def _rate(record: Record) -> str:
-    rate = float(record["control_rate"])
-    return f"{rate / 1000:g} kHz" if rate >= 1000 else f"{rate:g} Hz"
-
-
-def _fmt_t(x: float) -> str:
-    return "never" if not math.isfinite(x) else f"{x:.3f} s"
-
-
-def _rates(records: Sequence[Record]) -> list[float]:
-    return sorted({float(r["control_rate"]) for r in records})
-
-
-def _pair(records: Sequence[Record], rate: float) -> tuple[Record | None, Record | None]:
-    """The explicit (r = 1.3, s = 2) and (r = 1, s = 1) records at one rate (panels a and b)."""
-    records = explicit_records(records)
-    a = next((r for r in records if float(r["control_rate"]) == rate and r["panel"] == "a"), None)
-    b = next((r for r in records if float(r["control_rate"]) == rate and r["panel"] == "b"), None)
-    return a, b
-
-
-def _status(flags: Sequence[bool]) -> str:
-    if flags and all(flags):
-        return CONFIRMED
-    return PARTLY if any(flags) else NOT_CONFIRMED
-
-
-def _label(record: Record, law: bool = False) -> str:
-    text = f"({record['panel']}) r = {record['r']:g}, s = {record['s']:g}, {_rate(record)}"
-    return f"{text}, {discretization(record)}" if law else text
+def _status(checks: Sequence[Check]) -> Status:
+    return Status.of([c.passed for c in checks])
 
 
 # ---------------------------------------------------------------- claims
-def finite_time(records: Sequence[Record]) -> Verdict:
+FINITE_TIME_CLAIM = "The sliding variables converge to zero in a finite time."
+MONOTONE_CLAIM = "The Hamiltonians H_smc decrease monotonically (Theorem 2)."
+TRACKING_CLAIM = "The angles track the desired trajectory with both potential functions."
+
+
+def finite_time(records: Iterable[Record]) -> Verdict:
     """Claim 1: every component of sigma reaches the surface, within the theorem's bound.
 
     The bound is :func:`~pbsmc_robot.studies.reproduction.section6.reaching_time_bound` with the
-    smallest eigenvalue of Lambda~ met along the run.
+    smallest eigenvalue of Lambda~ met along the run. A check per explicit run: measured
+    ``reaching_time_max`` and ``bound`` (s), conditions ``reached`` and ``within_bound``.
+    Measured: ``excess_max``, the largest ``reaching_time_max - bound``, s (``inf``: a run never
+    reached).
     """
-    lines, flags = [], []
+    checks = []
     for rec in explicit_records(records):
-        times = _times(rec)
-        bound = _inf(rec.get("reaching_time_bound"))
-        reached = all(math.isfinite(t) for t in times)
-        within = reached and max(times) <= bound
-        flags.append(within)
-        band = rec["metrics"]["sliding_band"]
-        band_txt = ", ".join("-" if b is None else f"{b:.2g}" for b in band)
-        verdict = "within the bound" if within else ("later than the bound" if reached else "not reached")
-        lines.append(
-            f"- {_label(rec)}: sigma_i on the surface from t = "
-            f"{', '.join(_fmt_t(t) for t in times)} (bound {_fmt_t(bound)}: {verdict}); "
-            f"then |sigma_i| <= {band_txt}."
+        last, bound = max(rec.reaching_time), rec.reaching_time_bound
+        reached = all(math.isfinite(t) for t in rec.reaching_time)
+        checks.append(
+            Check(
+                (rec,),
+                {"reaching_time_max": last, "bound": bound},
+                {"reached": reached, "within_bound": reached and last <= bound},
+            )
         )
-    lines.append(
-        "- Bound: the finite-time estimate of Theorem 2, U(0)^(1-b) / ((1-b) lambda r^2 k^(2-b)) with "
-        "b = 2(r-1)/r and lambda the smallest eigenvalue of Lambda~ along the run (`reaching_time_bound`)."
-    )
+    excess = [c.measured["reaching_time_max"] - c.measured["bound"] if c.conditions["reached"] else math.inf
+              for c in checks]  # fmt: skip
     return Verdict(
         "finite_time",
-        "The sliding variables converge to zero in a finite time.",
-        _status(flags),
-        "\n".join(lines),
+        FINITE_TIME_CLAIM,
+        _status(checks),
+        {"excess_max": max(excess, default=math.nan)},
+        {},
+        tuple(checks),
     )
 
 
-def paper_reaching_time(records: Sequence[Record], paper_time: float = 1.0) -> Verdict:
-    """Claim 1b: the reaching time is about the paper's (within PAPER_TIME_TOLERANCE)."""
-    lines, flags = [], []
+def paper_reaching_time(records: Iterable[Record], paper_time: float = 1.0) -> Verdict:
+    """Claim 1b: the reaching time is about the paper's (within :data:`PAPER_TIME_TOLERANCE`).
+
+    A check per explicit run: measured ``reaching_time_max`` (s), condition ``close``.
+    Measured: ``reaching_time_min``/``_max`` over the runs that reached, s.
+    """
+    checks = []
     for rec in explicit_records(records):
-        t_last = max(_times(rec))
-        close = math.isfinite(t_last) and abs(t_last - paper_time) <= PAPER_TIME_TOLERANCE * paper_time
-        flags.append(close)
-        ratio = f"{paper_time / t_last:.2g} times sooner" if math.isfinite(t_last) and t_last > 0 else "never"
-        lines.append(
-            f"- {_label(rec)}: last component on the surface at {_fmt_t(t_last)} ({ratio} than {paper_time:g} s)."
-        )
-    lines.append(
-        f"- Tolerance {PAPER_TIME_TOLERANCE:.0%} of {paper_time:g} s. The reaching time follows from "
-        "sigma_dot = -Lambda~ grad U (DotSigma) with the model of Table 1; it is reported as simulated, "
-        "not tuned (erratum 3 of docs/math.md)."
-    )
+        last = max(rec.reaching_time)
+        close = math.isfinite(last) and abs(last - paper_time) <= PAPER_TIME_TOLERANCE * paper_time
+        checks.append(Check((rec,), {"reaching_time_max": last}, {"close": close}))
     return Verdict(
         "paper_reaching_time",
         f"The sliding variables reach zero at t ~ {paper_time:.1f} s.",
-        _status(flags),
-        "\n".join(lines),
+        _status(checks),
+        _extremes("reaching_time", (c.measured["reaching_time_max"] for c in checks)),
+        {"paper_time": paper_time, "tolerance": PAPER_TIME_TOLERANCE},
+        tuple(checks),
     )
 
 
-def simultaneity(records: Sequence[Record]) -> Verdict:
-    """Claim 2: s = 2 simultaneous, s = 1 independent (relative spread of reaching times)."""
-    lines, flags = [], []
-    for rate in _rates(records):
-        a, b = _pair(records, rate)
-        if a is None or b is None:
-            continue
-        spreads = []
-        for rec in (a, b):
-            times = _times(rec)
-            if all(math.isfinite(t) for t in times) and max(times) > 0:
-                spreads.append((max(times) - min(times)) / max(times))
-            else:
-                spreads.append(math.nan)
-        simultaneous = spreads[0] <= SIMULTANEOUS_FRACTION
-        independent = spreads[1] > SIMULTANEOUS_FRACTION
-        flags.append(bool(simultaneous and independent))
-        lines.append(
-            f"- {_rate(a)}: spread of the reaching times / later reaching time = "
-            f"{spreads[0]:.1%} for s = {a['s']:g} ({'simultaneous' if simultaneous else 'not simultaneous'}), "
-            f"{spreads[1]:.1%} for s = {b['s']:g} ({'independent' if independent else 'not independent'}); "
-            f"threshold {SIMULTANEOUS_FRACTION:.0%}."
+def reaching_spread(rec: RunRecord) -> float:
+    """(latest - earliest reaching time) / latest reaching time; ``nan`` if a component never reaches."""
+    times = rec.reaching_time
+    if all(math.isfinite(t) for t in times) and max(times) > 0:
+        return (max(times) - min(times)) / max(times)
+    return math.nan
+
+
+def _panel_pairs(records: Iterable[Record]) -> list[tuple[RunRecord, RunRecord]]:
+    """The explicit (a, b) records at each rate where both exist, slowest rate first."""
+    runs = explicit_records(records)
+    pairs = []
+    for rate in control_rates(runs):
+        a, b = find_run(runs, "a", rate), find_run(runs, "b", rate)
+        if a is not None and b is not None:
+            pairs.append((a, b))
+    return pairs
+
+
+def simultaneity(records: Iterable[Record]) -> Verdict:
+    """Claim 2: s = 2 simultaneous, s = 1 independent (relative spread of the reaching times).
+
+    A check per rate with both panels: measured ``spread_a``, ``spread_b``
+    (:func:`reaching_spread`), conditions ``simultaneous`` (a within
+    :data:`SIMULTANEOUS_FRACTION`) and ``independent`` (b beyond it). Measured:
+    ``spread_a_min``/``_max`` and ``spread_b_min``/``_max``.
+    """
+    checks = []
+    for a, b in _panel_pairs(records):
+        sa, sb = reaching_spread(a), reaching_spread(b)
+        checks.append(
+            Check(
+                (a, b),
+                {"spread_a": sa, "spread_b": sb},
+                {"simultaneous": sa <= SIMULTANEOUS_FRACTION, "independent": sb > SIMULTANEOUS_FRACTION},
+            )
         )
+    measured = _extremes("spread_a", (c.measured["spread_a"] for c in checks))
+    measured.update(_extremes("spread_b", (c.measured["spread_b"] for c in checks)))
     return Verdict(
         "simultaneity",
         "With U = 2||sigma||_2^1.3 the sliding variables converge simultaneously, with U = 2||sigma||_1 independently.",
-        _status(flags),
-        "\n".join(lines),
+        _status(checks),
+        measured,
+        {"fraction": SIMULTANEOUS_FRACTION},
+        tuple(checks),
     )
 
 
-def chattering(records: Sequence[Record]) -> Verdict:
-    """Claim 3: chattering index of r = 1 at least CHATTER_FACTOR times that of r = 1.3."""
-    lines, flags = [], []
-    for rate in _rates(records):
-        a, b = _pair(records, rate)
-        if a is None or b is None:
-            continue
-        ca = float(a["metrics"]["chattering_index_total"])
-        cb = float(b["metrics"]["chattering_index_total"])
+def chattering(records: Iterable[Record]) -> Verdict:
+    """Claim 3: chattering index of r = 1 at least :data:`CHATTER_FACTOR` times that of r = 1.3.
+
+    A check per rate with both panels: measured ``chattering_a``, ``chattering_b`` (N m/s),
+    ``ratio`` (b over a; ``inf`` if a's is 0), ``peak_rate_a``, ``peak_rate_b`` (N m/s),
+    condition ``much_less``. Measured: ``ratio_min``/``_max``.
+    """
+    checks = []
+    for a, b in _panel_pairs(records):
+        ca, cb = a.chattering_index_total, b.chattering_index_total
         ratio = cb / ca if ca > 0 else math.inf
-        flags.append(ratio >= CHATTER_FACTOR)
-        ra = max(a["metrics"]["peak_torque_rate"])
-        rb = max(b["metrics"]["peak_torque_rate"])
-        lines.append(
-            f"- {_rate(a)}: total variation of u per second {cb:.4g} N m/s with r = {b['r']:g} against "
-            f"{ca:.4g} N m/s with r = {a['r']:g}: {ratio:.2f} times (threshold {CHATTER_FACTOR:g}); "
-            f"peak torque rate {rb:.4g} against {ra:.4g} N m/s."
-        )
+        measured = {
+            "chattering_a": ca,
+            "chattering_b": cb,
+            "ratio": ratio,
+            "peak_rate_a": max(a.peak_torque_rate),
+            "peak_rate_b": max(b.peak_torque_rate),
+        }
+        checks.append(Check((a, b), measured, {"much_less": ratio >= CHATTER_FACTOR}))
     return Verdict(
         "chattering",
         "There is chattering in the input with r = 1, alleviated with r = 1.3.",
-        _status(flags),
-        "\n".join(lines),
+        _status(checks),
+        _extremes("ratio", (c.measured["ratio"] for c in checks)),
+        {"factor": CHATTER_FACTOR},
+        tuple(checks),
     )
 
 
-def monotone_storage(records: Sequence[Record]) -> Verdict:
-    """Claim 4: no sampled rise of H_smc; else whether the rises shrink with the period."""
-    records = explicit_records(records)
-    lines = []
-    any_rise = False
-    for rec in records:
-        m = rec["metrics"]
-        n_up = int(m["hamiltonian_increases"])
-        h0 = float(m["hamiltonian_initial"])
-        if n_up == 0:
-            lines.append(f"- {_label(rec)}: no rise in {rec['samples']} samples; H falls from {h0:.4g} to "
-                         f"{m['hamiltonian_final']:.3g}.")  # fmt: skip
-            continue
-        any_rise = True
-        lines.append(
-            f"- {_label(rec)}: H falls from {h0:.4g} to {m['hamiltonian_final']:.3g}, monotonically until "
-            f"t = {_fmt_t(_inf(m['hamiltonian_first_increase_time']))}; then {n_up} sampled rises "
-            f"(largest {m['hamiltonian_max_increase']:.3g} = {m['hamiltonian_max_increase'] / h0:.2g} H(0), "
-            f"total {m['hamiltonian_total_increase']:.3g})."
+def monotone_storage(records: Iterable[Record]) -> Verdict:
+    """Claim 4: no sampled rise of H_smc; else whether the rises shrink with the period.
+
+    A check per explicit run: measured ``rises`` (count), ``initial``, ``final``,
+    ``max_increase``, ``total_increase`` (J), ``first_increase_time`` (s), condition ``no_rise``.
+    With rises and at least two rates, a trend per panel (slowest, fastest rate): measured
+    ``shrink`` (largest rise at the slowest over the fastest; ``inf`` if the fastest has none),
+    condition ``shrinks`` (:data:`RISE_SHRINK`). Confirmed without a rise; partly confirmed when
+    every panel's rises shrink; else not confirmed. Measured: ``rises_min``/``_max``,
+    ``max_increase_fraction`` (largest rise over H(0)), ``control_rates`` (count), and
+    ``shrink_a``/``shrink_b`` where measured.
+    """
+    runs = explicit_records(records)
+    checks = tuple(
+        Check(
+            (rec,),
+            {
+                "rises": float(rec.hamiltonian_increases),
+                "initial": rec.hamiltonian_initial,
+                "final": rec.hamiltonian_final,
+                "max_increase": rec.hamiltonian_max_increase,
+                "total_increase": rec.hamiltonian_total_increase,
+                "first_increase_time": rec.hamiltonian_first_increase_time,
+            },
+            {"no_rise": rec.hamiltonian_increases == 0},
         )
-    if not any_rise:
-        return Verdict("monotone_storage", _H_CLAIM, CONFIRMED, "\n".join(lines))
-    rates = _rates(records)
-    shrinking: list[str] = []
-    steady: list[str] = []
+        for rec in runs
+    )
+    rates = control_rates(runs)
+    measured = _extremes("rises", (c.measured["rises"] for c in checks))
+    measured["max_increase_fraction"] = max((c.measured["max_increase"] / c.measured["initial"] for c in checks),
+                                            default=math.nan)  # fmt: skip
+    measured["control_rates"] = float(len(rates))
+    thresholds = {"shrink": RISE_SHRINK}
+    if all(c.passed for c in checks):
+        return Verdict("monotone_storage", MONOTONE_CLAIM, Status.CONFIRMED, measured, thresholds, checks)
+    trends = []
     if len(rates) >= 2:
-        for panel in ("a", "b"):
-            slow = next((r for r in records if r["panel"] == panel and float(r["control_rate"]) == rates[0]), None)
-            fast = next((r for r in records if r["panel"] == panel and float(r["control_rate"]) == rates[-1]), None)
+        for panel in PANELS:
+            slow, fast = find_run(runs, panel, rates[0]), find_run(runs, panel, rates[-1])
             if slow is None or fast is None:
                 continue
-            rise_slow = float(slow["metrics"]["hamiltonian_max_increase"])
-            rise_fast = float(fast["metrics"]["hamiltonian_max_increase"])
+            rise_slow, rise_fast = slow.hamiltonian_max_increase, fast.hamiltonian_max_increase
             factor = rise_slow / rise_fast if rise_fast > 0 else math.inf
-            (shrinking if factor >= RISE_SHRINK else steady).append(f"({panel})")
-            lines.append(
-                f"- ({panel}) from {_rate(slow)} to {_rate(fast)} the largest rise shrinks {factor:.3g} times "
-                f"(threshold {RISE_SHRINK:g})."
-            )
-    status = PARTLY if shrinking and not steady else NOT_CONFIRMED
-    if status == PARTLY:
-        lines.append(
-            "- Sampled with a zero-order hold, sigma chatters in its band and U(sigma) with it, so H_smc rises "
-            "at every rate tried; the rises shrink with the period, as a monotone decrease in continuous time "
-            "(Theorem 2) predicts ('partly confirmed')."
-        )
-    elif len(rates) < 2:
-        lines.append("- One control rate only: whether the rises vanish with the period is not tested.")
-    else:
-        lines.append(
-            f"- The largest rise does not shrink at least {RISE_SHRINK:g} times for {', '.join(steady)}: "
-            "for the sampled loop the claim is not confirmed."
-        )
-    return Verdict("monotone_storage", _H_CLAIM, status, "\n".join(lines))
+            trends.append(Check((slow, fast), {"shrink": factor}, {"shrinks": factor >= RISE_SHRINK}))
+            measured[f"shrink_{panel}"] = factor
+    status = Status.PARTLY if trends and all(t.passed for t in trends) else Status.NOT_CONFIRMED
+    return Verdict("monotone_storage", MONOTONE_CLAIM, status, measured, thresholds, checks, tuple(trends))
 
 
-_H_CLAIM = "The Hamiltonians H_smc decrease monotonically (Theorem 2)."
+def tracking(records: Iterable[Record]) -> Verdict:
+    """Claim 5: after the settling time every joint error within :data:`TRACKING_FRACTION` of its range.
 
-
-def tracking(records: Sequence[Record]) -> Verdict:
-    """Claim 5: after the settling time every joint error within TRACKING_FRACTION of its range."""
-    lines, flags = [], []
+    A check per explicit run: measured ``error_share`` (the largest joint error over its desired
+    range), ``settling_time`` (s), condition ``tracks``. Measured: ``error_share_max``, and the
+    ``error`` (rad) and ``settling_time`` (s) of that joint and run.
+    """
+    checks = []
     for rec in explicit_records(records):
-        m = rec["metrics"]
-        ranges = rec["desired_range"]
-        max_err = m["tracking_max_error"]
-        rmse = m["tracking_rmse"]
-        ok = all(e is not None and e <= TRACKING_FRACTION * span for e, span in zip(max_err, ranges, strict=True))
-        flags.append(ok)
-        lines.append(
-            f"- {_label(rec)}: for t >= {m['settling_time']:.3g} s, RMSE "
-            f"{', '.join(f'{e:.2g}' for e in rmse)} rad, max error "
-            f"{', '.join(f'{e:.2g}' for e in max_err)} rad against desired ranges "
-            f"{', '.join(f'{s:.3g}' for s in ranges)} rad ({'tracks' if ok else 'does not track'}, "
-            f"threshold {TRACKING_FRACTION:.0%} of the range)."
+        pairs = list(zip(rec.tracking_max_error, rec.desired_range, strict=True))
+        ok = all(e <= TRACKING_FRACTION * span for e, span in pairs)
+        share, error = math.nan, math.nan
+        for e, span in pairs:  # the first joint with the largest share
+            value = e / span if span > 0 else math.inf
+            if math.isnan(share) or value > share:
+                share, error = value, e
+        checks.append(
+            Check((rec,), {"error_share": share, "error": error, "settling_time": rec.settling_time}, {"tracks": ok})
         )
+    worst = None
+    for c in checks:  # the first run with the largest share
+        if worst is None or c.measured["error_share"] > worst.measured["error_share"]:
+            worst = c
+    measured = {
+        "error_share_max": math.nan if worst is None else worst.measured["error_share"],
+        "error": math.nan if worst is None else worst.measured["error"],
+        "settling_time": math.nan if worst is None else worst.measured["settling_time"],
+    }
     return Verdict(
-        "tracking",
-        "The angles track the desired trajectory with both potential functions.",
-        _status(flags),
-        "\n".join(lines),
+        "tracking", TRACKING_CLAIM, _status(checks), measured, {"fraction": TRACKING_FRACTION}, tuple(checks)
     )
 
 
-def _tv(record: Record) -> float:
-    return float(record["metrics"]["chattering_index_total"])
+def implicit_chattering(records: Iterable[Record]) -> Verdict:
+    """Claim 6: implicit TV/s at most :data:`IMPLICIT_TV_FRACTION` of the explicit TV/s, each potential and rate.
 
-
-def implicit_chattering(records: Sequence[Record]) -> Verdict:
-    """Claim 6: implicit TV/s at most IMPLICIT_TV_FRACTION of the explicit TV/s, each potential and rate."""
-    lines, flags = [], []
+    A check per (explicit, implicit) pair: measured ``explicit``, ``implicit`` (TV/s, N m/s),
+    ``ratio`` (implicit over explicit; ``inf`` if the explicit is 0), ``peak_rate_explicit``,
+    ``peak_rate_implicit`` (N m/s), condition ``at_most``. Measured: ``ratio_min``/``_max``.
+    """
+    checks = []
     for exp, imp in implicit_pairs(records):
-        te, ti = _tv(exp), _tv(imp)
+        te, ti = exp.chattering_index_total, imp.chattering_index_total
         ratio = ti / te if te > 0 else math.inf
-        ok = ratio <= IMPLICIT_TV_FRACTION
-        flags.append(ok)
-        settled_e = exp.get("torque_variation_settled")
-        settled_i = imp.get("torque_variation_settled")
-        settled = (
-            f"; from the settling time on {settled_i:.4g} against {settled_e:.4g} N m/s"
-            if settled_e is not None and settled_i is not None
-            else ""
-        )
-        lines.append(
-            f"- {_label(imp)}: total variation of u per second {ti:.4g} N m/s implicit against {te:.4g} N m/s "
-            f"explicit, {ratio:.3%} ({'at most' if ok else 'more than'} {IMPLICIT_TV_FRACTION:.0%}){settled}; "
-            f"peak torque rate {max(imp['metrics']['peak_torque_rate']):.4g} against "
-            f"{max(exp['metrics']['peak_torque_rate']):.4g} N m/s."
-        )
+        measured = {
+            "explicit": te,
+            "implicit": ti,
+            "ratio": ratio,
+            "peak_rate_explicit": max(exp.peak_torque_rate),
+            "peak_rate_implicit": max(imp.peak_torque_rate),
+        }
+        checks.append(Check((exp, imp), measured, {"at_most": ratio <= IMPLICIT_TV_FRACTION}))
     return Verdict(
         "implicit_chattering",
         f"The implicit law's torque total variation per second is at most {IMPLICIT_TV_FRACTION:.0%} of the "
         "explicit law's, for each potential and rate.",
-        _status(flags),
-        "\n".join(lines),
+        _status(checks),
+        _extremes("ratio", (c.measured["ratio"] for c in checks)),
+        {"fraction": IMPLICIT_TV_FRACTION},
+        tuple(checks),
     )
 
 
-def implicit_reaches_zero(records: Sequence[Record]) -> Verdict:
-    """Claim 7: the implicit sigma reaches the surface and stays within ZERO_FRACTION of the explicit band."""
-    lines, flags = [], []
+def implicit_reaches_zero(records: Iterable[Record]) -> Verdict:
+    """Claim 7: the implicit sigma reaches the surface and stays within :data:`ZERO_FRACTION` of the explicit band.
+
+    A check per (explicit, implicit) pair: measured ``residual_share`` (the largest
+    ``sigma_residual_i`` of the implicit run over the explicit ``sliding_band_i``; ``inf``
+    where a band is not finite), conditions ``reached`` (every component passes the reaching
+    test) and ``within`` (every residual within the fraction of its band). Measured:
+    ``residual_share_max``.
+    """
+    checks = []
     for exp, imp in implicit_pairs(records):
-        times = _times(imp)
-        band = [_inf(b) if b is not None else math.nan for b in exp["metrics"]["sliding_band"]]
-        residual = [float(x) for x in imp["sigma_residual"]]
-        reached = all(math.isfinite(t) for t in times)
-        small = all(
-            math.isfinite(b) and x <= ZERO_FRACTION * b for x, b in zip(residual, band, strict=True)
-        )  # fmt: skip
-        flags.append(reached and small)
-        to_zero = imp.get("reaching_time_to_zero")
-        zero_txt = (
-            f"; within {ZERO_FRACTION:.0%} of that band from t = {', '.join(_fmt_t(_inf(t)) for t in to_zero)}"
-            if to_zero is not None
-            else ""
+        residual, band = imp.sigma_residual, exp.sliding_band
+        if residual is None:
+            within, shares = False, [math.nan]
+        else:
+            within = all(math.isfinite(b) and x <= ZERO_FRACTION * b for x, b in zip(residual, band, strict=True))
+            shares = [x / b if math.isfinite(b) and b > 0 else math.inf for x, b in zip(residual, band, strict=True)]
+        checks.append(
+            Check(
+                (exp, imp),
+                {"residual_share": max(shares, default=math.nan)},
+                {"reached": all(math.isfinite(t) for t in imp.reaching_time), "within": within},
+            )
         )
-        lines.append(
-            f"- {_label(imp)}: on the surface from t = {', '.join(_fmt_t(t) for t in times)}"
-            f"{zero_txt}; max |sigma_i| from t = {imp['metrics']['settling_time']:.3g} s on "
-            f"{', '.join(f'{x:.2g}' for x in residual)} against the explicit sliding band "
-            f"{', '.join(f'{b:.2g}' for b in band)} ({'within' if small else 'not within'} {ZERO_FRACTION:.0%} "
-            f"of it); |sigma(T)| = {', '.join(f'{x:.2g}' for x in imp['sigma_final'])} "
-            f"(explicit {', '.join(f'{x:.2g}' for x in exp['sigma_final'])})."
-        )
-    lines.append(
-        f"- Tolerance: reached when every sigma_i passes the reaching test of the explicit runs and, from the "
-        f"settling time (half the run) on, stays within {ZERO_FRACTION:.0%} of the sliding band of the explicit "
-        "run of the same potential and rate (the explicit law cannot get below its band)."
-    )
     return Verdict(
         "implicit_reaches_zero",
         "With the implicit law the sliding variables still reach zero.",
-        _status(flags),
-        "\n".join(lines),
+        _status(checks),
+        {"residual_share_max": max((c.measured["residual_share"] for c in checks), default=math.nan)},
+        {"fraction": ZERO_FRACTION},
+        tuple(checks),
     )
 
 
-def implicit_reaching_time(records: Sequence[Record]) -> Verdict:
-    """Claim 8: the implicit reaching time equals the explicit one within REACHING_MATCH, at every rate."""
-    lines, flags = [], []
+def implicit_reaching_time(records: Iterable[Record]) -> Verdict:
+    """Claim 8: the implicit reaching time equals the explicit one within :data:`REACHING_MATCH`, at every rate.
+
+    A check per (explicit, implicit) pair: measured ``explicit``, ``implicit`` (the last
+    reaching times, s) and ``change`` (relative, :func:`relative_change`), condition ``same``.
+    With two rates or more, a trend per panel of the implicit runs, (slowest, fastest):
+    measured ``explicit_slow``, ``explicit_fast``, ``explicit_change`` and the same for
+    ``implicit_``. Measured: ``change_min``/``_max``, ``control_rates`` (count).
+    """
     pairs = implicit_pairs(records)
+    checks = []
     for exp, imp in pairs:
-        te, ti = max(_times(exp)), max(_times(imp))
-        change = (ti - te) / te if math.isfinite(te) and math.isfinite(ti) and te > 0 else math.nan
+        te, ti = max(exp.reaching_time), max(imp.reaching_time)
+        change = relative_change(te, ti)
         same = math.isfinite(change) and abs(change) <= REACHING_MATCH
-        flags.append(same)
-        lines.append(
-            f"- {_label(imp)}: last component on the surface at {_fmt_t(ti)} implicit, {_fmt_t(te)} explicit "
-            f"({change:+.1%}; {'the same' if same else 'not the same'} within {REACHING_MATCH:.0%})."
-        )
-    rates = sorted({float(imp["control_rate"]) for _, imp in pairs})
+        checks.append(Check((exp, imp), {"explicit": te, "implicit": ti, "change": change}, {"same": same}))
+    rates = sorted({imp.control_rate for _, imp in pairs})
+    trends = []
     if len(rates) >= 2:
-        for panel in ("a", "b"):
-            by_rate = {float(i["control_rate"]): (e, i) for e, i in pairs if i["panel"] == panel}
+        for panel in PANELS:
+            by_rate = {i.control_rate: (e, i) for e, i in pairs if i.panel == panel}
             if rates[0] not in by_rate or rates[-1] not in by_rate:
                 continue
             (e0, i0), (e1, i1) = by_rate[rates[0]], by_rate[rates[-1]]
-            parts = []
+            measured: dict[str, float] = {}
             for name, slow, fast in (("explicit", e0, e1), ("implicit", i0, i1)):
-                t0, t1 = max(_times(slow)), max(_times(fast))
-                rel = (t1 - t0) / t0 if math.isfinite(t0) and math.isfinite(t1) and t0 > 0 else math.nan
-                parts.append(f"{name} {_fmt_t(t0)} -> {_fmt_t(t1)} ({rel:+.1%})")
-            lines.append(f"- ({panel}) from {_rate(i0)} to {_rate(i1)}: reaching time {'; '.join(parts)}.")
-    else:
-        lines.append("- One control rate only: the dependence on the rate is not measured.")
-    lines.append(
-        "- The reaching phase is the continuous-time dynamics sigma_dot = -Lambda~ grad U, which both laws "
-        "sample; the implicit step only changes what happens once sigma is within one step of zero."
-    )
+                t0, t1 = max(slow.reaching_time), max(fast.reaching_time)
+                measured.update({f"{name}_slow": t0, f"{name}_fast": t1, f"{name}_change": relative_change(t0, t1)})
+            trends.append(Check((i0, i1), measured))
+    summary = _extremes("change", (c.measured["change"] for c in checks))
+    summary["control_rates"] = float(len(rates))
     return Verdict(
         "implicit_reaching_time",
         f"The implicit law does not shorten the reaching phase: its reaching time is the explicit law's within "
         f"{REACHING_MATCH:.0%} at every rate.",
-        _status(flags),
-        "\n".join(lines),
+        _status(checks),
+        summary,
+        {"match": REACHING_MATCH},
+        tuple(checks),
+        tuple(trends),
     )
 
 
-def all_verdicts(records: Sequence[Record], paper_time: float = 1.0) -> list[Verdict]:
+def all_verdicts(records: Iterable[Record], paper_time: float = 1.0) -> list[Verdict]:
     """The paper's claims in its order (explicit runs), then the implicit comparisons if there are implicit runs."""
+    runs = as_runs(records)
     out = [
-        finite_time(records),
-        paper_reaching_time(records, paper_time),
-        simultaneity(records),
-        chattering(records),
-        monotone_storage(records),
-        tracking(records),
+        finite_time(runs),
+        paper_reaching_time(runs, paper_time),
+        simultaneity(runs),
+        chattering(runs),
+        monotone_storage(runs),
+        tracking(runs),
     ]
-    if implicit_pairs(records):
-        out += [implicit_chattering(records), implicit_reaches_zero(records), implicit_reaching_time(records)]
+    if implicit_pairs(runs):
+        out += [implicit_chattering(runs), implicit_reaches_zero(runs), implicit_reaching_time(runs)]
     return out
-
-
-def rate_dependence(records: Sequence[Record]) -> list[str]:
-    """Sentences comparing the slowest and the fastest control rate for each potential and law."""
-    rates = _rates(records)
-    if len(rates) < 2:
-        return ["Only one control rate was simulated."]
-    lines = []
-    laws = [d for d in ("explicit", "implicit") if any(discretization(r) == d for r in records)]
-    for law in laws:
-        for panel in ("a", "b"):
-            lines += _rate_line(records, law, panel, rates)
-    return lines
-
-
-def _rate_line(records: Sequence[Record], law: str, panel: str, rates: list[float]) -> list[str]:
-    same = [r for r in records if discretization(r) == law and r["panel"] == panel]
-    slow = next((r for r in same if float(r["control_rate"]) == rates[0]), None)
-    fast = next((r for r in same if float(r["control_rate"]) == rates[-1]), None)
-    if slow is None or fast is None:
-        return []
-    ms, mf = slow["metrics"], fast["metrics"]
-    t_s, t_f = _inf(ms["reaching_time_max"]), _inf(mf["reaching_time_max"])
-    band_s = max((b for b in ms["sliding_band"] if b is not None), default=math.nan)
-    band_f = max((b for b in mf["sliding_band"] if b is not None), default=math.nan)
-    ci_s, ci_f = float(ms["chattering_index_total"]), float(mf["chattering_index_total"])
-    up_s, up_f = float(ms["hamiltonian_max_increase"]), float(mf["hamiltonian_max_increase"])
-    change = (t_f - t_s) / t_s if math.isfinite(t_s) and math.isfinite(t_f) and t_s > 0 else math.nan
-    return [
-        f"- ({panel}) r = {slow['r']:g}, s = {slow['s']:g}, {law}, {_rate(slow)} -> {_rate(fast)}: "
-        f"reaching time {_fmt_t(t_s)} -> {_fmt_t(t_f)} ({change:+.1%}); "
-        f"sliding band {band_s:.3g} -> {band_f:.3g} ({_ratio(band_s, band_f)} smaller); "
-        f"{_residual_change(slow, fast)}"
-        f"chattering index {ci_s:.4g} -> {ci_f:.4g} N m/s ({_ratio(ci_f, ci_s)} of the slower rate's); "
-        f"H_smc rises {int(ms['hamiltonian_increases'])} -> {int(mf['hamiltonian_increases'])} "
-        f"(largest {up_s:.3g} -> {up_f:.3g}); first rise at {_fmt_t(_inf(ms['hamiltonian_first_increase_time']))} "
-        f"-> {_fmt_t(_inf(mf['hamiltonian_first_increase_time']))}."
-    ]
-
-
-def _residual_change(slow: Record, fast: Record) -> str:
-    """'max |sigma| from the settling time on a -> b; ' if both records have it, else ''."""
-    if "sigma_residual" not in slow or "sigma_residual" not in fast:
-        return ""
-    r_s, r_f = max(slow["sigma_residual"]), max(fast["sigma_residual"])
-    return f"max |sigma| from the settling time on {r_s:.3g} -> {r_f:.3g}; "
-
-
-def _ratio(num: float, den: float) -> str:
-    if not (math.isfinite(num) and math.isfinite(den)) or den == 0:
-        return "n/a"
-    return f"{num / den:.3g}x"
