@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pbsmc_robot.commands._law import add_law_arguments
+from pbsmc_robot.studies.law_options import add_law_arguments
 from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
 
 if TYPE_CHECKING:

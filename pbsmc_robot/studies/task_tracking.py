@@ -218,7 +218,7 @@ class TaskTrackingExample:
 
     def cli(self, argv: list[str] | None = None) -> TaskTrackingReport:
         """The script's command line: ``[duration_s]`` and the law options; ``argv`` default: ``sys.argv[1:]``."""
-        from pbsmc_robot.commands._law import add_law_arguments  # the options' one spelling, as pbsmc simulate
+        from pbsmc_robot.studies.law_options import add_law_arguments  # the spelling of pbsmc simulate
 
         parser = argparse.ArgumentParser(description=self.description)
         parser.add_argument("duration", nargs="?", type=float, default=10.0, help="simulated seconds (default 10)")
