@@ -84,6 +84,49 @@ GRIPPER_WORDS = ("finger", "gripper", "knuckle")
 joint moves below it (see :meth:`RobotModel.from_urdf`, ``lock_grippers``)."""
 
 
+@dataclass(frozen=True)
+class UrdfSource:
+    """The URDF a :class:`RobotModel` was built from: what an independent import needs.
+
+    A second engine (MuJoCo, :mod:`pbsmc_robot.mujoco_model`) rebuilds the arm from this
+    text rather than from Pinocchio's model, and freezes each locked joint at the value
+    Pinocchio froze it at.
+
+    Attributes:
+        path: The URDF file (absolute); its folder anchors relative mesh paths.
+        text: The file's text when the model was loaded.
+        locked_positions: Each locked joint with its entries of the full model's reference
+            configuration, in model order: one number (rad or m), or ``(cos, sin)`` for a
+            continuous joint.
+    """
+
+    path: str
+    text: str
+    locked_positions: tuple[tuple[str, tuple[float, ...]], ...] = ()
+
+    @property
+    def reference(self) -> dict[str, tuple[float, ...]]:
+        """:attr:`locked_positions` as a dict, joint name to its reference entries."""
+        return dict(self.locked_positions)
+
+
+def _urdf_source(path: str | None, full: pin.Model, ids: Sequence[int], q_ref: np.ndarray) -> UrdfSource | None:
+    """The :class:`UrdfSource` of a model loaded from ``path`` (None without a readable file)."""
+    if not path or not os.path.isfile(path):
+        return None
+    try:
+        with open(path, "rb") as handle:
+            text = handle.read().decode("utf-8", "replace")
+    except OSError:
+        return None
+    locked = []
+    for jid in ids:
+        joint = full.joints[jid]
+        values = tuple(float(x) for x in q_ref[joint.idx_q : joint.idx_q + joint.nq])
+        locked.append((str(full.names[jid]), values))
+    return UrdfSource(os.path.abspath(path), text, tuple(locked))
+
+
 class LockedJoint(NamedTuple):
     """A joint the loader froze at the reference configuration, and why.
 
@@ -337,6 +380,9 @@ class RobotModel:
             those of ``locked_joints=`` first (reason ``"requested"``), then those locked by
             ``lock_grippers=True`` in model order.
         terms: Read-only views of Pinocchio's M, U, D, C, g (:class:`DynamicsTerms`).
+        urdf_source: The URDF and the locked joints' reference values (:class:`UrdfSource`)
+            when the arm was loaded from a file (:meth:`from_urdf`, :meth:`from_example_robot_data`),
+            else None; what :mod:`pbsmc_robot.mujoco_model` builds MuJoCo's model from.
 
     ``visual_loader`` (constructor): a callable returning the arm's ``pin.GeometryModel``
     for the meshcat replay, called once when first needed (the loaders set it).
@@ -359,6 +405,7 @@ class RobotModel:
         self.nq = int(model.nq)
         self.nv = int(model.nv)
         self.locked_joints: tuple[LockedJoint, ...] = ()
+        self.urdf_source: UrdfSource | None = None
         self.damping = np.array(model.damping, dtype=float).copy()
         if self.damping.shape != (self.nv,):
             self.damping = np.zeros(self.nv)
@@ -434,7 +481,7 @@ class RobotModel:
             return pin.buildGeomFromUrdf(full, path, pin.GeometryType.VISUAL, package_dirs=dirs)
 
         return cls._build(
-            full, locked_joints, gravity, reference_configuration, name, urdf.mimic, visuals, lock_grippers
+            full, locked_joints, gravity, reference_configuration, name, urdf.mimic, visuals, lock_grippers, path
         )
 
     @classmethod
@@ -467,8 +514,9 @@ class RobotModel:
         if q_ref is not None and np.asarray(q_ref).shape != (wrapper.model.nq,):
             q_ref = None
         return cls._build(
-            wrapper.model, locked_joints, gravity, q_ref, name, mimic, lambda: wrapper.visual_model, lock_grippers
-        )
+            wrapper.model, locked_joints, gravity, q_ref, name, mimic, lambda: wrapper.visual_model, lock_grippers,
+            urdf or None,
+        )  # fmt: skip
 
     @classmethod
     def from_pinocchio(
@@ -495,6 +543,7 @@ class RobotModel:
         mimic_joints: Mapping[str, str],
         visuals: Callable[[], pin.GeometryModel] | None = None,
         lock_grippers: bool = False,
+        urdf_path: str | None = None,
     ) -> RobotModel:
         requested = [locked_joints] if isinstance(locked_joints, str) else [str(j) for j in locked_joints]
         requested = list(dict.fromkeys(requested))
@@ -534,6 +583,7 @@ class RobotModel:
         loader = partial(_reduced_visuals, full, ids, q_ref, visuals) if visuals is not None else None
         robot = cls(model, name=name, visual_loader=loader)
         robot.locked_joints = tuple(locks)
+        robot.urdf_source = _urdf_source(urdf_path, full, ids, q_ref)
         return robot
 
     # ------------------------------------------------------------ properties
@@ -795,20 +845,24 @@ class RobotModel:
                 )
 
     def __reduce__(self) -> tuple:
-        """Pickle as the (reduced) ``pin.Model``, the name and the locked joints, e.g. for process pools.
+        """Pickle as the (reduced) ``pin.Model``, the name, the locked joints and the URDF source.
 
         The copy owns a fresh ``pin.Data``; visual geometry is not carried over.
         """
-        return (_rebuild, (self.model, self.name, tuple(tuple(lock) for lock in self.locked_joints)))
+        locks = tuple(tuple(lock) for lock in self.locked_joints)
+        return (_rebuild, (self.model, self.name, locks, self.urdf_source))
 
     def __repr__(self) -> str:
         locked = f", locked={[lock.name for lock in self.locked_joints]}" if self.locked_joints else ""
         return f"RobotModel(name={self.name!r}, nq={self.nq}, nv={self.nv}, joints={self.joint_names}{locked})"
 
 
-def _rebuild(model: pin.Model, name: str, locked: tuple[tuple[str, str], ...] = ()) -> RobotModel:
+def _rebuild(
+    model: pin.Model, name: str, locked: tuple[tuple[str, str], ...] = (), source: UrdfSource | None = None
+) -> RobotModel:
     robot = RobotModel(model, name=name)
     robot.locked_joints = tuple(LockedJoint(*lock) for lock in locked)
+    robot.urdf_source = source
     return robot
 
 

@@ -34,6 +34,7 @@ from pbsmc_robot.studies.campaign.report import (
     chattering_at_equal_error,
     horizon_choice,
     noise_verdict,
+    realistic_section,
     rmse_verdicts,
     smoothness_verdicts,
     write_report,
@@ -398,3 +399,41 @@ def test_scenarios_apply_their_disturbances_and_noise(planar_setup) -> None:
     assert len(mass) == 2 and mass[1] == pytest.approx(1.2 * mass[0])
     d = pickle.loads(pickle.dumps(SineDisturbance(np.array([1.0, 2.0]), 0.5)))
     np.testing.assert_allclose(d(0.5, q, p), [1.0, 2.0])
+
+
+def test_engine_and_sensor_scenarios_pass_their_options(planar_setup) -> None:
+    engine = campaign.Scenario("mujoco rk4", engine="mujoco", mujoco_integrator="rk4")
+    sensor = campaign.Scenario("encoders", sensor="franka-like")
+    assert engine.simulation_options(planar_setup) == {"engine": "mujoco", "mujoco_integrator": "rk4"}
+    assert sensor.simulation_options(planar_setup) == {"sensor": "franka-like"}
+    assert campaign.Scenario("exact").simulation_options(planar_setup) == {}
+    names = {s.name for s in campaign.FULL_SCENARIOS}
+    assert {"mujoco rk4", "encoders"} <= names and {"mujoco rk4", "encoders"} <= {
+        s.name for s in campaign.QUICK_SCENARIOS
+    }
+
+
+def test_encoder_run_follows_the_sensor(planar_setup) -> None:
+    """The encoder scenario's run sees quantized measurements: its error differs from the exact run's."""
+    factory = campaign.controller_specs()["computed torque"]
+    exact = campaign.run_one(planar_setup, "computed torque", factory, campaign.Scenario("exact"))
+    measured = campaign.run_one(planar_setup, "computed torque", factory, campaign.ENCODER_SCENARIO)
+    assert exact.status == measured.status == "ok"
+    assert measured.rmse > 2 * exact.rmse  # one period of delay and 2^19 counts cost accuracy
+
+
+def test_realistic_section_names_who_stays_best(planar_setup) -> None:
+    records = [
+        _rec("A", "exact", 1e-6, 1.0, family=campaign.COMPUTED_TORQUE_FAMILY),
+        _rec("B", "exact", 2e-6, 1.0, family=campaign.KPES_FAMILY),
+        _rec("A", "encoders", 5e-4, 1.0, family=campaign.COMPUTED_TORQUE_FAMILY),
+        _rec("B", "encoders", 3e-4, 1.0, family=campaign.KPES_FAMILY),
+        _rec("A", "mujoco rk4", 1e-6, 1.0, family=campaign.COMPUTED_TORQUE_FAMILY),
+        _rec("B", "mujoco rk4", math.nan, math.nan, family=campaign.KPES_FAMILY, status="failed"),
+    ]
+    text = "\n".join(realistic_section(_result(records, planar_setup), None))
+    encoders = next(line for line in text.splitlines() if line.startswith("- **encoders**"))
+    engine = next(line for line in text.splitlines() if line.startswith("- **mujoco rk4**"))
+    assert "lowest RMSE 0.0003 rad by B" in encoders and "with exact measurements it was A" in encoders
+    assert "by A, the same controller as with exact measurements" in engine and "1 run(s) did not finish" in engine
+    assert realistic_section(_result(records[:2], planar_setup), None) == []

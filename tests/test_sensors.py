@@ -318,3 +318,62 @@ def test_bad_runs_are_refused() -> None:
         sensor.measure(np.zeros(3), np.zeros(2))
     with pytest.raises(DimensionError):
         sensor.measure(np.zeros(2), np.zeros(3))
+
+
+# ------------------------------------------------------------------ in the closed loop
+class _Probe:
+    """A controller that holds a small torque and keeps what it was given (plain object, no last_step)."""
+
+    def __init__(self, nv: int) -> None:
+        self.seen: list[tuple[np.ndarray, np.ndarray]] = []
+        self.nv = nv
+
+    def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
+        return self.compute_from_velocity(q, p, t)
+
+    def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        self.seen.append((np.array(q), np.array(v)))
+        return 0.5 * np.sin(3.0 * t) * np.ones(self.nv)
+
+
+def test_simulate_feeds_the_controller_quantized_delayed_measurements() -> None:
+    from pbsmc_robot import simulate
+
+    robot = load_arm("planar")
+    counts = 4096
+    model = SensorModel(counts_per_revolution=counts, velocity="difference", delay_periods=2)
+    probe = _Probe(robot.nv)
+    result = simulate(robot, probe, 0.05, q0=np.array([0.3, -0.2]), v0=np.array([1.0, -2.0]), sensor=model)
+    step = 2.0 * np.pi / counts
+    quantized = step * np.round(result.q / step)  # by hand from the true samples
+    dt = 1e-3
+    for k, (q_seen, v_seen) in enumerate(probe.seen):
+        j = max(k - 2, 0)
+        np.testing.assert_allclose(q_seen, quantized[j], atol=1e-15)
+        expected_v = result.v[0] if j == 0 else (quantized[j] - quantized[j - 1]) / dt
+        np.testing.assert_allclose(v_seen, expected_v, rtol=1e-9, atol=1e-9)
+    # an ideal sensor is no sensor at all
+    ideal = simulate(robot, _Probe(robot.nv), 0.05, q0=np.array([0.3, -0.2]), sensor="ideal")
+    plain = simulate(robot, _Probe(robot.nv), 0.05, q0=np.array([0.3, -0.2]))
+    np.testing.assert_array_equal(ideal.q, plain.q)
+    with pytest.raises(ParameterError, match="feedback='velocity'"):
+        simulate(robot, _Probe(robot.nv), 0.05, sensor=model, feedback="momentum")
+
+
+def test_pbsmc_tracks_through_the_franka_like_sensor() -> None:
+    import pbsmc_robot as pr
+    from pbsmc_robot.bundled import PAPER_GAINS
+
+    robot = load_arm("planar")
+    ctrl = pr.PBSMCController(
+        robot, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.NormPotential(2.0, 1.0, 2.0),
+        discretization="implicit", period=1e-3,
+    )  # fmt: skip
+    exact = pr.simulate(robot, ctrl, 6.0)  # the paper's slow surface (K = [[2, 0], [2, 2]]): 5 s to settle
+    measured = pr.simulate(robot, ctrl, 6.0, sensor="franka-like")
+    assert measured.status == "ok"
+    late = measured.t >= 5.0
+    err_exact = float(np.abs(exact.tracking_error[late]).max())
+    err_measured = float(np.abs(measured.tracking_error[late]).max())
+    assert err_measured < 5e-3  # tracks (measured 1.0e-3 rad; 9.7e-5 with exact measurements)
+    assert err_measured > err_exact  # and the sensor does cost accuracy

@@ -58,7 +58,10 @@ def run(args: argparse.Namespace) -> int:
                 # matched step for what a longer horizon or a smaller alpha costs in rejection
                 step = [s for s in scenarios if s.name == "matched step"]
                 horizon = campaign.run_campaign(
-                    setup, scenarios=[campaign.NOISE_SCENARIO, *step], registry="horizon", executor=pool
+                    setup,
+                    scenarios=[campaign.NOISE_SCENARIO, campaign.ENCODER_SCENARIO, *step],
+                    registry="horizon",
+                    executor=pool,
                 )
     paths = write_report(result, Path(args.out), tradeoff, robot.name, horizon)
     print(table_markdown(result))

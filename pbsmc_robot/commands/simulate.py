@@ -8,6 +8,10 @@ implementation: the implicit reaching step".
 
 Every run ends with a verdict (:mod:`pbsmc_robot.simulation.verdict`): PASS, or FAIL with
 one line per failed check naming its threshold; the exit code says which (:data:`EXIT_HELP`).
+
+``--engine mujoco`` integrates the plant with MuJoCo on the same URDF and locked joints
+(``--mujoco-integrator``, ``--mujoco-joint-limits``, ``--mujoco-floor``; the ``mujoco`` extra;
+``docs/engines.md``); everything else is the same.
 """
 
 from __future__ import annotations
@@ -20,8 +24,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pbsmc_robot.studies.law_options import add_law_arguments
 from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
+from pbsmc_robot.studies.law_options import add_law_arguments
 
 if TYPE_CHECKING:
     from pbsmc_robot.simulation.verdict import RunVerdict
@@ -75,6 +79,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="torque-rate limit of the verdict, N m/s (default: not checked; the Panda's is 1000)",
     )  # fmt: skip
     parser.add_argument("--saturate", action="store_true", help="clip torques at the URDF effort limits")
+    engine = parser.add_argument_group("plant engine (docs/engines.md)")
+    engine.add_argument(
+        "--engine", choices=("pinocchio", "mujoco"), default="pinocchio",
+        help="integrate the plant with the library's Pinocchio plant (default) or with MuJoCo on the same URDF "
+        "(pip install \".[mujoco]\")",
+    )  # fmt: skip
+    engine.add_argument(
+        "--mujoco-integrator", choices=("implicitfast", "implicit", "rk4", "euler"), default=None,
+        help="MuJoCo's integrator (default implicitfast: damping implicit, the scheme of the Pinocchio plant)",
+    )  # fmt: skip
+    engine.add_argument(
+        "--mujoco-joint-limits", action="store_true", help="MuJoCo enforces the URDF joint ranges (default off)"
+    )
+    engine.add_argument(
+        "--mujoco-floor", type=float, default=None, metavar="Z",
+        help="a floor at height Z (m) the arm's collision meshes touch in MuJoCo (default none)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--sensor", choices=("ideal", "franka-like", "ur-like"), default="ideal",
+        help="what the controller measures: exact q and p (ideal, default), or a sensor preset: quantized "
+        "q, filtered-difference velocity, one period of delay (docs/simulation.md, Sensors); match "
+        "--control-rate to the preset (franka-like 1000 Hz, ur-like 500 Hz)",
+    )  # fmt: skip
     parser.add_argument("--no-html", action="store_true", help="do not export the meshcat replay")
     parser.add_argument("--open", action="store_true", help="serve the replay live in meshcat and wait for Enter")
 
@@ -114,6 +141,39 @@ def discretization_options(args: argparse.Namespace) -> dict:
         "period": 1.0 / args.control_rate,
         "horizon": args.horizon,
         "disturbance_gain": args.disturbance_gain,
+    }
+
+
+def engine_options(args: argparse.Namespace) -> dict:
+    """:func:`~pbsmc_robot.simulation.simulate` keywords of ``--engine`` and the ``--mujoco-*`` options.
+
+    Checked before anything slow runs (the gain search); with ``--engine mujoco`` MuJoCo is imported.
+
+    Raises:
+        ParameterError: A ``--mujoco-*`` option without ``--engine mujoco``, a floor height that is
+            not finite, or MuJoCo not installed (with the install command).
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    engine = getattr(args, "engine", "pinocchio")
+    given = [flag for flag, value in (("--mujoco-integrator", args.mujoco_integrator),
+                                      ("--mujoco-joint-limits", args.mujoco_joint_limits or None),
+                                      ("--mujoco-floor", args.mujoco_floor)) if value is not None]  # fmt: skip
+    if engine != "mujoco":
+        if given:
+            verb = "applies" if len(given) == 1 else "apply"
+            raise ParameterError(f"{' and '.join(given)} {verb} to the MuJoCo plant only; add --engine mujoco")
+        return {}
+    from pbsmc_robot.mujoco_model import MujocoOptions, import_mujoco
+
+    import_mujoco()
+    if args.mujoco_floor is not None and not math.isfinite(args.mujoco_floor):
+        raise ParameterError(f"--mujoco-floor must be a finite height in m, got {args.mujoco_floor!r}")
+    options = MujocoOptions(joint_limits=bool(args.mujoco_joint_limits), floor=args.mujoco_floor)
+    return {
+        "engine": "mujoco",
+        "mujoco_integrator": args.mujoco_integrator or "implicitfast",
+        "mujoco_options": options if options.constraints else None,
     }
 
 
@@ -168,6 +228,7 @@ def run(args: argparse.Namespace) -> int:
 
     options = discretization_options(args)
     thresholds = verdict_options(args)
+    plant_engine = engine_options(args)
     robot = load_robot(args)
     potential = NormPotential(args.k, args.r, args.s)
     trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
@@ -189,12 +250,19 @@ def run(args: argparse.Namespace) -> int:
         K, factor = search.K, search.factor
     controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor, **options)
     q0 = trajectory(0.0)[0]
-    result = simulate(robot, controller, args.duration, q0=q0, control_rate=args.control_rate, saturate=args.saturate)
+    result = simulate(
+        robot, controller, args.duration, q0=q0, control_rate=args.control_rate, saturate=args.saturate,
+        sensor=None if args.sensor == "ideal" else args.sensor, **plant_engine,
+    )  # fmt: skip
     verdict = run_verdict(result, **thresholds)
     result = dataclasses.replace(result, verdict=verdict)
     summary = run_summary(robot, result, torque_rate_limit=args.torque_rate_limit, controller=controller)
-    summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential)})
+    summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential),
+                    "engine": plant_engine.get("engine", "pinocchio"), "integrator": result.integrator,
+                    "sensor": args.sensor})  # fmt: skip
     outcome = "PASS" if verdict.passed else f"FAIL ({', '.join(s.value for s in verdict.failure_names)}), see below"
+    engine_name = plant_engine.get("engine", "pinocchio")
+    print(f"plant: {engine_name} ({result.integrator}, {result.plant_rate:g} Hz); sensor: {args.sensor}")
     print(f"status: {result.status} ({result.message}); verdict: {outcome}")
     for line in summary["lines"]:
         print(line)

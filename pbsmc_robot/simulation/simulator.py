@@ -3,8 +3,10 @@ r"""Closed-loop simulation: a sampled controller (zero-order hold) on an integra
 At each control instant :math:`t_k = k\,\Delta t` (:math:`\Delta t = 1/f_c`) the
 simulator measures the plant (optionally with noise), asks the controller for a torque,
 saturates it if asked, records the sample, and holds that torque while the plant
-(:class:`~pbsmc_robot.simulation.plant.Plant`) is integrated to :math:`t_{k+1}` with
-:math:`\Delta t / h` fixed steps (default :math:`h = \Delta t / 5`) or adaptively.
+(:class:`~pbsmc_robot.simulation.plant.Plant`, or MuJoCo's
+:class:`~pbsmc_robot.simulation.mujoco_plant.MujocoPlant` with ``engine="mujoco"``) is
+integrated to :math:`t_{k+1}` with :math:`\Delta t / h` fixed steps (default
+:math:`h = \Delta t / 5`) or adaptively.
 A run that blows up stops with a status and keeps its samples (docs/simulation.md); every
 result carries a verdict with the default thresholds (:mod:`pbsmc_robot.simulation.verdict`).
 """
@@ -14,7 +16,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -26,10 +28,34 @@ from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.plant import Disturbance, IntegrationFailed, Plant
 from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.sensors import SensorModel, as_sensor_model
 from pbsmc_robot.simulation.verdict import run_verdict
+
+if TYPE_CHECKING:
+    from pbsmc_robot.mujoco_model import MujocoOptions
 
 FEEDBACKS = ("momentum", "velocity")
 """What the controller is given besides q: the plant's momentum p, or its velocity v."""
+
+ENGINES = ("pinocchio", "mujoco")
+"""Plant engines: the library's own integration of Pinocchio's dynamics
+(:class:`~pbsmc_robot.simulation.plant.Plant`) or MuJoCo on the same URDF
+(:class:`~pbsmc_robot.simulation.mujoco_plant.MujocoPlant`, the ``mujoco`` extra; docs/engines.md)."""
+
+
+class SimulatedPlant(Protocol):
+    """What :func:`simulate` needs of a plant: :class:`Plant` and :class:`.mujoco_plant.MujocoPlant` have it."""
+
+    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:math:`p = M(q) v`, ``(nv,)``, from the plant's own inertia."""
+        ...
+
+    def advance(
+        self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, substeps: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, v)`` after ``substeps`` plant steps under the held torque; may raise IntegrationFailed."""
+        ...
+
 
 DEFAULT_PLANT_OVERSAMPLING = 5
 """Plant steps per control period when ``plant_rate`` is not given."""
@@ -113,7 +139,7 @@ def simulate(
     torque_limit: np.ndarray | None = None,
     matched_disturbance: Disturbance | None = None,
     unmatched_disturbance: Disturbance | None = None,
-    feedback: str = "momentum",
+    feedback: str | None = None,
     noise_q: float | np.ndarray = 0.0,
     noise_p: float | np.ndarray = 0.0,
     noise_v: float | np.ndarray = 0.0,
@@ -124,6 +150,10 @@ def simulate(
     scipy_method: str = "LSODA",
     rtol: float = 1e-8,
     atol: float = 1e-10,
+    engine: str = "pinocchio",
+    mujoco_integrator: str = "implicitfast",
+    mujoco_options: MujocoOptions | None = None,
+    sensor: SensorModel | str | None = None,
 ) -> SimulationResult:
     r"""Simulate ``controller`` on a plant for ``duration`` seconds.
 
@@ -149,7 +179,8 @@ def simulate(
             (``Original_PH_sys_with_disturbance``).
         unmatched_disturbance: :math:`d_{um}(t, q, p)` added to :math:`\dot q`, rad/s.
         feedback: ``"momentum"`` (the controller gets the plant's :math:`p = M_{plant}(q) v`,
-            the paper's state feedback) or ``"velocity"`` (it gets v and forms p with its
+            the paper's state feedback; the default without a sensor) or ``"velocity"`` (the
+            default with a sensor: it gets v and forms p with its
             own model, as on a real arm with encoders).
         noise_q: Standard deviation of Gaussian noise on the measured q (tangent), rad.
         noise_p: Standard deviation of noise on the measured p, N m s (momentum feedback).
@@ -162,6 +193,23 @@ def simulate(
         sigma_tolerance: Band of the reaching-time metric (default: from the run,
             :mod:`pbsmc_robot.simulation.metrics`).
         scipy_method, rtol, atol: ``solve_ivp`` options for ``integrator="scipy"``.
+        engine: ``"pinocchio"`` (default: the library integrates Pinocchio's dynamics) or
+            ``"mujoco"`` (MuJoCo on the same URDF and locked joints, the ``mujoco`` extra:
+            :class:`~pbsmc_robot.simulation.mujoco_plant.MujocoPlant`, docs/engines.md). A
+            plant with model error (``plant=perturbed_model(...)``) is built from ``robot``'s
+            URDF with the plant's inertias, damping and armature. Everything else (ZOH,
+            disturbances, noise, saturation, divergence, metrics, verdict) is the same.
+        mujoco_integrator: MuJoCo's integrator, ``"implicitfast"`` (default, the scheme of
+            ``integrator="semi-implicit"``), ``"implicit"``, ``"rk4"`` or ``"euler"``
+            (``engine="mujoco"`` only; ``integrator`` is then left at its default).
+        mujoco_options: Joint limits, a floor, friction loss for MuJoCo
+            (:class:`~pbsmc_robot.mujoco_model.MujocoOptions`; default all off).
+        sensor: What the controller measures: a :class:`~pbsmc_robot.simulation.sensors.SensorModel`
+            or a preset name (``"ideal"``, ``"franka-like"``, ``"ur-like"``; docs/simulation.md,
+            "Sensors"). Default None: exact q and p (or v), as before. A sensor quantizes q,
+            forms v (exact, differenced or filtered) and delays both by whole periods; the
+            controller then gets ``(q, v)`` through ``compute_from_velocity``. Noise, if asked,
+            is added to the true state before the sensor.
 
     Returns:
         A :class:`~pbsmc_robot.simulation.SimulationResult`; its ``status`` says whether the run
@@ -169,15 +217,23 @@ def simulate(
         ``result.with_verdict(...)`` for others) whether it tracked within the limits.
 
     Raises:
-        ParameterError: Bad rates, duration, options, or a controller without ``compute``.
+        ParameterError: Bad rates, duration, options, or a controller without ``compute``;
+            ``engine="mujoco"`` without MuJoCo installed (``pip install ".[mujoco]"``).
         DimensionError: Wrong shapes of q0, v0, limits, noise, a plant with other joints.
+        ModelError: ``engine="mujoco"`` on an arm MuJoCo cannot reproduce (no URDF, a URDF
+            MuJoCo imports differently: :func:`~pbsmc_robot.mujoco_model.build_mujoco_model`).
     """
     wall_start = time.perf_counter()
     compute = getattr(controller, "compute", None)
     if not callable(compute):
         raise ParameterError(f"controller must have compute(q, p, t), got {type(controller).__name__}")
+    sensor_model = as_sensor_model(sensor)
+    if feedback is None:
+        feedback = "momentum" if sensor_model.is_ideal else "velocity"
     if feedback not in FEEDBACKS:
         raise ParameterError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
+    if not sensor_model.is_ideal and feedback != "velocity":
+        raise ParameterError("a sensor measures (q, v): use feedback='velocity' (the default with a sensor)")
     if feedback == "velocity":
         compute = getattr(controller, "compute_from_velocity", None)
         if not callable(compute):
@@ -213,9 +269,12 @@ def simulate(
         raise ParameterError(f"plant must be a RobotModel, got {type(plant_robot).__name__}")
     if (plant_robot.nq, plant_robot.nv) != (robot.nq, robot.nv):
         raise DimensionError("plant", (robot.nq, robot.nv), (plant_robot.nq, plant_robot.nv), "(nq, nv) of the plant")
-    sim = Plant(
-        plant_robot, dt / substeps, integrator, matched_disturbance, unmatched_disturbance, scipy_method, rtol, atol
-    )
+    sim = _make_plant(
+        engine, robot, plant_robot, dt / substeps, integrator, matched_disturbance, unmatched_disturbance,
+        scipy_method, rtol, atol, mujoco_integrator, mujoco_options,
+    )  # fmt: skip
+    adaptive = engine == "pinocchio" and integrator == "scipy"
+    integrator_name = integrator if engine == "pinocchio" else f"mujoco:{mujoco_integrator}"
     nq, nv = robot.nq, robot.nv
     q = robot.neutral() if q0 is None else as_vector(q0, "q0", nq).copy()
     v = np.zeros(nv) if v0 is None else as_vector(v0, "v0", nv).copy()
@@ -233,6 +292,7 @@ def simulate(
     if feedback == "velocity" and std_p is not None:
         raise ParameterError("noise_p applies to feedback='momentum'; with velocity feedback use noise_v")
     std_x = std_p if feedback == "momentum" else std_v
+    meter = None if sensor_model.is_ideal else sensor_model.start(robot, dt)
     rng = np.random.default_rng(seed)
     max_velocity = float(max_velocity)
 
@@ -262,6 +322,8 @@ def simulate(
             x_meas = p if feedback == "momentum" else v
             if std_x is not None:
                 x_meas = x_meas + std_x * rng.standard_normal(nv)
+            if meter is not None:
+                q_meas, x_meas = meter.measure(q_meas, x_meas)
             try:
                 tau = compute(q_meas, x_meas, t)
             except PbsmcError as exc:
@@ -340,14 +402,47 @@ def simulate(
         saturation_count=int(saturation_count),
         saturation_hits=_ro(hits),
         control_rate=control_rate,
-        plant_rate=control_rate * substeps if integrator != "scipy" else math.nan,
-        integrator=integrator,
+        plant_rate=math.nan if adaptive else control_rate * substeps,
+        integrator=integrator_name,
         wall_time=time.perf_counter() - wall_start,
         metrics=metrics,
         effort_limit=_ro(plant_robot.effort_limit if given_limit is None else given_limit),
         desired_range=_ro(_desired_range(robot, q_d)),
     )
     return replace(result, verdict=run_verdict(result))
+
+
+def _make_plant(
+    engine: str,
+    robot: RobotModel,
+    plant_robot: RobotModel,
+    step: float,
+    integrator: str,
+    matched: Disturbance | None,
+    unmatched: Disturbance | None,
+    scipy_method: str,
+    rtol: float,
+    atol: float,
+    mujoco_integrator: str,
+    mujoco_options: MujocoOptions | None,
+) -> SimulatedPlant:
+    """The plant of ``engine`` (:data:`ENGINES`), checking that the options fit the engine."""
+    if engine not in ENGINES:
+        raise ParameterError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if engine == "pinocchio":
+        if mujoco_integrator != "implicitfast" or mujoco_options is not None:
+            raise ParameterError("mujoco_integrator and mujoco_options apply to engine='mujoco'")
+        return Plant(plant_robot, step, integrator, matched, unmatched, scipy_method, rtol, atol)
+    if integrator != "semi-implicit":
+        raise ParameterError(
+            f"integrator={integrator!r} is the Pinocchio plant's; with engine='mujoco' choose "
+            "mujoco_integrator='implicitfast' (the same scheme as 'semi-implicit') or 'rk4'"
+        )
+    from pbsmc_robot.simulation.mujoco_plant import MujocoPlant
+
+    if plant_robot is not robot and plant_robot.joint_names != robot.joint_names:
+        raise ParameterError(f"the plant's joints {plant_robot.joint_names} are not the arm's {robot.joint_names}")
+    return MujocoPlant(plant_robot, step, mujoco_integrator, matched, unmatched, source=robot, options=mujoco_options)
 
 
 def _desired_range(robot: RobotModel, q_d: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ from pbsmc_robot.studies.campaign.runner import (
     run_one,
 )
 from pbsmc_robot.studies.campaign.scenarios import (
+    ENCODER_SCENARIO,
     FULL_SCENARIOS,
     NOISE_SCENARIO,
     QUICK_SCENARIOS,
@@ -70,6 +71,7 @@ __all__ = [
     "HORIZON_PERIODS",
     "KPES_FAMILY",
     "KPES_LABEL",
+    "ENCODER_SCENARIO",
     "NOISE_SCENARIO",
     "PBSMC_FAMILY",
     "PD_GRAVITY_FAMILY",

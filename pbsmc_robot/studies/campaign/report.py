@@ -39,6 +39,9 @@ SMOOTH_TARGET_FACTOR = 2.0
 SMOOTH_TARGET_EXCLUDED = ("noise",)
 """...in every scenario except these."""
 NOISE_SCENARIO_NAME = "noise"
+ENCODER_SCENARIO_NAME = "encoders"
+ENGINE_SCENARIO_NAME = "mujoco rk4"
+EXACT_SCENARIO_NAME = "exact"
 NOISE_TARGET_FACTOR = 10.0
 """Under noise: the horizon sweep's (h', alpha) that bring the variation within this factor of the smoothest."""
 COST_SCENARIO_NAME = "matched step"
@@ -490,9 +493,17 @@ def _horizon_plot(result: CampaignResult, horizon: CampaignResult, out: Path) ->
     scen = list(dict.fromkeys(r.scenario for r in horizon.records))
     runs = _pbsmc(horizon.records, "implicit")
     gains = sorted({r.disturbance_gain for r in runs}, reverse=True)
-    panels = [(NOISE_SCENARIO_NAME, "chattering", "chattering index [N m/s]")]
+    panels = [(name, "chattering", "chattering index [N m/s]") for name in (NOISE_SCENARIO_NAME, ENCODER_SCENARIO_NAME)]
     panels += [(s, "rmse", "joint tracking RMSE [rad]") for s in scen]
     panels = [p for p in panels if p[0] in scen]
+
+    def drawn(panel: tuple[str, str, str]) -> bool:  # a panel of failed runs only has nothing to draw
+        values = [getattr(r, panel[1]) for r in runs if r.scenario == panel[0]]
+        return any(math.isfinite(x) and x > 0 for x in values)
+
+    panels = [p for p in panels if drawn(p)]
+    if not panels:
+        panels = [(NOISE_SCENARIO_NAME, "chattering", "chattering index [N m/s]")]
     fig, axes = new_figure(1, len(panels), (5.6 * len(panels), 4.9))
     horizons = sorted({r.horizon_periods for r in runs})
     handles: dict[str, Any] = {}
@@ -604,6 +615,7 @@ def _report_text(
             + (", ".join(chat_loss) if chat_loss else "no scenario") + "."
         )  # fmt: skip
     lines.append("")
+    lines += realistic_section(result, horizon)
     if has_implicit:
         lines += _implicit_section(result, horizon)
     if tradeoff is not None:
@@ -640,6 +652,73 @@ def _report_text(
                 )  # fmt: skip
             lines.append("")
     return "\n".join(lines) + "\n"
+
+
+def _ranking(records: Iterable[RunRecord], scenario: str) -> list[RunRecord]:
+    """The finished runs of ``scenario``, lowest tracking RMSE first."""
+    return sorted((r for r in _ok(records) if r.scenario == scenario and math.isfinite(r.rmse)), key=lambda r: r.rmse)
+
+
+def realistic_section(result: CampaignResult, horizon: CampaignResult | None) -> list[str]:
+    """Which controller stays best with realistic sensors and in a second engine, and the encoder horizon sweep."""
+    names = {r.scenario for r in result.records}
+    if ENCODER_SCENARIO_NAME not in names and ENGINE_SCENARIO_NAME not in names:
+        return []
+    lines = ["## Realistic measurements and a second engine", ""]
+    exact = _ranking(result.records, EXACT_SCENARIO_NAME)
+    for scenario, what in (
+        (ENCODER_SCENARIO_NAME, "measured by the franka-like sensor (quantized q, velocity from filtered "
+                                "differences, one period of delay; the controller gets (q, v))"),
+        (ENGINE_SCENARIO_NAME, "simulated in MuJoCo with RK4 instead of the library's own integration"),
+    ):  # fmt: skip
+        if scenario not in names:
+            continue
+        ranked = _ranking(result.records, scenario)
+        failed = [r for r in result.records if r.scenario == scenario and r.status != "ok"]
+        if not ranked:
+            lines.append(f"- **{scenario}** ({what}): no run finished ({len(failed)} failed).")
+            continue
+        best = ranked[0]
+        before = exact[0] if exact else None
+        stays = before is not None and before.controller == best.controller
+        order = ", ".join(f"{r.controller} {r.rmse:.3g}" for r in ranked[:4])
+        lines.append(
+            f"- **{scenario}** ({what}): lowest RMSE {best.rmse:.3g} rad by {best.controller}"
+            + ("" if before is None else (
+                f", the same controller as with exact measurements ({before.rmse:.3g} rad)" if stays
+                else f"; with exact measurements it was {before.controller} ({before.rmse:.3g} rad)"))
+            + f". Best four [rad]: {order}."
+            + (f" {len(failed)} run(s) did not finish." if failed else "")
+        )  # fmt: skip
+    lines.append("")
+    if horizon is not None:
+        rows = [r for r in _ok(horizon.records) if r.scenario == ENCODER_SCENARIO_NAME]
+        if rows:
+            calm = smoothest(result.records, ENCODER_SCENARIO_NAME)
+            lines += [
+                "### Horizon sweep under the encoder scenario",
+                "",
+                "Implicit r = 1 over h' and alpha with the franka-like sensor (the noise sweep's rows, "
+                "measured by encoders instead of white noise):",
+                "",
+                "| h' / h | alpha | chattering [N m/s] | RMSE [rad] |",
+                "| --- | --- | --- | --- |",
+            ]
+            for r in sorted(rows, key=lambda r: (-r.disturbance_gain, r.horizon_periods)):
+                lines.append(f"| {r.horizon_periods:g} | {r.disturbance_gain:g} | {r.chattering:.3g} | {r.rmse:.3g} |")
+            lines.append("")
+            low = min(rows, key=lambda r: r.rmse)
+            quiet = min(rows, key=lambda r: r.chattering)
+            text = (
+                f"Lowest RMSE {low.rmse:.3g} rad at h'={low.horizon_periods:g}h alpha={low.disturbance_gain:g} "
+                f"({low.chattering:.3g} N m/s); smoothest {quiet.chattering:.3g} N m/s at "
+                f"h'={quiet.horizon_periods:g}h alpha={quiet.disturbance_gain:g} (RMSE {quiet.rmse:.3g} rad)."
+            )
+            if calm is not None:
+                text += (f" The smoothest controller of the main campaign under encoders is {calm.controller} "
+                         f"({calm.chattering:.3g} N m/s, RMSE {calm.rmse:.3g} rad).")  # fmt: skip
+            lines += [text, ""]
+    return lines
 
 
 def _implicit_section(result: CampaignResult, horizon: CampaignResult | None) -> list[str]:

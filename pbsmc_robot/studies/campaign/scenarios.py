@@ -78,6 +78,10 @@ class Scenario:
         unmatched: Add a sinusoidal unmatched disturbance d_um (rad/s) to q_dot.
         noise: Gaussian measurement noise on q and p.
         control_rate: Controller rate, Hz.
+        engine: The plant's engine, ``"pinocchio"`` or ``"mujoco"`` (:func:`pbsmc_robot.simulate`).
+        mujoco_integrator: MuJoCo's integrator (``engine="mujoco"``), e.g. ``"rk4"``.
+        sensor: A sensor preset (:data:`pbsmc_robot.simulation.sensors.SENSOR_PRESETS`), or None
+            for exact measurements; the controller then gets ``(q, v)`` from it (velocity feedback).
     """
 
     name: str
@@ -87,6 +91,9 @@ class Scenario:
     unmatched: bool = False
     noise: bool = False
     control_rate: float = 1000.0
+    engine: str = "pinocchio"
+    mujoco_integrator: str = "implicitfast"
+    sensor: str | None = None
 
     def plant(self, setup: CampaignSetup) -> RobotModel | None:
         """The plant of this scenario: ``setup.robot`` with its payload and friction, None if unperturbed."""
@@ -116,6 +123,11 @@ class Scenario:
         if self.noise:
             options["noise_q"] = NOISE_Q
             options["noise_v"] = NOISE_V
+        if self.engine != "pinocchio":
+            options["engine"] = self.engine
+            options["mujoco_integrator"] = self.mujoco_integrator
+        if self.sensor is not None:
+            options["sensor"] = self.sensor  # the runs use velocity feedback: what a sensor gives
         return options
 
 
@@ -128,19 +140,27 @@ FULL_SCENARIOS: tuple[Scenario, ...] = (
     Scenario("unmatched", unmatched=True),
     Scenario("noise", noise=True),
     Scenario("250 Hz", control_rate=250.0),
+    Scenario("mujoco rk4", engine="mujoco", mujoco_integrator="rk4"),
+    Scenario("encoders", sensor="franka-like"),
 )
-"""The scenarios of ``pbsmc compare``."""
+"""The scenarios of ``pbsmc compare``: "mujoco rk4" runs the plant in MuJoCo (RK4, an integration
+independent of the library's), "encoders" measures it with the franka-like sensor (quantized q,
+filtered-difference velocity, one period of delay)."""
 QUICK_SCENARIOS: tuple[Scenario, ...] = (
     Scenario("exact"),
     Scenario("payload +20%", payload_fraction=0.2),
     Scenario("matched step", matched="step"),
     Scenario("noise", noise=True),
     Scenario("250 Hz", control_rate=250.0),
+    Scenario("mujoco rk4", engine="mujoco", mujoco_integrator="rk4"),
+    Scenario("encoders", sensor="franka-like"),
 )
-"""The ``--quick`` set; it keeps the noise scenario, where the horizon sweep runs."""
+"""The ``--quick`` set; it keeps the noise and encoder scenarios, where the horizon sweep runs."""
 
 NOISE_SCENARIO = Scenario("noise", noise=True)
-"""The scenario of the horizon sweep (:func:`~pbsmc_robot.studies.campaign.horizon_specs`)."""
+"""A scenario of the horizon sweep (:func:`~pbsmc_robot.studies.campaign.horizon_specs`)."""
+ENCODER_SCENARIO = Scenario("encoders", sensor="franka-like")
+"""The realistic-measurement scenario; the horizon sweep runs there too."""
 
 
 def default_setup(

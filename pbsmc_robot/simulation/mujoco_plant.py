@@ -1,0 +1,193 @@
+r"""The simulated plant on MuJoCo: the same interface as :class:`~pbsmc_robot.simulation.plant.Plant`.
+
+MuJoCo integrates :math:`M(q)\dot v + n(q, v) + D_0 v = \tau + d_m` on a model built from the
+arm's URDF (:func:`pbsmc_robot.mujoco_model.build_mujoco_model`: joints matched by name,
+continuous joints as hinges, constraints off unless :class:`~pbsmc_robot.mujoco_model.MujocoOptions`
+asks). The torque and the matched disturbance go into ``qfrc_applied``, not actuators: MuJoCo's
+URDF importer turns each ``<limit effort>`` into a joint ``actuatorfrcrange`` that would clip
+actuator forces silently, while the simulator saturates by itself (``saturate=True``).
+
+Integrators (:data:`~pbsmc_robot.mujoco_model.MUJOCO_INTEGRATORS`) over one plant step
+:math:`h` (MuJoCo's ``timestep``):
+
+* ``"implicitfast"`` (default): :math:`(M + h D_0)(v^+ - v) = h(\tau + d_m - D_0 v - n(q, v))`,
+  :math:`q^+ = q \oplus h v^+`: the joint damping implicit, the rest explicit. That is the
+  Pinocchio plant's ``"semi-implicit"`` scheme, so both engines agree to rounding on an exact
+  model; stiff light links with heavy damping stay stable at any step.
+* ``"implicit"``: also the Coriolis derivatives implicit.
+* ``"rk4"``: explicit Runge-Kutta 4 (damping explicit: stable only for :math:`h` below about
+  :math:`2.8\,m/\nu` on each damped mode).
+* ``"euler"``: MuJoCo's semi-implicit Euler (its joint damping implicit too).
+
+Disturbances, evaluated at the start of each plant step with :math:`p = M(q) v` from MuJoCo:
+
+* matched :math:`d_m(t, q, p)` (N m) is added to ``qfrc_applied``, held over the step;
+* unmatched :math:`d_{um}(t, q, p)` (rad/s, :math:`\dot q = v + d_{um}`) is a second
+  sub-step after MuJoCo's (Lie splitting): :math:`q \leftarrow q \oplus h\,d_{um}` with the
+  momentum held, :math:`v \leftarrow M(q^+)^{-1} M(q) v`. The two flows add up to the paper's
+  vector field (the :math:`-\dot M(d_{um}) v` term of the Pinocchio plant is the drift at fixed
+  :math:`p`); the splitting is first-order accurate, the order of the Euler schemes, so the
+  engines differ by :math:`O(h)` under an unmatched disturbance.
+
+A state that blows up stays blown up (MuJoCo's automatic reset is disabled): the simulator
+ends the run as ``"diverged"`` and keeps the samples before it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.model import RobotModel
+from pbsmc_robot.mujoco_model import (
+    MUJOCO_INTEGRATORS,
+    MujocoModel,
+    MujocoOptions,
+    build_mujoco_model,
+    import_mujoco,
+)
+from pbsmc_robot.simulation.plant import Disturbance, _call
+
+
+class MujocoPlant:
+    """One simulated arm on MuJoCo: its model, two ``MjData`` (stepping, momentum) and an integrator.
+
+    Args:
+        robot: The plant's model: an arm loaded from a URDF, or a copy with model error
+            (:func:`~pbsmc_robot.simulation.perturbed_model`) together with ``source``.
+        step: MuJoCo's step :math:`h`, s.
+        integrator: One of :data:`~pbsmc_robot.mujoco_model.MUJOCO_INTEGRATORS`.
+        matched: :math:`d_m(t, q, p)` (N m) or None.
+        unmatched: :math:`d_{um}(t, q, p)` (rad/s) or None.
+        source: The arm whose URDF is imported when ``robot`` has none (the nominal model of a
+            perturbed plant); ``robot``'s inertias, damping, armature and friction are then set
+            on MuJoCo's model by name.
+        options: Joint limits, floor, friction loss (:class:`~pbsmc_robot.mujoco_model.MujocoOptions`).
+
+    Raises:
+        ParameterError: MuJoCo not installed, bad step, integrator or disturbances.
+        UnsupportedModelError, ModelError: See :func:`~pbsmc_robot.mujoco_model.build_mujoco_model`.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        step: float,
+        integrator: str = "implicitfast",
+        matched: Disturbance | None = None,
+        unmatched: Disturbance | None = None,
+        *,
+        source: RobotModel | None = None,
+        options: MujocoOptions | None = None,
+    ) -> None:
+        if integrator not in MUJOCO_INTEGRATORS:
+            raise ParameterError(f"mujoco_integrator must be one of {MUJOCO_INTEGRATORS}, got {integrator!r}")
+        if not (step > 0.0 and np.isfinite(step)):
+            raise ParameterError(f"the plant step must be positive and finite, got {step!r}")
+        for name, func in (("matched_disturbance", matched), ("unmatched_disturbance", unmatched)):
+            if func is not None and not callable(func):
+                raise ParameterError(f"{name} must be callable (t, q, p) -> (nv,), got {type(func).__name__}")
+        self._mj = import_mujoco()
+        urdf_arm = robot if robot.urdf_source is not None or source is None else source
+        self.engine: MujocoModel = build_mujoco_model(
+            urdf_arm,
+            dynamics=None if urdf_arm is robot else robot,
+            options=options,
+            timestep=float(step),
+            integrator=integrator,
+        )
+        self.robot = robot
+        self.model = self.engine.model
+        self.data = self._mj.MjData(self.model)
+        self._mdata = self._mj.MjData(self.model)
+        self.nq, self.nv = robot.nq, robot.nv
+        self.step = float(step)
+        self.integrator = integrator
+        self.matched = matched
+        self.unmatched = unmatched
+        self._disturbed = matched is not None or unmatched is not None
+        # MuJoCo prints (and logs to MUJOCO_LOG.TXT in the working directory) the first warning of each
+        # kind per MjData; counting from 1 keeps it silent, and the counters tell that it happened.
+        mj = self._mj
+        self._watched = [int(mj.mjtWarning.mjWARN_BADQACC), int(mj.mjtWarning.mjWARN_BADQVEL),
+                         int(mj.mjtWarning.mjWARN_BADQPOS)]  # fmt: skip
+        for data in (self.data, self._mdata):
+            for kind in self._watched:
+                data.warning[kind].number = 1
+        self._buffer = np.zeros(self.model.nv)
+        self._result = np.zeros(self.model.nv)
+
+    # ------------------------------------------------------------------ state
+    def _inertia_at(self, qpos: np.ndarray) -> Any:
+        """The momentum data with M computed at MuJoCo's ``qpos``."""
+        mj, m, d = self._mj, self.model, self._mdata
+        d.qpos[:] = qpos
+        mj.mj_kinematics(m, d)
+        mj.mj_comPos(m, d)
+        mj.mj_makeM(m, d)
+        return d
+
+    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:math:`p = M(q) v`, ``(nv,)`` (N m s), from MuJoCo's inertia (``mj_mulM``)."""
+        d = self._inertia_at(self.engine.qpos(q))
+        self._mj.mj_mulM(self.model, d, self._result, self.engine.qvel(v, self._buffer))
+        return self.engine.velocity(self._result)
+
+    def _drift(self, d_um: np.ndarray) -> None:
+        r"""The unmatched sub-step: :math:`q \oplus h d_{um}` at fixed momentum (module docstring)."""
+        mj, m, d = self._mj, self.model, self.data
+        qpos = np.array(d.qpos)
+        md = self._inertia_at(qpos)
+        p = np.zeros(m.nv)
+        mj.mj_mulM(m, md, p, np.array(d.qvel))
+        mj.mj_integratePos(m, qpos, self.engine.qvel(d_um), self.step)
+        md = self._inertia_at(qpos)
+        mj.mj_factorM(m, md)
+        v = np.zeros((1, m.nv))
+        mj.mj_solveM(m, md, v, p.reshape(1, m.nv))
+        d.qpos[:] = qpos
+        d.qvel[:] = v[0]
+
+    # ------------------------------------------------------------- advancing
+    def advance(
+        self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, substeps: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """State after ``substeps`` MuJoCo steps under the held torque ``tau`` (ZOH).
+
+        Args:
+            t: Time at the start, s.
+            q: Configuration ``(nq,)`` (Pinocchio's coordinates).
+            v: Velocity ``(nv,)``, rad/s.
+            tau: Applied joint torque ``(nv,)``, N m, held constant.
+            substeps: Number of steps of size :attr:`step`.
+
+        Returns:
+            ``(q, v)`` at ``t + substeps * step`` (new arrays, Pinocchio's coordinates). A state
+            that blew up is returned as it is (non-finite or huge), for the simulator to report.
+        """
+        mj, m, d, engine = self._mj, self.model, self.data, self.engine
+        engine.qpos(q, d.qpos)
+        d.qvel[:] = 0.0
+        engine.qvel(v, d.qvel)
+        d.qfrc_applied[:] = 0.0
+        d.time = t
+        if not self._disturbed:
+            engine.qvel(tau, d.qfrc_applied)
+            mj.mj_step(m, d, int(substeps))
+            return engine.configuration(d.qpos), engine.velocity(d.qvel)
+        h = self.step
+        for j in range(int(substeps)):
+            qj, vj = engine.configuration(d.qpos), engine.velocity(d.qvel)
+            p = self.momentum(qj, vj)
+            d_m = _call(self.matched, "matched_disturbance", t + j * h, qj, p, self.nv)
+            d_um = _call(self.unmatched, "unmatched_disturbance", t + j * h, qj, p, self.nv)
+            engine.qvel(tau if d_m is None else tau + d_m, d.qfrc_applied)
+            mj.mj_step(m, d)
+            if d_um is not None:
+                self._drift(d_um)
+        return engine.configuration(d.qpos), engine.velocity(d.qvel)
+
+    def __repr__(self) -> str:
+        return f"MujocoPlant(robot={self.robot.name!r}, integrator={self.integrator!r}, step={self.step:g})"
