@@ -24,18 +24,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="PBSMC rows: 'implicit' (default: the proximal reaching step, r = 1 and 1.3, with explicit r = 1 "
         "as the reference, and the horizon sweep) or 'explicit' (the paper's law as printed only)",
     )  # fmt: skip
-    parser.add_argument("--workers", type=int, default=2, help="processes of the local pool (default 2)")
+    parser.add_argument(
+        "--dask", metavar="ADDRESS|local", default=None,
+        help="run on Dask (pip install '.[dask]'): 'local' starts a LocalCluster on this machine, an address "
+        "(tcp://host:8786) uses a running dask scheduler whose workers import pbsmc_robot; "
+        "default: a local process pool",
+    )  # fmt: skip
+    parser.add_argument(
+        "--workers", type=int, default=None,
+        help="processes of the local pool or of --dask local (default: the CPU count; "
+        "ignored with a scheduler address)",
+    )  # fmt: skip
     parser.add_argument(
         "--no-tradeoff", action="store_true", help="skip the r / s, boundary-layer and horizon sweeps"
     )  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the campaign and write its report."""
-    from concurrent.futures import ProcessPoolExecutor
-
+    """Run the campaign and write its report (the same records whichever executor runs it)."""
     from pbsmc_robot.studies import campaign
     from pbsmc_robot.studies.campaign.report import table_markdown, write_report
+    from pbsmc_robot.studies.executors import open_executor
 
     robot = load_robot(args)
     duration = args.duration or (4.0 if args.quick else 6.0)
@@ -45,7 +54,9 @@ def run(args: argparse.Namespace) -> int:
     count = len(campaign.controller_specs(discretization))
     print(f"{robot.name}: {count} controllers x {len(scenarios)} scenarios, {duration:g} s each, "
           f"factor {setup.factor}, PBSMC {discretization}", file=sys.stderr)  # fmt: skip
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+    where = "a local process pool" if args.dask is None else f"Dask ({args.dask})"
+    print(f"executor: {where}", file=sys.stderr)
+    with open_executor(args.dask, args.workers) as pool:
         result = campaign.run_campaign(setup, scenarios=scenarios, discretization=discretization, executor=pool)
         tradeoff = horizon = None
         if not args.no_tradeoff:
@@ -65,6 +76,11 @@ def run(args: argparse.Namespace) -> int:
                 )
     paths = write_report(result, Path(args.out), tradeoff, robot.name, horizon)
     print(table_markdown(result))
+    for name, part in (("campaign", result), ("trade-off sweep", tradeoff), ("horizon sweep", horizon)):
+        if part is not None and part.failed:
+            print(f"{name}: {len(part.failed)} of {len(part.records)} runs failed (rows of status 'failed'): "
+                  + "; ".join(f"{r.controller} / {r.scenario}: {r.message}" for r in part.failed),
+                  file=sys.stderr)  # fmt: skip
     for path in paths:
         print(f"wrote {path}")
     return 0

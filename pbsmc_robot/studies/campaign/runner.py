@@ -1,21 +1,21 @@
 """Running the campaign: one record per controller and scenario, through any executor.
 
 Runs go through any :class:`concurrent.futures.Executor` (a local process pool by
-default; a Dask ``distributed.Client.get_executor()`` or a Ray executor works the same,
-since tasks, factories and records pickle); a run that fails or diverges is recorded
-with its status, never dropped.
+default; :func:`~pbsmc_robot.studies.executors.open_executor` opens a Dask cluster, and a
+Ray executor works the same, since tasks, factories and records pickle) by
+:func:`~pbsmc_robot.studies.executors.run_tasks`; a run that fails or diverges, or whose
+worker process died, is recorded with its status, never dropped.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -30,6 +30,7 @@ from pbsmc_robot.studies.campaign.tuning import (
     describe,
     registry_specs,
 )
+from pbsmc_robot.studies.executors import open_executor, run_tasks
 
 
 @dataclass(frozen=True)
@@ -168,6 +169,11 @@ class CampaignResult:
     records: tuple[RunRecord, ...]
     setup: CampaignSetup = field(repr=False)
 
+    @property
+    def failed(self) -> tuple[RunRecord, ...]:
+        """The records of status ``"failed"``: the run raised, or its worker process died."""
+        return tuple(r for r in self.records if r.status == "failed")
+
 
 def run_campaign(
     setup: CampaignSetup,
@@ -181,6 +187,9 @@ def run_campaign(
 ) -> CampaignResult:
     """Run every controller in every scenario through ``executor`` (default: 2 processes).
 
+    The runs go through :func:`~pbsmc_robot.studies.executors.run_tasks`; the records do not
+    depend on the executor (each run's noise seed is in its task), except their wall times.
+
     Args:
         setup: Shared design (:func:`~pbsmc_robot.studies.campaign.default_setup`).
         controllers: Labels of the ``registry``'s set; default all.
@@ -190,11 +199,17 @@ def run_campaign(
             ``"horizon"`` (:func:`~pbsmc_robot.studies.campaign.horizon_specs`).
         discretization: PBSMC rows of ``"main"`` and ``"tradeoff"``: ``"implicit"``
             (default, with explicit r = 1 as reference) or ``"explicit"`` only.
-        executor: Any :class:`concurrent.futures.Executor`; tasks and results are picklable.
+        executor: Any :class:`concurrent.futures.Executor`
+            (:func:`~pbsmc_robot.studies.executors.open_executor`: a process pool or Dask);
+            tasks and results are picklable. Default: a local pool of 2 processes.
         progress: Print a progress bar to stderr.
 
     Returns:
-        One record per controller and scenario, controller-major, failures included.
+        One record per controller and scenario, controller-major (whatever order the runs
+        finish in), failures included: a run that raised past :func:`run_one` or whose
+        worker process died is a ``"failed"`` row whose ``message`` names the error
+        (``"worker died: ..."``, :class:`~pbsmc_robot.studies.executors.TaskOutcome`) and
+        whose ``wall_time`` is nan; :attr:`CampaignResult.failed` lists them.
 
     Raises:
         ParameterError: An unknown registry, discretization or controller label.
@@ -205,30 +220,16 @@ def run_campaign(
     if unknown:
         raise ParameterError(f"unknown controllers {unknown}; known: {list(specs)}")
     tasks = [(setup, label, specs[label], scenario) for label in labels for scenario in scenarios]
-    own = executor is None
-    pool: Executor = ProcessPoolExecutor(max_workers=2) if executor is None else executor
-    records: list[RunRecord | None] = [None] * len(tasks)
-    try:
-        futures = {pool.submit(_run_task, task): i for i, task in enumerate(tasks)}
-        for done, future in enumerate(as_completed(futures), start=1):
-            i = futures[future]
-            try:
-                records[i] = future.result()
-            except Exception as exc:
-                _, label, factory, scenario = tasks[i]
-                fields = law_fields(factory, replace(setup, control_rate=scenario.control_rate))
-                records[i] = _failed(label, scenario, f"worker: {type(exc).__name__}: {exc}", 0.0, fields)
-            if progress:
-                _progress(done, len(tasks))
-    finally:
-        if own:
-            pool.shutdown()
-    return CampaignResult(tuple(r for r in records if r is not None), setup)
-
-
-def _progress(done: int, total: int, width: int = 30) -> None:
-    filled = int(width * done / total)
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
+    if executor is None:
+        with open_executor(workers=2) as pool:
+            outcomes = run_tasks(pool, _run_task, tasks, label="runs", progress=progress)
+    else:
+        outcomes = run_tasks(executor, _run_task, tasks, label="runs", progress=progress)
+    records: list[RunRecord] = []
+    for outcome, (_, label, factory, scenario) in zip(outcomes, tasks, strict=True):
+        if outcome.ok:
+            records.append(cast(RunRecord, outcome.value))
+        else:  # it raised past run_one, or its worker died: a failed row naming why
+            fields = law_fields(factory, replace(setup, control_rate=scenario.control_rate))
+            records.append(_failed(label, scenario, str(outcome.error), math.nan, fields))
+    return CampaignResult(tuple(records), setup)

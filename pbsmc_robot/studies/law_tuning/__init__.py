@@ -1,0 +1,65 @@
+"""Tuning the implicit PBSMC law of an arm against its limits (``pbsmc tune``, docs/tuning.md).
+
+* :mod:`~pbsmc_robot.studies.law_tuning.candidates`: :class:`Candidate`, :class:`CandidateGrid`
+  (r, k, h'/h, alpha, a bandwidth scale of K) and :data:`DEFAULT_GRID`;
+* :mod:`~pbsmc_robot.studies.law_tuning.plants`: :class:`Uncertainty` (payload, friction) and the
+  seeded :class:`PlantSample` set of :func:`draw_samples`;
+* :mod:`~pbsmc_robot.studies.law_tuning.evaluate`: :class:`TuningSetup`, one :class:`TuningTask`
+  per candidate and sample, :func:`evaluate_task` and :func:`run_tuning` through any executor;
+* :mod:`~pbsmc_robot.studies.law_tuning.select`: :class:`Limits`, :func:`summarize`, :func:`select`
+  (the lowest worst-case RMSE within the limits, or the closest) and the Pareto front;
+* :mod:`~pbsmc_robot.studies.law_tuning.study`: :func:`tune` and its :class:`TuningResult`;
+* :mod:`~pbsmc_robot.studies.law_tuning.report`: ``tuning.json``, ``report.md``, ``pareto.png``
+  and the ``pbsmc simulate`` line.
+"""
+
+from pbsmc_robot.studies.law_tuning.candidates import DEFAULT_GRID, Candidate, CandidateGrid
+from pbsmc_robot.studies.law_tuning.evaluate import (
+    FAILED,
+    SampleResult,
+    TuningSetup,
+    TuningTask,
+    build_tasks,
+    evaluate_task,
+    failed_result,
+    run_tuning,
+)
+from pbsmc_robot.studies.law_tuning.plants import PlantSample, Uncertainty, arm_mass, draw_samples, sample_seeds
+from pbsmc_robot.studies.law_tuning.select import (
+    CandidateSummary,
+    Limits,
+    Selection,
+    pareto_front,
+    select,
+    summarize,
+    summarize_all,
+)
+from pbsmc_robot.studies.law_tuning.study import TuningResult, tune
+
+__all__ = [
+    "DEFAULT_GRID",
+    "FAILED",
+    "Candidate",
+    "CandidateGrid",
+    "CandidateSummary",
+    "Limits",
+    "PlantSample",
+    "SampleResult",
+    "Selection",
+    "TuningResult",
+    "TuningSetup",
+    "TuningTask",
+    "Uncertainty",
+    "arm_mass",
+    "build_tasks",
+    "draw_samples",
+    "evaluate_task",
+    "failed_result",
+    "pareto_front",
+    "run_tuning",
+    "sample_seeds",
+    "select",
+    "summarize",
+    "summarize_all",
+    "tune",
+]
