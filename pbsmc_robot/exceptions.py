@@ -112,3 +112,34 @@ class LambdaNotPositiveWarning(PbsmcWarning):
 
 class TrajectoryError(PbsmcError, ValueError):
     """A task cannot be turned into a feasible joint trajectory (workspace, limits, singularity)."""
+
+
+class ImplausibleInputError(PbsmcError, ValueError):
+    """A measured state is finite but implausible: a velocity beyond its bound, or q past a joint limit.
+
+    Raised by a controller whose :class:`~pbsmc_robot.guards.InputGuard` policy is ``"raise"``
+    (the controller is left as it was before the call).
+
+    Attributes:
+        name: ``"v"`` or ``"q"``.
+        joints: Names of the offending joints.
+        values: Their measured values (rad/s or rad; m/s or m for prismatic joints).
+        bounds: The bound each one broke (the velocity bound, or the limit plus the margin).
+    """
+
+    def __init__(self, name: str, joints: list[str], values: list[float], bounds: list[float]) -> None:
+        self.name = name
+        self.joints = joints
+        self.values = values
+        self.bounds = bounds
+        what = "velocity beyond its bound" if name == "v" else "position past its joint limit and margin"
+        parts = [f"{j} {v:.6g} (bound {b:.6g})" for j, v, b in zip(joints, values, bounds, strict=True)]
+        super().__init__(f"implausible {name}: {what} at {', '.join(parts)}")
+
+
+class ImplausibleInputWarning(PbsmcWarning):
+    """A measured state broke an :class:`~pbsmc_robot.guards.InputGuard` bound under the ``"warn"`` policy."""
+
+
+class ClockWarning(PbsmcWarning):
+    """A control call came outside the band of intervals in which the implicit law advances its estimate."""

@@ -69,6 +69,62 @@ def _read_only(x: np.ndarray) -> np.ndarray:
     return view
 
 
+class DynamicsData:
+    """One owner's ``pin.Data`` and the read-only views of its M, U, D, C, g (:class:`DynamicsTerms`).
+
+    Pinocchio's algorithms write into a ``pin.Data``, so two threads that share one race.
+    Every controller owns one of these (:meth:`RobotModel.dynamics_data`); the ``pin.Model``
+    itself is only read, so it can stay shared.
+
+    Attributes:
+        data: The ``pin.Data`` this object owns.
+        terms: Read-only views of its M, U, D, C, g (filled by :meth:`update`).
+    """
+
+    __slots__ = ("data", "model", "name", "terms")
+
+    def __init__(self, model: pin.Model, name: str) -> None:
+        self.model = model
+        self.name = name
+        self.data = model.createData()
+        # Views on the Pinocchio buffers: their storage is allocated once by createData,
+        # so the views stay valid and save an attribute access per call.
+        data = self.data
+        self.terms = DynamicsTerms(*(_read_only(x) for x in (data.M, data.U, data.D, data.C, data.g)))
+
+    def update(self, q: np.ndarray, x: np.ndarray, velocity_given: bool = False) -> DynamicsTerms:
+        """Fill M, U D U^T, C(q, v) and g(q) for one control step; return :attr:`terms`.
+
+        Args:
+            q: Configuration ``(nq,)``.
+            x: Momentum p, or velocity v when ``velocity_given``, ``(nv,)``.
+            velocity_given: See ``x``; otherwise v = M^-1 p from the factorization.
+
+        No input checks: callers validate shapes (this is the 1 kHz path).
+        """
+        model, data = self.model, self.data
+        _crba(model, data, q)
+        _decompose(model, data)
+        _coriolis(model, data, q, x if velocity_given else _solve(model, data, x))
+        _gravity(model, data, q)
+        return self.terms
+
+    def update_inertia(self, q: np.ndarray) -> DynamicsTerms:
+        """Fill M and its U D U^T factorization only (C and g keep their values); return :attr:`terms`."""
+        _crba(self.model, self.data, q)
+        _decompose(self.model, self.data)
+        return self.terms
+
+    def singular_inertia_error(self) -> SingularInertiaError:
+        """The error for an M(q) found not positive definite at the last update (its smallest pivot)."""
+        pivots = np.asarray(self.terms.D, dtype=float)
+        return SingularInertiaError(
+            f"M(q) of {self.name!r} is singular or not positive definite "
+            f"(smallest U D U^T pivot {pivots.min():.3e}); a chain of zero-mass links?",
+            float(pivots.min()),
+        )
+
+
 def _reduced_visuals(
     full: pin.Model, locked_ids: list[int], q_ref: np.ndarray, load: Callable[[], pin.GeometryModel]
 ) -> pin.GeometryModel:
@@ -370,7 +426,8 @@ class RobotModel:
 
     Attributes:
         model: The (reduced) ``pin.Model``.
-        data: A ``pin.Data`` owned by this object (not thread-safe).
+        data: A ``pin.Data`` owned by this object (not thread-safe; each controller owns its own,
+            :meth:`dynamics_data`).
         nq: Configuration size.
         nv: Velocity size (number of actuated joints).
         name: Name of the arm: the URDF's ``<robot name>``, the example-robot-data name, or
@@ -401,7 +458,6 @@ class RobotModel:
         self.name = name or str(model.name)
         _check_joints(model, mimic_joints, self.name)
         self.model = model
-        self.data = model.createData()
         self.nq = int(model.nq)
         self.nv = int(model.nv)
         self.locked_joints: tuple[LockedJoint, ...] = ()
@@ -410,10 +466,9 @@ class RobotModel:
         if self.damping.shape != (self.nv,):
             self.damping = np.zeros(self.nv)
         self.is_euclidean = self.nq == self.nv
-        # Views on the Pinocchio buffers: their storage is allocated once by
-        # createData, so the views stay valid and save an attribute access per call.
-        data = self.data
-        self.terms = DynamicsTerms(*(_read_only(x) for x in (data.M, data.U, data.D, data.C, data.g)))
+        self._dynamics = DynamicsData(model, self.name)
+        self.data = self._dynamics.data
+        self.terms = self._dynamics.terms
         """Read-only views of Pinocchio's M, U, D, C, g (:meth:`update_terms` fills them)."""
         self._check_inertia()
         self._visual_loader = visual_loader
@@ -794,37 +849,25 @@ class RobotModel:
         return {name: np.array(value) for name, value in fields.items()}
 
     # ------------------------------------------------------- hot-path helpers
+    def dynamics_data(self) -> DynamicsData:
+        """A new :class:`DynamicsData` (own ``pin.Data``) on this arm's model, for one owner such as a controller."""
+        return DynamicsData(self.model, self.name)
+
     def update_terms(self, q: np.ndarray, x: np.ndarray, velocity_given: bool = False) -> DynamicsTerms:
-        """Fill Pinocchio's M, U D U^T, C(q, v) and g(q) buffers for one control step; return :attr:`terms`.
+        """Fill this object's M, U D U^T, C(q, v) and g(q) buffers; return :attr:`terms`.
 
-        Args:
-            q: Configuration ``(nq,)``.
-            x: Momentum p, or velocity v when ``velocity_given``, ``(nv,)``.
-            velocity_given: See ``x``; otherwise v = M^-1 p from the factorization.
-
-        No input checks: callers validate shapes (this is the 1 kHz path).
+        Uses the robot's own ``pin.Data`` (not thread-safe; controllers own theirs:
+        :meth:`dynamics_data`). Arguments as :meth:`DynamicsData.update`.
         """
-        model, data = self.model, self.data
-        _crba(model, data, q)
-        _decompose(model, data)
-        _coriolis(model, data, q, x if velocity_given else _solve(model, data, x))
-        _gravity(model, data, q)
-        return self.terms
+        return self._dynamics.update(q, x, velocity_given)
 
     def update_inertia(self, q: np.ndarray) -> DynamicsTerms:
         """Fill M and its U D U^T factorization only (C and g keep their values); return :attr:`terms`."""
-        _crba(self.model, self.data, q)
-        _decompose(self.model, self.data)
-        return self.terms
+        return self._dynamics.update_inertia(q)
 
     def singular_inertia_error(self) -> SingularInertiaError:
         """The error for an M(q) found not positive definite at the last update (its smallest pivot)."""
-        pivots = np.asarray(self.terms.D, dtype=float)
-        return SingularInertiaError(
-            f"M(q) of {self.name!r} is singular or not positive definite "
-            f"(smallest U D U^T pivot {pivots.min():.3e}); a chain of zero-mass links?",
-            float(pivots.min()),
-        )
+        return self._dynamics.singular_inertia_error()
 
     def _factorize(self, q: np.ndarray) -> None:
         pin.crba(self.model, self.data, q)

@@ -30,15 +30,19 @@ import pinocchio as pin
 
 from pbsmc_robot import law, momentum
 from pbsmc_robot._arrays import as_square_matrix
+from pbsmc_robot.controllers.clock import StepClock
 from pbsmc_robot.controllers.step import ControlStep
 from pbsmc_robot.exceptions import (
     DimensionError,
+    ImplausibleInputError,
+    ImplausibleInputWarning,
     LambdaNotPositiveWarning,
     NonFiniteError,
     ParameterError,
     PbsmcError,
     PbsmcWarning,
 )
+from pbsmc_robot.guards import InputGuard, as_input_guard, as_limit
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import PYTHON, Potential
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
@@ -68,6 +72,11 @@ class ControllerDiagnostics:
             sample, :math:`\sigma_k + h(\hat d_k - \tilde\Lambda g)`, ``(nv,)``.
         disturbance_estimate: Implicit law only (else None): :math:`\hat d_k`, the
             disturbance seen in sigma coordinates, ``(nv,)``, 1/s.
+        torque_delta: What the torque and rate limits changed, commanded less the law's
+            torque, ``(nv,)``, N m (zeros without limits).
+        clock_restarts: Calls so far that restarted the estimate because of their timing.
+        implausible_inputs: Steps so far whose state broke the input guard (``"warn"`` policy).
+        limited_steps: Steps so far whose torque the limits changed.
     """
 
     q_err: np.ndarray
@@ -85,13 +94,22 @@ class ControllerDiagnostics:
     tau: np.ndarray
     sigma_predicted: np.ndarray | None = None
     disturbance_estimate: np.ndarray | None = None
+    torque_delta: np.ndarray | None = None
+    clock_restarts: int = 0
+    implausible_inputs: int = 0
+    limited_steps: int = 0
 
 
 class TrackingController(ABC):
     """Shared machinery of the momentum-coordinate tracking laws (PBSMC, KPES).
 
-    Subclasses fix the law code and its parameters. Not thread-safe: each
-    controller owns a workspace (and uses its robot's ``pin.Data``).
+    Subclasses fix the law code and its parameters. Each controller owns its workspace
+    and its own ``pin.Data`` (:meth:`~pbsmc_robot.model.RobotModel.dynamics_data`), so
+    controllers on one :class:`RobotModel` can run in different threads; one controller
+    must not be called from two threads at once.
+
+    A step is all or nothing: a call that raises leaves the controller exactly as it was
+    before it (the estimate, the prediction, the last time, the counters and ``last_step``).
     """
 
     _law_code: int = law.PBSMC
@@ -105,8 +123,17 @@ class TrackingController(ABC):
         factor: str = "cholesky",
         *,
         implicit_step: tuple[float, float, float] | None = None,
+        period: float | None = None,
+        torque_limit: float | np.ndarray | None = None,
+        torque_rate_limit: float | np.ndarray | None = None,
+        input_guard: InputGuard | str | None = None,
     ) -> None:
-        """Shared set-up; ``implicit_step`` is ``(period, horizon, disturbance_gain)`` or None."""
+        """Shared set-up; ``implicit_step`` is ``(period, horizon, disturbance_gain)`` or None.
+
+        ``period`` (s) is the nominal control period of a law without ``implicit_step``
+        (needed with ``torque_rate_limit``); the limits and the guard are those of
+        :class:`~pbsmc_robot.PBSMCController`.
+        """
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
         if not isinstance(surface, SlidingSurface):
@@ -124,21 +151,44 @@ class TrackingController(ABC):
         self.factor = factor
         self._factor_code = factor_code(factor)
         n = robot.nv
+        if implicit_step is not None:
+            period = implicit_step[0]
+        self.torque_limit = as_limit(torque_limit, "torque_limit", n, "N m")
+        """Torque limit ``(nv,)`` (N m) the commanded torque never exceeds, or None."""
+        self.torque_rate_limit = as_limit(torque_rate_limit, "torque_rate_limit", n, "N m/s")
+        """Torque-rate limit ``(nv,)`` (N m/s) between consecutive commands, or None."""
+        if self.torque_rate_limit is not None and period is None:
+            raise ParameterError(
+                "torque_rate_limit needs the control period (period=..., s): the first command is held within "
+                "torque_rate_limit * period of g(q)"
+            )
+        self.input_guard = as_input_guard(input_guard)
+        """The :class:`~pbsmc_robot.guards.InputGuard` of the measured state."""
+        bounds = self.input_guard.bounds(robot)
         self._mats, self._vecs = law.allocate(n)
         ws = self._ws = law.views(self._mats, self._vecs)
         ws.momentum.damping[:] = robot.damping
         ws.phi_eta[:] = np.eye(n)
+        ws.torque_max[:] = np.inf if self.torque_limit is None else self.torque_limit
+        ws.torque_rate_max[:] = np.inf if self.torque_rate_limit is None else self.torque_rate_limit
+        ws.velocity_max[:] = bounds.velocity_max
+        ws.position_lower[:] = bounds.position_lower
+        ws.position_upper[:] = bounds.position_upper
+        ws.position_index[:] = bounds.position_index
         self._fused = isinstance(surface, LinearSurface) and potential.kind != PYTHON
         phi_q_diagonal = False
         if isinstance(surface, LinearSurface):
             ws.phi_q[:] = surface.K
             phi_q_diagonal = bool(np.all(surface.K == np.diag(np.diag(surface.K))))
         self._implicit_step = implicit_step
-        period, horizon, gain = implicit_step if implicit_step is not None else (0.0, 0.0, 0.0)
-        self._period = period
+        _, horizon, gain = implicit_step if implicit_step is not None else (0.0, 0.0, 0.0)
+        self._period = 0.0 if period is None else float(period)
+        guarded = self.input_guard.policy != "off"
         self._config = law.configuration(
             self._factor_code, self._law_code, potential.kind, potential.params, phi_q_diagonal, robot.is_euclidean,
-            implicit_step is not None, period, horizon, gain,
+            implicit_step is not None, self._period, horizon, gain, self.torque_limit is not None,
+            self.torque_rate_limit is not None, guarded and bounds.checks_velocity,
+            guarded and bounds.checks_position, self.input_guard.policy == "raise",
         )  # fmt: skip
         mws = ws.momentum
         implicit_law = implicit_step is not None
@@ -146,22 +196,35 @@ class TrackingController(ABC):
             ws.tau, np.full(robot.nq, np.nan), ws.q_err, sigma=ws.sigma, grad_potential=ws.grad,
             potential=ws.potential, eta=mws.eta, eta_d=mws.eta_d, eta_err=mws.eta_err, Lambda=ws.Lambda, T=mws.T,
             sigma_predicted=ws.sigma_pred if implicit_law else None,
-            disturbance_estimate=ws.dhat if implicit_law else None,
+            disturbance_estimate=ws.dhat if implicit_law else None, torque_delta=ws.limit_delta,
         )  # fmt: skip
-        self._t_last: float | None = None
-        self._repeat_mode = law.STEP_RESET
+        self._clock = StepClock(self._period)
         self._euclidean = robot.is_euclidean
         self.lambda_violations = 0
         """Number of control steps at which Lambda~ was found not positive definite."""
+        self.implausible_inputs = 0
+        """Steps whose measured state broke the input guard (``"warn"`` policy; ``"raise"`` fails them)."""
+        self.limited_steps = 0
+        """Steps whose torque the torque or rate limit changed."""
         self._shape_q = (robot.nq,)
         self._shape_v = (robot.nv,)
         self._pin_model = robot.model
         self._difference = pin.difference
-        self._terms = robot.terms
+        self._dynamics = robot.dynamics_data()
+        self._terms = self._dynamics.terms
+        self._update_terms = self._dynamics.update
+        self._saved_mats = self._mats.copy()
+        self._saved_vecs = self._vecs.copy()
         self._sample_trajectory(0.0)
+
+    @property
+    def clock_restarts(self) -> int:
+        """Calls that restarted the implicit law's estimate because of their timing (:mod:`.clock`)."""
+        return self._clock.restarts
 
     def _set_damping_d(self, damping_d: np.ndarray) -> None:
         self._ws.damping_d[:] = damping_d
+        self._saved_mats[:] = self._mats
 
     @property
     def last_step(self) -> ControlStep:
@@ -184,9 +247,9 @@ class TrackingController(ABC):
         return self._step(q, v, t, velocity_given=True).copy()
 
     def reset(self) -> None:
-        """Forget the previous step: the implicit law's estimate starts again at zero."""
-        self._t_last = None
-        self._repeat_mode = law.STEP_RESET
+        """Forget the previous step: the implicit law's estimate starts again at zero, and the rate
+        limit's reference is g(q) again (a fresh start)."""
+        self._clock.reset()
 
     def diagnostics(self, q: np.ndarray, p: np.ndarray, t: float) -> ControllerDiagnostics:
         """The internal quantities of :meth:`compute` at the same inputs.
@@ -217,6 +280,10 @@ class TrackingController(ABC):
             tau=tau,
             sigma_predicted=ws.sigma_pred.copy() if implicit_law else None,
             disturbance_estimate=ws.dhat.copy() if implicit_law else None,
+            torque_delta=ws.limit_delta.copy(),
+            clock_restarts=self.clock_restarts,
+            implausible_inputs=self.implausible_inputs,
+            limited_steps=self.limited_steps,
         )
 
     # --------------------------------------------------------------- internal
@@ -253,61 +320,74 @@ class TrackingController(ABC):
         if not math.isfinite(t):
             raise NonFiniteError("t", [0])
         q_d, qd_d, qdd_d = self._sample_trajectory(t)
-        mode = self._step_mode(t) if self._implicit_step is not None else law.STEP_RESET
-        self._last_step.q_d = q_d
-        self.robot.update_terms(q, x, velocity_given)
+        flags, dt = self._clock.plan(t)
+        terms = self._update_terms(q, x, velocity_given)
         if self._fused:
             # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
             q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
             status = law.linear_surface_torque(
-                *self._terms, x, velocity_given, q, q_ref, qd_d, qdd_d, mode, self._config, self._mats, self._vecs
-            )
+                *terms, x, velocity_given, q, q_ref, qd_d, qdd_d, flags, dt, self._config, self._mats, self._vecs,
+                self._saved_mats, self._saved_vecs,
+            )  # fmt: skip
         else:
-            q_err = self._difference(self._pin_model, q_d, q)
-            self._ws.q_err[:] = q_err
-            status = self._general_step(q_err, x, velocity_given, qd_d, qdd_d, mode)
+            status = self._general_step(q, x, velocity_given, q_d, qd_d, qdd_d, flags, dt)
         if status:
-            self._handle_status(status, q, x, t, velocity_given, (q_d, qd_d, qdd_d))
-        if self._implicit_step is not None:
-            self._t_last = t
-            if mode != law.STEP_REPEAT:
-                self._repeat_mode = law.STEP_RESET if mode == law.STEP_RESET else law.STEP_REPEAT
+            try:
+                self._handle_status(status, q, x, t, velocity_given, (q_d, qd_d, qdd_d))
+            except BaseException:
+                self._roll_back()
+                raise
+        self._clock.commit(t, flags, dt)
+        self._last_step.q_d = q_d
         return self._ws.tau
 
-    def _step_mode(self, t: float) -> int:
-        """How the implicit law's estimate moves at time t (one period on, a repeat, or a restart)."""
-        t_last = self._t_last
-        if t_last is None:
-            return law.STEP_RESET
-        if t == t_last:
-            return self._repeat_mode
-        period = self._period
-        if abs(t - t_last - period) <= 1e-6 * period:
-            return law.STEP_ADVANCE
-        return law.STEP_RESET
+    def _roll_back(self) -> None:
+        """Restore the workspace of the last committed step (a failed call leaves no trace)."""
+        self._mats[:] = self._saved_mats
+        self._vecs[:] = self._saved_vecs
 
     def _general_step(
-        self, q_err: np.ndarray, x: np.ndarray, velocity_given: bool, qd_d: np.ndarray, qdd_d: np.ndarray, mode: int
+        self,
+        q: np.ndarray,
+        x: np.ndarray,
+        velocity_given: bool,
+        q_d: np.ndarray,
+        qd_d: np.ndarray,
+        qdd_d: np.ndarray,
+        flags: int,
+        dt: float,
     ) -> int:
         terms, ws = self._terms, self._ws
         mats, vecs, config = self._mats, self._vecs, self._config
-        status = law.general_momentum(terms.M, terms.U, terms.D, terms.C, x, velocity_given, qd_d, config, mats, vecs)
-        if status != momentum.STATUS_OK:
+        status = law.general_momentum(
+            terms.M, terms.U, terms.D, terms.C, q, x, velocity_given, qd_d, config, mats, vecs
+        )  # fmt: skip
+        if status & law.STATUS_FAILED or (status and self.input_guard.policy == "raise"):
             return int(status)
-        eta_err = ws.momentum.eta_err
-        if not (np.all(np.isfinite(q_err)) and np.all(np.isfinite(eta_err))):
-            return momentum.STATUS_NONFINITE
-        sigma, phi_q, phi_eta = self.surface.evaluate(q_err, eta_err.copy())
-        ws.sigma[:] = sigma
-        ws.phi_q[:] = phi_q
-        ws.phi_eta[:] = phi_eta
-        grad = np.asarray(self.potential.gradient(ws.sigma.copy()), dtype=float)
-        if grad.shape != (self.robot.nv,):
-            raise DimensionError("potential gradient", (self.robot.nv,), grad.shape)
-        ws.grad[:] = grad
-        ws.potential[0] = float(self.potential.value(ws.sigma.copy()))
+        try:
+            q_err = self._difference(self._pin_model, q_d, q)
+            ws.q_err[:] = q_err
+            eta_err = ws.momentum.eta_err
+            if not (np.all(np.isfinite(q_err)) and np.all(np.isfinite(eta_err))):
+                return int(status) | momentum.STATUS_NONFINITE
+            sigma, phi_q, phi_eta = self.surface.evaluate(q_err, eta_err.copy())
+            ws.sigma[:] = sigma
+            ws.phi_q[:] = phi_q
+            ws.phi_eta[:] = phi_eta
+            grad = np.asarray(self.potential.gradient(ws.sigma.copy()), dtype=float)
+            if grad.shape != (self.robot.nv,):
+                raise DimensionError("potential gradient", (self.robot.nv,), grad.shape)
+            ws.grad[:] = grad
+            ws.potential[0] = float(self.potential.value(ws.sigma.copy()))
+        except BaseException:
+            self._roll_back()
+            raise
         identity = isinstance(self.surface, LinearSurface)
-        return int(law.general_torque(terms.g, qdd_d, identity, mode, config, mats, vecs))
+        return int(status) | int(
+            law.general_torque(
+                terms.g, qdd_d, identity, flags, dt, config, mats, vecs, self._saved_mats, self._saved_vecs
+            )
+        )
 
     def _handle_status(
         self,
@@ -318,8 +398,11 @@ class TrackingController(ABC):
         velocity_given: bool,
         sample: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> None:
-        if status == momentum.STATUS_LAMBDA_NOT_PD:  # the common case, kept cheap (flat timing)
+        if status == momentum.STATUS_LAMBDA_NOT_PD:  # the common cases, kept cheap (flat timing)
             self._count_lambda_violation(t)
+            return
+        if status == law.STATUS_LIMITED:
+            self.limited_steps += 1
             return
         robot = self.robot
         inputs = [("q", q), ("v" if velocity_given else "p", x)]
@@ -329,7 +412,9 @@ class TrackingController(ABC):
             if not np.all(np.isfinite(arr)):
                 raise NonFiniteError(name, np.flatnonzero(~np.isfinite(arr)))
         if status & momentum.STATUS_SINGULAR:
-            raise robot.singular_inertia_error()
+            raise self._dynamics.singular_inertia_error()
+        if status & law.STATUS_IMPLAUSIBLE:
+            self._implausible(status, q, t)
         if status & momentum.STATUS_NONFINITE:
             raise PbsmcError(
                 f"the control law produced a non-finite torque at t = {t} from finite inputs "
@@ -344,6 +429,38 @@ class TrackingController(ABC):
             )
         if status & momentum.STATUS_LAMBDA_NOT_PD:
             self._count_lambda_violation(t)
+        if status & law.STATUS_LIMITED:
+            self.limited_steps += 1
+
+    def _implausible(self, status: int, q: np.ndarray, t: float) -> None:
+        """Raise :class:`ImplausibleInputError` (policy ``"raise"``), or warn once and count (``"warn"``)."""
+        ws = self._ws
+        names = self.robot.joint_names
+        if status & law.STATUS_IMPLAUSIBLE_VELOCITY:
+            v = ws.momentum.v
+            bad = np.flatnonzero(np.abs(v) > ws.velocity_max)
+            error = ImplausibleInputError(
+                "v", [names[i] for i in bad], [float(v[i]) for i in bad], [float(ws.velocity_max[i]) for i in bad]
+            )
+        else:
+            index = ws.position_index
+            coordinate = np.where(index >= 0, q[np.maximum(index, 0)], 0.0)
+            low, high = ws.position_lower, ws.position_upper
+            bad = np.flatnonzero((index >= 0) & ((coordinate < low) | (coordinate > high)))
+            error = ImplausibleInputError(
+                "q", [names[i] for i in bad], [float(coordinate[i]) for i in bad],
+                [float(low[i] if coordinate[i] < low[i] else high[i]) for i in bad],
+            )  # fmt: skip
+        if self.input_guard.policy == "raise":
+            raise error
+        self.implausible_inputs += 1
+        if self.implausible_inputs == 1:
+            warnings.warn(
+                f"{error} at t = {t:.6g}; the torque was computed from it ({self.input_guard!r}). Warned once per "
+                "controller; the count is in controller.implausible_inputs",
+                ImplausibleInputWarning,
+                stacklevel=5,
+            )
 
     def _count_lambda_violation(self, t: float) -> None:
         self.lambda_violations += 1
@@ -362,6 +479,15 @@ class TrackingController(ABC):
                 LambdaNotPositiveWarning,
                 stacklevel=5,
             )
+
+    def _limits_repr(self) -> str:
+        parts = []
+        for name, value in (("torque_limit", self.torque_limit), ("torque_rate_limit", self.torque_rate_limit)):
+            if value is not None:
+                parts.append(f", {name}={value.tolist() if np.ptp(value) else float(value[0])!r}")
+        if self.input_guard != InputGuard():
+            parts.append(f", input_guard={self.input_guard!r}")
+        return "".join(parts)
 
     @abstractmethod
     def __repr__(self) -> str: ...

@@ -22,6 +22,7 @@ import numpy as np
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController, as_damping_matrix
 from pbsmc_robot.exceptions import ParameterError, PbsmcWarning
+from pbsmc_robot.guards import InputGuard
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import Potential
 from pbsmc_robot.surfaces import SlidingSurface
@@ -35,6 +36,8 @@ class KPESController(TrackingController):
         robot, trajectory, surface, potential, factor: As :class:`PBSMCController`.
         damping: :math:`D_d`, scalar, ``(nv,)`` diagonal or ``(nv, nv)``; asymptotic
             stability needs :math:`D_d + D_d^\top \succ 0` (``condition_thm1_posDd``).
+        period, torque_limit, torque_rate_limit, input_guard: As :class:`PBSMCController`
+            (``period`` is needed with ``torque_rate_limit``).
 
     Raises:
         ParameterError: :math:`D_d + D_d^\top` not positive definite.
@@ -53,8 +56,19 @@ class KPESController(TrackingController):
         potential: Potential,
         damping: np.ndarray | float = 1.0,
         factor: str = "cholesky",
+        *,
+        period: float | None = None,
+        torque_limit: float | np.ndarray | None = None,
+        torque_rate_limit: float | np.ndarray | None = None,
+        input_guard: InputGuard | str | None = None,
     ) -> None:
-        super().__init__(robot, trajectory, surface, potential, factor)
+        if period is not None and not (float(period) > 0.0 and np.isfinite(float(period))):
+            raise ParameterError(f"period must be a positive number of seconds, got {period!r}")
+        super().__init__(
+            robot, trajectory, surface, potential, factor, period=period, torque_limit=torque_limit,
+            torque_rate_limit=torque_rate_limit, input_guard=input_guard,
+        )  # fmt: skip
+        self.period = None if period is None else float(period)
         if not potential.is_smooth:
             warnings.warn(
                 f"KPES (Lemma 1, lem_genKPES) needs a continuously differentiable U; {potential!r} is not, "
@@ -75,5 +89,5 @@ class KPESController(TrackingController):
     def __repr__(self) -> str:
         return (
             f"KPESController(robot={self.robot.name!r}, surface={self.surface!r}, "
-            f"potential={self.potential!r}, factor={self.factor!r})"
+            f"potential={self.potential!r}, factor={self.factor!r}{self._limits_repr()})"
         )

@@ -23,6 +23,7 @@ import numpy as np
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.guards import InputGuard
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import PYTHON, Potential
 from pbsmc_robot.surfaces import SlidingSurface
@@ -48,13 +49,27 @@ class PBSMCController(TrackingController):
         discretization: ``"explicit"`` (grad U(sigma_k), the paper's law as printed) or
             ``"implicit"`` (the proximal reaching step of :mod:`pbsmc_robot.implicit`,
             chattering-free under a zero-order hold).
-        period: Control period h, s; required for ``"implicit"`` (the calls of
-            :meth:`compute` are expected one period apart; any other spacing restarts the
-            disturbance estimate).
+        period: Control period h, s; required for ``"implicit"`` and with
+            ``torque_rate_limit``. The implicit law advances its estimate over the interval
+            the calls' own times give, when it lies within 0.5 h to 3 h
+            (:data:`pbsmc_robot.controllers.clock.ADVANCE_BAND`); any other spacing restarts the
+            estimate, counted in ``clock_restarts`` and warned once.
         horizon: Prediction horizon h' of the implicit step, s (default ``period``); larger
             values pass less measurement noise into the torque and reject disturbances
             more slowly.
         disturbance_gain: alpha in [0, 1] of the one-sample disturbance estimate (0: off).
+        torque_limit: Torque limit per joint (N m, or N for a prismatic joint; scalar or
+            ``(nv,)``, inf: none) that the commanded torque never exceeds. Default None.
+        torque_rate_limit: Torque-rate limit per joint (N m/s; scalar or ``(nv,)``): each
+            command lies within ``torque_rate_limit * dt`` of the previous one (dt: the measured
+            interval; the first command after a start or :meth:`reset` within
+            ``torque_rate_limit * period`` of g(q)). Default None.
+        input_guard: What an implausible measurement does (:class:`~pbsmc_robot.guards.InputGuard`,
+            a policy name ``"raise"``, ``"warn"``, ``"off"``, or None for the default guard:
+            velocities beyond twice the URDF limits and q beyond the joint ranges by 0.1 rad raise).
+
+    The limits act inside the control step; the implicit law's estimate is formed from the
+    torque actually commanded, so it does not wind up on a limited torque (docs/deployment.md).
 
     Raises:
         ParameterError: An unknown discretization, a missing or bad period, horizon or gain,
@@ -79,13 +94,20 @@ class PBSMCController(TrackingController):
         period: float | None = None,
         horizon: float | None = None,
         disturbance_gain: float | None = None,
+        *,
+        torque_limit: float | np.ndarray | None = None,
+        torque_rate_limit: float | np.ndarray | None = None,
+        input_guard: InputGuard | str | None = None,
     ) -> None:
         implicit_step = _implicit_options(potential, discretization, period, horizon, disturbance_gain)
         self.discretization = discretization
-        self.period = None if implicit_step is None else implicit_step[0]
+        self.period = None if period is None else _positive("period", period)
         self.horizon = None if implicit_step is None else implicit_step[1]
         self.disturbance_gain = None if implicit_step is None else implicit_step[2]
-        super().__init__(robot, trajectory, surface, potential, factor, implicit_step=implicit_step)
+        super().__init__(
+            robot, trajectory, surface, potential, factor, implicit_step=implicit_step, period=self.period,
+            torque_limit=torque_limit, torque_rate_limit=torque_rate_limit, input_guard=input_guard,
+        )  # fmt: skip
 
     @classmethod
     def regulation(
@@ -102,7 +124,7 @@ class PBSMCController(TrackingController):
         With a constant target, eta_d = 0 and ``Feedback_Org2Err`` reduces to
         u = G^-1 v, so the tracking law is exactly ``feedback_genPBSMC`` in the
         coordinates (q~, eta). ``discretization_options`` (``discretization``, ``period``,
-        ``horizon``, ``disturbance_gain``) are those of the constructor.
+        ``horizon``, ``disturbance_gain``, the limits and the guard) are those of the constructor.
         """
         return cls(robot, ConstantTrajectory(q_target, robot.nv), surface, potential, factor, **discretization_options)
 
@@ -115,7 +137,8 @@ class PBSMCController(TrackingController):
         )
         return (
             f"PBSMCController(robot={self.robot.name!r}, surface={self.surface!r}, "
-            f"potential={self.potential!r}, factor={self.factor!r}{implicit}, trajectory={self.trajectory!r})"
+            f"potential={self.potential!r}, factor={self.factor!r}{implicit}{self._limits_repr()}, "
+            f"trajectory={self.trajectory!r})"
         )
 
 

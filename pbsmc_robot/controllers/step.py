@@ -36,6 +36,8 @@ class ControlStep:
         T: The momentum factor :math:`T(q)`, ``(nv, nv)``, or None.
         sigma_predicted: Implicit law: the sigma predicted for the next sample, or None.
         disturbance_estimate: Implicit law: :math:`\hat d_k` (1/s), or None.
+        torque_delta: What the controller's torque and rate limits changed (commanded less the
+            law's torque), ``(nv,)``, N m, or None.
     """
 
     __slots__ = (
@@ -52,6 +54,7 @@ class ControlStep:
         "sigma",
         "sigma_predicted",
         "tau",
+        "torque_delta",
     )
 
     def __init__(
@@ -70,6 +73,7 @@ class ControlStep:
         T: np.ndarray | None = None,
         sigma_predicted: np.ndarray | None = None,
         disturbance_estimate: np.ndarray | None = None,
+        torque_delta: np.ndarray | None = None,
     ) -> None:
         """``potential`` is a ``(1,)`` view holding U(sigma); every array is stored as a read-only view."""
 
@@ -89,6 +93,7 @@ class ControlStep:
         self.T = ro(T)
         self.sigma_predicted = ro(sigma_predicted)
         self.disturbance_estimate = ro(disturbance_estimate)
+        self.torque_delta = ro(torque_delta)
 
     @property
     def potential(self) -> float | None:

@@ -1,0 +1,89 @@
+r"""Time as a real loop gives it: which step a call at time t is, and over which interval.
+
+A user's loop hands the controller the time its clock read, never exactly :math:`k h`.
+:class:`StepClock` turns the measured interval :math:`\Delta t_k = t_k - t_{k-1}` into the
+kernel's step flags (:data:`pbsmc_robot.law.STEP_ADVANCE` and the others):
+
+* :math:`\Delta t_k` in the band ``[ADVANCE_BAND[0] h, ADVANCE_BAND[1] h]`` (0.5 h to 3 h: jitter and
+  a missed cycle or two): the implicit law's estimate advances over :math:`\Delta t_k` (docs/math.md,
+  "Time as the loop gives it");
+* the same t as the last committed call: a repeat, recomputed from that call's own bases;
+* anything else (a gap, time going backwards, two calls within half a period): a restart of
+  the estimate, counted in ``restarts`` and warned once per controller with the interval seen.
+
+The first call and a call after :meth:`reset` are fresh starts (not counted). The band is
+wide on purpose: epoch timestamps (1.7e9 s) carry about 0.2 us of resolution in float64, so
+rounding alone moves :math:`\Delta t_k` by a few parts in 1e4 of a millisecond period.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+from pbsmc_robot import law
+from pbsmc_robot.exceptions import ClockWarning
+
+ADVANCE_BAND = (0.5, 3.0)
+"""Intervals, in control periods, over which the estimate advances (else it restarts)."""
+
+
+class StepClock:
+    """The timing state of one controller (not thread-safe; each controller owns one).
+
+    Args:
+        period: Nominal control period h, s (0 for a controller without one: every call then
+            restarts, which only the rate limit reads, with ``dt`` the measured interval).
+
+    Attributes:
+        restarts: Calls that restarted the estimate because of their timing (fresh starts excluded).
+        t_last: Time of the last committed call, or None.
+    """
+
+    __slots__ = ("_dt_last", "_flags_last", "_hi", "_lo", "_warned", "period", "restarts", "t_last")
+
+    def __init__(self, period: float) -> None:
+        self.period = float(period)
+        self._lo = ADVANCE_BAND[0] * self.period
+        self._hi = ADVANCE_BAND[1] * self.period
+        self.restarts = 0
+        self._warned = False
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last call: the next one is a fresh start."""
+        self.t_last: float | None = None
+        self._dt_last = self.period
+        self._flags_last = law.STEP_FRESH
+
+    def plan(self, t: float) -> tuple[int, float]:
+        """The step flags and the interval (s) of a call at time ``t`` (nothing is changed)."""
+        t_last = self.t_last
+        if t_last is None:
+            return law.STEP_FRESH, self.period
+        if t == t_last:
+            return self._flags_last | law.STEP_REPEAT, self._dt_last
+        dt = t - t_last
+        if self._lo <= dt <= self._hi:
+            return law.STEP_ADVANCE, dt
+        return law.STEP_RESET, dt if dt > 0.0 else self.period
+
+    def commit(self, t: float, flags: int, dt: float) -> None:
+        """Record a call at ``t`` with ``flags`` and ``dt`` from :meth:`plan` that succeeded."""
+        if flags & law.STEP_REPEAT:
+            return
+        if flags == law.STEP_RESET and self.period > 0.0:
+            self.restarts += 1
+            if not self._warned:
+                self._warned = True
+                seen = t - self.t_last if self.t_last is not None else float("nan")
+                warnings.warn(
+                    f"the controller was called {seen:.6g} s after its previous call at t = {t:.6g} s, outside "
+                    f"[{self._lo:.3g}, {self._hi:.3g}] s ({ADVANCE_BAND[0]:g} to {ADVANCE_BAND[1]:g} control periods "
+                    f"of {self.period:g} s): the implicit law's disturbance estimate restarted. Warned once per "
+                    "controller; the count is in controller.clock_restarts",
+                    ClockWarning,
+                    stacklevel=5,
+                )
+        self.t_last = t
+        self._dt_last = dt
+        self._flags_last = flags
