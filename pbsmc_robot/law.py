@@ -465,7 +465,7 @@ def _is_positive_definite(A, scratch):
 
 
 @inline_jit
-def tracking_torque(ws, prev, qdd_d, g, eta_identity, step_mode, dt, cfg):
+def tracking_torque(ws, prev, qdd_d, g, eta_identity, step_mode, dt, dt_command, cfg):
     r"""Joint torque of the tracking law from a filled momentum workspace.
 
     Args:
@@ -477,7 +477,8 @@ def tracking_torque(ws, prev, qdd_d, g, eta_identity, step_mode, dt, cfg):
         g: Gravity torque :math:`g(q)`, ``(n,)``.
         eta_identity: :math:`\Phi_\eta = I` (linear surface): skip the solve.
         step_mode: ``STEP_*`` flags.
-        dt: The interval since the step advanced from, s (the estimate's and the rate limit's).
+        dt: The interval since the step advanced from, s (the estimate's).
+        dt_command: The interval since the previous command, s (the rate limit's).
         cfg: One :data:`CONFIG` record.
 
     Returns:
@@ -589,7 +590,7 @@ def tracking_torque(ws, prev, qdd_d, g, eta_identity, step_mode, dt, cfg):
     if status & mt.STATUS_NONFINITE:
         return status
     if cfg.torque_limited or cfg.rate_limited:
-        status |= _limit_torque(ws, dt, cfg)
+        status |= _limit_torque(ws, dt_command, cfg)
     if implicit:
         _predicted_rate(ws, eta_identity, cfg)
     if law_code == PBSMC and not implicit and not _is_positive_definite(lam, ws.pd_factor):
@@ -604,7 +605,7 @@ def _failed(status, cfg):
 
 
 @kernel_jit
-def general_torque(g, qdd_d, eta_identity, step_mode, dt, config, mats, vecs, saved_mats, saved_vecs):
+def general_torque(g, qdd_d, eta_identity, step_mode, dt, dt_command, config, mats, vecs, saved_mats, saved_vecs):
     r"""The law's torque once the surface and the potential are in the workspace (general path).
 
     After :func:`general_momentum` and the Python-side surface and potential. Returns the
@@ -613,7 +614,8 @@ def general_torque(g, qdd_d, eta_identity, step_mode, dt, config, mats, vecs, sa
     """
     cfg = config[0]
     ws = views(mats, vecs)
-    status = tracking_torque(ws, views(saved_mats, saved_vecs), qdd_d, g, eta_identity, step_mode, dt, cfg)
+    status = tracking_torque(ws, views(saved_mats, saved_vecs), qdd_d, g, eta_identity, step_mode, dt, dt_command,
+                             cfg)  # fmt: skip
     if not _failed(status, cfg):
         _commit(mats, vecs, saved_mats, saved_vecs)
     return status
@@ -631,8 +633,8 @@ def general_momentum(M, U, d, C, q, x, velocity_given, qd_d, config, mats, vecs)
 
 
 @kernel_jit
-def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, step_mode, dt, config, mats,
-                          vecs, saved_mats, saved_vecs):  # fmt: skip
+def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, step_mode, dt, dt_command, config,
+                          mats, vecs, saved_mats, saved_vecs):  # fmt: skip
     r"""One control step for a linear surface :math:`\sigma = K\tilde q + \tilde\eta` (fused).
 
     ``q_ref`` is :math:`q^d` when the configuration says the arm is Euclidean (then
@@ -641,7 +643,7 @@ def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_
     last committed step (the bases are read from it; a step that does not fail is copied
     into it at the end, so a failed one can be rolled back); ``config``: from
     :func:`configuration`; ``step_mode``: ``STEP_*`` flags; ``dt``: the interval since the
-    step advanced from, s.
+    step advanced from, s; ``dt_command``: since the previous command (the rate limit's), s.
 
     Composes :func:`pbsmc_robot.momentum.momentum_state`, the input guard, the surface (K in
     ``phi_q``), the potential gradient (:func:`pbsmc_robot.potentials.potential_gradient`)
@@ -676,7 +678,7 @@ def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_
         if not np.isfinite(acc):  # a NaN trajectory sample or state: reported, never a silent torque
             return status | mt.STATUS_NONFINITE
     ws.potential[0] = potential_gradient(cfg.potential_kind, cfg.potential_params, sigma, ws.grad)
-    status |= tracking_torque(ws, views(saved_mats, saved_vecs), qdd_d, g, True, step_mode, dt, cfg)
+    status |= tracking_torque(ws, views(saved_mats, saved_vecs), qdd_d, g, True, step_mode, dt, dt_command, cfg)
     if not _failed(status, cfg):
         _commit(mats, vecs, saved_mats, saved_vecs)
     return status

@@ -91,7 +91,7 @@ def random_state(robot: RobotModel, rng: np.random.Generator, spread: float = 1.
 def test_closed_loop_identity_sigma_dot(name: str, potential: Potential, factor: str, rng: np.random.Generator) -> None:
     """DotSigma: sigma_dot = -Lambda~ grad U(sigma) along the plant, gravity on."""
     robot = load_arm(name)
-    ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, factor)), potential, factor=factor)
+    ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, factor)), potential, factor=factor, input_guard="off")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)  # the identity holds regardless
         for _ in range(4):
@@ -108,7 +108,7 @@ def test_storage_decreases_as_theorem_2_says(name: str, factor: str, rng: np.ran
     """dH_smc/dt = -|eta~ + 2 grad U|^2_Lambda / 4 - |eta~|^2_Lambda / 4 <= 0 (continuous time)."""
     robot = load_arm(name)
     ctrl = PBSMCController(
-        robot, trajectory(robot), LinearSurface(gains(robot, factor)), SECTION6_POTENTIALS[0], factor
+        robot, trajectory(robot), LinearSurface(gains(robot, factor)), SECTION6_POTENTIALS[0], factor, input_guard="off"
     )
     checked = 0
     for _ in range(8):
@@ -128,9 +128,9 @@ def test_storage_decreases_as_theorem_2_says(name: str, factor: str, rng: np.ran
 def test_fused_and_general_paths_agree(arm: RobotModel, rng: np.random.Generator) -> None:
     for factor in FACTORS:
         K = gains(arm, factor)
-        fast = PBSMCController(arm, trajectory(arm), LinearSurface(K), NormPotential(2.0, 1.3, 2.0), factor)
+        fast = PBSMCController(arm, trajectory(arm), LinearSurface(K), NormPotential(2.0, 1.3, 2.0), factor, input_guard="off")
         slow = PBSMCController(
-            arm, trajectory(arm), LinearSurface(K), PythonPotential(NormPotential(2.0, 1.3, 2.0)), factor
+            arm, trajectory(arm), LinearSurface(K), PythonPotential(NormPotential(2.0, 1.3, 2.0)), factor, input_guard="off"
         )
         assert fast._fused and not slow._fused
         with warnings.catch_warnings():
@@ -147,7 +147,7 @@ def test_regulation_is_feedback_genPBSMC(arm: RobotModel, factor: str, rng: np.r
     K = gains(arm, factor)
     potential = NormPotential(2.0, 1.3, 2.0)
     q_target = arm.integrate(arm.neutral(), 0.1 * np.ones(arm.nv))
-    ctrl = PBSMCController.regulation(arm, q_target, LinearSurface(K), potential, factor)
+    ctrl = PBSMCController.regulation(arm, q_target, LinearSurface(K), potential, factor, input_guard="off")
     q, v, _ = random_state(arm, rng, spread=0.2)
     p = arm.momentum_from_velocity(q, v)
     T = arm.momentum_factor(q, factor)
@@ -170,7 +170,7 @@ def test_kpes_closed_loop(name: str, rng: np.random.Generator) -> None:
     damping_d = np.diag(np.linspace(1.0, 2.0, robot.nv))
     potential = pr.QuadraticPotential(3.0)
     ctrl = KPESController(
-        robot, trajectory(robot), LinearSurface(gains(robot, "cholesky")), potential, damping=damping_d
+        robot, trajectory(robot), LinearSurface(gains(robot, "cholesky")), potential, damping=damping_d, input_guard="off"
     )
     for _ in range(3):
         q, v, t = random_state(robot, rng)
@@ -207,7 +207,7 @@ def test_nonlinear_surface_closed_loop(name: str, factor: str, rng: np.random.Ge
         lambda qe, ee: np.eye(n) + 0.3 * np.diag(1.0 - np.tanh(ee) ** 2),
         n,
     )
-    ctrl = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.3, 2.0), factor)
+    ctrl = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.3, 2.0), factor, input_guard="off")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         for _ in range(3):

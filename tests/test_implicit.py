@@ -253,6 +253,7 @@ def test_reaching_step_refuses_bad_input() -> None:
 
 def implicit(robot: pr.RobotModel, factor: str = "symmetric", potential: pr.Potential | None = None, **options):
     options.setdefault("period", 1e-3)
+    options.setdefault("input_guard", "off")  # random states: identities, not plausible samples
     return PBSMCController(
         robot,
         trajectory(robot),
@@ -300,7 +301,7 @@ def test_closed_loop_identity_nonlinear_surface(name: str, factor: str, rng: np.
         n,
     )
     ctrl = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 1.0), factor,
-                           discretization="implicit", period=1e-3)  # fmt: skip
+                           discretization="implicit", period=1e-3, input_guard="off")  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         for _ in range(3):
@@ -323,7 +324,7 @@ def test_general_path_matches_the_fused_kernel(name: str, rng: np.random.Generat
     )
     fused = implicit(robot, "cholesky")
     general = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 2.0), factor="cholesky",
-                              discretization="implicit", period=1e-3)  # fmt: skip
+                              discretization="implicit", period=1e-3, input_guard="off")  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         q, v, _ = random_state(robot, rng, 0.3)
@@ -416,10 +417,13 @@ def test_estimate_restarts_after_a_gap_and_on_reset(rng: np.random.Generator) ->
     p = robot.momentum_from_velocity(q, v)
     ctrl.compute(q, p, 0.0)
     assert np.abs(ctrl.diagnostics(q, p + 0.1, 0.001).disturbance_estimate).max() > 0.0
-    assert np.all(ctrl.diagnostics(q, p + 0.1, 0.0035).disturbance_estimate == 0.0)  # not one period on
-    ctrl.compute(q, p, 0.0045)
+    with pytest.warns(pr.ClockWarning, match="restarted"):  # 10.5 periods on: outside the band
+        assert np.all(ctrl.diagnostics(q, p + 0.2, 0.0115).disturbance_estimate == 0.0)
+    assert ctrl.clock_restarts == 1
+    ctrl.compute(q, p, 0.0125)
     ctrl.reset()
-    assert np.all(ctrl.diagnostics(q, p, 0.0055).disturbance_estimate == 0.0)
+    assert np.all(ctrl.diagnostics(q, p, 0.0135).disturbance_estimate == 0.0)
+    assert ctrl.clock_restarts == 1  # a fresh start after reset() is not a restart
 
 
 def test_indefinite_lambda_warns_and_keeps_the_torque_finite(rng: np.random.Generator) -> None:

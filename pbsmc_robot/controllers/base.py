@@ -127,12 +127,13 @@ class TrackingController(ABC):
         torque_limit: float | np.ndarray | None = None,
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
+        hold_stale: bool = True,
     ) -> None:
         """Shared set-up; ``implicit_step`` is ``(period, horizon, disturbance_gain)`` or None.
 
         ``period`` (s) is the nominal control period of a law without ``implicit_step``
-        (needed with ``torque_rate_limit``); the limits and the guard are those of
-        :class:`~pbsmc_robot.PBSMCController`.
+        (needed with ``torque_rate_limit``); the limits, the guard and ``hold_stale`` are those
+        of :class:`~pbsmc_robot.PBSMCController`.
         """
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
@@ -199,6 +200,11 @@ class TrackingController(ABC):
             disturbance_estimate=ws.dhat if implicit_law else None, torque_delta=ws.limit_delta,
         )  # fmt: skip
         self._clock = StepClock(self._period)
+        self._hold_stale = bool(hold_stale)
+        self._last_sample = (b"", b"")
+        self._moving = False
+        self.stale_samples = 0
+        """Calls whose sample repeated the previous one bit for bit while moving (held, ``hold_stale``)."""
         self._euclidean = robot.is_euclidean
         self.lambda_violations = 0
         """Number of control steps at which Lambda~ was found not positive definite."""
@@ -250,6 +256,7 @@ class TrackingController(ABC):
         """Forget the previous step: the implicit law's estimate starts again at zero, and the rate
         limit's reference is g(q) again (a fresh start)."""
         self._clock.reset()
+        self._last_sample = (b"", b"")
 
     def diagnostics(self, q: np.ndarray, p: np.ndarray, t: float) -> ControllerDiagnostics:
         """The internal quantities of :meth:`compute` at the same inputs.
@@ -320,25 +327,34 @@ class TrackingController(ABC):
         if not math.isfinite(t):
             raise NonFiniteError("t", [0])
         q_d, qd_d, qdd_d = self._sample_trajectory(t)
-        flags, dt = self._clock.plan(t)
+        if self._hold_stale:
+            sample = (q.tobytes(), x.tobytes())
+            if sample == self._last_sample and self._moving and t > self._clock.t_command:  # type: ignore[operator]
+                self.stale_samples += 1
+                self._clock.hold(t)
+                return self._ws.tau
+        flags, dt, dt_command = self._clock.plan(t)
         terms = self._update_terms(q, x, velocity_given)
         if self._fused:
             # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
             q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
             status = law.linear_surface_torque(
-                *terms, x, velocity_given, q, q_ref, qd_d, qdd_d, flags, dt, self._config, self._mats, self._vecs,
-                self._saved_mats, self._saved_vecs,
+                *terms, x, velocity_given, q, q_ref, qd_d, qdd_d, flags, dt, dt_command, self._config, self._mats,
+                self._vecs, self._saved_mats, self._saved_vecs,
             )  # fmt: skip
         else:
-            status = self._general_step(q, x, velocity_given, q_d, qd_d, qdd_d, flags, dt)
+            status = self._general_step(q, x, velocity_given, q_d, qd_d, qdd_d, flags, dt, dt_command)
         if status:
             try:
                 self._handle_status(status, q, x, t, velocity_given, (q_d, qd_d, qdd_d))
             except BaseException:
                 self._roll_back()
                 raise
-        self._clock.commit(t, flags, dt)
+        self._clock.commit(t, flags, dt, dt_command)
         self._last_step.q_d = q_d
+        if self._hold_stale:
+            self._last_sample = sample
+            self._moving = bool(x.any())
         return self._ws.tau
 
     def _roll_back(self) -> None:
@@ -356,6 +372,7 @@ class TrackingController(ABC):
         qdd_d: np.ndarray,
         flags: int,
         dt: float,
+        dt_command: float,
     ) -> int:
         terms, ws = self._terms, self._ws
         mats, vecs, config = self._mats, self._vecs, self._config
@@ -385,7 +402,7 @@ class TrackingController(ABC):
         identity = isinstance(self.surface, LinearSurface)
         return int(status) | int(
             law.general_torque(
-                terms.g, qdd_d, identity, flags, dt, config, mats, vecs, self._saved_mats, self._saved_vecs
+                terms.g, qdd_d, identity, flags, dt, dt_command, config, mats, vecs, self._saved_mats, self._saved_vecs
             )
         )
 

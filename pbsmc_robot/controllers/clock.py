@@ -8,6 +8,8 @@ kernel's step flags (:data:`pbsmc_robot.law.STEP_ADVANCE` and the others):
   a missed cycle or two): the implicit law's estimate advances over :math:`\Delta t_k` (docs/math.md,
   "Time as the loop gives it");
 * the same t as the last committed call: a repeat, recomputed from that call's own bases;
+* a stale sample (:meth:`StepClock.hold`, the controller's ``hold_stale``) is not a step: the
+  next fresh sample's interval runs from the last fresh one, over which the held torque acted;
 * anything else (a gap, time going backwards, two calls within half a period): a restart of
   the estimate, counted in ``restarts`` and warned once per controller with the interval seen.
 
@@ -23,8 +25,9 @@ import warnings
 from pbsmc_robot import law
 from pbsmc_robot.exceptions import ClockWarning
 
-ADVANCE_BAND = (0.5, 3.0)
-"""Intervals, in control periods, over which the estimate advances (else it restarts)."""
+ADVANCE_BAND = (0.5, 10.0)
+"""Intervals, in control periods, over which the estimate advances (else it restarts): jitter, missed
+cycles and a dropout of up to 9 stale samples."""
 
 
 class StepClock:
@@ -37,9 +40,11 @@ class StepClock:
     Attributes:
         restarts: Calls that restarted the estimate because of their timing (fresh starts excluded).
         t_last: Time of the last committed call, or None.
+        t_command: Time of the last command, committed or held (:meth:`hold`), or None.
     """
 
-    __slots__ = ("_dt_last", "_flags_last", "_hi", "_lo", "_warned", "period", "restarts", "t_last")
+    __slots__ = ("_dt_command_last", "_dt_last", "_flags_last", "_hi", "_lo", "_warned", "period", "restarts",
+                 "t_command", "t_last")  # fmt: skip
 
     def __init__(self, period: float) -> None:
         self.period = float(period)
@@ -52,23 +57,35 @@ class StepClock:
     def reset(self) -> None:
         """Forget the last call: the next one is a fresh start."""
         self.t_last: float | None = None
+        self.t_command: float | None = None
         self._dt_last = self.period
+        self._dt_command_last = self.period
         self._flags_last = law.STEP_FRESH
 
-    def plan(self, t: float) -> tuple[int, float]:
-        """The step flags and the interval (s) of a call at time ``t`` (nothing is changed)."""
+    def plan(self, t: float) -> tuple[int, float, float]:
+        """The step flags, the estimate's interval and the rate limit's interval (s) of a call at ``t``.
+
+        The estimate's interval runs from the last committed call; the rate limit's from the last
+        command (a held one included). Nothing is changed.
+        """
         t_last = self.t_last
         if t_last is None:
-            return law.STEP_FRESH, self.period
+            return law.STEP_FRESH, self.period, self.period
         if t == t_last:
-            return self._flags_last | law.STEP_REPEAT, self._dt_last
+            return self._flags_last | law.STEP_REPEAT, self._dt_last, self._dt_command_last
         dt = t - t_last
+        since_command = t - self.t_command if self.t_command is not None else dt
+        dt_command = since_command if since_command > 0.0 else self.period
         if self._lo <= dt <= self._hi:
-            return law.STEP_ADVANCE, dt
-        return law.STEP_RESET, dt if dt > 0.0 else self.period
+            return law.STEP_ADVANCE, dt, dt_command
+        return law.STEP_RESET, dt if dt > 0.0 else self.period, dt_command
 
-    def commit(self, t: float, flags: int, dt: float) -> None:
-        """Record a call at ``t`` with ``flags`` and ``dt`` from :meth:`plan` that succeeded."""
+    def hold(self, t: float) -> None:
+        """Record a held command at ``t`` (a stale sample: no step, no change of the estimate's interval)."""
+        self.t_command = t
+
+    def commit(self, t: float, flags: int, dt: float, dt_command: float) -> None:
+        """Record a call at ``t`` with ``flags`` and intervals from :meth:`plan` that succeeded."""
         if flags & law.STEP_REPEAT:
             return
         if flags == law.STEP_RESET and self.period > 0.0:
@@ -85,5 +102,7 @@ class StepClock:
                     stacklevel=5,
                 )
         self.t_last = t
+        self.t_command = t
         self._dt_last = dt
+        self._dt_command_last = dt_command
         self._flags_last = flags

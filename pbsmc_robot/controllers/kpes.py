@@ -36,7 +36,7 @@ class KPESController(TrackingController):
         robot, trajectory, surface, potential, factor: As :class:`PBSMCController`.
         damping: :math:`D_d`, scalar, ``(nv,)`` diagonal or ``(nv, nv)``; asymptotic
             stability needs :math:`D_d + D_d^\top \succ 0` (``condition_thm1_posDd``).
-        period, torque_limit, torque_rate_limit, input_guard: As :class:`PBSMCController`
+        period, torque_limit, torque_rate_limit, input_guard, hold_stale: As :class:`PBSMCController`
             (``period`` is needed with ``torque_rate_limit``).
 
     Raises:
@@ -61,12 +61,13 @@ class KPESController(TrackingController):
         torque_limit: float | np.ndarray | None = None,
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
+        hold_stale: bool = True,
     ) -> None:
         if period is not None and not (float(period) > 0.0 and np.isfinite(float(period))):
             raise ParameterError(f"period must be a positive number of seconds, got {period!r}")
         super().__init__(
             robot, trajectory, surface, potential, factor, period=period, torque_limit=torque_limit,
-            torque_rate_limit=torque_rate_limit, input_guard=input_guard,
+            torque_rate_limit=torque_rate_limit, input_guard=input_guard, hold_stale=hold_stale,
         )  # fmt: skip
         self.period = None if period is None else float(period)
         if not potential.is_smooth:

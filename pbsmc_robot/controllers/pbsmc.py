@@ -67,6 +67,12 @@ class PBSMCController(TrackingController):
         input_guard: What an implausible measurement does (:class:`~pbsmc_robot.guards.InputGuard`,
             a policy name ``"raise"``, ``"warn"``, ``"off"``, or None for the default guard:
             velocities beyond twice the URDF limits and q beyond the joint ranges by 0.1 rad raise).
+        hold_stale: A sample that repeats the previous call's q and velocity (or momentum) bit for
+            bit, while moving (nonzero velocity), at a later time, is stale (a sensor dropout: a
+            real encoder and velocity filter never repeat exactly while the arm moves). With
+            ``hold_stale`` (default True) the controller then returns its last command unchanged,
+            counts it in ``stale_samples``, and the next fresh sample advances the estimate over
+            the whole interval the held torque acted. False: stale samples are computed as any other.
 
     The limits act inside the control step; the implicit law's estimate is formed from the
     torque actually commanded, so it does not wind up on a limited torque (docs/deployment.md).
@@ -98,6 +104,7 @@ class PBSMCController(TrackingController):
         torque_limit: float | np.ndarray | None = None,
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
+        hold_stale: bool = True,
     ) -> None:
         implicit_step = _implicit_options(potential, discretization, period, horizon, disturbance_gain)
         self.discretization = discretization
@@ -106,7 +113,7 @@ class PBSMCController(TrackingController):
         self.disturbance_gain = None if implicit_step is None else implicit_step[2]
         super().__init__(
             robot, trajectory, surface, potential, factor, implicit_step=implicit_step, period=self.period,
-            torque_limit=torque_limit, torque_rate_limit=torque_rate_limit, input_guard=input_guard,
+            torque_limit=torque_limit, torque_rate_limit=torque_rate_limit, input_guard=input_guard, hold_stale=hold_stale,
         )  # fmt: skip
 
     @classmethod
