@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.exceptions import ImplausibleInputError, ParameterError
 from pbsmc_robot.model import RobotModel
 
 GUARD_POLICIES = ("raise", "warn", "off")
@@ -64,6 +64,25 @@ class GuardBounds:
     def checks_position(self) -> bool:
         """Whether any joint has a range."""
         return bool(np.any(self.position_index >= 0))
+
+    def violation(self, q: np.ndarray, v: np.ndarray, joint_names: list[str]) -> ImplausibleInputError | None:
+        """The error for a state ``(q (nq,), v (nv,))`` that breaks a bound (the velocity first), or None."""
+        bad = np.flatnonzero(np.abs(v) > self.velocity_max)
+        if bad.size:
+            return ImplausibleInputError(
+                "v", [joint_names[i] for i in bad], [float(v[i]) for i in bad],
+                [float(self.velocity_max[i]) for i in bad],
+            )  # fmt: skip
+        index = self.position_index
+        coordinate = np.where(index >= 0, q[np.maximum(index, 0)], 0.0)
+        low, high = self.position_lower, self.position_upper
+        bad = np.flatnonzero((index >= 0) & ((coordinate < low) | (coordinate > high)))
+        if bad.size:
+            return ImplausibleInputError(
+                "q", [joint_names[i] for i in bad], [float(coordinate[i]) for i in bad],
+                [float(low[i] if coordinate[i] < low[i] else high[i]) for i in bad],
+            )  # fmt: skip
+        return None
 
 
 @dataclass(frozen=True)

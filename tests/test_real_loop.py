@@ -17,6 +17,7 @@ import pytest
 import scipy.linalg
 
 import pbsmc_robot as pr
+from pbsmc_robot.controllers import baselines
 from pbsmc_robot.controllers.clock import ADVANCE_BAND
 from pbsmc_robot.exceptions import (
     ClockWarning,
@@ -448,3 +449,38 @@ def test_two_threads_on_one_robot_model_give_the_torques_of_each_alone(rng: np.r
         thread.join()
     wrong = sum(int(not np.array_equal(a, b)) for i in range(2) for a, b in zip(alone[i], together[i], strict=True))
     assert wrong == 0
+
+
+# ---------------------------------------------------------------- baselines
+
+
+@pytest.mark.parametrize("family", ["computed-torque", "pd-gravity", "slotine-li", "smc"])
+def test_baselines_share_the_guard_the_limits_and_stale_holding(family: str) -> None:
+    """The peers of a comparison run under the same limits and guards as PBSMC."""
+    robot = load_arm("ur5")
+    traj, _ = default_joint_trajectory(robot)
+    rate, cap = 300.0, 0.6 * robot.effort_limit
+    options = {"period": H, "torque_limit": cap, "torque_rate_limit": rate}
+    make = {
+        "computed-torque": lambda **o: baselines.ComputedTorqueController(robot, traj, 400.0, 40.0, **o),
+        "pd-gravity": lambda **o: baselines.PDGravityController(robot, traj, 400.0, 40.0, **o),
+        "slotine-li": lambda **o: baselines.SlotineLiController(robot, traj, 10.0, 20.0, **o),
+        "smc": lambda **o: baselines.BoundaryLayerSMC(robot, traj, 10.0, 20.0, 0.5, **o),
+    }[family]
+    ctrl = make(**options)
+    q = robot.integrate(traj(0.0)[0], np.full(robot.nv, 0.1))
+    v = np.full(robot.nv, 0.2)
+    first = ctrl.compute_from_velocity(q, v, 0.0)
+    assert np.all(np.abs(first - robot.gravity_torque(q)) <= rate * H + 1e-12)
+    np.testing.assert_array_equal(ctrl.compute_from_velocity(q, v, H), first)  # stale: held
+    assert ctrl.stale_samples == 1
+    second = ctrl.compute_from_velocity(q, v * 1.01, 3 * H)
+    assert np.all(np.abs(second - first) <= rate * 3 * H + 1e-12)  # three periods since the last command
+    assert np.all(np.abs(second) <= cap) and ctrl.limited_steps == 2
+    spike = v.copy()
+    spike[1] += 100.0
+    with pytest.raises(ImplausibleInputError, match="v"):
+        ctrl.compute_from_velocity(q, spike, 4 * H)
+    np.testing.assert_array_equal(ctrl.last_step.tau, second)  # the failed call changed nothing
+    with pytest.raises(ParameterError, match="period"):
+        make(torque_rate_limit=rate)

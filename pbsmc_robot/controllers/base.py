@@ -165,7 +165,7 @@ class TrackingController(ABC):
             )
         self.input_guard = as_input_guard(input_guard)
         """The :class:`~pbsmc_robot.guards.InputGuard` of the measured state."""
-        bounds = self.input_guard.bounds(robot)
+        bounds = self._bounds = self.input_guard.bounds(robot)
         self._mats, self._vecs = law.allocate(n)
         ws = self._ws = law.views(self._mats, self._vecs)
         ws.momentum.damping[:] = robot.damping
@@ -431,7 +431,7 @@ class TrackingController(ABC):
         if status & momentum.STATUS_SINGULAR:
             raise self._dynamics.singular_inertia_error()
         if status & law.STATUS_IMPLAUSIBLE:
-            self._implausible(status, q, t)
+            self._implausible(q, t)
         if status & momentum.STATUS_NONFINITE:
             raise PbsmcError(
                 f"the control law produced a non-finite torque at t = {t} from finite inputs "
@@ -449,25 +449,11 @@ class TrackingController(ABC):
         if status & law.STATUS_LIMITED:
             self.limited_steps += 1
 
-    def _implausible(self, status: int, q: np.ndarray, t: float) -> None:
+    def _implausible(self, q: np.ndarray, t: float) -> None:
         """Raise :class:`ImplausibleInputError` (policy ``"raise"``), or warn once and count (``"warn"``)."""
-        ws = self._ws
-        names = self.robot.joint_names
-        if status & law.STATUS_IMPLAUSIBLE_VELOCITY:
-            v = ws.momentum.v
-            bad = np.flatnonzero(np.abs(v) > ws.velocity_max)
-            error = ImplausibleInputError(
-                "v", [names[i] for i in bad], [float(v[i]) for i in bad], [float(ws.velocity_max[i]) for i in bad]
-            )
-        else:
-            index = ws.position_index
-            coordinate = np.where(index >= 0, q[np.maximum(index, 0)], 0.0)
-            low, high = ws.position_lower, ws.position_upper
-            bad = np.flatnonzero((index >= 0) & ((coordinate < low) | (coordinate > high)))
-            error = ImplausibleInputError(
-                "q", [names[i] for i in bad], [float(coordinate[i]) for i in bad],
-                [float(low[i] if coordinate[i] < low[i] else high[i]) for i in bad],
-            )  # fmt: skip
+        error = self._bounds.violation(q, self._ws.momentum.v, self.robot.joint_names)
+        if error is None:  # the same comparisons as the kernel's: unreachable
+            raise PbsmcError("the input guard's kernel test and its numpy test disagree")
         if self.input_guard.policy == "raise":
             raise error
         self.implausible_inputs += 1

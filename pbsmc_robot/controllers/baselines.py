@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -31,6 +32,7 @@ import pinocchio as pin
 from pbsmc_robot._arrays import as_square_matrix
 from pbsmc_robot.controllers.step import ControlStep, read_only
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
+from pbsmc_robot.guards import InputGuard, as_input_guard, as_limit
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.trajectories import Trajectory
 
@@ -46,12 +48,26 @@ def _gain_matrix(gain: np.ndarray | float, n: int, name: str, positive: bool = T
 
 
 class JointSpaceController(ABC):
-    """Shared input checks and dynamics evaluation of the baselines.
+    """Shared input checks, dynamics evaluation, guard, limits and stale samples of the baselines.
 
-    Each controller owns a ``pin.Data``, so it never disturbs the robot's own.
+    Each controller owns a ``pin.Data``, so it never disturbs the robot's own. The keywords
+    ``period``, ``torque_limit``, ``torque_rate_limit``, ``input_guard`` and ``hold_stale`` mean
+    what they mean for :class:`~pbsmc_robot.PBSMCController`, so that a comparison runs every law
+    under the same limits and guards: an implausible state raises (or warns), a stale sample is
+    held, and the torque is clipped to the limits (a static law has no estimate to inform).
     """
 
-    def __init__(self, robot: RobotModel, trajectory: Trajectory) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        trajectory: Trajectory,
+        *,
+        period: float | None = None,
+        torque_limit: float | np.ndarray | None = None,
+        torque_rate_limit: float | np.ndarray | None = None,
+        input_guard: InputGuard | str | None = None,
+        hold_stale: bool = True,
+    ) -> None:
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
         if not callable(trajectory):
@@ -61,6 +77,23 @@ class JointSpaceController(ABC):
         self._data = robot.model.createData()
         nan_v = np.full(robot.nv, np.nan)
         self._last_step = ControlStep(nan_v, np.full(robot.nq, np.nan), nan_v)
+        if period is not None and not (float(period) > 0.0 and math.isfinite(float(period))):
+            raise ParameterError(f"period must be a positive number of seconds, got {period!r}")
+        self.period = None if period is None else float(period)
+        self.torque_limit = as_limit(torque_limit, "torque_limit", robot.nv, "N m")
+        self.torque_rate_limit = as_limit(torque_rate_limit, "torque_rate_limit", robot.nv, "N m/s")
+        if self.torque_rate_limit is not None and self.period is None:
+            raise ParameterError("torque_rate_limit needs the control period (period=..., s)")
+        self.input_guard = as_input_guard(input_guard)
+        self._bounds = self.input_guard.bounds(robot)
+        self._hold_stale = bool(hold_stale)
+        self.stale_samples = 0
+        """Calls whose sample repeated the previous one bit for bit while moving (held)."""
+        self.limited_steps = 0
+        """Steps whose torque the limits changed."""
+        self.implausible_inputs = 0
+        """Steps whose state broke the input guard (``"warn"`` policy)."""
+        self.reset()
 
     @property
     def last_step(self) -> ControlStep:
@@ -68,20 +101,73 @@ class JointSpaceController(ABC):
         return self._last_step
 
     def reset(self) -> None:
-        """Nothing to forget: the baselines are static laws."""
-        return None
+        """Forget the last command (the rate limit's next reference is g(q)); the laws are static."""
+        self._command: np.ndarray | None = None
+        self._t_command: float | None = None
+        self._sample = (b"", b"")
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
         """Joint torque ``(nv,)`` at configuration q, momentum p = M v, time t."""
         q, p = self._check(q, p, "p", t)
+        held = self._held(q, p, t)
+        if held is not None:
+            return held
         pin.crba(self.robot.model, self._data, q)
         mass = np.triu(self._data.M) + np.triu(self._data.M, 1).T
-        return self._record(self._torque(q, np.linalg.solve(mass, p), t))
+        v = np.linalg.solve(mass, p)
+        return self._commanded(q, p, v, t)
 
     def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
         """Joint torque ``(nv,)`` from joint velocities v."""
         q, v = self._check(q, v, "v", t)
-        return self._record(self._torque(q, v, t))
+        held = self._held(q, v, t)
+        if held is not None:
+            return held
+        return self._commanded(q, v, v, t)
+
+    def _held(self, q: np.ndarray, x: np.ndarray, t: float) -> np.ndarray | None:
+        """The last command again for a stale sample (``hold_stale``), else None."""
+        if not self._hold_stale or self._command is None:
+            return None
+        if (q.tobytes(), x.tobytes()) == self._sample and x.any() and t > self._t_command:  # type: ignore[operator]
+            self.stale_samples += 1
+            self._t_command = t
+            return self._command.copy()
+        return None
+
+    def _commanded(self, q: np.ndarray, x: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        """Guard, law, limits; the state is recorded only once the torque is known (all or nothing)."""
+        if self.input_guard.policy != "off":
+            error = self._bounds.violation(q, v, self.robot.joint_names)
+            if error is not None:
+                if self.input_guard.policy == "raise":
+                    raise error
+                self.implausible_inputs += 1
+        tau = self._torque(q, v, t)
+        if self.torque_limit is not None or self.torque_rate_limit is not None:
+            tau = self._limited(tau, q, t)
+        self._command = tau.copy()
+        self._t_command = t
+        self._sample = (q.tobytes(), x.tobytes())
+        return self._record(tau)
+
+    def _limited(self, tau: np.ndarray, q: np.ndarray, t: float) -> np.ndarray:
+        lo = np.full(self.robot.nv, -np.inf) if self.torque_limit is None else -self.torque_limit
+        hi = -lo
+        if self.torque_rate_limit is not None:
+            reference = (
+                pin.computeGeneralizedGravity(self.robot.model, self._data, q).copy()
+                if self._command is None
+                else self._command
+            )
+            dt = t - self._t_command if self._t_command is not None and t > self._t_command else self.period
+            step = self.torque_rate_limit * float(dt)  # type: ignore[arg-type]
+            lo, hi = np.maximum(lo, reference - step), np.minimum(hi, reference + step)
+            hi = np.maximum(hi, lo)  # a reference beyond the torque box: the box wins
+        out = np.clip(tau, lo, hi)
+        if np.any(out != tau):
+            self.limited_steps += 1
+        return out
 
     def _record(self, tau: np.ndarray) -> np.ndarray:
         step = self._last_step
@@ -134,12 +220,16 @@ class ComputedTorqueController(JointSpaceController):
 
     Args:
         robot, trajectory: As for PBSMC.
+        options: ``period``, ``torque_limit``, ``torque_rate_limit``, ``input_guard``,
+            ``hold_stale`` (:class:`JointSpaceController`).
         kp: :math:`K_p` (1/s^2), scalar, ``(nv,)`` or ``(nv, nv)``.
         kd: :math:`K_d` (1/s), same forms.
     """
 
-    def __init__(self, robot: RobotModel, trajectory: Trajectory, kp: np.ndarray | float, kd: np.ndarray | float):
-        super().__init__(robot, trajectory)
+    def __init__(
+        self, robot: RobotModel, trajectory: Trajectory, kp: np.ndarray | float, kd: np.ndarray | float, **options: Any
+    ) -> None:
+        super().__init__(robot, trajectory, **options)
         self.kp = _gain_matrix(kp, robot.nv, "kp")
         self.kd = _gain_matrix(kd, robot.nv, "kd")
 
@@ -158,12 +248,16 @@ class PDGravityController(JointSpaceController):
 
     Args:
         robot, trajectory: As for PBSMC.
+        options: ``period``, ``torque_limit``, ``torque_rate_limit``, ``input_guard``,
+            ``hold_stale`` (:class:`JointSpaceController`).
         kp: Stiffness (N m/rad), scalar, ``(nv,)`` or ``(nv, nv)``.
         kd: Damping (N m s/rad), same forms.
     """
 
-    def __init__(self, robot: RobotModel, trajectory: Trajectory, kp: np.ndarray | float, kd: np.ndarray | float):
-        super().__init__(robot, trajectory)
+    def __init__(
+        self, robot: RobotModel, trajectory: Trajectory, kp: np.ndarray | float, kd: np.ndarray | float, **options: Any
+    ) -> None:
+        super().__init__(robot, trajectory, **options)
         self.kp = _gain_matrix(kp, robot.nv, "kp")
         self.kd = _gain_matrix(kd, robot.nv, "kd")
 
@@ -181,14 +275,21 @@ class SlotineLiController(JointSpaceController):
 
     Args:
         robot, trajectory: As for PBSMC.
+        options: ``period``, ``torque_limit``, ``torque_rate_limit``, ``input_guard``,
+            ``hold_stale`` (:class:`JointSpaceController`).
         slope: :math:`\Lambda` (1/s) of the reference :math:`\dot q_r = \dot q^d - \Lambda e`.
         kd: :math:`K_d` (N m s/rad) on :math:`s = \dot e + \Lambda e`.
     """
 
     def __init__(
-        self, robot: RobotModel, trajectory: Trajectory, slope: np.ndarray | float, kd: np.ndarray | float
+        self,
+        robot: RobotModel,
+        trajectory: Trajectory,
+        slope: np.ndarray | float,
+        kd: np.ndarray | float,
+        **options: Any,
     ) -> None:
-        super().__init__(robot, trajectory)
+        super().__init__(robot, trajectory, **options)
         self.slope = _gain_matrix(slope, robot.nv, "slope")
         self.kd = _gain_matrix(kd, robot.nv, "kd")
 
@@ -213,6 +314,8 @@ class BoundaryLayerSMC(JointSpaceController):
 
     Args:
         robot, trajectory: As for PBSMC.
+        options: ``period``, ``torque_limit``, ``torque_rate_limit``, ``input_guard``,
+            ``hold_stale`` (:class:`JointSpaceController`).
         slope: :math:`\Lambda` (1/s) of the sliding surface.
         gain: Switching gain K (N m), scalar or ``(nv,)``.
         boundary_layer: :math:`\phi > 0` (rad/s); smaller is closer to pure SMC.
@@ -225,8 +328,9 @@ class BoundaryLayerSMC(JointSpaceController):
         slope: np.ndarray | float,
         gain: np.ndarray | float,
         boundary_layer: float,
+        **options: Any,
     ) -> None:
-        super().__init__(robot, trajectory)
+        super().__init__(robot, trajectory, **options)
         self.slope = _gain_matrix(slope, robot.nv, "slope")
         gain_arr = np.broadcast_to(np.asarray(gain, dtype=float), (robot.nv,)).copy()
         if not np.all(gain_arr > 0) or not np.all(np.isfinite(gain_arr)):
