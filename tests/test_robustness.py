@@ -20,7 +20,7 @@ def test_matched_disturbance_obeys_the_B1_inequality(name: str, factor: str, rng
     robot = load_arm(name)
     K = np.array([[2.0, 0.0], [2.0, 2.0]]) if robot.nv == 2 else 2.0 * np.eye(robot.nv)
     traj = pr.SinusoidTrajectory(robot.neutral(), 0.2 * np.ones(robot.nv), 1.0, robot=robot)
-    ctrl = PBSMCController(robot, traj, LinearSurface(K), NormPotential(1.0, 1.3, 2.0), factor)
+    ctrl = PBSMCController(robot, traj, LinearSurface(K), NormPotential(1.0, 1.3, 2.0), factor, input_guard="off")
     for _ in range(6):
         q = robot.integrate(robot.neutral(), rng.uniform(-1, 1, robot.nv))
         v = rng.normal(size=robot.nv)

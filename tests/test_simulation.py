@@ -307,7 +307,7 @@ def test_torque_saturation_is_honoured(planar: pr.RobotModel) -> None:
 def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
     """A quadratic potential with dt k lambda_max(Lambda~) > 2 makes the sampled loop unstable."""
     controller = pr.PBSMCController(
-        planar, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.QuadraticPotential(100.0)
+        planar, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.QuadraticPotential(100.0), input_guard="off"
     )
     lam_max = max(np.linalg.eigvalsh(lambda_tilde(planar, planar.neutral(), PAPER_GAINS)))
     rate = 50.0
@@ -394,7 +394,7 @@ def test_continuous_joints_are_integrated_on_the_manifold() -> None:
     q_c = kinova.neutral()
     traj = pr.SinusoidTrajectory(q_c, 0.1 * np.ones(kinova.nv), 1.0, robot=kinova)
     controller = pr.PBSMCController(
-        kinova, traj, pr.LinearSurface(3.0, n=kinova.nv), pr.NormPotential(2.0, 1.3, 2.0), factor="symmetric"
+        kinova, traj, pr.LinearSurface(3.0, n=kinova.nv), pr.NormPotential(2.0, 1.3, 2.0), factor="symmetric", input_guard="off"
     )
     res = simulate(kinova, controller, 0.3, q0=q_c)
     assert res.ok and res.q.shape[1] == kinova.nq and res.v.shape[1] == kinova.nv
