@@ -35,6 +35,7 @@ from pbsmc_robot.feasibility import (
     parse_gains,
     search_gains,
 )
+from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque, StalePolicy
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
 from pbsmc_robot.simulation import SimulationMetrics, SimulationResult, compute_metrics, perturbed_model, simulate
@@ -64,6 +65,7 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "FACTORS",
     "ConstantTrajectory",
+    "ControlLoop",
     "ControlStep",
     "Controller",
     "ControllerDiagnostics",
@@ -74,6 +76,8 @@ __all__ = [
     "L1L2Potential",
     "LambdaNotPositiveWarning",
     "LinearSurface",
+    "LoopReport",
+    "LoopStopReason",
     "MomentumTransform",
     "ModelError",
     "NonFiniteError",
@@ -88,12 +92,14 @@ __all__ = [
     "Potential",
     "QuadraticPotential",
     "RobotModel",
+    "SafeTorque",
     "SimulationMetrics",
     "SimulationResult",
     "SingularInertiaError",
     "SinusoidTrajectory",
     "SlidingSurface",
     "SplineTrajectory",
+    "StalePolicy",
     "SurfaceError",
     "TrackingController",
     "Trajectory",
