@@ -10,7 +10,9 @@ limit of 1000 N m/s held two ways:
   law's estimate does not know about the clip).
 
 For each horizon and estimate gain it prints the worst RMSE over the plants, the peak torque as a
-fraction of the URDF limit and the peak torque rate. Run: ``python examples/limits_study.py``
+fraction of the URDF limit and the peak torque rate; a run that did not complete (the plant diverged, or
+the input guard stopped it when the arm passed twice its velocity limits) counts as an infinite RMSE.
+Run: ``python examples/limits_study.py``
 (``--quick`` for a short run: two settings, two plants, 2 s).
 """
 

@@ -15,7 +15,10 @@ from pbsmc_robot.controllers import (
     TrackingController,
 )
 from pbsmc_robot.exceptions import (
+    ClockWarning,
     DimensionError,
+    ImplausibleInputError,
+    ImplausibleInputWarning,
     LambdaNotPositiveWarning,
     ModelError,
     NonFiniteError,
@@ -35,6 +38,7 @@ from pbsmc_robot.feasibility import (
     parse_gains,
     search_gains,
 )
+from pbsmc_robot.guards import InputGuard
 from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque, StalePolicy
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
@@ -69,7 +73,11 @@ __all__ = [
     "ControlStep",
     "Controller",
     "ControllerDiagnostics",
+    "ClockWarning",
     "DimensionError",
+    "ImplausibleInputError",
+    "ImplausibleInputWarning",
+    "InputGuard",
     "FeasibilityResult",
     "GainSearchResult",
     "KPESController",

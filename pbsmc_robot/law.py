@@ -373,9 +373,10 @@ def _limit_torque(ws, dt, cfg):
 
 @inline_jit
 def _predicted_rate(ws, eta_identity, cfg):
-    r"""The implicit law's :math:`\dot\sigma^{pred}_k = \hat d_k - \tilde\Lambda^+ g + \Phi_\eta T^\top\delta_k`
-    and :math:`x_k = \sigma_k + h\dot\sigma^{pred}_k`.
+    r"""The implicit law's predicted rate of sigma and its prediction one nominal period on.
 
+    :math:`\dot\sigma^{pred}_k = \hat d_k - \tilde\Lambda^+ g + \Phi_\eta T^\top\delta_k` and
+    :math:`x_k = \sigma_k + h\dot\sigma^{pred}_k`.
     :math:`\delta_k` is what the limits changed: under the torque actually commanded the error
     system gains :math:`T^\top\delta_k` in :math:`\dot{\tilde\eta}`, so sigma's rate gains
     :math:`\Phi_\eta T^\top\delta_k` and the estimate does not read a limited torque as a disturbance.

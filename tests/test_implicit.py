@@ -475,9 +475,9 @@ def test_implicit_law_removes_the_chattering_of_the_sampled_law() -> None:
     robot = load_arm("ur5")
     figures = {}
     for discretization in ("explicit", "implicit"):
-        options = {"period": 1e-3} if discretization == "implicit" else {}
+        period = 1e-3 if discretization == "implicit" else None
         ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(5.0, n=robot.nv), NormPotential(5.0, 1.0, 2.0),
-                               factor="symmetric", discretization=discretization, **options)  # fmt: skip
+                               factor="symmetric", discretization=discretization, period=period)  # fmt: skip
         result = simulate(robot, ctrl, 1.0, q0=ctrl.trajectory(0.0)[0])
         tau_rate = np.abs(np.diff(result.tau, axis=0)).sum(axis=0).max() / 1.0
         figures[discretization] = (tau_rate, np.abs(result.tracking_error[500:]).max())

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import threading
 import warnings
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 import scipy.linalg
+from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_robot.controllers import baselines
@@ -30,7 +32,6 @@ from pbsmc_robot.exceptions import (
 )
 from pbsmc_robot.simulation import Plant, StepDisturbance
 from pbsmc_robot.studies.defaults import default_joint_trajectory
-from tests.conftest import load_arm
 
 H = 1e-3
 
@@ -65,6 +66,12 @@ def _closed_loop(robot, controller, times, duration=3.0, dropout=None, step=True
         errors.append(robot.difference(controller.trajectory(t if t is not None else k * H)[0], q))
         q, v = plant.advance(k * H, q, v, tau, 5)
     return np.array(taus), np.array(errors)
+
+
+def _view(x: np.ndarray | None) -> np.ndarray:
+    """A step view the implicit law has (narrowed for the type checker)."""
+    assert x is not None
+    return x
 
 
 def _rmse_after(errors: np.ndarray, start: float = 1.5) -> float:
@@ -112,16 +119,16 @@ def test_estimate_advances_over_the_measured_interval(rng: np.random.Generator) 
     ctrl.compute_from_velocity(q, v, t)
     for dt in (1.0e-3, 0.62e-3, 2.0e-3, 2.9e-3, 1.37e-3):
         before = ctrl.last_step
-        sigma_prev = before.sigma.copy()
-        rate_prev = (before.sigma_predicted - before.sigma) / H
-        dhat_prev = before.disturbance_estimate.copy()
+        sigma_prev = _view(before.sigma).copy()
+        rate_prev = (_view(before.sigma_predicted) - sigma_prev) / H
+        dhat_prev = _view(before.disturbance_estimate).copy()
         q = robot.integrate(q, dt * v)
         v = v + dt * rng.standard_normal(robot.nv)
         t += dt
         ctrl.compute_from_velocity(q, v, t)
         now = ctrl.last_step
-        expected = dhat_prev + 0.4 * (now.sigma - sigma_prev - dt * rate_prev) / dt
-        np.testing.assert_allclose(now.disturbance_estimate, expected, rtol=1e-9, atol=1e-9)
+        expected = dhat_prev + 0.4 * (_view(now.sigma) - sigma_prev - dt * rate_prev) / dt
+        np.testing.assert_allclose(_view(now.disturbance_estimate), expected, rtol=1e-9, atol=1e-9)
     assert ctrl.clock_restarts == 0
 
 
@@ -134,11 +141,11 @@ def test_intervals_outside_the_band_restart_counted_and_warned_once(interval: fl
     q, v = ctrl.trajectory(0.0)[0] + 0.01, np.full(robot.nv, 0.2)
     for k in range(3):
         ctrl.compute_from_velocity(q, v + k, k * H)
-    assert np.abs(ctrl.last_step.disturbance_estimate).max() > 0.0
+    assert np.abs(_view(ctrl.last_step.disturbance_estimate)).max() > 0.0
     with pytest.warns(ClockWarning, match="outside"):
         ctrl.compute_from_velocity(q, v, 2 * H + interval)
     assert ctrl.clock_restarts == 1
-    assert np.all(ctrl.last_step.disturbance_estimate == 0.0)
+    assert np.all(_view(ctrl.last_step.disturbance_estimate) == 0.0)
     with warnings.catch_warnings():
         warnings.simplefilter("error", ClockWarning)  # warned once per controller
         ctrl.compute_from_velocity(q, v + 0.1, 2 * H + interval + 10.0)
@@ -154,7 +161,7 @@ def test_intervals_inside_the_band_advance(periods: float) -> None:
     ctrl.compute_from_velocity(q, v, 0.0)
     ctrl.compute_from_velocity(q, v + 0.5, periods * H)
     assert ctrl.clock_restarts == 0
-    assert np.abs(ctrl.last_step.disturbance_estimate).max() > 0.0
+    assert np.abs(_view(ctrl.last_step.disturbance_estimate)).max() > 0.0
 
 
 # ------------------------------------------------------------ all or nothing
@@ -197,7 +204,9 @@ class _FailingTrajectory:
 def test_a_failed_call_leaves_the_controller_as_it_was(fault: str, rng: np.random.Generator) -> None:
     """Bad call at t3, good call at t4: equal, bit for bit, to a controller that never saw t3."""
     robot = _singular_arm() if fault == "singular" else load_arm("panda")
-    traj = pr.ConstantTrajectory(np.array([0.3, 0.2]), 2) if fault == "singular" else default_joint_trajectory(robot)[0]
+    traj: Any = (
+        pr.ConstantTrajectory(np.array([0.3, 0.2]), 2) if fault == "singular" else default_joint_trajectory(robot)[0]
+    )
     bad_time = 3 * H
     if fault == "trajectory":
         traj = _FailingTrajectory(traj, bad_time)
@@ -266,7 +275,9 @@ def test_velocity_spike_raises_by_default_and_warn_counts() -> None:
     warn.compute_from_velocity(q, v * 1.001, H)
     assert warn.implausible_inputs == 2
     off = _implicit(robot, input_guard="off")
-    np.testing.assert_array_equal(off.compute_from_velocity(q, v, 0.0), _implicit(robot, input_guard="warn").compute_from_velocity(q, v, 0.0))
+    np.testing.assert_array_equal(
+        off.compute_from_velocity(q, v, 0.0), _implicit(robot, input_guard="warn").compute_from_velocity(q, v, 0.0)
+    )
 
 
 @pytest.mark.parametrize("side", [-1.0, 1.0])
@@ -370,16 +381,16 @@ def test_predicted_rate_under_limits_is_sigma_rate_along_the_plant(rng: np.rando
     law = _implicit(robot, traj, disturbance_gain=0.0, torque_limit=0.05 * robot.effort_limit, input_guard="off")
     probe = _implicit(robot, traj, disturbance_gain=0.0, input_guard="off")
     tau = law.compute_from_velocity(q, v, 0.2)
-    assert np.abs(law.last_step.torque_delta).max() > 1.0  # the limit binds
-    predicted = (law.last_step.sigma_predicted - law.last_step.sigma) / H
+    assert np.abs(_view(law.last_step.torque_delta)).max() > 1.0  # the limit binds
+    predicted = (_view(law.last_step.sigma_predicted) - _view(law.last_step.sigma)) / H
     eps = 1e-7
     a = pin.aba(robot.model, robot.model.createData(), q, v, tau - robot.damping * v)
     q1, v1 = robot.integrate(q, eps * v), v + eps * a
     probe.compute_from_velocity(q, v, 0.2)
-    sigma0 = probe.last_step.sigma.copy()
+    sigma0 = _view(probe.last_step.sigma).copy()
     probe.reset()
     probe.compute_from_velocity(q1, v1, 0.2 + eps)
-    fd = (probe.last_step.sigma - sigma0) / eps
+    fd = (_view(probe.last_step.sigma) - sigma0) / eps
     np.testing.assert_allclose(predicted, fd, rtol=1e-4, atol=1e-4 * np.abs(fd).max())
 
 
@@ -407,7 +418,7 @@ def test_estimate_does_not_wind_up_against_a_binding_rate_limit() -> None:
                 limited += int(np.any(clipped != tau))
                 tau = clipped
             last = tau
-            peak = max(peak, float(np.abs(ctrl.last_step.disturbance_estimate).max()))
+            peak = max(peak, float(np.abs(_view(ctrl.last_step.disturbance_estimate)).max()))
             q, v = plant.advance(k * H, q, v, tau, 5)
         peaks[label] = peak
     assert informed.limited_steps > 20  # the limit binds
@@ -440,7 +451,9 @@ def test_two_threads_on_one_robot_model_give_the_torques_of_each_alone(rng: np.r
     together: list[list[np.ndarray]] = [[], []]
     barrier = threading.Barrier(2)
     threads = [
-        threading.Thread(target=run, args=(_implicit(robot, traj, torque_rate_limit=1e4), inputs[i], together[i], barrier))
+        threading.Thread(
+            target=run, args=(_implicit(robot, traj, torque_rate_limit=1e4), inputs[i], together[i], barrier)
+        )
         for i in range(2)
     ]
     for thread in threads:

@@ -104,10 +104,10 @@ def test_configuration_record_holds_typed_fields() -> None:
 @pytest.mark.parametrize("discretization", ["explicit", "implicit"])
 def test_last_step_is_a_read_only_view_without_copies(discretization: str, rng: np.random.Generator) -> None:
     robot = load_arm("kinova")  # continuous joints: q_d has nq != nv entries
-    kwargs = {"period": 1e-3} if discretization == "implicit" else {}
     ctrl = pr.PBSMCController(
         robot, _sinusoid(robot), pr.LinearSurface(4.0, robot.nv), pr.NormPotential(2.0, 1.3, 2.0),
-        factor="symmetric", discretization=discretization, input_guard="off", **kwargs,
+        factor="symmetric", discretization=discretization, input_guard="off",
+        period=1e-3 if discretization == "implicit" else None,
     )  # fmt: skip
     step = ctrl.last_step
     views = [step.tau, step.sigma, step.grad_potential, step.eta_err, step.q_err, step.Lambda, step.T]

@@ -34,7 +34,6 @@ from pbsmc_robot.controllers.clock import StepClock
 from pbsmc_robot.controllers.step import ControlStep
 from pbsmc_robot.exceptions import (
     DimensionError,
-    ImplausibleInputError,
     ImplausibleInputWarning,
     LambdaNotPositiveWarning,
     NonFiniteError,
@@ -253,8 +252,7 @@ class TrackingController(ABC):
         return self._step(q, v, t, velocity_given=True).copy()
 
     def reset(self) -> None:
-        """Forget the previous step: the implicit law's estimate starts again at zero, and the rate
-        limit's reference is g(q) again (a fresh start)."""
+        """Forget the previous step: a fresh start (the estimate at zero, the rate limit's reference g(q))."""
         self._clock.reset()
         self._last_sample = (b"", b"")
 
@@ -421,7 +419,6 @@ class TrackingController(ABC):
         if status == law.STATUS_LIMITED:
             self.limited_steps += 1
             return
-        robot = self.robot
         inputs = [("q", q), ("v" if velocity_given else "p", x)]
         inputs += list(zip(("trajectory q_d", "trajectory qd_d", "trajectory qdd_d"), sample, strict=True))
         for name, arr in inputs:

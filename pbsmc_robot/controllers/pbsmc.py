@@ -113,7 +113,8 @@ class PBSMCController(TrackingController):
         self.disturbance_gain = None if implicit_step is None else implicit_step[2]
         super().__init__(
             robot, trajectory, surface, potential, factor, implicit_step=implicit_step, period=self.period,
-            torque_limit=torque_limit, torque_rate_limit=torque_rate_limit, input_guard=input_guard, hold_stale=hold_stale,
+            torque_limit=torque_limit, torque_rate_limit=torque_rate_limit, input_guard=input_guard,
+            hold_stale=hold_stale,
         )  # fmt: skip
 
     @classmethod

@@ -259,7 +259,6 @@ def run_case(
     controller's default horizon (= period) and disturbance gain.
     """
     robot = planar_arm()
-    options = {"period": 1.0 / control_rate} if discretization == "implicit" else {}
     controller = PBSMCController(
         robot,
         PlanarCircleTrajectory(),
@@ -267,7 +266,7 @@ def run_case(
         case.potential,
         factor="cholesky",
         discretization=discretization,
-        **options,
+        period=1.0 / control_rate if discretization == "implicit" else None,
     )
     result = simulate(
         robot,
