@@ -372,17 +372,40 @@ def test_a_stale_sample_is_held_and_an_identical_sample_at_rest_is_not() -> None
     assert not np.array_equal(at_rest.last_step.q_d, q_d_first)  # the step ran at the new time
 
 
-def test_predicted_rate_under_limits_is_sigma_rate_along_the_plant(rng: np.random.Generator) -> None:
-    """sdot = dhat - Lambda~ g + T^T delta (alpha = 0: dhat = 0) against d sigma/dt along ABA."""
-    robot = load_arm("ur5")
+def _surface(robot: pr.RobotModel, kind: str, K: np.ndarray) -> pr.SlidingSurface:
+    if kind == "linear":
+        return pr.LinearSurface(K)
+    n = robot.nv
+    return pr.NonlinearSurface(  # dphi/deta~ != I: the general path, erratum 2
+        lambda qe, ee: K @ qe + 0.2 * np.sin(qe) + ee + 0.3 * np.tanh(ee),
+        lambda qe, ee: K + 0.2 * np.diag(np.cos(qe)),
+        lambda qe, ee: np.eye(n) + 0.3 * np.diag(1.0 - np.tanh(ee) ** 2),
+        n,
+    )
+
+
+@pytest.mark.parametrize("kind", ["linear", "nonlinear"])
+@pytest.mark.parametrize("name", ["ur5", "kinova"])
+def test_predicted_rate_under_limits_is_sigma_rate_along_the_plant(
+    name: str, kind: str, rng: np.random.Generator
+) -> None:
+    """sdot = dhat - Lambda~ g + Phi_eta T^T delta (alpha = 0: dhat = 0) against d sigma/dt along ABA."""
+    robot = load_arm(name)
     traj, _ = default_joint_trajectory(robot)
-    q = traj(0.2)[0] + 0.05 * rng.standard_normal(robot.nv)
+    q = robot.integrate(traj(0.2)[0], 0.05 * rng.standard_normal(robot.nv))
     v = 0.3 * rng.standard_normal(robot.nv)
-    law = _implicit(robot, traj, disturbance_gain=0.0, torque_limit=0.05 * robot.effort_limit, input_guard="off")
-    probe = _implicit(robot, traj, disturbance_gain=0.0, input_guard="off")
-    tau = law.compute_from_velocity(q, v, 0.2)
-    assert np.abs(_view(law.last_step.torque_delta)).max() > 1.0  # the limit binds
-    predicted = (_view(law.last_step.sigma_predicted) - _view(law.last_step.sigma)) / H
+    K = 3.0 * np.eye(robot.nv)
+
+    def law(**limits) -> pr.PBSMCController:
+        return pr.PBSMCController(
+            robot, traj, _surface(robot, kind, K), pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric",
+            discretization="implicit", period=H, disturbance_gain=0.0, input_guard="off", **limits,
+        )  # fmt: skip
+
+    limited, probe = law(torque_limit=0.05 * robot.effort_limit), law()
+    tau = limited.compute_from_velocity(q, v, 0.2)
+    assert np.abs(_view(limited.last_step.torque_delta)).max() > 1.0  # the limit binds
+    predicted = (_view(limited.last_step.sigma_predicted) - _view(limited.last_step.sigma)) / H
     eps = 1e-7
     a = pin.aba(robot.model, robot.model.createData(), q, v, tau - robot.damping * v)
     q1, v1 = robot.integrate(q, eps * v), v + eps * a
@@ -392,6 +415,39 @@ def test_predicted_rate_under_limits_is_sigma_rate_along_the_plant(rng: np.rando
     probe.compute_from_velocity(q1, v1, 0.2 + eps)
     fd = (_view(probe.last_step.sigma) - sigma0) / eps
     np.testing.assert_allclose(predicted, fd, rtol=1e-4, atol=1e-4 * np.abs(fd).max())
+
+
+def test_kpes_and_the_general_path_keep_their_limits_and_roll_back(rng: np.random.Generator) -> None:
+    """KPES (explicit, fused) and a nonlinear surface (general path) under limits; a failed call rolls back."""
+    robot = load_arm("panda")
+    traj, _ = default_joint_trajectory(robot)
+    K = 3.0 * np.eye(robot.nv)
+    rate, cap = 500.0, 0.5 * robot.effort_limit
+    controllers = [
+        pr.KPESController(robot, traj, pr.LinearSurface(K), pr.QuadraticPotential(4.0), damping=5.0,
+                          factor="symmetric", period=H, torque_limit=cap, torque_rate_limit=rate),
+        pr.PBSMCController(robot, traj, _surface(robot, "nonlinear", K), pr.NormPotential(5.0, 1.0, 2.0),
+                           factor="symmetric", discretization="implicit", period=H, torque_limit=cap,
+                           torque_rate_limit=rate),
+    ]  # fmt: skip
+    for ctrl in controllers:
+        q = traj(0.0)[0]
+        for k in range(20):
+            q = robot.integrate(q, 0.02 * rng.standard_normal(robot.nv))
+            v = 0.2 * rng.standard_normal(robot.nv)
+            if k == 0:
+                last = robot.gravity_torque(q)  # a fresh start: within rate * h of g(q)
+            before = np.array(ctrl.last_step.tau)
+            spike = v.copy()
+            spike[0] = 50.0
+            with pytest.raises(ImplausibleInputError):
+                ctrl.compute_from_velocity(q, spike, k * H)
+            np.testing.assert_array_equal(ctrl.last_step.tau, before)
+            tau = ctrl.compute_from_velocity(q, v, k * H)
+            assert np.all(np.abs(tau - last) <= rate * H * (1 + 1e-12) + 1e-12)
+            assert np.all(np.abs(tau) <= cap)
+            last = tau
+        assert ctrl.limited_steps > 0
 
 
 def test_estimate_does_not_wind_up_against_a_binding_rate_limit() -> None:
