@@ -4,18 +4,22 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot.simulation import EXIT_CODES, VERDICT_STATUSES, RunVerdict, SimulationResult, run_verdict
+from pbsmc_robot.simulation import EXIT_CODES, VERDICT_STATUSES, RunVerdict, SimulationResult, run_verdict, simulate
 from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.verdict import (
     DECAY_FACTOR,
     DEFAULT_TOLERANCE_FLOOR,
+    JOINT_LIMIT_TOLERANCE,
     CheckKind,
     Finding,
+    PositionLimits,
     VerdictStatus,
     default_tolerance,
     describe_finding,
@@ -260,8 +264,9 @@ def test_bad_thresholds_are_refused(kwargs: dict, message: str) -> None:
 # ------------------------------------------------------------- findings as values
 def test_statuses_and_kinds_are_enums_that_read_as_their_strings() -> None:
     assert [s.value for s in VERDICT_STATUSES] == ["ok", "missed_tolerance", "still_converging", "saturated",
-                                                   "exceeded_torque_rate", "exceeded_effort", "incomplete", "diverged"]  # fmt: skip
-    assert [s.severity for s in VERDICT_STATUSES] == list(range(8))
+                                                   "exceeded_torque_rate", "exceeded_effort", "exceeded_joint_limits",
+                                                   "incomplete", "diverged"]  # fmt: skip
+    assert [s.severity for s in VERDICT_STATUSES] == list(range(9))
     assert EXIT_CODES["missed_tolerance"] == 3 and VerdictStatus("diverged") is VerdictStatus.DIVERGED  # type: ignore[index]
     assert {CheckKind.EFFORT: 1}["effort"] == 1 and f"{CheckKind.TORQUE_RATE}" == "torque_rate"  # type: ignore[index]
     assert repr(VerdictStatus.OK) == "'ok'"  # so SimulationResult's repr reads as before
@@ -308,3 +313,97 @@ def test_a_nan_error_is_no_peak_and_never_over_the_tolerance() -> None:
     error[700, 0] = np.nan
     finding = run_verdict(synthetic(error), tolerance=1e-3).finding(CheckKind.TOLERANCE)
     assert finding is not None and finding.passed and finding.measured == pytest.approx(1e-4)
+
+
+# ------------------------------------------------------------------- joint limits
+class Still:
+    """Zero torque, holding a constant q_d: the horizontal planar arm stays where it starts."""
+
+    def __init__(self, q_d: np.ndarray) -> None:
+        self.q_d = np.asarray(q_d, dtype=float)
+
+    def trajectory(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.q_d, np.zeros(2), np.zeros(2)
+
+    def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
+        return np.zeros(2)
+
+
+def test_joint_limits_from_the_urdf_as_the_model_reads_them() -> None:
+    planar = load_arm("planar")
+    limits = PositionLimits.from_model(planar.model)
+    np.testing.assert_array_equal(limits.lower, [-math.pi, -math.pi])
+    np.testing.assert_array_equal(limits.upper, [math.pi, math.pi])
+    assert limits.column.tolist() == [0, 1] and not limits.lower.flags.writeable
+    panda = load_arm("panda")
+    lo, hi = panda.tangent_bounds()  # the Panda's neutral is 0: its bounds are its URDF limits
+    got = PositionLimits.from_model(panda.model)
+    np.testing.assert_allclose(got.lower, lo)
+    np.testing.assert_allclose(got.upper, hi)
+    kinova = load_arm("kinova")  # continuous joints (cos, sin): no range; the others map to their column
+    got = PositionLimits.from_model(kinova.model)
+    for jid, kind in enumerate(kinova.joint_types, start=1):
+        joint = kinova.model.joints[jid]
+        if kind == "continuous":
+            assert got.column[joint.idx_v] == -1 and got.upper[joint.idx_v] == math.inf
+        else:
+            assert got.column[joint.idx_v] == joint.idx_q
+            assert got.lower[joint.idx_v] == kinova.model.lowerPositionLimit[joint.idx_q]
+    assert got.as_dict()["upper"].count(None) == int(np.count_nonzero(~got.limited))
+
+
+def test_a_desired_trajectory_or_a_state_past_a_joint_limit_fails_both_sides() -> None:
+    planar = load_arm("planar")
+    names = planar.joint_names
+    inside = np.array([math.pi - 1e-7, -1.0])
+    within_tol = np.array([math.pi + 0.5 * JOINT_LIMIT_TOLERANCE, -1.0])
+    outside = np.array([math.pi + 2e-6, -1.0])
+    for q in (inside, within_tol):
+        res = simulate(planar, Still(q), 0.05, q0=q)
+        finding = res.verdict.finding("joint_limits")  # type: ignore[union-attr]
+        assert res.verdict.passed and finding is not None and finding.passed, finding  # type: ignore[union-attr]
+        assert finding.joint == 0 and finding.measured == pytest.approx(q[0] - math.pi, abs=1e-12)
+    assert finding is not None and "within the joint ranges" in finding.describe(names)
+    res = simulate(planar, Still(outside), 0.05, q0=outside)
+    verdict = res.verdict
+    finding = verdict.finding(CheckKind.JOINT_LIMITS)  # type: ignore[union-attr]
+    assert verdict.status is VerdictStatus.EXCEEDED_JOINT_LIMITS and verdict.exit_code == 4  # type: ignore[union-attr]
+    assert finding is not None and not finding.passed and finding.source == "q_d" and finding.joint == 0
+    assert finding.measured == pytest.approx(2e-6, rel=1e-6) and finding.count == 51 and finding.time == 0.0
+    assert finding.limits == (-math.pi, math.pi) and finding.reference == pytest.approx(2e-6, rel=1e-6)
+    text = finding.describe(names)
+    assert "desired trajectory q_d on joint joint1 leaves its range [-3.14159, 3.14159] rad by 2e-06 rad" in text
+    assert "51 samples out from t = 0 s; q leaves it by 2e-06 rad" in text
+    assert (
+        finding.as_dict()["limits"] == [-math.pi, math.pi] and finding.as_dict()["failure"] == "exceeded_joint_limits"
+    )
+    # The state past the lower limit of joint 2, the trajectory inside: the state is named.
+    q0 = np.array([0.0, -math.pi - 3e-6])
+    res = simulate(planar, Still(np.zeros(2)), 0.05, q0=q0)
+    finding = res.verdict.finding("joint_limits")  # type: ignore[union-attr]
+    assert finding is not None and not finding.passed and finding.source == "q" and finding.joint == 1
+    assert finding.measured == pytest.approx(3e-6, rel=1e-6)
+    assert "state q on joint joint2 leaves its range" in finding.describe(names) and "q_d stays within it" in (
+        finding.describe(names)
+    )
+    assert "exceeded_joint_limits" in res.verdict.failure_names  # type: ignore[union-attr]
+
+
+def test_joint_limit_findings_on_arrays_and_no_check_without_limits() -> None:
+    planar = load_arm("planar")
+    limits = PositionLimits.from_model(planar.model)
+    q_d = np.zeros((1001, 2))
+    q_d[600:610, 1] = -math.pi - 1e-3  # ten samples of q_d past joint 2's lower limit
+    result = replace(synthetic(constant(0.0), q_d=q_d), position_limits=limits)
+    verdict = run_verdict(result, tolerance=1.0)
+    finding = verdict.finding("joint_limits")
+    assert finding is not None and finding.count == 10 and finding.time == pytest.approx(0.6)
+    assert finding.joint == 1 and finding.limits == (-math.pi, math.pi) and finding.measured == pytest.approx(1e-3)
+    assert [f.kind for f in verdict.findings] == ["tolerance", "convergence", "effort", "joint_limits", "saturation",
+                                                  "completion"]  # fmt: skip
+    assert run_verdict(synthetic(constant(0.0), q_d=q_d), tolerance=1.0).finding("joint_limits") is None
+    none = PositionLimits(np.full(2, -math.inf), np.full(2, math.inf), np.full(2, -1))
+    assert run_verdict(replace(result, position_limits=none), tolerance=1.0).finding("joint_limits") is None
+    json.dumps(run_verdict(result, tolerance=1.0).as_dict(), allow_nan=False)
+    with pytest.raises(pr.DimensionError, match="position limits"):
+        PositionLimits(np.zeros(2), np.ones(3), np.zeros(2))

@@ -7,15 +7,18 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pbsmc_robot._json import jsonable
+from pbsmc_robot.simulation.faults import LoopFaults
 from pbsmc_robot.simulation.metrics import SimulationMetrics
-from pbsmc_robot.simulation.verdict import RunVerdict, run_verdict
+from pbsmc_robot.simulation.verdict import PositionLimits, RunVerdict, run_verdict
 
 STATUSES = ("ok", "diverged", "controller_error", "integrator_failed")
 """Possible :attr:`SimulationResult.status` values.
 
 ``ok``: the run covered the whole duration. ``diverged``: the plant state became
 non-finite or exceeded the velocity bound. ``controller_error``: the controller raised a
-library error at a finite state (singular inertia, non-finite torque). ``integrator_failed``:
+library error at a finite state (singular inertia, non-finite torque) and
+``on_controller_error="stop"`` (the default; with ``"hold"`` the run goes on under the previous
+torque and counts the error, :attr:`SimulationResult.controller_errors`). ``integrator_failed``:
 the adaptive integrator gave up. In every case the samples before the event are kept.
 Whether a completed run was *good* is its :attr:`SimulationResult.verdict`
 (:mod:`pbsmc_robot.simulation.verdict`).
@@ -29,14 +32,18 @@ class SimulationResult:
     ``N`` is the number of samples kept (``duration * control_rate + 1`` for a complete
     run, fewer if it stopped early); ``t[0] = 0`` and ``q[0] = q0``. The torque at
     sample k is the one held over :math:`[t_k, t_{k+1})` (zero-order hold). All arrays
-    are read-only.
+    are read-only. With loop faults (``simulate(faults=...)``) the arrays keep their meaning:
+    ``t``, ``q``, ``v``, ``p`` are the true plant samples, ``tau`` the torque applied (held over
+    a skipped call or a held controller error), whatever the controller was given.
 
     Attributes:
         t: Times ``(N,)``, s.
         q: Plant configuration ``(N, nq)``.
         v: Plant joint velocity ``(N, nv)``, rad/s.
         p: Plant momentum :math:`p = M(q) v` ``(N, nv)``, N m s.
-        q_d: Desired configuration ``(N, nq)`` (nan if the controller has none).
+        q_d: Desired configuration ``(N, nq)`` (nan if the controller has none). With loop faults
+            and a controller with a ``trajectory``, the trajectory at the true sample times
+            (plus the clock offset), not at the jittered times the controller read.
         tracking_error: :math:`\tilde q = q \ominus q^d` of the true state ``(N, nv)``.
         tau: Applied torque (after saturation) ``(N, nv)``, N m.
         tau_command: Torque the controller asked for ``(N, nv)``, N m.
@@ -62,6 +69,13 @@ class SimulationResult:
         verdict: :class:`~pbsmc_robot.simulation.RunVerdict` with the default thresholds
             (:func:`~pbsmc_robot.simulation.run_verdict`); :meth:`with_verdict` recomputes it
             with others. None only for a result built without one.
+        position_limits: The plant's URDF position limits the verdict's ``joint_limits`` check
+            holds ``q_d`` and ``q`` to (:class:`~pbsmc_robot.simulation.verdict.PositionLimits`);
+            None: no check.
+        controller_errors: Control steps at which the controller raised a library error and the
+            previous torque was held (``on_controller_error="hold"``); 0 otherwise.
+        first_controller_error: The first such error's message (``""`` if none).
+        faults: The :class:`~pbsmc_robot.simulation.LoopFaults` of the run (None: a perfect loop).
     """
 
     t: np.ndarray
@@ -88,6 +102,10 @@ class SimulationResult:
     effort_limit: np.ndarray | None = None
     desired_range: np.ndarray | None = None
     verdict: RunVerdict | None = None
+    position_limits: PositionLimits | None = None
+    controller_errors: int = 0
+    first_controller_error: str = ""
+    faults: LoopFaults | None = None
 
     @property
     def ok(self) -> bool:
@@ -138,6 +156,9 @@ class SimulationResult:
             "integrator": self.integrator,
             "saturation_count": self.saturation_count,
             "saturation_hits": [int(x) for x in self.saturation_hits],
+            "controller_errors": self.controller_errors,
+            "first_controller_error": self.first_controller_error or None,
+            "faults": None if self.faults is None else self.faults.as_dict(),
             "wall_time": self.wall_time,
             "real_time_factor": jsonable(self.real_time_factor),
             "lambda_min_min": jsonable(float(np.nanmin(self.lambda_min)))

@@ -9,6 +9,8 @@ integrated to :math:`t_{k+1}` with :math:`\Delta t / h` fixed steps (default
 :math:`h = \Delta t / 5`) or adaptively.
 A run that blows up stops with a status and keeps its samples (docs/simulation.md); every
 result carries a verdict with the default thresholds (:mod:`pbsmc_robot.simulation.verdict`).
+``faults=`` applies the faults of a real loop (clock jitter and offset, missed cycles, dropouts,
+velocity spikes: :mod:`pbsmc_robot.simulation.faults`) to what the controller is given.
 """
 
 from __future__ import annotations
@@ -25,17 +27,23 @@ from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.controllers.step import Controller, ControlStep
 from pbsmc_robot.exceptions import DimensionError, ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, as_loop_faults
 from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.plant import Disturbance, IntegrationFailed, Plant
 from pbsmc_robot.simulation.result import SimulationResult
 from pbsmc_robot.simulation.sensors import SensorModel, as_sensor_model
-from pbsmc_robot.simulation.verdict import run_verdict
+from pbsmc_robot.simulation.verdict import PositionLimits, run_verdict
 
 if TYPE_CHECKING:
     from pbsmc_robot.mujoco_model import MujocoOptions
 
 FEEDBACKS = ("momentum", "velocity")
 """What the controller is given besides q: the plant's momentum p, or its velocity v."""
+
+CONTROLLER_ERROR_POLICIES = ("stop", "hold")
+"""What a library error of the controller does to the run (after its first step): ``"stop"`` ends
+it with status ``"controller_error"``; ``"hold"`` holds the previous torque for that period and
+counts the error (:attr:`SimulationResult.controller_errors`)."""
 
 ENGINES = ("pinocchio", "mujoco")
 """Plant engines: the library's own integration of Pinocchio's dynamics
@@ -111,6 +119,21 @@ class _Recorder:
                 j = 0
             self._lam[j] = step.Lambda
 
+    def hold(self, k: int) -> None:
+        """Sample k repeats sample k-1's quantities: the controller was not called (or failed) at k."""
+        if self.step is None:
+            return
+        for dest, _ in self._pairs:
+            dest[k] = dest[k - 1]
+        self.q_d[k] = self.q_d[k - 1]
+        self.potential[k] = self.potential[k - 1]
+        if self._lam is not None:
+            j = k - self._lam_start
+            if j == _LAMBDA_CHUNK:
+                self._flush(k)
+                j = 0
+            self._lam[j] = self._lam[(j - 1) % _LAMBDA_CHUNK]  # after a flush, k-1's is still the last row
+
     def _flush(self, stop: int) -> None:
         count = stop - self._lam_start
         if count > 0 and self._lam is not None:
@@ -154,6 +177,8 @@ def simulate(
     mujoco_integrator: str = "implicitfast",
     mujoco_options: MujocoOptions | None = None,
     sensor: SensorModel | str | None = None,
+    faults: LoopFaults | None = None,
+    on_controller_error: str = "stop",
 ) -> SimulationResult:
     r"""Simulate ``controller`` on a plant for ``duration`` seconds.
 
@@ -210,6 +235,19 @@ def simulate(
             forms v (exact, differenced or filtered) and delays both by whole periods; the
             controller then gets ``(q, v)`` through ``compute_from_velocity``. Noise, if asked,
             is added to the true state before the sensor.
+        faults: The faults of a real control loop applied to what the controller is given
+            (:class:`~pbsmc_robot.simulation.LoopFaults`, docs/simulation.md, "Loop faults"):
+            jittered and offset timestamps (the plant is still sampled at ``k / control_rate``),
+            skipped calls (the previous torque held two periods), dropouts (the stale sample of
+            the step before, with time advancing), one-sample velocity spikes; applied after the
+            noise and the sensor. Default None: a perfect loop, as before. The recorded arrays
+            keep their meaning (the true state, the applied torque); ``q_d`` and the tracking
+            error are then the controller's trajectory at the true times (plus the offset).
+        on_controller_error: ``"stop"`` (default): a library error (:class:`~pbsmc_robot.PbsmcError`)
+            of the controller after its first step ends the run with status
+            ``"controller_error"``; ``"hold"``: the previous torque is held for that period and
+            the run goes on; the result counts the errors (``controller_errors``) and keeps the
+            first one's message. An error at the first step is always raised.
 
     Returns:
         A :class:`~pbsmc_robot.simulation.SimulationResult`; its ``status`` says whether the run
@@ -217,13 +255,20 @@ def simulate(
         ``result.with_verdict(...)`` for others) whether it tracked within the limits.
 
     Raises:
-        ParameterError: Bad rates, duration, options, or a controller without ``compute``;
+        ParameterError: Bad rates, duration, options, faults whose events fall after the run or
+            on a joint the arm does not have, or a controller without ``compute``;
             ``engine="mujoco"`` without MuJoCo installed (``pip install ".[mujoco]"``).
         DimensionError: Wrong shapes of q0, v0, limits, noise, a plant with other joints.
         ModelError: ``engine="mujoco"`` on an arm MuJoCo cannot reproduce (no URDF, a URDF
             MuJoCo imports differently: :func:`~pbsmc_robot.mujoco_model.build_mujoco_model`).
     """
     wall_start = time.perf_counter()
+    if on_controller_error not in CONTROLLER_ERROR_POLICIES:
+        raise ParameterError(
+            f"on_controller_error must be one of {CONTROLLER_ERROR_POLICIES}, got {on_controller_error!r}"
+        )
+    hold_errors = on_controller_error == "hold"
+    loop_faults = as_loop_faults(faults)
     compute = getattr(controller, "compute", None)
     if not callable(compute):
         raise ParameterError(f"controller must have compute(q, p, t), got {type(controller).__name__}")
@@ -297,6 +342,7 @@ def simulate(
     max_velocity = float(max_velocity)
 
     n_samples = n_steps + 1
+    plan = None if loop_faults is None else loop_faults.schedule(n_samples, dt, nv)
     t_arr = np.arange(n_samples) * dt
     q_arr = np.empty((n_samples, nq))
     v_arr = np.empty((n_samples, nv))
@@ -314,6 +360,8 @@ def simulate(
     status, message = "ok", f"completed {duration:g} s ({n_steps} control steps)"
     kept = n_samples
     shape_v = (nv,)
+    delivery = None if plan is None else _Delivery(plan, feedback == "momentum", momentum_of)
+    errors, first_error = 0, ""
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(n_samples):
             t = t_arr[k]
@@ -324,14 +372,29 @@ def simulate(
                 x_meas = x_meas + std_x * rng.standard_normal(nv)
             if meter is not None:
                 q_meas, x_meas = meter.measure(q_meas, x_meas)
-            try:
-                tau = compute(q_meas, x_meas, t)
-            except PbsmcError as exc:
-                if k == 0:
-                    raise
-                status, kept = "controller_error", k
-                message = f"the controller failed at t = {t:.6g} s: {exc}"
-                break
+            called = True
+            if delivery is None:
+                t_call = t
+            else:
+                q_meas, x_meas = delivery.deliver(k, q, q_meas, x_meas)
+                t_call = delivery.times[k]
+                called = not delivery.skipped[k]
+            if called:
+                try:
+                    tau = compute(q_meas, x_meas, t_call)
+                except PbsmcError as exc:
+                    if k == 0:
+                        raise
+                    if not hold_errors:
+                        status, kept = "controller_error", k
+                        message = f"the controller failed at t = {t:.6g} s: {exc}"
+                        break
+                    errors += 1
+                    if errors == 1:
+                        first_error = f"t = {t:.6g} s: {exc}"
+                    called = False
+            if not called:  # a skipped call or a held error: the previous command, for one more period
+                tau = tau_cmd[k - 1].copy()
             tau = np.asarray(tau, dtype=float)
             if tau.shape != shape_v:
                 raise DimensionError("controller torque", shape_v, tau.shape)
@@ -339,7 +402,10 @@ def simulate(
             v_arr[k] = v
             p_arr[k] = p
             tau_cmd[k] = tau
-            record(k)
+            if called:
+                record(k)
+            else:
+                recorder.hold(k)
             if limit is not None:
                 over = np.abs(tau) > limit
                 if over.any():
@@ -368,10 +434,17 @@ def simulate(
                 )
                 break
     recorder.finish(kept)
+    if errors:
+        message += (
+            f"; the controller raised at {errors} control step{'s' if errors > 1 else ''} and the previous "
+            f"torque was held {'there' if errors == 1 else 'at each'} (first at {first_error})"
+        )
 
     sl = slice(0, kept)
     q_keep = q_arr[sl]
-    q_d, tracking_error = _desired(robot, controller, recorder, q_keep, t_arr[sl])
+    # With faults (or held errors, whose steps repeat the previous q_d) q_d is resampled at the true times.
+    clock = (t_arr[sl] if errors else None) if loop_faults is None else t_arr[sl] + loop_faults.clock_offset
+    q_d, tracking_error = _desired(robot, controller, recorder, q_keep, t_arr[sl], clock)
     hamiltonian = 0.5 * np.einsum("ij,ij->i", recorder.eta_err[sl], recorder.eta_err[sl]) + recorder.potential[sl]
     metrics = compute_metrics(
         t_arr[sl],
@@ -408,6 +481,10 @@ def simulate(
         metrics=metrics,
         effort_limit=_ro(plant_robot.effort_limit if given_limit is None else given_limit),
         desired_range=_ro(_desired_range(robot, q_d)),
+        position_limits=PositionLimits.from_model(plant_robot.model),
+        controller_errors=errors,
+        first_controller_error=first_error,
+        faults=loop_faults,
     )
     return replace(result, verdict=run_verdict(result))
 
@@ -460,21 +537,61 @@ def _desired_range(robot: RobotModel, q_d: np.ndarray) -> np.ndarray:
 
 
 def _desired(
-    robot: RobotModel, controller: Any, recorder: _Recorder, q: np.ndarray, t: np.ndarray
+    robot: RobotModel,
+    controller: Any,
+    recorder: _Recorder,
+    q: np.ndarray,
+    t: np.ndarray,
+    clock: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """q_d as the controller sampled it (or from its trajectory) and the true tracking error q (-) q_d."""
+    """q_d as the controller sampled it (or from its trajectory) and the true tracking error q (-) q_d.
+
+    With loop faults or held controller errors (``clock``: the true sample times on the
+    controller's clock, without the jitter) q_d is the controller's trajectory at those times
+    when it has one: the error is then the arm's against the trajectory in real time, not
+    against the jittered or held samples.
+    """
     n = q.shape[0]
     model = robot.model
-    if recorder.has_q_d:
+    trajectory = getattr(controller, "trajectory", None)
+    if recorder.has_q_d and (clock is None or not callable(trajectory)):
         q_d = recorder.q_d[:n].copy()
     else:
-        trajectory = getattr(controller, "trajectory", None)
         if not callable(trajectory):
             return np.full((n, robot.nq), np.nan), np.full((n, robot.nv), np.nan)
-        q_d = np.array([np.asarray(trajectory(tk)[0], dtype=float) for tk in t]).reshape(n, robot.nq)
+        times = t if clock is None else clock
+        q_d = np.array([np.asarray(trajectory(tk)[0], dtype=float) for tk in times]).reshape(n, robot.nq)
     if robot.is_euclidean:
         return q_d, q - q_d
     return q_d, np.array([pin.difference(model, q_d[k], q[k]) for k in range(n)]).reshape(n, robot.nv)
+
+
+class _Delivery:
+    """What the controller is given under loop faults: stale samples in a dropout, velocity spikes.
+
+    The samples before a dropout are kept (copied) so that a dropout repeats the last one the
+    controller got before it (without that sample's spike, which lasts one sample).
+    """
+
+    def __init__(self, plan: FaultSchedule, momentum: bool, momentum_of: Any) -> None:
+        self.times = plan.times
+        self.skipped = plan.skipped
+        self.stale = plan.stale
+        self.spikes = plan.spikes
+        self.momentum = momentum
+        self.momentum_of = momentum_of
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+
+    def deliver(self, k: int, q: np.ndarray, q_meas: np.ndarray, x_meas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (q, p or v) given at step k: the measurement, or the stale one, plus a spike."""
+        if self.stale[k] and self._last is not None:
+            q_meas, x_meas = self._last
+        else:
+            self._last = (np.array(q_meas, dtype=float), np.array(x_meas, dtype=float))
+        spike = self.spikes.get(k)
+        if spike is not None:  # in velocity; through the plant's inertia with momentum feedback
+            x_meas = x_meas + (self.momentum_of(q, spike) if self.momentum else spike)
+        return q_meas, x_meas
 
 
 def _noise(value: float | np.ndarray, name: str, nv: int) -> np.ndarray | None:

@@ -24,6 +24,12 @@ one :class:`Finding` (docs/simulation.md has the same definitions):
   joint with the largest peak/limit ratio.
 * ``torque_rate`` (only with a limit): :math:`|\tau_i(t_{k+1}) - \tau_i(t_k)|/\Delta t`
   against ``torque_rate_limit``, N m/s; counts the control steps above it.
+* ``joint_limits`` (only for an arm with position limits, :class:`PositionLimits`): the desired
+  :math:`q^d_i` and the state :math:`q_i` against the URDF range :math:`[l_i, u_i]` of each joint
+  with finite, sane limits (one configuration coordinate, :math:`u_i > l_i`, a range of at most
+  :math:`10^6`; continuous joints have none). Fails when either leaves its range by more than
+  :data:`JOINT_LIMIT_TOLERANCE` (rad, m for prismatic joints); names the joint, its range, the
+  worst excursion and whether it was :math:`q^d` (the trajectory asks for it) or :math:`q`.
 * ``saturation``: fails when the torque was clipped at a limit (``saturate=True``) at any
   control step: the controller asked for more than the arm can give.
 * ``completion``: fails when the run did not cover its duration (status ``diverged``,
@@ -44,7 +50,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -65,6 +71,14 @@ DECAY_FACTOR = 2.0
 """An error above the tolerance that fell by more than this factor between the two halves of
 the settling window is still converging."""
 
+JOINT_LIMIT_TOLERANCE = 1e-6
+"""How far q_d or q may leave a joint's URDF range before the ``joint_limits`` check fails, rad
+(m for prismatic joints): rounding, not a margin."""
+
+MAX_LIMIT_RANGE = 1e6
+"""A joint whose URDF range is wider than this has no position limits (as in
+:meth:`~pbsmc_robot.model.RobotModel.tangent_bounds`)."""
+
 
 class CheckKind(TextEnum):
     """What a :class:`Finding` checked; compares, hashes, prints and serialises as its value (``"tolerance"``...)."""
@@ -73,6 +87,7 @@ class CheckKind(TextEnum):
     CONVERGENCE = "convergence"
     EFFORT = "effort"
     TORQUE_RATE = "torque_rate"
+    JOINT_LIMITS = "joint_limits"
     SATURATION = "saturation"
     COMPLETION = "completion"
 
@@ -86,6 +101,7 @@ class VerdictStatus(TextEnum):
     SATURATED = "saturated"
     EXCEEDED_TORQUE_RATE = "exceeded_torque_rate"
     EXCEEDED_EFFORT = "exceeded_effort"
+    EXCEEDED_JOINT_LIMITS = "exceeded_joint_limits"
     INCOMPLETE = "incomplete"
     DIVERGED = "diverged"
 
@@ -106,11 +122,12 @@ EXIT_CODES: Mapping[VerdictStatus, int] = {
     VerdictStatus.SATURATED: 4,
     VerdictStatus.EXCEEDED_TORQUE_RATE: 4,
     VerdictStatus.EXCEEDED_EFFORT: 4,
+    VerdictStatus.EXCEEDED_JOINT_LIMITS: 4,
     VerdictStatus.INCOMPLETE: 5,
     VerdictStatus.DIVERGED: 5,
 }
 """Exit code of ``pbsmc simulate`` per verdict status: 0 pass, 3 tracking (missed tolerance,
-still converging), 4 a limit (effort, torque rate, saturation), 5 the run did not complete
+still converging), 4 a limit (effort, torque rate, saturation, joint limits), 5 the run did not complete
 (2 stays: bad arguments or a library error)."""
 
 FAILURES: Mapping[CheckKind, VerdictStatus] = {
@@ -118,6 +135,7 @@ FAILURES: Mapping[CheckKind, VerdictStatus] = {
     CheckKind.CONVERGENCE: VerdictStatus.STILL_CONVERGING,
     CheckKind.EFFORT: VerdictStatus.EXCEEDED_EFFORT,
     CheckKind.TORQUE_RATE: VerdictStatus.EXCEEDED_TORQUE_RATE,
+    CheckKind.JOINT_LIMITS: VerdictStatus.EXCEEDED_JOINT_LIMITS,
     CheckKind.SATURATION: VerdictStatus.SATURATED,
     CheckKind.COMPLETION: VerdictStatus.DIVERGED,
 }
@@ -136,21 +154,28 @@ class Finding:
         measured: The measured value of the worst joint: ``tolerance``: its largest error after
             settling; ``convergence``: its largest error in the later half of the window;
             ``effort``: its peak torque; ``torque_rate``: its peak torque rate;
-            ``saturation``: the saturated control steps; ``completion``: the simulated time
-            covered, s.
+            ``joint_limits``: the largest excursion of ``source`` beyond the joint's range
+            (negative: the smallest margin inside it); ``saturation``: the saturated control
+            steps; ``completion``: the simulated time covered, s.
         threshold: What ``measured`` was held against: the joint's tolerance (``tolerance``,
-            ``convergence``), its effort limit (``inf``: none), the torque-rate limit, 0
-            saturated steps; ``nan`` for ``completion``.
-        joint: Index of the worst joint (largest measured/threshold), None if not per joint.
+            ``convergence``), its effort limit (``inf``: none), the torque-rate limit,
+            :data:`JOINT_LIMIT_TOLERANCE`, 0 saturated steps; ``nan`` for ``completion``.
+        joint: Index of the worst joint (largest measured/threshold; ``joint_limits``: largest
+            excursion), None if not per joint.
         count: How many broke the check: samples after settling with an error above the
             tolerance; still-converging joints; samples with a torque above its limit;
-            control steps above the torque-rate limit; saturated control steps; 1 for an
-            incomplete run.
+            control steps above the torque-rate limit; samples with q_d or q out of a range;
+            saturated control steps; 1 for an incomplete run.
         unit: Unit of ``measured`` and ``threshold``.
         time: First time the check broke, s (``nan`` if it did not, or for ``convergence``).
         reference: ``convergence``: the worst joint's largest error in the earlier half of the
-            window; ``tolerance``: the start of the window :math:`t_s`; else ``nan``.
+            window; ``tolerance``: the start of the window :math:`t_s`; ``joint_limits``: the
+            largest excursion of the other signal (q when ``source`` is q_d, and the reverse) on
+            that joint; else ``nan``.
         status: ``completion``: the result's status; else ``""``.
+        limits: ``joint_limits``: the worst joint's range ``(lower, upper)``; else None.
+        source: ``joint_limits``: ``"q_d"`` when the desired trajectory leaves the worst joint's
+            range by more than the tolerance (it asks for it), else ``"q"`` (the state); else ``""``.
     """
 
     kind: CheckKind
@@ -163,6 +188,8 @@ class Finding:
     time: float = math.nan
     reference: float = math.nan
     status: str = ""
+    limits: tuple[float, float] | None = None
+    source: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", CheckKind(self.kind))  # a kind given by its value
@@ -200,6 +227,70 @@ class Finding:
             "time": finite_or_none(self.time),
             "reference": finite_or_none(self.reference),
             "status": self.status or None,
+            "limits": None if self.limits is None else [finite_or_none(x) for x in self.limits],
+            "source": self.source or None,
+        }
+
+
+@dataclass(frozen=True)
+class PositionLimits:
+    """The URDF position limits the ``joint_limits`` check holds q_d and q against, per joint (velocity order).
+
+    Only joints with finite, sane limits are checked: one configuration coordinate (revolute,
+    prismatic, helical; not continuous), ``upper > lower`` and a range of at most
+    :data:`MAX_LIMIT_RANGE` (what :meth:`~pbsmc_robot.model.RobotModel.tangent_bounds` reads).
+    Read-only arrays.
+
+    Attributes:
+        lower: Lower limit ``(nv,)``, rad (m for prismatic joints); ``-inf`` for a joint without limits.
+        upper: Upper limit ``(nv,)``; ``inf`` for a joint without limits.
+        column: Column of ``q`` and ``q_d`` holding each joint's position ``(nv,)``; -1 for a
+            joint without limits.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    column: np.ndarray
+
+    def __post_init__(self) -> None:
+        lower = _frozen(self.lower)
+        upper = _frozen(self.upper)
+        column = np.array(self.column, dtype=np.int64)
+        if not (lower.ndim == 1 and lower.shape == upper.shape == column.shape):
+            raise DimensionError("position limits", ("nv",), (lower.shape, upper.shape, column.shape),
+                                 "(lower, upper, column) of the same length")  # fmt: skip
+        column.setflags(write=False)
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+        object.__setattr__(self, "column", column)
+
+    @classmethod
+    def from_model(cls, model: Any) -> PositionLimits:
+        """The limits of a ``pinocchio.Model``'s joints (``lowerPositionLimit``, ``upperPositionLimit``)."""
+        nv = int(model.nv)
+        lower, upper = np.full(nv, -math.inf), np.full(nv, math.inf)
+        column = np.full(nv, -1, dtype=np.int64)
+        for jid in range(1, int(model.njoints)):
+            joint = model.joints[jid]
+            if joint.nq != 1 or joint.nv != 1:
+                continue  # continuous (cos, sin) and multi-dof joints: no position range
+            iq, iv = int(joint.idx_q), int(joint.idx_v)
+            low, up = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+            if math.isfinite(low) and math.isfinite(up) and up > low and up - low <= MAX_LIMIT_RANGE:
+                lower[iv], upper[iv], column[iv] = low, up, iq
+        return cls(lower, upper, column)
+
+    @property
+    def limited(self) -> np.ndarray:
+        """Which joints have a range the check holds them to ``(nv,)`` bool."""
+        return self.column >= 0
+
+    def as_dict(self) -> dict:
+        """JSON-ready dictionary (no limit as None)."""
+        return {
+            "lower": [finite_or_none(x) for x in self.lower],
+            "upper": [finite_or_none(x) for x in self.upper],
+            "column": [int(c) for c in self.column],
         }
 
 
@@ -210,7 +301,7 @@ class RunVerdict:
     Attributes:
         status: :attr:`VerdictStatus.OK` or the most severe failure (:data:`VERDICT_STATUSES`).
         findings: One :class:`Finding` per check made, in the order tolerance, convergence,
-            effort, torque rate, saturation, completion.
+            effort, torque rate, joint limits, saturation, completion.
         tolerance: Per-joint tolerance used ``(nv,)``, rad (m for prismatic joints).
         default_tolerance: Whether ``tolerance`` is the default rule (else it was given).
         settling_time: Start :math:`t_s` of the window of the tracking checks, s.
@@ -357,6 +448,8 @@ def describe_finding(finding: Finding, joint_names: Sequence[str] | None = None,
             f"torque rate {f.measured:.4g} {u}{where} exceeds the limit {f.threshold:.4g} {u}{note}: "
             f"{f.ratio:.3g} times it, {_n(f.count, 'control step')} over from t = {f.time:.3g} s"
         )
+    if f.kind is CheckKind.JOINT_LIMITS:
+        return _describe_joint_limits(f, where, note)
     if f.kind is CheckKind.SATURATION:
         if f.passed:
             return f"no torque clipped at a limit{note}"
@@ -367,6 +460,32 @@ def describe_finding(finding: Finding, joint_names: Sequence[str] | None = None,
     if f.passed:
         return f"run completed ({f.measured:.4g} s)"
     return f"run {f.status}: stopped at t = {f.measured:.4g} s{note}"
+
+
+def _describe_joint_limits(f: Finding, where: str, note: str) -> str:
+    u = f.unit
+    span = "" if f.limits is None else f" [{f.limits[0]:.6g}, {f.limits[1]:.6g}] {u}"
+    if not math.isfinite(f.measured):
+        return f"joint limits not assessed (no finite position){note}"
+    if f.passed:
+        if f.measured <= 0.0:
+            return f"q_d and q within the joint ranges: closest{where}, {-f.measured:.3g} {u} inside{span}{note}"
+        return (
+            f"q_d and q within the joint ranges up to the tolerance {f.threshold:.3g} {u}: {f.measured:.3g} {u} "
+            f"outside{span}{where}{note}"
+        )
+    who = "desired trajectory q_d" if f.source == "q_d" else "state q"
+    other = "q" if f.source == "q_d" else "q_d"
+    if not math.isfinite(f.reference):
+        also = ""
+    elif f.reference > f.threshold:
+        also = f"; {other} leaves it by {f.reference:.3g} {u}"
+    else:
+        also = f"; {other} stays within it"
+    return (
+        f"{who}{where} leaves its range{span} by {f.measured:.3g} {u} (tolerance {f.threshold:.3g} {u}){note}, "
+        f"{_n(f.count, 'sample')} out from t = {f.time:.3g} s{also}"
+    )
 
 
 # ------------------------------------------------------------------------ the checks
@@ -388,7 +507,8 @@ def run_verdict(
 
     Args:
         result: The run (its ``t``, ``tracking_error``, ``tau``, ``status``,
-            ``saturation_count``/``saturation_hits`` and ``metrics.control_period``).
+            ``saturation_count``/``saturation_hits``, ``metrics.control_period``, and for the
+            ``joint_limits`` check ``q``, ``q_d`` and ``position_limits``: no check without them).
         tolerance: Tracking tolerance, rad (m for prismatic joints), a number or ``(nv,)``;
             default ``max(0.01 * peak-to-peak range of q_d, 1e-3)`` per joint, the range from
             ``result.desired_range`` (or from ``q_d`` when ``nq == nv``).
@@ -429,6 +549,12 @@ def run_verdict(
     if rate_limit is not None:
         rate = np.abs(np.diff(tau, axis=0)) / float(result.metrics.control_period)
         findings.append(_limit_finding(CheckKind.TORQUE_RATE, t, rate, rate_limit, "N m/s"))
+
+    position_limits = getattr(result, "position_limits", None)
+    if position_limits is not None:
+        limit_finding = _joint_limit_finding(t, result.q, result.q_d, position_limits)
+        if limit_finding is not None:
+            findings.append(limit_finding)
 
     count = int(result.saturation_count)
     findings.append(
@@ -512,6 +638,47 @@ def _limit_finding(
         unit=unit,
         time=float(t[rows[0]]) if rows.size else math.nan,
         reference=reference,
+    )
+
+
+def _joint_limit_finding(t: np.ndarray, q: np.ndarray, q_d: np.ndarray, limits: PositionLimits) -> Finding | None:
+    """The ``joint_limits`` finding of q_d and q ``(N, nq)`` against ``limits``; None without a limited joint."""
+    joints = np.flatnonzero(limits.limited)
+    q = np.asarray(q, dtype=float)
+    q_d = np.asarray(q_d, dtype=float)
+    if joints.size == 0 or t.size == 0 or q.ndim != 2 or q.shape[1] <= int(limits.column.max()):
+        return None
+    cols = limits.column[joints]
+    low, up = limits.lower[joints], limits.upper[joints]
+
+    def excursion(x: np.ndarray) -> np.ndarray:  # (N, joints): how far outside the range; nan: -inf
+        with np.errstate(invalid="ignore"):
+            e = np.maximum(low - x[:, cols], x[:, cols] - up)
+        return np.where(np.isnan(e), -np.inf, e)
+
+    out_q = excursion(q)
+    out_d = excursion(q_d) if q_d.shape == q.shape else np.full_like(out_q, -np.inf)
+    tol = JOINT_LIMIT_TOLERANCE
+    rows = np.flatnonzero(((out_q > tol) | (out_d > tol)).any(axis=1))
+    peak_q, peak_d = out_q.max(axis=0), out_d.max(axis=0)
+    peak = np.maximum(peak_q, peak_d)
+    if not np.any(np.isfinite(peak)):
+        return Finding(CheckKind.JOINT_LIMITS, passed=True, measured=math.nan, threshold=tol, unit="rad")
+    w = int(np.argmax(peak))
+    desired = bool(peak_d[w] > tol) or (rows.size == 0 and peak_d[w] >= peak_q[w])
+    measured, other = (peak_d[w], peak_q[w]) if desired else (peak_q[w], peak_d[w])
+    return Finding(
+        CheckKind.JOINT_LIMITS,
+        passed=rows.size == 0,
+        measured=float(measured),
+        threshold=tol,
+        joint=int(joints[w]),
+        count=int(rows.size),
+        unit="rad",
+        time=float(t[rows[0]]) if rows.size else math.nan,
+        reference=float(other) if math.isfinite(other) else math.nan,
+        limits=(float(low[w]), float(up[w])),
+        source="q_d" if desired else "q",
     )
 
 

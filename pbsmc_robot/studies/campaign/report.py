@@ -42,6 +42,7 @@ NOISE_SCENARIO_NAME = "noise"
 ENCODER_SCENARIO_NAME = "encoders"
 ENGINE_SCENARIO_NAME = "mujoco rk4"
 EXACT_SCENARIO_NAME = "exact"
+REAL_LOOP_SCENARIO_NAME = "real loop"
 NOISE_TARGET_FACTOR = 10.0
 """Under noise: the horizon sweep's (h', alpha) that bring the variation within this factor of the smoothest."""
 COST_SCENARIO_NAME = "matched step"
@@ -616,6 +617,7 @@ def _report_text(
         )  # fmt: skip
     lines.append("")
     lines += realistic_section(result, horizon)
+    lines += real_loop_section(result)
     if has_implicit:
         lines += _implicit_section(result, horizon)
     if tradeoff is not None:
@@ -718,6 +720,76 @@ def realistic_section(result: CampaignResult, horizon: CampaignResult | None) ->
                 text += (f" The smoothest controller of the main campaign under encoders is {calm.controller} "
                          f"({calm.chattering:.3g} N m/s, RMSE {calm.rmse:.3g} rad).")  # fmt: skip
             lines += [text, ""]
+    return lines
+
+
+def real_loop_section(result: CampaignResult, scenario: str = REAL_LOOP_SCENARIO_NAME) -> list[str]:
+    """Every controller's RMSE and peak torque rate behind a real control loop against the exact scenario.
+
+    One table row per controller with a run in ``scenario``: RMSE and peak torque rate in the
+    exact scenario and in ``scenario``, and the control steps at which the controller raised and
+    its previous torque was held; a run that did not finish shows its status. Empty without
+    ``scenario`` in the records.
+    """
+    rows = [r for r in result.records if r.scenario == scenario]
+    if not rows:
+        return []
+    exact = {r.controller: r for r in result.records if r.scenario == EXACT_SCENARIO_NAME}
+    lines = [
+        "## A real control loop",
+        "",
+        "The exact plant behind the faults of a real 1 kHz loop (`pbsmc_robot.simulation.real_loop_faults`): "
+        "the controller reads a clock jittered by +-10% of the period, one call in 200 is missed (the previous "
+        "torque is held two periods), one 5-cycle dropout at 40% of the run repeats the sample before it, and "
+        "one sample at 70% carries a +100 rad/s velocity spike on the first joint; a controller error holds "
+        'the previous torque and is counted (docs/simulation.md, "Loop faults").',
+        "",
+        "| controller | RMSE exact [rad] | RMSE real loop [rad] | peak torque rate exact [N m/s] "
+        "| peak torque rate real loop [N m/s] | controller errors |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+
+    def cell(value: float, record: RunRecord | None) -> str:
+        if record is None:
+            return "-"
+        if record.status != "ok":
+            return f"{_fmt(value)} ({record.status})"
+        return _fmt(value)
+
+    for r in rows:
+        ref = exact.get(r.controller)
+        lines.append(
+            f"| {r.controller} | {cell(ref.rmse, ref) if ref else '-'} | {cell(r.rmse, r)} | "
+            f"{cell(ref.torque_rate_peak, ref) if ref else '-'} | {cell(r.torque_rate_peak, r)} | "
+            f"{r.controller_errors} |"
+        )
+    lines.append("")
+    done = [r for r in _ok(rows) if r.controller in exact and math.isfinite(exact[r.controller].rmse)]
+    if done:
+        worst = max(done, key=lambda r: r.rmse / exact[r.controller].rmse if exact[r.controller].rmse > 0 else 0.0)
+        ref = exact[worst.controller]
+        ranked = _ranking(result.records, scenario)
+        text = (
+            f"Lowest RMSE behind the real loop: {ranked[0].controller} ({ranked[0].rmse:.3g} rad). The largest "
+            f"loss against the exact loop: {worst.controller}, {worst.rmse:.3g} against {ref.rmse:.3g} rad "
+            f"({worst.rmse / ref.rmse:.3g}x)."
+            if ref.rmse > 0
+            else f"Lowest RMSE behind the real loop: {ranked[0].controller} ({ranked[0].rmse:.3g} rad)."
+        )
+        erring = [r.controller for r in rows if r.controller_errors]
+        if not erring:
+            text += " No controller raised."
+        elif len(erring) == len(rows):
+            text += " Every controller raised at least once (its previous torque held there)."
+        else:
+            text += " Controllers that raised (their previous torque held there): " + ", ".join(erring) + "."
+        lines += [text, ""]
+    failed = [r for r in rows if r.status != "ok"]
+    if failed:
+        lines += [
+            "Runs that did not finish: " + ", ".join(f"{r.controller} ({r.status}: {r.message})" for r in failed) + ".",
+            "",
+        ]
     return lines
 
 

@@ -43,6 +43,9 @@ class RunRecord:
     ``discretization`` (``"explicit"``/``"implicit"`` for PBSMC, ``""`` otherwise), the
     potential's ``r`` and ``s``, the implicit step's ``horizon`` h' (s) and
     ``disturbance_gain`` alpha (nan for the others), and the ``control_period`` h (s).
+    ``torque_rate_peak`` is the largest ``|tau_i(t_k+1) - tau_i(t_k)| / h`` over the run and joints
+    (N m/s), ``controller_errors`` the control steps at which the controller raised and its
+    previous torque was held (scenarios with ``on_controller_error="hold"``).
     """
 
     controller: str
@@ -65,6 +68,8 @@ class RunRecord:
     control_period: float = math.nan
     family: str = CUSTOM_FAMILY
     params: Params = field(default_factory=dict, hash=False)
+    torque_rate_peak: float = math.nan
+    controller_errors: int = 0
 
     @property
     def horizon_periods(self) -> float:
@@ -116,7 +121,7 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
         setup: Shared design; its robot is copied for the run.
         label: Table label of the row (display only).
         factory: Builds the controller; its family and parameters go to the record.
-        scenario: Plant, disturbances, noise and control rate.
+        scenario: Plant, disturbances, noise, control rate, sensor and loop faults.
 
     Returns:
         The record; ``status`` is the simulation's (``"ok"``, ``"diverged"``, ...) or
@@ -153,6 +158,8 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
         reaching_time=m.reaching_time_max,
         hamiltonian_increases=int(m.hamiltonian_increases),
         wall_time=time.perf_counter() - start,
+        torque_rate_peak=float(np.max(m.peak_torque_rate)),
+        controller_errors=int(result.controller_errors),
         **fields,
     )
 

@@ -1,14 +1,15 @@
 r"""The scenarios of the campaign and the design every run shares.
 
 A :class:`Scenario` is one plant and environment (model error, disturbance, noise,
-control rate); :data:`FULL_SCENARIOS` and :data:`QUICK_SCENARIOS` are the sets of
-``pbsmc compare`` and ``pbsmc compare --quick``. A :class:`CampaignSetup` is what every
-run shares: the arm, the trajectory, the bandwidth :math:`\omega` and PBSMC's surface
-(:func:`default_setup`).
+control rate, sensor, the faults of a real control loop); :data:`FULL_SCENARIOS` and
+:data:`QUICK_SCENARIOS` are the sets of ``pbsmc compare`` and ``pbsmc compare --quick``. A
+:class:`CampaignSetup` is what every run shares: the arm, the trajectory, the bandwidth
+:math:`\omega` and PBSMC's surface (:func:`default_setup`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.disturbances import SineDisturbance, StepDisturbance
+from pbsmc_robot.simulation.faults import LoopFaults, real_loop_faults
 from pbsmc_robot.studies.campaign.tuning import feasible_factor, surface_gains
 from pbsmc_robot.studies.defaults import default_joint_trajectory
 
@@ -82,6 +84,12 @@ class Scenario:
         mujoco_integrator: MuJoCo's integrator (``engine="mujoco"``), e.g. ``"rk4"``.
         sensor: A sensor preset (:data:`pbsmc_robot.simulation.sensors.SENSOR_PRESETS`), or None
             for exact measurements; the controller then gets ``(q, v)`` from it (velocity feedback).
+        faults: The faults of a real control loop (:class:`~pbsmc_robot.simulation.LoopFaults`),
+            or a function of the run length returning them (picklable, e.g.
+            :func:`~pbsmc_robot.simulation.real_loop_faults`, which places its dropout and spike
+            at 40% and 70% of the run); None: a perfect loop.
+        on_controller_error: ``"stop"`` or ``"hold"`` (:func:`pbsmc_robot.simulate`): whether a
+            library error of the controller ends the run or holds the previous torque.
     """
 
     name: str
@@ -94,6 +102,14 @@ class Scenario:
     engine: str = "pinocchio"
     mujoco_integrator: str = "implicitfast"
     sensor: str | None = None
+    faults: LoopFaults | Callable[[float], LoopFaults] | None = None
+    on_controller_error: str = "stop"
+
+    def loop_faults(self, setup: CampaignSetup) -> LoopFaults | None:
+        """The loop faults of a run of ``setup.duration`` s (None: a perfect loop)."""
+        if self.faults is None or isinstance(self.faults, LoopFaults):
+            return self.faults
+        return self.faults(setup.duration)
 
     def plant(self, setup: CampaignSetup) -> RobotModel | None:
         """The plant of this scenario: ``setup.robot`` with its payload and friction, None if unperturbed."""
@@ -128,8 +144,18 @@ class Scenario:
             options["mujoco_integrator"] = self.mujoco_integrator
         if self.sensor is not None:
             options["sensor"] = self.sensor  # the runs use velocity feedback: what a sensor gives
+        faults = self.loop_faults(setup)
+        if faults is not None:
+            options["faults"] = faults
+        if self.on_controller_error != "stop":
+            options["on_controller_error"] = self.on_controller_error
         return options
 
+
+REAL_LOOP_SCENARIO = Scenario("real loop", faults=real_loop_faults, on_controller_error="hold")
+"""The exact plant behind a real 1 kHz loop (:func:`~pbsmc_robot.simulation.real_loop_faults`: clock
+jitter +-10%, one call in 200 missed, a 5-cycle dropout at 40% of the run, a +100 rad/s one-sample
+velocity spike at 70%); a controller error holds the previous torque and is counted."""
 
 FULL_SCENARIOS: tuple[Scenario, ...] = (
     Scenario("exact"),
@@ -142,10 +168,12 @@ FULL_SCENARIOS: tuple[Scenario, ...] = (
     Scenario("250 Hz", control_rate=250.0),
     Scenario("mujoco rk4", engine="mujoco", mujoco_integrator="rk4"),
     Scenario("encoders", sensor="franka-like"),
+    REAL_LOOP_SCENARIO,
 )
 """The scenarios of ``pbsmc compare``: "mujoco rk4" runs the plant in MuJoCo (RK4, an integration
 independent of the library's), "encoders" measures it with the franka-like sensor (quantized q,
-filtered-difference velocity, one period of delay)."""
+filtered-difference velocity, one period of delay), "real loop" behind the faults of a real
+control loop (:data:`REAL_LOOP_SCENARIO`)."""
 QUICK_SCENARIOS: tuple[Scenario, ...] = (
     Scenario("exact"),
     Scenario("payload +20%", payload_fraction=0.2),
@@ -154,8 +182,9 @@ QUICK_SCENARIOS: tuple[Scenario, ...] = (
     Scenario("250 Hz", control_rate=250.0),
     Scenario("mujoco rk4", engine="mujoco", mujoco_integrator="rk4"),
     Scenario("encoders", sensor="franka-like"),
+    REAL_LOOP_SCENARIO,
 )
-"""The ``--quick`` set; it keeps the noise and encoder scenarios, where the horizon sweep runs."""
+"""The ``--quick`` set; it keeps the noise and encoder scenarios, where the horizon sweep runs, and the real loop."""
 
 NOISE_SCENARIO = Scenario("noise", noise=True)
 """A scenario of the horizon sweep (:func:`~pbsmc_robot.studies.campaign.horizon_specs`)."""
