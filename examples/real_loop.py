@@ -124,10 +124,14 @@ def poisoning(robot: pr.RobotModel) -> None:
     except pr.PbsmcError as exc:
         raised = type(exc).__name__
     worst = max(
-        float(np.abs(seen.compute_from_velocity(*states[k], k * H) - clean.compute_from_velocity(*states[k], k * H)).max())
+        float(
+            np.abs(seen.compute_from_velocity(*states[k], k * H) - clean.compute_from_velocity(*states[k], k * H)).max()
+        )
         for k in range(11, 50)
     )
-    print(f"\npoisoning: the bad call raised {raised}; the next 39 calls differ from a clean controller by {worst:g} N m")
+    print(
+        f"\npoisoning: the bad call raised {raised}; the next 39 calls differ from a clean controller by {worst:g} N m"
+    )
 
 
 def threads(robot: pr.RobotModel, n: int = 3000) -> None:

@@ -136,8 +136,10 @@ class InputGuard:
         return GuardBounds(vmax, lower, upper, index)
 
     def __repr__(self) -> str:
-        bound = f"velocity_bound={self.velocity_bound!r}" if self.velocity_bound is not None else (
-            f"velocity_factor={self.velocity_factor:g}"
+        bound = (
+            f"velocity_bound={self.velocity_bound!r}"
+            if self.velocity_bound is not None
+            else (f"velocity_factor={self.velocity_factor:g}")
         )
         return f"InputGuard(policy={self.policy!r}, {bound}, position_margin={self.position_margin:g})"
 

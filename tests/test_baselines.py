@@ -100,7 +100,9 @@ def test_boundary_layer_smc_reaching_law(name: str, rng: np.random.Generator) ->
     """s_dot = -M^-1 K sat(s / phi) along the plant (exact model)."""
     robot = load_arm(name)
     traj = trajectory(robot)
-    ctrl = BoundaryLayerSMC(robot, traj, slope=2.0, gain=np.linspace(5, 10, robot.nv), boundary_layer=0.5, input_guard="off")
+    ctrl = BoundaryLayerSMC(
+        robot, traj, slope=2.0, gain=np.linspace(5, 10, robot.nv), boundary_layer=0.5, input_guard="off"
+    )
     q, v, t = random_state(robot, rng)
     s, rate = flow(robot, ctrl, q, v, t, ctrl.sliding_variable)
     expected = -np.linalg.solve(robot.inertia(q), ctrl.gain * np.clip(s / 0.5, -1, 1))

@@ -91,7 +91,9 @@ def random_state(robot: RobotModel, rng: np.random.Generator, spread: float = 1.
 def test_closed_loop_identity_sigma_dot(name: str, potential: Potential, factor: str, rng: np.random.Generator) -> None:
     """DotSigma: sigma_dot = -Lambda~ grad U(sigma) along the plant, gravity on."""
     robot = load_arm(name)
-    ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, factor)), potential, factor=factor, input_guard="off")
+    ctrl = PBSMCController(
+        robot, trajectory(robot), LinearSurface(gains(robot, factor)), potential, factor=factor, input_guard="off"
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)  # the identity holds regardless
         for _ in range(4):
@@ -128,9 +130,16 @@ def test_storage_decreases_as_theorem_2_says(name: str, factor: str, rng: np.ran
 def test_fused_and_general_paths_agree(arm: RobotModel, rng: np.random.Generator) -> None:
     for factor in FACTORS:
         K = gains(arm, factor)
-        fast = PBSMCController(arm, trajectory(arm), LinearSurface(K), NormPotential(2.0, 1.3, 2.0), factor, input_guard="off")
+        fast = PBSMCController(
+            arm, trajectory(arm), LinearSurface(K), NormPotential(2.0, 1.3, 2.0), factor, input_guard="off"
+        )
         slow = PBSMCController(
-            arm, trajectory(arm), LinearSurface(K), PythonPotential(NormPotential(2.0, 1.3, 2.0)), factor, input_guard="off"
+            arm,
+            trajectory(arm),
+            LinearSurface(K),
+            PythonPotential(NormPotential(2.0, 1.3, 2.0)),
+            factor,
+            input_guard="off",
         )
         assert fast._fused and not slow._fused
         with warnings.catch_warnings():
@@ -170,7 +179,12 @@ def test_kpes_closed_loop(name: str, rng: np.random.Generator) -> None:
     damping_d = np.diag(np.linspace(1.0, 2.0, robot.nv))
     potential = pr.QuadraticPotential(3.0)
     ctrl = KPESController(
-        robot, trajectory(robot), LinearSurface(gains(robot, "cholesky")), potential, damping=damping_d, input_guard="off"
+        robot,
+        trajectory(robot),
+        LinearSurface(gains(robot, "cholesky")),
+        potential,
+        damping=damping_d,
+        input_guard="off",
     )
     for _ in range(3):
         q, v, t = random_state(robot, rng)

@@ -75,7 +75,9 @@ def test_result_layout_and_recorded_quantities(planar: pr.RobotModel) -> None:
     np.testing.assert_allclose(res.desired_range, np.ptp(res.q_d, axis=0))
     np.testing.assert_allclose(res.verdict.tolerance, np.maximum(0.01 * np.ptp(res.q_d, axis=0), 1e-3))
     assert res.verdict.settling_time == res.metrics.settling_time
-    assert [f.kind for f in res.verdict.findings] == ["tolerance", "convergence", "effort", "saturation", "completion"]
+    assert [f.kind for f in res.verdict.findings] == [
+        "tolerance", "convergence", "effort", "joint_limits", "saturation", "completion",
+    ]  # fmt: skip
     assert not res.effort_limit.flags.writeable and not res.desired_range.flags.writeable
     summary = json.loads(json.dumps(res.summary(), allow_nan=False))
     assert summary["verdict"]["status"] == res.verdict.status
@@ -307,7 +309,11 @@ def test_torque_saturation_is_honoured(planar: pr.RobotModel) -> None:
 def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
     """A quadratic potential with dt k lambda_max(Lambda~) > 2 makes the sampled loop unstable."""
     controller = pr.PBSMCController(
-        planar, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.QuadraticPotential(100.0), input_guard="off"
+        planar,
+        pr.PlanarCircleTrajectory(),
+        pr.LinearSurface(PAPER_GAINS),
+        pr.QuadraticPotential(100.0),
+        input_guard="off",
     )
     lam_max = max(np.linalg.eigvalsh(lambda_tilde(planar, planar.neutral(), PAPER_GAINS)))
     rate = 50.0
@@ -394,7 +400,12 @@ def test_continuous_joints_are_integrated_on_the_manifold() -> None:
     q_c = kinova.neutral()
     traj = pr.SinusoidTrajectory(q_c, 0.1 * np.ones(kinova.nv), 1.0, robot=kinova)
     controller = pr.PBSMCController(
-        kinova, traj, pr.LinearSurface(3.0, n=kinova.nv), pr.NormPotential(2.0, 1.3, 2.0), factor="symmetric", input_guard="off"
+        kinova,
+        traj,
+        pr.LinearSurface(3.0, n=kinova.nv),
+        pr.NormPotential(2.0, 1.3, 2.0),
+        factor="symmetric",
+        input_guard="off",
     )
     res = simulate(kinova, controller, 0.3, q0=q_c)
     assert res.ok and res.q.shape[1] == kinova.nq and res.v.shape[1] == kinova.nv

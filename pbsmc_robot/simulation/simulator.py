@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.controllers.step import Controller, ControlStep
-from pbsmc_robot.exceptions import DimensionError, ParameterError, PbsmcError
+from pbsmc_robot.exceptions import DimensionError, ImplausibleInputError, ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, as_loop_faults
 from pbsmc_robot.simulation.metrics import compute_metrics
@@ -212,7 +212,9 @@ def simulate(
         noise_v: Standard deviation of noise on the measured v, rad/s (velocity feedback).
         seed: Seed of the noise generator.
         max_velocity: A velocity beyond this (rad/s), or any non-finite state, ends the
-            run with status ``"diverged"``.
+            run with status ``"diverged"``; so does a true state that the controller's input
+            guard refuses (:class:`~pbsmc_robot.exceptions.ImplausibleInputError` without ``faults``:
+            the arm left the range it can be in).
         settling_time: Start of the tracking-error window of the metrics and the verdict, s
             (default T/2).
         sigma_tolerance: Band of the reaching-time metric (default: from the run,
@@ -388,6 +390,13 @@ def simulate(
                     if not hold_errors:
                         status, kept = "controller_error", k
                         message = f"the controller failed at t = {t:.6g} s: {exc}"
+                        if isinstance(exc, ImplausibleInputError) and delivery is None:
+                            # The true state itself broke the input guard: the arm left its range.
+                            status = "diverged"
+                            message = (
+                                f"the plant diverged: at t = {t:.6g} s the state left the controller's input guard "
+                                f"({exc}); {kept} samples up to t = {t_arr[k - 1]:.6g} s are kept"
+                            )
                         break
                     errors += 1
                     if errors == 1:
