@@ -30,7 +30,7 @@ import pinocchio as pin
 
 from pbsmc_robot import law, momentum
 from pbsmc_robot._arrays import as_square_matrix
-from pbsmc_robot.controllers.clock import StepClock
+from pbsmc_robot.controllers.clock import StepClock, positive_seconds
 from pbsmc_robot.controllers.step import ControlStep
 from pbsmc_robot.exceptions import (
     DimensionError,
@@ -153,6 +153,8 @@ class TrackingController(ABC):
         n = robot.nv
         if implicit_step is not None:
             period = implicit_step[0]
+        elif period is not None:
+            period = positive_seconds("period", period)
         self.torque_limit = as_limit(torque_limit, "torque_limit", n, "N m")
         """Torque limit ``(nv,)`` (N m) the commanded torque never exceeds, or None."""
         self.torque_rate_limit = as_limit(torque_rate_limit, "torque_rate_limit", n, "N m/s")

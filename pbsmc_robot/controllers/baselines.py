@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot._arrays import as_square_matrix
+from pbsmc_robot.controllers.clock import positive_seconds
 from pbsmc_robot.controllers.step import ControlStep, read_only
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
 from pbsmc_robot.guards import InputGuard, as_input_guard, as_limit
@@ -77,9 +78,7 @@ class JointSpaceController(ABC):
         self._data = robot.model.createData()
         nan_v = np.full(robot.nv, np.nan)
         self._last_step = ControlStep(nan_v, np.full(robot.nq, np.nan), nan_v)
-        if period is not None and not (float(period) > 0.0 and math.isfinite(float(period))):
-            raise ParameterError(f"period must be a positive number of seconds, got {period!r}")
-        self.period = None if period is None else float(period)
+        self.period = None if period is None else positive_seconds("period", period)
         self.torque_limit = as_limit(torque_limit, "torque_limit", robot.nv, "N m")
         self.torque_rate_limit = as_limit(torque_rate_limit, "torque_rate_limit", robot.nv, "N m/s")
         if self.torque_rate_limit is not None and self.period is None:

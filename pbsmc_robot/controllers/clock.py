@@ -20,14 +20,23 @@ rounding alone moves :math:`\Delta t_k` by a few parts in 1e4 of a millisecond p
 
 from __future__ import annotations
 
+import math
 import warnings
 
 from pbsmc_robot import law
-from pbsmc_robot.exceptions import ClockWarning
+from pbsmc_robot.exceptions import ClockWarning, ParameterError
 
 ADVANCE_BAND = (0.5, 10.0)
 """Intervals, in control periods, over which the estimate advances (else it restarts): jitter, missed
 cycles and a dropout of up to 9 stale samples."""
+
+
+def positive_seconds(name: str, value: float) -> float:
+    """``value`` as a positive finite number of seconds, or :class:`ParameterError` naming ``name``."""
+    seconds = float(value)
+    if not (seconds > 0.0 and math.isfinite(seconds)):
+        raise ParameterError(f"{name} must be a positive number of seconds, got {seconds!r}")
+    return seconds
 
 
 class StepClock:

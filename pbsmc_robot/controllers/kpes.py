@@ -63,13 +63,11 @@ class KPESController(TrackingController):
         input_guard: InputGuard | str | None = None,
         hold_stale: bool = True,
     ) -> None:
-        if period is not None and not (float(period) > 0.0 and np.isfinite(float(period))):
-            raise ParameterError(f"period must be a positive number of seconds, got {period!r}")
         super().__init__(
             robot, trajectory, surface, potential, factor, period=period, torque_limit=torque_limit,
             torque_rate_limit=torque_rate_limit, input_guard=input_guard, hold_stale=hold_stale,
         )  # fmt: skip
-        self.period = None if period is None else float(period)
+        self.period = None if period is None else self._period
         if not potential.is_smooth:
             warnings.warn(
                 f"KPES (Lemma 1, lem_genKPES) needs a continuously differentiable U; {potential!r} is not, "

@@ -15,13 +15,13 @@ by the g of a proximal step and removes the chattering.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController
+from pbsmc_robot.controllers.clock import positive_seconds
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.guards import InputGuard
 from pbsmc_robot.model import RobotModel
@@ -108,7 +108,7 @@ class PBSMCController(TrackingController):
     ) -> None:
         implicit_step = _implicit_options(potential, discretization, period, horizon, disturbance_gain)
         self.discretization = discretization
-        self.period = None if period is None else _positive("period", period)
+        self.period = None if period is None else positive_seconds("period", period)
         self.horizon = None if implicit_step is None else implicit_step[1]
         self.disturbance_gain = None if implicit_step is None else implicit_step[2]
         super().__init__(
@@ -166,7 +166,7 @@ def _implicit_options(
         if given:
             raise ParameterError(f"{', '.join(given)} apply to discretization='implicit' only")
         if period is not None:
-            _positive("period", period)
+            positive_seconds("period", period)
         return None
     if period is None:
         raise ParameterError("discretization='implicit' needs period, the control period in s (e.g. 1e-3 at 1 kHz)")
@@ -175,16 +175,9 @@ def _implicit_options(
             "discretization='implicit' needs a library potential with a proximal solver (NormPotential, "
             f"L1L2Potential, QuadraticPotential), got {type(potential).__name__}"
         )
-    h = _positive("period", period)
-    h_prime = h if horizon is None else _positive("horizon", horizon)
+    h = positive_seconds("period", period)
+    h_prime = h if horizon is None else positive_seconds("horizon", horizon)
     gain = DEFAULT_DISTURBANCE_GAIN if disturbance_gain is None else float(disturbance_gain)
     if not (0.0 <= gain <= 1.0):
         raise ParameterError(f"disturbance_gain must be in [0, 1], got {disturbance_gain!r}")
     return h, h_prime, gain
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (value > 0.0 and math.isfinite(value)):
-        raise ParameterError(f"{name} must be a positive number of seconds, got {value!r}")
-    return value
