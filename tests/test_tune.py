@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shlex
@@ -21,6 +22,7 @@ from pbsmc_robot.studies.defaults import default_gains, default_joint_trajectory
 from pbsmc_robot.studies.executors import open_executor
 from pbsmc_robot.studies.law_tuning import (
     FAILED,
+    LAW_RATE_MARGIN,
     Candidate,
     CandidateGrid,
     Limits,
@@ -28,6 +30,7 @@ from pbsmc_robot.studies.law_tuning import (
     TuningSetup,
     Uncertainty,
     draw_samples,
+    law_rate_limit,
     pareto_front,
     select,
     summarize_all,
@@ -257,16 +260,23 @@ def test_a_task_lost_with_its_worker_is_a_failed_row_and_counted(planar_setup: T
 
 
 def test_cli_refuses_when_no_candidate_meets_the_limits(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Without the law's own rate limit (the old behaviour), 1 N m/s is out of reach of every candidate."""
     out = tmp_path / "tune"
     argv = ["tune", "--robot", "planar", "--samples", "2", "--duration", "1.5", "--r", "1.3", "--k", "1",
             "--horizon-periods", "1,50", "--disturbance-gain", "0.01", "--bandwidth-scale", "1",
-            "--torque-rate-limit", "1", "--workers", "2", "--no-progress", "--out", str(out)]  # fmt: skip
+            "--torque-rate-limit", "1", "--no-law-rate-limit", "--workers", "2", "--no-progress",
+            "--out", str(out)]  # fmt: skip
     assert main(argv) == 3
     printed = capsys.readouterr().out
+    assert "the law ran without a torque-rate limit of its own (--no-law-rate-limit): 1 N m/s was only checked" in (
+        printed
+    )
     assert "no candidate meets the limits" in printed
     assert "closest: candidate 1 (r=1.3 k=1 h'=50h alpha=0.01 b=1)" in printed
     assert "torque rate" in printed and "> 1 N m/s in 2/2 samples" in printed
     doc = json.loads((out / "tuning.json").read_text())
+    assert doc["settings"]["law_rate_limit"] is False and doc["settings"]["law_torque_rate_limit"] is None
+    assert "--law-torque-rate-limit" not in doc["closest"]["simulate_command"]
     assert doc["chosen"] is None and doc["closest"]["index"] == 1
     assert doc["selection"] == {**doc["selection"], "found": False, "feasible": 0, "candidates": 2}
     assert doc["closest"]["simulate_command"].startswith("pbsmc simulate --robot planar ")
@@ -280,3 +290,90 @@ def test_cli_checks_its_options_before_running(capsys: pytest.CaptureFixture) ->
     assert main(["tune", "--robot", "planar", "--torque-rate-limit", "0"]) == 2
     assert main(["tune", "--robot", "planar", "--disturbance-gain", "2"]) == 2
     assert "alpha must lie in [0, 1]" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ the law's own rate limit
+
+
+def test_the_law_rate_limit_is_the_checked_limit_less_a_rounding_margin() -> None:
+    assert law_rate_limit(1000.0) == 999.999 and LAW_RATE_MARGIN == 1e-6
+    assert law_rate_limit(500.0) == 499.9995
+    with pytest.raises(ParameterError, match="must be a positive number of N m/s"):
+        law_rate_limit(0.0)
+    with pytest.raises(ParameterError, match="must be a positive number of N m/s"):
+        law_rate_limit(math.inf)
+
+
+def test_with_the_law_rate_limit_every_run_holds_the_limit_and_the_short_horizon_passes(
+    planar_setup: TuningSetup,
+) -> None:
+    """The h' = h candidate exceeds 1000 N m/s by 14x unlimited (the test above); limited, no run exceeds it."""
+    limited = dataclasses.replace(planar_setup, law_torque_rate_limit=law_rate_limit(1000.0))
+    controller = limited.controller(GRID.candidates()[0])
+    assert controller.torque_rate_limit is not None and np.all(controller.torque_rate_limit == 999.999)
+    assert controller.torque_limit is None  # the URDF effort limits stay a check, not a limit of the law
+    assert planar_setup.controller(GRID.candidates()[0]).torque_rate_limit is None
+    limits = Limits(tuple(planar_setup.robot.effort_limit), 1000.0)
+    with ThreadPoolExecutor(2) as threads:
+        result = tune(limited, GRID, UNCERTAINTY, 2, limits, threads, seed=3, progress=False)
+    assert [r.status for r in result.results] == ["ok"] * 4
+    assert all(r.max_torque_rate <= 1000.0 for r in result.results)
+    assert all(s.feasible for s in result.summaries)  # h' = h is now within the limit too
+    doc = json.loads(_document(result))
+    assert doc["settings"]["law_rate_limit"] is True and doc["settings"]["law_torque_rate_limit"] == 999.999
+    command = doc["chosen"]["simulate_command"]
+    assert command.endswith("--torque-rate-limit 1000 --law-torque-rate-limit 999.999")
+    assert build_parser().parse_args(shlex.split(command)[1:]).law_torque_rate_limit == 999.999
+
+
+def test_the_printed_line_reproduces_the_rate_limited_law(
+    planar_setup: TuningSetup, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """pbsmc simulate with the printed line: the law's own limit holds, the verdict checks it and passes."""
+    limited = dataclasses.replace(planar_setup, law_torque_rate_limit=law_rate_limit(1000.0))
+    limits = Limits(tuple(planar_setup.robot.effort_limit), 1000.0)
+    with ThreadPoolExecutor(1) as threads:
+        result = tune(limited, GRID, UNCERTAINTY, 1, limits, threads, progress=False)
+    argv = shlex.split(simulate_command(result, 0, "--robot planar", 0.3))
+    assert main([*argv[1:], "--no-html", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "law limits: torque none, torque rate 999.999 N m/s; they changed the law's torque at " in printed
+    assert "verdict: PASS" in printed
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["law_torque_rate_limit_Nm_per_s"] == [999.999, 999.999] and metrics["law_torque_limit_Nm"] is None
+    assert metrics["limited_steps"] > 0 and max(metrics["peak_torque_rate_Nm_per_s"]) <= 1000.0
+    # the run is the tuning's on its first plant but for the plant: the nominal arm rates alike
+    assert max(metrics["peak_torque_rate_Nm_per_s"]) == pytest.approx(result.results[0].max_torque_rate, rel=0.2)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--law-torque-limit", "abc"], "--law-torque-limit must be a positive number of N m, one per joint"),
+        (["--law-torque-limit", "0"], "--law-torque-limit must be a positive number"),
+        (["--law-torque-limit", "1,2,3"], "--law-torque-limit has 3 values for an arm of 2 joints"),
+        (["--law-torque-rate-limit", "-5"], "--law-torque-rate-limit must be a positive number of N m/s"),
+    ],
+)
+def test_simulate_refuses_bad_law_limits(
+    extra: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    assert main(["simulate", "--robot", "planar", "--out", str(tmp_path / "out"), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # refused before the gain search and the run
+
+
+def test_simulate_passes_the_law_limits_to_the_controller(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    argv = ["simulate", "--robot", "planar", "--duration", "0.5", "--gains", "diag:13.2245,5.31644", "--factor",
+            "symmetric", "--law-torque-limit", "urdf", "--law-torque-rate-limit", "5", "--no-html",
+            "--out", str(tmp_path)]  # fmt: skip
+    main(argv)
+    printed = capsys.readouterr().out
+    assert "law limits: torque 100 N m, torque rate 5 N m/s; they changed the law's torque at " in printed
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["law_torque_limit_Nm"] == [100.0, 100.0] and metrics["law_torque_rate_limit_Nm_per_s"] == [5, 5]
+    assert metrics["limited_steps"] > 0 and max(metrics["peak_torque_rate_Nm_per_s"]) <= 5.0 * (1 + 1e-9)
+    main([*argv[:-2], "--law-torque-limit", "5,7", "--out", str(tmp_path / "list")])
+    assert "law limits: torque 5,7 N m, torque rate 5 N m/s" in capsys.readouterr().out
+    listed = json.loads((tmp_path / "list" / "metrics.json").read_text())
+    assert listed["law_torque_limit_Nm"] == [5.0, 7.0] and max(listed["peak_torque_Nm"]) <= 7.0

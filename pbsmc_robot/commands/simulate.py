@@ -3,8 +3,11 @@
 The law runs with the implicit (proximal) reaching step by default, sampled at the control
 period h with horizon h' (``--horizon``, default h) and the one-sample disturbance estimate
 (``--disturbance-gain``); ``--discretization explicit`` runs the paper's law sampled as
-printed. The math of the implicit step: ``docs/math.md``, section "Sampled-time
-implementation: the implicit reaching step".
+printed. ``--law-torque-limit`` and ``--law-torque-rate-limit`` are the limits the controller
+itself enforces inside its step (``PBSMCController(torque_limit=..., torque_rate_limit=...)``);
+``--torque-rate-limit`` and the URDF effort limits are what the verdict checks. The math of
+the implicit step: ``docs/math.md``, section "Sampled-time implementation: the implicit
+reaching step".
 
 Every run ends with a verdict (:mod:`pbsmc_robot.simulation.verdict`): PASS, or FAIL with
 one line per failed check naming its threshold; the exit code says which (:data:`EXIT_HELP`).
@@ -24,8 +27,10 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from pbsmc_robot.commands._robots import add_robot_arguments, load_robot
-from pbsmc_robot.studies.law_options import add_law_arguments
+from pbsmc_robot.studies.law_options import add_law_arguments, add_law_limit_arguments
 
 if TYPE_CHECKING:
     from pbsmc_robot.simulation.verdict import RunVerdict
@@ -69,6 +74,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="momentum factor (default: the gain search chooses; cholesky with --gains)")  # fmt: skip
     parser.add_argument("--amplitude", type=float, default=0.3, help="joint sinusoid amplitude, rad (default 0.3)")
     add_law_arguments(parser)
+    add_law_limit_arguments(parser)
     parser.add_argument(
         "--tolerance", type=float, default=None, metavar="RAD",
         help="tracking tolerance of the verdict, rad (m for prismatic joints), on the largest joint error after "
@@ -212,6 +218,21 @@ def verdict_lines(verdict: RunVerdict, joint_names: list[str]) -> list[str]:
     return lines
 
 
+def _law_limits_summary(controller: object) -> dict:
+    """``law_torque_limit_Nm``, ``law_torque_rate_limit_Nm_per_s`` (None: none) and ``limited_steps``, JSON-ready."""
+
+    def listed(value: object) -> list[float | None] | None:
+        if value is None:
+            return None
+        return [float(x) if math.isfinite(x) else None for x in np.asarray(value, dtype=float)]
+
+    return {
+        "law_torque_limit_Nm": listed(getattr(controller, "torque_limit", None)),
+        "law_torque_rate_limit_Nm_per_s": listed(getattr(controller, "torque_rate_limit", None)),
+        "limited_steps": int(getattr(controller, "limited_steps", 0)),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     """Load the arm, choose gains, simulate, print metrics, write outputs.
 
@@ -223,13 +244,18 @@ def run(args: argparse.Namespace) -> int:
     from pbsmc_robot.simulation import run_verdict, simulate
     from pbsmc_robot.studies import plots
     from pbsmc_robot.studies.defaults import default_gains, default_joint_trajectory
+    from pbsmc_robot.studies.law_options import check_law_limits, law_limit_line, law_limit_options
     from pbsmc_robot.studies.run_report import run_summary
     from pbsmc_robot.surfaces import LinearSurface
 
     options = discretization_options(args)
+    check_law_limits(args)
     thresholds = verdict_options(args)
     plant_engine = engine_options(args)
     robot = load_robot(args)
+    limits = law_limit_options(args, robot.effort_limit)
+    if limits:
+        options = {**options, "period": 1.0 / args.control_rate, **limits}
     potential = NormPotential(args.k, args.r, args.s)
     trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
     if args.gains:
@@ -260,6 +286,10 @@ def run(args: argparse.Namespace) -> int:
     summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential),
                     "engine": plant_engine.get("engine", "pinocchio"), "integrator": result.integrator,
                     "sensor": args.sensor})  # fmt: skip
+    summary.update(_law_limits_summary(controller))
+    limit_line = law_limit_line(controller)
+    if limit_line is not None:
+        summary["lines"] = [summary["lines"][0], limit_line, *summary["lines"][1:]]
     outcome = "PASS" if verdict.passed else f"FAIL ({', '.join(s.value for s in verdict.failure_names)}), see below"
     engine_name = plant_engine.get("engine", "pinocchio")
     print(f"plant: {engine_name} ({result.integrator}, {result.plant_rate:g} Hz); sensor: {args.sensor}")

@@ -3,10 +3,13 @@
 Every candidate of the grid runs on the same seeded set of perturbed plants (payload at the
 end effector, joint friction), measured through the sensor preset; the chosen candidate has
 the lowest worst-case RMSE among those that never exceed the URDF effort limits or the
-torque-rate limit in any sample. Writes ``tuning.json``, ``report.md``, ``pareto.png`` and
-``timing.json`` and prints the choice as a ``pbsmc simulate`` command line. Runs go through a
-local process pool or a Dask cluster (``--dask``); the results do not depend on which.
-docs/tuning.md.
+torque-rate limit in any sample. The candidates run with the law's own torque-rate limit at
+that limit (``PBSMCController(torque_rate_limit=...)``, less 1e-6 relative:
+:func:`~pbsmc_robot.studies.law_tuning.evaluate.law_rate_limit`) unless ``--no-law-rate-limit``;
+the law has no torque limit of its own, so the URDF effort limits stay an independent check.
+Writes ``tuning.json``, ``report.md``, ``pareto.png`` and ``timing.json`` and prints the
+choice as a ``pbsmc simulate`` command line. Runs go through a local process pool or a Dask
+cluster (``--dask``); the results do not depend on which. docs/tuning.md.
 """
 
 from __future__ import annotations
@@ -29,10 +32,12 @@ EXIT_NO_CANDIDATE = 3
 EXIT_HELP = """\
 selection and exit codes:
   Every candidate runs on the same --samples plants (payload and friction drawn with
-  --seed). A candidate is feasible when every run completes and no run exceeds a URDF
-  effort limit or --torque-rate-limit on any joint; the chosen one has the lowest
-  worst-case RMSE, to 3 significant digits (ties: lower peak torque rate, then grid
-  order). With none feasible, the closest (smallest normalized violation) is shown.
+  --seed), with the law's own torque-rate limit at --torque-rate-limit (less 1e-6
+  relative; --no-law-rate-limit: none, the limit is only checked). A candidate is
+  feasible when every run completes and no run exceeds a URDF effort limit or
+  --torque-rate-limit on any joint; the chosen one has the lowest worst-case RMSE, to 3
+  significant digits (ties: lower peak torque rate, then grid order). With none
+  feasible, the closest (smallest normalized violation) is shown.
   0  a candidate was chosen (printed as a pbsmc simulate command line)
   2  bad arguments, no feasible gains, or a library error (nothing tuned)
   3  no candidate meets the limits: the closest one is shown
@@ -66,6 +71,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--torque-rate-limit", type=float, default=1000.0, metavar="NM_PER_S",
         help="torque-rate limit of every joint, N m/s (default 1000, the Panda's); the torque limits are the "
         "URDF effort limits",
+    )  # fmt: skip
+    limits.add_argument(
+        "--no-law-rate-limit", action="store_true",
+        help="run the candidates without the law's own torque-rate limit (default: the law holds every command "
+        "within --torque-rate-limit, less 1e-6 relative, of the previous one; with this option the limit is "
+        "only checked)",
     )  # fmt: skip
     plant = parser.add_argument_group("plants (Monte Carlo model errors)")
     plant.add_argument("--samples", type=int, default=8, help="perturbed plants per candidate (default 8)")
@@ -178,7 +189,15 @@ def run(args: argparse.Namespace) -> int:
     from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
     from pbsmc_robot.studies.defaults import default_gains, default_joint_trajectory
     from pbsmc_robot.studies.executors import open_executor
-    from pbsmc_robot.studies.law_tuning import CandidateGrid, Limits, TuningSetup, Uncertainty, arm_mass, tune
+    from pbsmc_robot.studies.law_tuning import (
+        CandidateGrid,
+        Limits,
+        TuningSetup,
+        Uncertainty,
+        arm_mass,
+        law_rate_limit,
+        tune,
+    )
     from pbsmc_robot.studies.law_tuning.report import outcome_lines, summary_table, write_outputs
     from pbsmc_robot.surfaces import LinearSurface
 
@@ -210,11 +229,13 @@ def run(args: argparse.Namespace) -> int:
             print("pbsmc tune: error: no feasible gains found; pass --gains or --factor symmetric", file=sys.stderr)
             return 2
         K, factor, gain_search = search.K, search.factor, f"searched: {search.verdict}"
+    law_limit = None if args.no_law_rate_limit else law_rate_limit(args.torque_rate_limit)
     setup = TuningSetup(robot, trajectory, trajectory(0.0)[0], K, factor, args.duration, control_rate,
-                        None if args.sensor == "ideal" else args.sensor, bool(args.noise))  # fmt: skip
+                        None if args.sensor == "ideal" else args.sensor, bool(args.noise), law_limit)  # fmt: skip
     where = f"Dask ({args.dask})" if args.dask else "a local process pool"
+    law_text = "the law unlimited" if law_limit is None else f"the law's rate limit {law_limit:.9g} N m/s"
     print(f"{robot.name}: {len(grid)} candidates x {args.samples} plants = {len(grid) * args.samples} runs of "
-          f"{args.duration:g} s, sensor {args.sensor}, through {where}", file=sys.stderr)  # fmt: skip
+          f"{args.duration:g} s, sensor {args.sensor}, {law_text}, through {where}", file=sys.stderr)  # fmt: skip
     with open_executor(args.dask, args.workers) as executor:
         result = tune(setup, grid, uncertainty, args.samples, limits, executor, seed=args.seed,
                       progress=not args.no_progress)  # fmt: skip

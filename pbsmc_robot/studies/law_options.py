@@ -6,6 +6,9 @@ Shared by ``pbsmc simulate`` and the task-tracking examples: one spelling, one h
 from __future__ import annotations
 
 import argparse
+import math
+
+import numpy as np
 
 from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
 
@@ -28,3 +31,113 @@ def add_law_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"implicit law: gain alpha in [0, 1] of the one-sample disturbance estimate "
         f"(default {DEFAULT_DISTURBANCE_GAIN:g}; 0: off)",
     )  # fmt: skip
+
+
+URDF = "urdf"
+"""The value of ``--law-torque-limit`` that means the URDF effort limits."""
+
+
+def add_law_limit_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--law-torque-limit`` and ``--law-torque-rate-limit``: the limits the controller itself enforces.
+
+    Only for commands that pass them to the controller (:func:`law_limit_options`): ``pbsmc simulate``.
+    """
+    parser.add_argument(
+        "--law-torque-limit", default=None, metavar="N_M",
+        help="the controller's own torque limit, N m per joint: a number, a comma-separated list of one per "
+        "joint, or 'urdf' (the URDF effort limits); every command lies within it (default: none)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--law-torque-rate-limit", type=float, default=None, metavar="N_M_PER_S",
+        help="the controller's own torque-rate limit, N m/s: every command lies within this rate of the previous "
+        "one, the first within it of g(q) (default: none); --torque-rate-limit is the verdict's threshold",
+    )  # fmt: skip
+
+
+def _torque_limit_text(text: str) -> str | tuple[float, ...]:
+    """``--law-torque-limit`` read: :data:`URDF` or positive numbers (not yet checked against the arm)."""
+    from pbsmc_robot.exceptions import ParameterError
+
+    if text.strip().lower() == URDF:
+        return URDF
+    try:
+        values = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        values = ()
+    if not values or not all(v > 0.0 for v in values):  # NaN fails too
+        raise ParameterError(
+            f"--law-torque-limit must be a positive number of N m, one per joint (comma-separated) or 'urdf', "
+            f"got {text!r}"
+        )
+    return values
+
+
+def check_law_limits(args: argparse.Namespace) -> None:
+    """Check ``--law-torque-limit`` and ``--law-torque-rate-limit`` before anything slow runs.
+
+    Raises:
+        ParameterError: A limit that is not a positive number (or list, or 'urdf').
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    if args.law_torque_limit is not None:
+        _torque_limit_text(args.law_torque_limit)
+    rate = args.law_torque_rate_limit
+    if rate is not None and not (rate > 0.0 and math.isfinite(rate)):
+        raise ParameterError(f"--law-torque-rate-limit must be a positive number of N m/s (e.g. 1000), got {rate!r}")
+
+
+def law_limit_options(args: argparse.Namespace, effort_limit: np.ndarray) -> dict:
+    """``PBSMCController`` keywords ``torque_limit``, ``torque_rate_limit`` (and ``period`` for the rate limit).
+
+    Args:
+        args: The parsed options (``law_torque_limit``, ``law_torque_rate_limit``, ``control_rate``).
+        effort_limit: The arm's URDF effort limits ``(nv,)``, N m (for ``urdf`` and the joint count).
+
+    Raises:
+        ParameterError: A bad limit, a list of the wrong length, or ``urdf`` on an arm without effort limits.
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    check_law_limits(args)
+    effort = np.asarray(effort_limit, dtype=float)
+    options: dict = {}
+    if args.law_torque_limit is not None:
+        value = _torque_limit_text(args.law_torque_limit)
+        if value == URDF:
+            if not np.all(np.isfinite(effort)):
+                raise ParameterError(
+                    "--law-torque-limit urdf: the URDF gives no effort limit for some joints; pass the limits in N m"
+                )
+            options["torque_limit"] = effort.copy()
+        elif len(value) == 1:
+            options["torque_limit"] = value[0]
+        elif len(value) == effort.size:
+            options["torque_limit"] = np.asarray(value, dtype=float)
+        else:
+            raise ParameterError(
+                f"--law-torque-limit has {len(value)} values for an arm of {effort.size} joints; give one number or "
+                f"{effort.size}"
+            )
+    if args.law_torque_rate_limit is not None:
+        options["torque_rate_limit"] = float(args.law_torque_rate_limit)
+    return options
+
+
+def law_limit_line(controller: object) -> str | None:
+    """One printable line of the controller's own limits and how often they acted, or None without limits."""
+    torque = getattr(controller, "torque_limit", None)
+    rate = getattr(controller, "torque_rate_limit", None)
+    if torque is None and rate is None:
+        return None
+
+    def text(value: np.ndarray | None, unit: str) -> str:
+        if value is None:
+            return "none"
+        arr = np.asarray(value, dtype=float)
+        shown = f"{arr[0]:g}" if np.all(arr == arr[0]) else ",".join(f"{x:g}" for x in arr)
+        return f"{shown} {unit}"
+
+    limited = getattr(controller, "limited_steps", None)
+    acted = "" if limited is None else f"; they changed the law's torque at {limited} control steps"
+    return f"law limits: torque {text(torque, 'N m')}, torque rate {text(rate, 'N m/s')}{acted}"

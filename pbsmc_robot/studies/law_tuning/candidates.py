@@ -11,7 +11,7 @@ feasibility with the margin times ``b``; its surface modes are ``b`` times as fa
 :class:`CandidateGrid` is the Cartesian product; :meth:`CandidateGrid.candidates` lists it in
 a fixed order (r, then k, h'/h, alpha, b, each in the order given), the order ties are broken
 in. The default grid (:data:`DEFAULT_GRID`, 48 candidates) was sized to run with 8 samples on
-the planar arm in under 2 minutes on 2 cores (docs/tuning.md).
+the planar arm in under 5 minutes on 2 cores (docs/tuning.md, Timing).
 """
 
 from __future__ import annotations

@@ -9,10 +9,14 @@ wrong: the result says ``"failed"`` (an exception), ``"diverged"``, ``"controlle
 ``"integrator_failed"`` (the simulator's status, :data:`pbsmc_robot.simulation.result.STATUSES`).
 
 The run is :func:`pbsmc_robot.simulate` of the candidate's
-``PBSMCController(..., discretization="implicit", period=h, horizon=h', disturbance_gain=alpha)``
-with ``NormPotential(k, r, s)`` and ``LinearSurface(b K_0)`` on the sample's plant, started at rest
-on the trajectory, with velocity feedback (the controller forms p with its own model) through the
-setup's sensor, and Gaussian noise when the setup asks for it (seeded by the sample's seed).
+``PBSMCController(..., discretization="implicit", period=h, horizon=h', disturbance_gain=alpha,
+torque_rate_limit=...)`` with ``NormPotential(k, r, s)`` and ``LinearSurface(b K_0)`` on the
+sample's plant, started at rest on the trajectory, with velocity feedback (the controller forms p
+with its own model) through the setup's sensor, and Gaussian noise when the setup asks for it
+(seeded by the sample's seed). The law's own torque-rate limit is the setup's
+:attr:`TuningSetup.law_torque_rate_limit` (``pbsmc tune``: :func:`law_rate_limit` of the limit
+it tunes for; None: the law runs unlimited and the limit is only checked). The law has no torque
+limit of its own: the URDF effort limits stay an independent check of every run.
 
 Measured per run (:class:`SampleResult`):
 
@@ -49,12 +53,35 @@ NOISE_Q = 1e-4
 NOISE_V = 1e-3
 """Standard deviation of the Gaussian noise on the velocity with ``noise=True``, rad/s (the campaign's)."""
 
+LAW_RATE_MARGIN = 1e-6
+"""Relative margin of the law's own torque-rate limit under the limit checked (:func:`law_rate_limit`).
+
+The law holds each command within its limit times the *measured* interval between two calls; the
+check divides by the nominal period. The sample times' rounding makes the two differ by about
+3e-13 relative, enough for a step at the law's limit to read as above the same limit."""
+
 FAILED = "failed"
 """Status of a run that raised, or whose task was lost (a worker that died)."""
 
 LOST_PREFIXES = ("worker died", "cancelled", "lost")
 """Starts of the message of a :data:`FAILED` run whose task never came back
 (:class:`pbsmc_robot.studies.executors.TaskOutcome`'s ``error``: its worker died, or the executor dropped it)."""
+
+
+def law_rate_limit(limit: float) -> float:
+    """The law's own torque-rate limit for a checked ``limit`` (N m/s): ``limit`` less :data:`LAW_RATE_MARGIN`.
+
+    Rounded to 9 significant digits, so that the printed ``pbsmc simulate`` line carries the same
+    number (1000 N m/s gives 999.999).
+
+    Raises:
+        ParameterError: A limit that is not a positive number.
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    if not (limit > 0.0 and math.isfinite(limit)):
+        raise ParameterError(f"the torque-rate limit must be a positive number of N m/s, got {limit!r}")
+    return float(format(limit * (1.0 - LAW_RATE_MARGIN), ".9g"))
 
 
 @dataclass(frozen=True)
@@ -71,6 +98,8 @@ class TuningSetup:
         control_rate: Controller rate, Hz (the implicit step's period is its inverse).
         sensor: A sensor preset name (``"franka-like"``, ``"ur-like"``) or None (exact q and v).
         noise: Add Gaussian noise of :data:`NOISE_Q` rad and :data:`NOISE_V` rad/s to the measurement.
+        law_torque_rate_limit: The law's own torque-rate limit, N m/s (``PBSMCController(torque_rate_limit=...)``),
+            or None: the law runs unlimited (the limit is then only checked).
     """
 
     robot: RobotModel
@@ -82,6 +111,7 @@ class TuningSetup:
     control_rate: float
     sensor: str | None = None
     noise: bool = False
+    law_torque_rate_limit: float | None = None
 
     @property
     def control_period(self) -> float:
@@ -93,7 +123,7 @@ class TuningSetup:
         return candidate.bandwidth_scale * np.asarray(self.base_gains, dtype=float)
 
     def controller(self, candidate: Candidate, robot: RobotModel | None = None) -> Any:
-        """The candidate's implicit ``PBSMCController`` on ``robot`` (default the setup's arm)."""
+        """The candidate's implicit ``PBSMCController`` on ``robot`` (default the setup's arm), rate-limited or not."""
         from pbsmc_robot.controllers import PBSMCController
         from pbsmc_robot.potentials import NormPotential
         from pbsmc_robot.surfaces import LinearSurface
@@ -103,6 +133,7 @@ class TuningSetup:
             self.robot if robot is None else robot, self.trajectory, LinearSurface(self.gains(candidate)),
             NormPotential(candidate.k, candidate.r, candidate.s), factor=self.factor, discretization="implicit",
             period=h, horizon=candidate.horizon(h), disturbance_gain=candidate.disturbance_gain,
+            torque_rate_limit=self.law_torque_rate_limit,
         )  # fmt: skip
 
 

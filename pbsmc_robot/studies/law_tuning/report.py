@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from pbsmc_robot._json import jsonable
-from pbsmc_robot.studies.law_tuning.evaluate import NOISE_Q, NOISE_V
+from pbsmc_robot.studies.law_tuning.evaluate import LAW_RATE_MARGIN, NOISE_Q, NOISE_V
 from pbsmc_robot.studies.law_tuning.select import CandidateSummary, pareto_front
 from pbsmc_robot.studies.law_tuning.study import TuningResult
 
@@ -42,6 +42,9 @@ def gains_text(K: np.ndarray) -> str:
 def simulate_command(result: TuningResult, index: int, robot_flags: str, amplitude: float) -> str:
     """The ``pbsmc simulate`` command line that runs candidate ``index`` on the nominal arm.
 
+    With the law's own torque-rate limit (:attr:`TuningSetup.law_torque_rate_limit`) the line
+    carries it as ``--law-torque-rate-limit``; ``--torque-rate-limit`` is the limit the verdict checks.
+
     Args:
         result: The tuning.
         index: The candidate.
@@ -58,6 +61,7 @@ def simulate_command(result: TuningResult, index: int, robot_flags: str, amplitu
         f"--k {c.k:g}", f"--r {c.r:g}", f"--s {c.s:g}", "--discretization implicit",
         f"--horizon {c.horizon(h):.6g}", f"--disturbance-gain {c.disturbance_gain:g}",
         f"--sensor {setup.sensor or 'ideal'}", f"--torque-rate-limit {result.limits.torque_rate:g}",
+        "" if setup.law_torque_rate_limit is None else f"--law-torque-rate-limit {setup.law_torque_rate_limit:.9g}",
     ]  # fmt: skip
     return " ".join(p for p in parts if p)
 
@@ -108,6 +112,8 @@ def tuning_document(result: TuningResult, context: dict[str, Any], robot_flags: 
             "base_gains": jsonable(np.asarray(setup.base_gains, dtype=float)),
             "base_gains_text": gains_text(setup.base_gains),
             "feedback": "velocity",
+            "law_rate_limit": setup.law_torque_rate_limit is not None,
+            "law_torque_rate_limit": setup.law_torque_rate_limit,
         },
         "limits": result.limits.as_dict(),
         "uncertainty": result.uncertainty.as_dict(),
@@ -152,8 +158,9 @@ def plot_pareto(result: TuningResult, path: Path, title: str = "") -> Path:
 
     Feasible candidates are filled circles, those rejected by the torque rate only red crosses,
     those over a torque limit orange squares; the chosen one is a large star, the closest (when
-    none is feasible) a large diamond; the dashed vertical line is the torque-rate limit, the
-    grey steps the Pareto front. Candidates with a sample that did not run are left out (counted
+    none is feasible) a large diamond; the dashed vertical line is the torque-rate limit (with
+    the law's own rate limit on, the candidates it holds sit on it), the grey steps the Pareto
+    front. Candidates with a sample that did not run are left out (counted
     in the legend).
     """
     from pbsmc_robot.studies._figure import GRID_ALPHA, new_figure, save_figure
@@ -176,8 +183,10 @@ def plot_pareto(result: TuningResult, path: Path, title: str = "") -> Path:
     if len(front) > 1:
         ax.step([s.worst_torque_rate for s in front], [s.worst_rmse for s in front], where="post", color="0.5",
                 lw=1, zorder=2, label="Pareto front")  # fmt: skip
+    law = result.setup.law_torque_rate_limit
+    own = "" if law is None else f" (the law's own: {law:.9g})"
     ax.axvline(result.limits.torque_rate, color="red", ls="--", lw=1,
-               label=f"torque-rate limit {result.limits.torque_rate:g} N m/s")  # fmt: skip
+               label=f"torque-rate limit {result.limits.torque_rate:g} N m/s{own}")  # fmt: skip
     sel = result.selection
     for index, marker, word in ((sel.chosen, "*", "chosen"), (sel.closest, "D", "closest (none feasible)")):
         if index is None:
@@ -205,6 +214,21 @@ def _fmt(x: float, spec: str = ".3g") -> str:
     return "-" if not math.isfinite(x) else format(x, spec)
 
 
+def law_limit_text(result: TuningResult) -> str:
+    """Whether the candidates ran with the law's own torque-rate limit, in words."""
+    law = result.setup.law_torque_rate_limit
+    if law is None:
+        return (
+            "the law ran without a torque-rate limit of its own (--no-law-rate-limit): "
+            f"{result.limits.torque_rate:g} N m/s was only checked"
+        )
+    return (
+        f"the law ran with its own torque-rate limit, {law:.9g} N m/s (the {result.limits.torque_rate:g} N m/s "
+        f"checked, less {LAW_RATE_MARGIN:g} relative for the rounding of the sample times); no torque limit of its "
+        "own: the URDF effort limits are checked"
+    )
+
+
 def _figures(s: CandidateSummary) -> str:
     return (
         f"worst-case RMSE {_fmt(s.worst_rmse)} rad (median {_fmt(s.median_rmse)}), peak torque rate "
@@ -217,7 +241,7 @@ def outcome_lines(result: TuningResult, robot_flags: str, amplitude: float) -> l
     """What the command prints: the choice (or the refusal and the closest) and the ``pbsmc simulate`` line."""
     sel = result.selection
     n, m = len(result.samples), len(result.candidates)
-    lines = []
+    lines = [law_limit_text(result)]
     if sel.chosen is not None:
         s = result.summaries[sel.chosen]
         lines += [
