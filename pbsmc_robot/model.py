@@ -340,11 +340,15 @@ def _model_mimic(model: pin.Model) -> dict[str, str]:
 
 
 def _gripper_locks(
-    model: pin.Model, mimic: Mapping[str, str], robot: str, requested: Iterable[str]
+    model: pin.Model, mimic: Mapping[str, str], robot: str, requested: Iterable[str], *, warn: bool = True
 ) -> list[LockedJoint]:
     """The joints ``lock_grippers=True`` adds to ``requested``, in model order.
 
-    The rule is documented in :meth:`RobotModel.from_urdf`.
+    The rule is documented in :meth:`RobotModel.from_urdf`. It never locks every joint that
+    moves: on a robot that is all gripper (example-robot-data's ``finger_edu``), the joints
+    locked only for their names stay active, and if the mimic joints and their leaders are
+    all that moves, nothing is locked; with ``warn``, a :class:`~pbsmc_robot.exceptions.PbsmcWarning`
+    says which joints stayed active and why.
 
     Raises:
         MimicJointError: A mimic pair is part of the arm chain (an arm joint moves below the
@@ -395,6 +399,23 @@ def _gripper_locks(
             (),
             tuple(moving),
         )
+    movable = [name for name in names[1:] if name not in requested]
+    if locks and len(locks) == len(movable):  # the gripper is all that moves: keep a movable arm
+        coupled = [lock for lock in locks if lock.reason != "gripper (named like one)"]
+        kept = coupled if len(coupled) < len(movable) else []
+        if warn:
+            import warnings
+
+            from pbsmc_robot.exceptions import PbsmcWarning
+
+            active = [lock.name for lock in locks if lock not in kept]
+            warnings.warn(
+                f"not locking the gripper joint{'s' if len(active) > 1 else ''} {', '.join(active)} of {robot!r}: "
+                "locking the gripper would leave no joint to control",
+                PbsmcWarning,
+                stacklevel=4,
+            )
+        locks = kept
     return locks
 
 
@@ -615,7 +636,7 @@ class RobotModel:
         active = {j: leader for j, leader in mimic.items() if j not in locked}
         if active:
             try:
-                gripper = tuple(lock.name for lock in _gripper_locks(full, mimic, name, requested))
+                gripper = tuple(lock.name for lock in _gripper_locks(full, mimic, name, requested, warn=False))
             except MimicJointError:
                 gripper = ()
             raise _mimic_error(name, active, gripper)

@@ -17,7 +17,7 @@ from conftest import PANDA_FINGERS, load_arm
 
 from pbsmc_robot import ModelError, RobotModel, UnsupportedModelError, cli
 from pbsmc_robot.commands._robots import load_robot
-from pbsmc_robot.exceptions import MimicJointError
+from pbsmc_robot.exceptions import MimicJointError, PbsmcWarning
 from pbsmc_robot.model import LockedJoint
 
 DRIVEN = ("left_finger_joint", "right_finger_joint")
@@ -204,6 +204,67 @@ def test_a_mimic_pair_inside_the_arm_chain_is_refused_even_with_lock_grippers(tm
         RobotModel.from_urdf(path)
 
 
+def test_a_robot_that_is_all_finger_keeps_its_joints_and_says_so() -> None:
+    """finger_edu's three joints are all named like a finger: locking them would leave nothing to control."""
+    with pytest.warns(
+        PbsmcWarning,
+        match=r"^not locking the gripper joints finger_base_to_upper_joint, finger_upper_to_middle_joint, "
+        r"finger_middle_to_lower_joint of 'finger_edu': locking the gripper would leave no joint to control$",
+    ) as record:
+        finger = RobotModel.from_example_robot_data("finger_edu", lock_grippers=True)
+    assert len(record) == 1 and record[0].filename == __file__  # the warning points at the caller
+    assert finger.locked_joints == () and finger.nv == 3
+    assert finger.joint_names == RobotModel.from_example_robot_data("finger_edu").joint_names
+    # a joint locked by request leaves two: the rest is still all finger, still kept
+    with pytest.warns(PbsmcWarning, match=r"joints finger_upper_to_middle_joint, finger_middle_to_lower_joint of"):
+        two = RobotModel.from_example_robot_data(
+            "finger_edu", locked_joints=["finger_base_to_upper_joint"], lock_grippers=True
+        )
+    assert two.locked_joints == (LockedJoint("finger_base_to_upper_joint", "requested"),) and two.nv == 2
+
+
+def _hand_urdf(tmp_path: Path, thumb: bool) -> Path:
+    """A hand alone: drive_joint with a finger that mimics it and, with ``thumb``, a thumb_finger_joint."""
+    thumb_parts = [_link("thumb", 0.03), _joint("thumb_finger_joint", "revolute", "base", "thumb")] if thumb else []
+    return _write_robot(
+        tmp_path / f"hand_{thumb}.urdf",
+        "hand",
+        _link("base", 0.5),
+        _link("knuckle", 0.03),
+        _link("finger", 0.03),
+        *thumb_parts,
+        _joint("drive_joint", "revolute", "base", "knuckle", axis="1 0 0"),
+        _joint("left_finger_joint", "revolute", "knuckle", "finger", _mimic("drive_joint"), "1 0 0"),
+    )
+
+
+def test_a_hand_alone_locks_its_mimic_pair_and_keeps_a_joint_named_like_a_finger(tmp_path: Path) -> None:
+    with pytest.warns(PbsmcWarning, match=r"^not locking the gripper joint thumb_finger_joint of 'hand'"):
+        hand = RobotModel.from_urdf(_hand_urdf(tmp_path, thumb=True), lock_grippers=True)
+    assert hand.joint_names == ["thumb_finger_joint"]
+    assert [lock.name for lock in hand.locked_joints] == ["drive_joint", "left_finger_joint"]
+
+
+def test_a_mimic_pair_that_is_all_that_moves_is_refused_in_cli_words(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = _hand_urdf(tmp_path, thumb=False)
+    with pytest.warns(PbsmcWarning, match="not locking the gripper joints drive_joint, left_finger_joint"):
+        with pytest.raises(MimicJointError, match=r"left_finger_joint \(mimic of drive_joint\); lock them with"):
+            RobotModel.from_urdf(path, lock_grippers=True)
+    with pytest.raises(
+        UnsupportedModelError,
+        match=r"^'hand' is not fully actuated: left_finger_joint \(mimic of drive_joint\) follows another joint "
+        r"through a URDF <mimic> tag, and the gripper is all that moves, so locking it would leave no joint to "
+        r"control; this library controls fully-actuated arms only$",
+    ):
+        load_robot(_args("--urdf", str(path)))
+    assert capsys.readouterr().err.splitlines() == [
+        "note: not locking the gripper joints drive_joint, left_finger_joint of 'hand': locking the gripper would "
+        "leave no joint to control"
+    ]
+
+
 def test_from_pinocchio_sees_the_mimic_joints_of_a_mimic_model(gripper_urdf: Path) -> None:
     try:
         model = pin.buildModelFromUrdf(str(gripper_urdf), mimic=True)
@@ -341,6 +402,16 @@ def test_cli_locks_the_gripper_and_says_why(gripper_urdf: Path, capsys: pytest.C
     ]
     robot = load_robot(_args("--robot", "ur5", "--lock-joint", "wrist_3_joint"))
     assert robot.nv == 5 and capsys.readouterr().err == ""  # nothing locked automatically: no notice
+
+
+def test_cli_loads_a_robot_that_is_all_finger(capsys: pytest.CaptureFixture[str]) -> None:
+    """pbsmc simulate --robot finger_edu: the default gripper rule keeps the three finger joints, in one line."""
+    robot = load_robot(cli.build_parser().parse_args(["simulate", "--robot", "finger_edu"]))
+    assert robot.nv == 3 and robot.locked_joints == ()
+    assert capsys.readouterr().err.splitlines() == [
+        "note: not locking the gripper joints finger_base_to_upper_joint, finger_upper_to_middle_joint, "
+        "finger_middle_to_lower_joint of 'finger_edu': locking the gripper would leave no joint to control"
+    ]
 
 
 def test_cli_errors_use_cli_options(gripper_urdf: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -5,15 +5,18 @@ example-robot-data name or ``planar`` (the bundled paper arm). The gripper is lo
 notice naming each joint and why, unless ``--keep-gripper`` is given: the rule of
 ``RobotModel.from_urdf(..., lock_grippers=True)`` (mimic joints, the joints they follow,
 joints named like a finger, gripper or knuckle, when no arm joint moves below them).
-``--lock-joint`` locks more joints. Loading errors are worded with these options.
+On a robot that is all gripper (example-robot-data's ``finger_edu``) the rule locks nothing
+it would leave without a joint to move, and says so in one line. ``--lock-joint`` locks more
+joints. Loading errors are worded with these options.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
-from pbsmc_robot.exceptions import MimicJointError, UnsupportedModelError
+from pbsmc_robot.exceptions import MimicJointError, PbsmcWarning, UnsupportedModelError
 from pbsmc_robot.model import RobotModel
 
 
@@ -44,6 +47,12 @@ def _flags(joints: tuple[str, ...] | list[str]) -> str:
 def cli_message(error: MimicJointError, keep_gripper: bool) -> str:
     """The library's mimic-joint error in command-line terms (``--lock-joint J``, ``--keep-gripper``)."""
     listing = ", ".join(f"{j} (mimic of {leader})" if leader else j for j, leader in error.joints.items())
+    if not keep_gripper and not error.arm_joints and not error.gripper:
+        return (
+            f"{error.robot!r} is not fully actuated: {listing} follow{'s' if len(error.joints) == 1 else ''} another "
+            "joint through a URDF <mimic> tag, and the gripper is all that moves, so locking it would leave no joint "
+            "to control; this library controls fully-actuated arms only"
+        )
     if error.arm_joints or not error.gripper:
         moving = f" (arm joints move with it: {', '.join(error.arm_joints)})" if error.arm_joints else ""
         return (
@@ -85,14 +94,28 @@ def load_robot(args: argparse.Namespace) -> RobotModel:
     locks = list(args.lock_joint or ())
     keep = bool(getattr(args, "keep_gripper", False))
     name = args.robot or getattr(args, "robot_default", "ur5")
-    try:
-        if args.urdf:
-            robot = RobotModel.from_urdf(args.urdf, locked_joints=locks, lock_grippers=not keep)
-        elif name == "planar":
-            robot = RobotModel.from_urdf(bundled_urdf("planar_2dof.urdf"), locked_joints=locks, lock_grippers=not keep)
-        else:
-            robot = RobotModel.from_example_robot_data(name, locked_joints=locks, lock_grippers=not keep)
-    except MimicJointError as exc:
-        raise UnsupportedModelError(cli_message(exc, keep)) from exc
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            if args.urdf:
+                robot = RobotModel.from_urdf(args.urdf, locked_joints=locks, lock_grippers=not keep)
+            elif name == "planar":
+                robot = RobotModel.from_urdf(bundled_urdf("planar_2dof.urdf"), locked_joints=locks,
+                                             lock_grippers=not keep)  # fmt: skip
+            else:
+                robot = RobotModel.from_example_robot_data(name, locked_joints=locks, lock_grippers=not keep)
+        except MimicJointError as exc:
+            _show(caught)
+            raise UnsupportedModelError(cli_message(exc, keep)) from exc
+    _show(caught)
     _notice(robot)
     return robot
+
+
+def _show(caught: list[warnings.WarningMessage]) -> None:
+    """The library's loading notices as ``note:`` lines on stderr (e.g. a gripper left active); others re-warned."""
+    for w in caught:
+        if issubclass(w.category, PbsmcWarning):
+            print(f"note: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
