@@ -65,3 +65,20 @@ def test_ur5_command_line_refuses_bad_law_options_before_the_gain_search() -> No
         module["main"](duration=1.5, disturbance_gain=2.0)
     with pytest.raises(SystemExit):
         module["cli"](["--discretization", "trapezoidal"])
+
+
+def test_real_loop_script_measures_what_its_docstring_says(capsys: pytest.CaptureFixture[str]) -> None:
+    load("real_loop.py")["main"]("ur5", quick=True)
+    out = capsys.readouterr().out
+    table = [line for line in out.splitlines() if line.startswith("| ") and "timestamps" not in line]
+    assert len(table) == 5 and all(line.split("|")[2].strip() == "0" for line in table)  # no restart
+    assert "the next 39 calls differ from a clean controller by 0 N m" in out
+    assert "two threads on one RobotModel: 0 of 1000 torques differ" in out
+
+
+@pytest.mark.slow
+def test_limits_study_inside_the_step_keeps_the_rate_and_stays_stable() -> None:
+    rows = load("limits_study.py")["main"](quick=True)
+    inside = [row for row in rows if row["mode"] == "inside"]
+    assert inside and all(row["rate"] <= 1000.0 * (1 + 1e-9) for row in rows)
+    assert all(np.isfinite(row["rmse"]) and row["torque"] < 1.0 for row in inside)
