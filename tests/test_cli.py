@@ -24,14 +24,28 @@ def test_quickstart_prints_torques(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_bench_prints_ratio_for_both_factors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     args = ["bench", "--number", "200", "--repeat", "2", "--sim-duration", "1", "--sim-repeat", "1"]
-    assert cli.main([*args, "--per-call", "300", "--poses", "6", "--out", str(tmp_path)]) == 0
+    code = cli.main([*args, "--per-call", "300", "--poses", "6", "--out", str(tmp_path)])
     out = capsys.readouterr().out
     assert "cholesky" in out and "symmetric" in out and "ratio" in out and "real-time factor" in out
     assert "implicit / explicit (cholesky)" in out and "not PD / PD" in out
+    assert "implicit, guard off / explicit (symmetric)" in out and "implicit, limits on / explicit (cholesky)" in out
     rows = json.loads((tmp_path / "bench.json").read_text())
     assert {(r["factor"], r["discretization"]) for r in rows} == {
         (f, d) for f in ("cholesky", "symmetric") for d in ("explicit", "implicit")
     }
+    assert sorted((r["factor"], r["discretization"], r["options"]) for r in rows) == sorted(
+        (f, d, o) for f in ("cholesky", "symmetric")
+        for d, o in (("explicit", "guard on"), ("implicit", "guard on"), ("implicit", "guard off"),
+                     ("implicit", "limits on"))
+    )  # fmt: skip
+    # The budget: PASS -> 0, FAIL -> 4 (tiny timing runs on a shared machine may miss it), said either way.
+    budget = json.loads((tmp_path / "bench_budget.json").read_text())
+    assert len(budget["checks"]) == 2 + 6 + 2 + 1  # explicit ratios, implicit rows, warning paths, real time
+    assert code == (0 if budget["passed"] else 4)
+    assert ("budget (README): PASS" in out) == budget["passed"]
+    assert "on a shared or loaded machine they move" in out
+    for check in budget["checks"]:
+        assert f"  {'pass' if check['passed'] else 'FAIL'}  {check['name']} " in out
     assert all(r["ratio"] == pytest.approx(r["compute_us"] / r["pinocchio_us"]) for r in rows)
     assert all(0 < r["median_us"] <= r["p999_us"] for r in rows)
     poses = json.loads((tmp_path / "bench_poses.json").read_text())

@@ -4,27 +4,40 @@ r"""Speed budgets: the control step as a ratio to Pinocchio's own calls, and the
 Panda (fingers locked) and the bare Pinocchio calls the law needs
 (``crba`` + ``computeCoriolisMatrix`` + ``computeGeneralizedGravity``), for both
 momentum factors and both discretizations (explicit, implicit), and prints the ratio,
-with the median and 99.9th percentile of single calls. :func:`time_pose_set` checks that
-the step costs the same where Lambda~ is not positive definite (the warning path). Timing: best of ``repeat`` runs of
-``number`` calls each (``timeit``), the usual way to suppress scheduler noise.
+with the median and 99.9th percentile of single calls. The implicit law is also timed with
+the input guard off (``input_guard="off"``; every other row runs the default guard, which
+raises on implausible measurements) and with the torque and torque-rate limits on (the URDF
+effort limits and :data:`TORQUE_RATE_LIMIT`, :func:`variant_options`). :func:`time_pose_set`
+checks that the step costs the same where Lambda~ is not positive definite (the warning
+path). Timing: best of ``repeat`` runs of ``number`` calls each (``timeit``), the usual way to
+suppress scheduler noise.
 
 It also times a closed loop (:func:`time_simulation`): 10 s of the Panda tracking joint
 sinusoids with the symmetric factor and K = k I (Lambda~ = 2k M^-1/2, positive
 everywhere), 1 kHz control, plant at 5 kHz, gravity on, and reports the real-time
 factor (simulated time / wall time, best of ``repeat`` runs).
+
+:func:`budget_checks` compares all of it with the budget of the README (:data:`BUDGET_RATIO`,
+:data:`BUDGET_IMPLICIT`, :data:`BUDGET_WARNING_PATH`, :data:`BUDGET_REAL_TIME`) and
+:func:`budget_report` prints PASS or FAIL, one line per check, with the machine's load: the
+timings are wall times, and on a shared machine they move with what else runs.
 """
 
 from __future__ import annotations
 
+import math
+import os
 import platform
 import time
 import timeit
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface
@@ -45,6 +58,9 @@ class StepTiming:
         robot: Robot name.
         factor: Momentum factor.
         discretization: ``"explicit"`` or ``"implicit"`` (the reaching step, 1 kHz period).
+        options: The controller's guard and limits: ``"guard on"`` (the default input guard, no
+            limits), ``"guard off"`` (``input_guard="off"``) or ``"limits on"`` (the default guard
+            and the limits of :func:`variant_options`).
         pinocchio_us: crba + computeCoriolisMatrix + computeGeneralizedGravity, microseconds.
         compute_us: ``controller.compute(q, p, t)``, microseconds (best of the repeats).
         ratio: ``compute_us / pinocchio_us``.
@@ -60,6 +76,46 @@ class StepTiming:
     ratio: float
     median_us: float = float("nan")
     p999_us: float = float("nan")
+    options: str = "guard on"
+
+    @property
+    def label(self) -> str:
+        """``explicit``, ``implicit``, ``implicit, guard off``, ``implicit, limits on``."""
+        return self.discretization if self.options == DEFAULT_OPTIONS else f"{self.discretization}, {self.options}"
+
+
+DEFAULT_OPTIONS = "guard on"
+"""The options of a row without guard or limit options: the default input guard, no limits."""
+
+TORQUE_RATE_LIMIT = 1000.0
+"""The torque-rate limit of the ``"limits on"`` rows, N m/s (the Panda's)."""
+
+VARIANTS: tuple[tuple[str, str], ...] = (
+    ("explicit", DEFAULT_OPTIONS),
+    ("implicit", DEFAULT_OPTIONS),
+    ("implicit", "guard off"),
+    ("implicit", "limits on"),
+)
+"""The rows of :func:`time_control_step` per factor: (discretization, options)."""
+
+
+def variant_options(robot: RobotModel, discretization: str, options: str) -> dict:
+    """``PBSMCController`` keywords of a row: the period (implicit), the guard and the limits.
+
+    ``"limits on"``: ``torque_limit`` = the URDF effort limits, ``torque_rate_limit`` =
+    :data:`TORQUE_RATE_LIMIT` (with the period, 1 ms, which the rate limit needs).
+
+    Raises:
+        ParameterError: Unknown ``options``.
+    """
+    kwargs: dict = {"period": PERIOD} if discretization == "implicit" else {}
+    if options == "guard off":
+        kwargs["input_guard"] = "off"
+    elif options == "limits on":
+        kwargs.update(period=PERIOD, torque_limit=robot.effort_limit, torque_rate_limit=TORQUE_RATE_LIMIT)
+    elif options != DEFAULT_OPTIONS:
+        raise ParameterError(f"unknown bench options {options!r}; known: {sorted({o for _, o in VARIANTS})}")
+    return kwargs
 
 
 def _best_time_us(func, number: int, repeat: int) -> float:
@@ -88,10 +144,11 @@ def time_control_step(
 
     The controller tracks joint sinusoids about the neutral pose with
     ``LinearSurface(3 T(q0)^-1)`` (so Lambda~ = 6 I at q0, positive near it) and
-    ``NormPotential(2, 1.3, 2)``; the state is near q0 with a random velocity. The explicit
-    law is called at one time; the implicit law (period 1 ms) one period later at each call,
-    so that its disturbance estimate advances as in a control loop. ``per_call`` single calls
-    (0: none) give the median and the 99.9th percentile.
+    ``NormPotential(2, 1.3, 2)``; the state is near q0 with a random velocity. Both laws are
+    called one period (1 ms) later at each call, so that the implicit law's disturbance
+    estimate advances as in a control loop, with a sample that changes from call to call
+    (:func:`_stepper`). ``per_call`` single calls
+    (0: none) give the median and the 99.9th percentile. Rows per factor: :data:`VARIANTS`.
     """
     if robot is None:
         robot = RobotModel.from_example_robot_data("panda", locked_joints=PANDA_FINGERS)
@@ -112,11 +169,10 @@ def time_control_step(
     results = []
     for factor in FACTORS:
         gains = 3.0 * robot.momentum_factor_inverse(q0, factor)
-        for discretization in ("explicit", "implicit"):
-            options = {"period": PERIOD} if discretization == "implicit" else {}
+        for discretization, options in VARIANTS:
             controller = PBSMCController(
                 robot, trajectory, LinearSurface(gains), NormPotential(2.0, 1.3, 2.0), factor=factor,
-                discretization=discretization, **options,
+                discretization=discretization, **variant_options(robot, discretization, options),
             )  # fmt: skip
             step = _stepper(controller, q, p)
             step()  # compile / warm caches
@@ -128,7 +184,7 @@ def time_control_step(
             results.append(
                 StepTiming(
                     robot.name, factor, discretization, base_us, step_us, step_us / base_us,
-                    float(np.median(single)), float(np.percentile(single, 99.9)),
+                    float(np.median(single)), float(np.percentile(single, 99.9)), options,
                 )
             )  # fmt: skip
     return results
@@ -138,15 +194,27 @@ PERIOD = 1e-3
 """Control period of the implicit law in the benchmarks, s (1 kHz)."""
 
 
-def _stepper(controller: PBSMCController, q: np.ndarray, p: np.ndarray):
-    """A no-argument call of ``compute``: at one time (explicit), one period later each call (implicit)."""
-    if controller.discretization == "explicit":
-        return lambda: controller.compute(q, p, 0.1)
-    clock = [0.1]
+SAMPLE_JITTER = 1e-12
+"""Added to p on every other call of :func:`_stepper`, N m s: a real loop's samples change from call to call."""
+
+
+def _stepper(controller: PBSMCController, q: np.ndarray, p: np.ndarray, clock: list[float] | None = None):
+    """A no-argument call of ``compute`` as a control loop makes it: one period later at each call.
+
+    The momentum alternates between ``p`` and ``p +`` :data:`SAMPLE_JITTER`: a controller holds
+    its command on a sample that repeats bit for bit while the arm moves (a stale sensor), so a
+    bench that repeated one sample would time that shortcut, not the step. ``clock`` (a
+    one-element list, s) is the time of the previous call, shared by the steppers of one
+    controller so that its time never runs backwards (default: a clock of its own from 0.1 s).
+    """
+    clock = [0.1] if clock is None else clock
+    samples = (p, p + SAMPLE_JITTER)
+    count = [0]
 
     def step() -> None:
         clock[0] += PERIOD
-        controller.compute(q, p, clock[0])
+        count[0] ^= 1
+        controller.compute(q, samples[count[0]], clock[0])
 
     return step
 
@@ -155,22 +223,35 @@ def report(timings: list[StepTiming]) -> str:
     """Human-readable table of :func:`time_control_step` results."""
     lines = [
         f"control step on {timings[0].robot} (python {platform.python_version()}, pinocchio {pin.__version__})",
-        f"{'factor':<10} {'law':<9} {'pinocchio [us]':>15} {'compute [us]':>13} {'ratio':>6} "
+        f"{'factor':<10} {'law':<20} {'pinocchio [us]':>15} {'compute [us]':>13} {'ratio':>6} "
         f"{'median [us]':>12} {'p99.9 [us]':>11}",
     ]
     for t in timings:
         lines.append(
-            f"{t.factor:<10} {t.discretization:<9} {t.pinocchio_us:>15.2f} {t.compute_us:>13.2f} {t.ratio:>6.2f} "
+            f"{t.factor:<10} {t.label:<20} {t.pinocchio_us:>15.2f} {t.compute_us:>13.2f} {t.ratio:>6.2f} "
             f"{t.median_us:>12.2f} {t.p999_us:>11.2f}"
         )
-    by_key = {(t.factor, t.discretization): t for t in timings}
-    for factor in FACTORS:
-        if (factor, "explicit") in by_key and (factor, "implicit") in by_key:
-            ratio = by_key[(factor, "implicit")].compute_us / by_key[(factor, "explicit")].compute_us
-            lines.append(f"implicit / explicit ({factor}): {ratio:.2f}")
+    lines += [f"{label} ({factor}): {ratio:.2f}" for factor, label, ratio in implicit_ratios(timings)]
     lines.append("pinocchio = crba + computeCoriolisMatrix + computeGeneralizedGravity (bare calls)")
     lines.append("median and p99.9: single calls timed one by one (time.perf_counter_ns)")
+    lines.append(
+        f"guard on: the default input guard (raise); guard off: input_guard='off'; limits on: torque_limit = the "
+        f"URDF effort limits, torque_rate_limit = {TORQUE_RATE_LIMIT:g} N m/s"
+    )
     return "\n".join(lines)
+
+
+def implicit_ratios(timings: Sequence[StepTiming]) -> list[tuple[str, str, float]]:
+    """``(factor, label, ratio)``: each implicit row's time over the explicit law's (default options), per factor.
+
+    The labels read ``implicit / explicit``, ``implicit, guard off / explicit``, ...
+    """
+    explicit = {t.factor: t for t in timings if t.discretization == "explicit" and t.options == DEFAULT_OPTIONS}
+    return [
+        (t.factor, f"{t.label} / explicit", t.compute_us / explicit[t.factor].compute_us)
+        for t in timings
+        if t.discretization == "implicit" and t.factor in explicit
+    ]
 
 
 @dataclass(frozen=True)
@@ -242,17 +323,17 @@ def time_pose_set(
         bare_us.append(_best_time_us(bare, calls, 3))
     results = []
     for discretization in ("explicit", "implicit"):
-        options = {"period": PERIOD} if discretization == "implicit" else {}
         controller = PBSMCController(
             robot, trajectory, LinearSurface(gain, n=n), NormPotential(2.0, 1.3, 2.0), factor=factor,
-            discretization=discretization, **options,
+            discretization=discretization, **variant_options(robot, discretization, DEFAULT_OPTIONS),
         )  # fmt: skip
         pd_times: list[float] = []
         not_pd_times: list[float] = []
+        clock = [0.1]  # one clock across the poses: the controller's time runs forward
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LambdaNotPositiveWarning)
             for q, _, p in states:
-                step = _stepper(controller, q, p)
+                step = _stepper(controller, q, p, clock)
                 step()
                 before = controller.lambda_violations
                 step()
@@ -367,3 +448,93 @@ def simulation_report(timing: SimulationTiming) -> str:
         f"wall time {timing.wall_time:.3f} s, real-time factor {timing.real_time_factor:.1f}x "
         f"(status {timing.status}, tracking RMSE {timing.tracking_rmse_max:.2e} rad)"
     )
+
+
+# --------------------------------------------------------------------------------- budget
+
+BUDGET_RATIO = {"cholesky": 3.0, "symmetric": 4.0}
+"""Largest ratio of the explicit law's step to the bare Pinocchio calls, per factor (README)."""
+BUDGET_IMPLICIT = 1.5
+"""Largest ratio of an implicit row's step to the explicit law's (README)."""
+BUDGET_WARNING_PATH = 1.2
+"""Largest ratio of the step where Lambda~ is not PD to where it is (README)."""
+BUDGET_REAL_TIME = 10.0
+"""Smallest real-time factor of the Panda's closed loop (README)."""
+
+
+@dataclass(frozen=True)
+class BudgetCheck:
+    """One figure against its budget.
+
+    Attributes:
+        name: What was measured, e.g. ``"cholesky explicit / pinocchio"``.
+        measured: The figure.
+        bound: The budget.
+        at_most: True: the figure must be at most ``bound``; False: at least.
+    """
+
+    name: str
+    measured: float
+    bound: float
+    at_most: bool = True
+
+    @property
+    def passed(self) -> bool:
+        """Within the budget (a NaN figure is not)."""
+        return self.measured <= self.bound if self.at_most else self.measured >= self.bound
+
+    def line(self) -> str:
+        """``  pass  cholesky explicit / pinocchio 2.82 <= 3``."""
+        relation = "<=" if self.at_most else ">="
+        return f"  {'pass' if self.passed else 'FAIL'}  {self.name} {self.measured:.3g} {relation} {self.bound:g}"
+
+
+def budget_checks(
+    timings: Sequence[StepTiming],
+    poses: Sequence[PoseSetTiming] | None = None,
+    simulation: SimulationTiming | None = None,
+) -> list[BudgetCheck]:
+    """Every measured figure against its budget (:data:`BUDGET_RATIO`, ...); what was not timed is left out."""
+    checks = [
+        BudgetCheck(f"{t.factor} explicit / pinocchio", t.ratio, BUDGET_RATIO[t.factor])
+        for t in timings
+        if t.discretization == "explicit" and t.options == DEFAULT_OPTIONS and t.factor in BUDGET_RATIO
+    ]
+    checks += [
+        BudgetCheck(f"{label} ({factor})", ratio, BUDGET_IMPLICIT) for factor, label, ratio in implicit_ratios(timings)
+    ]
+    checks += [
+        BudgetCheck(f"warning path, {p.discretization} ({p.factor}): not PD / PD", p.slowdown, BUDGET_WARNING_PATH)
+        for p in poses or ()
+        if not math.isnan(p.slowdown)  # every pose PD or none: nothing to compare
+    ]
+    if simulation is not None:
+        checks.append(BudgetCheck("real-time factor", simulation.real_time_factor, BUDGET_REAL_TIME, at_most=False))
+    return checks
+
+
+def load_average() -> tuple[float, float, float] | None:
+    """The machine's 1, 5 and 15 min load averages, or None where the OS has none."""
+    try:
+        return os.getloadavg()
+    except (AttributeError, OSError):  # pragma: no cover - not on Linux
+        return None
+
+
+def budget_report(checks: Sequence[BudgetCheck], load_before: tuple[float, float, float] | None = None) -> str:
+    """``budget: PASS`` or ``budget: FAIL (n of m)``, one line per check, and what the machine was doing."""
+    failed = [c for c in checks if not c.passed]
+    head = "budget (README): PASS" if not failed else f"budget (README): FAIL ({len(failed)} of {len(checks)} checks)"
+    lines = [head, *(c.line() for c in checks)]
+    cores = os.cpu_count() or 1
+    after = load_average()
+    if load_before is not None and after is not None:
+        lines.append(
+            f"load average {load_before[0]:.2f} before, {after[0]:.2f} after, on {cores} cores"
+            + (" (loaded: other processes shared the cores)" if max(load_before[0], after[0]) > 0.5 * cores else "")
+        )
+    lines.append(
+        "these are wall times: on a shared or loaded machine they move by 10% or more between runs; rerun "
+        "on a quiet machine before reading a FAIL as a regression"
+    )
+    return "\n".join(lines)
