@@ -242,16 +242,28 @@ def configuration(factor_code: int, law_code: int, potential_kind: int, potentia
     return cfg
 
 
+def committed_matrices(ws):
+    """The matrices of a :class:`LawWorkspace` that outlive a step: what ``last_step`` shows and the warm starts.
+
+    Every other matrix is scratch, written before it is read in each step. With all the vectors,
+    these are what a step commits (:func:`_commit`) and what a failed step is rolled back to.
+    """
+    return ws.Lambda, ws.momentum.T, ws.momentum.eigvec, ws.implicit.eigvec
+
+
+committed_matrices_jit = inline_jit(committed_matrices)
+
+
 @inline_jit
-def _commit(mats, vecs, saved_mats, saved_vecs):
-    """Copy the whole workspace into its saved copy: what a failed step is rolled back to."""
-    for r in range(mats.shape[0]):
-        for i in range(mats.shape[1]):
-            for j in range(mats.shape[2]):
-                saved_mats[r, i, j] = mats[r, i, j]
+def _commit(ws, saved, vecs, saved_vecs):
+    """Copy what outlives a step into the saved copy: every vector and :func:`committed_matrices`."""
     for r in range(vecs.shape[0]):
         for i in range(vecs.shape[1]):
             saved_vecs[r, i] = vecs[r, i]
+    for source, target in zip(committed_matrices_jit(ws), committed_matrices_jit(saved)):  # noqa: B905
+        for i in range(source.shape[0]):
+            for j in range(source.shape[1]):
+                target[i, j] = source[i, j]
 
 
 @inline_jit
@@ -615,10 +627,10 @@ def general_torque(g, qdd_d, eta_identity, step_mode, dt, dt_command, config, ma
     """
     cfg = config[0]
     ws = views(mats, vecs)
-    status = tracking_torque(ws, views(saved_mats, saved_vecs), qdd_d, g, eta_identity, step_mode, dt, dt_command,
-                             cfg)  # fmt: skip
+    saved = views(saved_mats, saved_vecs)
+    status = tracking_torque(ws, saved, qdd_d, g, eta_identity, step_mode, dt, dt_command, cfg)
     if not _failed(status, cfg):
-        _commit(mats, vecs, saved_mats, saved_vecs)
+        _commit(ws, saved, vecs, saved_vecs)
     return status
 
 
@@ -679,7 +691,8 @@ def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_
         if not np.isfinite(acc):  # a NaN trajectory sample or state: reported, never a silent torque
             return status | mt.STATUS_NONFINITE
     ws.potential[0] = potential_gradient(cfg.potential_kind, cfg.potential_params, sigma, ws.grad)
-    status |= tracking_torque(ws, views(saved_mats, saved_vecs), qdd_d, g, True, step_mode, dt, dt_command, cfg)
+    saved = views(saved_mats, saved_vecs)
+    status |= tracking_torque(ws, saved, qdd_d, g, True, step_mode, dt, dt_command, cfg)
     if not _failed(status, cfg):
-        _commit(mats, vecs, saved_mats, saved_vecs)
+        _commit(ws, saved, vecs, saved_vecs)
     return status

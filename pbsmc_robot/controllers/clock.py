@@ -50,15 +50,16 @@ class StepClock:
         restarts: Calls that restarted the estimate because of their timing (fresh starts excluded).
         t_last: Time of the last committed call, or None.
         t_command: Time of the last command, committed or held (:meth:`hold`), or None.
+        advance_low, advance_high: The band of intervals (s) the estimate advances over.
     """
 
-    __slots__ = ("_dt_command_last", "_dt_last", "_flags_last", "_hi", "_lo", "_warned", "period", "restarts",
-                 "t_command", "t_last")  # fmt: skip
+    __slots__ = ("_dt_command_last", "_dt_last", "_flags_last", "_warned", "advance_high", "advance_low", "period",
+                 "restarts", "t_command", "t_last")  # fmt: skip
 
     def __init__(self, period: float) -> None:
         self.period = float(period)
-        self._lo = ADVANCE_BAND[0] * self.period
-        self._hi = ADVANCE_BAND[1] * self.period
+        self.advance_low = ADVANCE_BAND[0] * self.period
+        self.advance_high = ADVANCE_BAND[1] * self.period
         self.restarts = 0
         self._warned = False
         self.reset()
@@ -85,7 +86,7 @@ class StepClock:
         dt = t - t_last
         since_command = t - self.t_command if self.t_command is not None else dt
         dt_command = since_command if since_command > 0.0 else self.period
-        if self._lo <= dt <= self._hi:
+        if self.advance_low <= dt <= self.advance_high:
             return law.STEP_ADVANCE, dt, dt_command
         return law.STEP_RESET, dt if dt > 0.0 else self.period, dt_command
 
@@ -104,8 +105,8 @@ class StepClock:
                 seen = t - self.t_last if self.t_last is not None else float("nan")
                 warnings.warn(
                     f"the controller was called {seen:.6g} s after its previous call at t = {t:.6g} s, outside "
-                    f"[{self._lo:.3g}, {self._hi:.3g}] s ({ADVANCE_BAND[0]:g} to {ADVANCE_BAND[1]:g} control periods "
-                    f"of {self.period:g} s): the implicit law's disturbance estimate restarted. Warned once per "
+                    f"[{self.advance_low:.3g}, {self.advance_high:.3g}] s ({ADVANCE_BAND[0]:g} to {ADVANCE_BAND[1]:g} "
+                    f"control periods of {self.period:g} s): the implicit law's disturbance estimate restarted. Warned once per "
                     "controller; the count is in controller.clock_restarts",
                     ClockWarning,
                     stacklevel=5,
