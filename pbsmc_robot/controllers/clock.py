@@ -106,8 +106,8 @@ class StepClock:
                 warnings.warn(
                     f"the controller was called {seen:.6g} s after its previous call at t = {t:.6g} s, outside "
                     f"[{self.advance_low:.3g}, {self.advance_high:.3g}] s ({ADVANCE_BAND[0]:g} to {ADVANCE_BAND[1]:g} "
-                    f"control periods of {self.period:g} s): the implicit law's disturbance estimate restarted. Warned once per "
-                    "controller; the count is in controller.clock_restarts",
+                    f"control periods of {self.period:g} s): the implicit law's disturbance estimate restarted. "
+                    "Warned once per controller; the count is in controller.clock_restarts",
                     ClockWarning,
                     stacklevel=5,
                 )
