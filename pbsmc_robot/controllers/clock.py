@@ -4,8 +4,8 @@ A user's loop hands the controller the time its clock read, never exactly :math:
 :class:`StepClock` turns the measured interval :math:`\Delta t_k = t_k - t_{k-1}` into the
 kernel's step flags (:data:`pbsmc_robot.law.STEP_ADVANCE` and the others):
 
-* :math:`\Delta t_k` in the band ``[ADVANCE_BAND[0] h, ADVANCE_BAND[1] h]`` (0.5 h to 3 h: jitter and
-  a missed cycle or two): the implicit law's estimate advances over :math:`\Delta t_k` (docs/math.md,
+* :math:`\Delta t_k` in the band ``[ADVANCE_BAND[0] h, ADVANCE_BAND[1] h]`` (0.5 h to 10 h: jitter,
+  missed cycles, a dropout of held samples): the implicit law's estimate advances over :math:`\Delta t_k` (docs/math.md,
   "Time as the loop gives it");
 * the same t as the last committed call: a repeat, recomputed from that call's own bases;
 * a stale sample (:meth:`StepClock.hold`, the controller's ``hold_stale``) is not a step: the

@@ -51,7 +51,7 @@ class PBSMCController(TrackingController):
             chattering-free under a zero-order hold).
         period: Control period h, s; required for ``"implicit"`` and with
             ``torque_rate_limit``. The implicit law advances its estimate over the interval
-            the calls' own times give, when it lies within 0.5 h to 3 h
+            the calls' own times give, when it lies within 0.5 h to 10 h
             (:data:`pbsmc_robot.controllers.clock.ADVANCE_BAND`); any other spacing restarts the
             estimate, counted in ``clock_restarts`` and warned once.
         horizon: Prediction horizon h' of the implicit step, s (default ``period``); larger
