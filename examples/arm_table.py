@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 
 import pbsmc_robot as pr
+from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
 from pbsmc_robot.feasibility.modes import surface_modes
 from pbsmc_robot.feasibility.region import joint_region
-from pbsmc_robot.studies.defaults import default_gains, default_joint_trajectory
 
 PYBULLET_ARMS = ("kuka_iiwa/model.urdf", "xarm/xarm6_robot.urdf", "xarm/xarm6_with_gripper.urdf",
                  "franka_panda/panda.urdf", "pendulum5.urdf")  # fmt: skip

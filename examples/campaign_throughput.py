@@ -28,10 +28,10 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
+from pbsmc_apps.studies import campaign
+from pbsmc_apps.studies.executors import open_executor
 from pbsmc_robot import RobotModel
 from pbsmc_robot.bundled import bundled_urdf
-from pbsmc_robot.studies import campaign
-from pbsmc_robot.studies.executors import open_executor
 
 SCENARIOS = ("exact", "payload +20%", "matched step", "noise", "250 Hz")
 

@@ -24,8 +24,8 @@ import warnings
 import numpy as np
 
 import pbsmc_robot as pr
+from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
 from pbsmc_robot.simulation import perturbed_model
-from pbsmc_robot.studies.defaults import default_gains, default_joint_trajectory
 
 
 class ClippedAfter:

@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 import pbsmc_robot as pr
-from pbsmc_robot.studies.run_report import PANDA_TORQUE_RATE_LIMIT
-from pbsmc_robot.studies.task_tracking import TaskTrackingExample
+from pbsmc_apps.studies.run_report import PANDA_TORQUE_RATE_LIMIT
+from pbsmc_apps.studies.task_tracking import TaskTrackingExample
 
 PANDA_READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")

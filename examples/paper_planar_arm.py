@@ -18,7 +18,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from pbsmc_robot.studies.reproduction import DEFAULT_OUT, Reproduction, reproduce_paper
+from pbsmc_apps.studies.reproduction import DEFAULT_OUT, Reproduction, reproduce_paper
 
 
 def main(

@@ -6,7 +6,7 @@ U = 2 ||sigma||_2^1.3 (Ex_s-norm_powered_r). Run: python examples/quickstart.py
 
 from __future__ import annotations
 
-from pbsmc_robot.studies.quickstart import run_quickstart
+from pbsmc_apps.studies.quickstart import run_quickstart
 
 
 def main() -> str:

@@ -28,8 +28,8 @@ import numpy as np
 import scipy.linalg
 
 import pbsmc_robot as pr
+from pbsmc_apps.studies.defaults import default_joint_trajectory
 from pbsmc_robot.simulation import Plant, StepDisturbance
-from pbsmc_robot.studies.defaults import default_joint_trajectory
 
 H = 1e-3
 

@@ -12,7 +12,7 @@ The law runs with the implicit (proximal) reaching step at the 1 kHz control per
 section "Sampled-time implementation: the implicit reaching step");
 ``--discretization explicit`` runs the paper's law sampled as printed, for comparison.
 
-The pipeline is :func:`pbsmc_robot.studies.task_tracking.run_task_tracking`; this script
+The pipeline is :func:`pbsmc_apps.studies.task_tracking.run_task_tracking`; this script
 only names the arm and its settings.
 
 Run: python examples/ur5_tracking.py [duration_s] [--discretization {implicit,explicit}]
@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 import pbsmc_robot as pr
-from pbsmc_robot.studies.task_tracking import TaskTrackingExample
+from pbsmc_apps.studies.task_tracking import TaskTrackingExample
 
 UR5_START = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
 """Elbow up, tool pointing forward: away from the UR5's singularities."""

@@ -43,7 +43,6 @@ from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
 from pbsmc_robot.simulation import SimulationMetrics, SimulationResult, compute_metrics, perturbed_model, simulate
-from pbsmc_robot.studies.reproduction import reproduce_paper
 from pbsmc_robot.surfaces import LinearSurface, NonlinearSurface, SlidingSurface
 from pbsmc_robot.trajectories import (
     ConstantTrajectory,
@@ -55,15 +54,6 @@ from pbsmc_robot.trajectories import (
 from pbsmc_robot.transform import FACTORS, MomentumTransform
 
 __version__ = "0.1.0"
-
-
-def __getattr__(name: str) -> object:
-    """``reproduce_paper`` is a study (:mod:`pbsmc_robot.studies.reproduction`), imported when first used."""
-    if name == "reproduce_paper":
-        from pbsmc_robot.studies.reproduction import reproduce_paper
-
-        return reproduce_paper
-    raise AttributeError(f"module 'pbsmc_robot' has no attribute {name!r}")
 
 
 __all__ = [
@@ -120,6 +110,5 @@ __all__ = [
     "search_gains",
     "compute_metrics",
     "perturbed_model",
-    "reproduce_paper",
     "simulate",
 ]

@@ -49,7 +49,7 @@ from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.transform import FACTORS
 
 DEFAULT_POLICY = "objective 'rate', diagonal K, the factor with the larger margin per rate"
-"""How :func:`search_gains` and :func:`pbsmc_robot.studies.defaults.default_gains` choose K by default: the
+"""How :func:`search_gains` and the apps' default gains (``pbsmc_apps.studies.defaults``) choose K by default: the
 margin of Lambda~ per unit of the fastest mode is maximised, which keeps the slowest and fastest
 modes close (``"norm"`` maximises the margin per unit ||K|| and leaves heavy joints slow)."""
 

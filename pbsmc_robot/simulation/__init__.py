@@ -33,7 +33,6 @@ from pbsmc_robot.simulation.simulator import (
     simulate,
 )
 from pbsmc_robot.simulation.verdict import (
-    EXIT_CODES,
     VERDICT_STATUSES,
     CheckKind,
     Finding,
@@ -54,7 +53,6 @@ __all__ = [
     "SensorModel",
     "sensor_preset",
     "ENGINES",
-    "EXIT_CODES",
     "FEEDBACKS",
     "INTEGRATORS",
     "MUJOCO_INTEGRATORS",

@@ -38,7 +38,8 @@ one :class:`Finding` (docs/simulation.md has the same definitions):
 A controller without a desired trajectory (``q_d`` all nan) gets no ``tolerance`` or
 ``convergence`` finding. The verdict's :attr:`RunVerdict.status` is the most severe failure
 (:data:`VERDICT_STATUSES`, most severe last), ``"ok"`` when every check passed, and
-:attr:`RunVerdict.exit_code` the exit code of ``pbsmc simulate`` (:data:`EXIT_CODES`).
+the exit code a command makes of it is the command's business (``pbsmc simulate``'s are in its
+``--help``).
 
 Findings and verdicts are values: a :class:`CheckKind` and a :class:`VerdictStatus` (enums that
 compare, print and serialise as the strings above) with the measured numbers and thresholds.
@@ -114,21 +115,6 @@ class VerdictStatus(TextEnum):
 VERDICT_STATUSES: tuple[VerdictStatus, ...] = tuple(VerdictStatus)
 """Possible :attr:`RunVerdict.status` values, least severe first; the verdict names the most
 severe failure. ``incomplete``: the run stopped on a controller or integrator error."""
-
-EXIT_CODES: Mapping[VerdictStatus, int] = {
-    VerdictStatus.OK: 0,
-    VerdictStatus.MISSED_TOLERANCE: 3,
-    VerdictStatus.STILL_CONVERGING: 3,
-    VerdictStatus.SATURATED: 4,
-    VerdictStatus.EXCEEDED_TORQUE_RATE: 4,
-    VerdictStatus.EXCEEDED_EFFORT: 4,
-    VerdictStatus.EXCEEDED_JOINT_LIMITS: 4,
-    VerdictStatus.INCOMPLETE: 5,
-    VerdictStatus.DIVERGED: 5,
-}
-"""Exit code of ``pbsmc simulate`` per verdict status: 0 pass, 3 tracking (missed tolerance,
-still converging), 4 a limit (effort, torque rate, saturation, joint limits), 5 the run did not complete
-(2 stays: bad arguments or a library error)."""
 
 FAILURES: Mapping[CheckKind, VerdictStatus] = {
     CheckKind.TOLERANCE: VerdictStatus.MISSED_TOLERANCE,
@@ -340,11 +326,6 @@ class RunVerdict:
         """The distinct failures, most severe first (the first is :attr:`status`)."""
         return tuple(sorted(set(self.failures), key=lambda s: s.severity, reverse=True))
 
-    @property
-    def exit_code(self) -> int:
-        """Exit code of ``pbsmc simulate`` (:data:`EXIT_CODES`): the highest over the failures."""
-        return max((EXIT_CODES[s] for s in self.failures), default=0)
-
     def finding(self, kind: CheckKind | str) -> Finding | None:
         """The finding of one check, None if it was not made."""
         return next((f for f in self.findings if f.kind == kind), None)
@@ -358,7 +339,6 @@ class RunVerdict:
         return {
             "status": self.status.value,
             "passed": self.passed,
-            "exit_code": self.exit_code,
             "failures": [s.value for s in self.failure_names],
             "tolerance": [finite_or_none(x) for x in self.tolerance],
             "default_tolerance": self.default_tolerance,

@@ -1,0 +1,326 @@
+"""``pbsmc simulate``: any fully-actuated arm, a default trajectory, gains from the checker.
+
+The law runs with the implicit (proximal) reaching step by default, sampled at the control
+period h with horizon h' (``--horizon``, default h) and the one-sample disturbance estimate
+(``--disturbance-gain``); ``--discretization explicit`` runs the paper's law sampled as
+printed. ``--law-torque-limit`` and ``--law-torque-rate-limit`` are the limits the controller
+itself enforces inside its step (``PBSMCController(torque_limit=..., torque_rate_limit=...)``);
+``--torque-rate-limit`` and the URDF effort limits are what the verdict checks. The math of
+the implicit step: ``docs/math.md``, section "Sampled-time implementation: the implicit
+reaching step".
+
+Every run ends with a verdict (:mod:`pbsmc_robot.simulation.verdict`): PASS, or FAIL with
+one line per failed check naming its threshold; the exit code says which (:data:`EXIT_HELP`).
+
+``--engine mujoco`` integrates the plant with MuJoCo on the same URDF and locked joints
+(``--mujoco-integrator``, ``--mujoco-joint-limits``, ``--mujoco-floor``; the ``mujoco`` extra;
+``docs/engines.md``); everything else is the same.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pbsmc_apps.commands._robots import add_robot_arguments, load_robot
+from pbsmc_apps.commands.law_options import add_law_arguments, add_law_limit_arguments
+from pbsmc_apps.exit_codes import exit_code
+
+if TYPE_CHECKING:
+    from pbsmc_robot.simulation.verdict import RunVerdict
+
+NAME = "simulate"
+HELP = "simulate PBSMC tracking on an example-robot-data arm or a URDF; metrics, verdict, plots, replay"
+
+EXIT_HELP = """\
+verdict and exit codes:
+  The run ends with "verdict: PASS" or "verdict: FAIL (...)" and one line per check.
+  Tracking: the largest joint error after the settling time (half the run) against
+  --tolerance (default per joint: 1% of the peak-to-peak range of the desired
+  trajectory, at least 1e-3 rad); still converging: that error is above the tolerance
+  and fell by more than half between the two halves of the window. Limits: the applied
+  torque against the URDF effort limits, the torque rate against --torque-rate-limit
+  (not checked by default), torque clipped by --saturate.
+  0  pass
+  2  bad arguments, no feasible gains, or a library error (nothing simulated)
+  3  tracking: missed the tolerance, or still converging
+  4  a limit: effort limit exceeded, torque-rate limit exceeded, or torque saturated
+  5  the run did not complete (diverged, controller or integrator failure)
+  With several failures the highest code is returned.
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``pbsmc simulate``."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EXIT_HELP
+    add_robot_arguments(parser, default="ur5")
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
+    parser.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
+    parser.add_argument("--control-rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
+    parser.add_argument("--k", type=float, default=2.0, help="potential gain k of U = k ||sigma||_s^r (default 2)")
+    parser.add_argument("--r", type=float, default=1.3, help="potential power r, 1 <= r < 2 (default 1.3)")
+    parser.add_argument("--s", type=float, default=2.0, help="potential norm s >= 1 (default 2)")
+    parser.add_argument(
+        "--gains", default=None, help="surface gain K ('2.5', 'diag:1,2,3', '[[..],[..]]'); default: searched"
+    )
+    parser.add_argument("--factor", choices=("cholesky", "symmetric"), default=None,
+                        help="momentum factor (default: the gain search chooses; cholesky with --gains)")  # fmt: skip
+    parser.add_argument("--amplitude", type=float, default=0.3, help="joint sinusoid amplitude, rad (default 0.3)")
+    add_law_arguments(parser)
+    add_law_limit_arguments(parser)
+    parser.add_argument(
+        "--tolerance", type=float, default=None, metavar="RAD",
+        help="tracking tolerance of the verdict, rad (m for prismatic joints), on the largest joint error after "
+        "the settling time (default per joint: 1%% of the range of the desired trajectory, at least 1e-3)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--torque-rate-limit", type=float, default=None, metavar="NM_PER_S",
+        help="torque-rate limit of the verdict, N m/s (default: not checked; the Panda's is 1000)",
+    )  # fmt: skip
+    parser.add_argument("--saturate", action="store_true", help="clip torques at the URDF effort limits")
+    engine = parser.add_argument_group("plant engine (docs/engines.md)")
+    engine.add_argument(
+        "--engine", choices=("pinocchio", "mujoco"), default="pinocchio",
+        help="integrate the plant with the library's Pinocchio plant (default) or with MuJoCo on the same URDF "
+        "(pip install \".[mujoco]\")",
+    )  # fmt: skip
+    engine.add_argument(
+        "--mujoco-integrator", choices=("implicitfast", "implicit", "rk4", "euler"), default=None,
+        help="MuJoCo's integrator (default implicitfast: damping implicit, the scheme of the Pinocchio plant)",
+    )  # fmt: skip
+    engine.add_argument(
+        "--mujoco-joint-limits", action="store_true", help="MuJoCo enforces the URDF joint ranges (default off)"
+    )
+    engine.add_argument(
+        "--mujoco-floor", type=float, default=None, metavar="Z",
+        help="a floor at height Z (m) the arm's collision meshes touch in MuJoCo (default none)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--sensor", choices=("ideal", "franka-like", "ur-like"), default="ideal",
+        help="what the controller measures: exact q and p (ideal, default), or a sensor preset: quantized "
+        "q, filtered-difference velocity, one period of delay (docs/simulation.md, Sensors); match "
+        "--control-rate to the preset (franka-like 1000 Hz, ur-like 500 Hz)",
+    )  # fmt: skip
+    parser.add_argument("--no-html", action="store_true", help="do not export the meshcat replay")
+    parser.add_argument("--open", action="store_true", help="serve the replay live in meshcat and wait for Enter")
+
+
+def discretization_options(args: argparse.Namespace) -> dict:
+    """``PBSMCController`` keywords of ``--discretization``, ``--horizon``, ``--disturbance-gain``.
+
+    Checked before anything slow runs (the gain search).
+
+    Raises:
+        ParameterError: ``--horizon`` or ``--disturbance-gain`` with the explicit law, a
+            horizon that is not a positive number of seconds, a gain outside [0, 1], or a
+            control rate that is not a positive number.
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    if not (args.control_rate > 0.0 and math.isfinite(args.control_rate)):
+        raise ParameterError(f"--control-rate must be a positive number of Hz, got {args.control_rate!r}")
+    if args.discretization == "explicit":
+        given = [flag for flag, value in (("--horizon", args.horizon), ("--disturbance-gain", args.disturbance_gain))
+                 if value is not None]  # fmt: skip
+        if given:
+            verb, them = ("applies", "it") if len(given) == 1 else ("apply", "them")
+            raise ParameterError(
+                f"{' and '.join(given)} {verb} to the implicit law only; drop {them} or use --discretization implicit"
+            )
+        return {"discretization": "explicit"}
+    if args.horizon is not None and not (args.horizon > 0.0 and math.isfinite(args.horizon)):
+        raise ParameterError(
+            f"--horizon must be a positive number of seconds (e.g. {2.0 / args.control_rate:g} for two control "
+            f"periods), got {args.horizon!r}"
+        )
+    if args.disturbance_gain is not None and not (0.0 <= args.disturbance_gain <= 1.0):
+        raise ParameterError(f"--disturbance-gain must be in [0, 1] (0: no estimate), got {args.disturbance_gain!r}")
+    return {
+        "discretization": "implicit",
+        "period": 1.0 / args.control_rate,
+        "horizon": args.horizon,
+        "disturbance_gain": args.disturbance_gain,
+    }
+
+
+def engine_options(args: argparse.Namespace) -> dict:
+    """:func:`~pbsmc_robot.simulation.simulate` keywords of ``--engine`` and the ``--mujoco-*`` options.
+
+    Checked before anything slow runs (the gain search); with ``--engine mujoco`` MuJoCo is imported.
+
+    Raises:
+        ParameterError: A ``--mujoco-*`` option without ``--engine mujoco``, a floor height that is
+            not finite, or MuJoCo not installed (with the install command).
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    engine = getattr(args, "engine", "pinocchio")
+    given = [flag for flag, value in (("--mujoco-integrator", args.mujoco_integrator),
+                                      ("--mujoco-joint-limits", args.mujoco_joint_limits or None),
+                                      ("--mujoco-floor", args.mujoco_floor)) if value is not None]  # fmt: skip
+    if engine != "mujoco":
+        if given:
+            verb = "applies" if len(given) == 1 else "apply"
+            raise ParameterError(f"{' and '.join(given)} {verb} to the MuJoCo plant only; add --engine mujoco")
+        return {}
+    from pbsmc_robot.mujoco_model import MujocoOptions, import_mujoco
+
+    import_mujoco()
+    if args.mujoco_floor is not None and not math.isfinite(args.mujoco_floor):
+        raise ParameterError(f"--mujoco-floor must be a finite height in m, got {args.mujoco_floor!r}")
+    options = MujocoOptions(joint_limits=bool(args.mujoco_joint_limits), floor=args.mujoco_floor)
+    return {
+        "engine": "mujoco",
+        "mujoco_integrator": args.mujoco_integrator or "implicitfast",
+        "mujoco_options": options if options.constraints else None,
+    }
+
+
+def verdict_options(args: argparse.Namespace) -> dict:
+    """:func:`~pbsmc_robot.simulation.run_verdict` keywords of ``--tolerance``, ``--torque-rate-limit``.
+
+    Checked before anything slow runs (the gain search).
+
+    Raises:
+        ParameterError: A tolerance or a torque-rate limit that is not a positive number.
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    if args.tolerance is not None and not (args.tolerance > 0.0 and math.isfinite(args.tolerance)):
+        raise ParameterError(
+            f"--tolerance must be a positive number of rad (e.g. 1e-3), got {args.tolerance!r}; "
+            "leave it out for the default (1% of the range of the desired trajectory)"
+        )
+    rate = args.torque_rate_limit
+    if rate is not None and not (rate > 0.0 and math.isfinite(rate)):
+        raise ParameterError(f"--torque-rate-limit must be a positive number of N m/s (e.g. 1000), got {rate!r}")
+    return {"tolerance": args.tolerance, "torque_rate_limit": rate}
+
+
+def verdict_lines(verdict: RunVerdict, joint_names: list[str]) -> list[str]:
+    """The printed verdict block: ``verdict: PASS``/``FAIL (...)`` with the exit code, one line per check."""
+    from pbsmc_robot.simulation.verdict import DEFAULT_TOLERANCE_FLOOR, DEFAULT_TOLERANCE_FRACTION
+
+    rule = f"{100 * DEFAULT_TOLERANCE_FRACTION:g}% of the range of q_d, at least {DEFAULT_TOLERANCE_FLOOR:g} rad"
+    tol_hint = "--tolerance" if not verdict.default_tolerance else f"default: {rule}; set --tolerance"
+    hints = {"tolerance": tol_hint, "convergence": tol_hint, "torque_rate": "--torque-rate-limit"}
+    lines = verdict.lines(joint_names, hints)
+    lines[0] += f" -> exit {exit_code(verdict)}"
+    if verdict.torque_rate_limit is None:
+        lines.append("  ----  torque rate not checked (no --torque-rate-limit)")
+    return lines
+
+
+def _law_limits_summary(controller: object) -> dict:
+    """``law_torque_limit_Nm``, ``law_torque_rate_limit_Nm_per_s`` (None: none) and ``limited_steps``, JSON-ready."""
+
+    def listed(value: object) -> list[float | None] | None:
+        if value is None:
+            return None
+        return [float(x) if math.isfinite(x) else None for x in np.asarray(value, dtype=float)]
+
+    return {
+        "law_torque_limit_Nm": listed(getattr(controller, "torque_limit", None)),
+        "law_torque_rate_limit_Nm_per_s": listed(getattr(controller, "torque_rate_limit", None)),
+        "limited_steps": int(getattr(controller, "limited_steps", 0)),
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the arm, choose gains, simulate, print metrics, write outputs.
+
+    A library error propagates to ``cli.main``, which prints it and returns 2.
+    """
+    from pbsmc_apps.commands.law_options import check_law_limits, law_limit_line, law_limit_options
+    from pbsmc_apps.studies import plots
+    from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
+    from pbsmc_apps.studies.run_report import run_summary
+    from pbsmc_robot.controllers import PBSMCController
+    from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
+    from pbsmc_robot.potentials import NormPotential
+    from pbsmc_robot.simulation import run_verdict, simulate
+    from pbsmc_robot.surfaces import LinearSurface
+
+    options = discretization_options(args)
+    check_law_limits(args)
+    thresholds = verdict_options(args)
+    plant_engine = engine_options(args)
+    robot = load_robot(args)
+    limits = law_limit_options(args, robot.effort_limit)
+    if limits:
+        options = {**options, "period": 1.0 / args.control_rate, **limits}
+    potential = NormPotential(args.k, args.r, args.s)
+    trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
+    if args.gains:
+        K = parse_gains(args.gains, robot.nv)
+        factor = args.factor or "cholesky"
+        # No time limit: the check (and its certificate, within the library's box budget) is the same on any machine.
+        check = check_surface(robot, LinearSurface(K), factor=factor, region=box.widened(robot))
+        print(f"gains given: {format_gains(K)} ({factor}); {check.summary()}")
+        if not check.feasible:
+            print("warning: Lambda~ is not positive over the trajectory's region with these gains", file=sys.stderr)
+    else:
+        search = default_gains(robot, box, factor=args.factor, control_rate=args.control_rate,
+                               time_budget=args.search_budget)  # fmt: skip
+        print(search.summary())
+        if not search.feasible:
+            print("pbsmc simulate: error: no feasible gains found; pass --gains or --factor symmetric", file=sys.stderr)
+            return 2
+        K, factor = search.K, search.factor
+    controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor, **options)
+    q0 = trajectory(0.0)[0]
+    result = simulate(
+        robot, controller, args.duration, q0=q0, control_rate=args.control_rate, saturate=args.saturate,
+        sensor=None if args.sensor == "ideal" else args.sensor, **plant_engine,
+    )  # fmt: skip
+    verdict = run_verdict(result, **thresholds)
+    result = dataclasses.replace(result, verdict=verdict)
+    summary = run_summary(robot, result, torque_rate_limit=args.torque_rate_limit, controller=controller)
+    summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential),
+                    "engine": plant_engine.get("engine", "pinocchio"), "integrator": result.integrator,
+                    "sensor": args.sensor})  # fmt: skip
+    summary.update(_law_limits_summary(controller))
+    limit_line = law_limit_line(controller)
+    if limit_line is not None:
+        summary["lines"] = [summary["lines"][0], limit_line, *summary["lines"][1:]]
+    outcome = "PASS" if verdict.passed else f"FAIL ({', '.join(s.value for s in verdict.failure_names)}), see below"
+    engine_name = plant_engine.get("engine", "pinocchio")
+    print(f"plant: {engine_name} ({result.integrator}, {result.plant_rate:g} Hz); sensor: {args.sensor}")
+    print(f"status: {result.status} ({result.message}); verdict: {outcome}")
+    for line in summary["lines"]:
+        print(line)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps({k: v for k, v in summary.items() if k != "lines"}, indent=2))
+    plots.plot_tracking(result, out / "tracking.png", robot.joint_names, f"{robot.name}: joint tracking error")
+    plots.plot_sigma(result, out / "sigma.png", f"{robot.name}: sliding variables")
+    plots.plot_torques(result, out / "torques.png", robot.effort_limit, robot.joint_names, f"{robot.name}: torques")
+    written = ["metrics.json", "tracking.png", "sigma.png", "torques.png"]
+    if not args.no_html or args.open:
+        from pbsmc_robot.exceptions import ModelError
+        from pbsmc_robot.visualization import export_html, serve
+
+        try:
+            if not args.no_html:
+                export_html(robot, result, out / "replay.html")
+                written.append("replay.html")
+            if args.open:
+                viewer = serve(robot, result, open_browser=True)
+                print(f"meshcat replay at {viewer.url()}; press Enter to stop")
+                input()
+        except ModelError as exc:
+            print(f"no replay: {exc}", file=sys.stderr)
+    for name in written:
+        print(f"wrote {out / name}")
+    print()
+    for line in verdict_lines(verdict, robot.joint_names):
+        print(line)
+    return exit_code(verdict)

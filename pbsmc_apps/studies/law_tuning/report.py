@@ -1,0 +1,381 @@
+"""What ``pbsmc tune`` writes: ``tuning.json``, ``report.md``, ``pareto.png``, and the ``pbsmc simulate`` line.
+
+``tuning.json`` holds only what the inputs determine (no wall times, no host names), so two
+tunings with the same inputs write the same bytes whichever executor ran them; the wall times
+go to ``timing.json``. Numbers are JSON floats written by :func:`json.dumps` (shortest repr,
+so exact); non-finite values are ``null``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shlex
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pbsmc_apps.studies.law_tuning.evaluate import LAW_RATE_MARGIN, NOISE_Q, NOISE_V
+from pbsmc_apps.studies.law_tuning.select import CandidateSummary, pareto_front
+from pbsmc_apps.studies.law_tuning.study import TuningResult
+from pbsmc_robot._json import jsonable
+
+FORMAT = "pbsmc-tune/1"
+"""The ``format`` field of ``tuning.json``."""
+
+MISSING_IN_SIMULATE = (
+    "pbsmc simulate runs the nominal plant: it has no --payload or --friction-scale, so its run is one "
+    "plant, not the tuning's worst case"
+)
+"""What the printed ``pbsmc simulate`` line cannot reproduce of a tuning."""
+
+
+def gains_text(K: np.ndarray) -> str:
+    """K in the form ``pbsmc simulate --gains`` reads (6 significant digits)."""
+    from pbsmc_robot.feasibility import format_gains
+
+    return format_gains(np.asarray(K, dtype=float))
+
+
+def simulate_command(result: TuningResult, index: int, robot_flags: str, amplitude: float) -> str:
+    """The ``pbsmc simulate`` command line that runs candidate ``index`` on the nominal arm.
+
+    With the law's own torque-rate limit (:attr:`TuningSetup.law_torque_rate_limit`) the line
+    carries it as ``--law-torque-rate-limit``; ``--torque-rate-limit`` is the limit the verdict checks.
+
+    Args:
+        result: The tuning.
+        index: The candidate.
+        robot_flags: ``--robot NAME`` or ``--urdf PATH``, with any ``--lock-joint J`` and ``--keep-gripper``.
+        amplitude: The trajectory's amplitude, rad.
+    """
+    setup = result.setup
+    c = result.candidates[index]
+    h = setup.control_period
+    parts = [
+        "pbsmc simulate", robot_flags,
+        f"--duration {setup.duration:g}", f"--control-rate {setup.control_rate:g}", f"--amplitude {amplitude:g}",
+        f"--gains {shlex.quote(gains_text(setup.gains(c)))}", f"--factor {setup.factor}",
+        f"--k {c.k:g}", f"--r {c.r:g}", f"--s {c.s:g}", "--discretization implicit",
+        f"--horizon {c.horizon(h):.6g}", f"--disturbance-gain {c.disturbance_gain:g}",
+        f"--sensor {setup.sensor or 'ideal'}", f"--torque-rate-limit {result.limits.torque_rate:g}",
+        "" if setup.law_torque_rate_limit is None else f"--law-torque-rate-limit {setup.law_torque_rate_limit:.9g}",
+    ]  # fmt: skip
+    return " ".join(p for p in parts if p)
+
+
+def missing_options(result: TuningResult) -> list[str]:
+    """What of the tuning the ``pbsmc simulate`` line leaves out, one sentence each."""
+    missing = [MISSING_IN_SIMULATE]
+    if result.setup.noise:
+        missing.append(f"pbsmc simulate has no --noise (the tuning added {NOISE_Q:g} rad on q, {NOISE_V:g} rad/s on v)")
+    return missing
+
+
+def _candidate_entry(result: TuningResult, index: int | None, robot_flags: str, amplitude: float) -> Any:
+    if index is None:
+        return None
+    setup = result.setup
+    summary = result.summaries[index]
+    entry = summary.as_dict(setup.control_period)
+    K = setup.gains(result.candidates[index])
+    entry["gains"] = jsonable(K)
+    entry["gains_text"] = gains_text(K)
+    entry["simulate_command"] = simulate_command(result, index, robot_flags, amplitude)
+    return entry
+
+
+def tuning_document(result: TuningResult, context: dict[str, Any], robot_flags: str, amplitude: float) -> dict:
+    """The content of ``tuning.json`` (deterministic: module docstring).
+
+    Args:
+        result: The tuning.
+        context: JSON-ready facts of the caller (e.g. ``robot``, ``gain_search``), stored as they are.
+        robot_flags: The arm's command-line options (for the ``pbsmc simulate`` line).
+        amplitude: The trajectory's amplitude, rad.
+    """
+    setup = result.setup
+    sel = result.selection
+    return {
+        "format": FORMAT,
+        **context,
+        "settings": {
+            "duration": setup.duration,
+            "control_rate": setup.control_rate,
+            "control_period": setup.control_period,
+            "sensor": setup.sensor or "ideal",
+            "noise": {"q": NOISE_Q, "v": NOISE_V} if setup.noise else None,
+            "amplitude": amplitude,
+            "factor": setup.factor,
+            "base_gains": jsonable(np.asarray(setup.base_gains, dtype=float)),
+            "base_gains_text": gains_text(setup.base_gains),
+            "feedback": "velocity",
+            "law_rate_limit": setup.law_torque_rate_limit is not None,
+            "law_torque_rate_limit": setup.law_torque_rate_limit,
+        },
+        "limits": result.limits.as_dict(),
+        "uncertainty": result.uncertainty.as_dict(),
+        "seed": result.seed,
+        "samples": [s.as_dict() for s in result.samples],
+        "grid": result.grid.as_dict(),
+        "selection": {
+            "found": sel.found,
+            "chosen": sel.chosen,
+            "closest": sel.closest,
+            "feasible": len(sel.feasible),
+            "candidates": len(result.candidates),
+            "rule": "lowest worst-case RMSE (to 3 significant digits) among the candidates that ran every sample and "
+            "never exceeded a torque limit or the torque-rate limit; ties: lower worst-case peak torque rate, then "
+            "grid order",
+        },
+        "chosen": _candidate_entry(result, sel.chosen, robot_flags, amplitude),
+        "closest": _candidate_entry(result, sel.closest, robot_flags, amplitude),
+        "simulate_missing": missing_options(result),
+        "runs": {
+            "total": len(result.results),
+            "not_completed": result.failed_runs,
+            "raised": result.raised_runs,
+            "lost": result.lost_runs,
+        },  # fmt: skip
+        "pareto_front": pareto_front(result.summaries),
+        "candidates": [s.as_dict(setup.control_period) for s in result.summaries],
+        "results": [r.as_dict() for r in result.results],
+    }
+
+
+def dumps(document: dict) -> str:
+    """``document`` as the text of ``tuning.json`` (indented, no NaN)."""
+    return json.dumps(document, indent=1, allow_nan=False) + "\n"
+
+
+# ------------------------------------------------------------------------------ the plot
+
+
+def plot_pareto(result: TuningResult, path: Path, title: str = "") -> Path:
+    """Worst-case RMSE against worst-case peak torque rate, log-log, one point per candidate.
+
+    Feasible candidates are filled circles, those rejected by the torque rate only red crosses,
+    those over a torque limit orange squares; the chosen one is a large star, the closest (when
+    none is feasible) a large diamond; the dashed vertical line is the torque-rate limit (with
+    the law's own rate limit on, the candidates it holds sit on it), the grey steps the Pareto
+    front. Candidates with a sample that did not run are left out (counted
+    in the legend).
+    """
+    from pbsmc_apps.studies._figure import GRID_ALPHA, new_figure, save_figure
+
+    fig, axes = new_figure(1, 1, (8.0, 5.4), title or "pbsmc tune: worst case over the samples")
+    ax = axes[0, 0]
+    shown = [s for s in result.summaries if s.completed and s.worst_rmse > 0 and s.worst_torque_rate > 0]
+    groups = (
+        ("feasible", [s for s in shown if s.feasible], {"marker": "o", "color": "tab:blue"}),
+        ("rejected: torque rate", [s for s in shown if not s.feasible and s.torque_exceeded == 0],
+         {"marker": "x", "color": "tab:red"}),
+        ("rejected: torque limit", [s for s in shown if s.torque_exceeded > 0],
+         {"marker": "s", "facecolors": "none", "edgecolors": "tab:orange"}),
+    )  # fmt: skip
+    for name, members, style in groups:
+        if members:
+            ax.scatter([s.worst_torque_rate for s in members], [s.worst_rmse for s in members], s=28,
+                       label=f"{name} ({len(members)})", zorder=3, **style)  # fmt: skip
+    front = [result.summaries[i] for i in pareto_front(result.summaries)]
+    if len(front) > 1:
+        ax.step([s.worst_torque_rate for s in front], [s.worst_rmse for s in front], where="post", color="0.5",
+                lw=1, zorder=2, label="Pareto front")  # fmt: skip
+    law = result.setup.law_torque_rate_limit
+    own = "" if law is None else f" (the law's own: {law:.9g})"
+    ax.axvline(result.limits.torque_rate, color="red", ls="--", lw=1,
+               label=f"torque-rate limit {result.limits.torque_rate:g} N m/s{own}")  # fmt: skip
+    sel = result.selection
+    for index, marker, word in ((sel.chosen, "*", "chosen"), (sel.closest, "D", "closest (none feasible)")):
+        if index is None:
+            continue
+        s = result.summaries[index]
+        if s in shown:
+            ax.scatter([s.worst_torque_rate], [s.worst_rmse], marker=marker, s=260, facecolors="gold",
+                       edgecolors="black", zorder=4, label=f"{word}: {s.candidate.label}")  # fmt: skip
+    left_out = len(result.summaries) - len(shown)
+    if left_out:
+        ax.plot([], [], " ", label=f"not shown: {left_out} with a sample that did not run")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("worst-case peak torque rate over the samples [N m/s]")
+    ax.set_ylabel("worst-case tracking RMSE [rad]")
+    ax.grid(True, which="both", alpha=GRID_ALPHA)
+    ax.legend(fontsize=8, loc="best")
+    return save_figure(fig, path)
+
+
+# ---------------------------------------------------------------------------- the report
+
+
+def _fmt(x: float, spec: str = ".3g") -> str:
+    return "-" if not math.isfinite(x) else format(x, spec)
+
+
+def law_limit_text(result: TuningResult) -> str:
+    """Whether the candidates ran with the law's own torque-rate limit, in words."""
+    law = result.setup.law_torque_rate_limit
+    if law is None:
+        return (
+            "the law ran without a torque-rate limit of its own (--no-law-rate-limit): "
+            f"{result.limits.torque_rate:g} N m/s was only checked"
+        )
+    return (
+        f"the law ran with its own torque-rate limit, {law:.9g} N m/s (the {result.limits.torque_rate:g} N m/s "
+        f"checked, less {LAW_RATE_MARGIN:g} relative for the rounding of the sample times); no torque limit of its "
+        "own: the URDF effort limits are checked"
+    )
+
+
+def _figures(s: CandidateSummary) -> str:
+    return (
+        f"worst-case RMSE {_fmt(s.worst_rmse)} rad (median {_fmt(s.median_rmse)}), peak torque rate "
+        f"{_fmt(s.worst_torque_rate)} N m/s (median {_fmt(s.median_torque_rate)}), peak torque "
+        f"{_fmt(s.worst_torque_ratio, '.2f')} x its limit"
+    )
+
+
+def outcome_lines(result: TuningResult, robot_flags: str, amplitude: float) -> list[str]:
+    """What the command prints: the choice (or the refusal and the closest) and the ``pbsmc simulate`` line."""
+    sel = result.selection
+    n, m = len(result.samples), len(result.candidates)
+    lines = [law_limit_text(result)]
+    if sel.chosen is not None:
+        s = result.summaries[sel.chosen]
+        lines += [
+            f"chosen: candidate {s.index} ({s.candidate.label}), {len(sel.feasible)}/{m} candidates within the "
+            f"limits in all {n} samples",
+            f"  {_figures(s)}",
+            "run it with:",
+            f"  {simulate_command(result, sel.chosen, robot_flags, amplitude)}",
+        ]
+    else:
+        assert sel.closest is not None
+        s = result.summaries[sel.closest]
+        lines += [
+            f"no candidate meets the limits: none of the {m} candidates stays within the torque limits and "
+            f"{result.limits.torque_rate:g} N m/s in all {n} samples",
+            f"closest: candidate {s.index} ({s.candidate.label}), normalized violation {_fmt(s.violation)}",
+            f"  {_figures(s)}",
+            f"  rejected: {'; '.join(s.reasons)}",
+            "it would run with (it breaks the limits):",
+            f"  {simulate_command(result, sel.closest, robot_flags, amplitude)}",
+        ]
+    lines += [f"  note: {text}" for text in missing_options(result)]
+    if result.failed_runs:
+        lines.append(
+            f"warning: {result.failed_runs} of {len(result.results)} runs did not complete "
+            f"({result.lost_runs} lost with their worker); their candidates are rejected"
+        )
+    return lines
+
+
+def _row(s: CandidateSummary, chosen: int | None, closest: int | None) -> str:
+    mark = " **chosen**" if s.index == chosen else (" **closest**" if s.index == closest else "")
+    verdict = "feasible" if s.feasible else "; ".join(s.reasons)
+    return (
+        f"| {s.index}{mark} | {s.candidate.label} | {_fmt(s.worst_rmse)} | {_fmt(s.median_rmse)} | "
+        f"{_fmt(s.worst_torque_ratio, '.2f')} | {_fmt(s.worst_torque_rate)} | {_fmt(s.median_torque_rate)} | "
+        f"{verdict} |"
+    )
+
+
+def _markdown(line: str) -> str:
+    """An outcome line as markdown: the command as a code block, the rest as list items."""
+    if line.startswith("  pbsmc "):
+        return f"\n```\n{line.strip()}\n```\n"
+    return f"- {line.strip()}"
+
+
+def report_markdown(result: TuningResult, robot_label: str, robot_flags: str, amplitude: float) -> str:
+    """``report.md``: the setup, the outcome, the runs that failed, every candidate and why it was rejected."""
+    setup = result.setup
+    sel = result.selection
+    n = len(result.samples)
+    pay, fric = result.uncertainty.payload, result.uncertainty.friction_scale
+    lines = [
+        f"# pbsmc tune: {robot_label}",
+        "",
+        f"{len(result.candidates)} implicit PBSMC candidates x {n} perturbed plants = {len(result.results)} runs of "
+        f"{setup.duration:g} s at {setup.control_rate:g} Hz, sensor {setup.sensor or 'ideal'}"
+        f"{', with measurement noise' if setup.noise else ''}, velocity feedback.",
+        f"Plants: payload {pay[0]:.3g} to {pay[1]:.3g} kg at the end effector, friction x{fric[0]:g} to "
+        f"x{fric[1]:g} per joint, drawn with seed {result.seed}.",
+        f"Limits: torque {', '.join(_fmt(x, 'g') for x in result.limits.effort)} N m (URDF effort limits), "
+        f"torque rate {result.limits.torque_rate:g} N m/s.",
+        f"Surface: K = b K_0, K_0 = `{gains_text(setup.base_gains)}` ({setup.factor} factor).",
+        "",
+        "## Outcome",
+        "",
+        *[_markdown(line) for line in outcome_lines(result, robot_flags, amplitude)],
+        "",
+        f"Runs: {len(result.results)}, not completed: {result.failed_runs} (raised: {result.raised_runs}, "
+        f"lost with their worker: {result.lost_runs}).",
+        "",
+        "![worst-case RMSE against peak torque rate](pareto.png)",
+        "",
+        "## Candidates",
+        "",
+        "Worst and median over the samples; torque as a fraction of the joint's limit (largest joint).",
+        "",
+        "| # | candidate | worst RMSE [rad] | median RMSE [rad] | torque / limit | worst torque rate [N m/s] "
+        "| median torque rate [N m/s] | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    feasible = sorted((s for s in result.summaries if s.feasible), key=lambda s: (s.worst_rmse, s.index))
+    rejected = sorted(
+        (s for s in result.summaries if not s.feasible),
+        key=lambda s: (len(s.failures), math.inf if math.isnan(s.violation) else s.violation, s.index),
+    )
+    lines += [_row(s, sel.chosen, sel.closest) for s in [*feasible, *rejected]]
+    lines += [
+        "",
+        "## Samples",
+        "",
+        "| sample | seed | payload [kg] | friction scale per joint |",
+        "| --- | --- | --- | --- |",
+    ]
+    lines += [
+        f"| {s.index} | {s.seed} | {s.payload:.4g} | {', '.join(f'{x:.3g}' for x in s.friction_scale)} |"
+        for s in result.samples
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(
+    result: TuningResult,
+    out: Path,
+    *,
+    context: dict[str, Any],
+    robot_label: str,
+    robot_flags: str,
+    amplitude: float,
+    timing: dict[str, Any] | None = None,
+) -> list[Path]:
+    """Write ``tuning.json``, ``report.md``, ``pareto.png`` (and ``timing.json`` if given) into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    document = tuning_document(result, context, robot_flags, amplitude)
+    paths = [out / "tuning.json", out / "report.md"]
+    paths[0].write_text(dumps(document))
+    paths[1].write_text(report_markdown(result, robot_label, robot_flags, amplitude))
+    paths.append(
+        plot_pareto(result, out / "pareto.png", f"{robot_label}: worst case over {len(result.samples)} plants")
+    )
+    if timing is not None:
+        (out / "timing.json").write_text(json.dumps(timing, indent=1) + "\n")
+        paths.append(out / "timing.json")
+    return paths
+
+
+def summary_table(summaries: Sequence[CandidateSummary]) -> str:
+    """A plain-text table of the candidates (index, label, worst RMSE, worst torque rate, verdict)."""
+    rows = [f"{'#':>3}  {'candidate':<42} {'worst RMSE':>10} {'rate N m/s':>10}  verdict"]
+    for s in summaries:
+        verdict = (
+            "feasible" if s.feasible else s.reasons[0] + (f" (+{len(s.reasons) - 1})" if len(s.reasons) > 1 else "")
+        )
+        rows.append(f"{s.index:>3}  {s.candidate.label:<42} {_fmt(s.worst_rmse):>10} {_fmt(s.worst_torque_rate):>10}  "
+                    f"{verdict}")  # fmt: skip
+    return "\n".join(rows)

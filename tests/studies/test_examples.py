@@ -1,0 +1,84 @@
+"""The example scripts run (short durations) and report what their docstrings promise."""
+
+from __future__ import annotations
+
+import runpy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pbsmc_robot.exceptions import ParameterError
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def load(name: str) -> dict:
+    return runpy.run_path(str(EXAMPLES / name))
+
+
+@pytest.mark.parametrize("script", ["ur5_tracking.py", "panda_tracking.py"])
+def test_task_tracking_scripts(script: str, capsys: pytest.CaptureFixture[str]) -> None:
+    report = load(script)["main"](duration=1.5, search_budget=4.0)
+    exact, perturbed = report.runs
+    assert exact.result.status == "ok" and perturbed.result.status == "ok"
+    assert exact.summary["ee_error_rms_mm"] < 1.0  # the issue's target on the exact plant at 1 kHz
+    assert perturbed.summary["ee_error_rms_mm"] > exact.summary["ee_error_rms_mm"]  # the model error is real
+    # The implicit law by default, at the library's horizon (one period) and disturbance gain.
+    assert report.law == {"discretization": "implicit", "period_s": 1e-3, "horizon_s": 1e-3, "disturbance_gain": 0.3}
+    assert all(run.summary["discretization"] == "implicit" for run in report.runs)
+    out = capsys.readouterr().out
+    assert "end-effector error" in out and "peak torque rate" in out and "model error" in out
+    assert "law: implicit (proximal reaching step), h = 1 ms, h' = 1 ms, disturbance gain alpha = 0.3" in out
+    if script.startswith("panda"):
+        assert "torque-rate limit 1000 N m/s" in out
+
+
+def test_ur5_command_line_runs_the_explicit_law_and_it_chatters(capsys: pytest.CaptureFixture[str]) -> None:
+    module = load("ur5_tracking.py")
+    explicit = module["cli"](["1.5", "--discretization", "explicit", "--search-budget", "4"])
+    out = capsys.readouterr().out
+    assert explicit.law["discretization"] == "explicit" and explicit.law["horizon_s"] is None
+    assert "law: explicit" in out and "law: implicit" not in out
+    implicit = module["main"](duration=1.5, gains=explicit.gains)  # the same gains, the default law
+    assert implicit.law["discretization"] == "implicit"
+    for ex, im in zip(explicit.runs, implicit.runs, strict=True):
+        assert ex.result.status == "ok" and im.result.status == "ok"
+        assert ex.summary["discretization"] == "explicit"
+        # Same gains and trajectory: the law is the only difference.
+        np.testing.assert_allclose(ex.result.q_d, im.result.q_d)
+        # The implicit law tracks no worse (a 1% allowance) ...
+        assert im.summary["ee_error_rms_mm"] <= 1.01 * ex.summary["ee_error_rms_mm"]
+    # ... and, on the exact plant, where sigma sits at zero and the sampled law as printed
+    # chatters, its torque variation is far lower (measured over 10 s: ~3 against ~5900 N m/s).
+    ex_exact, im_exact = explicit.runs[0].summary, implicit.runs[0].summary
+    assert sum(im_exact["chattering_index_Nm_per_s"]) < 0.05 * sum(ex_exact["chattering_index_Nm_per_s"])
+
+
+def test_ur5_command_line_refuses_bad_law_options_before_the_gain_search() -> None:
+    module = load("ur5_tracking.py")
+    with pytest.raises(ParameterError, match="apply to discretization='implicit' only"):
+        module["cli"](["1.5", "--discretization", "explicit", "--horizon", "0.002"])
+    with pytest.raises(ParameterError, match="horizon must be a positive number of seconds"):
+        module["main"](duration=1.5, horizon=-1.0)
+    with pytest.raises(ParameterError, match=r"disturbance_gain must be in \[0, 1\]"):
+        module["main"](duration=1.5, disturbance_gain=2.0)
+    with pytest.raises(SystemExit):
+        module["cli"](["--discretization", "trapezoidal"])
+
+
+def test_real_loop_script_measures_what_its_docstring_says(capsys: pytest.CaptureFixture[str]) -> None:
+    load("real_loop.py")["main"]("ur5", quick=True)
+    out = capsys.readouterr().out
+    table = [line for line in out.splitlines() if line.startswith("| ") and "timestamps" not in line]
+    assert len(table) == 5 and all(line.split("|")[2].strip() == "0" for line in table)  # no restart
+    assert "the next 39 calls differ from a clean controller by 0 N m" in out
+    assert "two threads on one RobotModel: 0 of 1000 torques differ" in out
+
+
+@pytest.mark.slow
+def test_limits_study_inside_the_step_keeps_the_rate_and_stays_stable() -> None:
+    rows = load("limits_study.py")["main"](quick=True)
+    inside = [row for row in rows if row["mode"] == "inside"]
+    assert inside and all(row["rate"] <= 1000.0 * (1 + 1e-9) for row in rows)
+    assert all(np.isfinite(row["rmse"]) and row["torque"] < 1.0 for row in inside)
