@@ -6,8 +6,8 @@ matrix :math:`M(q)` and its :math:`U D U^\top` factorization, the Coriolis matri
 :math:`C(q, v)`, gravity :math:`g(q)` and the URDF joint damping :math:`D_0`
 (:meth:`RobotModel.update_terms` returns read-only views of Pinocchio's buffers). Nothing
 about a particular arm is derived by hand: it all comes from Pinocchio. The momentum
-factor :math:`T(q)` and the terms built on it belong to :mod:`pbsmc_robot.transform`;
-the methods ``momentum_factor``, ``eta_from_momentum``, ... here delegate to it.
+factor :math:`T(q)` and the terms built on it belong to :mod:`pbsmc_robot.transform`
+(:class:`~pbsmc_robot.transform.MomentumTransform`), which imports this module and not the reverse.
 
 Units: SI. ``q`` has shape ``(nq,)``; ``v``, ``p``, ``eta`` shape ``(nv,)``; with
 continuous joints ``nq != nv`` and differences of configurations are taken with
@@ -827,47 +827,6 @@ class RobotModel:
     def momentum_from_velocity(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """:math:`p = M(q) v`, shape ``(nv,)``."""
         return self.inertia(q) @ as_vector(v, "v", self.nv)
-
-    # ------------------------------------------- momentum transform (delegates)
-    def _transform(self, factor: str) -> Any:
-        from pbsmc_robot.transform import MomentumTransform
-
-        return MomentumTransform(self, factor)
-
-    def momentum_factor(self, q: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r"""The factor :math:`T(q)` of ``Definition_T``, ``(nv, nv)``.
-
-        Delegates to :class:`pbsmc_robot.transform.MomentumTransform` (``"cholesky"`` or ``"symmetric"``).
-        """
-        return np.array(self._transform(factor).factor_at(q).T)
-
-    def momentum_factor_inverse(self, q: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r""":math:`R = T(q)^{-1}` with :math:`R^\top R = M(q)`, ``(nv, nv)`` (delegate)."""
-        return np.array(self._transform(factor).factor_at(q).T_inv)
-
-    def eta_from_momentum(self, q: np.ndarray, p: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r"""``Def_suqare_coordinate``: :math:`\eta = T(q)^\top p`, ``(nv,)`` (delegate)."""
-        return self._transform(factor).eta(q, p)
-
-    def momentum_from_eta(self, q: np.ndarray, eta: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r"""Inverse momentum transform :math:`p = T(q)^{-\top} \eta`, ``(nv,)`` (delegate)."""
-        return self._transform(factor).momentum(q, eta)
-
-    def factor_rate(self, q: np.ndarray, v: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r""":math:`\dot T` along the motion with velocity v, closed form (delegate)."""
-        return np.array(self._transform(factor).rate(q, v))
-
-    def eta_damping(self, q: np.ndarray, eta: np.ndarray, factor: str = "cholesky") -> np.ndarray:
-        r""":math:`D(q, \eta)` of ``Square_PH_sys``, ``(nv, nv)`` (delegate)."""
-        return np.array(self._transform(factor).damping(q, eta))
-
-    def momentum_terms(
-        self, q: np.ndarray, v: np.ndarray, factor: str = "cholesky", qd_d: np.ndarray | None = None
-    ) -> dict[str, np.ndarray]:
-        """All momentum-coordinate terms at ``(q, v)`` as copies: R, T, Z, D, eta, eta_d (delegate)."""
-        state = self._transform(factor).state(q, v, qd_d)
-        fields = {"R": state.T_inv, "T": state.T, "Z": state.Z, "D": state.D, "eta": state.eta, "eta_d": state.eta_d}
-        return {name: np.array(value) for name, value in fields.items()}
 
     # ------------------------------------------------------- hot-path helpers
     def dynamics_data(self) -> DynamicsData:

@@ -42,7 +42,7 @@ from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.trajectories import SinusoidTrajectory
-from pbsmc_robot.transform import FACTORS
+from pbsmc_robot.transform import FACTORS, MomentumTransform
 
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
@@ -168,7 +168,7 @@ def time_control_step(
 
     results = []
     for factor in FACTORS:
-        gains = 3.0 * robot.momentum_factor_inverse(q0, factor)
+        gains = 3.0 * MomentumTransform(robot, factor).factor_at(q0).T_inv
         for discretization, options in VARIANTS:
             controller = PBSMCController(
                 robot, trajectory, LinearSurface(gains), NormPotential(2.0, 1.3, 2.0), factor=factor,

@@ -34,6 +34,7 @@ import numpy as np
 
 from pbsmc_robot.exceptions import DimensionError
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.transform import MomentumTransform
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,7 @@ def section5_bounds(
     jac = np.asarray(psi_jacobian, dtype=float)
     if jac.shape != (robot.nv, robot.nv):
         raise DimensionError("psi_jacobian", (robot.nv, robot.nv), jac.shape)
-    T = robot.momentum_factor(q, factor)
+    T = MomentumTransform(robot, factor).factor_at(q).T
     lam = jac @ T + T.T @ jac.T
     lam_min = float(np.linalg.eigvalsh(lam)[0])
     lam_psi = float(np.linalg.eigvalsh(jac @ jac.T)[-1])

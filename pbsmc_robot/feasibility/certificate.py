@@ -55,6 +55,7 @@ from pbsmc_robot._enum import TextEnum
 from pbsmc_robot.feasibility.inertia_bounds import InertiaBound
 from pbsmc_robot.feasibility.region import JointRegion
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.transform import MomentumTransform
 
 
 class CertificateStatus(TextEnum):
@@ -233,7 +234,7 @@ def branch_and_bound(
     def evaluate(center: np.ndarray) -> tuple[float, float]:
         q = region.configuration(robot, center)
         mu = float(np.linalg.eigvalsh(robot.inertia(q))[0])
-        T = robot.momentum_factor(q, factor)
+        T = MomentumTransform(robot, factor).factor_at(q).T
         KT = K @ T
         return float(np.linalg.eigvalsh(KT + KT.T)[0]), mu
 

@@ -38,7 +38,7 @@ from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
-from pbsmc_robot.transform import FACTORS
+from pbsmc_robot.transform import FACTORS, MomentumTransform
 
 Bounds = float | tuple[np.ndarray, np.ndarray] | None
 
@@ -125,7 +125,7 @@ class _Problem:
     def extreme(self, u: np.ndarray, largest: bool = False) -> float:
         """lambda_min (or -lambda_max) of Lambda~ at one unit-cube point."""
         dq, q_err, eta_err = self.decode(u)
-        T = self.robot.momentum_factor(self.region.configuration(self.robot, dq), self.factor)
+        T = MomentumTransform(self.robot, self.factor).factor_at(self.region.configuration(self.robot, dq)).T
         phi_q, phi_eta = self.jacobians(q_err, eta_err)
         A = phi_q @ T if phi_eta is None else phi_q @ T @ phi_eta.T
         w = np.linalg.eigvalsh(A + A.T)

@@ -1,7 +1,7 @@
 r"""Batched evaluation of :math:`\tilde\Lambda` (``def:Lambda_tilde``) at many states.
 
 All the numbers of a check come from here and from
-:meth:`pbsmc_robot.RobotModel.momentum_factor`, the same factor the controllers use:
+:meth:`pbsmc_robot.transform.MomentumTransform.factor_at`, the same factor the controllers use:
 
 .. math::
     \tilde\Lambda = \Phi_q T(q) \Phi_\eta^\top + \Phi_\eta T(q)^\top \Phi_q^\top,
@@ -22,6 +22,7 @@ from scipy.stats import qmc
 
 from pbsmc_robot.feasibility.region import JointRegion
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.transform import MomentumTransform
 
 
 def sobol_unit(dim: int, n: int, seed: int) -> np.ndarray:
@@ -43,7 +44,7 @@ def configurations(robot: RobotModel, region: JointRegion, tangents: np.ndarray)
 
 def factors(robot: RobotModel, qs: np.ndarray | Sequence[np.ndarray], factor: str) -> np.ndarray:
     """:math:`T(q)` at each configuration, shape ``(N, nv, nv)``."""
-    return np.array([robot.momentum_factor(q, factor) for q in qs])
+    return np.array([MomentumTransform(robot, factor).factor_at(q).T for q in qs])
 
 
 def linear_lambda(K: np.ndarray, T: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ from pbsmc_robot.feasibility.certificate import Certificate, CertificateStatus, 
 from pbsmc_robot.feasibility.region import JointRegion
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
+from pbsmc_robot.transform import MomentumTransform
 
 
 @dataclass(frozen=True)
@@ -93,11 +94,11 @@ class FeasibilityResult:
     def verify(self) -> float:
         r"""Recompute :math:`\lambda_{\min}(\tilde\Lambda)` at the worst state, without the optimizer.
 
-        Uses :meth:`RobotModel.momentum_factor` at :attr:`worst_q` and the surface's
+        Uses :meth:`MomentumTransform.factor_at` at :attr:`worst_q` and the surface's
         Jacobians at :attr:`worst_q_err`, :attr:`worst_eta_err`; it should equal
         :attr:`margin` to rounding, and be non-positive when :attr:`feasible` is False.
         """
-        T = self.robot.momentum_factor(self.worst_q, self.factor)
+        T = MomentumTransform(self.robot, self.factor).factor_at(self.worst_q).T
         if isinstance(self.surface, LinearSurface):
             phi_q, phi_eta = self.surface.K, np.eye(self.robot.nv)
         elif self.worst_q_err is not None and self.worst_eta_err is not None:

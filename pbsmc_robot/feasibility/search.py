@@ -46,7 +46,7 @@ from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.surfaces import LinearSurface
-from pbsmc_robot.transform import FACTORS
+from pbsmc_robot.transform import FACTORS, MomentumTransform
 
 DEFAULT_POLICY = "objective 'rate', diagonal K, the factor with the larger margin per rate"
 """How :func:`search_gains` and the apps' default gains (``pbsmc_apps.studies.defaults``) choose K by default: the
@@ -250,8 +250,8 @@ def _direction(
     program = MarginProgram(structure, objective, n)
     program.add_samples(T)
     middle = region.configuration(robot, region.middle)
-    R = robot.momentum_factor_inverse(middle, factor)
-    T_mid = robot.momentum_factor(middle, factor)
+    R = MomentumTransform(robot, factor).factor_at(middle).T_inv
+    T_mid = MomentumTransform(robot, factor).factor_at(middle).T
     guesses = [np.eye(n), R, np.diag(np.diag(R)), np.diag(1.0 / np.abs(np.diag(T_mid)))]
     # With a time limit, leave a fifth of the time for the exchange rounds.
     first_deadline = None

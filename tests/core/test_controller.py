@@ -28,6 +28,7 @@ from pbsmc_robot import (
     Potential,
     RobotModel,
 )
+from pbsmc_robot.transform import MomentumTransform
 
 FACTORS = ("cholesky", "symmetric")
 SECTION6_POTENTIALS = (NormPotential(2.0, 1.3, 2.0), NormPotential(2.0, 1.0, 1.0))
@@ -38,7 +39,7 @@ def gains(robot: RobotModel, factor: str) -> np.ndarray:
     """Section 6's K on the planar arm; elsewhere 2 T(q0)^-1 (Lambda~ = 4 I at q0)."""
     if robot.nv == 2:
         return np.array([[2.0, 0.0], [2.0, 2.0]])
-    return 2.0 * robot.momentum_factor_inverse(robot.neutral(), factor)
+    return 2.0 * MomentumTransform(robot, factor).factor_at(robot.neutral()).T_inv
 
 
 def trajectory(robot: RobotModel) -> pr.SinusoidTrajectory:
@@ -159,11 +160,11 @@ def test_regulation_is_feedback_genPBSMC(arm: RobotModel, factor: str, rng: np.r
     ctrl = PBSMCController.regulation(arm, q_target, LinearSurface(K), potential, factor, input_guard="off")
     q, v, _ = random_state(arm, rng, spread=0.2)
     p = arm.momentum_from_velocity(q, v)
-    T = arm.momentum_factor(q, factor)
+    T = MomentumTransform(arm, factor).factor_at(q).T
     eta = T.T @ p
     sigma = K @ arm.difference(q_target, q) + eta
     lam = K @ T + T.T @ K.T
-    D = arm.eta_damping(q, eta, factor)
+    D = MomentumTransform(arm, factor).damping(q, eta)
     G_inv = np.linalg.inv(T.T)
     expected = -G_inv @ lam @ potential.gradient(sigma) + G_inv @ (D - K @ T) @ eta + arm.gravity_torque(q)
     with warnings.catch_warnings():

@@ -34,6 +34,7 @@ from pbsmc_robot import (
     simulate,
 )
 from pbsmc_robot.implicit import reaching_step
+from pbsmc_robot.transform import MomentumTransform
 
 INF = float("inf")
 POTENTIALS = (
@@ -390,7 +391,7 @@ def test_estimate_converges_to_the_disturbance_in_sigma_coordinates(name: str, f
     q, p, t = result.q[-1], result.p[-1], float(result.t[-1])
     last = ctrl.diagnostics(q, p, t)  # same time as the last step: recomputed, not advanced
     assert last.disturbance_estimate is not None
-    expected = robot.momentum_factor(q, factor).T @ d
+    expected = MomentumTransform(robot, factor).factor_at(q).T.T @ d
     np.testing.assert_allclose(last.disturbance_estimate, expected, rtol=1e-4, atol=1e-6 * np.abs(expected).max())
     assert np.abs(result.sigma[-100:]).max() < 1e-6 * np.abs(result.sigma[0]).max()
 

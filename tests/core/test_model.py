@@ -17,6 +17,7 @@ from pbsmc_robot import (
     SingularInertiaError,
     UnsupportedModelError,
 )
+from pbsmc_robot.transform import MomentumTransform
 
 FACTORS = ("cholesky", "symmetric")
 M1, M2, M3 = 4.0 / 3.0, 1.0 / 3.0, 0.5  # Section 6, Table 1
@@ -42,7 +43,9 @@ def test_planar_inertia_and_factor_match_the_paper(planar: RobotModel, rng: np.r
     for _ in range(20):
         q = rng.uniform(-np.pi, np.pi, 2)
         np.testing.assert_allclose(planar.inertia(q), paper_inertia(q[1]), atol=1e-12, rtol=0)
-        np.testing.assert_allclose(planar.momentum_factor(q, "cholesky"), paper_factor(q[1]), atol=1e-12, rtol=0)
+        np.testing.assert_allclose(
+            MomentumTransform(planar, "cholesky").factor_at(q).T, paper_factor(q[1]), atol=1e-12, rtol=0
+        )
 
 
 def test_planar_arm_has_paper_damping_and_no_gravity(planar: RobotModel, rng: np.random.Generator) -> None:
@@ -56,8 +59,8 @@ def test_factor_inverts_the_inertia(arm: RobotModel, factor: str, rng: np.random
     for _ in range(5):
         q = arm.random_configuration(rng)
         M = arm.inertia(q)
-        T = arm.momentum_factor(q, factor)
-        R = arm.momentum_factor_inverse(q, factor)
+        T = MomentumTransform(arm, factor).factor_at(q).T
+        R = MomentumTransform(arm, factor).factor_at(q).T_inv
         np.testing.assert_allclose(T @ T.T @ M, np.eye(arm.nv), atol=1e-9)
         np.testing.assert_allclose(R @ T, np.eye(arm.nv), atol=1e-9)
         np.testing.assert_allclose(R.T @ R, M, atol=1e-10 * np.abs(M).max())
@@ -75,10 +78,10 @@ def test_momentum_transform_round_trip(arm: RobotModel, rng: np.random.Generator
     p = arm.momentum_from_velocity(q, v)
     np.testing.assert_allclose(arm.velocity_from_momentum(q, p), v, rtol=1e-9, atol=1e-12)
     for factor in FACTORS:
-        eta = arm.eta_from_momentum(q, p, factor)
+        eta = MomentumTransform(arm, factor).eta(q, p)
         np.testing.assert_allclose(eta @ eta, v @ p, rtol=1e-9)  # H0 = |eta|^2 / 2 = p^T M^-1 p / 2
-        np.testing.assert_allclose(arm.momentum_from_eta(q, eta, factor), p, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(arm.momentum_factor(q, factor) @ eta, v, rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(MomentumTransform(arm, factor).momentum(q, eta), p, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(MomentumTransform(arm, factor).factor_at(q).T @ eta, v, rtol=1e-8, atol=1e-10)
 
 
 def test_coriolis_identities(arm: RobotModel, rng: np.random.Generator) -> None:
@@ -98,24 +101,26 @@ def test_factor_rate_matches_finite_differences(arm: RobotModel, factor: str, rn
         q, v = random_state(arm, rng)
         h = 1e-6
         fd = (
-            arm.momentum_factor(arm.integrate(q, h * v), factor) - arm.momentum_factor(arm.integrate(q, -h * v), factor)
+            MomentumTransform(arm, factor).factor_at(arm.integrate(q, h * v)).T
+            - MomentumTransform(arm, factor).factor_at(arm.integrate(q, -h * v)).T
         ) / (2 * h)
-        Tdot = arm.factor_rate(q, v, factor)
+        Tdot = MomentumTransform(arm, factor).rate(q, v)
         assert np.abs(Tdot - fd).max() <= 1e-5 * max(1.0, np.abs(fd).max())
 
 
 @pytest.mark.parametrize("factor", FACTORS)
 def test_eta_damping_definition_and_symmetric_part(arm: RobotModel, factor: str, rng: np.random.Generator) -> None:
     q, v = random_state(arm, rng)
-    T = arm.momentum_factor(q, factor)
+    T = MomentumTransform(arm, factor).factor_at(q).T
     eta = np.linalg.solve(T, v)
-    D = arm.eta_damping(q, eta, factor)
+    D = MomentumTransform(arm, factor).damping(q, eta)
     D0 = arm.damping_matrix
     np.testing.assert_allclose(D + D.T, 2 * T.T @ D0 @ T, atol=1e-9 * max(1.0, np.abs(D).max()))
     # Definition from Square_PH_sys: D = T^T D0 T - T^T C^T T - Tdot^T T^-T, Tdot by finite differences.
     h = 1e-6
     Tdot = (
-        arm.momentum_factor(arm.integrate(q, h * v), factor) - arm.momentum_factor(arm.integrate(q, -h * v), factor)
+        MomentumTransform(arm, factor).factor_at(arm.integrate(q, h * v)).T
+        - MomentumTransform(arm, factor).factor_at(arm.integrate(q, -h * v)).T
     ) / (2 * h)
     C = arm.coriolis(q, v)
     expected = T.T @ D0 @ T - T.T @ C.T @ T - Tdot.T @ np.linalg.inv(T).T
@@ -132,12 +137,12 @@ def test_eta_dynamics_along_the_plant(arm: RobotModel, factor: str, rng: np.rand
     def eta_at(s: float) -> np.ndarray:
         a = pin.aba(arm.model, arm.data, q, v, tau - arm.damping * v)
         qs, vs = arm.integrate(q, s * v + 0.5 * s * s * a), v + s * a
-        return arm.eta_from_momentum(qs, arm.momentum_from_velocity(qs, vs), factor)
+        return MomentumTransform(arm, factor).eta(qs, arm.momentum_from_velocity(qs, vs))
 
     fd = (eta_at(h) - eta_at(-h)) / (2 * h)
-    T = arm.momentum_factor(q, factor)
+    T = MomentumTransform(arm, factor).factor_at(q).T
     eta = np.linalg.solve(T, v)
-    D = arm.eta_damping(q, eta, factor)
+    D = MomentumTransform(arm, factor).damping(q, eta)
     expected = -D @ eta + T.T @ (tau - arm.gravity_torque(q))
     np.testing.assert_allclose(fd, expected, atol=1e-5 * max(1.0, np.abs(expected).max()))
 
@@ -149,11 +154,11 @@ def test_error_term_is_rate_times_desired_velocity(arm: RobotModel, factor: str,
     qd_d = rng.normal(size=arm.nv)
     h = 1e-6
     fd = (
-        arm.momentum_factor_inverse(arm.integrate(q, h * v), factor) @ qd_d
-        - arm.momentum_factor_inverse(arm.integrate(q, -h * v), factor) @ qd_d
+        MomentumTransform(arm, factor).factor_at(arm.integrate(q, h * v)).T_inv @ qd_d
+        - MomentumTransform(arm, factor).factor_at(arm.integrate(q, -h * v)).T_inv @ qd_d
     ) / (2 * h)
-    terms = arm.momentum_terms(q, v=v, factor=factor, qd_d=qd_d)
-    np.testing.assert_allclose(terms["Z"] @ terms["eta_d"], fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
+    terms = MomentumTransform(arm, factor).state(q, v, qd_d)
+    np.testing.assert_allclose(terms.Z @ terms.eta_d, fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
 
 
 # ------------------------------------------------------------------- loading & locking
@@ -227,7 +232,7 @@ def test_bad_inputs_to_model_queries(planar: RobotModel) -> None:
     with pytest.raises(NonFiniteError, match="q must be finite"):
         planar.inertia(np.array([0.0, np.nan]))
     with pytest.raises(ParameterError, match="factor must be one of"):
-        planar.momentum_factor(np.zeros(2), "qr")
+        MomentumTransform(planar, "qr")
     with pytest.raises(ModelError, match="expected a pinocchio.Model"):
         RobotModel.from_pinocchio("ur5")
 

@@ -34,6 +34,7 @@ from pbsmc_robot.feasibility import (
 )
 from pbsmc_robot.feasibility.certificate import CertificateStatus, SkipReason, StopReason
 from pbsmc_robot.feasibility.inertia_bounds import inertia_bound
+from pbsmc_robot.transform import MomentumTransform
 
 ALL_ARMS = ("planar", "ur5", "panda", "kinova", "z1")
 SQ3 = math.sqrt(3.0)
@@ -580,7 +581,8 @@ def test_search_is_deterministic_and_balanced_by_default() -> None:
     rates = np.concatenate(
         [
             np.linalg.eigvals(
-                robot.momentum_factor(robot.integrate(robot.neutral(), rng.uniform(lo, hi)), norm.factor) @ norm.K
+                MomentumTransform(robot, norm.factor).factor_at(robot.integrate(robot.neutral(), rng.uniform(lo, hi))).T
+                @ norm.K
             ).real
             for _ in range(300)
         ]

@@ -18,6 +18,7 @@ import pbsmc_robot as pr
 from pbsmc_apps.exit_codes import exit_code
 from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.simulation import SimulationResult, compute_metrics, perturbed_model, simulate
+from pbsmc_robot.transform import MomentumTransform
 
 
 class ConstantTorque:
@@ -38,7 +39,7 @@ def paper_controller(robot: pr.RobotModel, r: float, s: float) -> pr.PBSMCContro
 
 def lambda_tilde(robot: pr.RobotModel, q: np.ndarray, K: np.ndarray, factor: str = "cholesky") -> np.ndarray:
     """def:Lambda_tilde for a linear surface, from the model layer (independent of the law kernel)."""
-    T = robot.momentum_factor(q, factor)
+    T = MomentumTransform(robot, factor).factor_at(q).T
     return K @ T + T.T @ K.T
 
 

@@ -10,6 +10,7 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_apps.studies.robustness import section5_bounds
 from pbsmc_robot import DimensionError, LinearSurface, NormPotential, PBSMCController
+from pbsmc_robot.transform import MomentumTransform
 
 H = 1e-6
 
@@ -52,7 +53,7 @@ def test_bounds_formulas_and_indefinite_lambda() -> None:
     q = np.array([0.3, 0.9])
     K = np.array([[2.0, 0.0], [2.0, 2.0]])
     b = section5_bounds(robot, q, K)
-    T = robot.momentum_factor(q)
+    T = MomentumTransform(robot).factor_at(q).T
     lam = np.linalg.eigvalsh(K @ T + T.T @ K.T)
     assert b.lambda_min == pytest.approx(lam[0])
     assert b.gamma_2 <= b.gamma_1

@@ -46,6 +46,7 @@ from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential, QuadraticPotential
 from pbsmc_robot.surfaces import LinearSurface
+from pbsmc_robot.transform import MomentumTransform
 
 if TYPE_CHECKING:
     from pbsmc_apps.studies.campaign.scenarios import CampaignSetup
@@ -86,7 +87,7 @@ def surface_gains(robot: RobotModel, bandwidth: float, q_center: np.ndarray, fac
         q_center: :math:`q_0` ``(nq,)``, the trajectory's centre.
         factor: Momentum factor (``"cholesky"`` or ``"symmetric"``).
     """
-    return bandwidth * robot.momentum_factor_inverse(q_center, factor)
+    return bandwidth * MomentumTransform(robot, factor).factor_at(q_center).T_inv
 
 
 def feasible_factor(
