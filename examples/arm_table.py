@@ -72,11 +72,11 @@ def run_arm(robot: pr.RobotModel, duration: float = 2.0, control_rate: float = 1
     gains = default_gains(robot, box, control_rate=control_rate)
     controller = pr.PBSMCController(
         robot, trajectory, pr.LinearSurface(gains.K), pr.NormPotential(2.0, 1.3, 2.0), factor=gains.factor,
-        discretization="implicit", period=1.0 / control_rate,
+        discretization=pr.ImplicitStep(1.0 / control_rate),
     )  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", pr.LambdaNotPositiveWarning)
-        result = pr.simulate(robot, controller, duration, q0=trajectory(0.0)[0], control_rate=control_rate)
+        result = pr.simulate(robot, controller, duration, q0=trajectory(0.0)[0])
     after = np.asarray(result.tracking_error)[result.t >= 1.0]
     per_joint = np.abs(after).max(axis=0) if after.size else np.full(robot.nv, np.inf)
     region = joint_region(robot, box.widened(robot))

@@ -25,6 +25,7 @@ import numpy as np
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
+from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.simulation import perturbed_model
 
 
@@ -74,7 +75,7 @@ def main(quick: bool = False, rate: float = 1000.0) -> list[dict]:
             for plant in plants.values():
                 law = pr.PBSMCController(
                     robot, trajectory, pr.LinearSurface(gains), pr.NormPotential(10.0, 1.0, 2.0), factor=factor,
-                    discretization="implicit", period=h, horizon=periods * h, disturbance_gain=alpha,
+                    discretization=ImplicitStep.in_periods(h, periods, alpha),
                     torque_rate_limit=rate if mode == "inside" else None,
                 )  # fmt: skip
                 controller = law if mode == "inside" else ClippedAfter(law, rate, h)

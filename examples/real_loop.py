@@ -40,7 +40,7 @@ def make_controller(robot: pr.RobotModel, trajectory, **options) -> pr.PBSMCCont
     K = 3.0 * np.real(scipy.linalg.sqrtm(robot.inertia(q0)))
     return pr.PBSMCController(
         robot, trajectory, pr.LinearSurface(K), pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric",
-        discretization="implicit", period=H, disturbance_gain=0.3, **options,
+        discretization=pr.ImplicitStep(H, disturbance_gain=0.3), **options,
     )  # fmt: skip
 
 

@@ -14,6 +14,7 @@ from pbsmc_robot.controllers import (
     PBSMCController,
     TrackingController,
 )
+from pbsmc_robot.discretization import DEFAULT_DISCRETIZATION, Discretization, ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import (
     ClockWarning,
     DimensionError,
@@ -59,6 +60,10 @@ __version__ = "0.1.0"
 __all__ = [
     "FACTORS",
     "ConstantTrajectory",
+    "DEFAULT_DISCRETIZATION",
+    "Discretization",
+    "ExplicitStep",
+    "ImplicitStep",
     "ControlLoop",
     "ControlStep",
     "Controller",

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
+from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN, Discretization, ExplicitStep, ImplicitStep
 
 
 def add_law_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,6 +31,40 @@ def add_law_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"implicit law: gain alpha in [0, 1] of the one-sample disturbance estimate "
         f"(default {DEFAULT_DISTURBANCE_GAIN:g}; 0: off)",
     )  # fmt: skip
+
+
+def discretization_from_args(args: argparse.Namespace, control_rate: float) -> Discretization:
+    """The law's step from ``--discretization``, ``--horizon``, ``--disturbance-gain`` at ``control_rate`` Hz.
+
+    The one conversion of these options: the value it returns travels unchanged to the
+    controller. Checked before anything slow runs (the gain search).
+
+    Raises:
+        ParameterError: ``--horizon`` or ``--disturbance-gain`` with the explicit law, a control
+            rate that is not a positive number of Hz, or a horizon or gain that
+            :class:`~pbsmc_robot.ImplicitStep` refuses (named by its option).
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    if not (control_rate > 0.0 and math.isfinite(control_rate)):
+        raise ParameterError(f"--control-rate must be a positive number of Hz, got {control_rate!r}")
+    period = 1.0 / control_rate
+    if args.discretization == ExplicitStep.name:
+        given = [flag for flag, value in (("--horizon", args.horizon), ("--disturbance-gain", args.disturbance_gain))
+                 if value is not None]  # fmt: skip
+        if given:
+            verb, them = ("applies", "it") if len(given) == 1 else ("apply", "them")
+            raise ParameterError(
+                f"{' and '.join(given)} {verb} to the implicit law only; drop {them} or use --discretization implicit"
+            )
+        return ExplicitStep(period)
+    gain = DEFAULT_DISTURBANCE_GAIN if args.disturbance_gain is None else args.disturbance_gain
+    try:
+        return ImplicitStep(period, args.horizon, gain)
+    except ParameterError as exc:
+        flag = "--horizon" if "horizon" in str(exc) else "--disturbance-gain"
+        hint = f" (e.g. {2.0 * period:g} for two control periods)" if flag == "--horizon" else " (0: no estimate)"
+        raise ParameterError(f"{flag}: {exc}{hint}") from None
 
 
 URDF = "urdf"
@@ -88,10 +122,10 @@ def check_law_limits(args: argparse.Namespace) -> None:
 
 
 def law_limit_options(args: argparse.Namespace, effort_limit: np.ndarray) -> dict:
-    """``PBSMCController`` keywords ``torque_limit``, ``torque_rate_limit`` (and ``period`` for the rate limit).
+    """``PBSMCController`` keywords ``torque_limit`` and ``torque_rate_limit``.
 
     Args:
-        args: The parsed options (``law_torque_limit``, ``law_torque_rate_limit``, ``control_rate``).
+        args: The parsed options (``law_torque_limit``, ``law_torque_rate_limit``).
         effort_limit: The arm's URDF effort limits ``(nv,)``, N m (for ``urdf`` and the joint count).
 
     Raises:

@@ -113,44 +113,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--open", action="store_true", help="serve the replay live in meshcat and wait for Enter")
 
 
-def discretization_options(args: argparse.Namespace) -> dict:
-    """``PBSMCController`` keywords of ``--discretization``, ``--horizon``, ``--disturbance-gain``.
-
-    Checked before anything slow runs (the gain search).
-
-    Raises:
-        ParameterError: ``--horizon`` or ``--disturbance-gain`` with the explicit law, a
-            horizon that is not a positive number of seconds, a gain outside [0, 1], or a
-            control rate that is not a positive number.
-    """
-    from pbsmc_robot.exceptions import ParameterError
-
-    if not (args.control_rate > 0.0 and math.isfinite(args.control_rate)):
-        raise ParameterError(f"--control-rate must be a positive number of Hz, got {args.control_rate!r}")
-    if args.discretization == "explicit":
-        given = [flag for flag, value in (("--horizon", args.horizon), ("--disturbance-gain", args.disturbance_gain))
-                 if value is not None]  # fmt: skip
-        if given:
-            verb, them = ("applies", "it") if len(given) == 1 else ("apply", "them")
-            raise ParameterError(
-                f"{' and '.join(given)} {verb} to the implicit law only; drop {them} or use --discretization implicit"
-            )
-        return {"discretization": "explicit"}
-    if args.horizon is not None and not (args.horizon > 0.0 and math.isfinite(args.horizon)):
-        raise ParameterError(
-            f"--horizon must be a positive number of seconds (e.g. {2.0 / args.control_rate:g} for two control "
-            f"periods), got {args.horizon!r}"
-        )
-    if args.disturbance_gain is not None and not (0.0 <= args.disturbance_gain <= 1.0):
-        raise ParameterError(f"--disturbance-gain must be in [0, 1] (0: no estimate), got {args.disturbance_gain!r}")
-    return {
-        "discretization": "implicit",
-        "period": 1.0 / args.control_rate,
-        "horizon": args.horizon,
-        "disturbance_gain": args.disturbance_gain,
-    }
-
-
 def engine_options(args: argparse.Namespace) -> dict:
     """:func:`~pbsmc_robot.simulation.simulate` keywords of ``--engine`` and the ``--mujoco-*`` options.
 
@@ -239,7 +201,12 @@ def run(args: argparse.Namespace) -> int:
 
     A library error propagates to ``cli.main``, which prints it and returns 2.
     """
-    from pbsmc_apps.commands.law_options import check_law_limits, law_limit_line, law_limit_options
+    from pbsmc_apps.commands.law_options import (
+        check_law_limits,
+        discretization_from_args,
+        law_limit_line,
+        law_limit_options,
+    )
     from pbsmc_apps.studies import plots
     from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
     from pbsmc_apps.studies.run_report import run_summary
@@ -249,14 +216,12 @@ def run(args: argparse.Namespace) -> int:
     from pbsmc_robot.simulation import run_verdict, simulate
     from pbsmc_robot.surfaces import LinearSurface
 
-    options = discretization_options(args)
+    step = discretization_from_args(args, args.control_rate)
     check_law_limits(args)
     thresholds = verdict_options(args)
     plant_engine = engine_options(args)
     robot = load_robot(args)
     limits = law_limit_options(args, robot.effort_limit)
-    if limits:
-        options = {**options, "period": 1.0 / args.control_rate, **limits}
     potential = NormPotential(args.k, args.r, args.s)
     trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
     if args.gains:
@@ -275,10 +240,11 @@ def run(args: argparse.Namespace) -> int:
             print("pbsmc simulate: error: no feasible gains found; pass --gains or --factor symmetric", file=sys.stderr)
             return 2
         K, factor = search.K, search.factor
-    controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor, **options)
+    controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor, discretization=step,
+                                 **limits)  # fmt: skip
     q0 = trajectory(0.0)[0]
     result = simulate(
-        robot, controller, args.duration, q0=q0, control_rate=args.control_rate, saturate=args.saturate,
+        robot, controller, args.duration, q0=q0, saturate=args.saturate,
         sensor=None if args.sensor == "ideal" else args.sensor, **plant_engine,
     )  # fmt: skip
     verdict = run_verdict(result, **thresholds)

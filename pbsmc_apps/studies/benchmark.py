@@ -37,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
@@ -100,19 +101,20 @@ VARIANTS: tuple[tuple[str, str], ...] = (
 
 
 def variant_options(robot: RobotModel, discretization: str, options: str) -> dict:
-    """``PBSMCController`` keywords of a row: the period (implicit), the guard and the limits.
+    """``PBSMCController`` keywords of a row: the discretization at :data:`PERIOD`, the guard and the limits.
 
     ``"limits on"``: ``torque_limit`` = the URDF effort limits, ``torque_rate_limit`` =
-    :data:`TORQUE_RATE_LIMIT` (with the period, 1 ms, which the rate limit needs).
+    :data:`TORQUE_RATE_LIMIT`.
 
     Raises:
         ParameterError: Unknown ``options``.
     """
-    kwargs: dict = {"period": PERIOD} if discretization == "implicit" else {}
+    step = ImplicitStep(PERIOD) if discretization == ImplicitStep.name else ExplicitStep(PERIOD)
+    kwargs: dict = {"discretization": step}
     if options == "guard off":
         kwargs["input_guard"] = "off"
     elif options == "limits on":
-        kwargs.update(period=PERIOD, torque_limit=robot.effort_limit, torque_rate_limit=TORQUE_RATE_LIMIT)
+        kwargs.update(torque_limit=robot.effort_limit, torque_rate_limit=TORQUE_RATE_LIMIT)
     elif options != DEFAULT_OPTIONS:
         raise ParameterError(f"unknown bench options {options!r}; known: {sorted({o for _, o in VARIANTS})}")
     return kwargs
@@ -172,7 +174,7 @@ def time_control_step(
         for discretization, options in VARIANTS:
             controller = PBSMCController(
                 robot, trajectory, LinearSurface(gains), NormPotential(2.0, 1.3, 2.0), factor=factor,
-                discretization=discretization, **variant_options(robot, discretization, options),
+                **variant_options(robot, discretization, options),
             )  # fmt: skip
             step = _stepper(controller, q, p)
             step()  # compile / warm caches
@@ -325,7 +327,7 @@ def time_pose_set(
     for discretization in ("explicit", "implicit"):
         controller = PBSMCController(
             robot, trajectory, LinearSurface(gain, n=n), NormPotential(2.0, 1.3, 2.0), factor=factor,
-            discretization=discretization, **variant_options(robot, discretization, DEFAULT_OPTIONS),
+            **variant_options(robot, discretization, DEFAULT_OPTIONS),
         )  # fmt: skip
         pd_times: list[float] = []
         not_pd_times: list[float] = []
@@ -418,14 +420,10 @@ def time_simulation(
         q_center = robot.neutral()
     n = robot.nv
     trajectory = SinusoidTrajectory(q_center, 0.2 * np.ones(n), 1.0, robot=robot)
-    controller = PBSMCController(
-        robot, trajectory, LinearSurface(gain, n=n), NormPotential(2.0, 1.3, 2.0), factor="symmetric"
-    )
-    simulate(robot, controller, 20.0 / control_rate, q0=q_center, control_rate=control_rate, plant_rate=plant_rate)
-    runs = [
-        simulate(robot, controller, duration, q0=q_center, control_rate=control_rate, plant_rate=plant_rate)
-        for _ in range(max(1, repeat))
-    ]
+    controller = PBSMCController(robot, trajectory, LinearSurface(gain, n=n), NormPotential(2.0, 1.3, 2.0),
+                                 factor="symmetric", discretization=ExplicitStep(1.0 / control_rate))  # fmt: skip
+    simulate(robot, controller, 20.0 / control_rate, q0=q_center, plant_rate=plant_rate)
+    runs = [simulate(robot, controller, duration, q0=q_center, plant_rate=plant_rate) for _ in range(max(1, repeat))]
     best = min(runs, key=lambda result: result.wall_time)
     return SimulationTiming(
         robot=robot.name,

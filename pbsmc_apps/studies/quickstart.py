@@ -6,6 +6,7 @@ import numpy as np
 
 from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
 from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.discretization import ExplicitStep
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.trajectories import PlanarCircleTrajectory
@@ -19,6 +20,7 @@ def run_quickstart() -> str:
         trajectory=PlanarCircleTrajectory(),
         surface=LinearSurface(PAPER_GAINS),
         potential=NormPotential(k=2.0, r=1.3, s=2.0),
+        discretization=ExplicitStep(),  # the paper's law as printed, at states far apart in time
     )
     lines = [repr(robot), repr(controller), ""]
     states = [(np.zeros(2), np.zeros(2), 0.0), (np.array([-0.7, 1.4]), np.array([0.1, -0.2]), 0.5)]

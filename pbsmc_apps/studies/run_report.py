@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from pbsmc_apps.exit_codes import verdict_record
+from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.model import RobotModel
 
 PANDA_TORQUE_RATE_LIMIT = 1000.0
@@ -35,18 +36,13 @@ def law_summary(controller: Any) -> dict:
     ``horizon_s`` (h') and ``disturbance_gain`` (alpha); the last three are None for the
     explicit law, and for controllers without a discretization (the baselines).
     """
-    discretization = getattr(controller, "discretization", None)
-    implicit = discretization == "implicit"
-
-    def number(name: str) -> float | None:
-        value = getattr(controller, name, None) if implicit else None
-        return None if value is None else float(value)
-
+    step = getattr(controller, "discretization", None)
+    implicit = step if isinstance(step, ImplicitStep) else None
     return {
-        "discretization": discretization,
-        "period_s": number("period"),
-        "horizon_s": number("horizon"),
-        "disturbance_gain": number("disturbance_gain"),
+        "discretization": None if step is None else step.name,
+        "period_s": None if implicit is None else implicit.period,
+        "horizon_s": None if implicit is None else implicit.horizon,
+        "disturbance_gain": None if implicit is None else implicit.disturbance_gain,
     }
 
 

@@ -8,10 +8,9 @@ PBSMC law (``Feedback_Org2Err`` + ``Feedback_v``, gravity compensated) tracks it
 exact plant and on a perturbed plant (payload at the end effector, friction scaled).
 
 The law is sampled with the implicit (proximal) reaching step by default
-(``discretization="implicit"``, horizon h' and disturbance gain alpha of
-:class:`~pbsmc_robot.PBSMCController`; ``docs/math.md``, section "Sampled-time
-implementation: the implicit reaching step"); ``discretization="explicit"`` runs the
-paper's law sampled as printed.
+(``discretization=ImplicitStep(...)``: period h, horizon h' and disturbance gain alpha;
+``docs/math.md``, section "Sampled-time implementation: the implicit reaching step");
+``ExplicitStep(period)`` runs the paper's law sampled as printed.
 
 :class:`TaskTrackingExample` is the whole of an example script: the arm, its start pose and
 the task's settings, with the script's ``main`` and its command line.
@@ -29,6 +28,7 @@ import pinocchio as pin
 from pbsmc_apps.studies.defaults import JointBox, default_gains
 from pbsmc_apps.studies.run_report import law_line, law_summary, run_summary
 from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.discretization import DEFAULT_DISCRETIZATION, Discretization
 from pbsmc_robot.feasibility import GainSearchResult
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
@@ -92,7 +92,6 @@ def run_task_tracking(
     q_start: np.ndarray,
     *,
     duration: float = 10.0,
-    control_rate: float = 1000.0,
     radius: float = 0.1,
     omega: float = 1.0,
     shape: str = "circle",
@@ -101,9 +100,7 @@ def run_task_tracking(
     friction_scale: float = 2.0,
     torque_rate_limit: float | None = None,
     search_budget: float | None = None,
-    discretization: str = "implicit",
-    horizon: float | None = None,
-    disturbance_gain: float | None = None,
+    discretization: Discretization = DEFAULT_DISCRETIZATION,
     gains: GainSearchResult | None = None,
 ) -> TaskTrackingReport:
     """Track an end-effector task on the exact plant and on a perturbed one.
@@ -112,18 +109,14 @@ def run_task_tracking(
         robot: The arm (gravity on).
         q_start: Start configuration ``(nq,)``; the task starts at its end effector, at rest.
         duration: Simulated seconds per run.
-        control_rate: Controller rate, Hz (plant 5x faster).
         radius, omega, shape: The task (:func:`pbsmc_robot.task_space.task_in_front`).
         potential: U(sigma); default ``NormPotential(2, 1.6, 2)``.
         payload: Perturbed plant: point mass at the end effector, kg (the controller does not know it).
         friction_scale: Perturbed plant: factor on the URDF damping.
         torque_rate_limit: Report the peak torque rate against this limit, N m/s.
         search_budget: Optional time limit of the gain search, s (default none: deterministic).
-        discretization: ``"implicit"`` (the proximal reaching step, sampled at the control
-            period) or ``"explicit"`` (the paper's law sampled as printed).
-        horizon: Implicit law: horizon h', s (default: one control period).
-        disturbance_gain: Implicit law: alpha of the disturbance estimate (default: the
-            library's, :data:`pbsmc_robot.controllers.pbsmc.DEFAULT_DISTURBANCE_GAIN`).
+        discretization: How the law is sampled, with its control period (plant 5x faster):
+            :class:`~pbsmc_robot.ImplicitStep` (default, 1 kHz) or :class:`~pbsmc_robot.ExplicitStep`.
         gains: A previous report's ``gains`` (a gain search result with ``K`` and
             ``factor``) to reuse instead of searching: the same task with another law.
 
@@ -133,10 +126,8 @@ def run_task_tracking(
     """
     from pbsmc_robot.simulation import perturbed_model, simulate
 
-    options: dict[str, Any] = {"discretization": discretization, "horizon": horizon,
-                               "disturbance_gain": disturbance_gain}  # fmt: skip
-    if discretization == "implicit":
-        options["period"] = 1.0 / control_rate
+    options: dict[str, Any] = {"discretization": discretization}
+    control_rate = discretization.rate
     potential = potential or NormPotential(2.0, 1.6, 2.0)
     # Refuse bad law options now, not after the IK and the gain search.
     PBSMCController(robot, ConstantTrajectory(q_start, robot.nv), LinearSurface(np.eye(robot.nv)), potential,
@@ -161,9 +152,7 @@ def run_task_tracking(
             robot, trajectory, LinearSurface(gains.K), potential, factor=gains.factor, **options
         )
         # Encoders measure q and v: the controller forms p with its own model ("velocity").
-        result = simulate(
-            robot, controller, duration, q0=q_start, plant=plant, control_rate=control_rate, feedback="velocity"
-        )
+        result = simulate(robot, controller, duration, q0=q_start, plant=plant, feedback="velocity")
         summary = {**law_summary(controller), **run_summary(robot, result, torque_rate_limit)}
         runs.append(TaskTrackingRun(label, result, summary))
     return TaskTrackingReport(robot, gains, trajectory, tuple(runs), law_summary(controller))
@@ -194,11 +183,8 @@ class TaskTrackingExample:
     def main(
         self,
         duration: float = 10.0,
-        control_rate: float = 1000.0,
         search_budget: float | None = None,
-        discretization: str = "implicit",
-        horizon: float | None = None,
-        disturbance_gain: float | None = None,
+        discretization: Discretization = DEFAULT_DISCRETIZATION,
         gains: GainSearchResult | None = None,
     ) -> TaskTrackingReport:
         """Gains (searched unless given), then the exact and the perturbed plant, implicit law unless told otherwise.
@@ -208,21 +194,21 @@ class TaskTrackingExample:
         """
         robot = RobotModel.from_example_robot_data(self.robot, locked_joints=self.locked_joints)
         report = run_task_tracking(
-            robot, self.q_start, duration=duration, control_rate=control_rate, radius=0.1, omega=1.0,
+            robot, self.q_start, duration=duration, radius=0.1, omega=1.0,
             potential=self.potential, payload=self.payload, friction_scale=2.0,
             torque_rate_limit=self.torque_rate_limit, search_budget=search_budget,
-            discretization=discretization, horizon=horizon, disturbance_gain=disturbance_gain, gains=gains,
+            discretization=discretization, gains=gains,
         )  # fmt: skip
         print(report.text())
         return report
 
     def cli(self, argv: list[str] | None = None) -> TaskTrackingReport:
         """The script's command line: ``[duration_s]`` and the law options; ``argv`` default: ``sys.argv[1:]``."""
-        from pbsmc_apps.commands.law_options import add_law_arguments  # the spelling of pbsmc simulate
+        from pbsmc_apps.commands.law_options import add_law_arguments, discretization_from_args
 
         parser = argparse.ArgumentParser(description=self.description)
         parser.add_argument("duration", nargs="?", type=float, default=10.0, help="simulated seconds (default 10)")
         add_law_arguments(parser)
         args = parser.parse_args(argv)
-        return self.main(args.duration, search_budget=args.search_budget, discretization=args.discretization,
-                         horizon=args.horizon, disturbance_gain=args.disturbance_gain)  # fmt: skip
+        step = discretization_from_args(args, DEFAULT_DISCRETIZATION.rate)  # the spelling of pbsmc simulate
+        return self.main(args.duration, search_budget=args.search_budget, discretization=step)

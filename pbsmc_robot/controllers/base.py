@@ -30,8 +30,9 @@ import pinocchio as pin
 
 from pbsmc_robot import law, momentum
 from pbsmc_robot._arrays import as_square_matrix
-from pbsmc_robot.controllers.clock import StepClock, positive_seconds
+from pbsmc_robot.controllers.clock import StepClock
 from pbsmc_robot.controllers.step import ControlStep
+from pbsmc_robot.discretization import ImplicitStep, positive_seconds
 from pbsmc_robot.exceptions import (
     DimensionError,
     ImplausibleInputWarning,
@@ -124,18 +125,16 @@ class TrackingController(ABC):
         potential: Potential,
         factor: str = "cholesky",
         *,
-        implicit_step: tuple[float, float, float] | None = None,
-        period: float | None = None,
+        period: float,
+        implicit_step: ImplicitStep | None = None,
         torque_limit: float | np.ndarray | None = None,
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
         hold_stale: bool = True,
     ) -> None:
-        """Shared set-up; ``implicit_step`` is ``(period, horizon, disturbance_gain)`` or None.
+        """Shared set-up: ``period`` (s) is the control period h; ``implicit_step`` the implicit law's step.
 
-        ``period`` (s) is the nominal control period of a law without ``implicit_step``
-        (needed with ``torque_rate_limit``); the limits, the guard and ``hold_stale`` are those
-        of :class:`~pbsmc_robot.PBSMCController`.
+        The limits, the guard and ``hold_stale`` are those of :class:`~pbsmc_robot.PBSMCController`.
         """
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
@@ -154,19 +153,11 @@ class TrackingController(ABC):
         self.factor = factor
         self._factor_code = factor_code(factor)
         n = robot.nv
-        if implicit_step is not None:
-            period = implicit_step[0]
-        elif period is not None:
-            period = positive_seconds("period", period)
+        period = positive_seconds("period", period if implicit_step is None else implicit_step.period)
         self.torque_limit = as_limit(torque_limit, "torque_limit", n, "N m")
         """Torque limit ``(nv,)`` (N m) the commanded torque never exceeds, or None."""
         self.torque_rate_limit = as_limit(torque_rate_limit, "torque_rate_limit", n, "N m/s")
         """Torque-rate limit ``(nv,)`` (N m/s) between consecutive commands, or None."""
-        if self.torque_rate_limit is not None and period is None:
-            raise ParameterError(
-                "torque_rate_limit needs the control period (period=..., s): the first command is held within "
-                "torque_rate_limit * period of g(q)"
-            )
         self.input_guard = as_input_guard(input_guard)
         """The :class:`~pbsmc_robot.guards.InputGuard` of the measured state."""
         bounds = self._bounds = self.input_guard.bounds(robot)
@@ -186,8 +177,8 @@ class TrackingController(ABC):
             ws.phi_q[:] = surface.K
             phi_q_diagonal = bool(np.all(surface.K == np.diag(np.diag(surface.K))))
         self._implicit_step = implicit_step
-        _, horizon, gain = implicit_step if implicit_step is not None else (0.0, 0.0, 0.0)
-        self._period = 0.0 if period is None else float(period)
+        horizon, gain = (0.0, 0.0) if implicit_step is None else (implicit_step.horizon, implicit_step.disturbance_gain)
+        self._period = period
         guarded = self.input_guard.policy != "off"
         self._config = law.configuration(
             self._factor_code, self._law_code, potential.kind, potential.params, phi_q_diagonal, robot.is_euclidean,
@@ -203,7 +194,7 @@ class TrackingController(ABC):
             sigma_predicted=ws.sigma_pred if implicit_law else None,
             disturbance_estimate=ws.dhat if implicit_law else None, torque_delta=ws.limit_delta,
         )  # fmt: skip
-        self._clock = StepClock(self._period)
+        self._clock = StepClock(self._period, estimates=implicit_step is not None)
         self._hold_stale = bool(hold_stale)
         self._last_sample = (b"", b"")
         self._zero_sample = bytes(8 * robot.nv)
@@ -228,6 +219,11 @@ class TrackingController(ABC):
         self._saved_vecs = self._vecs.copy()
         self._saved_ws = law.views(self._saved_mats, self._saved_vecs)
         self._sample_trajectory(0.0)
+
+    @property
+    def period(self) -> float:
+        """Control period h, s: the interval the simulator and a real loop call the controller at."""
+        return self._period
 
     @property
     def clock_restarts(self) -> int:

@@ -30,8 +30,8 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot._arrays import as_square_matrix
-from pbsmc_robot.controllers.clock import positive_seconds
 from pbsmc_robot.controllers.step import ControlStep, read_only
+from pbsmc_robot.discretization import DEFAULT_PERIOD, positive_seconds
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
 from pbsmc_robot.guards import InputGuard, as_input_guard, as_limit
 from pbsmc_robot.model import RobotModel
@@ -63,7 +63,7 @@ class JointSpaceController(ABC):
         robot: RobotModel,
         trajectory: Trajectory,
         *,
-        period: float | None = None,
+        period: float = DEFAULT_PERIOD,
         torque_limit: float | np.ndarray | None = None,
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
@@ -78,11 +78,10 @@ class JointSpaceController(ABC):
         self._data = robot.model.createData()
         nan_v = np.full(robot.nv, np.nan)
         self._last_step = ControlStep(nan_v, np.full(robot.nq, np.nan), nan_v)
-        self.period = None if period is None else positive_seconds("period", period)
+        self.period = positive_seconds("period", period)
+        """Control period h, s (default 1e-3): what the simulator and the rate limit read."""
         self.torque_limit = as_limit(torque_limit, "torque_limit", robot.nv, "N m")
         self.torque_rate_limit = as_limit(torque_rate_limit, "torque_rate_limit", robot.nv, "N m/s")
-        if self.torque_rate_limit is not None and self.period is None:
-            raise ParameterError("torque_rate_limit needs the control period (period=..., s)")
         self.input_guard = as_input_guard(input_guard)
         self._bounds = self.input_guard.bounds(robot)
         self._hold_stale = bool(hold_stale)
@@ -160,7 +159,7 @@ class JointSpaceController(ABC):
                 else self._command
             )
             dt = t - self._t_command if self._t_command is not None and t > self._t_command else self.period
-            step = self.torque_rate_limit * float(dt)  # type: ignore[arg-type]
+            step = self.torque_rate_limit * float(dt)
             lo, hi = np.maximum(lo, reference - step), np.minimum(hi, reference + step)
             hi = np.maximum(hi, lo)  # a reference beyond the torque box: the box wins
         out = np.clip(tau, lo, hi)

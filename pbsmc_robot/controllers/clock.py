@@ -20,31 +20,24 @@ rounding alone moves :math:`\Delta t_k` by a few parts in 1e4 of a millisecond p
 
 from __future__ import annotations
 
-import math
 import warnings
 
 from pbsmc_robot import law
-from pbsmc_robot.exceptions import ClockWarning, ParameterError
+from pbsmc_robot.exceptions import ClockWarning
 
 ADVANCE_BAND = (0.5, 10.0)
 """Intervals, in control periods, over which the estimate advances (else it restarts): jitter, missed
 cycles and a dropout of up to 9 stale samples."""
 
 
-def positive_seconds(name: str, value: float) -> float:
-    """``value`` as a positive finite number of seconds, or :class:`ParameterError` naming ``name``."""
-    seconds = float(value)
-    if not (seconds > 0.0 and math.isfinite(seconds)):
-        raise ParameterError(f"{name} must be a positive number of seconds, got {seconds!r}")
-    return seconds
-
-
 class StepClock:
     """The timing state of one controller (not thread-safe; each controller owns one).
 
     Args:
-        period: Nominal control period h, s (0 for a controller without one: every call then
-            restarts, which only the rate limit reads, with ``dt`` the measured interval).
+        period: Nominal control period h, s.
+        estimates: The controller keeps an estimate across steps (the implicit law): a restart
+            is counted in ``restarts`` and warned once. Otherwise a restart only means that the
+            rate limit reads the measured interval.
 
     Attributes:
         restarts: Calls that restarted the estimate because of their timing (fresh starts excluded).
@@ -53,11 +46,12 @@ class StepClock:
         advance_low, advance_high: The band of intervals (s) the estimate advances over.
     """
 
-    __slots__ = ("_dt_command_last", "_dt_last", "_flags_last", "_warned", "advance_high", "advance_low", "period",
-                 "restarts", "t_command", "t_last")  # fmt: skip
+    __slots__ = ("_dt_command_last", "_dt_last", "_estimates", "_flags_last", "_warned", "advance_high",
+                 "advance_low", "period", "restarts", "t_command", "t_last")  # fmt: skip
 
-    def __init__(self, period: float) -> None:
+    def __init__(self, period: float, estimates: bool = True) -> None:
         self.period = float(period)
+        self._estimates = bool(estimates)
         self.advance_low = ADVANCE_BAND[0] * self.period
         self.advance_high = ADVANCE_BAND[1] * self.period
         self.restarts = 0
@@ -98,7 +92,7 @@ class StepClock:
         """Record a call at ``t`` with ``flags`` and intervals from :meth:`plan` that succeeded."""
         if flags & law.STEP_REPEAT:
             return
-        if flags == law.STEP_RESET and self.period > 0.0:
+        if flags == law.STEP_RESET and self._estimates:
             self.restarts += 1
             if not self._warned:
                 self._warned = True

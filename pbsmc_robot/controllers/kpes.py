@@ -21,6 +21,7 @@ import numpy as np
 
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController, as_damping_matrix
+from pbsmc_robot.discretization import DEFAULT_PERIOD
 from pbsmc_robot.exceptions import ParameterError, PbsmcWarning
 from pbsmc_robot.guards import InputGuard
 from pbsmc_robot.model import RobotModel
@@ -36,8 +37,8 @@ class KPESController(TrackingController):
         robot, trajectory, surface, potential, factor: As :class:`PBSMCController`.
         damping: :math:`D_d`, scalar, ``(nv,)`` diagonal or ``(nv, nv)``; asymptotic
             stability needs :math:`D_d + D_d^\top \succ 0` (``condition_thm1_posDd``).
-        period, torque_limit, torque_rate_limit, input_guard, hold_stale: As :class:`PBSMCController`
-            (``period`` is needed with ``torque_rate_limit``).
+        period: Control period h, s (default 1e-3, 1 kHz): what the simulator and the rate limit read.
+        torque_limit, torque_rate_limit, input_guard, hold_stale: As :class:`PBSMCController`.
 
     Raises:
         ParameterError: :math:`D_d + D_d^\top` not positive definite.
@@ -57,7 +58,7 @@ class KPESController(TrackingController):
         damping: np.ndarray | float = 1.0,
         factor: str = "cholesky",
         *,
-        period: float | None = None,
+        period: float = DEFAULT_PERIOD,
         torque_limit: float | np.ndarray | None = None,
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
@@ -67,7 +68,6 @@ class KPESController(TrackingController):
             robot, trajectory, surface, potential, factor, period=period, torque_limit=torque_limit,
             torque_rate_limit=torque_rate_limit, input_guard=input_guard, hold_stale=hold_stale,
         )  # fmt: skip
-        self.period = None if period is None else self._period
         if not potential.is_smooth:
             warnings.warn(
                 f"KPES (Lemma 1, lem_genKPES) needs a continuously differentiable U; {potential!r} is not, "

@@ -21,20 +21,13 @@ import numpy as np
 
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController
-from pbsmc_robot.controllers.clock import positive_seconds
+from pbsmc_robot.discretization import DEFAULT_DISCRETIZATION, Discretization, ImplicitStep, as_discretization
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.guards import InputGuard
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import PYTHON, Potential
 from pbsmc_robot.surfaces import SlidingSurface
 from pbsmc_robot.trajectories import ConstantTrajectory, Trajectory
-
-DISCRETIZATIONS = ("explicit", "implicit")
-"""``"explicit"``: the paper's law sampled as printed; ``"implicit"``: the proximal reaching step."""
-
-DEFAULT_DISTURBANCE_GAIN = 0.3
-"""Default alpha of the implicit law's one-sample disturbance estimate (docs/math.md: chosen by
-measurement; 0.2 to 0.5 give the same tracking on the arms measured)."""
 
 
 class PBSMCController(TrackingController):
@@ -46,18 +39,13 @@ class PBSMCController(TrackingController):
         surface: Sliding surface, e.g. ``LinearSurface(K)``.
         potential: U(sigma), e.g. ``NormPotential(k=2, r=1.3, s=2)``.
         factor: ``"cholesky"`` (the paper's lower-triangular T) or ``"symmetric"`` (M^-1/2).
-        discretization: ``"explicit"`` (grad U(sigma_k), the paper's law as printed) or
-            ``"implicit"`` (the proximal reaching step of :mod:`pbsmc_robot.implicit`,
-            chattering-free under a zero-order hold).
-        period: Control period h, s; required for ``"implicit"`` and with
-            ``torque_rate_limit``. The implicit law advances its estimate over the interval
-            the calls' own times give, when it lies within 0.5 h to 10 h
-            (:data:`pbsmc_robot.controllers.clock.ADVANCE_BAND`); any other spacing restarts the
-            estimate, counted in ``clock_restarts`` and warned once.
-        horizon: Prediction horizon h' of the implicit step, s (default ``period``); larger
-            values pass less measurement noise into the torque and reject disturbances
-            more slowly.
-        disturbance_gain: alpha in [0, 1] of the one-sample disturbance estimate (0: off).
+        discretization: How the law is sampled, a value that holds the control period h:
+            :class:`~pbsmc_robot.ImplicitStep` (the proximal reaching step, chattering-free under
+            a zero-order hold; the default, ``ImplicitStep(period=1e-3)``) or
+            :class:`~pbsmc_robot.ExplicitStep` (grad U(sigma_k), the paper's law as printed).
+            The implicit law advances its estimate over the interval the calls' own times give,
+            when it lies within 0.5 h to 10 h (:data:`pbsmc_robot.controllers.clock.ADVANCE_BAND`);
+            any other spacing restarts the estimate, counted in ``clock_restarts`` and warned once.
         torque_limit: Torque limit per joint (N m, or N for a prismatic joint; scalar or
             ``(nv,)``, inf: none) that the commanded torque never exceeds. Default None.
         torque_rate_limit: Torque-rate limit per joint (N m/s; scalar or ``(nv,)``): each
@@ -78,12 +66,11 @@ class PBSMCController(TrackingController):
     torque actually commanded, so it does not wind up on a limited torque (docs/deployment.md).
 
     Raises:
-        ParameterError: An unknown discretization, a missing or bad period, horizon or gain,
-            implicit options with ``"explicit"``, or ``"implicit"`` with a Python potential.
+        ParameterError: A discretization that is not an ``ExplicitStep`` or ``ImplicitStep``.
 
     Example:
         >>> ctrl = PBSMCController(robot, traj, LinearSurface(K), NormPotential(2.0, 1.0, 2.0),
-        ...                        discretization="implicit", period=1e-3)
+        ...                        discretization=ImplicitStep(period=1e-3, horizon=5e-3))
         >>> tau = ctrl.compute(q, p, t)
     """
 
@@ -96,23 +83,25 @@ class PBSMCController(TrackingController):
         surface: SlidingSurface,
         potential: Potential,
         factor: str = "cholesky",
-        discretization: str = "explicit",
-        period: float | None = None,
-        horizon: float | None = None,
-        disturbance_gain: float | None = None,
+        discretization: Discretization = DEFAULT_DISCRETIZATION,
         *,
         torque_limit: float | np.ndarray | None = None,
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
         hold_stale: bool = True,
     ) -> None:
-        implicit_step = _implicit_options(potential, discretization, period, horizon, disturbance_gain)
-        self.discretization = discretization
-        self.period = None if period is None else positive_seconds("period", period)
-        self.horizon = None if implicit_step is None else implicit_step[1]
-        self.disturbance_gain = None if implicit_step is None else implicit_step[2]
+        step = as_discretization(discretization)
+        implicit_step = step if isinstance(step, ImplicitStep) else None
+        if implicit_step is not None and isinstance(potential, Potential) and potential.kind == PYTHON:
+            raise ParameterError(
+                "the implicit law needs a library potential with a proximal solver (NormPotential, "
+                f"L1L2Potential, QuadraticPotential), got {type(potential).__name__}; use ExplicitStep(period) "
+                "for a potential written in Python"
+            )
+        self.discretization: Discretization = step
+        """How the law is sampled (:class:`~pbsmc_robot.ImplicitStep` or :class:`~pbsmc_robot.ExplicitStep`)."""
         super().__init__(
-            robot, trajectory, surface, potential, factor, implicit_step=implicit_step, period=self.period,
+            robot, trajectory, surface, potential, factor, implicit_step=implicit_step, period=step.period,
             torque_limit=torque_limit, torque_rate_limit=torque_rate_limit, input_guard=input_guard,
             hold_stale=hold_stale,
         )  # fmt: skip
@@ -131,53 +120,15 @@ class PBSMCController(TrackingController):
 
         With a constant target, eta_d = 0 and ``Feedback_Org2Err`` reduces to
         u = G^-1 v, so the tracking law is exactly ``feedback_genPBSMC`` in the
-        coordinates (q~, eta). ``discretization_options`` (``discretization``, ``period``,
-        ``horizon``, ``disturbance_gain``, the limits and the guard) are those of the constructor.
+        coordinates (q~, eta). ``discretization_options`` (``discretization``, the limits and the
+        guard) are those of the constructor.
         """
         return cls(robot, ConstantTrajectory(q_target, robot.nv), surface, potential, factor, **discretization_options)
 
     def __repr__(self) -> str:
-        implicit = (
-            f", discretization='implicit', period={self.period:g}, horizon={self.horizon:g}, "
-            f"disturbance_gain={self.disturbance_gain:g}"
-            if self.discretization == "implicit"
-            else ""
-        )
         return (
             f"PBSMCController(robot={self.robot.name!r}, surface={self.surface!r}, "
-            f"potential={self.potential!r}, factor={self.factor!r}{implicit}{self._limits_repr()}, "
+            f"potential={self.potential!r}, factor={self.factor!r}, discretization={self.discretization!r}"
+            f"{self._limits_repr()}, "
             f"trajectory={self.trajectory!r})"
         )
-
-
-def _implicit_options(
-    potential: Potential,
-    discretization: str,
-    period: float | None,
-    horizon: float | None,
-    disturbance_gain: float | None,
-) -> tuple[float, float, float] | None:
-    """Check the discretization options; ``(period, horizon, gain)`` for the implicit law, else None."""
-    if discretization not in DISCRETIZATIONS:
-        raise ParameterError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
-    if discretization == "explicit":
-        given = [name for name, value in (("horizon", horizon), ("disturbance_gain", disturbance_gain))
-                 if value is not None]  # fmt: skip
-        if given:
-            raise ParameterError(f"{', '.join(given)} apply to discretization='implicit' only")
-        if period is not None:
-            positive_seconds("period", period)
-        return None
-    if period is None:
-        raise ParameterError("discretization='implicit' needs period, the control period in s (e.g. 1e-3 at 1 kHz)")
-    if isinstance(potential, Potential) and potential.kind == PYTHON:
-        raise ParameterError(
-            "discretization='implicit' needs a library potential with a proximal solver (NormPotential, "
-            f"L1L2Potential, QuadraticPotential), got {type(potential).__name__}"
-        )
-    h = positive_seconds("period", period)
-    h_prime = h if horizon is None else positive_seconds("horizon", horizon)
-    gain = DEFAULT_DISTURBANCE_GAIN if disturbance_gain is None else float(disturbance_gain)
-    if not (0.0 <= gain <= 1.0):
-        raise ParameterError(f"disturbance_gain must be in [0, 1], got {disturbance_gain!r}")
-    return h, h_prime, gain

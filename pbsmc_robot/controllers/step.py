@@ -107,12 +107,17 @@ class ControlStep:
 
 @runtime_checkable
 class Controller(Protocol):
-    """What :func:`pbsmc_robot.simulate` drives: anything with ``compute(q, p, t)``.
+    """What :func:`pbsmc_robot.simulate` drives: anything with ``compute(q, p, t)`` and a ``period``.
 
     The library's controllers and baselines are :class:`ObservedController` s as well; the
     simulator records their steps through ``last_step``. A plain controller is simulated
     too, with its internal quantities recorded as NaN.
     """
+
+    @property
+    def period(self) -> float:
+        """Control period h, s: the simulator calls :meth:`compute` every h and holds its torque."""
+        ...
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
         """Joint torque ``(nv,)`` (N m) at configuration q, momentum p = M v, time t."""

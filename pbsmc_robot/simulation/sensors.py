@@ -224,7 +224,8 @@ class Sensor:
         if model.control_rate is not None and abs(rate - model.control_rate) > _RATE_TOLERANCE * model.control_rate:
             raise ParameterError(
                 f"this sensor model is meant for {model.control_rate:g} Hz but the run samples at {rate:g} Hz; "
-                f"use control_rate={model.control_rate:g}, or dataclasses.replace(sensor, control_rate=None) to keep "
+                f"give the controller a period of {1.0 / model.control_rate:g} s, or "
+                f"dataclasses.replace(sensor, control_rate=None) to keep "
                 f"its {model.delay_periods}-period delay and cut-off at {rate:g} Hz"
             )
         if model.cutoff_hz is not None and not model.cutoff_hz < 0.5 * rate:

@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.controllers.step import Controller, ControlStep
+from pbsmc_robot.discretization import positive_seconds
 from pbsmc_robot.exceptions import DimensionError, ImplausibleInputError, ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, as_loop_faults
@@ -155,7 +156,6 @@ def simulate(
     v0: np.ndarray | None = None,
     *,
     plant: RobotModel | None = None,
-    control_rate: float = 1000.0,
     plant_rate: float | None = None,
     integrator: str = "semi-implicit",
     saturate: bool = False,
@@ -184,17 +184,19 @@ def simulate(
 
     Args:
         robot: The controller's model of the arm (also the plant unless ``plant`` is given).
-        controller: Anything with ``compute(q, p, t) -> tau (nv,)``, e.g. a
+        controller: Anything with ``compute(q, p, t) -> tau (nv,)`` and a ``period`` (s), e.g. a
             :class:`~pbsmc_robot.PBSMCController`; with ``feedback="velocity"`` it needs
-            ``compute_from_velocity(q, v, t)``.
+            ``compute_from_velocity(q, v, t)``. It is called every ``controller.period`` seconds
+            (its control period is the simulation's: the controller owns it) and its torque held
+            in between (zero-order hold).
         duration: Simulated time T, s; rounded to a whole number of control periods.
         q0: Initial configuration ``(nq,)``; default ``robot.neutral()``.
         v0: Initial velocity ``(nv,)``, rad/s; default zero.
         plant: The simulated arm if it differs from ``robot`` (model error, see
             :func:`~pbsmc_robot.simulation.perturbed_model`); same joints required.
-        control_rate: Controller sampling rate :math:`f_c`, Hz (zero-order hold).
-        plant_rate: Plant integration rate, Hz; default ``5 * control_rate``; rounded up to
-            a whole multiple of ``control_rate``. Ignored by ``integrator="scipy"``.
+        plant_rate: Plant integration rate, Hz; default five times the control rate
+            ``1 / controller.period``; rounded up to a whole multiple of it. Ignored by
+            ``integrator="scipy"``.
         integrator: ``"semi-implicit"`` (damping implicit, default), ``"explicit"`` or
             ``"scipy"`` (:mod:`pbsmc_robot.simulation.plant`).
         saturate: Clip the torque to ``torque_limit`` (and count the hits).
@@ -239,7 +241,7 @@ def simulate(
             is added to the true state before the sensor.
         faults: The faults of a real control loop applied to what the controller is given
             (:class:`~pbsmc_robot.simulation.LoopFaults`, docs/simulation.md, "Loop faults"):
-            jittered and offset timestamps (the plant is still sampled at ``k / control_rate``),
+            jittered and offset timestamps (the plant is still sampled at ``k h``),
             skipped calls (the previous torque held two periods), dropouts (the stale sample of
             the step before, with time advancing), one-sample velocity spikes; applied after the
             noise and the sensor. Default None: a perfect loop, as before. The recorded arrays
@@ -285,23 +287,20 @@ def simulate(
         compute = getattr(controller, "compute_from_velocity", None)
         if not callable(compute):
             raise ParameterError("feedback='velocity' needs a controller with compute_from_velocity(q, v, t)")
-    control_rate = float(control_rate)
-    if not (control_rate > 0.0 and math.isfinite(control_rate)):
-        raise ParameterError(f"control_rate must be positive, got {control_rate!r}")
+    period = getattr(controller, "period", None)
+    if period is None:
+        raise ParameterError(
+            f"the controller ({type(controller).__name__}) has no period: give it a 'period' attribute, its control "
+            "period in s (the library's controllers take period= or an ExplicitStep/ImplicitStep)"
+        )
+    dt = positive_seconds("the controller's period", period)
+    control_rate = 1.0 / dt
     duration = float(duration)
     n_steps = int(round(duration * control_rate))
     if not (math.isfinite(duration) and n_steps >= 1):
         raise ParameterError(
             f"duration must cover at least one control period (1/{control_rate:g} s), got {duration!r}"
         )
-    dt = 1.0 / control_rate
-    if getattr(controller, "discretization", "explicit") == "implicit":
-        period = float(getattr(controller, "period", math.nan))
-        if not abs(period - dt) <= 1e-9 * dt:
-            raise ParameterError(
-                f"the implicit controller's period is {period:g} s but the simulation samples it every "
-                f"{dt:g} s (control_rate {control_rate:g} Hz); build it with period=1/control_rate"
-            )
     reset = getattr(controller, "reset", None)
     if callable(reset):
         reset()  # a fresh run: no estimate carried over from an earlier one

@@ -28,6 +28,7 @@ from pbsmc_robot import (
     Potential,
     RobotModel,
 )
+from pbsmc_robot.discretization import ExplicitStep
 from pbsmc_robot.transform import MomentumTransform
 
 FACTORS = ("cholesky", "symmetric")
@@ -93,7 +94,13 @@ def test_closed_loop_identity_sigma_dot(name: str, potential: Potential, factor:
     """DotSigma: sigma_dot = -Lambda~ grad U(sigma) along the plant, gravity on."""
     robot = load_arm(name)
     ctrl = PBSMCController(
-        robot, trajectory(robot), LinearSurface(gains(robot, factor)), potential, factor=factor, input_guard="off"
+        robot,
+        trajectory(robot),
+        LinearSurface(gains(robot, factor)),
+        potential,
+        discretization=ExplicitStep(),
+        factor=factor,
+        input_guard="off",
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)  # the identity holds regardless
@@ -111,7 +118,13 @@ def test_storage_decreases_as_theorem_2_says(name: str, factor: str, rng: np.ran
     """dH_smc/dt = -|eta~ + 2 grad U|^2_Lambda / 4 - |eta~|^2_Lambda / 4 <= 0 (continuous time)."""
     robot = load_arm(name)
     ctrl = PBSMCController(
-        robot, trajectory(robot), LinearSurface(gains(robot, factor)), SECTION6_POTENTIALS[0], factor, input_guard="off"
+        robot,
+        trajectory(robot),
+        LinearSurface(gains(robot, factor)),
+        SECTION6_POTENTIALS[0],
+        factor,
+        discretization=ExplicitStep(),
+        input_guard="off",
     )
     checked = 0
     for _ in range(8):
@@ -132,7 +145,13 @@ def test_fused_and_general_paths_agree(arm: RobotModel, rng: np.random.Generator
     for factor in FACTORS:
         K = gains(arm, factor)
         fast = PBSMCController(
-            arm, trajectory(arm), LinearSurface(K), NormPotential(2.0, 1.3, 2.0), factor, input_guard="off"
+            arm,
+            trajectory(arm),
+            LinearSurface(K),
+            NormPotential(2.0, 1.3, 2.0),
+            factor,
+            discretization=ExplicitStep(),
+            input_guard="off",
         )
         slow = PBSMCController(
             arm,
@@ -140,6 +159,7 @@ def test_fused_and_general_paths_agree(arm: RobotModel, rng: np.random.Generator
             LinearSurface(K),
             PythonPotential(NormPotential(2.0, 1.3, 2.0)),
             factor,
+            discretization=ExplicitStep(),
             input_guard="off",
         )
         assert fast._fused and not slow._fused
@@ -157,7 +177,9 @@ def test_regulation_is_feedback_genPBSMC(arm: RobotModel, factor: str, rng: np.r
     K = gains(arm, factor)
     potential = NormPotential(2.0, 1.3, 2.0)
     q_target = arm.integrate(arm.neutral(), 0.1 * np.ones(arm.nv))
-    ctrl = PBSMCController.regulation(arm, q_target, LinearSurface(K), potential, factor, input_guard="off")
+    ctrl = PBSMCController.regulation(
+        arm, q_target, LinearSurface(K), potential, factor, discretization=ExplicitStep(), input_guard="off"
+    )
     q, v, _ = random_state(arm, rng, spread=0.2)
     p = arm.momentum_from_velocity(q, v)
     T = MomentumTransform(arm, factor).factor_at(q).T
@@ -222,7 +244,15 @@ def test_nonlinear_surface_closed_loop(name: str, factor: str, rng: np.random.Ge
         lambda qe, ee: np.eye(n) + 0.3 * np.diag(1.0 - np.tanh(ee) ** 2),
         n,
     )
-    ctrl = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.3, 2.0), factor, input_guard="off")
+    ctrl = PBSMCController(
+        robot,
+        trajectory(robot),
+        surface,
+        NormPotential(2.0, 1.3, 2.0),
+        factor,
+        discretization=ExplicitStep(),
+        input_guard="off",
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         for _ in range(3):
@@ -235,7 +265,11 @@ def test_nonlinear_surface_closed_loop(name: str, factor: str, rng: np.random.Ge
 
 def test_diagnostics_are_consistent(planar: RobotModel) -> None:
     ctrl = PBSMCController(
-        planar, pr.PlanarCircleTrajectory(), LinearSurface(gains(planar, "cholesky")), NormPotential(2.0, 1.3, 2.0)
+        planar,
+        pr.PlanarCircleTrajectory(),
+        LinearSurface(gains(planar, "cholesky")),
+        NormPotential(2.0, 1.3, 2.0),
+        discretization=ExplicitStep(),
     )
     d = ctrl.diagnostics(np.zeros(2), np.zeros(2), 0.0)
     q_d = pr.PlanarCircleTrajectory()(0.0)[0]
@@ -258,7 +292,11 @@ def test_diagnostics_are_consistent(planar: RobotModel) -> None:
 @pytest.fixture
 def planar_controller(planar: RobotModel) -> PBSMCController:
     return PBSMCController(
-        planar, pr.PlanarCircleTrajectory(), LinearSurface(gains(planar, "cholesky")), NormPotential(2.0, 1.3, 2.0)
+        planar,
+        pr.PlanarCircleTrajectory(),
+        LinearSurface(gains(planar, "cholesky")),
+        NormPotential(2.0, 1.3, 2.0),
+        discretization=ExplicitStep(),
     )
 
 
@@ -282,30 +320,61 @@ def test_bad_trajectories(planar: RobotModel) -> None:
     K = LinearSurface(np.eye(2))
     U = NormPotential(1.0)
     with pytest.raises(DimensionError, match=r"trajectory q_d must have shape \(2,\), got \(3,\)"):
-        PBSMCController(planar, lambda t: (np.zeros(3), np.zeros(2), np.zeros(2)), K, U)
+        PBSMCController(planar, lambda t: (np.zeros(3), np.zeros(2), np.zeros(2)), K, U, discretization=ExplicitStep())
     with pytest.raises(ParameterError, match="must return"):
-        PBSMCController(planar, lambda t: np.zeros(2), K, U)  # type: ignore[arg-type, return-value]
+        PBSMCController(planar, lambda t: np.zeros(2), K, U, discretization=ExplicitStep())  # type: ignore[arg-type, return-value]
     with pytest.raises(ParameterError, match="callable"):
-        PBSMCController(planar, np.zeros(2), K, U)  # type: ignore[arg-type]
-    nan_late = PBSMCController(planar, lambda t: (np.full(2, np.nan if t > 1 else 0.0), np.zeros(2), np.zeros(2)), K, U)
+        PBSMCController(planar, np.zeros(2), K, U, discretization=ExplicitStep())  # type: ignore[arg-type]
+    nan_late = PBSMCController(
+        planar,
+        lambda t: (np.full(2, np.nan if t > 1 else 0.0), np.zeros(2), np.zeros(2)),
+        K,
+        U,
+        discretization=ExplicitStep(),
+    )
     with pytest.raises(NonFiniteError, match="trajectory q_d must be finite"):
         nan_late.compute(np.zeros(2), np.zeros(2), 2.0)
 
 
 def test_bad_construction(planar: RobotModel) -> None:
     with pytest.raises(DimensionError, match="surface size must equal nv"):
-        PBSMCController(planar, pr.PlanarCircleTrajectory(), LinearSurface(np.eye(3)), NormPotential(1.0))
+        PBSMCController(
+            planar,
+            pr.PlanarCircleTrajectory(),
+            LinearSurface(np.eye(3)),
+            NormPotential(1.0),
+            discretization=ExplicitStep(),
+        )
     with pytest.raises(ParameterError, match="factor must be one of"):
-        PBSMCController(planar, pr.PlanarCircleTrajectory(), LinearSurface(np.eye(2)), NormPotential(1.0), factor="lu")
+        PBSMCController(
+            planar,
+            pr.PlanarCircleTrajectory(),
+            LinearSurface(np.eye(2)),
+            NormPotential(1.0),
+            discretization=ExplicitStep(),
+            factor="lu",
+        )
     with pytest.raises(ParameterError, match="potential must be a Potential"):
-        PBSMCController(planar, pr.PlanarCircleTrajectory(), LinearSurface(np.eye(2)), lambda s: s)  # type: ignore[arg-type]
+        PBSMCController(
+            planar,
+            pr.PlanarCircleTrajectory(),
+            LinearSurface(np.eye(2)),
+            lambda s: s,  # type: ignore[arg-type]
+            discretization=ExplicitStep(),
+        )
     with pytest.raises(ParameterError, match="robot must be a RobotModel"):
-        PBSMCController("planar", pr.PlanarCircleTrajectory(), LinearSurface(np.eye(2)), NormPotential(1.0))  # type: ignore[arg-type]
+        PBSMCController(
+            "planar",  # type: ignore[arg-type]
+            pr.PlanarCircleTrajectory(),
+            LinearSurface(np.eye(2)),
+            NormPotential(1.0),
+            discretization=ExplicitStep(),
+        )
 
 
 def test_lambda_not_positive_warns_once_with_value(planar: RobotModel) -> None:
     bad = LinearSurface(np.array([[-2.0, 0.0], [0.0, 2.0]]))
-    ctrl = PBSMCController(planar, pr.PlanarCircleTrajectory(), bad, NormPotential(1.0))
+    ctrl = PBSMCController(planar, pr.PlanarCircleTrajectory(), bad, NormPotential(1.0), discretization=ExplicitStep())
     with pytest.warns(LambdaNotPositiveWarning, match=r"smallest eigenvalue -\d"):
         tau = ctrl.compute(np.zeros(2), np.zeros(2), 0.0)
     assert np.all(np.isfinite(tau))

@@ -33,6 +33,7 @@ from pbsmc_robot import (
     QuadraticPotential,
     simulate,
 )
+from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.implicit import reaching_step
 from pbsmc_robot.transform import MomentumTransform
 
@@ -253,7 +254,7 @@ def test_reaching_step_refuses_bad_input() -> None:
 
 
 def implicit(robot: pr.RobotModel, factor: str = "symmetric", potential: pr.Potential | None = None, **options):
-    options.setdefault("period", 1e-3)
+    step = ImplicitStep(options.pop("period", 1e-3), options.pop("horizon", None), options.pop("disturbance_gain", 0.3))
     options.setdefault("input_guard", "off")  # random states: identities, not plausible samples
     return PBSMCController(
         robot,
@@ -261,7 +262,7 @@ def implicit(robot: pr.RobotModel, factor: str = "symmetric", potential: pr.Pote
         LinearSurface(gains(robot, factor)),
         potential or NormPotential(2.0, 1.0, 2.0),
         factor=factor,
-        discretization="implicit",
+        discretization=step,
         **options,
     )
 
@@ -301,8 +302,7 @@ def test_closed_loop_identity_nonlinear_surface(name: str, factor: str, rng: np.
         lambda qe, ee: np.eye(n) + 0.3 * np.diag(1.0 - np.tanh(ee) ** 2),
         n,
     )
-    ctrl = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 1.0), factor,
-                           discretization="implicit", period=1e-3, input_guard="off")  # fmt: skip
+    ctrl = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 1.0), factor, discretization=ImplicitStep(period=1e-3), input_guard="off")  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         for _ in range(3):
@@ -324,8 +324,7 @@ def test_general_path_matches_the_fused_kernel(name: str, rng: np.random.Generat
         n=robot.nv,
     )
     fused = implicit(robot, "cholesky")
-    general = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 2.0), factor="cholesky",
-                              discretization="implicit", period=1e-3, input_guard="off")  # fmt: skip
+    general = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 2.0), discretization=ImplicitStep(period=1e-3), factor="cholesky", input_guard="off")  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         q, v, _ = random_state(robot, rng, 0.3)
@@ -385,7 +384,8 @@ def test_estimate_converges_to_the_disturbance_in_sigma_coordinates(name: str, f
     q_target = robot.integrate(robot.neutral(), np.full(robot.nv, 0.2))
     # r = 1 bounds |g| by k: k lambda_min(Lambda~) must exceed |T^T d| for sliding (here by 3x or more).
     ctrl = PBSMCController.regulation(robot, q_target, LinearSurface(gains(robot, factor)), NormPotential(20.0, 1.0, 2.0),
-                                      factor, discretization="implicit", period=1e-3)  # fmt: skip
+                                      factor,
+                                      discretization=ImplicitStep(period=1e-3))  # fmt: skip
     result = simulate(robot, ctrl, 3.0, q0=robot.neutral(), matched_disturbance=lambda t, q, p: d)
     assert result.status == "ok" and np.abs(result.v[-1]).max() < 1e-2
     q, p, t = result.q[-1], result.p[-1], float(result.t[-1])
@@ -431,7 +431,8 @@ def test_indefinite_lambda_warns_and_keeps_the_torque_finite(rng: np.random.Gene
     """Cholesky factor with K = 3 I on the Panda: Lambda~ indefinite on much of the joint space."""
     robot = load_arm("panda")
     ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(3.0, n=robot.nv), NormPotential(2.0, 1.0, 2.0),
-                           factor="cholesky", discretization="implicit", period=1e-3)  # fmt: skip
+                           discretization=ImplicitStep(period=1e-3),
+                           factor="cholesky")  # fmt: skip
     with pytest.warns(LambdaNotPositiveWarning, match="positive part"):
         for _ in range(30):
             q, v, t = random_state(robot, rng)
@@ -443,32 +444,48 @@ def test_explicit_law_is_unchanged(rng: np.random.Generator) -> None:
     """With the default discretization, grad_potential is grad U(sigma) and no estimate is kept."""
     robot = load_arm("ur5")
     ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, "symmetric")),
-                           NormPotential(2.0, 1.3, 2.0), factor="symmetric")  # fmt: skip
+                           NormPotential(2.0, 1.3, 2.0), discretization=ExplicitStep(), factor="symmetric")  # fmt: skip
     q, v, t = random_state(robot, rng, 0.3)
     diag = ctrl.diagnostics(q, robot.momentum_from_velocity(q, v), t)
     np.testing.assert_allclose(diag.grad_potential, NormPotential(2.0, 1.3, 2.0).gradient(diag.sigma), rtol=1e-14)
     assert diag.sigma_predicted is None and diag.disturbance_estimate is None
 
 
-def test_implicit_options_are_checked() -> None:
+def test_the_implicit_step_is_one_validated_value() -> None:
+    """ImplicitStep checks h, h' and alpha once; h' defaults to h; in_periods is h' = n h."""
+    step = ImplicitStep(1e-3)
+    assert (step.period, step.horizon, step.disturbance_gain) == (1e-3, 1e-3, 0.3) and step.horizon_periods == 1.0
+    assert ImplicitStep.in_periods(2e-3, 5.0, 0.1) == ImplicitStep(2e-3, 1e-2, 0.1)
+    assert ExplicitStep().period == pr.DEFAULT_DISCRETIZATION.period == 1e-3
+    for bad in (dict(period=-1.0), dict(period=0.0), dict(period=float("nan")), dict(period=1e-3, horizon=0.0),
+                dict(period=1e-3, horizon=float("inf")), dict(period=1e-3, disturbance_gain=1.5),
+                dict(period=1e-3, disturbance_gain=float("nan"))):  # fmt: skip
+        with pytest.raises(ParameterError, match="period|horizon|disturbance_gain"):
+            ImplicitStep(**bad)
+    with pytest.raises(ParameterError, match="horizon_periods"):
+        ImplicitStep.in_periods(1e-3, 0.0)
+    with pytest.raises(ParameterError, match="period"):
+        ExplicitStep(-1e-3)
+
+
+def test_the_controller_takes_the_step_as_it_is_and_refuses_anything_else() -> None:
     robot = load_arm("planar")
     surface, potential, traj = LinearSurface(2.0, n=2), NormPotential(2.0), trajectory(robot)
-    with pytest.raises(ParameterError, match="needs period"):
-        PBSMCController(robot, traj, surface, potential, discretization="implicit")
-    with pytest.raises(ParameterError, match="discretization must be one of"):
-        PBSMCController(robot, traj, surface, potential, discretization="trapezoidal", period=1e-3)
-    with pytest.raises(ParameterError, match="horizon apply to discretization='implicit'"):
-        PBSMCController(robot, traj, surface, potential, horizon=1e-3)
-    with pytest.raises(ParameterError, match="disturbance_gain must be in"):
-        PBSMCController(robot, traj, surface, potential, discretization="implicit", period=1e-3, disturbance_gain=2.0)
-    with pytest.raises(ParameterError, match="period must be a positive"):
-        PBSMCController(robot, traj, surface, potential, discretization="implicit", period=-1.0)
+    for text in ("implicit", "explicit", "trapezoidal"):
+        with pytest.raises(ParameterError, match="ExplicitStep|ImplicitStep"):
+            PBSMCController(robot, traj, surface, potential, discretization=text)  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="library potential"):
-        PBSMCController(robot, traj, surface, PythonPotential(potential), discretization="implicit", period=1e-3)
-    ctrl = PBSMCController(robot, traj, surface, potential, discretization="implicit", period=1e-3)
-    assert "horizon=0.001" in repr(ctrl) and ctrl.disturbance_gain == pytest.approx(0.3)
-    with pytest.raises(ParameterError, match="period is 0.001 s but the simulation samples it every 0.0005 s"):
-        simulate(robot, ctrl, 0.01, control_rate=2000.0)
+        PBSMCController(robot, traj, surface, PythonPotential(potential), discretization=ImplicitStep(1e-3))
+    step = ImplicitStep(5e-4, 2e-3, 0.1)
+    ctrl = PBSMCController(robot, traj, surface, potential, factor="symmetric", discretization=step)
+    assert ctrl.discretization is step and ctrl.period == 5e-4 and "ImplicitStep(period=0.0005" in repr(ctrl)
+    record = ctrl._config[0]  # the kernel's record holds the same numbers, unchanged
+    assert (float(record["period"]), float(record["horizon"]), float(record["disturbance_gain"])) == (5e-4, 2e-3, 0.1)
+    default = PBSMCController(robot, traj, surface, potential)
+    assert default.discretization == pr.DEFAULT_DISCRETIZATION and isinstance(default.discretization, ImplicitStep)
+    # One owner of the period: the simulation samples the controller at its own period.
+    result = simulate(robot, ctrl, 0.01)
+    assert result.control_rate == pytest.approx(2000.0) and np.allclose(np.diff(result.t), 5e-4)
 
 
 def test_implicit_law_removes_the_chattering_of_the_sampled_law() -> None:
@@ -476,9 +493,9 @@ def test_implicit_law_removes_the_chattering_of_the_sampled_law() -> None:
     robot = load_arm("ur5")
     figures = {}
     for discretization in ("explicit", "implicit"):
-        period = 1e-3 if discretization == "implicit" else None
+        step = ImplicitStep(1e-3) if discretization == "implicit" else ExplicitStep(1e-3)
         ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(5.0, n=robot.nv), NormPotential(5.0, 1.0, 2.0),
-                               factor="symmetric", discretization=discretization, period=period)  # fmt: skip
+                               factor="symmetric", discretization=step)  # fmt: skip
         result = simulate(robot, ctrl, 1.0, q0=ctrl.trajectory(0.0)[0])
         tau_rate = np.abs(np.diff(result.tau, axis=0)).sum(axis=0).max() / 1.0
         figures[discretization] = (tau_rate, np.abs(result.tracking_error[500:]).max())

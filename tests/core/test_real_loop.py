@@ -22,6 +22,7 @@ import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_joint_trajectory
 from pbsmc_robot.controllers import baselines
 from pbsmc_robot.controllers.clock import ADVANCE_BAND
+from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import (
     ClockWarning,
     ImplausibleInputError,
@@ -41,10 +42,10 @@ def _implicit(robot: pr.RobotModel, trajectory=None, **options) -> pr.PBSMCContr
         trajectory, _ = default_joint_trajectory(robot)
     q0 = trajectory(0.0)[0]
     K = 3.0 * np.real(scipy.linalg.sqrtm(robot.inertia(q0)))
-    options.setdefault("disturbance_gain", 0.3)
+    step = pr.ImplicitStep(H, options.pop("horizon", None), options.pop("disturbance_gain", 0.3))
     return pr.PBSMCController(
         robot, trajectory, pr.LinearSurface(K), pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric",
-        discretization="implicit", period=H, **options,
+        discretization=step, **options,
     )  # fmt: skip
 
 
@@ -213,8 +214,7 @@ def test_a_failed_call_leaves_the_controller_as_it_was(fault: str, rng: np.rando
     guard = "off" if fault == "nonfinite-torque" else None
     K = 2.0 * np.eye(robot.nv)
     pair = [
-        pr.PBSMCController(robot, traj, pr.LinearSurface(K), pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric",
-                           discretization="implicit", period=H, torque_rate_limit=500.0, input_guard=guard)
+        pr.PBSMCController(robot, traj, pr.LinearSurface(K), pr.NormPotential(5.0, 1.0, 2.0), discretization=ImplicitStep(period=H), factor="symmetric", torque_rate_limit=500.0, input_guard=guard)
         for _ in range(2)
     ]  # fmt: skip
     q0 = traj(0.0)[0]
@@ -320,9 +320,9 @@ def test_guard_arguments_are_checked() -> None:
     with pytest.raises(ParameterError, match="torque_rate_limit"):
         _implicit(robot, torque_rate_limit=np.ones(3))
     traj, _ = default_joint_trajectory(robot)
-    with pytest.raises(ParameterError, match="period"):
+    with pytest.raises(ParameterError, match="period"):  # the rate limit reads the step's period
         pr.PBSMCController(robot, traj, pr.LinearSurface(np.eye(2)), pr.NormPotential(1.0, 1.3, 2.0),
-                           torque_rate_limit=100.0)  # fmt: skip
+                           discretization=ExplicitStep(0.0), torque_rate_limit=100.0)  # fmt: skip
 
 
 # ------------------------------------------------------------------- limits
@@ -399,7 +399,7 @@ def test_predicted_rate_under_limits_is_sigma_rate_along_the_plant(
     def law(**limits) -> pr.PBSMCController:
         return pr.PBSMCController(
             robot, traj, _surface(robot, kind, K), pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric",
-            discretization="implicit", period=H, disturbance_gain=0.0, input_guard="off", **limits,
+            discretization=pr.ImplicitStep(H, disturbance_gain=0.0), input_guard="off", **limits,
         )  # fmt: skip
 
     limited, probe = law(torque_limit=0.05 * robot.effort_limit), law()
@@ -427,7 +427,8 @@ def test_kpes_and_the_general_path_keep_their_limits_and_roll_back(rng: np.rando
         pr.KPESController(robot, traj, pr.LinearSurface(K), pr.QuadraticPotential(4.0), damping=5.0,
                           factor="symmetric", period=H, torque_limit=cap, torque_rate_limit=rate),
         pr.PBSMCController(robot, traj, _surface(robot, "nonlinear", K), pr.NormPotential(5.0, 1.0, 2.0),
-                           factor="symmetric", discretization="implicit", period=H, torque_limit=cap,
+                           discretization=ImplicitStep(period=H),
+                           factor="symmetric", torque_limit=cap,
                            torque_rate_limit=rate),
     ]  # fmt: skip
     for ctrl in controllers:
@@ -551,5 +552,6 @@ def test_baselines_share_the_guard_the_limits_and_stale_holding(family: str) -> 
     with pytest.raises(ImplausibleInputError, match="v"):
         ctrl.compute_from_velocity(q, spike, 4 * H)
     np.testing.assert_array_equal(ctrl.last_step.tau, second)  # the failed call changed nothing
+    assert make(torque_rate_limit=rate).period == 1e-3  # the default period, which the rate limit reads
     with pytest.raises(ParameterError, match="period"):
-        make(torque_rate_limit=rate)
+        make(torque_rate_limit=rate, period=0.0)

@@ -106,8 +106,8 @@ def test_last_step_is_a_read_only_view_without_copies(discretization: str, rng: 
     robot = load_arm("kinova")  # continuous joints: q_d has nq != nv entries
     ctrl = pr.PBSMCController(
         robot, _sinusoid(robot), pr.LinearSurface(4.0, robot.nv), pr.NormPotential(2.0, 1.3, 2.0),
-        factor="symmetric", discretization=discretization, input_guard="off",
-        period=1e-3 if discretization == "implicit" else None,
+        factor="symmetric", input_guard="off",
+        discretization=pr.ImplicitStep(1e-3) if discretization == "implicit" else pr.ExplicitStep(1e-3),
     )  # fmt: skip
     step = ctrl.last_step
     views = [step.tau, step.sigma, step.grad_potential, step.eta_err, step.q_err, step.Lambda, step.T]

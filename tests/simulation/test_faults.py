@@ -33,6 +33,7 @@ class Recording:
     """
 
     def __init__(self, fail: tuple[float, float] | None = None) -> None:
+        self.period = 1e-3
         self.calls: list[tuple[np.ndarray, np.ndarray, float]] = []
         self.fail = fail
 
@@ -104,6 +105,7 @@ def test_the_offset_is_on_every_timestamp_and_the_wrapped_trajectory_is_tracked_
 
     class PD:
         def __init__(self, trajectory) -> None:
+            self.period = 1e-3
             self.trajectory = trajectory
 
         def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:

@@ -25,6 +25,7 @@ from pbsmc_robot.simulation import MujocoOptions, MujocoPlant, perturbed_model, 
 
 mujoco = pytest.importorskip("mujoco", minversion="4", reason='MuJoCo >= 4 is not installed: pip install ".[mujoco]"')
 
+from pbsmc_robot.discretization import ExplicitStep, ImplicitStep  # noqa: E402
 from pbsmc_robot.mujoco_model import (  # noqa: E402
     DEFAULT_TOLERANCE,
     build_mujoco_model,
@@ -37,8 +38,9 @@ ARMS = ("planar", "ur5", "panda", "kinova", "z1")
 class ConstantTorque:
     """A 'controller' that applies a fixed torque: isolates the plant."""
 
-    def __init__(self, tau: ArrayLike) -> None:
+    def __init__(self, tau: ArrayLike, period: float = 1e-3) -> None:
         self.tau = np.asarray(tau, dtype=float)
+        self.period = period
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
         return self.tau.copy()
@@ -120,7 +122,8 @@ def _panda_loop() -> tuple[pr.RobotModel, np.ndarray, Callable[[], pr.PBSMCContr
     def controller() -> pr.PBSMCController:
         return pr.PBSMCController(
             panda, traj, pr.LinearSurface(5.0, n=panda.nv), pr.NormPotential(5.0, 1.3, 2.0),
-            factor="symmetric", discretization="implicit", period=1e-3,
+            discretization=ImplicitStep(period=1e-3),
+            factor="symmetric",
         )  # fmt: skip
 
     return panda, panda.integrate(q_c, 0.05 * np.ones(panda.nv)), controller
@@ -175,8 +178,7 @@ def test_model_error_is_carried_to_mujoco() -> None:
     def controller() -> pr.PBSMCController:
         # The implicit law: the explicit one chatters and amplifies rounding (1e-14 rad in q0 gives 1e-4 rad).
         return pr.PBSMCController(
-            ur5, traj, pr.LinearSurface(10.0, n=ur5.nv), pr.NormPotential(2.0, 1.3, 2.0), factor="symmetric",
-            discretization="implicit", period=1e-3,
+            ur5, traj, pr.LinearSurface(10.0, n=ur5.nv), pr.NormPotential(2.0, 1.3, 2.0), discretization=ImplicitStep(period=1e-3), factor="symmetric",
         )  # fmt: skip
 
     options: dict[str, Any] = dict(q0=ur5.integrate(q_c, 0.1 * np.ones(ur5.nv)), plant=plant)
@@ -203,18 +205,18 @@ def test_disturbances_on_mujoco() -> None:
     planar = load_arm("planar")
     d_m, d_um = _paper_disturbances()
     tau = np.array([1.0, -0.5])
-    matched: dict[str, Any] = dict(control_rate=100.0, matched_disturbance=d_m)
-    a = simulate(planar, ConstantTorque(tau), 0.5, **matched)
-    b = simulate(planar, ConstantTorque(tau), 0.5, engine="mujoco", **matched)
+    matched: dict[str, Any] = dict(matched_disturbance=d_m)
+    a = simulate(planar, ConstantTorque(tau, 0.01), 0.5, **matched)
+    b = simulate(planar, ConstantTorque(tau, 0.01), 0.5, engine="mujoco", **matched)
     np.testing.assert_allclose(b.q, a.q, atol=1e-10)
-    both: dict[str, Any] = dict(control_rate=100.0, matched_disturbance=d_m, unmatched_disturbance=d_um)
-    exact = simulate(planar, ConstantTorque(tau), 0.5, integrator="scipy", rtol=1e-11, atol=1e-12, **both)
+    both: dict[str, Any] = dict(matched_disturbance=d_m, unmatched_disturbance=d_um)
+    exact = simulate(planar, ConstantTorque(tau, 0.01), 0.5, integrator="scipy", rtol=1e-11, atol=1e-12, **both)
     errors = []
     for rate in (2000.0, 4000.0):
-        run = simulate(planar, ConstantTorque(tau), 0.5, plant_rate=rate, engine="mujoco", **both)
+        run = simulate(planar, ConstantTorque(tau, 0.01), 0.5, plant_rate=rate, engine="mujoco", **both)
         errors.append(float(np.max(np.abs(run.q[-1] - exact.q[-1]))))
     assert errors[0] < 1e-3 and errors[1] / errors[0] == pytest.approx(0.5, abs=0.1)
-    undisturbed = simulate(planar, ConstantTorque(tau), 0.5, control_rate=100.0, engine="mujoco")
+    undisturbed = simulate(planar, ConstantTorque(tau, 0.01), 0.5, engine="mujoco")
     assert np.max(np.abs(undisturbed.q[-1] - exact.q[-1])) > 1e-3
 
 
@@ -222,8 +224,14 @@ def test_saturation_and_divergence_on_mujoco() -> None:
     planar = load_arm("planar")
     limit = np.array([5.0, 4.0])
 
-    def controller(potential: pr.potentials.Potential) -> pr.PBSMCController:
-        return pr.PBSMCController(planar, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), potential)
+    def controller(potential: pr.potentials.Potential, period: float = 1e-3) -> pr.PBSMCController:
+        return pr.PBSMCController(
+            planar,
+            pr.PlanarCircleTrajectory(),
+            pr.LinearSurface(PAPER_GAINS),
+            potential,
+            discretization=ExplicitStep(period),
+        )
 
     kwargs: dict[str, Any] = dict(q0=np.zeros(2), saturate=True, torque_limit=limit)
     a = simulate(planar, controller(pr.NormPotential(2.0, 1.0, 1.0)), 0.5, **kwargs)
@@ -233,9 +241,9 @@ def test_saturation_and_divergence_on_mujoco() -> None:
     assert np.all(np.abs(b.tau) <= limit)
     np.testing.assert_allclose(b.q, a.q, atol=1e-9)
     # The diverging sampled loop of test_simulation: same status, its samples kept, all finite.
-    unstable: dict[str, Any] = dict(q0=np.zeros(2), control_rate=50.0)
-    pin_run = simulate(planar, controller(pr.QuadraticPotential(100.0)), 2.0, **unstable)
-    mj_run = simulate(planar, controller(pr.QuadraticPotential(100.0)), 2.0, engine="mujoco", **unstable)
+    unstable: dict[str, Any] = dict(q0=np.zeros(2))
+    pin_run = simulate(planar, controller(pr.QuadraticPotential(100.0), 1 / 50.0), 2.0, **unstable)
+    mj_run = simulate(planar, controller(pr.QuadraticPotential(100.0), 1 / 50.0), 2.0, engine="mujoco", **unstable)
     assert pin_run.status == mj_run.status == "diverged"
     assert mj_run.t.size == pin_run.t.size and 1 <= mj_run.t.size < 101
     for name in ("q", "v", "p", "tau", "sigma"):
@@ -276,7 +284,7 @@ def test_implicitfast_integrates_damping_implicitly(tmp_path: Path) -> None:
     robot = pr.RobotModel.from_urdf(_link_urdf(tmp_path / "link.urdf", 1e-5, 10.0))
     robot.model.gravity.setZero()
     tau, nu = 0.5, 10.0
-    options: dict[str, Any] = dict(control_rate=1000.0, plant_rate=5000.0)
+    options: dict[str, Any] = dict(plant_rate=5000.0)
     fast = simulate(robot, ConstantTorque([tau]), 0.05, engine="mujoco", **options)
     assert fast.ok
     np.testing.assert_allclose(fast.v[-1], [tau / nu], rtol=1e-10)

@@ -18,6 +18,7 @@ import pytest
 from conftest import load_arm
 
 from pbsmc_robot import RobotModel
+from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.simulation.sensors import (
     SENSOR_PRESETS,
@@ -325,6 +326,7 @@ class _Probe:
     """A controller that holds a small torque and keeps what it was given (plain object, no last_step)."""
 
     def __init__(self, nv: int) -> None:
+        self.period = 1e-3
         self.seen: list[tuple[np.ndarray, np.ndarray]] = []
         self.nv = nv
 
@@ -366,8 +368,7 @@ def test_pbsmc_tracks_through_the_franka_like_sensor() -> None:
 
     robot = load_arm("planar")
     ctrl = pr.PBSMCController(
-        robot, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.NormPotential(2.0, 1.0, 2.0),
-        discretization="implicit", period=1e-3,
+        robot, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.NormPotential(2.0, 1.0, 2.0), discretization=ImplicitStep(period=1e-3),
     )  # fmt: skip
     exact = pr.simulate(robot, ctrl, 6.0)  # the paper's slow surface (K = [[2, 0], [2, 2]]): 5 s to settle
     measured = pr.simulate(robot, ctrl, 6.0, sensor="franka-like")

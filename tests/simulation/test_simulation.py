@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 import pbsmc_robot as pr
 from pbsmc_apps.exit_codes import exit_code
 from pbsmc_robot.bundled import PAPER_GAINS
+from pbsmc_robot.discretization import ExplicitStep
 from pbsmc_robot.simulation import SimulationResult, compute_metrics, perturbed_model, simulate
 from pbsmc_robot.transform import MomentumTransform
 
@@ -24,16 +25,21 @@ from pbsmc_robot.transform import MomentumTransform
 class ConstantTorque:
     """A 'controller' that applies a fixed torque: isolates the plant."""
 
-    def __init__(self, tau: ArrayLike) -> None:
+    def __init__(self, tau: ArrayLike, period: float = 1e-3) -> None:
         self.tau = np.asarray(tau, dtype=float)
+        self.period = period
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
         return self.tau.copy()
 
 
-def paper_controller(robot: pr.RobotModel, r: float, s: float) -> pr.PBSMCController:
+def paper_controller(robot: pr.RobotModel, r: float, s: float, period: float = 1e-3) -> pr.PBSMCController:
     return pr.PBSMCController(
-        robot, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.NormPotential(2.0, r, s)
+        robot,
+        pr.PlanarCircleTrajectory(),
+        pr.LinearSurface(PAPER_GAINS),
+        pr.NormPotential(2.0, r, s),
+        discretization=ExplicitStep(period),
     )
 
 
@@ -45,9 +51,9 @@ def lambda_tilde(robot: pr.RobotModel, q: np.ndarray, K: np.ndarray, factor: str
 
 # ------------------------------------------------------------------ result layout
 def test_result_layout_and_recorded_quantities(planar: pr.RobotModel) -> None:
-    controller = paper_controller(planar, 1.3, 2.0)
+    controller = paper_controller(planar, 1.3, 2.0, period=1 / 500.0)
     q0 = np.array([0.1, -0.2])
-    res = simulate(planar, controller, 0.2, q0=q0, control_rate=500.0)
+    res = simulate(planar, controller, 0.2, q0=q0)
     n = 0.2 * 500 + 1
     assert isinstance(res, SimulationResult) and res.ok and res.status == "ok"
     assert res.t.shape == (n,) and res.t[0] == 0.0 and res.t[-1] == pytest.approx(0.2)
@@ -110,7 +116,7 @@ def test_sigma_stays_in_a_band_that_shrinks_with_the_period(planar: pr.RobotMode
     bands = []
     rates = (1000.0, 4000.0)
     for rate in rates:
-        res = simulate(planar, paper_controller(planar, r, s), 1.0, q0=np.zeros(2), control_rate=rate)
+        res = simulate(planar, paper_controller(planar, r, s, 1.0 / rate), 1.0, q0=np.zeros(2))
         m = res.metrics
         assert m.reached and m.reaching_time_max < 0.5
         dt = 1.0 / rate
@@ -155,7 +161,12 @@ def test_ur5_with_gravity_tracks_with_the_symmetric_factor() -> None:
     traj = pr.SinusoidTrajectory(q_c, 0.2 * np.ones(ur5.nv), 1.0, robot=ur5)
     k = 10.0
     controller = pr.PBSMCController(
-        ur5, traj, pr.LinearSurface(k, n=ur5.nv), pr.NormPotential(2.0, 1.3, 2.0), factor="symmetric"
+        ur5,
+        traj,
+        pr.LinearSurface(k, n=ur5.nv),
+        pr.NormPotential(2.0, 1.3, 2.0),
+        discretization=ExplicitStep(),
+        factor="symmetric",
     )
     q0 = ur5.integrate(q_c, 0.1 * np.ones(ur5.nv))
     res = simulate(ur5, controller, 2.0, q0=q0, settling_time=1.5)
@@ -209,15 +220,13 @@ def test_implicit_damping_is_stable_on_a_stiff_light_link(tmp_path: Path) -> Non
     inertia, nu, tau = 1e-4, 10.0, 0.5
     link = pr.RobotModel.from_urdf(_stiff_link_urdf(tmp_path / "link.urdf", inertia, nu))
     assert link.inertia(link.neutral())[0, 0] == pytest.approx(inertia)
-    res = simulate(link, ConstantTorque([tau]), 0.05, control_rate=1000.0, plant_rate=5000.0)
+    res = simulate(link, ConstantTorque([tau]), 0.05, plant_rate=5000.0)
     assert res.ok
     v_end = tau / nu
     np.testing.assert_allclose(res.v[-1], [v_end], rtol=1e-10)
     t_end = res.t[-1]
     np.testing.assert_allclose(res.q[-1], [v_end * (t_end - inertia / nu)], rtol=1e-9)
-    explicit = simulate(
-        link, ConstantTorque([tau]), 0.05, control_rate=1000.0, plant_rate=5000.0, integrator="explicit"
-    )
+    explicit = simulate(link, ConstantTorque([tau]), 0.05, plant_rate=5000.0, integrator="explicit")
     assert explicit.status == "diverged"
     assert explicit.t.size < res.t.size and np.all(np.isfinite(explicit.v))
 
@@ -260,17 +269,17 @@ def test_disturbances_enter_as_in_the_paper(planar: pr.RobotModel) -> None:
     d_m, d_um = _paper_disturbances()
     tau = np.array([1.0, -0.5])
     q_ref, p_ref = _reference_qp(planar, tau, d_m, d_um, 0.5)
-    options = dict(control_rate=100.0, matched_disturbance=d_m, unmatched_disturbance=d_um)
-    adaptive = simulate(planar, ConstantTorque(tau), 0.5, integrator="scipy", rtol=1e-11, atol=1e-12, **options)
+    options = dict(matched_disturbance=d_m, unmatched_disturbance=d_um)
+    adaptive = simulate(planar, ConstantTorque(tau, 0.01), 0.5, integrator="scipy", rtol=1e-11, atol=1e-12, **options)
     np.testing.assert_allclose(adaptive.q[-1], q_ref, atol=1e-7)
     np.testing.assert_allclose(adaptive.p[-1], p_ref, atol=1e-7)
     # The fixed-step scheme converges to it at first order.
     errors = []
     for rate in (2000.0, 4000.0):
-        fixed = simulate(planar, ConstantTorque(tau), 0.5, plant_rate=rate, **options)
+        fixed = simulate(planar, ConstantTorque(tau, 0.01), 0.5, plant_rate=rate, **options)
         errors.append(np.max(np.abs(fixed.q[-1] - q_ref)))
     assert errors[1] / errors[0] == pytest.approx(0.5, abs=0.1)
-    undisturbed = simulate(planar, ConstantTorque(tau), 0.5, integrator="scipy", control_rate=100.0)
+    undisturbed = simulate(planar, ConstantTorque(tau, 0.01), 0.5, integrator="scipy")
     assert np.max(np.abs(undisturbed.q[-1] - q_ref)) > 1e-3
 
 
@@ -315,12 +324,13 @@ def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
         pr.PlanarCircleTrajectory(),
         pr.LinearSurface(PAPER_GAINS),
         pr.QuadraticPotential(100.0),
+        discretization=ExplicitStep(1.0 / 50.0),
         input_guard="off",
     )
     lam_max = max(np.linalg.eigvalsh(lambda_tilde(planar, planar.neutral(), PAPER_GAINS)))
     rate = 50.0
     assert (1.0 / rate) * 100.0 * lam_max > 2.0
-    res = simulate(planar, controller, 2.0, q0=np.zeros(2), control_rate=rate)
+    res = simulate(planar, controller, 2.0, q0=np.zeros(2))
     assert res.status == "diverged" and "diverged" in res.message
     assert 1 <= res.t.size < 2.0 * rate + 1
     assert res.t[-1] < 2.0 and np.array_equal(res.q[0], np.zeros(2))
@@ -339,7 +349,7 @@ def test_a_failing_controller_ends_the_run_with_its_samples(planar: pr.RobotMode
                 raise pr.SingularInertiaError("M(q) singular", 0.0)
             return super().compute(q, p, t)
 
-    res = simulate(planar, FailsLater([0.1, 0.0]), 0.2, control_rate=1000.0)
+    res = simulate(planar, FailsLater([0.1, 0.0]), 0.2)
     assert res.status == "controller_error" and "singular" in res.message
     assert res.t.size == 50 and res.t[-1] == pytest.approx(0.049)
     assert res.verdict is not None and res.verdict.status == "incomplete" and exit_code(res.verdict) == 5
@@ -382,17 +392,17 @@ def test_perturbed_model_changes_what_it_says(planar: pr.RobotModel, rng: np.ran
 
 
 def test_measurement_noise_is_seeded_and_feedback_modes_agree(planar: pr.RobotModel) -> None:
-    base: dict[str, Any] = dict(q0=np.zeros(2), control_rate=500.0)
-    a = simulate(planar, paper_controller(planar, 1.3, 2.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=1, **base)
-    b = simulate(planar, paper_controller(planar, 1.3, 2.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=1, **base)
-    c = simulate(planar, paper_controller(planar, 1.3, 2.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=2, **base)
-    clean = simulate(planar, paper_controller(planar, 1.3, 2.0), 0.3, **base)
+    base: dict[str, Any] = dict(q0=np.zeros(2))
+    a = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=1, **base)
+    b = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=1, **base)
+    c = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=2, **base)
+    clean = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, **base)
     np.testing.assert_array_equal(a.q, b.q)
     assert np.max(np.abs(a.q - c.q)) > 0 and np.max(np.abs(a.tau - clean.tau)) > 0
     # The recorded q_d is the trajectory's, whatever the measurement noise.
     q_d = np.array([pr.PlanarCircleTrajectory()(t)[0] for t in a.t[::30]])
     np.testing.assert_allclose(a.q_d[::30], q_d, atol=1e-12)
-    by_velocity = simulate(planar, paper_controller(planar, 1.3, 2.0), 0.3, feedback="velocity", **base)
+    by_velocity = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, feedback="velocity", **base)
     np.testing.assert_allclose(by_velocity.q, clean.q, atol=1e-9)
 
 
@@ -406,6 +416,7 @@ def test_continuous_joints_are_integrated_on_the_manifold() -> None:
         traj,
         pr.LinearSurface(3.0, n=kinova.nv),
         pr.NormPotential(2.0, 1.3, 2.0),
+        discretization=ExplicitStep(),
         factor="symmetric",
         input_guard="off",
     )

@@ -321,6 +321,7 @@ class Still:
     """Zero torque, holding a constant q_d: the horizontal planar arm stays where it starts."""
 
     def __init__(self, q_d: np.ndarray) -> None:
+        self.period = 1e-3
         self.q_d = np.asarray(q_d, dtype=float)
 
     def trajectory(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

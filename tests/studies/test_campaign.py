@@ -36,7 +36,7 @@ from pbsmc_robot.controllers.baselines import (
     PDGravityController,
     SlotineLiController,
 )
-from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
+from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN, ImplicitStep
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.simulation import SineDisturbance, StepDisturbance
 
@@ -94,7 +94,7 @@ def test_default_campaign_is_implicit_with_an_explicit_reference(planar_setup) -
 def test_controller_at_another_control_rate_gets_the_matching_period(planar_setup) -> None:
     slow = campaign.Scenario("250 Hz", control_rate=250.0)
     ctrl = campaign.build_controller(planar_setup, campaign.PBSMCFactory(1.0, horizon_periods=10.0), slow)
-    assert ctrl.period == pytest.approx(1 / 250) and ctrl.horizon == pytest.approx(10 / 250)
+    assert ctrl.period == pytest.approx(1 / 250) and ctrl.discretization.horizon == pytest.approx(10 / 250)
     # simulate refuses an implicit controller whose period is not 1/control_rate: the run must be ok
     record = campaign.run_one(campaign.with_duration(planar_setup, 0.5), "imp", campaign.PBSMCFactory(1.0), slow)
     assert record.status == "ok", record.message
@@ -351,13 +351,16 @@ def test_every_registry_factory_declares_its_family_and_the_params_it_builds_wit
                 ctrl = campaign.build_controller(setup, factory, slow)
                 if family == campaign.PBSMC_FAMILY:
                     f = cast(campaign.PBSMCFactory, factory)
-                    assert isinstance(ctrl, PBSMCController) and params["discretization"] == ctrl.discretization
+                    assert isinstance(ctrl, PBSMCController) and params["discretization"] == ctrl.discretization.name
+                    assert ctrl.period == pytest.approx(1 / 250), label
                     assert (params["k"], params["r"], params["s"]) == (w / 2, f.r, f.s), label
                     pot = cast(NormPotential, ctrl.potential)
                     assert (pot.k, pot.r, pot.s) == (w / 2, f.r, f.s), label
                     if f.discretization == "implicit":
-                        assert params["horizon"] == pytest.approx(f.horizon_periods / 250) == ctrl.horizon, label
-                        assert params["disturbance_gain"] == ctrl.disturbance_gain, label
+                        step = ctrl.discretization
+                        assert isinstance(step, ImplicitStep), label
+                        assert params["horizon"] == pytest.approx(f.horizon_periods / 250) == step.horizon, label
+                        assert params["disturbance_gain"] == step.disturbance_gain, label
                     else:
                         assert "horizon" not in params and "disturbance_gain" not in params, label
                 elif family == campaign.SMC_FAMILY:

@@ -10,6 +10,7 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_apps.studies.robustness import section5_bounds
 from pbsmc_robot import DimensionError, LinearSurface, NormPotential, PBSMCController
+from pbsmc_robot.discretization import ExplicitStep
 from pbsmc_robot.transform import MomentumTransform
 
 H = 1e-6
@@ -21,7 +22,15 @@ def test_matched_disturbance_obeys_the_B1_inequality(name: str, factor: str, rng
     robot = load_arm(name)
     K = np.array([[2.0, 0.0], [2.0, 2.0]]) if robot.nv == 2 else 2.0 * np.eye(robot.nv)
     traj = pr.SinusoidTrajectory(robot.neutral(), 0.2 * np.ones(robot.nv), 1.0, robot=robot)
-    ctrl = PBSMCController(robot, traj, LinearSurface(K), NormPotential(1.0, 1.3, 2.0), factor, input_guard="off")
+    ctrl = PBSMCController(
+        robot,
+        traj,
+        LinearSurface(K),
+        NormPotential(1.0, 1.3, 2.0),
+        factor,
+        discretization=ExplicitStep(),
+        input_guard="off",
+    )
     for _ in range(6):
         q = robot.integrate(robot.neutral(), rng.uniform(-1, 1, robot.nv))
         v = rng.normal(size=robot.nv)

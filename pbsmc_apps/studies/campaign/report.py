@@ -29,7 +29,7 @@ import numpy as np
 from pbsmc_apps.studies._figure import GRID_ALPHA, new_figure, save_figure
 from pbsmc_apps.studies.campaign.runner import CampaignResult, RunRecord
 from pbsmc_apps.studies.campaign.tuning import COMPUTED_TORQUE_FAMILY, KPES_FAMILY, PBSMC_FAMILY, SMC_FAMILY
-from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
+from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN
 
 RMSE_TARGET_SCENARIOS = ("matched step", "matched sine", "payload +20%")
 """Where implicit r = 1 should track at least :data:`RMSE_TARGET_FACTOR` x better than explicit r = 1."""

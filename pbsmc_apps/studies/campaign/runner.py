@@ -136,9 +136,15 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
     fields = law_fields(factory, setup)
     try:
         controller = build_controller(setup, factory, scenario)
+        period = getattr(controller, "period", None)
+        if period is None or not math.isclose(float(period), setup.control_period, rel_tol=1e-9):
+            raise ParameterError(
+                f"the controller's period is {period!r} s but the scenario {scenario.name!r} runs at "
+                f"{scenario.control_rate:g} Hz: build it with period=setup.control_period"
+            )
         result = simulate(
             setup.robot, controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1],
-            plant=scenario.plant(setup), control_rate=scenario.control_rate, feedback="velocity",
+            plant=scenario.plant(setup), feedback="velocity",
             **scenario.simulation_options(setup),
         )  # fmt: skip
     except (PbsmcError, ValueError, ArithmeticError, RuntimeError) as exc:

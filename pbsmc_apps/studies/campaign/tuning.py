@@ -41,7 +41,7 @@ from pbsmc_robot.controllers.baselines import (
     PDGravityController,
     SlotineLiController,
 )
-from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN, DISCRETIZATIONS
+from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN, ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential, QuadraticPotential
@@ -149,6 +149,10 @@ def _mass_diag(setup: CampaignSetup) -> np.ndarray:
     return np.diag(setup.robot.inertia(setup.q0))
 
 
+DISCRETIZATIONS = (ExplicitStep.name, ImplicitStep.name)
+"""The campaign's names of the two ways to sample PBSMC."""
+
+
 def _check_discretization(discretization: str) -> None:
     if discretization not in DISCRETIZATIONS:
         raise ParameterError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
@@ -158,9 +162,9 @@ def _check_discretization(discretization: str) -> None:
 class PBSMCFactory(CampaignFactory):
     r"""A PBSMC of the campaign: ``U = k ||sigma||_s^r`` with ``k = omega / 2``, sampled explicit or implicit.
 
-    The implicit law gets ``period = setup.control_period`` (so a scenario at another
-    control rate gets its own period), ``horizon = horizon_periods * period`` and
-    ``disturbance_gain`` (None: the library's default alpha).
+    The law is sampled at ``setup.control_period`` (so a scenario at another control rate gets
+    its own period); the implicit one with ``horizon = horizon_periods * period`` and
+    ``disturbance_gain`` (None: the library's default alpha): :meth:`step`.
     """
 
     family: ClassVar[str] = PBSMC_FAMILY
@@ -174,6 +178,13 @@ class PBSMCFactory(CampaignFactory):
     def __post_init__(self) -> None:
         _check_discretization(self.discretization)
 
+    def step(self, setup: CampaignSetup) -> ExplicitStep | ImplicitStep:
+        """How the law is sampled at ``setup``'s control period."""
+        if self.discretization == ImplicitStep.name:
+            gain = DEFAULT_DISTURBANCE_GAIN if self.disturbance_gain is None else self.disturbance_gain
+            return ImplicitStep.in_periods(setup.control_period, self.horizon_periods, gain)
+        return ExplicitStep(setup.control_period)
+
     def params(self, setup: CampaignSetup) -> Params:
         """``discretization``, ``k`` (N m), ``r``, ``s``; implicit only: ``horizon`` h' (s) and ``disturbance_gain``."""
         out: Params = {
@@ -182,23 +193,18 @@ class PBSMCFactory(CampaignFactory):
             "r": float(self.r),
             "s": float(self.s),
         }
-        if self.discretization == "implicit":
-            out["horizon"] = self.horizon_periods * setup.control_period
-            gain = self.disturbance_gain
-            out["disturbance_gain"] = DEFAULT_DISTURBANCE_GAIN if gain is None else float(gain)
+        step = self.step(setup)
+        if isinstance(step, ImplicitStep):
+            out["horizon"] = step.horizon
+            out["disturbance_gain"] = step.disturbance_gain
         return out
 
     def __call__(self, setup: CampaignSetup) -> PBSMCController:
         """The PBSMC controller on ``setup``'s surface and factor."""
         p = self.params(setup)
-        options: dict[str, Any] = {}
-        if self.discretization == "implicit":
-            options = {"discretization": "implicit", "period": setup.control_period, "horizon": _num(p, "horizon"),
-                       "disturbance_gain": _num(p, "disturbance_gain")}  # fmt: skip
         potential = NormPotential(_num(p, "k"), _num(p, "r"), _num(p, "s"))
-        return PBSMCController(
-            setup.robot, setup.trajectory, LinearSurface(setup.gains), potential, factor=setup.factor, **options
-        )
+        return PBSMCController(setup.robot, setup.trajectory, LinearSurface(setup.gains), potential,
+                               factor=setup.factor, discretization=self.step(setup))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -216,7 +222,7 @@ class KPESFactory(CampaignFactory):
         p = self.params(setup)
         return KPESController(
             setup.robot, setup.trajectory, LinearSurface(setup.gains), QuadraticPotential(_num(p, "k")),
-            damping=_num(p, "damping"), factor=setup.factor,
+            damping=_num(p, "damping"), factor=setup.factor, period=setup.control_period,
         )  # fmt: skip
 
 
@@ -234,7 +240,8 @@ class ComputedTorqueFactory(CampaignFactory):
     def __call__(self, setup: CampaignSetup) -> ComputedTorqueController:
         """The computed-torque controller."""
         p = self.params(setup)
-        return ComputedTorqueController(setup.robot, setup.trajectory, _num(p, "kp"), _num(p, "kd"))
+        return ComputedTorqueController(setup.robot, setup.trajectory, _num(p, "kp"), _num(p, "kd"),
+                                        period=setup.control_period)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -255,7 +262,7 @@ class PDGravityFactory(CampaignFactory):
         """The PD + gravity controller."""
         p, m = self.params(setup), _mass_diag(setup)
         return PDGravityController(setup.robot, setup.trajectory, _num(p, "kp_over_inertia") * m,
-                                   _num(p, "kd_over_inertia") * m)  # fmt: skip
+                                   _num(p, "kd_over_inertia") * m, period=setup.control_period)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -272,7 +279,8 @@ class SlotineLiFactory(CampaignFactory):
         """The Slotine-Li controller."""
         p = self.params(setup)
         return SlotineLiController(setup.robot, setup.trajectory, _num(p, "slope"),
-                                   _num(p, "kd_over_inertia") * _mass_diag(setup))  # fmt: skip
+                                   _num(p, "kd_over_inertia") * _mass_diag(setup),
+                                   period=setup.control_period)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -298,7 +306,8 @@ class SMCFactory(CampaignFactory):
         """The boundary-layer SMC."""
         p = self.params(setup)
         gain = _num(p, "gain_over_inertia") * _mass_diag(setup)
-        return BoundaryLayerSMC(setup.robot, setup.trajectory, _num(p, "slope"), gain, _num(p, "boundary_layer"))
+        return BoundaryLayerSMC(setup.robot, setup.trajectory, _num(p, "slope"), gain, _num(p, "boundary_layer"),
+                                period=setup.control_period)  # fmt: skip
 
 
 # --------------------------------------------------------------------------- registries

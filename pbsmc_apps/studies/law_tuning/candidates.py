@@ -21,6 +21,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
 
 DEFAULT_EXPONENTS = (1.0, 1.3)
@@ -82,9 +83,13 @@ class Candidate:
             f"b={self.bandwidth_scale:g}"
         )
 
+    def step(self, control_period: float) -> ImplicitStep:
+        """The candidate's implicit step at the control period ``control_period`` (s)."""
+        return ImplicitStep.in_periods(control_period, self.horizon_periods, self.disturbance_gain)
+
     def horizon(self, control_period: float) -> float:
         r""":math:`h' = (h'/h)\,h`, s, for the control period ``control_period`` (s)."""
-        return self.horizon_periods * control_period
+        return self.step(control_period).horizon
 
     def params(self, control_period: float) -> dict[str, float]:
         """The numbers of the law by name (``horizon`` in s at ``control_period`` s), JSON-ready."""

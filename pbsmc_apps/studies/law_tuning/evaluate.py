@@ -9,7 +9,7 @@ wrong: the result says ``"failed"`` (an exception), ``"diverged"``, ``"controlle
 ``"integrator_failed"`` (the simulator's status, :data:`pbsmc_robot.simulation.result.STATUSES`).
 
 The run is :func:`pbsmc_robot.simulate` of the candidate's
-``PBSMCController(..., discretization="implicit", period=h, horizon=h', disturbance_gain=alpha,
+``PBSMCController(..., discretization=ImplicitStep(period=h, horizon=h', disturbance_gain=alpha),
 torque_rate_limit=...)`` with ``NormPotential(k, r, s)`` and ``LinearSurface(b K_0)`` on the
 sample's plant, started at rest on the trajectory, with velocity feedback (the controller forms p
 with its own model) through the setup's sensor, and Gaussian noise when the setup asks for it
@@ -131,9 +131,8 @@ class TuningSetup:
         h = self.control_period
         return PBSMCController(
             self.robot if robot is None else robot, self.trajectory, LinearSurface(self.gains(candidate)),
-            NormPotential(candidate.k, candidate.r, candidate.s), factor=self.factor, discretization="implicit",
-            period=h, horizon=candidate.horizon(h), disturbance_gain=candidate.disturbance_gain,
-            torque_rate_limit=self.law_torque_rate_limit,
+            NormPotential(candidate.k, candidate.r, candidate.s), factor=self.factor,
+            discretization=candidate.step(h), torque_rate_limit=self.law_torque_rate_limit,
         )  # fmt: skip
 
 
@@ -221,7 +220,7 @@ def evaluate_task(task: TuningTask) -> SampleResult:
         controller = setup.controller(task.candidate, robot)
         result = simulate(
             robot, controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1], plant=plant,
-            control_rate=setup.control_rate, feedback="velocity", sensor=setup.sensor, noise_q=noise_q,
+            feedback="velocity", sensor=setup.sensor, noise_q=noise_q,
             noise_v=noise_v, seed=task.sample.seed,
         )  # fmt: skip
     except (PbsmcError, ValueError, ArithmeticError, RuntimeError) as exc:

@@ -29,6 +29,7 @@ from pbsmc_apps.studies.reproduction.verdicts import ZERO_FRACTION
 from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
 from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.simulation import SimulationResult, simulate
@@ -259,14 +260,15 @@ def run_case(
     controller's default horizon (= period) and disturbance gain.
     """
     robot = planar_arm()
+    period = 1.0 / control_rate
+    step = ImplicitStep(period) if discretization == ImplicitStep.name else ExplicitStep(period)
     controller = PBSMCController(
         robot,
         PlanarCircleTrajectory(),
         LinearSurface(PAPER_GAINS),
         case.potential,
         factor="cholesky",
-        discretization=discretization,
-        period=1.0 / control_rate if discretization == "implicit" else None,
+        discretization=step,
     )
     result = simulate(
         robot,
@@ -274,7 +276,6 @@ def run_case(
         duration,
         q0=np.zeros(robot.nq),
         v0=np.zeros(robot.nv),
-        control_rate=control_rate,
         plant_rate=plant_oversampling * control_rate,
     )
     lam = float(np.nanmin(result.lambda_min))
@@ -287,8 +288,8 @@ def run_case(
         lambda_min=lam,
         reaching_time_bound=reaching_time_bound(case.potential, sigma0, lam),
         discretization=discretization,
-        horizon=controller.horizon,
-        disturbance_gain=controller.disturbance_gain,
+        horizon=step.horizon if isinstance(step, ImplicitStep) else None,
+        disturbance_gain=step.disturbance_gain if isinstance(step, ImplicitStep) else None,
     )
 
 
