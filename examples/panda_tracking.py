@@ -35,7 +35,7 @@ PANDA = TaskTrackingExample(
     torque_rate_limit=PANDA_TORQUE_RATE_LIMIT,
 )
 main = PANDA.main
-"""``main(duration=10.0, control_rate=1000.0, search_budget=None, discretization="implicit", ...)``: the report."""
+"""``main(duration=10.0, search_budget=None, discretization=ImplicitStep(1e-3), gains=None)``: the report."""
 cli = PANDA.cli
 """The command line (see the module docstring); ``cli(argv)``, default ``sys.argv[1:]``."""
 

@@ -37,7 +37,7 @@ UR5 = TaskTrackingExample(
     description="UR5 end-effector circle tracked by PBSMC",
 )
 main = UR5.main
-"""``main(duration=10.0, control_rate=1000.0, search_budget=None, discretization="implicit", ...)``: the report."""
+"""``main(duration=10.0, search_budget=None, discretization=ImplicitStep(1e-3), gains=None)``: the report."""
 cli = UR5.cli
 """The command line (see the module docstring); ``cli(argv)``, default ``sys.argv[1:]``."""
 

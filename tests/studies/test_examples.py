@@ -57,12 +57,12 @@ def test_ur5_command_line_runs_the_explicit_law_and_it_chatters(capsys: pytest.C
 
 def test_ur5_command_line_refuses_bad_law_options_before_the_gain_search() -> None:
     module = load("ur5_tracking.py")
-    with pytest.raises(ParameterError, match="apply to discretization='implicit' only"):
+    with pytest.raises(ParameterError, match="--horizon"):
         module["cli"](["1.5", "--discretization", "explicit", "--horizon", "0.002"])
-    with pytest.raises(ParameterError, match="horizon must be a positive number of seconds"):
-        module["main"](duration=1.5, horizon=-1.0)
-    with pytest.raises(ParameterError, match=r"disturbance_gain must be in \[0, 1\]"):
-        module["main"](duration=1.5, disturbance_gain=2.0)
+    with pytest.raises(ParameterError, match="--horizon"):
+        module["cli"](["1.5", "--horizon", "-1"])
+    with pytest.raises(ParameterError, match="--disturbance-gain"):
+        module["cli"](["1.5", "--disturbance-gain", "2"])
     with pytest.raises(SystemExit):
         module["cli"](["--discretization", "trapezoidal"])
 
