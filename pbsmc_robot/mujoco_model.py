@@ -32,6 +32,10 @@ matrix and bias forces with Pinocchio's and refuses a model that differs
 (:class:`~pbsmc_robot.exceptions.ModelError`), saying where. :func:`compare_dynamics` is the
 same comparison over many configurations (``pbsmc check-model``).
 
+The URDF preparation is :mod:`pbsmc_robot.mujoco_urdf`, the comparison's records and workings
+:mod:`pbsmc_robot.mujoco_compare` (:class:`Discrepancy`, :class:`DynamicsComparison`, importable
+from here); neither imports this module, which builds the ``MjModel``.
+
 MuJoCo is optional: ``pip install ".[mujoco]"`` (MuJoCo >= 4). Importing this module does
 not import it. See ``docs/engines.md``.
 """
@@ -39,18 +43,19 @@ not import it. See ``docs/engines.md``.
 from __future__ import annotations
 
 import math
-import os
 import re
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import ModelError, ParameterError, UnsupportedModelError
-from pbsmc_robot.model import RobotModel, UrdfSource
+from pbsmc_robot.model import RobotModel
+from pbsmc_robot.mujoco_compare import Discrepancy as Discrepancy  # re-exported (DynamicsComparison too)
+from pbsmc_robot.mujoco_compare import DynamicsComparison, _compare
+from pbsmc_robot.mujoco_urdf import _import_error, _prepare, _Prepared
 
 MUJOCO_INSTALL_HINT = 'pip install ".[mujoco]"'
 """How to install the optional MuJoCo engine (the ``mujoco`` extra: MuJoCo >= 4 from PyPI)."""
@@ -66,9 +71,6 @@ DEFAULT_TOLERANCE = 1e-9
 
 BUILD_TOLERANCE = 1e-8
 """Largest relative difference the build accepts at its spot checks (:func:`build_mujoco_model`)."""
-
-_MASSLESS = "mass and inertia of moving bodies must be larger than mjMINVAL"
-_TRIANGLE = "inertia must satisfy A + B >= C"
 
 
 def import_mujoco() -> Any:
@@ -120,226 +122,6 @@ class MujocoOptions:
     def constraints(self) -> bool:
         """Whether any MuJoCo constraint is active (limits, floor contact, friction loss)."""
         return self.joint_limits or self.floor is not None or self.friction_loss
-
-
-# ------------------------------------------------------------------ URDF preparation
-@dataclass(frozen=True)
-class _Prepared:
-    text: str
-    notes: tuple[str, ...]
-    massless: tuple[str, ...]
-    child_of: dict[str, str]  # link -> the joint it hangs from
-    lumped: dict[str, tuple[str, ...]]  # link of a moving joint -> links fixed to it
-
-
-def _floats(text: str | None, count: int, default: float = 0.0) -> np.ndarray:
-    if not text:
-        return np.full(count, default)
-    values = [float(x) for x in text.split()]
-    if len(values) != count:
-        raise ModelError(f"expected {count} numbers, got {text!r}")
-    return np.array(values)
-
-
-def _fmt(values: np.ndarray) -> str:
-    return " ".join(repr(float(x)) for x in values)
-
-
-def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    return np.asarray(pin.AngleAxis(angle, axis).matrix())
-
-
-def _fold_locked(joint: ET.Element, name: str, values: tuple[float, ...]) -> str:
-    """Turn a locked joint into a fixed one at ``values``; return its value in words."""
-    kind = joint.get("type", "")
-    origin = joint.find("origin")
-    xyz = _floats(origin.get("xyz") if origin is not None else None, 3)
-    rpy = _floats(origin.get("rpy") if origin is not None else None, 3)
-    axis_el = joint.find("axis")
-    axis = _floats(axis_el.get("xyz") if axis_el is not None else None, 3) if axis_el is not None else None
-    axis = np.array([1.0, 0.0, 0.0]) if axis is None else axis
-    norm = float(np.linalg.norm(axis))
-    if norm == 0.0:
-        raise ModelError(f"locked joint {name!r} has a zero <axis>")
-    axis = axis / norm
-    rotation = np.asarray(pin.rpy.rpyToMatrix(*rpy))
-    if kind in ("revolute", "continuous"):
-        angle = math.atan2(values[1], values[0]) if kind == "continuous" and len(values) == 2 else values[0]
-        rotation = rotation @ _axis_angle(axis, angle)
-        said = f"{angle:.6g} rad"
-    elif kind == "prismatic":
-        xyz = xyz + rotation @ (axis * values[0])
-        said = f"{values[0]:.6g} m"
-    elif kind == "fixed":
-        return "fixed in the URDF"
-    else:
-        raise UnsupportedModelError(
-            f"cannot build the MuJoCo model: locked joint {name!r} is of URDF type {kind!r}; "
-            "only revolute, continuous and prismatic joints can be locked at a value"
-        )
-    for tag in ("axis", "limit", "dynamics", "mimic", "calibration", "safety_controller"):
-        for element in joint.findall(tag):
-            joint.remove(element)
-    joint.set("type", "fixed")
-    if origin is None:
-        origin = ET.SubElement(joint, "origin")
-    origin.set("xyz", _fmt(xyz))
-    origin.set("rpy", _fmt(np.asarray(pin.rpy.matrixToRpy(rotation))))
-    return said
-
-
-def _resolve_mesh(filename: str, folder: str) -> str | None:
-    """A URDF mesh filename (``package://``, ``file://``, relative, absolute) as an existing file, or None."""
-    if filename.startswith("file://"):
-        filename = filename[len("file://") :]
-    if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        package, _, inside = rest.partition("/")
-        directory = os.path.abspath(folder)
-        while True:
-            if os.path.basename(directory) == package and os.path.isfile(os.path.join(directory, inside)):
-                return os.path.join(directory, inside)
-            if os.path.isfile(os.path.join(directory, package, inside)):
-                return os.path.join(directory, package, inside)
-            parent = os.path.dirname(directory)
-            if parent == directory:
-                return None
-            directory = parent
-    path = filename if os.path.isabs(filename) else os.path.join(folder, filename)
-    return path if os.path.isfile(path) else None
-
-
-def _prepare(source: UrdfSource, robot: RobotModel, keep_collisions: bool) -> _Prepared:
-    """The URDF text MuJoCo imports (see the module docstring) and what was changed, in words."""
-    try:
-        root = ET.fromstring(source.text)
-    except ET.ParseError as exc:
-        raise ModelError(f"could not parse the URDF {source.path!r} for MuJoCo: {exc}") from exc
-    if root.tag != "robot":
-        raise ModelError(f"the URDF {source.path!r} has root <{root.tag}>, not <robot>")
-    notes: list[str] = []
-    for extension in root.findall("mujoco"):
-        root.remove(extension)
-        notes.append("the URDF's own <mujoco> extension is ignored (its compiler options could change the inertias)")
-    folder = os.path.dirname(source.path)
-    links = {link.get("name", ""): link for link in root.findall("link")}
-    missing_meshes: list[str] = []
-    for link in links.values():
-        for visual in link.findall("visual"):
-            link.remove(visual)
-        for collision in link.findall("collision"):
-            if not keep_collisions:
-                link.remove(collision)
-                continue
-            for mesh in collision.iter("mesh"):
-                resolved = _resolve_mesh(mesh.get("filename", ""), folder)
-                if resolved is None:
-                    missing_meshes.append(mesh.get("filename", ""))
-                else:
-                    mesh.set("filename", resolved)
-    if missing_meshes:
-        raise ModelError(
-            f"the floor needs the collision meshes of {robot.name!r}, and these were not found: "
-            f"{', '.join(missing_meshes[:5])}{' ...' if len(missing_meshes) > 5 else ''}"
-        )
-    joints = {joint.get("name", ""): joint for joint in root.findall("joint")}
-    locked = source.reference
-    folded = []
-    mimic_locked = []
-    for name, values in locked.items():
-        joint = joints.get(name)
-        if joint is None:
-            raise ModelError(f"locked joint {name!r} is not in the URDF {source.path!r} (was the file changed?)")
-        if joint.find("mimic") is not None:
-            mimic_locked.append(f"{name} (mimic of {joint.find('mimic').get('joint', '?')})")  # type: ignore[union-attr]
-        folded.append(f"{name} = {_fold_locked(joint, name, values)}")
-    if folded:
-        notes.append(f"locked joints fixed at the reference configuration, as in Pinocchio: {', '.join(folded)}")
-    if mimic_locked:
-        notes.append(
-            f"mimic joints locked with the others: {', '.join(mimic_locked)} (MuJoCo's importer would couple an "
-            "active one by an equality constraint, which is off with the constraints)"
-        )
-    active = set(robot.joint_names)
-    for name, joint in joints.items():
-        if name in active and joint.find("mimic") is not None:
-            raise UnsupportedModelError(
-                f"joint {name!r} of {robot.name!r} has a <mimic> tag but is not locked: MuJoCo would couple it "
-                "by an equality constraint; lock it"
-            )
-    # Links Pinocchio lumps into one body: each moving joint's child with the links fixed below it.
-    child_of = {}
-    children: dict[str, list[tuple[str, str]]] = {}
-    for name, joint in joints.items():
-        parent, child = joint.find("parent"), joint.find("child")
-        if parent is None or child is None:
-            continue
-        child_of[child.get("link", "")] = name
-        children.setdefault(parent.get("link", ""), []).append((child.get("link", ""), joint.get("type", "")))
-    lumped: dict[str, tuple[str, ...]] = {}
-    for name in active:
-        joint = joints.get(name)
-        child = joint.find("child") if joint is not None else None
-        if child is None:
-            continue
-        group: list[str] = []
-        stack = [child.get("link", "")]
-        while stack:
-            current = stack.pop()
-            group.append(current)
-            stack.extend(c for c, kind in children.get(current, []) if kind == "fixed")
-        lumped[group[0]] = tuple(group[1:])
-    fused = [f"{first} + {', '.join(rest)}" for first, rest in lumped.items() if rest]
-    if fused:
-        notes.append(
-            "Pinocchio lumps the links fixed to a joint's body into one inertia, MuJoCo keeps them as welded "
-            f"bodies (fusestatic off); compared as one: {'; '.join(sorted(fused))}"
-        )
-
-    def has_mass(link: ET.Element) -> bool:
-        inertial = link.find("inertial")
-        mass = inertial.find("mass") if inertial is not None else None
-        return mass is not None and float(mass.get("value", "0") or 0.0) > 0.0
-
-    massless = tuple(name for name, link in links.items() if not has_mass(link))
-    if massless:
-        notes.append(f"links without <inertial> (or with zero mass), massless in both engines: {', '.join(massless)}")
-    mujoco_el = ET.SubElement(root, "mujoco")
-    ET.SubElement(
-        mujoco_el, "compiler",
-        {"discardvisual": "true", "fusestatic": "false", "inertiafromgeom": "false", "balanceinertia": "false",
-         "boundmass": "0", "boundinertia": "0", "strippath": "false", "autolimits": "true"},
-    )  # fmt: skip
-    text = ET.tostring(root, encoding="unicode")
-    return _Prepared(text, tuple(notes), massless, child_of, lumped)
-
-
-def _import_error(exc: Exception, robot: RobotModel, prepared: _Prepared) -> ModelError:
-    """MuJoCo's compiler error in the URDF's terms (which link, which joint, why the engines differ)."""
-    message = str(exc).strip()
-    found = re.search(r"Element name '([^']*)'", message)
-    link = found.group(1) if found else ""
-    joint = prepared.child_of.get(link, "")
-    where = f"link {link!r}" + (f" (moved by joint {joint!r})" if joint else "")
-    if _MASSLESS in message:
-        return UnsupportedModelError(
-            f"MuJoCo cannot import {robot.name!r}: {where} has no mass (no <inertial>, on it or on a link fixed to "
-            "it). Pinocchio accepts a massless body when the links below it keep M(q) invertible; MuJoCo refuses a "
-            "massless moving body. Give the link an <inertial> in the URDF, or lock the joint"
-        )
-    if _TRIANGLE in message:
-        return UnsupportedModelError(
-            f"MuJoCo cannot import {robot.name!r}: the <inertia> of {where} is not physical (its principal moments "
-            "violate A + B >= C). Pinocchio uses it as given, MuJoCo refuses it (its balanceinertia option would "
-            "change it, so the engines would differ). Fix the inertia in the URDF"
-        )
-    first = message.splitlines()[0] if message else type(exc).__name__
-    if "no decoder found for mesh file" in message:
-        return ModelError(
-            f"MuJoCo cannot read a collision mesh of {robot.name!r} ({where}): {first}; the floor needs the "
-            "collision meshes as files MuJoCo decodes (STL, OBJ), or run without a floor"
-        )
-    return ModelError(f"MuJoCo could not import the URDF of {robot.name!r} ({where or 'no element named'}): {first}")
 
 
 # ------------------------------------------------------------------ the model
@@ -541,6 +323,20 @@ def build_mujoco_model(
             f"its URDF arm {robot.name!r} has {robot.joint_names}"
         )
     prepared = _prepare(source, robot, keep_collisions=options.floor is not None)
+    m = _compile(mujoco, prepared, robot, options)
+    names = _joint_ids(mujoco, m, robot)
+    overlaid, notes = _set_dynamics(mujoco, m, robot, plant, names)
+    _set_options(mujoco, m, plant.model, options, timestep, integrator)
+    data = mujoco.MjData(m)
+    mujoco.mj_setConst(m, data)
+    built = MujocoModel(m, plant, options, tuple(list(prepared.notes) + notes), tuple(overlaid))
+    if check:
+        _spot_check(mujoco, built)
+    return built
+
+
+def _compile(mujoco: Any, prepared: _Prepared, robot: RobotModel, options: MujocoOptions) -> Any:
+    """MuJoCo's ``MjModel`` of the prepared URDF, with the floor plane if ``options`` has one."""
     try:
         spec = mujoco.MjSpec.from_string(prepared.text)
         if options.floor is not None:
@@ -550,9 +346,13 @@ def build_mujoco_model(
                 name="pbsmc_floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0],
                 pos=[0.0, 0.0, float(options.floor)], contype=0, conaffinity=1,
             )  # fmt: skip
-        m = spec.compile()
+        return spec.compile()
     except ValueError as exc:
         raise _import_error(exc, robot, prepared) from exc
+
+
+def _joint_ids(mujoco: Any, m: Any, robot: RobotModel) -> dict[str, int]:
+    """MuJoCo's joint id of each joint name, once MuJoCo's joints are checked to be Pinocchio's (names, types)."""
     names = {str(m.joint(i).name): i for i in range(m.njnt)}
     extra = sorted(set(names) - set(robot.joint_names))
     missing = [j for j in robot.joint_names if j not in names]
@@ -571,6 +371,16 @@ def build_mujoco_model(
             raise UnsupportedModelError(
                 f"joint {name!r} is {kind} in Pinocchio and of MuJoCo type {m.jnt_type[names[name]]}"
             )
+    return names
+
+
+def _set_dynamics(
+    mujoco: Any, m: Any, robot: RobotModel, plant: RobotModel, names: dict[str, int]
+) -> tuple[list[str], list[str]]:
+    """Carry the plant's inertias, damping and friction (model error) and armature to ``m``; check what MuJoCo read.
+
+    Returns what was overlaid and the notes to add (the armature, which a URDF does not carry).
+    """
     dofs = np.array([int(m.jnt_dofadr[names[n]]) for n in robot.joint_names])
     pm = plant.model
     overlaid: list[str] = []
@@ -591,9 +401,14 @@ def build_mujoco_model(
             )
     armature = np.asarray(pm.armature, dtype=float)
     m.dof_armature[dofs] = armature
-    notes = list(prepared.notes)
+    notes = []
     if np.any(armature != 0.0):
         notes.append(f"armature set from Pinocchio's model (a URDF carries none): {armature.tolist()}")
+    return overlaid, notes
+
+
+def _set_options(mujoco: Any, m: Any, pm: pin.Model, options: MujocoOptions, timestep: float, integrator: str) -> None:
+    """Gravity from Pinocchio's model, the step and integrator, and the constraints ``options`` leave on."""
     m.opt.gravity[:] = np.asarray(pm.gravity.linear, dtype=float)
     m.opt.timestep = float(timestep)
     m.opt.integrator = {
@@ -612,224 +427,20 @@ def build_mujoco_model(
         flags |= 0 if options.floor is not None else int(bits.mjDSBL_CONTACT)
         flags |= 0 if options.friction_loss else int(bits.mjDSBL_FRICTIONLOSS)
     m.opt.disableflags = flags
-    data = mujoco.MjData(m)
-    mujoco.mj_setConst(m, data)
-    built = MujocoModel(m, plant, options, tuple(notes), tuple(overlaid))
-    if check:
-        rng = np.random.default_rng(0)
-        states = [(plant.neutral(), np.zeros(plant.nv))]
-        states += [(plant.random_configuration(rng), rng.uniform(-1.0, 1.0, plant.nv)) for _ in range(2)]
-        result = _compare(built, states, BUILD_TOLERANCE, 0)
-        if not result.passed:
-            raise ModelError(
-                f"MuJoCo's model of {plant.name!r} does not reproduce Pinocchio's dynamics: "
-                + "; ".join(line.strip() for line in result.lines()[1:])
-            )
-    return built
 
 
-# ------------------------------------------------------------------ comparison
-class Discrepancy(NamedTuple):
-    """Where MuJoCo and Pinocchio differ most: one entry of M or of the bias forces."""
-
-    sample: int
-    """Index of the configuration (0 is the neutral one)."""
-    q: np.ndarray
-    """That configuration ``(nq,)`` (Pinocchio's coordinates)."""
-    joint: str
-    """The row's joint (for the bias forces, the joint)."""
-    other: str
-    """The column's joint of M (empty for the bias forces)."""
-    mujoco: float
-    """MuJoCo's value (kg m^2 or N m)."""
-    pinocchio: float
-    """Pinocchio's value."""
-    relative: float
-    """The sample's relative error: largest entry difference over the largest entry (of either engine)."""
-
-
-@dataclass(frozen=True)
-class DynamicsComparison:
-    """MuJoCo's mass matrix and bias forces against Pinocchio's over random configurations.
-
-    Relative errors are per configuration, ``max |A_mj - A_pin| / max(max |A_pin|, max |A_mj|)``
-    over the entries, and the largest over the configurations. For the bias forces the scale
-    is at least ``max |M|`` times 1 rad/s^2 (N m), so that a state where they vanish (no
-    gravity, no velocity) compares rounding with a meaningful torque instead of with zero.
-
-    Attributes:
-        robot: Name of the arm.
-        samples: Number of configurations (the neutral one, then random ones in the joint range).
-        seed: Seed of the configurations and velocities.
-        tolerance: Largest relative error that passes.
-        inertia_error: Largest relative error of M.
-        bias_error: Largest relative error of the bias forces :math:`C(q, v) v + g(q)`.
-        worst_inertia: Where M differs most (:class:`Discrepancy`).
-        worst_bias: Where the bias forces differ most.
-        mismatches: Causes found when the errors are large, in words: a body whose mass,
-            centre of mass or inertia differ, a joint whose axis or anchor differ.
-        notes: What the build changed or lumped (locked joints, massless links, mimic joints,
-            welded bodies, armature), in words.
-        parameters: MuJoCo's joint parameters in Pinocchio's joint order, each asserted equal
-            to Pinocchio's by the build: ``damping`` (N m s/rad), ``friction loss`` (N m),
-            ``armature`` (kg m^2), and ``gravity`` (m/s^2, the world vector).
-    """
-
-    robot: str
-    samples: int
-    seed: int
-    tolerance: float
-    inertia_error: float
-    bias_error: float
-    worst_inertia: Discrepancy
-    worst_bias: Discrepancy
-    mismatches: tuple[str, ...] = ()
-    notes: tuple[str, ...] = field(default=())
-    parameters: tuple[tuple[str, tuple[float, ...]], ...] = ()
-
-    @property
-    def passed(self) -> bool:
-        """Both relative errors within :attr:`tolerance`."""
-        return bool(self.inertia_error <= self.tolerance and self.bias_error <= self.tolerance)
-
-    def lines(self) -> list[str]:
-        """The report: the pass/fail line first, then the worst entries and, on failure, the causes found."""
-        verdict = "PASS" if self.passed else "FAIL"
-        wi, wb = self.worst_inertia, self.worst_bias
-        lines = [
-            f"{verdict}: MuJoCo against Pinocchio on {self.robot} over {self.samples} configurations (seed "
-            f"{self.seed}): max relative error of M {self.inertia_error:.3g}, of the bias forces "
-            f"{self.bias_error:.3g} (tolerance {self.tolerance:.3g})",
-            f"M worst at configuration {wi.sample}, entry ({wi.joint}, {wi.other}): MuJoCo {wi.mujoco:.12g}, "
-            f"Pinocchio {wi.pinocchio:.12g}",
-            f"bias worst at configuration {wb.sample}, joint {wb.joint}: MuJoCo {wb.mujoco:.12g}, "
-            f"Pinocchio {wb.pinocchio:.12g}",
-        ]
-        if self.parameters:
-            listed = ", ".join(f"{name} {list(values)}" for name, values in self.parameters)
-            lines.append(f"parameters (MuJoCo's, equal to Pinocchio's): {listed}")
-        if not self.passed:
-            lines.append(f"  at q = {np.round(wi.q if self.inertia_error > self.tolerance else wb.q, 6).tolist()}")
-            if self.mismatches:
-                lines += [f"  cause: {m}" for m in self.mismatches]
-            else:
-                lines.append("  cause: no single body or joint differs beyond the tolerance (several small ones?)")
-        return lines
-
-    def summary(self) -> str:
-        """:meth:`lines` joined."""
-        return "\n".join(self.lines())
-
-
-def _relative(a: np.ndarray, b: np.ndarray, floor: float = 0.0) -> tuple[float, int]:
-    """Largest entry difference over the largest entry of either (at least ``floor``), and its flat index."""
-    diff = np.abs(a - b)
-    scale = max(float(np.max(np.abs(b))), float(np.max(np.abs(a))), floor)
-    k = int(np.argmax(diff))
-    worst = float(diff.flat[k])
-    if worst == 0.0:
-        return 0.0, k
-    return (worst / scale if math.isfinite(worst) else math.inf), k
-
-
-def _compare(built: MujocoModel, states: list[tuple[np.ndarray, np.ndarray]], tolerance: float, seed: int
-             ) -> DynamicsComparison:  # fmt: skip
-    mujoco = import_mujoco()
-    robot = built.robot
-    model, pdata = robot.model, robot.model.createData()
-    data = mujoco.MjData(built.model)
-    names = robot.joint_names
-    best_m = (-1.0, Discrepancy(0, states[0][0], names[0], names[0], 0.0, 0.0, 0.0))
-    best_b = (-1.0, Discrepancy(0, states[0][0], names[0], "", 0.0, 0.0, 0.0))
-    for k, (q, v) in enumerate(states):
-        M_mj, b_mj = built.dynamics(q, v, data)
-        M_pin = robot.inertia(q)
-        b_pin = np.asarray(pin.nle(model, pdata, q, v)).copy()
-        rel, idx = _relative(M_mj, M_pin)
-        if rel > best_m[0]:
-            i, j = divmod(idx, robot.nv)
-            best_m = (rel, Discrepancy(k, q.copy(), names[i], names[j], float(M_mj[i, j]), float(M_pin[i, j]), rel))
-        rel, idx = _relative(b_mj, b_pin, float(np.max(np.abs(M_pin))))  # at least M's torque at 1 rad/s^2
-        if rel > best_b[0]:
-            best_b = (rel, Discrepancy(k, q.copy(), names[idx], "", float(b_mj[idx]), float(b_pin[idx]), rel))
-    failed = best_m[0] > tolerance or best_b[0] > tolerance
-    mismatches = _causes(built, tolerance, data) if failed else ()
-    m, dof = built.model, built.dof
-    parameters = tuple(
-        (name, tuple(float(x) for x in values))
-        for name, values in (("damping", m.dof_damping[dof]), ("friction loss", m.dof_frictionloss[dof]),
-                             ("armature", m.dof_armature[dof]), ("gravity", m.opt.gravity))
-    )  # fmt: skip
-    return DynamicsComparison(
-        robot.name, len(states), seed, float(tolerance), max(best_m[0], 0.0), max(best_b[0], 0.0),
-        best_m[1], best_b[1], mismatches, built.notes, parameters,
-    )  # fmt: skip
-
-
-def _lumped_inertia(m: Any, d: Any, body: int) -> pin.Inertia:
-    """MuJoCo's inertia of ``body`` with the bodies welded to it, in ``body``'s frame (after kinematics)."""
-    mujoco = import_mujoco()
-    world_body = pin.SE3(np.asarray(d.xmat[body]).reshape(3, 3).copy(), np.asarray(d.xpos[body]).copy())
-    total = pin.Inertia.Zero()
-    for other in range(m.nbody):
-        if other != body and int(m.body_weldid[other]) != body:
-            continue
-        mass = float(m.body_mass[other])
-        if mass == 0.0 and not np.any(m.body_inertia[other]):
-            continue
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, np.asarray(m.body_iquat[other]))
-        rot3 = rot.reshape(3, 3)
-        local = pin.Inertia(mass, np.asarray(m.body_ipos[other]).copy(), rot3 @ np.diag(m.body_inertia[other]) @ rot3.T)
-        world_other = pin.SE3(np.asarray(d.xmat[other]).reshape(3, 3).copy(), np.asarray(d.xpos[other]).copy())
-        total = total + world_body.actInv(world_other).act(local)
-    return total
-
-
-def _causes(built: MujocoModel, tolerance: float, data: Any) -> tuple[str, ...]:
-    """Bodies and joints that differ between the engines (joints placed at the neutral configuration), in words."""
-    robot, m = built.robot, built.model
-    model, pdata = robot.model, robot.model.createData()
-    q = robot.neutral()
-    built.dynamics(q, np.zeros(robot.nv), data)
-    pin.forwardKinematics(model, pdata, q)
-    pin.computeJointJacobians(model, pdata, q)
-    causes = []
-    scale = max(float(np.max([model.inertias[j].mass for j in range(1, model.njoints)])), 1e-12)
-    for jid in range(1, model.njoints):
-        name = str(model.names[jid])
-        iv = model.joints[jid].idx_v
-        mid = int(built.joint_ids[iv])
-        body = int(m.jnt_bodyid[mid])
-        mine, theirs = _lumped_inertia(m, data, body), model.inertias[jid]
-        parts = []
-        if abs(mine.mass - theirs.mass) > tolerance * scale:
-            parts.append(f"mass {mine.mass:.9g} kg in MuJoCo, {theirs.mass:.9g} kg in Pinocchio")
-        lever = float(np.max(np.abs(mine.lever - theirs.lever)))
-        if lever > tolerance * max(1.0, float(np.max(np.abs(theirs.lever)))):
-            parts.append(f"centre of mass {np.round(mine.lever, 9).tolist()} m in MuJoCo, "
-                         f"{np.round(theirs.lever, 9).tolist()} m in Pinocchio")  # fmt: skip
-        rot = float(np.max(np.abs(mine.inertia - theirs.inertia)))
-        if rot > tolerance * max(float(np.max(np.abs(theirs.inertia))), 1e-12 * scale):
-            parts.append(f"rotational inertia differs by {rot:.3g} kg m^2")
-        if parts:
-            causes.append(f"the body of joint {name} (link {m.body(body).name} and the links welded to it): "
-                          + ", ".join(parts))  # fmt: skip
-        jac = np.asarray(pin.getJointJacobian(model, pdata, jid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))
-        jac = jac.reshape(6, robot.nv)[:, iv]
-        axis_pin = jac[:3] if robot.joint_types[iv] == "prismatic" else jac[3:]
-        anchor_pin = pdata.oMi[jid].translation
-        axis_mj, anchor_mj = np.asarray(data.xaxis[mid]), np.asarray(data.xanchor[mid])
-        if float(np.max(np.abs(axis_pin - axis_mj))) > 1e-9 or float(np.max(np.abs(anchor_pin - anchor_mj))) > 1e-9:
-            causes.append(
-                f"joint {name}: axis {np.round(axis_mj, 9).tolist()} at {np.round(anchor_mj, 9).tolist()} m in MuJoCo, "
-                f"{np.round(axis_pin, 9).tolist()} at {np.round(anchor_pin, 9).tolist()} m in Pinocchio (world frame, "
-                "neutral configuration)"
-            )
-    gravity_mj, gravity_pin = np.asarray(m.opt.gravity), np.asarray(model.gravity.linear)
-    if not np.allclose(gravity_mj, gravity_pin, rtol=0.0, atol=1e-12):
-        causes.append(f"gravity {gravity_mj.tolist()} in MuJoCo, {gravity_pin.tolist()} in Pinocchio")
-    return tuple(causes)
+def _spot_check(mujoco: Any, built: MujocoModel) -> None:
+    """Raise unless MuJoCo's M and bias forces match the plant's at its neutral and two seeded random states."""
+    plant = built.robot
+    rng = np.random.default_rng(0)
+    states = [(plant.neutral(), np.zeros(plant.nv))]
+    states += [(plant.random_configuration(rng), rng.uniform(-1.0, 1.0, plant.nv)) for _ in range(2)]
+    result = _compare(mujoco, built, states, BUILD_TOLERANCE, 0)
+    if not result.passed:
+        raise ModelError(
+            f"MuJoCo's model of {plant.name!r} does not reproduce Pinocchio's dynamics: "
+            + "; ".join(line.strip() for line in result.lines()[1:])
+        )
 
 
 def compare_dynamics(
@@ -872,4 +483,4 @@ def compare_dynamics(
     states = [(plant.neutral(), np.zeros(plant.nv))]
     for _ in range(int(samples) - 1):
         states.append((plant.random_configuration(rng), velocity_scale * rng.uniform(-1.0, 1.0, plant.nv)))
-    return _compare(built, states, tolerance, seed)
+    return _compare(import_mujoco(), built, states, tolerance, seed)
