@@ -25,6 +25,9 @@ The cycle does no allocation-heavy work: besides the user's callbacks and the co
 reads the clock a few times, compares timestamps and copies ``q`` into a buffer (about 5 us in
 CPython). Before the clock starts, ``warm_up`` calls the controller once and resets it, so the first
 call's loading of compiled kernels is not the first cycle's overrun.
+
+A run's state and steps are a :class:`_Run`; the policies and the report (:class:`SafeTorque`, :class:`StalePolicy`,
+:class:`LoopStopReason`, :class:`LoopReport`) are defined in :mod:`pbsmc_robot.loop_records`, importable from here.
 """
 
 from __future__ import annotations
@@ -33,14 +36,13 @@ import math
 import numbers
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot._enum import TextEnum
 from pbsmc_robot.exceptions import ParameterError, PbsmcError
+from pbsmc_robot.loop_records import LoopReport, LoopStopReason, SafeTorque, StalePolicy
 from pbsmc_robot.model import RobotModel
 
 ReadState = Callable[[], Sequence[Any]]
@@ -62,114 +64,6 @@ LATE_FRACTION = 0.25
 MAX_CONSECUTIVE_ERRORS = 3
 """Default ``max_consecutive_errors``: a one-off implausible sample is ridden through, a persistent
 fault (NaN from an encoder, a singular inertia) stops the loop on its fourth cycle."""
-
-
-class SafeTorque(TextEnum):
-    """The torque a safe stop writes; behaves as its value (``"gravity"``, ``"zero"``).
-
-    ``GRAVITY`` (the default): ``g(q)`` at the last accepted configuration, so an arm whose drives
-    apply the commanded torque as is holds its pose while the brakes engage or an operator steps in,
-    instead of falling. ``ZERO``: for arms whose drives add gravity compensation themselves (``g(q)``
-    would be counted twice), or horizontal arms.
-    """
-
-    GRAVITY = "gravity"
-    ZERO = "zero"
-
-
-class StalePolicy(TextEnum):
-    """What the loop writes on a stale sample; behaves as its value (``"hold"``, ``"ramp"``).
-
-    ``HOLD`` (the default): the last torque written again; right for the brief dropouts of a
-    field bus (one or two lost packets), when the torque of a millisecond ago is still the right one.
-    ``RAMP``: at the ``j``-th stale cycle in a row, ``tau_last + min(j / ramp_cycles, 1) (tau_safe -
-    tau_last)``, linear from the torque written before the stretch to the safe torque at the last
-    accepted ``q``; the safe stop then writes the torque the ramp ended on, without a step.
-    """
-
-    HOLD = "hold"
-    RAMP = "ramp"
-
-
-class LoopStopReason(TextEnum):
-    """Why :meth:`ControlLoop.run` stopped; behaves as its value (``"completed"``...).
-
-    * ``completed``: ``duration`` or ``cycles`` reached.
-    * ``stopped``: :meth:`ControlLoop.stop` was called.
-    * ``stale data``: more than ``max_stale_cycles`` stale samples in a row.
-    * ``watchdog``: no fresh sample for more than ``watchdog_timeout`` seconds.
-    * ``controller errors``: more than ``max_consecutive_errors`` controller errors
-      (:class:`~pbsmc_robot.exceptions.PbsmcError`) in a row.
-    * ``exception``: any other exception (from the controller, ``read_state``, ``write_torque``,
-      the clock, or a ``KeyboardInterrupt``); :meth:`ControlLoop.run` re-raises it after the safe stop.
-    """
-
-    COMPLETED = "completed"
-    STOPPED = "stopped"
-    STALE_DATA = "stale data"
-    WATCHDOG = "watchdog"
-    CONTROLLER_ERRORS = "controller errors"
-    EXCEPTION = "exception"
-
-
-@dataclass(frozen=True)
-class LoopReport:
-    """What one :meth:`ControlLoop.run` did.
-
-    Attributes:
-        stop_reason: Why the loop stopped.
-        period: Loop period, s.
-        cycles: Cycles run (each called ``read_state`` once), including the one that stopped the loop.
-        missed: Deadlines skipped because they had passed when a cycle ended. ``cycles + missed`` is
-            the number of deadlines the loop went through (``ceil(duration / period)`` when a run of
-            ``duration`` completes).
-        overruns: Cycles whose work (wake-up to end of ``write_torque``) took longer than the period.
-        late: Cycles that woke up more than ``late_tolerance`` after their deadline.
-        stale: Cycles whose sample was stale (the controller was not called).
-        controller_errors: Controller calls that raised a :class:`~pbsmc_robot.exceptions.PbsmcError`.
-        first_error: ``"TypeName: message"`` of the first controller error, or None.
-        exception: The exception that stopped the loop (reason ``exception``; re-raised by ``run``), or
-            None.
-        worst_cycle_time: Longest cycle work, s.
-        mean_cycle_time: Mean cycle work, s.
-        worst_lateness: Largest wake-up delay after a deadline, s.
-        wall_time: From the start of the run to the end of the safe stop, s (the loop's clock).
-        safe_torque: The safe torque written at the stop, ``(nv,)`` N m (a copy), or None when
-            writing it failed (then ``run`` raises).
-        late_tolerance: The tolerance ``late`` was counted against, s.
-    """
-
-    stop_reason: LoopStopReason
-    period: float
-    cycles: int
-    missed: int
-    overruns: int
-    late: int
-    stale: int
-    controller_errors: int
-    first_error: str | None
-    exception: BaseException | None = field(compare=False)
-    worst_cycle_time: float
-    mean_cycle_time: float
-    worst_lateness: float
-    wall_time: float
-    safe_torque: np.ndarray | None = field(compare=False)
-    late_tolerance: float
-
-    @property
-    def ok(self) -> bool:
-        """True when the run completed (``duration`` or ``cycles`` reached)."""
-        return self.stop_reason == LoopStopReason.COMPLETED
-
-    def summary(self) -> str:
-        """One line with the counts, the worst times in microseconds and the stop reason."""
-        error = f", first error: {self.first_error}" if self.first_error else ""
-        return (
-            f"{self.stop_reason}: {self.cycles} cycles, {self.missed} missed, {self.overruns} overruns, "
-            f"{self.late} late, {self.stale} stale, {self.controller_errors} controller errors; worst cycle "
-            f"{self.worst_cycle_time * 1e6:.0f} us (mean {self.mean_cycle_time * 1e6:.0f} us), worst lateness "
-            f"{self.worst_lateness * 1e6:.0f} us, wall time {self.wall_time:.3f} s{error}"
-        )
 
 
 class ControlLoop:
@@ -336,148 +230,27 @@ class ControlLoop:
         finally:
             self._running = False
 
-    # --------------------------------------------------------------- internal
     def _run(self, end_k: float, max_cycles: float) -> LoopReport:
+        """Run the cycles (:class:`_Run`), then the safe stop, which writes the safe torque once, last."""
         self._stop_requested = False
         self._have_q = False
-        reset = getattr(self.controller, "reset", None)
-        clock, sleep, read, write = self.clock, self.sleep, self.read_state, self.write_torque
-        compute = self.controller.compute_from_velocity
-        period, late_tolerance, watchdog = self.period, self.late_tolerance, self.watchdog_timeout
-        max_stale, max_errors = self.max_stale_cycles, self.max_consecutive_errors
-        ramp = self.stale_policy == StalePolicy.RAMP
-        ramp_cycles = self.ramp_cycles
-        q_safe = self._q_safe
-
-        n_cycles = missed = overruns = late = stale = errors = 0
-        worst_work = total_work = worst_late = 0.0
-        first_error: str | None = None
-        error_run = stale_run = 0
-        last_t = -math.inf
-        last_seq: Any = None
-        last_tau: np.ndarray | None = None
-        ramp_from = ramp_to = np.zeros(self._nv)
-        q: Any = None
-        reason = LoopStopReason.COMPLETED
+        run = _Run(self, end_k, max_cycles)
         failure: BaseException | None = None
-        k = 0
-        t0 = last_fresh = math.nan
         try:
-            if callable(reset):
-                if self.warm_up:
-                    q, v, t, _ = _unpack(read())
-                    try:
-                        compute(q, v, t)
-                    except PbsmcError:
-                        pass  # the loop meets the same sample's fault in its first cycle
-                reset()
-            t0 = clock()
-            last_fresh = t0
-            while True:
-                if n_cycles >= max_cycles or k >= end_k:
-                    break
-                if self._stop_requested:
-                    reason = LoopStopReason.STOPPED
-                    break
-                deadline = t0 + k * period
-                now = clock()
-                if now < deadline:
-                    sleep(deadline - now)
-                    now = clock()
-                lateness = now - deadline
-                if lateness > late_tolerance:
-                    late += 1
-                if lateness > worst_late:
-                    worst_late = lateness
-                n_cycles += 1
-
-                sample = read()
-                if len(sample) == 3:
-                    q, v, t = sample
-                    seq = None
-                else:
-                    q, v, t, seq = _unpack(sample)
-                if t > last_t and (seq is None or seq != last_seq):
-                    last_t, last_seq = t, seq
-                    last_fresh = clock()
-                    stale_run = 0
-                    try:
-                        tau = compute(q, v, t)
-                    except PbsmcError as exc:
-                        errors += 1
-                        error_run += 1
-                        if first_error is None:
-                            first_error = f"{type(exc).__name__}: {exc}"
-                        if error_run > max_errors:
-                            reason = LoopStopReason.CONTROLLER_ERRORS
-                            break
-                        tau = last_tau if last_tau is not None else self._safe_at(q)
-                    else:
-                        error_run = 0
-                        q_safe[:] = q
-                        self._have_q = True
-                else:
-                    stale += 1
-                    stale_run += 1
-                    if clock() - last_fresh > watchdog:
-                        reason = LoopStopReason.WATCHDOG
-                        break
-                    if stale_run > max_stale:
-                        reason = LoopStopReason.STALE_DATA
-                        break
-                    if last_tau is None:
-                        last_tau = self._safe_at(q)
-                    if ramp:
-                        if stale_run == 1:
-                            ramp_from, ramp_to = last_tau, self._safe_at(q)
-                        tau = ramp_from + min(stale_run / ramp_cycles, 1.0) * (ramp_to - ramp_from)
-                    else:
-                        tau = last_tau
-                write(tau)
-                last_tau = tau
-
-                done = clock()
-                work = done - now
-                total_work += work
-                if work > worst_work:
-                    worst_work = work
-                if work > period:
-                    overruns += 1
-                k += 1
-                if done >= t0 + k * period:  # deadlines already past: skip them
-                    k_next = math.floor((done - t0) / period) + 1
-                    missed += int(min(k_next, end_k)) - k if k < end_k else 0
-                    k = k_next
+            run.start()
+            reason = run.cycles()
         except BaseException as exc:
             reason = LoopStopReason.EXCEPTION
             failure = exc
-
-        safe: np.ndarray | None = None
+        safe: np.ndarray | None = None  # the safe stop
         write_failure: BaseException | None = None
         try:
-            safe = self._safe_at(q)
-            write(safe)
+            safe = self._safe_at(run.q)
+            run.write_torque(safe)
         except BaseException as exc:
             write_failure = exc
             safe = None
-        report = LoopReport(
-            stop_reason=reason,
-            period=period,
-            cycles=n_cycles,
-            missed=missed,
-            overruns=overruns,
-            late=late,
-            stale=stale,
-            controller_errors=errors,
-            first_error=first_error,
-            exception=failure,
-            worst_cycle_time=worst_work,
-            mean_cycle_time=total_work / n_cycles if n_cycles else 0.0,
-            worst_lateness=worst_late,
-            wall_time=0.0 if math.isnan(t0) else clock() - t0,
-            safe_torque=None if safe is None else safe.copy(),
-            late_tolerance=late_tolerance,
-        )
+        report = run.report(reason, failure, safe)
         self.last_report = report
         if write_failure is not None:
             raise write_failure from failure
@@ -509,6 +282,177 @@ class ControlLoop:
             f"stale_policy={str(self.stale_policy)!r}, max_stale_cycles={self.max_stale_cycles}, "
             f"ramp_cycles={self.ramp_cycles}, max_consecutive_errors={self.max_consecutive_errors}, "
             f"watchdog_timeout={self.watchdog_timeout:g})"
+        )
+
+
+class _Run:
+    """One run of a :class:`ControlLoop`: its schedule, the counts of its report, the last sample and torque.
+
+    Each of :meth:`cycles` is: :meth:`wait` for the deadline, :meth:`read` the sample, check it is
+    :meth:`fresh`, :meth:`compute` the controller's torque or take the :meth:`stale_torque`,
+    :meth:`write` it, :meth:`account` for the time. Times in s (the loop's clock), torques N m.
+    """
+
+    def __init__(self, loop: ControlLoop, end_k: float, max_cycles: float) -> None:
+        self.loop = loop
+        self.end_k, self.max_cycles = end_k, max_cycles
+        self.reset = getattr(loop.controller, "reset", None)
+        self.clock, self.sleep = loop.clock, loop.sleep
+        self.read_state, self.write_torque = loop.read_state, loop.write_torque
+        self.controller_compute = loop.controller.compute_from_velocity
+        self.period, self.late_tolerance, self.watchdog = loop.period, loop.late_tolerance, loop.watchdog_timeout
+        self.max_stale, self.max_errors = loop.max_stale_cycles, loop.max_consecutive_errors
+        self.ramp, self.ramp_cycles = loop.stale_policy == StalePolicy.RAMP, loop.ramp_cycles
+        self.q_safe = loop._q_safe
+        self.n_cycles = self.missed = self.overruns = self.late = self.stale = self.errors = 0
+        self.worst_work = self.total_work = self.worst_late = 0.0
+        self.first_error: str | None = None
+        self.k = self.error_run = self.stale_run = 0
+        self.last_t, self.last_seq = -math.inf, None
+        self.last_tau: np.ndarray | None = None
+        self.tau: Any = None
+        self.ramp_from = self.ramp_to = np.zeros(loop._nv)
+        self.q: Any = None
+        self.t0 = self.last_fresh = math.nan
+
+    def start(self) -> None:
+        """Warm the controller up on one sample and reset it (when it has ``reset()``); start the clock."""
+        if callable(self.reset):
+            if self.loop.warm_up:
+                self.q, v, t, _ = _unpack(self.read_state())
+                try:
+                    self.controller_compute(self.q, v, t)
+                except PbsmcError:
+                    pass  # the loop meets the same sample's fault in its first cycle
+            self.reset()
+        self.t0 = self.last_fresh = self.clock()
+
+    def cycles(self) -> LoopStopReason:
+        """Run cycles until ``duration`` or ``cycles``, a :meth:`ControlLoop.stop` or a fault; why they ended."""
+        loop = self.loop
+        while self.n_cycles < self.max_cycles and self.k < self.end_k:
+            if loop._stop_requested:
+                return LoopStopReason.STOPPED
+            now = self.wait()
+            q, v, t, seq = self.read()
+            reason = self.compute(q, v, t) if self.fresh(t, seq) else self.stale_torque(q)
+            if reason is not None:
+                return reason
+            self.write()
+            self.account(now)
+        return LoopStopReason.COMPLETED
+
+    def wait(self) -> float:
+        """Sleep until cycle ``k``'s deadline, count the wake-up's lateness and the cycle; the wake-up time."""
+        deadline = self.t0 + self.k * self.period
+        now = self.clock()
+        if now < deadline:
+            self.sleep(deadline - now)
+            now = self.clock()
+        lateness = now - deadline
+        if lateness > self.late_tolerance:
+            self.late += 1
+        if lateness > self.worst_late:
+            self.worst_late = lateness
+        self.n_cycles += 1
+        return now
+
+    def read(self) -> tuple[Any, Any, Any, Any]:
+        """The sample ``(q, v, t, seq)`` (``seq`` None for a 3-tuple); ``q`` is kept for the safe torque."""
+        sample = self.read_state()
+        if len(sample) == 3:
+            q, v, t = sample
+            seq = None
+        else:
+            q, v, t, seq = _unpack(sample)
+        self.q = q
+        return q, v, t, seq
+
+    def fresh(self, t: Any, seq: Any) -> bool:
+        """Whether a sample at ``t`` (with ``seq``) is fresh; if so it becomes the last fresh sample."""
+        if t > self.last_t and (seq is None or seq != self.last_seq):
+            self.last_t, self.last_seq = t, seq
+            self.last_fresh = self.clock()
+            self.stale_run = 0
+            return True
+        return False
+
+    def compute(self, q: Any, v: Any, t: Any) -> LoopStopReason | None:
+        """:attr:`tau` from the controller; on its :class:`PbsmcError` the last torque, or a stop past the limit."""
+        try:
+            tau = self.controller_compute(q, v, t)
+        except PbsmcError as exc:
+            self.errors += 1
+            self.error_run += 1
+            if self.first_error is None:
+                self.first_error = f"{type(exc).__name__}: {exc}"
+            if self.error_run > self.max_errors:
+                return LoopStopReason.CONTROLLER_ERRORS
+            self.tau = self.last_tau if self.last_tau is not None else self.loop._safe_at(q)
+        else:
+            self.tau = tau
+            self.error_run = 0
+            self.q_safe[:] = q
+            self.loop._have_q = True
+        return None
+
+    def stale_torque(self, q: Any) -> LoopStopReason | None:
+        """:attr:`tau` for a stale sample by the stale policy, or a stop (watchdog, too many stale in a row)."""
+        self.stale += 1
+        self.stale_run += 1
+        if self.clock() - self.last_fresh > self.watchdog:
+            return LoopStopReason.WATCHDOG
+        if self.stale_run > self.max_stale:
+            return LoopStopReason.STALE_DATA
+        if self.last_tau is None:
+            self.last_tau = self.loop._safe_at(q)
+        if self.ramp:
+            if self.stale_run == 1:
+                self.ramp_from, self.ramp_to = self.last_tau, self.loop._safe_at(q)
+            self.tau = self.ramp_from + min(self.stale_run / self.ramp_cycles, 1.0) * (self.ramp_to - self.ramp_from)
+        else:
+            self.tau = self.last_tau
+        return None
+
+    def write(self) -> None:
+        """Write :attr:`tau`; it becomes the last torque."""
+        self.write_torque(self.tau)
+        self.last_tau = self.tau
+
+    def account(self, now: float) -> None:
+        """Count the work since the wake-up ``now`` (worst, total, overrun); skip the deadlines already past."""
+        done = self.clock()
+        work = done - now
+        self.total_work += work
+        if work > self.worst_work:
+            self.worst_work = work
+        if work > self.period:
+            self.overruns += 1
+        self.k += 1
+        if done >= self.t0 + self.k * self.period:  # deadlines already past: skip them
+            k_next = math.floor((done - self.t0) / self.period) + 1
+            self.missed += int(min(k_next, self.end_k)) - self.k if self.k < self.end_k else 0
+            self.k = k_next
+
+    def report(self, reason: LoopStopReason, failure: BaseException | None, safe: np.ndarray | None) -> LoopReport:
+        """The run's :class:`LoopReport`, once the safe torque ``safe`` (None: its write failed) is written."""
+        return LoopReport(
+            stop_reason=reason,
+            period=self.period,
+            cycles=self.n_cycles,
+            missed=self.missed,
+            overruns=self.overruns,
+            late=self.late,
+            stale=self.stale,
+            controller_errors=self.errors,
+            first_error=self.first_error,
+            exception=failure,
+            worst_cycle_time=self.worst_work,
+            mean_cycle_time=self.total_work / self.n_cycles if self.n_cycles else 0.0,
+            worst_lateness=self.worst_late,
+            wall_time=0.0 if math.isnan(self.t0) else self.clock() - self.t0,
+            safe_torque=None if safe is None else safe.copy(),
+            late_tolerance=self.late_tolerance,
         )
 
 
