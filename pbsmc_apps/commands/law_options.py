@@ -61,10 +61,11 @@ def discretization_from_args(args: argparse.Namespace, control_rate: float) -> D
     gain = DEFAULT_DISTURBANCE_GAIN if args.disturbance_gain is None else args.disturbance_gain
     try:
         return ImplicitStep(period, args.horizon, gain)
-    except ParameterError as exc:
-        flag = "--horizon" if "horizon" in str(exc) else "--disturbance-gain"
-        hint = f" (e.g. {2.0 * period:g} for two control periods)" if flag == "--horizon" else " (0: no estimate)"
-        raise ParameterError(f"{flag}: {exc}{hint}") from None
+    except ParameterError as exc:  # the step's own message, in the spelling of the command line
+        text = str(exc)
+        if text.startswith("horizon"):
+            raise ParameterError(f"--{text} (e.g. {2.0 * period:g} for two control periods)") from None
+        raise ParameterError(f"--disturbance-gain{text.removeprefix('disturbance_gain')} (0: no estimate)") from None
 
 
 URDF = "urdf"
