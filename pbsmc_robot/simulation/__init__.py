@@ -1,9 +1,12 @@
-"""Closed-loop simulation of a controller on a (possibly perturbed) Pinocchio plant.
+"""Closed-loop simulation of a controller on a plant object (Pinocchio's, MuJoCo's, or a user's).
 
-* :func:`simulate`: zero-order-hold controller, plant integrated on the manifold with
-  the URDF damping implicit (:mod:`pbsmc_robot.simulation.plant`), or by MuJoCo on the
-  same URDF (``engine="mujoco"``, :mod:`pbsmc_robot.simulation.mujoco_plant`, the ``mujoco``
-  extra), disturbances, noise, saturation, divergence detection;
+* :func:`simulate`: zero-order-hold controller on a :class:`SimulatedPlant`
+  (:mod:`pbsmc_robot.simulation.engines`): :class:`PinocchioPlant`, integrated on the manifold
+  with the URDF damping implicit (:mod:`pbsmc_robot.simulation.plant`), or :class:`MujocoPlant` on
+  the same URDF (``engine="mujoco"``, :mod:`pbsmc_robot.simulation.mujoco_plant`, the ``mujoco``
+  extra); disturbances, saturation, divergence detection;
+* :class:`Measurement`: what the controller is given (feedback, noise, sensor, loop faults;
+  :mod:`pbsmc_robot.simulation.measurement`);
 * :class:`SimulationResult`, :class:`SimulationMetrics`, :func:`compute_metrics`;
 * :class:`RunVerdict`, :func:`run_verdict`: whether a run tracked within a tolerance and the
   arm's limits (every result carries one);
@@ -17,12 +20,14 @@ See docs/simulation.md and docs/engines.md.
 """
 
 from pbsmc_robot.mujoco_model import MUJOCO_INTEGRATORS, MujocoOptions
-from pbsmc_robot.simulation.disturbances import SineDisturbance, StepDisturbance
+from pbsmc_robot.simulation.disturbances import Disturbances, SineDisturbance, StepDisturbance
+from pbsmc_robot.simulation.engines import PLANT_ENGINES
 from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, real_loop_faults
+from pbsmc_robot.simulation.measurement import Measurement
 from pbsmc_robot.simulation.metrics import SimulationMetrics, compute_metrics
 from pbsmc_robot.simulation.model_error import perturbed_model
 from pbsmc_robot.simulation.mujoco_plant import MujocoPlant
-from pbsmc_robot.simulation.plant import INTEGRATORS, Plant
+from pbsmc_robot.simulation.plant import INTEGRATORS, PinocchioPlant, Plant
 from pbsmc_robot.simulation.result import STATUSES, SimulationResult
 from pbsmc_robot.simulation.sensors import SENSOR_PRESETS, Sensor, SensorModel, sensor_preset
 from pbsmc_robot.simulation.simulator import (
@@ -44,7 +49,11 @@ from pbsmc_robot.simulation.verdict import (
 
 __all__ = [
     "CONTROLLER_ERROR_POLICIES",
+    "Disturbances",
     "FaultSchedule",
+    "Measurement",
+    "PLANT_ENGINES",
+    "PinocchioPlant",
     "LoopFaults",
     "PositionLimits",
     "real_loop_faults",

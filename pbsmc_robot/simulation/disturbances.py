@@ -3,15 +3,38 @@ r"""Disturbances for :func:`pbsmc_robot.simulation.simulate`: picklable ``d(t, q
 A disturbance is a simulation input: ``simulate(..., matched_disturbance=d_m,
 unmatched_disturbance=d_um)`` adds ``d_m(t, q, p)`` (N m) to :math:`\dot p` and
 ``d_um(t, q, p)`` (rad/s) to :math:`\dot q`. The classes here are frozen dataclasses of arrays
-and numbers, so they pickle to worker processes.
+and numbers, so they pickle to worker processes. :class:`Disturbances` is the pair a plant is
+given at the start of each run (:meth:`SimulatedPlant.reset <pbsmc_robot.simulation.SimulatedPlant.reset>`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+Disturbance = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+"""Protocol: ``(t, q (nq,), p (nv,)) -> d (nv,)``; matched in N m, unmatched in rad/s."""
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    r"""What a plant adds to the paper's dynamics over a run (``Original_PH_sys_with_disturbance``).
+
+    Attributes:
+        matched: :math:`d_m(t, q, p)` added to :math:`\dot p`, N m; None: none.
+        unmatched: :math:`d_{um}(t, q, p)` added to :math:`\dot q`, rad/s; None: none.
+    """
+
+    matched: Disturbance | None = None
+    unmatched: Disturbance | None = None
+
+    @property
+    def any(self) -> bool:
+        """Whether there is a disturbance at all."""
+        return self.matched is not None or self.unmatched is not None
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,8 @@
-r"""The simulated plant on MuJoCo: the same interface as :class:`~pbsmc_robot.simulation.plant.Plant`.
+r"""The plant engine on MuJoCo: :class:`MujocoPlant` (a :class:`~pbsmc_robot.simulation.SimulatedPlant`).
+
+:class:`MujocoPlant` is what ``simulate(..., engine="mujoco")`` builds; each run it makes a
+:class:`MujocoStepper` (the same interface as :class:`~pbsmc_robot.simulation.plant.Plant`: a
+fixed step, ``advance`` over a number of steps).
 
 MuJoCo integrates :math:`M(q)\dot v + n(q, v) + D_0 v = \tau + d_m` on a model built from the
 arm's URDF (:func:`pbsmc_robot.mujoco_model.build_mujoco_model`: joints matched by name,
@@ -35,6 +39,8 @@ ends the run as ``"diverged"`` and keeps the samples before it.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -48,11 +54,113 @@ from pbsmc_robot.mujoco_model import (
     build_mujoco_model,
     import_mujoco,
 )
+from pbsmc_robot.simulation.disturbances import Disturbances
+from pbsmc_robot.simulation.engines import plant_rate_value, substeps_per_period
 from pbsmc_robot.simulation.plant import Disturbance, _call
 
 
 class MujocoPlant:
-    """One simulated arm on MuJoCo: its model, two ``MjData`` (stepping, momentum) and an integrator.
+    """MuJoCo as the plant engine (:class:`~pbsmc_robot.simulation.SimulatedPlant`), on the arm's URDF.
+
+    ``simulate(robot, controller, T, plant=MujocoPlant(robot, "rk4"))`` is
+    ``simulate(robot, controller, T, engine="mujoco", mujoco_integrator="rk4")``. MuJoCo's model is
+    built at each :meth:`reset` (its ``timestep`` is the plant step of that run's control period),
+    with two fresh ``MjData``.
+
+    Args:
+        robot: The plant's model: an arm loaded from a URDF, or a copy with model error
+            (:func:`~pbsmc_robot.simulation.perturbed_model`) together with ``source``.
+        integrator: One of :data:`~pbsmc_robot.mujoco_model.MUJOCO_INTEGRATORS` (module docstring).
+        plant_rate: MuJoCo's rate ``1 / timestep``, Hz; default five times the control rate; rounded
+            up to a whole multiple of it.
+        source: The arm whose URDF is imported when ``robot`` has none (the nominal model of a
+            perturbed plant); it must have ``robot``'s joints.
+        options: Joint limits, floor, friction loss (:class:`~pbsmc_robot.mujoco_model.MujocoOptions`).
+
+    Raises:
+        ParameterError: MuJoCo not installed (with the install command), an unknown integrator, a rate
+            that is not positive, a ``source`` with other joints.
+        UnsupportedModelError, ModelError: At :meth:`reset`, see :func:`~pbsmc_robot.mujoco_model.build_mujoco_model`.
+    """
+
+    engine = "mujoco"
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        integrator: str = "implicitfast",
+        plant_rate: float | None = None,
+        *,
+        source: RobotModel | None = None,
+        options: MujocoOptions | None = None,
+    ) -> None:
+        if not isinstance(robot, RobotModel):
+            raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
+        if integrator not in MUJOCO_INTEGRATORS:
+            raise ParameterError(f"mujoco_integrator must be one of {MUJOCO_INTEGRATORS}, got {integrator!r}")
+        if source is not None and source is not robot and source.joint_names != robot.joint_names:
+            raise ParameterError(f"the plant's joints {robot.joint_names} are not the arm's {source.joint_names}")
+        import_mujoco()
+        self.robot = robot
+        self.mujoco_integrator = integrator
+        self.integrator = f"mujoco:{integrator}"
+        self.plant_rate = plant_rate_value(plant_rate)
+        self.source = source
+        self.options = options
+        self.rate = math.nan
+        self.substeps = 0
+        self._stepper: MujocoStepper | None = None
+
+    @classmethod
+    def from_shortcuts(cls, arm: RobotModel, model: RobotModel, options: Mapping[str, Any]) -> MujocoPlant:
+        """The plant of ``simulate(..., engine="mujoco", plant=model)`` with ``mujoco_integrator``, ``mujoco_options``.
+
+        ``plant_rate`` applies as on the Pinocchio plant.
+
+        ``scipy_method``, ``rtol`` and ``atol`` are ignored (the scipy integrator's).
+
+        Raises:
+            ParameterError: ``integrator`` other than ``"semi-implicit"`` (the Pinocchio plant's).
+        """
+        integrator = options.get("integrator", "semi-implicit")
+        if integrator != "semi-implicit":
+            raise ParameterError(
+                f"integrator={integrator!r} is the Pinocchio plant's; with engine='mujoco' choose "
+                "mujoco_integrator='implicitfast' (the same scheme as 'semi-implicit') or 'rk4'"
+            )
+        return cls(model, options.get("mujoco_integrator", "implicitfast"), options.get("plant_rate"),
+                   source=arm, options=options.get("mujoco_options"))  # fmt: skip
+
+    def reset(self, q0: np.ndarray, v0: np.ndarray, period: float, disturbances: Disturbances) -> None:
+        """A fresh MuJoCo model and data (:class:`MujocoStepper`) of step ``period / substeps``."""
+        self.substeps = substeps_per_period(period, self.plant_rate)
+        self._stepper = MujocoStepper(self.robot, period / self.substeps, self.mujoco_integrator,
+                                      disturbances.matched, disturbances.unmatched, source=self.source,
+                                      options=self.options)  # fmt: skip
+        self.rate = (1.0 / period) * self.substeps
+
+    @property
+    def stepper(self) -> MujocoStepper:
+        """The :class:`MujocoStepper` of the run set up by the last :meth:`reset`."""
+        if self._stepper is None:
+            raise ParameterError("the plant has no run yet: call reset(q0, v0, period, disturbances) first")
+        return self._stepper
+
+    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:math:`p = M(q) v`, ``(nv,)`` (N m s), from MuJoCo's inertia."""
+        return self.stepper.momentum(q, v)
+
+    def advance(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, v)`` one control period after ``t`` under the held ``tau`` (:meth:`MujocoStepper.advance`)."""
+        return self.stepper.advance(t, q, v, tau, self.substeps)
+
+    def __repr__(self) -> str:
+        rate = "default" if self.plant_rate is None else f"{self.plant_rate:g} Hz"
+        return f"MujocoPlant(robot={self.robot.name!r}, integrator={self.mujoco_integrator!r}, plant_rate={rate})"
+
+
+class MujocoStepper:
+    """One simulated arm on MuJoCo: its model, two ``MjData`` (stepping, momentum) and an integrator of fixed step.
 
     Args:
         robot: The plant's model: an arm loaded from a URDF, or a copy with model error
@@ -190,4 +298,4 @@ class MujocoPlant:
         return engine.configuration(d.qpos), engine.velocity(d.qvel)
 
     def __repr__(self) -> str:
-        return f"MujocoPlant(robot={self.robot.name!r}, integrator={self.integrator!r}, step={self.step:g})"
+        return f"MujocoStepper(robot={self.robot.name!r}, integrator={self.integrator!r}, step={self.step:g})"

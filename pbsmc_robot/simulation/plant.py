@@ -41,19 +41,22 @@ Integrators over one plant step :math:`h` (``pin.integrate`` for the configurati
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.simulation.disturbances import Disturbance, Disturbances
+from pbsmc_robot.simulation.engines import plant_rate_value, substeps_per_period
 
 INTEGRATORS = ("semi-implicit", "explicit", "scipy")
 """Names of the plant integrators (module docstring)."""
 
-Disturbance = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
-"""Protocol: ``(t, q (nq,), p (nv,)) -> d (nv,)``; matched in N m, unmatched in rad/s."""
+__all__ = ["INTEGRATORS", "Disturbance", "IntegrationFailed", "PinocchioPlant", "Plant"]
 
 
 class IntegrationFailed(RuntimeError):
@@ -61,7 +64,10 @@ class IntegrationFailed(RuntimeError):
 
 
 class Plant:
-    """One simulated arm: its Pinocchio model, a private ``pin.Data`` and an integrator.
+    """One simulated arm: its Pinocchio model, a private ``pin.Data`` and an integrator of fixed step.
+
+    The stepper of :class:`PinocchioPlant` (which ``simulate`` runs), usable alone: ``advance``
+    takes a number of steps (e.g. a real loop's test bench, ``tests/core/test_loop.py``).
 
     Args:
         robot: The plant's model (URDF damping :math:`D_0` as friction).
@@ -200,6 +206,90 @@ class Plant:
 
     def __repr__(self) -> str:
         return f"Plant(robot={self.robot.name!r}, integrator={self.integrator!r}, step={self.step:g})"
+
+
+class PinocchioPlant:
+    """The library's own plant engine (a :class:`~pbsmc_robot.simulation.SimulatedPlant`): Pinocchio's dynamics.
+
+    ``simulate(robot, controller, T, plant=PinocchioPlant(model, integrator="explicit"))`` is
+    ``simulate(robot, controller, T, plant=model, integrator="explicit")``; the shortcut builds this object.
+
+    Args:
+        robot: The plant's model: the controller's arm, or a copy with model error
+            (:func:`~pbsmc_robot.simulation.perturbed_model`).
+        integrator: One of :data:`INTEGRATORS` (module docstring).
+        plant_rate: Integration rate, Hz; default five times the control rate; rounded up to a
+            whole multiple of it at each :meth:`reset`. Ignored by ``"scipy"``.
+        scipy_method, rtol, atol: Options of ``solve_ivp`` (``"scipy"`` only).
+
+    Raises:
+        ParameterError: A robot that is not a RobotModel, an unknown integrator, a rate that is not positive.
+    """
+
+    engine = "pinocchio"
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        integrator: str = "semi-implicit",
+        plant_rate: float | None = None,
+        *,
+        scipy_method: str = "LSODA",
+        rtol: float = 1e-8,
+        atol: float = 1e-10,
+    ) -> None:
+        if not isinstance(robot, RobotModel):
+            raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
+        if integrator not in INTEGRATORS:
+            raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+        self.robot = robot
+        self.integrator = integrator
+        self.plant_rate = plant_rate_value(plant_rate)
+        self.scipy_method, self.rtol, self.atol = scipy_method, rtol, atol
+        self.rate = math.nan
+        self.substeps = 0
+        self._stepper: Plant | None = None
+
+    @classmethod
+    def from_shortcuts(cls, arm: RobotModel, model: RobotModel, options: Mapping[str, Any]) -> PinocchioPlant:
+        """The plant of ``simulate(..., plant=model)`` and the shortcuts ``integrator``, ``plant_rate``, ``scipy_*``.
+
+        The shortcuts of this engine: ``integrator``, ``plant_rate``, ``scipy_method``, ``rtol``, ``atol``.
+
+        Raises:
+            ParameterError: A MuJoCo option (``mujoco_integrator`` other than its default, ``mujoco_options``).
+        """
+        if options.get("mujoco_integrator", "implicitfast") != "implicitfast" or "mujoco_options" in options:
+            raise ParameterError("mujoco_integrator and mujoco_options apply to engine='mujoco'")
+        own = {name: options[name] for name in ("integrator", "plant_rate", "scipy_method", "rtol", "atol")
+               if name in options}  # fmt: skip
+        return cls(model, **own)
+
+    def reset(self, q0: np.ndarray, v0: np.ndarray, period: float, disturbances: Disturbances) -> None:
+        """A fresh stepper (its own ``pin.Data``) of step ``period / substeps`` under ``disturbances``."""
+        self.substeps = substeps_per_period(period, self.plant_rate)
+        self._stepper = Plant(self.robot, period / self.substeps, self.integrator, disturbances.matched,
+                              disturbances.unmatched, self.scipy_method, self.rtol, self.atol)  # fmt: skip
+        self.rate = math.nan if self.integrator == "scipy" else (1.0 / period) * self.substeps
+
+    @property
+    def stepper(self) -> Plant:
+        """The :class:`Plant` of the run set up by the last :meth:`reset`."""
+        if self._stepper is None:
+            raise ParameterError("the plant has no run yet: call reset(q0, v0, period, disturbances) first")
+        return self._stepper
+
+    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:math:`p = M(q) v`, ``(nv,)`` (N m s), from the plant's own inertia."""
+        return self.stepper.momentum(q, v)
+
+    def advance(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, v)`` one control period after ``t`` under the held ``tau`` (:meth:`Plant.advance`)."""
+        return self.stepper.advance(t, q, v, tau, self.substeps)
+
+    def __repr__(self) -> str:
+        rate = "default" if self.plant_rate is None else f"{self.plant_rate:g} Hz"
+        return f"PinocchioPlant(robot={self.robot.name!r}, integrator={self.integrator!r}, plant_rate={rate})"
 
 
 def _call(func: Disturbance | None, name: str, t: float, q: np.ndarray, p: np.ndarray, nv: int) -> np.ndarray | None:

@@ -376,7 +376,7 @@ def test_options_and_missing_mujoco_are_clear_errors(monkeypatch: pytest.MonkeyP
     with pytest.raises(pr.ParameterError, match="Pinocchio plant's"):
         simulate(planar, ConstantTorque([0.0, 0.0]), 0.01, engine="mujoco", integrator="scipy")
     with pytest.raises(pr.ParameterError, match="mujoco_integrator must be one of"):
-        MujocoPlant(planar, 1e-3, "leapfrog")
+        MujocoPlant(planar, "leapfrog")
     monkeypatch.setitem(sys.modules, "mujoco", None)
     with pytest.raises(pr.ParameterError, match=r'pip install "\.\[mujoco\]"'):
         simulate(planar, ConstantTorque([0.0, 0.0]), 0.01, engine="mujoco")

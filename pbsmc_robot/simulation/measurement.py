@@ -1,0 +1,229 @@
+r"""The measurement chain: what the controller is given of the plant's true state, and when.
+
+A :class:`Measurement` is a frozen description (picklable, comparable) of the whole chain, given
+to ``simulate(..., measurement=...)``; the keyword shortcuts ``sensor=``, ``noise_q/p/v=``,
+``feedback=`` and ``faults=`` of :func:`~pbsmc_robot.simulation.simulate` build one. Its stages run
+in this order every control period (:meth:`MeasurementChain.read`), the order of a real arm:
+
+1. **Feedback**: the true ``(q, p)`` (``"momentum"``, the paper's state feedback, p from the
+   plant's inertia) or ``(q, v)`` (``"velocity"``, the default with a sensor: encoders; the
+   controller forms p with its own model, through ``compute_from_velocity``).
+2. **Noise**: Gaussian, on q in the tangent space (``pin.integrate``) and on p or v, drawn from the
+   run's generator (``simulate(seed=...)``), q's draw first.
+3. **Sensor** (:mod:`~pbsmc_robot.simulation.sensors`): encoder grid, velocity source, delay.
+4. **Loop faults** (:mod:`~pbsmc_robot.simulation.faults`): the controller's clock reading,
+   skipped calls, stale samples of a dropout, one-sample velocity spikes.
+5. **Observer** (the seam, not built yet): a state estimate from the measured q, optionally v, and
+   the torque commanded (:meth:`MeasurementChain.commanded`, called after every control call).
+   It will be a field of :class:`Measurement` and a stage at the end of :meth:`MeasurementChain.read`;
+   ``simulate`` does not change.
+
+Why one object for the chain rather than stages composed by the caller: the order is physics
+(noise is on the true state before the encoder grid, faults act on what the sensor delivers), and
+the checks are between stages (a sensor measures v, so no momentum feedback; ``noise_p`` needs
+momentum feedback); one value keeps both in one place and stays a picklable record of a scenario.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from pbsmc_robot.exceptions import DimensionError, ParameterError
+from pbsmc_robot.model import RobotModel
+from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, as_loop_faults
+from pbsmc_robot.simulation.sensors import Sensor, SensorModel, as_sensor_model
+
+FEEDBACKS = ("momentum", "velocity")
+"""What the controller is given besides q: the plant's momentum p, or its velocity v."""
+
+Noise = float | tuple[Any, ...]
+
+
+def _noise_value(value: object, name: str) -> Noise:
+    """A noise level as a float or (nested) tuple of floats, so that a Measurement compares and hashes."""
+    arr = np.asarray(value, dtype=float)
+    if not (np.all(arr >= 0.0) and np.all(np.isfinite(arr))):
+        raise ParameterError(f"{name} must be finite and >= 0, got {arr.tolist()}")
+    listed = arr.tolist()
+    return tuple(listed) if isinstance(listed, list) else float(listed)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Measurement:
+    """What the controller measures (module docstring): feedback, noise, sensor, loop faults.
+
+    Keyword-only; the defaults are the exact state with momentum feedback and a perfect loop.
+
+    Attributes:
+        sensor: A :class:`~pbsmc_robot.simulation.SensorModel` or a preset name (stored as the
+            model); default the ideal sensor (exact q and v, no delay).
+        feedback: ``"momentum"`` or ``"velocity"`` (:data:`FEEDBACKS`); default ``"momentum"``
+            with the ideal sensor, ``"velocity"`` with another (stored resolved).
+        noise_q: Standard deviation of the noise on q (tangent), rad; a number or ``(nv,)``.
+        noise_p: Of the noise on p, N m s (momentum feedback only).
+        noise_v: Of the noise on v, rad/s (velocity feedback only).
+        faults: The faults of a real loop (:class:`~pbsmc_robot.simulation.LoopFaults`); None or a
+            :attr:`~pbsmc_robot.simulation.LoopFaults.is_none` value: a perfect loop (stored as None).
+
+    Raises:
+        ParameterError: An unknown sensor preset or feedback, a sensor with momentum feedback, a
+            negative or non-finite noise, ``noise_v`` with momentum or ``noise_p`` with velocity
+            feedback, faults that are not a LoopFaults.
+    """
+
+    sensor: SensorModel | str | None = None
+    feedback: str | None = None
+    noise_q: Noise = 0.0
+    noise_p: Noise = 0.0
+    noise_v: Noise = 0.0
+    faults: LoopFaults | None = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "faults", as_loop_faults(self.faults))
+        sensor = as_sensor_model(self.sensor)
+        set_(self, "sensor", sensor)
+        feedback = self.feedback
+        if feedback is None:
+            feedback = "momentum" if sensor.is_ideal else "velocity"
+        if feedback not in FEEDBACKS:
+            raise ParameterError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
+        if not sensor.is_ideal and feedback != "velocity":
+            raise ParameterError("a sensor measures (q, v): use feedback='velocity' (the default with a sensor)")
+        set_(self, "feedback", feedback)
+        for name in ("noise_q", "noise_p", "noise_v"):
+            set_(self, name, _noise_value(getattr(self, name), name))
+        if feedback == "momentum" and np.any(np.asarray(self.noise_v) > 0.0):
+            raise ParameterError("noise_v applies to feedback='velocity'; with momentum feedback use noise_p")
+        if feedback == "velocity" and np.any(np.asarray(self.noise_p) > 0.0):
+            raise ParameterError("noise_p applies to feedback='momentum'; with velocity feedback use noise_v")
+
+    @property
+    def sensor_model(self) -> SensorModel:
+        """The sensor as a :class:`~pbsmc_robot.simulation.SensorModel` (never a name after construction)."""
+        assert isinstance(self.sensor, SensorModel)
+        return self.sensor
+
+    @property
+    def momentum_feedback(self) -> bool:
+        """Whether the controller is given p (``compute``) rather than v (``compute_from_velocity``)."""
+        return self.feedback == "momentum"
+
+    def start(
+        self, robot: RobotModel, momentum_of: Any, dt: float, n_samples: int, rng: np.random.Generator
+    ) -> MeasurementChain:
+        """The chain of one run (:class:`MeasurementChain`).
+
+        Args:
+            robot: The controller's arm (the noise on q is integrated on it; the sensor reads its joints).
+            momentum_of: The plant's ``momentum(q, v)`` (a spike enters p through the plant's inertia).
+            dt: Control period, s.
+            n_samples: Control instants of the run.
+            rng: The run's generator of the noise.
+
+        Raises:
+            DimensionError: A per-joint noise of the wrong length.
+            ParameterError: A sensor meant for another rate, faults that fall after the run or on a
+                joint the arm does not have.
+        """
+        return MeasurementChain(self, robot, momentum_of, dt, n_samples, rng)
+
+
+class MeasurementChain:
+    """The measurement of one run (:meth:`Measurement.start`): call :meth:`read` once per control instant, in order.
+
+    Attributes:
+        measurement: The description.
+        faults: The run's loop faults (None: a perfect loop).
+        momentum_feedback: Whether ``read`` gives p (else v).
+    """
+
+    def __init__(
+        self,
+        measurement: Measurement,
+        robot: RobotModel,
+        momentum_of: Any,
+        dt: float,
+        n_samples: int,
+        rng: np.random.Generator,
+    ) -> None:
+        nv = robot.nv
+        self.measurement = measurement
+        self.momentum_feedback = measurement.momentum_feedback
+        self.faults = measurement.faults
+        self._std_q = _noise(measurement.noise_q, "noise_q", nv)
+        std_p = _noise(measurement.noise_p, "noise_p", nv)
+        std_v = _noise(measurement.noise_v, "noise_v", nv)
+        self._std_x = std_p if self.momentum_feedback else std_v
+        sensor = measurement.sensor_model
+        self._meter: Sensor | None = None if sensor.is_ideal else sensor.start(robot, dt)
+        plan = None if self.faults is None else self.faults.schedule(n_samples, dt, nv)
+        self._delivery = None if plan is None else FaultDelivery(plan, self.momentum_feedback, momentum_of)
+        self._rng = rng
+        self._model = robot.model
+        self._nv = nv
+
+    def read(
+        self, k: int, t: float, q: np.ndarray, v: np.ndarray, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, float, bool]:
+        """What the controller gets at step k from the true state: ``(q, p or v, its clock reading, called)``.
+
+        ``called`` is False when the loop skips this call (a missed cycle): the previous torque is held.
+        """
+        std_q, std_x = self._std_q, self._std_x
+        nv = self._nv
+        q_meas = q if std_q is None else pin.integrate(self._model, q, std_q * self._rng.standard_normal(nv))
+        x_meas = p if self.momentum_feedback else v
+        if std_x is not None:
+            x_meas = x_meas + std_x * self._rng.standard_normal(nv)
+        if self._meter is not None:
+            q_meas, x_meas = self._meter.measure(q_meas, x_meas)
+        delivery = self._delivery
+        if delivery is None:
+            return q_meas, x_meas, t, True
+        q_meas, x_meas = delivery.deliver(k, q, q_meas, x_meas)
+        return q_meas, x_meas, delivery.times[k], not delivery.skipped[k]
+
+    def commanded(self, k: int, tau: np.ndarray) -> None:
+        """The torque commanded at step k (held over a skipped or failed call): the observer's input (the seam)."""
+
+
+class FaultDelivery:
+    """What the controller is given under loop faults: stale samples in a dropout, velocity spikes.
+
+    The samples before a dropout are kept (copied) so that a dropout repeats the last one the
+    controller got before it (without that sample's spike, which lasts one sample).
+    """
+
+    def __init__(self, plan: FaultSchedule, momentum: bool, momentum_of: Any) -> None:
+        self.times = plan.times
+        self.skipped = plan.skipped
+        self.stale = plan.stale
+        self.spikes = plan.spikes
+        self.momentum = momentum
+        self.momentum_of = momentum_of
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+
+    def deliver(self, k: int, q: np.ndarray, q_meas: np.ndarray, x_meas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (q, p or v) given at step k: the measurement, or the stale one, plus a spike."""
+        if self.stale[k] and self._last is not None:
+            q_meas, x_meas = self._last
+        else:
+            self._last = (np.array(q_meas, dtype=float), np.array(x_meas, dtype=float))
+        spike = self.spikes.get(k)
+        if spike is not None:  # in velocity; through the plant's inertia with momentum feedback
+            x_meas = x_meas + (self.momentum_of(q, spike) if self.momentum else spike)
+        return q_meas, x_meas
+
+
+def _noise(value: Noise, name: str, nv: int) -> np.ndarray | None:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(nv, float(arr))
+    if arr.shape != (nv,):
+        raise DimensionError(name, (nv,), arr.shape)
+    return arr if np.any(arr > 0.0) else None
