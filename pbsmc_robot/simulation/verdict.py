@@ -49,426 +49,51 @@ The sentences are written in one place, :func:`describe_finding` and :func:`verd
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pbsmc_robot._enum import TextEnum
-from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import DimensionError, ParameterError
+from pbsmc_robot.simulation.verdict_records import (
+    DECAY_FACTOR,
+    DEFAULT_TOLERANCE_FLOOR,
+    DEFAULT_TOLERANCE_FRACTION,
+    FAILURES,
+    JOINT_LIMIT_TOLERANCE,
+    MAX_LIMIT_RANGE,
+    VERDICT_STATUSES,
+    CheckKind,
+    Finding,
+    PositionLimits,
+    RunVerdict,
+    VerdictStatus,
+    _frozen,
+)
+from pbsmc_robot.simulation.verdict_text import describe_finding, verdict_lines
 
 if TYPE_CHECKING:
     from pbsmc_robot.simulation.result import SimulationResult
 
-DEFAULT_TOLERANCE_FRACTION = 0.01
-"""Default tolerance: this fraction of each joint's peak-to-peak range of q_d over the run."""
-
-DEFAULT_TOLERANCE_FLOOR = 1e-3
-"""Smallest default tolerance, rad (m for prismatic joints): a still or slow q_d gets this."""
-
-DECAY_FACTOR = 2.0
-"""An error above the tolerance that fell by more than this factor between the two halves of
-the settling window is still converging."""
-
-JOINT_LIMIT_TOLERANCE = 1e-6
-"""How far q_d or q may leave a joint's URDF range before the ``joint_limits`` check fails, rad
-(m for prismatic joints): rounding, not a margin."""
-
-MAX_LIMIT_RANGE = 1e6
-"""A joint whose URDF range is wider than this has no position limits (as in
-:meth:`~pbsmc_robot.model.RobotModel.tangent_bounds`)."""
-
-
-class CheckKind(TextEnum):
-    """What a :class:`Finding` checked; compares, hashes, prints and serialises as its value (``"tolerance"``...)."""
-
-    TOLERANCE = "tolerance"
-    CONVERGENCE = "convergence"
-    EFFORT = "effort"
-    TORQUE_RATE = "torque_rate"
-    JOINT_LIMITS = "joint_limits"
-    SATURATION = "saturation"
-    COMPLETION = "completion"
+__all__ = [
+    "DECAY_FACTOR",
+    "DEFAULT_TOLERANCE_FLOOR",
+    "DEFAULT_TOLERANCE_FRACTION",
+    "FAILURES",
+    "JOINT_LIMIT_TOLERANCE",
+    "MAX_LIMIT_RANGE",
+    "VERDICT_STATUSES",
+    "CheckKind",
+    "Finding",
+    "PositionLimits",
+    "RunVerdict",
+    "VerdictStatus",
+    "default_tolerance",
+    "describe_finding",
+    "run_verdict",
+    "verdict_lines",
+]
 
 
-class VerdictStatus(TextEnum):
-    """A :attr:`RunVerdict.status`: ``ok`` or the failure of a check; behaves as its value (``"ok"``...)."""
-
-    OK = "ok"
-    MISSED_TOLERANCE = "missed_tolerance"
-    STILL_CONVERGING = "still_converging"
-    SATURATED = "saturated"
-    EXCEEDED_TORQUE_RATE = "exceeded_torque_rate"
-    EXCEEDED_EFFORT = "exceeded_effort"
-    EXCEEDED_JOINT_LIMITS = "exceeded_joint_limits"
-    INCOMPLETE = "incomplete"
-    DIVERGED = "diverged"
-
-    @property
-    def severity(self) -> int:
-        """Rank in :data:`VERDICT_STATUSES`: 0 for ``ok``, the higher the more severe."""
-        return VERDICT_STATUSES.index(self)
-
-
-VERDICT_STATUSES: tuple[VerdictStatus, ...] = tuple(VerdictStatus)
-"""Possible :attr:`RunVerdict.status` values, least severe first; the verdict names the most
-severe failure. ``incomplete``: the run stopped on a controller or integrator error."""
-
-FAILURES: Mapping[CheckKind, VerdictStatus] = {
-    CheckKind.TOLERANCE: VerdictStatus.MISSED_TOLERANCE,
-    CheckKind.CONVERGENCE: VerdictStatus.STILL_CONVERGING,
-    CheckKind.EFFORT: VerdictStatus.EXCEEDED_EFFORT,
-    CheckKind.TORQUE_RATE: VerdictStatus.EXCEEDED_TORQUE_RATE,
-    CheckKind.JOINT_LIMITS: VerdictStatus.EXCEEDED_JOINT_LIMITS,
-    CheckKind.SATURATION: VerdictStatus.SATURATED,
-    CheckKind.COMPLETION: VerdictStatus.DIVERGED,
-}
-"""The verdict status each check gives when it fails (``completion``: ``incomplete`` unless the run diverged)."""
-
-
-@dataclass(frozen=True)
-class Finding:
-    """One check of a run: what was measured against which threshold, and whether it passed.
-
-    A value without prose: :func:`describe_finding` writes its sentence.
-
-    Attributes:
-        kind: What was checked (:class:`CheckKind`).
-        passed: Whether the check passed.
-        measured: The measured value of the worst joint: ``tolerance``: its largest error after
-            settling; ``convergence``: its largest error in the later half of the window;
-            ``effort``: its peak torque; ``torque_rate``: its peak torque rate;
-            ``joint_limits``: the largest excursion of ``source`` beyond the joint's range
-            (negative: the smallest margin inside it); ``saturation``: the saturated control
-            steps; ``completion``: the simulated time covered, s.
-        threshold: What ``measured`` was held against: the joint's tolerance (``tolerance``,
-            ``convergence``), its effort limit (``inf``: none), the torque-rate limit,
-            :data:`JOINT_LIMIT_TOLERANCE`, 0 saturated steps; ``nan`` for ``completion``.
-        joint: Index of the worst joint (largest measured/threshold; ``joint_limits``: largest
-            excursion), None if not per joint.
-        count: How many broke the check: samples after settling with an error above the
-            tolerance; still-converging joints; samples with a torque above its limit;
-            control steps above the torque-rate limit; samples with q_d or q out of a range;
-            saturated control steps; 1 for an incomplete run.
-        unit: Unit of ``measured`` and ``threshold``.
-        time: First time the check broke, s (``nan`` if it did not, or for ``convergence``).
-        reference: ``convergence``: the worst joint's largest error in the earlier half of the
-            window; ``tolerance``: the start of the window :math:`t_s`; ``joint_limits``: the
-            largest excursion of the other signal (q when ``source`` is q_d, and the reverse) on
-            that joint; else ``nan``.
-        status: ``completion``: the result's status; else ``""``.
-        limits: ``joint_limits``: the worst joint's range ``(lower, upper)``; else None.
-        source: ``joint_limits``: ``"q_d"`` when the desired trajectory leaves the worst joint's
-            range by more than the tolerance (it asks for it), else ``"q"`` (the state); else ``""``.
-    """
-
-    kind: CheckKind
-    passed: bool
-    measured: float
-    threshold: float
-    joint: int | None = None
-    count: int = 0
-    unit: str = ""
-    time: float = math.nan
-    reference: float = math.nan
-    status: str = ""
-    limits: tuple[float, float] | None = None
-    source: str = ""
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "kind", CheckKind(self.kind))  # a kind given by its value
-
-    @property
-    def failure(self) -> VerdictStatus:
-        """The verdict status this check gives when it fails."""
-        if self.kind is CheckKind.COMPLETION and self.status != "diverged":
-            return VerdictStatus.INCOMPLETE
-        return FAILURES[self.kind]
-
-    @property
-    def ratio(self) -> float:
-        """How far: ``measured / threshold`` (``nan`` without a finite positive threshold)."""
-        if not (math.isfinite(self.threshold) and self.threshold > 0):
-            return math.nan
-        return self.measured / self.threshold
-
-    def describe(self, joint_names: Sequence[str] | None = None, hint: str | None = None) -> str:
-        """One sentence naming what was measured and the threshold (:func:`describe_finding`)."""
-        return describe_finding(self, joint_names, hint)
-
-    def as_dict(self) -> dict:
-        """JSON-ready dictionary (``inf``/``nan`` as ``None``)."""
-        return {
-            "kind": self.kind.value,
-            "passed": self.passed,
-            "failure": None if self.passed else self.failure.value,
-            "measured": finite_or_none(self.measured),
-            "threshold": finite_or_none(self.threshold),
-            "ratio": finite_or_none(self.ratio),
-            "joint": self.joint,
-            "count": self.count,
-            "unit": self.unit,
-            "time": finite_or_none(self.time),
-            "reference": finite_or_none(self.reference),
-            "status": self.status or None,
-            "limits": None if self.limits is None else [finite_or_none(x) for x in self.limits],
-            "source": self.source or None,
-        }
-
-
-@dataclass(frozen=True)
-class PositionLimits:
-    """The URDF position limits the ``joint_limits`` check holds q_d and q against, per joint (velocity order).
-
-    Only joints with finite, sane limits are checked: one configuration coordinate (revolute,
-    prismatic, helical; not continuous), ``upper > lower`` and a range of at most
-    :data:`MAX_LIMIT_RANGE` (what :meth:`~pbsmc_robot.model.RobotModel.tangent_bounds` reads).
-    Read-only arrays.
-
-    Attributes:
-        lower: Lower limit ``(nv,)``, rad (m for prismatic joints); ``-inf`` for a joint without limits.
-        upper: Upper limit ``(nv,)``; ``inf`` for a joint without limits.
-        column: Column of ``q`` and ``q_d`` holding each joint's position ``(nv,)``; -1 for a
-            joint without limits.
-    """
-
-    lower: np.ndarray
-    upper: np.ndarray
-    column: np.ndarray
-
-    def __post_init__(self) -> None:
-        lower = _frozen(self.lower)
-        upper = _frozen(self.upper)
-        column = np.array(self.column, dtype=np.int64)
-        if not (lower.ndim == 1 and lower.shape == upper.shape == column.shape):
-            raise DimensionError("position limits", ("nv",), (lower.shape, upper.shape, column.shape),
-                                 "(lower, upper, column) of the same length")  # fmt: skip
-        column.setflags(write=False)
-        object.__setattr__(self, "lower", lower)
-        object.__setattr__(self, "upper", upper)
-        object.__setattr__(self, "column", column)
-
-    @classmethod
-    def from_model(cls, model: Any) -> PositionLimits:
-        """The limits of a ``pinocchio.Model``'s joints (``lowerPositionLimit``, ``upperPositionLimit``)."""
-        nv = int(model.nv)
-        lower, upper = np.full(nv, -math.inf), np.full(nv, math.inf)
-        column = np.full(nv, -1, dtype=np.int64)
-        for jid in range(1, int(model.njoints)):
-            joint = model.joints[jid]
-            if joint.nq != 1 or joint.nv != 1:
-                continue  # continuous (cos, sin) and multi-dof joints: no position range
-            iq, iv = int(joint.idx_q), int(joint.idx_v)
-            low, up = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
-            if math.isfinite(low) and math.isfinite(up) and up > low and up - low <= MAX_LIMIT_RANGE:
-                lower[iv], upper[iv], column[iv] = low, up, iq
-        return cls(lower, upper, column)
-
-    @property
-    def limited(self) -> np.ndarray:
-        """Which joints have a range the check holds them to ``(nv,)`` bool."""
-        return self.column >= 0
-
-    def as_dict(self) -> dict:
-        """JSON-ready dictionary (no limit as None)."""
-        return {
-            "lower": [finite_or_none(x) for x in self.lower],
-            "upper": [finite_or_none(x) for x in self.upper],
-            "column": [int(c) for c in self.column],
-        }
-
-
-@dataclass(frozen=True)
-class RunVerdict:
-    """Whether a run was good, from :func:`run_verdict`.
-
-    Attributes:
-        status: :attr:`VerdictStatus.OK` or the most severe failure (:data:`VERDICT_STATUSES`).
-        findings: One :class:`Finding` per check made, in the order tolerance, convergence,
-            effort, torque rate, joint limits, saturation, completion.
-        tolerance: Per-joint tolerance used ``(nv,)``, rad (m for prismatic joints).
-        default_tolerance: Whether ``tolerance`` is the default rule (else it was given).
-        settling_time: Start :math:`t_s` of the window of the tracking checks, s.
-        effort_limit: Per-joint effort limit used ``(nv,)``, N m (``inf``: none).
-        torque_rate_limit: Per-joint torque-rate limit ``(nv,)``, N m/s, or None (not checked).
-    """
-
-    status: VerdictStatus
-    findings: tuple[Finding, ...]
-    tolerance: np.ndarray
-    default_tolerance: bool
-    settling_time: float
-    effort_limit: np.ndarray
-    torque_rate_limit: np.ndarray | None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "status", VerdictStatus(self.status))  # a status given by its value
-
-    @property
-    def passed(self) -> bool:
-        """Whether every check passed."""
-        return self.status is VerdictStatus.OK
-
-    @property
-    def failed(self) -> tuple[Finding, ...]:
-        """The findings that failed."""
-        return tuple(f for f in self.findings if not f.passed)
-
-    @property
-    def failures(self) -> tuple[VerdictStatus, ...]:
-        """The failure of every failed finding, in the order of :attr:`findings`."""
-        return tuple(f.failure for f in self.failed)
-
-    @property
-    def failure_names(self) -> tuple[VerdictStatus, ...]:
-        """The distinct failures, most severe first (the first is :attr:`status`)."""
-        return tuple(sorted(set(self.failures), key=lambda s: s.severity, reverse=True))
-
-    def finding(self, kind: CheckKind | str) -> Finding | None:
-        """The finding of one check, None if it was not made."""
-        return next((f for f in self.findings if f.kind == kind), None)
-
-    def lines(self, joint_names: Sequence[str] | None = None, hints: Mapping[str, str] | None = None) -> list[str]:
-        """Printable lines: the verdict, then one line per check (:func:`verdict_lines`)."""
-        return verdict_lines(self, joint_names, hints)
-
-    def as_dict(self) -> dict:
-        """JSON-ready dictionary (arrays as lists, ``inf``/``nan`` as ``None``)."""
-        return {
-            "status": self.status.value,
-            "passed": self.passed,
-            "failures": [s.value for s in self.failure_names],
-            "tolerance": [finite_or_none(x) for x in self.tolerance],
-            "default_tolerance": self.default_tolerance,
-            "settling_time": finite_or_none(self.settling_time),
-            "effort_limit": [finite_or_none(x) for x in self.effort_limit],
-            "torque_rate_limit": None
-            if self.torque_rate_limit is None
-            else [finite_or_none(x) for x in self.torque_rate_limit],
-            "findings": [f.as_dict() for f in self.findings],
-        }
-
-
-# ------------------------------------------------------------------------ the prose
-def verdict_lines(
-    verdict: RunVerdict, joint_names: Sequence[str] | None = None, hints: Mapping[str, str] | None = None
-) -> list[str]:
-    """Printable lines: ``verdict: PASS`` or ``verdict: FAIL (...)``, then one line per check.
-
-    Failed checks come first, marked ``FAIL``; passed ones are marked ``pass``.
-
-    Args:
-        verdict: The verdict.
-        joint_names: Names of the joints.
-        hints: Per :class:`CheckKind` (its value), text appended after the threshold (e.g. the
-            option that sets it).
-    """
-    hints = hints or {}
-    if verdict.passed:
-        head = "verdict: PASS"
-    else:
-        head = f"verdict: FAIL ({', '.join(s.value for s in verdict.failure_names)})"
-    ordered = list(verdict.failed) + [f for f in verdict.findings if f.passed]
-    return [head] + [
-        f"  {'FAIL' if not f.passed else 'pass'}  {describe_finding(f, joint_names, hints.get(f.kind.value))}"
-        for f in ordered
-    ]
-
-
-def describe_finding(finding: Finding, joint_names: Sequence[str] | None = None, hint: str | None = None) -> str:
-    """One sentence naming what was measured and the threshold, e.g. for a console.
-
-    Args:
-        finding: The finding.
-        joint_names: Names of the joints (default ``joint 0``, ``joint 1``...).
-        hint: Appended in parentheses after the threshold (e.g. the option that sets it).
-    """
-    f = finding
-    where = "" if f.joint is None else f" on {_joint(f.joint, joint_names)}"
-    note = f" ({hint})" if hint else ""
-    u = f.unit
-    if f.kind is CheckKind.TOLERANCE:
-        head = f"tracking error {f.measured:.3g} {u}{where} after settling (t >= {f.reference:.3g} s)"
-        if f.passed:
-            return f"{head} within the tolerance {f.threshold:.3g} {u}{note}"
-        return (
-            f"{head} exceeds the tolerance {f.threshold:.3g} {u}{note}: {f.ratio:.3g} times it, "
-            f"{_n(f.count, 'sample')} over from t = {f.time:.3g} s"
-        )
-    if f.kind is CheckKind.CONVERGENCE:
-        if not math.isfinite(f.measured):
-            return "convergence not assessed (too few samples after settling)"
-        halves = f"max error {f.reference:.3g} then {f.measured:.3g} {u}{where} in the two halves of the window"
-        if f.passed:
-            if f.measured <= f.threshold:
-                return f"settled: {halves}, within the tolerance {f.threshold:.3g} {u}{note}"
-            if f.measured >= f.reference:
-                return f"error not decaying: {halves}"
-            return f"error settled or decaying slowly: {halves} (fell by less than a factor {DECAY_FACTOR:g})"
-        return (
-            f"still converging: {halves}, a fall by more than a factor {DECAY_FACTOR:g}, still above the "
-            f"tolerance {f.threshold:.3g} {u}{note}, on {_n(f.count, 'joint')}: run longer or start closer to q_d"
-        )
-    if f.kind is CheckKind.EFFORT:
-        if not math.isfinite(f.threshold):
-            return f"peak torque {f.measured:.3g} {u}{where}; no effort limit{note}"
-        if f.passed:
-            return f"peak torque {f.measured:.3g} {u}{where} within its effort limit {f.threshold:.3g} {u}{note}"
-        return (
-            f"torque {f.measured:.3g} {u}{where} exceeds its effort limit {f.threshold:.3g} {u}{note} "
-            f"by {f.measured - f.threshold:.3g} {u} ({f.ratio:.3g} times it), "
-            f"{_n(f.count, 'sample')} over from t = {f.time:.3g} s"
-        )
-    if f.kind is CheckKind.TORQUE_RATE:
-        if f.passed:
-            return f"peak torque rate {f.measured:.4g} {u}{where} within the limit {f.threshold:.4g} {u}{note}"
-        return (
-            f"torque rate {f.measured:.4g} {u}{where} exceeds the limit {f.threshold:.4g} {u}{note}: "
-            f"{f.ratio:.3g} times it, {_n(f.count, 'control step')} over from t = {f.time:.3g} s"
-        )
-    if f.kind is CheckKind.JOINT_LIMITS:
-        return _describe_joint_limits(f, where, note)
-    if f.kind is CheckKind.SATURATION:
-        if f.passed:
-            return f"no torque clipped at a limit{note}"
-        return (
-            f"torque clipped at its limit at {_n(f.count, 'control step')} (most{where}) from "
-            f"t = {f.time:.3g} s: the controller asked for more than the limit{note}"
-        )
-    if f.passed:
-        return f"run completed ({f.measured:.4g} s)"
-    return f"run {f.status}: stopped at t = {f.measured:.4g} s{note}"
-
-
-def _describe_joint_limits(f: Finding, where: str, note: str) -> str:
-    u = f.unit
-    span = "" if f.limits is None else f" [{f.limits[0]:.6g}, {f.limits[1]:.6g}] {u}"
-    if not math.isfinite(f.measured):
-        return f"joint limits not assessed (no finite position){note}"
-    if f.passed:
-        if f.measured <= 0.0:
-            return f"q_d and q within the joint ranges: closest{where}, {-f.measured:.3g} {u} inside{span}{note}"
-        return (
-            f"q_d and q within the joint ranges up to the tolerance {f.threshold:.3g} {u}: {f.measured:.3g} {u} "
-            f"outside{span}{where}{note}"
-        )
-    who = "desired trajectory q_d" if f.source == "q_d" else "state q"
-    other = "q" if f.source == "q_d" else "q_d"
-    if not math.isfinite(f.reference):
-        also = ""
-    elif f.reference > f.threshold:
-        also = f"; {other} leaves it by {f.reference:.3g} {u}"
-    else:
-        also = f"; {other} stays within it"
-    return (
-        f"{who}{where} leaves its range{span} by {f.measured:.3g} {u} (tolerance {f.threshold:.3g} {u}){note}, "
-        f"{_n(f.count, 'sample')} out from t = {f.time:.3g} s{also}"
-    )
-
-
-# ------------------------------------------------------------------------ the checks
 def default_tolerance(desired_range: np.ndarray) -> np.ndarray:
     """Per-joint default tolerance: ``max(0.01 * range, 1e-3)`` (rad or m; nan range: the floor)."""
     span = np.asarray(desired_range, dtype=float)
@@ -503,66 +128,17 @@ def run_verdict(
         DimensionError: A per-joint argument of the wrong length.
     """
     t = np.asarray(result.t, dtype=float)
-    error = np.asarray(result.tracking_error, dtype=float)
     tau = np.asarray(result.tau, dtype=float)
     nv = tau.shape[1]
-    t0 = float(t[0]) if t.size else 0.0
     settle = float(result.metrics.settling_time) if settling_time is None else float(settling_time)
     if not settle >= 0.0:
         raise ParameterError(f"settling_time must be >= 0, got {settling_time!r}")
-
-    if tolerance is None:
-        tol = default_tolerance(_desired_range(result, nv))
-    else:
-        tol = _per_joint(tolerance, "tolerance", nv)
-    findings: list[Finding] = []
-    t = t - t0
-
-    if t.size and np.any(np.isfinite(error)):
-        findings += _tracking_findings(t, np.abs(error), tol, settle)
-
-    limits = getattr(result, "effort_limit", None) if effort_limit is None else effort_limit
-    eff = np.full(nv, math.inf) if limits is None else _per_joint(limits, "effort_limit", nv, allow_inf=True)
-    findings.append(_limit_finding(CheckKind.EFFORT, t, np.abs(tau), eff, "N m"))
-
-    rate_limit = None if torque_rate_limit is None else _per_joint(torque_rate_limit, "torque_rate_limit", nv)
-    if rate_limit is not None:
-        rate = np.abs(np.diff(tau, axis=0)) / float(result.metrics.control_period)
-        findings.append(_limit_finding(CheckKind.TORQUE_RATE, t, rate, rate_limit, "N m/s"))
-
-    position_limits = getattr(result, "position_limits", None)
-    if position_limits is not None:
-        limit_finding = _joint_limit_finding(t, result.q, result.q_d, position_limits)
-        if limit_finding is not None:
-            findings.append(limit_finding)
-
-    count = int(result.saturation_count)
-    findings.append(
-        Finding(
-            CheckKind.SATURATION,
-            passed=count == 0,
-            measured=float(count),
-            threshold=0.0,
-            joint=int(np.argmax(np.asarray(result.saturation_hits, dtype=float))) if count else None,
-            count=count,
-            unit="control steps",
-            time=_first_saturation(result, t) if count else math.nan,
-        )
-    )
-    done = result.status == "ok"
-    covered = float(t[-1]) if t.size else 0.0
-    findings.append(
-        Finding(
-            CheckKind.COMPLETION,
-            passed=done,
-            measured=covered,
-            threshold=math.nan,
-            count=0 if done else 1,
-            unit="s",
-            time=math.nan if done else covered,
-            status=result.status,
-        )
-    )
+    tol = default_tolerance(_desired_range(result, nv)) if tolerance is None else _per_joint(tolerance, "tolerance", nv)
+    t = t - (float(t[0]) if t.size else 0.0)
+    findings = _tracking_check(result, t, tol, settle)
+    eff, rate_limit, limit_findings = _limit_checks(result, t, tau, effort_limit, torque_rate_limit)
+    findings += limit_findings
+    findings += _run_checks(result, t)
     failures = [f.failure for f in findings if not f.passed]
     return RunVerdict(
         status=max(failures, key=lambda s: s.severity, default=VerdictStatus.OK),
@@ -573,6 +149,66 @@ def run_verdict(
         effort_limit=_frozen(eff),
         torque_rate_limit=None if rate_limit is None else _frozen(rate_limit),
     )
+
+
+def _tracking_check(result: SimulationResult, t: np.ndarray, tol: np.ndarray, settle: float) -> list[Finding]:
+    """The ``tolerance`` and ``convergence`` findings; none without a finite tracking error."""
+    error = np.asarray(result.tracking_error, dtype=float)
+    if t.size and np.any(np.isfinite(error)):
+        return _tracking_findings(t, np.abs(error), tol, settle)
+    return []
+
+
+def _limit_checks(
+    result: SimulationResult,
+    t: np.ndarray,
+    tau: np.ndarray,
+    effort_limit: float | np.ndarray | None,
+    torque_rate_limit: float | np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray | None, list[Finding]]:
+    """The effort limits and torque-rate limits used, and the ``effort``, ``torque_rate``, ``joint_limits`` findings."""
+    nv = tau.shape[1]
+    limits = getattr(result, "effort_limit", None) if effort_limit is None else effort_limit
+    eff = np.full(nv, math.inf) if limits is None else _per_joint(limits, "effort_limit", nv, allow_inf=True)
+    findings = [_limit_finding(CheckKind.EFFORT, t, np.abs(tau), eff, "N m")]
+    rate_limit = None if torque_rate_limit is None else _per_joint(torque_rate_limit, "torque_rate_limit", nv)
+    if rate_limit is not None:
+        rate = np.abs(np.diff(tau, axis=0)) / float(result.metrics.control_period)
+        findings.append(_limit_finding(CheckKind.TORQUE_RATE, t, rate, rate_limit, "N m/s"))
+    position_limits = getattr(result, "position_limits", None)
+    if position_limits is not None:
+        limit_finding = _joint_limit_finding(t, result.q, result.q_d, position_limits)
+        if limit_finding is not None:
+            findings.append(limit_finding)
+    return eff, rate_limit, findings
+
+
+def _run_checks(result: SimulationResult, t: np.ndarray) -> list[Finding]:
+    """The ``saturation`` and ``completion`` findings."""
+    count = int(result.saturation_count)
+    saturation = Finding(
+        CheckKind.SATURATION,
+        passed=count == 0,
+        measured=float(count),
+        threshold=0.0,
+        joint=int(np.argmax(np.asarray(result.saturation_hits, dtype=float))) if count else None,
+        count=count,
+        unit="control steps",
+        time=_first_saturation(result, t) if count else math.nan,
+    )
+    done = result.status == "ok"
+    covered = float(t[-1]) if t.size else 0.0
+    completion = Finding(
+        CheckKind.COMPLETION,
+        passed=done,
+        measured=covered,
+        threshold=math.nan,
+        count=0 if done else 1,
+        unit="s",
+        time=math.nan if done else covered,
+        status=result.status,
+    )
+    return [saturation, completion]
 
 
 def _limit_finding(
@@ -723,20 +359,4 @@ def _per_joint(value: float | np.ndarray, name: str, nv: int, allow_inf: bool = 
     ok = (arr > 0) & (np.isfinite(arr) | (allow_inf & (arr == math.inf)))
     if not np.all(ok):
         raise ParameterError(f"{name} must be positive{'' if allow_inf else ' and finite'}, got {arr.tolist()}")
-    return arr
-
-
-def _n(count: int, word: str) -> str:
-    return f"{count} {word}" + ("" if count == 1 else "s")
-
-
-def _joint(index: int, names: Sequence[str] | None) -> str:
-    if names is not None and 0 <= index < len(names):
-        return f"joint {names[index]}"
-    return f"joint {index}"
-
-
-def _frozen(x: np.ndarray) -> np.ndarray:
-    arr = np.array(x, dtype=float)
-    arr.setflags(write=False)
     return arr
