@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -156,13 +157,40 @@ def compute_metrics(
     settle = 0.5 * duration if settling_time is None else float(settling_time)
     if not settle >= 0.0:
         raise ParameterError(f"settling_time must be >= 0, got {settling_time!r}")
+    rmse, max_err = _tracking(t, tracking_error, settle)
+    tol, reaching, sliding_band = _reaching(t, sigma, sigma_tolerance, sigma_step)
+    tau = np.asarray(tau, dtype=float)
+    chattering, peak_rate = _torque_variation(tau, duration, control_period)
+    storage = _storage_increases(t, hamiltonian)
+    return SimulationMetrics(
+        duration=duration,
+        control_period=float(control_period),
+        settling_time=settle,
+        tracking_rmse=_frozen(rmse),
+        tracking_max_error=_frozen(max_err),
+        sigma_tolerance=float(tol),
+        reaching_time=_frozen(reaching),
+        sliding_band=_frozen(sliding_band),
+        chattering_index=_frozen(chattering),
+        peak_torque=_frozen(np.max(np.abs(tau), axis=0)),
+        peak_torque_rate=_frozen(peak_rate),
+        **storage,
+    )
+
+
+def _tracking(t: np.ndarray, tracking_error: np.ndarray, settle: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-joint RMSE and largest error over ``t >= t_0 + settle`` (the last sample if none)."""
     after = t >= t[0] + settle
     if not np.any(after):
         after = t >= t[-1]
     err = np.abs(np.asarray(tracking_error, dtype=float)[after])
-    rmse = np.sqrt(np.mean(err**2, axis=0))
-    max_err = np.max(err, axis=0)
+    return np.sqrt(np.mean(err**2, axis=0)), np.max(err, axis=0)
 
+
+def _reaching(
+    t: np.ndarray, sigma: np.ndarray, sigma_tolerance: float | None, sigma_step: np.ndarray | None
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """The band of the test (``nan``: step-based), the reaching times and the sliding bands of sigma."""
     sigma = np.asarray(sigma, dtype=float)
     abs_sigma = np.abs(sigma)
     if sigma_tolerance is None:
@@ -181,40 +209,32 @@ def compute_metrics(
         if reach is not None:
             reaching[i] = t[reach] - t[0]
             sliding_band[i] = float(np.max(abs_sigma[reach:, i]))
+    return tol, reaching, sliding_band
 
-    tau = np.asarray(tau, dtype=float)
+
+def _torque_variation(tau: np.ndarray, duration: float, control_period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Chattering index (total variation per second) and peak rate of the torque, per joint."""
     dtau = np.abs(np.diff(tau, axis=0))
     if dtau.shape[0]:
-        chattering = np.sum(dtau, axis=0) / duration
-        peak_rate = np.max(dtau, axis=0) / control_period
-    else:
-        chattering = np.zeros(nv)
-        peak_rate = np.zeros(nv)
+        return np.sum(dtau, axis=0) / duration, np.max(dtau, axis=0) / control_period
+    return np.zeros(tau.shape[1]), np.zeros(tau.shape[1])
 
+
+def _storage_increases(t: np.ndarray, hamiltonian: np.ndarray) -> dict[str, Any]:
+    """The ``hamiltonian_*`` fields of :class:`SimulationMetrics`: the sampled rises of H_smc above round-off."""
     h = np.asarray(hamiltonian, dtype=float)
     dh = np.diff(h)
     finite_h = h[np.isfinite(h)]
     scale = max(1.0, float(np.max(np.abs(finite_h)))) if finite_h.size else 1.0
     rises = dh > H_ROUNDOFF * scale
-    return SimulationMetrics(
-        duration=duration,
-        control_period=float(control_period),
-        settling_time=settle,
-        tracking_rmse=_frozen(rmse),
-        tracking_max_error=_frozen(max_err),
-        sigma_tolerance=float(tol),
-        reaching_time=_frozen(reaching),
-        sliding_band=_frozen(sliding_band),
-        chattering_index=_frozen(chattering),
-        peak_torque=_frozen(np.max(np.abs(tau), axis=0)),
-        peak_torque_rate=_frozen(peak_rate),
-        hamiltonian_increases=int(np.count_nonzero(rises)),
-        hamiltonian_max_increase=float(np.max(dh[rises])) if np.any(rises) else 0.0,
-        hamiltonian_total_increase=float(np.sum(dh[rises])),
-        hamiltonian_first_increase_time=float(t[np.argmax(rises)] - t[0]) if np.any(rises) else math.inf,
-        hamiltonian_initial=float(h[0]),
-        hamiltonian_final=float(h[-1]),
-    )
+    return {
+        "hamiltonian_increases": int(np.count_nonzero(rises)),
+        "hamiltonian_max_increase": float(np.max(dh[rises])) if np.any(rises) else 0.0,
+        "hamiltonian_total_increase": float(np.sum(dh[rises])),
+        "hamiltonian_first_increase_time": float(t[np.argmax(rises)] - t[0]) if np.any(rises) else math.inf,
+        "hamiltonian_initial": float(h[0]),
+        "hamiltonian_final": float(h[-1]),
+    }
 
 
 def _on_surface_by_step(sigma: np.ndarray, sigma_step: np.ndarray | None) -> np.ndarray:
