@@ -25,15 +25,19 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from pbsmc_apps.commands._robots import add_robot_arguments, load_robot
 from pbsmc_apps.commands.law_options import add_law_arguments, add_law_limit_arguments
 from pbsmc_apps.exit_codes import exit_code
+from pbsmc_robot.simulation.engines import ENGINES
 
 if TYPE_CHECKING:
+    from pbsmc_robot.discretization import Discretization
+    from pbsmc_robot.model import RobotModel
+    from pbsmc_robot.simulation import SimulationResult
     from pbsmc_robot.simulation.verdict import RunVerdict
 
 NAME = "simulate"
@@ -88,7 +92,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--saturate", action="store_true", help="clip torques at the URDF effort limits")
     engine = parser.add_argument_group("plant engine (docs/engines.md)")
     engine.add_argument(
-        "--engine", choices=("pinocchio", "mujoco"), default="pinocchio",
+        "--engine", choices=ENGINES, default="pinocchio",
         help="integrate the plant with the library's Pinocchio plant (default) or with MuJoCo on the same URDF "
         "(pip install \".[mujoco]\")",
     )  # fmt: skip
@@ -201,26 +205,39 @@ def run(args: argparse.Namespace) -> int:
 
     A library error propagates to ``cli.main``, which prints it and returns 2.
     """
-    from pbsmc_apps.commands.law_options import (
-        check_law_limits,
-        discretization_from_args,
-        law_limit_line,
-        law_limit_options,
-    )
-    from pbsmc_apps.studies import plots
-    from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
-    from pbsmc_apps.studies.run_report import run_summary
-    from pbsmc_robot.controllers import PBSMCController
-    from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
-    from pbsmc_robot.potentials import NormPotential
-    from pbsmc_robot.simulation import run_verdict, simulate
-    from pbsmc_robot.surfaces import LinearSurface
+    from pbsmc_apps.commands.law_options import check_law_limits, discretization_from_args
 
     step = discretization_from_args(args, args.control_rate)
     check_law_limits(args)
     thresholds = verdict_options(args)
     plant_engine = engine_options(args)
     robot = load_robot(args)
+    chosen = _controller(args, robot, step)
+    if chosen is None:
+        return 2
+    controller, K, factor = chosen
+    result = _simulate(args, robot, controller, plant_engine, thresholds)
+    summary = _summary(args, robot, controller, result, K, factor, plant_engine.get("engine", "pinocchio"))
+    _print_run(args, result, summary)
+    written = _write_outputs(args, robot, result, summary)
+    for name in written:
+        print(f"wrote {Path(args.out) / name}")
+    print()
+    assert result.verdict is not None
+    for line in verdict_lines(result.verdict, robot.joint_names):
+        print(line)
+    return exit_code(result.verdict)
+
+
+def _controller(args: argparse.Namespace, robot: RobotModel, step: Discretization) -> tuple[Any, Any, str] | None:
+    """The PBSMC controller of the options, its gain K and factor (given, or searched and printed); None: no gains."""
+    from pbsmc_apps.commands.law_options import law_limit_options
+    from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
+    from pbsmc_robot.controllers import PBSMCController
+    from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
+    from pbsmc_robot.potentials import NormPotential
+    from pbsmc_robot.surfaces import LinearSurface
+
     limits = law_limit_options(args, robot.effort_limit)
     potential = NormPotential(args.k, args.r, args.s)
     trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
@@ -238,31 +255,67 @@ def run(args: argparse.Namespace) -> int:
         print(search.summary())
         if not search.feasible:
             print("pbsmc simulate: error: no feasible gains found; pass --gains or --factor symmetric", file=sys.stderr)
-            return 2
+            return None
         K, factor = search.K, search.factor
     controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor, discretization=step,
                                  **limits)  # fmt: skip
-    q0 = trajectory(0.0)[0]
+    return controller, K, factor
+
+
+def _simulate(
+    args: argparse.Namespace, robot: RobotModel, controller: Any, plant_engine: dict, thresholds: dict
+) -> SimulationResult:
+    """The run from the trajectory's start, with the verdict of ``--tolerance`` and ``--torque-rate-limit``."""
+    from pbsmc_robot.simulation import run_verdict, simulate
+
+    q0 = controller.trajectory(0.0)[0]
     result = simulate(
         robot, controller, args.duration, q0=q0, saturate=args.saturate,
         sensor=None if args.sensor == "ideal" else args.sensor, **plant_engine,
     )  # fmt: skip
-    verdict = run_verdict(result, **thresholds)
-    result = dataclasses.replace(result, verdict=verdict)
+    return dataclasses.replace(result, verdict=run_verdict(result, **thresholds))
+
+
+def _summary(
+    args: argparse.Namespace,
+    robot: RobotModel,
+    controller: Any,
+    result: SimulationResult,
+    K: Any,
+    factor: str,
+    engine: str,
+) -> dict:
+    """The run's summary (metrics.json, and its printed ``lines``)."""
+    from pbsmc_apps.commands.law_options import law_limit_line
+    from pbsmc_apps.studies.run_report import run_summary
+    from pbsmc_robot.feasibility import format_gains
+
     summary = run_summary(robot, result, torque_rate_limit=args.torque_rate_limit, controller=controller)
-    summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor, "potential": repr(potential),
-                    "engine": plant_engine.get("engine", "pinocchio"), "integrator": result.integrator,
+    summary.update({"robot": robot.name, "gains": format_gains(K), "factor": factor,
+                    "potential": repr(controller.potential), "engine": engine, "integrator": result.integrator,
                     "sensor": args.sensor})  # fmt: skip
     summary.update(_law_limits_summary(controller))
     limit_line = law_limit_line(controller)
     if limit_line is not None:
         summary["lines"] = [summary["lines"][0], limit_line, *summary["lines"][1:]]
+    return summary
+
+
+def _print_run(args: argparse.Namespace, result: SimulationResult, summary: dict) -> None:
+    """The plant, the status and the verdict in one line, then the summary's lines."""
+    verdict = result.verdict
+    assert verdict is not None
     outcome = "PASS" if verdict.passed else f"FAIL ({', '.join(s.value for s in verdict.failure_names)}), see below"
-    engine_name = plant_engine.get("engine", "pinocchio")
-    print(f"plant: {engine_name} ({result.integrator}, {result.plant_rate:g} Hz); sensor: {args.sensor}")
+    print(f"plant: {summary['engine']} ({result.integrator}, {result.plant_rate:g} Hz); sensor: {args.sensor}")
     print(f"status: {result.status} ({result.message}); verdict: {outcome}")
     for line in summary["lines"]:
         print(line)
+
+
+def _write_outputs(args: argparse.Namespace, robot: RobotModel, result: SimulationResult, summary: dict) -> list[str]:
+    """metrics.json, the plots, the replay (``--no-html``, ``--open``); the names written."""
+    from pbsmc_apps.studies import plots
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps({k: v for k, v in summary.items() if k != "lines"}, indent=2))
@@ -284,9 +337,4 @@ def run(args: argparse.Namespace) -> int:
                 input()
         except ModelError as exc:
             print(f"no replay: {exc}", file=sys.stderr)
-    for name in written:
-        print(f"wrote {out / name}")
-    print()
-    for line in verdict_lines(verdict, robot.joint_names):
-        print(line)
-    return exit_code(verdict)
+    return written
