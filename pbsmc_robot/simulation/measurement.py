@@ -26,6 +26,7 @@ momentum feedback); one value keeps both in one place and stays a picklable reco
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,10 +41,11 @@ from pbsmc_robot.simulation.sensors import Sensor, SensorModel, as_sensor_model
 FEEDBACKS = ("momentum", "velocity")
 """What the controller is given besides q: the plant's momentum p, or its velocity v."""
 
-Noise = float | tuple[Any, ...]
+Noise = float | Sequence[float] | np.ndarray
+"""A noise level: a number or one per joint ``(nv,)`` (stored as a float or a tuple of floats)."""
 
 
-def _noise_value(value: object, name: str) -> Noise:
+def _noise_value(value: object, name: str) -> float | tuple[Any, ...]:
     """A noise level as a float or (nested) tuple of floats, so that a Measurement compares and hashes."""
     arr = np.asarray(value, dtype=float)
     if not (np.all(arr >= 0.0) and np.all(np.isfinite(arr))):
