@@ -22,7 +22,7 @@ within :math:`a^2 U(\sigma_0)^{1 - 2\rho}/(\varepsilon c^2)`.
 Modules: :mod:`.region` (the joint box, joints that do not move M), :mod:`.evaluation`
 (batched Lambda~), :mod:`.inertia_bounds` (rigorous bounds of M and dM/dq),
 :mod:`.certificate` (lower bounds), :mod:`.check`, :mod:`.cutting_plane` (the max-min
-problem as linear programs), :mod:`.search`, :mod:`.gains_text`.
+problem as linear programs), :mod:`.search` (its result in :mod:`.search_result`), :mod:`.gains_text`.
 """
 
 from pbsmc_robot.feasibility.certificate import Certificate, CertificateStatus, SkipReason, StopReason

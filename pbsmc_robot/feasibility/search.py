@@ -29,21 +29,20 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import ModelError, ParameterError
 from pbsmc_robot.feasibility import evaluation as ev
 from pbsmc_robot.feasibility.certificate import StopReason
 from pbsmc_robot.feasibility.check import check_surface, refine_minima
 from pbsmc_robot.feasibility.cutting_plane import OBJECTIVES, STRUCTURES, MarginProgram
-from pbsmc_robot.feasibility.gains_text import format_gains
 from pbsmc_robot.feasibility.modes import SurfaceModes, surface_modes
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
+from pbsmc_robot.feasibility.search_result import FactorCandidate, GainSearchResult  # also importable from here
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.transform import FACTORS, MomentumTransform
@@ -57,173 +56,6 @@ _OPTIMALITY = (
     "for every factor and every K, lambda_min(Lambda~(q)) <= 2||K||_2/sqrt(lambda_max(M(q))), with equality "
     "for the symmetric factor and K = kI"
 )
-
-
-@dataclass(frozen=True)
-class FactorCandidate:
-    r"""The best gain direction found for one factor, as the independent check measured it.
-
-    Attributes:
-        factor: ``"cholesky"`` or ``"symmetric"``.
-        K: Gain direction ``(nv, nv)`` (normalised as the objective says).
-        feasible: The independent check found :math:`\tilde\Lambda \succ 0` everywhere it looked.
-        normalized_margin: :math:`\varepsilon/\|K\|_2` from the independent check, 1/(s kg^1/2 m).
-        margin_per_rate: :math:`\varepsilon` / fastest mode (dimensionless).
-        sampled_value: The search's own worst sampled objective (its sample set).
-        upper_bound: LP upper bound of the sampled optimum (inf if none; the closed form's own value).
-        method: How the direction was found.
-        time_s: Time spent on this factor, s.
-    """
-
-    factor: str
-    K: np.ndarray
-    feasible: bool
-    normalized_margin: float
-    margin_per_rate: float
-    sampled_value: float
-    upper_bound: float
-    method: str
-    time_s: float
-
-
-@dataclass(frozen=True)
-class GainSearchResult:
-    r"""Gains found by :func:`search_gains` and the check that backs them.
-
-    Attributes:
-        K: The surface gain ``(nv, nv)`` of :math:`\sigma = K\tilde q + \tilde\eta`.
-        factor: The momentum factor it is meant for.
-        structure: ``"scalar"``, ``"diagonal"``, ``"lower"`` or ``"full"``.
-        objective: ``"norm"`` or ``"rate"``.
-        feasibility: :func:`check_surface` of K on an independent sample set: the claim.
-        normalized_margin: :math:`\varepsilon/\|K\|_2`.
-        margin_per_rate: :math:`\varepsilon` / :attr:`fastest_mode`.
-        fastest_mode: About the law's fastest rate,
-            :math:`\max_q \max(\lambda_{\max}(\tilde\Lambda), \rho(K T))`, 1/s.
-        control_rate: Sampling rate of the controller, Hz.
-        step_ratio: Largest acceptable :attr:`fastest_mode_ratio`.
-        fastest_mode_ratio: :attr:`fastest_mode` times the control period.
-        too_fast: True if :attr:`fastest_mode_ratio` exceeds :attr:`step_ratio`.
-        verdict: One line on feasibility and speed.
-        factor_reason: Why this factor (chosen by the search or by the caller).
-        method: How K was found and how its margin was established.
-        candidates: What each factor searched gave.
-        time_s: Wall time, s.
-        modes: The surface modes of K (:class:`~pbsmc_robot.feasibility.modes.SurfaceModes`):
-            slowest and fastest, time constants, the joint each mostly moves, whether one is slow.
-        stopped_by_time_limit: The optional time limit stopped part of the search (the result
-            then depends on the machine's speed).
-    """
-
-    K: np.ndarray
-    factor: str
-    structure: str
-    objective: str
-    feasibility: FeasibilityResult = field(repr=False)
-    normalized_margin: float
-    margin_per_rate: float
-    fastest_mode: float
-    control_rate: float
-    step_ratio: float
-    fastest_mode_ratio: float
-    too_fast: bool
-    verdict: str
-    factor_reason: str
-    method: str
-    candidates: tuple[FactorCandidate, ...] = field(repr=False)
-    time_s: float
-    modes: SurfaceModes | None = None
-    stopped_by_time_limit: bool = False
-
-    @property
-    def feasible(self) -> bool:
-        """The backing check's verdict."""
-        return self.feasibility.feasible
-
-    @property
-    def margin(self) -> float:
-        r""":math:`\varepsilon` of K, 1/s (the backing check's)."""
-        return self.feasibility.margin
-
-    @property
-    def gains_text(self) -> str:
-        """K in the command-line form (:func:`~pbsmc_robot.feasibility.format_gains`)."""
-        return format_gains(self.K)
-
-    def verify(self) -> float:
-        """Recompute the worst eigenvalue at the backing check's worst pose (:meth:`FeasibilityResult.verify`)."""
-        return self.feasibility.verify()
-
-    def summary(self, verbose: bool = False) -> str:
-        """A few plain lines for people; ``verbose`` adds how K was found (LPs, Sobol states, candidates).
-
-        Always: the gains as a command-line argument, the verdict, why this factor, the surface
-        modes (slowest and fastest, and a warning when one is slow), then the backing check's
-        margin, worst pose and certificate in words (:meth:`FeasibilityResult.summary`).
-        """
-        lines = [
-            f"gains ({self.structure}, {self.factor} factor): --gains '{self.gains_text}' --factor {self.factor}",
-            f"verdict: {self.verdict}",
-            f"factor: {self.factor_reason}",
-        ]
-        if self.modes is not None:
-            lines.append(self.modes.summary())
-        if verbose:
-            lines += [
-                f"normalised margin eps/||K||_2 = {self.normalized_margin:.6g}; "
-                f"eps / fastest mode = {self.margin_per_rate:.4g}",
-                f"method: {self.method}",
-            ]
-            for c in self.candidates:
-                lines.append(
-                    f"  candidate {c.factor}: eps/||K|| = {c.normalized_margin:.6g}, "
-                    f"eps/fastest = {c.margin_per_rate:.4g}, "
-                    f"{'feasible' if c.feasible else 'INFEASIBLE'} ({c.time_s:.1f} s; {c.method})"
-                )
-            lines.append(f"search time {self.time_s:.1f} s")
-        lines.append("check of these gains on states the search did not use:")
-        lines += ["  " + line for line in self.feasibility.summary(verbose, headline=False).splitlines()]
-        return "\n".join(lines)
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary."""
-        return {
-            "gains": self.K.tolist(),
-            "gains_text": self.gains_text,
-            "factor": self.factor,
-            "structure": self.structure,
-            "objective": self.objective,
-            "feasible": bool(self.feasible),
-            "margin": finite_or_none(self.margin),
-            "normalized_margin": finite_or_none(self.normalized_margin),
-            "margin_per_rate": finite_or_none(self.margin_per_rate),
-            "fastest_mode": finite_or_none(self.fastest_mode),
-            "control_rate": self.control_rate,
-            "step_ratio": self.step_ratio,
-            "fastest_mode_ratio": finite_or_none(self.fastest_mode_ratio),
-            "too_fast": bool(self.too_fast),
-            "verdict": self.verdict,
-            "factor_reason": self.factor_reason,
-            "method": self.method,
-            "time_s": self.time_s,
-            "candidates": [
-                {
-                    "factor": c.factor,
-                    "gains": c.K.tolist(),
-                    "feasible": c.feasible,
-                    "normalized_margin": finite_or_none(c.normalized_margin),
-                    "margin_per_rate": finite_or_none(c.margin_per_rate),
-                    "sampled_value": finite_or_none(c.sampled_value),
-                    "upper_bound": finite_or_none(c.upper_bound),
-                    "method": c.method,
-                    "time_s": c.time_s,
-                }
-                for c in self.candidates
-            ],
-            "feasibility": self.feasibility.as_dict(),
-            "modes": None if self.modes is None else self.modes.as_dict(),
-            "stopped_by_time_limit": self.stopped_by_time_limit,
-        }
 
 
 def _direction(
@@ -301,6 +133,235 @@ def _direction(
     return solution.K, solution.value, solution.upper_bound, method, timed_out
 
 
+@dataclass(frozen=True)
+class _SearchOptions:
+    """The options of one :func:`search_gains` call (its ``Args``), checked, and its deadline.
+
+    Attributes:
+        deadline: ``time.perf_counter()`` value at which the search stops, from ``time_budget``
+            (None without one: nothing then reads the clock to decide).
+        The others: as :func:`search_gains` documents them.
+    """
+
+    factor: str | None
+    structure: str
+    objective: str
+    control_rate: float
+    step_ratio: float
+    required_margin: float | None
+    n_samples: int
+    n_check: int
+    seed: int
+    exchange_rounds: int
+    time_budget: float | None
+    deadline: float | None
+
+    @classmethod
+    def checked(cls, start: float, **options: Any) -> _SearchOptions:
+        """The options of a search started at ``start`` (``time.perf_counter()``), in the order of ``Raises``.
+
+        Raises:
+            ParameterError: Unknown factor, structure or objective; non-positive rate, ratio,
+                margin or budget.
+        """
+        factor, structure, objective = options["factor"], options["structure"], options["objective"]
+        if factor is not None and factor not in FACTORS:
+            raise ParameterError(f"factor must be one of {FACTORS} or None (the search chooses), got {factor!r}")
+        if structure not in STRUCTURES:
+            raise ParameterError(f"structure must be one of {STRUCTURES}, got {structure!r}")
+        if objective not in OBJECTIVES:
+            raise ParameterError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        for name in ("control_rate", "step_ratio"):
+            value = options[name]
+            if not (value > 0 and math.isfinite(value)):
+                raise ParameterError(f"{name} must be a positive number, got {value!r}")
+        time_budget, required_margin = options["time_budget"], options["required_margin"]
+        if time_budget is not None and not (time_budget > 0 and math.isfinite(time_budget)):
+            raise ParameterError(f"time_budget must be a positive number of seconds or None, got {time_budget!r}")
+        if required_margin is not None and not (required_margin > 0 and math.isfinite(required_margin)):
+            raise ParameterError(f"required_margin must be a positive number of 1/s, got {required_margin!r}")
+        deadline = None if time_budget is None else start + float(time_budget)
+        return cls(**options, deadline=deadline)
+
+
+def _search_factors(
+    robot: RobotModel, region: JointRegion, opts: _SearchOptions
+) -> tuple[list[FactorCandidate], dict[str, FeasibilityResult], bool]:
+    """Steps 1 and 2 for each factor: the best direction, checked on ``n_check`` independent states (seed + 1).
+
+    The factors are the one asked for, else ``"symmetric"`` then ``"cholesky"``.
+
+    Returns:
+        One :class:`FactorCandidate` per factor, the check of each direction by factor name
+        (no certificate), and whether the time limit stopped a search.
+    """
+    factors = [opts.factor] if opts.factor is not None else ["symmetric", "cholesky"]
+    deadline = opts.deadline
+    candidates: list[FactorCandidate] = []
+    checks: dict[str, FeasibilityResult] = {}
+    timed_out = False
+    for k, name in enumerate(factors):
+        t0 = time.perf_counter()
+        # With a time limit, keep a quarter of what is left for each later factor and the final check.
+        share = None if deadline is None else t0 + (deadline - t0) * (0.75 if k == len(factors) - 1 else 0.4)
+        K_dir, value, upper, method, stopped = _direction(
+            robot, region, name, opts.structure, opts.objective, opts.n_samples, opts.seed, opts.exchange_rounds, share
+        )
+        timed_out = timed_out or stopped
+        check = check_surface(
+            robot, LinearSurface(K_dir), name, region, n_samples=opts.n_check, seed=opts.seed + 1, certify=False
+        )
+        checks[name] = check
+        candidates.append(
+            FactorCandidate(
+                factor=name,
+                K=K_dir,
+                feasible=check.feasible,
+                normalized_margin=check.margin / float(np.linalg.norm(K_dir, 2)),
+                margin_per_rate=check.margin / check.fastest_mode,
+                sampled_value=value,
+                upper_bound=upper,
+                method=method,
+                time_s=time.perf_counter() - t0,
+            )
+        )
+    return candidates, checks, timed_out
+
+
+def _choose_factor(candidates: list[FactorCandidate], opts: _SearchOptions) -> tuple[FactorCandidate, str]:
+    r"""Step 2: the best candidate for the objective, and why it was taken.
+
+    The score is :math:`\varepsilon/\|K\|_2` for ``"norm"``, :math:`\varepsilon`/fastest mode for
+    ``"rate"``; the reason is "as asked" when the caller fixed the factor, else the scores.
+    """
+    objective = opts.objective
+    score = (lambda c: c.normalized_margin) if objective == "norm" else (lambda c: c.margin_per_rate)
+    best = max(candidates, key=score)
+    label = "eps/||K||_2" if objective == "norm" else "eps/fastest mode"
+    if opts.factor is not None:
+        return best, f"{opts.factor}, as asked"
+    others = ", ".join(f"{c.factor} {score(c):.4g}" for c in candidates if c is not best)
+    reason = f"{best.factor} has the larger worst-case {label}: {score(best):.4g} (vs {others})"
+    if objective == "norm" and best.factor == "symmetric":
+        reason += f"; no gain of any factor can do better: {_OPTIMALITY}"
+    return best, reason
+
+
+def _scale(direction: np.ndarray, direction_check: FeasibilityResult, opts: _SearchOptions) -> tuple[np.ndarray, str]:
+    r"""Step 3: the gain ``(nv, nv)`` along ``direction`` and how it was scaled.
+
+    :math:`\varepsilon` is positively homogeneous in K, so the scale meets ``required_margin``
+    (1/s) with the least gain when the direction's margin is positive; otherwise it puts the
+    fastest mode at ``step_ratio`` times ``control_rate`` (Hz).
+    """
+    required_margin, step_ratio, control_rate = opts.required_margin, opts.step_ratio, opts.control_rate
+    if required_margin is not None and direction_check.margin > 0:
+        scale = required_margin / direction_check.margin
+        how_scaled = f"scaled to meet the required margin {required_margin:g} 1/s with the least gain"
+    else:
+        scale = step_ratio * control_rate / direction_check.fastest_mode
+        how_scaled = f"scaled so that the fastest mode is {step_ratio:g} x the {control_rate:g} Hz control rate"
+    return direction * scale, how_scaled
+
+
+def _verdict(
+    final: FeasibilityResult,
+    factor: str,
+    direction_margin: float,
+    modes: SurfaceModes,
+    timed_out: bool,
+    opts: _SearchOptions,
+) -> tuple[str, float, bool]:
+    """Step 4 in words: the verdict line from the backing check ``final``.
+
+    Returns:
+        The verdict, the fastest mode ratio (fastest mode, 1/s, times the control period, s) and
+        whether it is too fast (above ``step_ratio``).
+    """
+    step_ratio, control_rate, required_margin = opts.step_ratio, opts.control_rate, opts.required_margin
+    fastest = final.fastest_mode
+    ratio = fastest / control_rate
+    too_fast = ratio > step_ratio * (1.0 + 1e-3)  # to rounding: the scale is set from the same samples
+    if not final.feasible:
+        verdict = (
+            f"INFEASIBLE: no {opts.structure} gain found with Lambda~ > 0 over the region for the {factor} factor; "
+            f"best margin {final.margin:.6g} 1/s at the worst pose below"
+        )
+    elif too_fast:
+        verdict = (
+            f"too fast: the fastest mode {fastest:.4g} 1/s is {ratio:.3g} of the control period, above {step_ratio:g}; "
+            f"run the controller at {fastest / step_ratio:.4g} Hz or more, or ask for a smaller margin"
+        )
+    else:
+        verdict = (
+            f"feasible, margin {final.margin:.6g} 1/s; fastest mode {fastest:.4g} 1/s = {ratio:.3g} x "
+            f"the {control_rate:g} Hz rate (allowed {step_ratio:g})"
+        )
+    if required_margin is not None and direction_margin <= 0:
+        verdict += f"; the required margin {required_margin:g} cannot be met"
+    if modes.slow:
+        verdict += f"; {modes.slow_reason}"
+    if timed_out:
+        verdict += (
+            f"; stopped at the time limit of {opts.time_budget:g} s, so the result depends on this machine's speed "
+            "(no time_budget: a deterministic search)"
+        )
+    return verdict, ratio, bool(too_fast)
+
+
+def _backed_result(
+    robot: RobotModel,
+    region: JointRegion,
+    best: FactorCandidate,
+    reason: str,
+    candidates: list[FactorCandidate],
+    direction_check: FeasibilityResult,
+    timed_out: bool,
+    opts: _SearchOptions,
+    start: float,
+) -> GainSearchResult:
+    """Steps 3 and 4: scale the chosen direction, check it independently (with a certificate), say so.
+
+    ``direction_check`` is the uncertified check of ``best``'s direction; ``timed_out`` whether the
+    time limit stopped the direction search; ``start`` the ``time.perf_counter()`` of the call.
+    """
+    K, how_scaled = _scale(best.K, direction_check, opts)
+    remaining = None if opts.deadline is None else max(opts.deadline - time.perf_counter(), 1e-3)
+    final = check_surface(
+        robot, LinearSurface(K), best.factor, region, n_samples=opts.n_check, seed=opts.seed + 1, time_budget=remaining
+    )
+    timed_out = timed_out or final.certificate.stop is StopReason.TIME_LIMIT
+    modes = surface_modes(robot, region, K, best.factor, seed=opts.seed + 2)
+    fastest = final.fastest_mode
+    verdict, ratio, too_fast = _verdict(final, best.factor, direction_check.margin, modes, timed_out, opts)
+    K.setflags(write=False)
+    method = (
+        f"{best.method}; {how_scaled}; margin from an independent check ({final.method}); "
+        f"certificate: {final.status_text}"
+    )
+    return GainSearchResult(
+        K=K,
+        factor=best.factor,
+        structure=opts.structure,
+        objective=opts.objective,
+        feasibility=final,
+        normalized_margin=final.margin / float(np.linalg.norm(K, 2)),
+        margin_per_rate=final.margin / fastest,
+        fastest_mode=fastest,
+        control_rate=float(opts.control_rate),
+        step_ratio=float(opts.step_ratio),
+        fastest_mode_ratio=ratio,
+        too_fast=bool(too_fast),
+        verdict=verdict,
+        factor_reason=reason,
+        method=method,
+        candidates=tuple(candidates),
+        time_s=time.perf_counter() - start,
+        modes=modes,
+        stopped_by_time_limit=timed_out,
+    )
+
+
 def search_gains(
     robot: RobotModel,
     factor: str | None = None,
@@ -354,125 +415,22 @@ def search_gains(
     start = time.perf_counter()
     if not isinstance(robot, RobotModel):
         raise ModelError(f"search_gains needs a RobotModel, got {type(robot).__name__}")
-    if factor is not None and factor not in FACTORS:
-        raise ParameterError(f"factor must be one of {FACTORS} or None (the search chooses), got {factor!r}")
-    if structure not in STRUCTURES:
-        raise ParameterError(f"structure must be one of {STRUCTURES}, got {structure!r}")
-    if objective not in OBJECTIVES:
-        raise ParameterError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    for name, value in (("control_rate", control_rate), ("step_ratio", step_ratio)):
-        if not (value > 0 and math.isfinite(value)):
-            raise ParameterError(f"{name} must be a positive number, got {value!r}")
-    if time_budget is not None and not (time_budget > 0 and math.isfinite(time_budget)):
-        raise ParameterError(f"time_budget must be a positive number of seconds or None, got {time_budget!r}")
-    if required_margin is not None and not (required_margin > 0 and math.isfinite(required_margin)):
-        raise ParameterError(f"required_margin must be a positive number of 1/s, got {required_margin!r}")
-    deadline = None if time_budget is None else start + float(time_budget)
-    if not isinstance(region, JointRegion):
-        region = joint_region(robot, region)
-    factors = [factor] if factor is not None else ["symmetric", "cholesky"]
-    candidates: list[FactorCandidate] = []
-    checks: dict[str, FeasibilityResult] = {}
-    timed_out = False
-    for k, name in enumerate(factors):
-        t0 = time.perf_counter()
-        # With a time limit, keep a quarter of what is left for each later factor and the final check.
-        share = None if deadline is None else t0 + (deadline - t0) * (0.75 if k == len(factors) - 1 else 0.4)
-        K_dir, value, upper, method, stopped = _direction(
-            robot, region, name, structure, objective, n_samples, seed, exchange_rounds, share
-        )
-        timed_out = timed_out or stopped
-        check = check_surface(
-            robot, LinearSurface(K_dir), name, region, n_samples=n_check, seed=seed + 1, certify=False
-        )
-        checks[name] = check
-        candidates.append(
-            FactorCandidate(
-                factor=name,
-                K=K_dir,
-                feasible=check.feasible,
-                normalized_margin=check.margin / float(np.linalg.norm(K_dir, 2)),
-                margin_per_rate=check.margin / check.fastest_mode,
-                sampled_value=value,
-                upper_bound=upper,
-                method=method,
-                time_s=time.perf_counter() - t0,
-            )
-        )
-    score = (lambda c: c.normalized_margin) if objective == "norm" else (lambda c: c.margin_per_rate)
-    best = max(candidates, key=score)
-    label = "eps/||K||_2" if objective == "norm" else "eps/fastest mode"
-    if factor is not None:
-        reason = f"{factor}, as asked"
-    else:
-        others = ", ".join(f"{c.factor} {score(c):.4g}" for c in candidates if c is not best)
-        reason = f"{best.factor} has the larger worst-case {label}: {score(best):.4g} (vs {others})"
-        if objective == "norm" and best.factor == "symmetric":
-            reason += f"; no gain of any factor can do better: {_OPTIMALITY}"
-    direction_check = checks[best.factor]
-    if required_margin is not None and direction_check.margin > 0:
-        scale = required_margin / direction_check.margin
-        how_scaled = f"scaled to meet the required margin {required_margin:g} 1/s with the least gain"
-    else:
-        scale = step_ratio * control_rate / direction_check.fastest_mode
-        how_scaled = f"scaled so that the fastest mode is {step_ratio:g} x the {control_rate:g} Hz control rate"
-    K = best.K * scale
-    remaining = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
-    final = check_surface(
-        robot, LinearSurface(K), best.factor, region, n_samples=n_check, seed=seed + 1, time_budget=remaining
-    )
-    timed_out = timed_out or final.certificate.stop is StopReason.TIME_LIMIT
-    modes = surface_modes(robot, region, K, best.factor, seed=seed + 2)
-    fastest = final.fastest_mode
-    ratio = fastest / control_rate
-    too_fast = ratio > step_ratio * (1.0 + 1e-3)  # to rounding: the scale is set from the same samples
-    if not final.feasible:
-        verdict = (
-            f"INFEASIBLE: no {structure} gain found with Lambda~ > 0 over the region for the {best.factor} factor; "
-            f"best margin {final.margin:.6g} 1/s at the worst pose below"
-        )
-    elif too_fast:
-        verdict = (
-            f"too fast: the fastest mode {fastest:.4g} 1/s is {ratio:.3g} of the control period, above {step_ratio:g}; "
-            f"run the controller at {fastest / step_ratio:.4g} Hz or more, or ask for a smaller margin"
-        )
-    else:
-        verdict = (
-            f"feasible, margin {final.margin:.6g} 1/s; fastest mode {fastest:.4g} 1/s = {ratio:.3g} x "
-            f"the {control_rate:g} Hz rate (allowed {step_ratio:g})"
-        )
-    if required_margin is not None and direction_check.margin <= 0:
-        verdict += f"; the required margin {required_margin:g} cannot be met"
-    if modes.slow:
-        verdict += f"; {modes.slow_reason}"
-    if timed_out:
-        verdict += (
-            f"; stopped at the time limit of {time_budget:g} s, so the result depends on this machine's speed "
-            "(no time_budget: a deterministic search)"
-        )
-    K.setflags(write=False)
-    method = (
-        f"{best.method}; {how_scaled}; margin from an independent check ({final.method}); "
-        f"certificate: {final.status_text}"
-    )
-    return GainSearchResult(
-        K=K,
-        factor=best.factor,
+    opts = _SearchOptions.checked(
+        start,
+        factor=factor,
         structure=structure,
         objective=objective,
-        feasibility=final,
-        normalized_margin=final.margin / float(np.linalg.norm(K, 2)),
-        margin_per_rate=final.margin / fastest,
-        fastest_mode=fastest,
-        control_rate=float(control_rate),
-        step_ratio=float(step_ratio),
-        fastest_mode_ratio=ratio,
-        too_fast=bool(too_fast),
-        verdict=verdict,
-        factor_reason=reason,
-        method=method,
-        candidates=tuple(candidates),
-        time_s=time.perf_counter() - start,
-        modes=modes,
-        stopped_by_time_limit=timed_out,
+        control_rate=control_rate,
+        step_ratio=step_ratio,
+        required_margin=required_margin,
+        n_samples=n_samples,
+        n_check=n_check,
+        seed=seed,
+        exchange_rounds=exchange_rounds,
+        time_budget=time_budget,
     )
+    if not isinstance(region, JointRegion):
+        region = joint_region(robot, region)
+    candidates, checks, timed_out = _search_factors(robot, region, opts)  # 1. directions
+    best, reason = _choose_factor(candidates, opts)  # 2. factor
+    return _backed_result(robot, region, best, reason, candidates, checks[best.factor], timed_out, opts, start)
