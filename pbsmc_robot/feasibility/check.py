@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
@@ -188,6 +189,182 @@ def refine_minima(
     return np.array(values), np.array(points)
 
 
+def _check_arguments(
+    robot: RobotModel,
+    surface: SlidingSurface,
+    factor: str,
+    n_samples: int,
+    n_refine: int,
+    time_budget: float | None,
+    max_boxes: int,
+) -> None:
+    """Reject what :func:`check_surface` cannot check (its ``Raises`` section), in that order."""
+    if not isinstance(robot, RobotModel):
+        raise ModelError(f"check_surface needs a RobotModel, got {type(robot).__name__}")
+    if not isinstance(surface, SlidingSurface):
+        raise ParameterError(
+            f"check_surface needs a SlidingSurface (e.g. LinearSurface(K)), got {type(surface).__name__}"
+        )
+    if surface.n != robot.nv:
+        raise DimensionError("surface size", (robot.nv,), (surface.n,), f"{robot.name} has nv = {robot.nv}")
+    if factor not in FACTORS:
+        raise ParameterError(f"factor must be one of {FACTORS}, got {factor!r}")
+    if not (isinstance(n_samples, int | np.integer) and n_samples >= 1):
+        raise ParameterError(f"n_samples must be a positive integer, got {n_samples!r}")
+    if not (isinstance(n_refine, int | np.integer) and n_refine >= 0):
+        raise ParameterError(f"n_refine must be a non-negative integer, got {n_refine!r}")
+    if time_budget is not None and not (time_budget > 0 and math.isfinite(time_budget)):
+        raise ParameterError(f"time_budget must be a positive number of seconds or None, got {time_budget!r}")
+    if not (isinstance(max_boxes, int | np.integer) and max_boxes >= 1):
+        raise ParameterError(f"max_boxes must be a positive integer, got {max_boxes!r}")
+
+
+@dataclass(frozen=True)
+class _SampledMargin:
+    """Steps 1 and 2 of the module docstring: what the samples and the local minimisation found.
+
+    Attributes:
+        values: At each of the N samples, arrays ``(N,)``: ``lam_min`` and ``lam_max`` of
+            Lambda~ (1/s), ``rate`` (spectral radius of K T, 1/s) and ``mu`` (lambda_min(M)).
+        margin: The smallest lambda_min found (samples and local minima), 1/s.
+        worst_u: Where, as a point ``(dim,)`` of the unit cube.
+        largest: The largest lambda_max found, 1/s.
+        method: The samples and minimisations in words.
+    """
+
+    values: dict[str, np.ndarray]
+    margin: float
+    worst_u: np.ndarray
+    largest: float
+    method: str
+
+
+def _sampled_margin(problem: _Problem, n_samples: int, n_refine: int, seed: int) -> _SampledMargin:
+    """Sobol samples of the problem's cube, then SLSQP + Powell from ``n_refine`` low ones (and the two highest)."""
+    region = problem.region
+    U = ev.sobol_unit(problem.dim, n_samples, seed)
+    values = problem.batch(U)
+    lam_min = values["lam_min"]
+    order = ev.spread_worst(U, lam_min, max(n_refine, 1))
+    margin, worst_u = _refine(problem.extreme, U[order] if n_refine else U[order[:1]], problem.dim if n_refine else 0)
+    top = np.argsort(values["lam_max"])[-2:]
+    largest, _ = _refine(
+        lambda u: problem.extreme(u, largest=True), U[top] if n_refine else U[top[-1:]], problem.dim if n_refine else 0
+    )
+    largest = max(-largest, float(values["lam_max"].max()))
+    method = (
+        f"{U.shape[0]} scrambled Sobol states (seed {seed}) over {region.dim} joint(s)"
+        + ("" if problem.linear else f" and {problem.err_dims.size} error coordinate(s)")
+        + f", SLSQP + Powell from {order.size if n_refine else 0} low samples"
+    )
+    return _SampledMargin(values=values, margin=margin, worst_u=worst_u, largest=largest, method=method)
+
+
+def _certify(
+    problem: _Problem,
+    sampled: _SampledMargin,
+    certify: bool,
+    deadline: float | None,
+    certificate_rtol: float,
+    max_boxes: int,
+) -> tuple[cert.Certificate, float, np.ndarray, str]:
+    """Step 3: the certificate, or why none was attempted (:class:`~.certificate.SkipReason`).
+
+    A branch and bound may find a box centre lower than the samples: then the margin and the
+    worst point move there, and its boxes are counted in ``problem.count``.
+
+    Returns:
+        The certificate, the margin (1/s), the worst point ``(dim,)`` of the unit cube, and the
+        method in words (with the boxes, if any).
+    """
+    robot, region, surface, factor = problem.robot, problem.region, problem.surface, problem.factor
+    margin, worst_u, method = sampled.margin, sampled.worst_u, sampled.method
+    bound = inertia_bound(robot, region) if problem.linear else None
+    skip = cert.SkipReason
+    if not certify:
+        certificate = cert.not_attempted(skip.NOT_ASKED, "certify=False")
+    elif not problem.linear:
+        certificate = cert.not_attempted(
+            skip.NONLINEAR_SURFACE,
+            "nonlinear surface: Lambda~ depends on the Jacobians of phi over the error box, for which "
+            "no rigorous bound is known to the checker",
+        )
+    elif margin <= 0:
+        certificate = cert.not_attempted(
+            skip.INFEASIBLE, f"infeasible: lambda_min = {margin:.6g} <= 0 at worst_q, a witness verify() recomputes"
+        )
+    elif bound is None:
+        kinds = sorted({k for k in region.kinds if k == "other"})
+        certificate = cert.not_attempted(
+            skip.NO_INERTIA_BOUND,
+            f"a joint kind without an inertia bound ({kinds}): only 1-DoF revolute, continuous, prismatic",
+        )
+    else:
+        K = surface.K  # type: ignore[attr-defined]
+        k = float(K[0, 0])
+        if factor == "symmetric" and k > 0 and np.array_equal(K, k * np.eye(robot.nv)):
+            certificate = cert.scalar_symmetric(k, bound)
+        else:
+            certificate = cert.branch_and_bound(
+                robot,
+                region,
+                K,
+                factor,
+                bound,
+                margin,
+                deadline,
+                rtol=certificate_rtol,
+                max_boxes=int(max_boxes),
+                estimate=(sampled.values["lam_min"], sampled.values["mu"]),
+            )
+            problem.count += certificate.n_boxes
+            if certificate.n_boxes:
+                method += f", branch and bound ({certificate.n_boxes} boxes)"
+            if certificate.best_value < margin and certificate.best_tangent is not None:
+                margin = certificate.best_value
+                worst_u = region.to_unit(certificate.best_tangent)
+    return certificate, margin, worst_u, method
+
+
+def _result(
+    problem: _Problem,
+    sampled: _SampledMargin,
+    certificate: cert.Certificate,
+    margin: float,
+    worst_u: np.ndarray,
+    method: str,
+    start: float,
+) -> FeasibilityResult:
+    """The :class:`FeasibilityResult` at the worst point ``worst_u`` ``(dim,)`` of the unit cube (arrays read-only).
+
+    ``start`` is the ``time.perf_counter()`` of the check (for its wall time).
+    """
+    robot, region, surface, factor = problem.robot, problem.region, problem.surface, problem.factor
+    dq, q_err, eta_err = problem.decode(worst_u)
+    worst_q = region.configuration(robot, dq)
+    arrays = [worst_q, dq] + [a for a in (q_err, eta_err) if a is not None]
+    for arr in arrays:
+        arr.setflags(write=False)
+    return FeasibilityResult(
+        feasible=bool(margin > 0),
+        margin=float(margin),
+        worst_q=worst_q,
+        worst_angles=dq,
+        worst_q_err=q_err,
+        worst_eta_err=eta_err,
+        certificate=certificate,
+        n_evaluated=int(problem.count),
+        time_s=time.perf_counter() - start,
+        factor=factor,
+        method=method,
+        largest_eigenvalue=float(sampled.largest),
+        gain_rate=float(sampled.values["rate"].max()),
+        region=region,
+        surface=surface,
+        robot=robot,
+    )
+
+
 def check_surface(
     robot: RobotModel,
     surface: SlidingSurface,
@@ -239,116 +416,17 @@ def check_surface(
             without its error box.
     """
     start = time.perf_counter()
-    if not isinstance(robot, RobotModel):
-        raise ModelError(f"check_surface needs a RobotModel, got {type(robot).__name__}")
-    if not isinstance(surface, SlidingSurface):
-        raise ParameterError(
-            f"check_surface needs a SlidingSurface (e.g. LinearSurface(K)), got {type(surface).__name__}"
-        )
-    if surface.n != robot.nv:
-        raise DimensionError("surface size", (robot.nv,), (surface.n,), f"{robot.name} has nv = {robot.nv}")
-    if factor not in FACTORS:
-        raise ParameterError(f"factor must be one of {FACTORS}, got {factor!r}")
-    if not (isinstance(n_samples, int | np.integer) and n_samples >= 1):
-        raise ParameterError(f"n_samples must be a positive integer, got {n_samples!r}")
-    if not (isinstance(n_refine, int | np.integer) and n_refine >= 0):
-        raise ParameterError(f"n_refine must be a non-negative integer, got {n_refine!r}")
-    if time_budget is not None and not (time_budget > 0 and math.isfinite(time_budget)):
-        raise ParameterError(f"time_budget must be a positive number of seconds or None, got {time_budget!r}")
-    if not (isinstance(max_boxes, int | np.integer) and max_boxes >= 1):
-        raise ParameterError(f"max_boxes must be a positive integer, got {max_boxes!r}")
+    _check_arguments(robot, surface, factor, n_samples, n_refine, time_budget, max_boxes)
     deadline = None if time_budget is None else start + float(time_budget)
     if not isinstance(region, JointRegion):
         region = joint_region(robot, region)
-    linear = isinstance(surface, LinearSurface)
     q_box = eta_box = None
-    if not linear:
+    if not isinstance(surface, LinearSurface):
         q_box = _error_box(q_err_bounds, robot.nv, "q_err_bounds")
         eta_box = _error_box(eta_err_bounds, robot.nv, "eta_err_bounds")
     problem = _Problem(robot, region, surface, factor, q_box, eta_box)
-
-    # 1. Samples.
-    U = ev.sobol_unit(problem.dim, n_samples, seed)
-    values = problem.batch(U)
-    lam_min = values["lam_min"]
-    # 2. Local minimisation from the worst samples.
-    order = ev.spread_worst(U, lam_min, max(n_refine, 1))
-    margin, worst_u = _refine(problem.extreme, U[order] if n_refine else U[order[:1]], problem.dim if n_refine else 0)
-    top = np.argsort(values["lam_max"])[-2:]
-    largest, _ = _refine(
-        lambda u: problem.extreme(u, largest=True), U[top] if n_refine else U[top[-1:]], problem.dim if n_refine else 0
+    sampled = _sampled_margin(problem, n_samples, n_refine, seed)  # 1. samples, 2. local minimisation
+    certificate, margin, worst_u, method = _certify(  # 3. certificate
+        problem, sampled, certify, deadline, certificate_rtol, max_boxes
     )
-    largest = max(-largest, float(values["lam_max"].max()))
-    method = (
-        f"{U.shape[0]} scrambled Sobol states (seed {seed}) over {region.dim} joint(s)"
-        + ("" if linear else f" and {problem.err_dims.size} error coordinate(s)")
-        + f", SLSQP + Powell from {order.size if n_refine else 0} low samples"
-    )
-    # 3. Certificate.
-    bound = inertia_bound(robot, region) if linear else None
-    skip = cert.SkipReason
-    if not certify:
-        certificate = cert.not_attempted(skip.NOT_ASKED, "certify=False")
-    elif not linear:
-        certificate = cert.not_attempted(
-            skip.NONLINEAR_SURFACE,
-            "nonlinear surface: Lambda~ depends on the Jacobians of phi over the error box, for which "
-            "no rigorous bound is known to the checker",
-        )
-    elif margin <= 0:
-        certificate = cert.not_attempted(
-            skip.INFEASIBLE, f"infeasible: lambda_min = {margin:.6g} <= 0 at worst_q, a witness verify() recomputes"
-        )
-    elif bound is None:
-        kinds = sorted({k for k in region.kinds if k == "other"})
-        certificate = cert.not_attempted(
-            skip.NO_INERTIA_BOUND,
-            f"a joint kind without an inertia bound ({kinds}): only 1-DoF revolute, continuous, prismatic",
-        )
-    else:
-        K = surface.K  # type: ignore[attr-defined]
-        k = float(K[0, 0])
-        if factor == "symmetric" and k > 0 and np.array_equal(K, k * np.eye(robot.nv)):
-            certificate = cert.scalar_symmetric(k, bound)
-        else:
-            certificate = cert.branch_and_bound(
-                robot,
-                region,
-                K,
-                factor,
-                bound,
-                margin,
-                deadline,
-                rtol=certificate_rtol,
-                max_boxes=int(max_boxes),
-                estimate=(lam_min, values["mu"]),
-            )
-            problem.count += certificate.n_boxes
-            if certificate.n_boxes:
-                method += f", branch and bound ({certificate.n_boxes} boxes)"
-            if certificate.best_value < margin and certificate.best_tangent is not None:
-                margin = certificate.best_value
-                worst_u = region.to_unit(certificate.best_tangent)
-    dq, q_err, eta_err = problem.decode(worst_u)
-    worst_q = region.configuration(robot, dq)
-    arrays = [worst_q, dq] + [a for a in (q_err, eta_err) if a is not None]
-    for arr in arrays:
-        arr.setflags(write=False)
-    return FeasibilityResult(
-        feasible=bool(margin > 0),
-        margin=float(margin),
-        worst_q=worst_q,
-        worst_angles=dq,
-        worst_q_err=q_err,
-        worst_eta_err=eta_err,
-        certificate=certificate,
-        n_evaluated=int(problem.count),
-        time_s=time.perf_counter() - start,
-        factor=factor,
-        method=method,
-        largest_eigenvalue=float(largest),
-        gain_rate=float(values["rate"].max()),
-        region=region,
-        surface=surface,
-        robot=robot,
-    )
+    return _result(problem, sampled, certificate, margin, worst_u, method, start)
