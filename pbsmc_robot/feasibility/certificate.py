@@ -189,6 +189,225 @@ def estimate_boxes(
     return float(math.exp(min(top + math.log(np.mean(np.exp(logs - top))), 700.0)))
 
 
+@dataclass(frozen=True)
+class _BoxBound:
+    r"""The Weyl + Lipschitz bound of the module docstring on boxes of one region, for one K and factor.
+
+    Attributes:
+        robot: The arm.
+        region: The joint region.
+        K: Surface gain ``(nv, nv)``.
+        factor: ``"cholesky"`` or ``"symmetric"``.
+        kappa: :math:`\kappa`: 1/2 for the symmetric factor, :math:`\sqrt{n/2}` for Cholesky.
+        gain_norm: :math:`\|K\|_2`.
+        dims: The joints split: those not proven inactive, with a range of positive width.
+        L: :math:`L_j \ge \|\partial M/\partial q_j\|` on ``dims``, zero elsewhere, shape ``(nv,)``.
+        half: The region's half-widths on ``dims`` (rad or m), zero elsewhere, shape ``(nv,)``.
+        volume: The region's volume over ``dims`` (1 when there are none).
+    """
+
+    robot: RobotModel
+    region: JointRegion
+    K: np.ndarray
+    factor: str
+    kappa: float
+    gain_norm: float
+    dims: list[int]
+    L: np.ndarray
+    half: np.ndarray
+    volume: float
+
+    @classmethod
+    def over(cls, robot: RobotModel, region: JointRegion, K: np.ndarray, factor: str, bound: InertiaBound) -> _BoxBound:
+        """The bound over ``region`` from the inertia bounds ``bound`` (its ``derivative``, the :math:`L_j`)."""
+        n = robot.nv
+        proven = set(region.structural_inactive)
+        dims = [j for j in range(n) if j not in proven and region.upper[j] > region.lower[j]]
+        L = np.zeros(n)
+        L[dims] = bound.derivative[dims]
+        half = np.zeros(n)
+        half[dims] = 0.5 * (region.upper[dims] - region.lower[dims])
+        return cls(
+            robot=robot,
+            region=region,
+            K=K,
+            factor=factor,
+            kappa=0.5 if factor == "symmetric" else math.sqrt(n / 2.0),
+            gain_norm=float(np.linalg.norm(K, 2)),
+            dims=dims,
+            L=L,
+            half=half,
+            volume=float(np.prod(2 * half[dims])) if dims else 1.0,
+        )
+
+    def evaluate(self, center: np.ndarray) -> tuple[float, float]:
+        r""":math:`\lambda_{\min}(\tilde\Lambda(c))` (1/s) and :math:`\mu_c = \lambda_{\min}(M(c))` at a centre c."""
+        q = self.region.configuration(self.robot, center)
+        mu = float(np.linalg.eigvalsh(self.robot.inertia(q))[0])
+        T = MomentumTransform(self.robot, self.factor).factor_at(q).T
+        KT = self.K @ T
+        return float(np.linalg.eigvalsh(KT + KT.T)[0]), mu
+
+    def lower(self, value: float, mu: float, h: np.ndarray) -> float:
+        r"""Lower bound of :math:`\lambda_{\min}(\tilde\Lambda)` over the box of half-widths ``h`` ``(nv,)``.
+
+        ``value`` and ``mu`` are :meth:`evaluate` at its centre; ``-inf`` when the Weyl bound
+        :math:`\mu = \mu_c - \sum_j h_j L_j` of :math:`\lambda_{\min}(M)` is not positive.
+        """
+        spread = float(h @ self.L)
+        mu_box = mu - spread
+        if mu_box <= 0:
+            return -math.inf
+        # The last term covers the rounding of the eigenvalues computed at the centre.
+        return (
+            value
+            - 2.0 * self.gain_norm * self.kappa * spread / mu_box**1.5
+            - 1e-12 * (abs(value) + 2.0 * self.gain_norm / math.sqrt(mu))
+        )
+
+
+def _not_started(
+    boxes: _BoxBound, estimate: tuple[np.ndarray, np.ndarray], max_boxes: int, start: float
+) -> Certificate | None:
+    """The certificate of a hopeless branch and bound (:attr:`StopReason.NOT_STARTED`), else None.
+
+    Hopeless: :func:`estimate_boxes` from ``estimate`` (``lambda_min`` and ``mu`` at samples)
+    exceeds 30 times ``max_boxes``.
+    """
+    needed = estimate_boxes(estimate[0], estimate[1], boxes.half, boxes.L, boxes.gain_norm, boxes.kappa)
+    affordable = float(max_boxes)
+    if needed <= 30.0 * affordable:
+        return None
+    detail = (
+        f"not started: the rigorous Lipschitz bound (kappa = {boxes.kappa:.3g}, ||K|| = {boxes.gain_norm:.4g}, "
+        f"bounds of ||dM/dq_j|| up to {boxes.L.max():.3g}) needs about {needed:.1e} boxes over the "
+        f"{len(boxes.dims)} joints that move M; the budget is {max_boxes} boxes"
+    )
+    return Certificate(
+        status=INCOMPLETE,
+        lower_bound=-math.inf,
+        detail=detail,
+        time_s=time.perf_counter() - start,
+        stop=StopReason.NOT_STARTED,
+        boxes_needed=needed,
+        max_boxes=max_boxes,
+    )
+
+
+@dataclass
+class _Search:
+    r"""Where a branch and bound stopped.
+
+    Attributes:
+        heap: The open boxes ``(lower bound, counter, centre (nv,), half-widths (nv,))``, lowest bound first.
+        best_value: Smallest :math:`\lambda_{\min}` at an evaluated centre, 1/s.
+        best_center: That centre ``(nv,)``, tangent coordinates.
+        n_boxes: Boxes evaluated.
+        finished: Every open box's bound reached the target.
+        timed_out: The deadline stopped it.
+    """
+
+    heap: list[tuple[float, int, np.ndarray, np.ndarray]]
+    best_value: float
+    best_center: np.ndarray
+    n_boxes: int = 1
+    finished: bool = False
+    timed_out: bool = False
+
+
+def _split_boxes(
+    boxes: _BoxBound,
+    center: np.ndarray,
+    value: float,
+    mu: float,
+    target: float,
+    deadline: float | None,
+    max_boxes: int,
+    tighten_boxes: int,
+) -> _Search:
+    """Split the lowest-bound box (its widest :math:`h_j L_j`, in half) until the target, a budget or a refutation.
+
+    Starts from the whole region, centre ``center`` with ``value`` and ``mu`` evaluated there.
+    """
+    counter = 0
+    search = _Search(
+        heap=[(boxes.lower(value, mu, boxes.half), counter, center, boxes.half.copy())],
+        best_value=value,
+        best_center=center.copy(),
+    )
+    heap = search.heap
+    positive_since = -1
+    while heap:
+        lb, _, c, h = heap[0]
+        if lb >= target:
+            search.finished = True
+            break
+        if lb > 0 and positive_since < 0:
+            positive_since = search.n_boxes
+        if search.n_boxes >= max_boxes or (positive_since >= 0 and search.n_boxes - positive_since >= tighten_boxes):
+            break
+        if deadline is not None and time.perf_counter() > deadline:
+            search.timed_out = True
+            break
+        heapq.heappop(heap)
+        j = int(np.argmax(h * boxes.L))
+        h_child = h.copy()
+        h_child[j] *= 0.5
+        for sign in (-1.0, 1.0):
+            child = c.copy()
+            child[j] += sign * h_child[j]
+            v, m = boxes.evaluate(child)
+            search.n_boxes += 1
+            counter += 1
+            if v < search.best_value:
+                search.best_value, search.best_center = v, child.copy()
+            heapq.heappush(heap, (boxes.lower(v, m, h_child), counter, child, h_child))
+        if search.best_value <= 0:
+            break
+    return search
+
+
+def _outcome(boxes: _BoxBound, search: _Search, margin: float, max_boxes: int, elapsed: float) -> Certificate:
+    """The certificate of a finished search: refuted, certified (bound > 0 everywhere) or incomplete."""
+    dims, heap, n_boxes, best_value = boxes.dims, search.heap, search.n_boxes, search.best_value
+    positive = sum(float(np.prod(2 * hh[dims])) for lb, _, _, hh in heap if lb > 0) if dims else 0.0
+    covered = positive / boxes.volume if boxes.volume > 0 else 0.0
+    global_lb = heap[0][0] if heap else -math.inf
+
+    def outcome(
+        status: CertificateStatus, lower_bound: float, detail: str, stop: StopReason | None = None
+    ) -> Certificate:
+        return Certificate(
+            status=status,
+            lower_bound=lower_bound,
+            detail=detail,
+            n_boxes=n_boxes,
+            covered=covered,
+            time_s=elapsed,
+            best_value=best_value,
+            best_tangent=search.best_center,
+            stop=stop,
+            max_boxes=max_boxes,
+        )
+
+    if best_value <= 0:
+        return outcome(REFUTED, -math.inf, f"a box centre has lambda_min = {best_value:.6g} <= 0")
+    how = (
+        f"branch and bound over {len(dims)} joint(s), {n_boxes} boxes, Weyl + Lipschitz bound of T "
+        f"(kappa = {boxes.kappa:.3g}) from rigorous bounds of ||dM/dq_j|| (Bernstein/Markov on the chain-matrix bound)"
+    )
+    if global_lb > 0:
+        tight = "within tolerance of" if search.finished else "short of"
+        detail = (
+            f"lambda_min >= {global_lb:.6g} over the whole region ({tight} the sampled minimum {margin:.6g}); {how}"
+        )
+        return outcome(CERTIFIED, global_lb, detail)
+    stop = StopReason.TIME_LIMIT if search.timed_out else StopReason.BOX_BUDGET
+    why = "the time limit stopped it" if search.timed_out else f"the box budget ({max_boxes}) ran out"
+    detail = f"{why} after {n_boxes} boxes with {100 * covered:.3g}% of the region's volume proven positive; {how}"
+    return outcome(INCOMPLETE, -math.inf, detail, stop)
+
+
 def branch_and_bound(
     robot: RobotModel,
     region: JointRegion,
@@ -220,125 +439,14 @@ def branch_and_bound(
         estimate: ``(lambda_min, mu)`` at samples, to decide whether to start at all.
     """
     start = time.perf_counter()
-    n = robot.nv
-    kappa = 0.5 if factor == "symmetric" else math.sqrt(n / 2.0)
-    gain_norm = float(np.linalg.norm(K, 2))
-    proven = set(region.structural_inactive)
-    dims = [j for j in range(n) if j not in proven and region.upper[j] > region.lower[j]]
-    L = np.zeros(n)
-    L[dims] = bound.derivative[dims]
-    half = np.zeros(n)
-    half[dims] = 0.5 * (region.upper[dims] - region.lower[dims])
-    volume = float(np.prod(2 * half[dims])) if dims else 1.0
-
-    def evaluate(center: np.ndarray) -> tuple[float, float]:
-        q = region.configuration(robot, center)
-        mu = float(np.linalg.eigvalsh(robot.inertia(q))[0])
-        T = MomentumTransform(robot, factor).factor_at(q).T
-        KT = K @ T
-        return float(np.linalg.eigvalsh(KT + KT.T)[0]), mu
-
-    def lower(value: float, mu: float, h: np.ndarray) -> float:
-        spread = float(h @ L)
-        mu_box = mu - spread
-        if mu_box <= 0:
-            return -math.inf
-        # The last term covers the rounding of the eigenvalues computed at the centre.
-        return (
-            value
-            - 2.0 * gain_norm * kappa * spread / mu_box**1.5
-            - 1e-12 * (abs(value) + 2.0 * gain_norm / math.sqrt(mu))
-        )
-
+    boxes = _BoxBound.over(robot, region, K, factor, bound)
     center = region.middle.copy()
-    value, mu = evaluate(center)
+    value, mu = boxes.evaluate(center)
     if estimate is not None:
-        needed = estimate_boxes(estimate[0], estimate[1], half, L, gain_norm, kappa)
-        affordable = float(max_boxes)
-        if needed > 30.0 * affordable:
-            detail = (
-                f"not started: the rigorous Lipschitz bound (kappa = {kappa:.3g}, ||K|| = {gain_norm:.4g}, "
-                f"bounds of ||dM/dq_j|| up to {L.max():.3g}) needs about {needed:.1e} boxes over the "
-                f"{len(dims)} joints that move M; the budget is {max_boxes} boxes"
-            )
-            return Certificate(
-                status=INCOMPLETE,
-                lower_bound=-math.inf,
-                detail=detail,
-                time_s=time.perf_counter() - start,
-                stop=StopReason.NOT_STARTED,
-                boxes_needed=needed,
-                max_boxes=max_boxes,
-            )
+        hopeless = _not_started(boxes, estimate, max_boxes, start)
+        if hopeless is not None:
+            return hopeless
     target = margin - rtol * abs(margin)
-    counter = 0
-    heap: list[tuple[float, int, np.ndarray, np.ndarray]] = [(lower(value, mu, half), counter, center, half.copy())]
-    best_value, best_center = value, center.copy()
-    n_boxes = 1
-    finished = False
-    timed_out = False
-    positive_since = -1
-    while heap:
-        lb, _, c, h = heap[0]
-        if lb >= target:
-            finished = True
-            break
-        if lb > 0 and positive_since < 0:
-            positive_since = n_boxes
-        if n_boxes >= max_boxes or (positive_since >= 0 and n_boxes - positive_since >= tighten_boxes):
-            break
-        if deadline is not None and time.perf_counter() > deadline:
-            timed_out = True
-            break
-        heapq.heappop(heap)
-        j = int(np.argmax(h * L))
-        h_child = h.copy()
-        h_child[j] *= 0.5
-        for sign in (-1.0, 1.0):
-            child = c.copy()
-            child[j] += sign * h_child[j]
-            v, m = evaluate(child)
-            n_boxes += 1
-            counter += 1
-            if v < best_value:
-                best_value, best_center = v, child.copy()
-            heapq.heappush(heap, (lower(v, m, h_child), counter, child, h_child))
-        if best_value <= 0:
-            break
+    search = _split_boxes(boxes, center, value, mu, target, deadline, max_boxes, tighten_boxes)
     elapsed = time.perf_counter() - start
-    positive = sum(float(np.prod(2 * hh[dims])) for lb, _, _, hh in heap if lb > 0) if dims else 0.0
-    covered = positive / volume if volume > 0 else 0.0
-    global_lb = heap[0][0] if heap else -math.inf
-
-    def outcome(
-        status: CertificateStatus, lower_bound: float, detail: str, stop: StopReason | None = None
-    ) -> Certificate:
-        return Certificate(
-            status=status,
-            lower_bound=lower_bound,
-            detail=detail,
-            n_boxes=n_boxes,
-            covered=covered,
-            time_s=elapsed,
-            best_value=best_value,
-            best_tangent=best_center,
-            stop=stop,
-            max_boxes=max_boxes,
-        )
-
-    if best_value <= 0:
-        return outcome(REFUTED, -math.inf, f"a box centre has lambda_min = {best_value:.6g} <= 0")
-    how = (
-        f"branch and bound over {len(dims)} joint(s), {n_boxes} boxes, Weyl + Lipschitz bound of T "
-        f"(kappa = {kappa:.3g}) from rigorous bounds of ||dM/dq_j|| (Bernstein/Markov on the chain-matrix bound)"
-    )
-    if global_lb > 0:
-        tight = "within tolerance of" if finished else "short of"
-        detail = (
-            f"lambda_min >= {global_lb:.6g} over the whole region ({tight} the sampled minimum {margin:.6g}); {how}"
-        )
-        return outcome(CERTIFIED, global_lb, detail)
-    stop = StopReason.TIME_LIMIT if timed_out else StopReason.BOX_BUDGET
-    why = "the time limit stopped it" if timed_out else f"the box budget ({max_boxes}) ran out"
-    detail = f"{why} after {n_boxes} boxes with {100 * covered:.3g}% of the region's volume proven positive; {how}"
-    return outcome(INCOMPLETE, -math.inf, detail, stop)
+    return _outcome(boxes, search, margin, max_boxes, elapsed)
