@@ -175,6 +175,43 @@ class MarginProgram:
             return f"LP failed ({res.status}: {res.message})"
         return res.x[:p], float(res.x[-1])
 
+    def _best_guess(self, guesses: list[np.ndarray], per_round: int) -> tuple[np.ndarray, float]:
+        """The best of ``guesses`` ``(n, n)``, projected on the structure: normalised coordinates ``(p,)`` and g.
+
+        Every usable guess adds its cuts to the pool.
+
+        Raises:
+            ParameterError: No guess is usable (all zero or not finite).
+        """
+        best_z, best_g = None, -math.inf
+        for guess in guesses:
+            z = project(self.basis, np.asarray(guess, dtype=float))
+            Kn, g, extremes = self._measure(self.gain(z))
+            if not math.isfinite(g):
+                continue
+            # Eigenvectors do not change with the scale: the normalised K's cuts are these.
+            self._add_cuts(self.gain(z), extremes, per_round)
+            if g > best_g:
+                best_z, best_g = project(self.basis, Kn), g
+        if best_z is None:
+            raise ParameterError("no usable starting gain (all guesses are zero or not finite)")
+        return best_z, best_g
+
+    def _global_box(self, z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """The box the coordinates stay in: its half-size and bounds ``(p,)``.
+
+        1 for ``"norm"`` (the norm bounds every coordinate), else 10 times the largest coordinate
+        of the normalised starting gain ``z``; a scalar gain stays non-negative.
+        """
+        if self.objective == "norm":
+            box = 1.0
+        else:
+            box = 10.0 * float(np.abs(z).max())
+        lo_global, hi_global = np.full(z.size, -box), np.full(z.size, box)
+        if self.structure == "scalar":
+            lo_global[:] = 0.0
+        return box, lo_global, hi_global
+
     def solve(
         self,
         guesses: list[np.ndarray],
@@ -198,25 +235,8 @@ class MarginProgram:
         """
         if self.T.shape[0] == 0:
             raise ParameterError("MarginProgram.solve needs samples (add_samples)")
-        best_z, best_g = None, -math.inf
-        for guess in guesses:
-            z = project(self.basis, np.asarray(guess, dtype=float))
-            Kn, g, extremes = self._measure(self.gain(z))
-            if not math.isfinite(g):
-                continue
-            # Eigenvectors do not change with the scale: the normalised K's cuts are these.
-            self._add_cuts(self.gain(z), extremes, per_round)
-            if g > best_g:
-                best_z, best_g = project(self.basis, Kn), g
-        if best_z is None:
-            raise ParameterError("no usable starting gain (all guesses are zero or not finite)")
-        if self.objective == "norm":
-            box = 1.0
-        else:
-            box = 10.0 * float(np.abs(best_z).max())
-        lo_global, hi_global = np.full(best_z.size, -box), np.full(best_z.size, box)
-        if self.structure == "scalar":
-            lo_global[:] = 0.0
+        best_z, best_g = self._best_guess(guesses, per_round)
+        box, lo_global, hi_global = self._global_box(best_z)
         radius = 0.5 * box
         status = "iteration limit"
         iterations = 0
