@@ -1,4 +1,4 @@
-"""Tables, plots and the written verdicts of a comparison campaign (:mod:`pbsmc_apps.studies.campaign`).
+"""The report of a comparison campaign (:mod:`pbsmc_apps.studies.campaign`): ``report.md`` and its files.
 
 :func:`table_markdown` and :func:`table_csv` are the campaign's tables; :func:`write_report`
 writes them with the records (JSON), the plots and ``report.md``. Every sentence of the
@@ -11,374 +11,94 @@ smoothest controller, the horizon and alpha that tame it under measurement noise
 are found by the records' ``family`` and parameter fields (``discretization``, ``r``,
 ``s``, ``horizon``, ``disturbance_gain``, ``params``), never by their label, which is for
 display only.
+
+The parts live beside this module: :mod:`~pbsmc_apps.studies.campaign.tables` (the tables
+and the queries of the records), :mod:`~pbsmc_apps.studies.campaign.verdicts` (the targets
+and :class:`Verdict`), :mod:`~pbsmc_apps.studies.campaign.plots`; this module writes the text
+and re-exports their public names.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
-from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
-from pbsmc_apps.studies._figure import GRID_ALPHA, new_figure, save_figure
+from pbsmc_apps.studies.campaign.plots import _horizon_plot, _plots
 from pbsmc_apps.studies.campaign.runner import CampaignResult, RunRecord
-from pbsmc_apps.studies.campaign.tuning import COMPUTED_TORQUE_FAMILY, KPES_FAMILY, PBSMC_FAMILY, SMC_FAMILY
+from pbsmc_apps.studies.campaign.tables import (
+    _family,
+    _fmt,
+    _is_pbsmc,
+    _ok,
+    _pbsmc,
+    _ranking,
+    best_per_scenario,
+    chattering_at_equal_error,
+    find_pbsmc,
+    smoothest,
+    table_csv,
+    table_markdown,
+)
+from pbsmc_apps.studies.campaign.tuning import COMPUTED_TORQUE_FAMILY, SMC_FAMILY
+from pbsmc_apps.studies.campaign.verdicts import (
+    BEST_TARGET_SCENARIOS,
+    COST_SCENARIO_NAME,
+    ENCODER_SCENARIO_NAME,
+    ENGINE_SCENARIO_NAME,
+    EXACT_SCENARIO_NAME,
+    NOISE_SCENARIO_NAME,
+    NOISE_TARGET_FACTOR,
+    REAL_LOOP_SCENARIO_NAME,
+    RMSE_TARGET_FACTOR,
+    RMSE_TARGET_SCENARIOS,
+    SMOOTH_TARGET_EXCLUDED,
+    SMOOTH_TARGET_FACTOR,
+    TIE_BAND,
+    HorizonChoice,
+    Verdict,
+    _matching,
+    best_rmse_verdicts,
+    horizon_choice,
+    implicit_verdicts,
+    noise_verdict,
+    rmse_verdicts,
+    smoothness_verdicts,
+)
 from pbsmc_robot.controllers.pbsmc import DEFAULT_DISTURBANCE_GAIN
 
-RMSE_TARGET_SCENARIOS = ("matched step", "matched sine", "payload +20%")
-"""Where implicit r = 1 should track at least :data:`RMSE_TARGET_FACTOR` x better than explicit r = 1."""
-RMSE_TARGET_FACTOR = 10.0
-SMOOTH_TARGET_FACTOR = 2.0
-"""Implicit r = 1's torque variation within this factor of the smoothest controller's..."""
-SMOOTH_TARGET_EXCLUDED = ("noise",)
-"""...in every scenario except these."""
-NOISE_SCENARIO_NAME = "noise"
-ENCODER_SCENARIO_NAME = "encoders"
-ENGINE_SCENARIO_NAME = "mujoco rk4"
-EXACT_SCENARIO_NAME = "exact"
-REAL_LOOP_SCENARIO_NAME = "real loop"
-NOISE_TARGET_FACTOR = 10.0
-"""Under noise: the horizon sweep's (h', alpha) that bring the variation within this factor of the smoothest."""
-COST_SCENARIO_NAME = "matched step"
-"""Where the horizon sweep's RMSE cost is also measured (the disturbance that alpha and h' reject)."""
-TIE_BAND = 0.02
-"""Chattering ratios within this of 1 count as the same (no win) in the equal-error comparison."""
-BEST_TARGET_SCENARIOS = ("matched step", "payload +20%")
-"""Where implicit PBSMC should have the lowest RMSE of all controllers."""
-
-
-def table_markdown(result: CampaignResult) -> str:
-    """Markdown table of ``result``: one row per controller and scenario, in record order."""
-    head = (
-        "| controller | scenario | status | RMSE [rad] | max err [rad] | chattering [N m/s] "
-        "| RMS tau [N m] | peak tau [N m] |"
-    )
-    lines = [head, "|" + " --- |" * 8]
-    for r in result.records:
-        lines.append(
-            f"| {r.controller} | {r.scenario} | {r.status} | {_fmt(r.rmse)} | {_fmt(r.max_error)} | "
-            f"{_fmt(r.chattering)} | {_fmt(r.torque_rms)} | {_fmt(r.torque_peak)} |"
-        )
-    return "\n".join(lines)
-
-
-def table_csv(result: CampaignResult) -> str:
-    """CSV of every field of every record (``params`` as a JSON object)."""
-    buffer = io.StringIO()
-    names = list(asdict(result.records[0]).keys()) if result.records else []
-    writer = csv.DictWriter(buffer, fieldnames=names)
-    writer.writeheader()
-    for r in result.records:
-        writer.writerow({**asdict(r), "params": json.dumps(r.as_dict()["params"], allow_nan=False)})
-    return buffer.getvalue()
-
-
-def _fmt(x: float) -> str:
-    if x is None or not math.isfinite(x):
-        return "-"
-    return f"{x:.3g}"
-
-
-def _ok(records: Iterable[RunRecord]) -> list[RunRecord]:
-    return [r for r in records if r.status == "ok" and math.isfinite(r.rmse)]
-
-
-def _is_pbsmc(record: RunRecord, discretization: str | None = None) -> bool:
-    return record.family == PBSMC_FAMILY and discretization in (None, record.discretization)
-
-
-def _pbsmc(records: Iterable[RunRecord], discretization: str | None = None) -> list[RunRecord]:
-    """The successful PBSMC runs (of ``discretization``, if given)."""
-    return [r for r in _ok(records) if _is_pbsmc(r, discretization)]
-
-
-def _family(records: Iterable[RunRecord], family: str) -> list[RunRecord]:
-    return [r for r in _ok(records) if r.family == family]
-
-
-def _same(a: float, b: float) -> bool:
-    return math.isfinite(a) and math.isfinite(b) and abs(a - b) <= 1e-9 * max(1.0, abs(b))
-
-
-def find_pbsmc(
-    records: Iterable[RunRecord],
-    discretization: str,
-    r: float,
-    s: float = 2.0,
-    scenario: str | None = None,
-    horizon_periods: float = 1.0,
-    disturbance_gain: float | None = None,
-) -> list[RunRecord]:
-    """Successful PBSMC rows with these parameters (``disturbance_gain`` None: the default alpha).
-
-    ``horizon_periods`` (h' / h) and ``disturbance_gain`` apply to ``"implicit"`` rows only.
-    """
-    gain = DEFAULT_DISTURBANCE_GAIN if disturbance_gain is None else disturbance_gain
-    out = []
-    for rec in _pbsmc(records, discretization):
-        if not (_same(rec.r, r) and _same(rec.s, s)):
-            continue
-        if scenario is not None and rec.scenario != scenario:
-            continue
-        if discretization == "implicit" and not (
-            _same(rec.horizon_periods, horizon_periods) and _same(rec.disturbance_gain, gain)
-        ):
-            continue
-        out.append(rec)
-    return out
-
-
-def _one(records: Iterable[RunRecord], discretization: str, r: float, scenario: str) -> RunRecord | None:
-    found = find_pbsmc(records, discretization, r, scenario=scenario)
-    return found[0] if found else None
-
-
-def smoothest(records: Iterable[RunRecord], scenario: str) -> RunRecord | None:
-    """The successful run of ``scenario`` with the lowest torque variation."""
-    runs = [r for r in _ok(records) if r.scenario == scenario and math.isfinite(r.chattering)]
-    return min(runs, key=lambda r: r.chattering) if runs else None
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """One target checked against the records.
-
-    Attributes:
-        target: What was asked, in short.
-        scenario: The scenario it was checked in.
-        met: True / False; None when the rows it needs are not in the records.
-        detail: The numbers behind it, as a sentence.
-    """
-
-    target: str
-    scenario: str
-    met: bool | None
-    detail: str
-
-    @property
-    def word(self) -> str:
-        """``met``, ``MISSED`` or ``not measured``."""
-        return "not measured" if self.met is None else ("met" if self.met else "MISSED")
-
-
-def rmse_verdicts(
-    result: CampaignResult, scenarios: Sequence[str] = RMSE_TARGET_SCENARIOS, factor: float = RMSE_TARGET_FACTOR
-) -> list[Verdict]:
-    """Implicit r = 1 (h' = h, default alpha) tracks ``factor`` x better than explicit r = 1."""
-    target = f"implicit r=1 RMSE at least {factor:g}x below explicit r=1"
-    out = []
-    for s in scenarios:
-        imp, exp = _one(result.records, "implicit", 1.0, s), _one(result.records, "explicit", 1.0, s)
-        if imp is None or exp is None:
-            out.append(Verdict(target, s, None, "the implicit or the explicit r=1 row is not in this campaign"))
-            continue
-        ratio = exp.rmse / imp.rmse if imp.rmse > 0 else math.inf
-        detail = f"implicit {imp.rmse:.3g} rad against explicit {exp.rmse:.3g} rad: {ratio:.3g}x lower"
-        out.append(Verdict(target, s, ratio >= factor, detail))
-    return out
-
-
-def smoothness_verdicts(
-    result: CampaignResult, factor: float = SMOOTH_TARGET_FACTOR, excluded: Sequence[str] = SMOOTH_TARGET_EXCLUDED
-) -> list[Verdict]:
-    """Implicit r = 1's torque variation within ``factor`` x of the smoothest run, per scenario."""
-    target = f"implicit r=1 torque variation within {factor:g}x of the smoothest controller"
-    out = []
-    for s in dict.fromkeys(r.scenario for r in result.records):
-        if s in excluded:
-            continue
-        imp, calm = _one(result.records, "implicit", 1.0, s), smoothest(result.records, s)
-        if imp is None or calm is None:
-            out.append(Verdict(target, s, None, "no successful implicit r=1 row in this scenario"))
-            continue
-        ratio = imp.chattering / calm.chattering if calm.chattering > 0 else math.inf
-        detail = f"{imp.chattering:.3g} N m/s against {calm.chattering:.3g} by {calm.controller}: {ratio:.3g}x"
-        kpes = [r for r in _family(result.records, KPES_FAMILY) if r.scenario == s]
-        if ratio > factor and kpes:
-            # the smooth law on the same surface and factor: does the excess come from the implicit step?
-            detail += (f"; {kpes[0].controller}, the same surface and factor with a quadratic potential, varies "
-                       f"{kpes[0].chattering:.3g} N m/s ({kpes[0].chattering / calm.chattering:.3g}x)")  # fmt: skip
-        out.append(Verdict(target, s, ratio <= factor, detail))
-    return out
-
-
-def noise_verdict(result: CampaignResult, scenario: str = NOISE_SCENARIO_NAME) -> Verdict:
-    """Under measurement noise, implicit r = 1 varies less than explicit r = 1."""
-    target = "implicit r=1 torque variation below explicit r=1's"
-    imp, exp = _one(result.records, "implicit", 1.0, scenario), _one(result.records, "explicit", 1.0, scenario)
-    if imp is None or exp is None:
-        return Verdict(target, scenario, None, "the implicit or the explicit r=1 row is not in this campaign")
-    detail = (
-        f"{imp.chattering:.3g} against {exp.chattering:.3g} N m/s ({exp.chattering / imp.chattering:.3g}x less); "
-        f"RMSE {imp.rmse:.3g} against {exp.rmse:.3g} rad"
-    )
-    return Verdict(target, scenario, imp.chattering < exp.chattering, detail)
-
-
-@dataclass(frozen=True)
-class HorizonChoice:
-    """The horizon sweep's answer under noise (:func:`horizon_choice`).
-
-    Attributes:
-        verdict: Whether some (h', alpha) brings the torque variation within the factor.
-        reference: The smoothest run of the main campaign under noise.
-        qualifying: Sweep rows under noise within the factor, lowest cost first.
-        chosen: The first of them (None if none qualifies).
-        default: The sweep's h' = h, default-alpha row under noise.
-        chosen_cost: The chosen (h', alpha) in the cost scenario (None if not swept there).
-        default_cost: The default row in the cost scenario.
-    """
-
-    verdict: Verdict
-    reference: RunRecord | None
-    qualifying: tuple[RunRecord, ...]
-    chosen: RunRecord | None
-    default: RunRecord | None
-    chosen_cost: RunRecord | None
-    default_cost: RunRecord | None
-
-
-def _matching(records: Iterable[RunRecord], like: RunRecord, scenario: str) -> RunRecord | None:
-    found = find_pbsmc(records, like.discretization, like.r, like.s, scenario, like.horizon_periods,
-                       like.disturbance_gain)  # fmt: skip
-    return found[0] if found else None
-
-
-def horizon_choice(
-    result: CampaignResult,
-    horizon: CampaignResult,
-    scenario: str = NOISE_SCENARIO_NAME,
-    factor: float = NOISE_TARGET_FACTOR,
-    cost_scenario: str = COST_SCENARIO_NAME,
-) -> HorizonChoice:
-    """The sweep's (h', alpha) whose torque variation under ``scenario`` is within ``factor`` x of the smoothest.
-
-    The smoothest is the main campaign's (``result``) smoothest run under ``scenario``.
-    Among the qualifying rows the one with the lowest RMSE in ``cost_scenario`` (when the
-    sweep ran there; else in ``scenario``) is chosen; its cost is its RMSE against the
-    sweep's h' = h, default-alpha row, in both scenarios.
-    """
-    target = f"some (h', alpha) brings implicit r=1 within {factor:g}x of the smoothest torque variation"
-    calm = smoothest(result.records, scenario)
-    runs = [r for r in _pbsmc(horizon.records, "implicit") if r.scenario == scenario]
-    default_list = find_pbsmc(runs, "implicit", 1.0, scenario=scenario)
-    default = default_list[0] if default_list else None
-    default_cost = None if default is None else _matching(horizon.records, default, cost_scenario)
-    if calm is None or not runs:
-        verdict = Verdict(target, scenario, None, "no smoothest reference or no sweep rows under this scenario")
-        return HorizonChoice(verdict, calm, (), None, default, None, default_cost)
-    bound = factor * calm.chattering
-    ok = [r for r in runs if r.chattering <= bound]
-
-    def cost(rec: RunRecord) -> tuple[float, float]:
-        other = _matching(horizon.records, rec, cost_scenario)
-        return (other.rmse if other is not None else rec.rmse, rec.rmse)
-
-    ok.sort(key=cost)
-    if not ok:
-        low = min(runs, key=lambda r: r.chattering)
-        verdict = Verdict(target, scenario, False,
-                          f"the smoothest sweep point, h'={low.horizon_periods:g}h alpha={low.disturbance_gain:g}, "
-                          f"varies {low.chattering:.3g} N m/s, {low.chattering / calm.chattering:.3g}x the smoothest "
-                          f"({calm.chattering:.3g} by {calm.controller})")  # fmt: skip
-        return HorizonChoice(verdict, calm, (), None, default, None, default_cost)
-    chosen = ok[0]
-    chosen_cost = _matching(horizon.records, chosen, cost_scenario)
-    detail = (
-        f"h'={chosen.horizon_periods:g}h alpha={chosen.disturbance_gain:g}: {chosen.chattering:.3g} N m/s, "
-        f"{chosen.chattering / calm.chattering:.3g}x the smoothest ({calm.chattering:.3g} by {calm.controller}); "
-        f"RMSE {chosen.rmse:.3g} rad under {scenario}"
-    )
-    if default is not None:
-        detail += f" against {default.rmse:.3g} at h'=h alpha={default.disturbance_gain:g}"
-    if chosen_cost is not None and default_cost is not None:
-        detail += (f", and {chosen_cost.rmse:.3g} against {default_cost.rmse:.3g} rad under {cost_scenario} "
-                   f"({chosen_cost.rmse / default_cost.rmse:.3g}x)")  # fmt: skip
-    verdict = Verdict(target, scenario, True, detail)
-    return HorizonChoice(verdict, calm, tuple(ok), chosen, default, chosen_cost, default_cost)
-
-
-def best_rmse_verdicts(result: CampaignResult, scenarios: Sequence[str] = BEST_TARGET_SCENARIOS) -> list[Verdict]:
-    """Implicit PBSMC (any r) has the lowest RMSE of all controllers, or who beats it, by how much, and why."""
-    target = "implicit PBSMC has the lowest RMSE of all controllers"
-    out = []
-    for s in scenarios:
-        runs = [r for r in _ok(result.records) if r.scenario == s]
-        implicit = _pbsmc(runs, "implicit")
-        if not runs or not implicit:
-            out.append(Verdict(target, s, None, "no successful implicit PBSMC row in this scenario"))
-            continue
-        best = min(runs, key=lambda r: r.rmse)
-        mine = min(implicit, key=lambda r: r.rmse)
-        if _is_pbsmc(best, "implicit"):
-            others = [r for r in runs if not _is_pbsmc(r, "implicit")]
-            runner = min(others, key=lambda r: r.rmse) if others else None
-            detail = f"{best.controller}: {best.rmse:.3g} rad"
-            if runner is not None:
-                detail += f", next {runner.controller} {runner.rmse:.3g} rad ({runner.rmse / best.rmse:.3g}x)"
-            out.append(Verdict(target, s, True, detail))
-            continue
-        out.append(Verdict(target, s, False, f"{best.controller} beats it: {best.rmse:.3g} rad against "
-                           f"{mine.rmse:.3g} for {mine.controller}; " + _why(best, mine)))  # fmt: skip
-    return out
-
-
-def _why(winner: RunRecord, mine: RunRecord) -> str:
-    """The reason the records give for ``winner`` tracking better than the implicit row ``mine``."""
-    rough = winner.chattering / mine.chattering if mine.chattering > 0 else math.inf
-    if _is_pbsmc(winner, "explicit"):
-        return (f"the explicit law switches at the sampling rate, a high-gain feedback paid in torque variation "
-                f"({winner.chattering:.3g} against {mine.chattering:.3g} N m/s, {rough:.3g}x)")  # fmt: skip
-    if rough > SMOOTH_TARGET_FACTOR:
-        return (f"it buys the error with {rough:.3g}x the torque variation ({winner.chattering:.3g} against "
-                f"{mine.chattering:.3g} N m/s)")  # fmt: skip
-    return (f"at a comparable torque variation ({winner.chattering:.3g} against {mine.chattering:.3g} N m/s): "
-            "its feedback rejects this disturbance better than the implicit step's")  # fmt: skip
-
-
-def best_per_scenario(result: CampaignResult) -> dict[str, RunRecord]:
-    """The lowest-RMSE successful run of each scenario (status ok, finite RMSE; on a tie the first in record order)."""
-    best: dict[str, RunRecord] = {}
-    for r in _ok(result.records):
-        if r.scenario not in best or r.rmse < best[r.scenario].rmse:
-            best[r.scenario] = r
-    return best
-
-
-def chattering_at_equal_error(tradeoff: CampaignResult, scenario: str) -> list[dict]:
-    """For each PBSMC point with r > 1: the SMC's chattering at the same RMSE (log-log interpolation).
-
-    Returns dicts with ``controller``, ``discretization``, ``rmse``, ``chattering``,
-    ``smc_chattering`` (nan when the PBSMC error is outside the range the SMC sweep covers)
-    and ``ratio``.
-    """
-    runs = [r for r in _ok(tradeoff.records) if r.scenario == scenario]
-    smc = sorted(_family(runs, SMC_FAMILY), key=lambda r: r.rmse)
-    out: list[dict] = []
-    if len(smc) < 2:
-        return out
-    log_e = np.log([r.rmse for r in smc])
-    log_c = np.log([max(r.chattering, 1e-300) for r in smc])
-    for r in _pbsmc(runs):
-        if not r.r > 1.0:
-            continue
-        x = math.log(r.rmse)
-        if log_e[0] <= x <= log_e[-1]:
-            smc_chat = float(np.exp(np.interp(x, log_e, log_c)))
-        else:
-            smc_chat = float("nan")
-        out.append(
-            {"controller": r.controller, "discretization": r.discretization, "rmse": r.rmse,
-             "chattering": r.chattering, "smc_chattering": smc_chat,
-             "ratio": r.chattering / smc_chat if smc_chat == smc_chat else float("nan")}
-        )  # fmt: skip
-    return out
+__all__ = [
+    "BEST_TARGET_SCENARIOS",
+    "COST_SCENARIO_NAME",
+    "ENCODER_SCENARIO_NAME",
+    "ENGINE_SCENARIO_NAME",
+    "EXACT_SCENARIO_NAME",
+    "NOISE_SCENARIO_NAME",
+    "NOISE_TARGET_FACTOR",
+    "REAL_LOOP_SCENARIO_NAME",
+    "RMSE_TARGET_FACTOR",
+    "RMSE_TARGET_SCENARIOS",
+    "SMOOTH_TARGET_EXCLUDED",
+    "SMOOTH_TARGET_FACTOR",
+    "TIE_BAND",
+    "HorizonChoice",
+    "Verdict",
+    "best_per_scenario",
+    "best_rmse_verdicts",
+    "chattering_at_equal_error",
+    "find_pbsmc",
+    "horizon_choice",
+    "implicit_verdicts",
+    "noise_verdict",
+    "real_loop_section",
+    "realistic_section",
+    "rmse_verdicts",
+    "smoothest",
+    "smoothness_verdicts",
+    "table_csv",
+    "table_markdown",
+    "write_report",
+]
 
 
 def write_report(
@@ -412,146 +132,25 @@ def write_report(
     return written
 
 
-def _plots(result: CampaignResult, tradeoff: CampaignResult | None, out: Path) -> list[Path]:
-    paths = []
-    controllers = list(dict.fromkeys(r.controller for r in result.records))
-    scenarios = list(dict.fromkeys(r.scenario for r in result.records))
-    table = {(r.controller, r.scenario): r for r in result.records}
-    for metric, label, name in (
-        ("rmse", "joint tracking RMSE [rad]", "rmse.png"),
-        ("chattering", "chattering index: total variation of tau [N m/s]", "chattering.png"),
-    ):
-        fig, axes = new_figure(1, 1, (12, 5.6))
-        ax = axes[0, 0]
-        ax.set_yscale("log")
-        width = 0.8 / max(1, len(controllers))
-        for i, c in enumerate(controllers):
-            values = [getattr(table[(c, s)], metric) if (c, s) in table else np.nan for s in scenarios]
-            failed = [(c, s) in table and table[(c, s)].status != "ok" for s in scenarios]
-            xs = np.arange(len(scenarios)) + (i - (len(controllers) - 1) / 2) * width
-            ax.bar(xs, [v if v == v and v > 0 else np.nan for v in values], width, label=c,
-                   color=f"C{i % 10}")  # fmt: skip
-            for x, bad in zip(xs, failed, strict=True):
-                if bad:  # a red x at the foot of the axes where the run did not finish
-                    ax.text(x, 0.01, "x", ha="center", color="red", transform=ax.get_xaxis_transform())
-        ax.set_xticks(np.arange(len(scenarios)), scenarios, rotation=20)
-        ax.set_ylabel(label)
-        ax.grid(True, axis="y", which="both", alpha=GRID_ALPHA)
-        fig.legend(loc="outside lower center", fontsize=8, ncol=min(4, len(controllers)))
-        paths.append(save_figure(fig, out / name))
-    if tradeoff is not None:
-        paths.append(_tradeoff_plot(tradeoff, out))
-    return paths
-
-
-def _tradeoff_plot(tradeoff: CampaignResult, out: Path) -> Path:
-    scen = list(dict.fromkeys(r.scenario for r in tradeoff.records))
-    fig, axes = new_figure(1, len(scen), (6.5 * len(scen), 5.4))
-    styles = {
-        ("explicit", 1.0): ("o-", "tab:blue"), ("explicit", 2.0): ("o-", "tab:orange"),
-        ("implicit", 1.0): ("^--", "tab:green"), ("implicit", 2.0): ("^--", "tab:red"),
-    }  # fmt: skip
-    handles: dict[str, Any] = {}
-    for ax, s in zip(axes[0], scen, strict=True):
-        runs = [r for r in _ok(tradeoff.records) if r.scenario == s]
-        groups: dict[tuple[str, float], list[RunRecord]] = {}
-        for r in _pbsmc(runs):
-            groups.setdefault((r.discretization, r.s), []).append(r)
-        for key, items in groups.items():
-            items.sort(key=lambda r: r.r)
-            style, color = styles.get(key, ("x-", "tab:gray"))
-            name = f"PBSMC {key[0]} s={key[1]:g}, r = {items[0].r:g} (large open marker) ... {items[-1].r:g}"
-            (line,) = ax.plot([r.rmse for r in items], [r.chattering for r in items], style, color=color, label=name)
-            handles.setdefault(line.get_label(), line)
-            # the lowest r of the curve as a large open marker (point labels overlap where the runs cluster)
-            ax.plot([items[0].rmse], [items[0].chattering], style[0], color=color, markersize=11,
-                    markerfacecolor="none", markeredgewidth=1.5)  # fmt: skip
-        smc = sorted(_family(runs, SMC_FAMILY), key=lambda r: r.rmse)
-        if smc:
-            (line,) = ax.plot([r.rmse for r in smc], [r.chattering for r in smc], "s:", color="black",
-                              label=_smc_sweep_name(smc))  # fmt: skip
-            handles.setdefault(line.get_label(), line)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("joint tracking RMSE [rad]")
-        ax.set_ylabel("chattering index [N m/s]")
-        ax.set_title(f"robustness vs chattering: {s}")
-        ax.grid(True, which="both", alpha=GRID_ALPHA)
-    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=min(3, len(handles)),
-               fontsize=9)  # fmt: skip
-    return save_figure(fig, out / "tradeoff.png")
-
-
-def _smc_sweep_name(smc: Sequence[RunRecord]) -> str:
-    """Legend of the SMC curve: the range of its boundary layers (``params``), in units of omega."""
-    scales = [float(r.params["boundary_layer_scale"]) for r in smc if "boundary_layer_scale" in r.params]
-    if not scales:
-        return "SMC, boundary layer"
-    return f"SMC, boundary layer phi = {min(scales):g} ... {max(scales):g} omega"
-
-
-def _horizon_plot(result: CampaignResult, horizon: CampaignResult, out: Path) -> Path:
-    scen = list(dict.fromkeys(r.scenario for r in horizon.records))
-    runs = _pbsmc(horizon.records, "implicit")
-    gains = sorted({r.disturbance_gain for r in runs}, reverse=True)
-    panels = [(name, "chattering", "chattering index [N m/s]") for name in (NOISE_SCENARIO_NAME, ENCODER_SCENARIO_NAME)]
-    panels += [(s, "rmse", "joint tracking RMSE [rad]") for s in scen]
-    panels = [p for p in panels if p[0] in scen]
-
-    def drawn(panel: tuple[str, str, str]) -> bool:  # a panel of failed runs only has nothing to draw
-        values = [getattr(r, panel[1]) for r in runs if r.scenario == panel[0]]
-        return any(math.isfinite(x) and x > 0 for x in values)
-
-    panels = [p for p in panels if drawn(p)]
-    if not panels:
-        panels = [(NOISE_SCENARIO_NAME, "chattering", "chattering index [N m/s]")]
-    fig, axes = new_figure(1, len(panels), (5.6 * len(panels), 4.9))
-    horizons = sorted({r.horizon_periods for r in runs})
-    handles: dict[str, Any] = {}
-    for ax, (s, metric, ylabel) in zip(axes[0], panels, strict=True):
-        for i, a in enumerate(gains):
-            items = sorted((r for r in runs if r.scenario == s and _same(r.disturbance_gain, a)),
-                           key=lambda r: r.horizon_periods)  # fmt: skip
-            default = " (default)" if _same(a, DEFAULT_DISTURBANCE_GAIN) else (" (estimate off)" if a == 0 else "")
-            (line,) = ax.plot([r.horizon_periods for r in items], [getattr(r, metric) for r in items], "o-",
-                              color=f"C{i}", label=f"implicit r=1, alpha={a:g}{default}")  # fmt: skip
-            handles.setdefault(line.get_label(), line)
-        refs = [("explicit r=1", _one(result.records, "explicit", 1.0, s), "tab:gray", "--")]
-        calm = smoothest(result.records, s)
-        if calm is not None:
-            refs.append(("the scenario's smoothest controller", calm, "black", ":"))
-        for name, rec, color, dash in refs:
-            if rec is not None:
-                line = ax.axhline(getattr(rec, metric), color=color, linestyle=dash, label=name)
-                handles.setdefault(name, line)
-        if metric == "chattering" and calm is not None:
-            line = ax.axhline(NOISE_TARGET_FACTOR * calm.chattering, color="tab:purple", linestyle="-.",
-                              label=f"{NOISE_TARGET_FACTOR:g}x the smoothest")  # fmt: skip
-            handles.setdefault(line.get_label(), line)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xticks(horizons, [f"{x:g}" for x in horizons])
-        ax.set_xlabel("horizon h' / h")
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"{'torque variation' if metric == 'chattering' else 'RMSE'}: {s}")
-        ax.grid(True, which="both", alpha=GRID_ALPHA)
-    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=3, fontsize=9)
-    return save_figure(fig, out / "horizon.png")
-
-
-def implicit_verdicts(result: CampaignResult, horizon: CampaignResult | None = None) -> list[Verdict]:
-    """Every implicit-law verdict of the report, in its order (see the module docstring)."""
-    verdicts = rmse_verdicts(result) + smoothness_verdicts(result) + [noise_verdict(result)]
-    if horizon is not None:
-        verdicts.append(horizon_choice(result, horizon).verdict)
-    return verdicts + best_rmse_verdicts(result)
-
-
 def _report_text(
     result: CampaignResult, tradeoff: CampaignResult | None, robot_label: str, horizon: CampaignResult | None = None
 ) -> str:
-    setup = result.setup
+    """``report.md``: set-up and table, who wins where, the realistic, real-loop and implicit sections, trade-off."""
     has_implicit = any(_is_pbsmc(r, "implicit") for r in result.records)
+    lines = _setup_lines(result, robot_label, has_implicit)
+    lines += _winner_lines(result)
+    lines += realistic_section(result, horizon)
+    lines += real_loop_section(result)
+    if has_implicit:
+        lines += _implicit_section(result, horizon)
+    if tradeoff is not None:
+        lines += _tradeoff_section(tradeoff)
+    return "\n".join(lines) + "\n"
+
+
+def _setup_lines(result: CampaignResult, robot_label: str, has_implicit: bool) -> list[str]:
+    """The title, the set-up in a paragraph (arm, duration, bandwidth, factor, law), the plots and the table."""
+    setup = result.setup
     law = (
         'PBSMC rows sampled implicit (the proximal reaching step of docs/math.md, "Sampled-time implementation: '
         "the implicit reaching step\": h = the control period, h' = h, default alpha) with explicit r = 1 "
@@ -559,7 +158,7 @@ def _report_text(
         if has_implicit
         else "PBSMC rows sampled explicit (the paper's law as printed)"
     )
-    lines = [
+    return [
         f"# PBSMC against the usual controllers{': ' + robot_label if robot_label else ''}",
         "",
         f"Arm `{setup.robot.name}`, joint sinusoids, {setup.duration:g} s per run, nominal bandwidth "
@@ -578,6 +177,15 @@ def _report_text(
         "## What the numbers say",
         "",
     ]
+
+
+def _winner_lines(result: CampaignResult) -> list[str]:
+    """The failed runs, then per scenario who tracks best, varies least and spends least torque.
+
+    Then where computed torque wins, and where each PBSMC row varies its torque more than 10x
+    as much as computed torque.
+    """
+    lines = []
     failed = [r for r in result.records if r.status != "ok"]
     if failed:
         lines.append("Runs that did not finish normally (kept in the table): " + ", ".join(
@@ -616,49 +224,49 @@ def _report_text(
             + (", ".join(chat_loss) if chat_loss else "no scenario") + "."
         )  # fmt: skip
     lines.append("")
-    lines += realistic_section(result, horizon)
-    lines += real_loop_section(result)
-    if has_implicit:
-        lines += _implicit_section(result, horizon)
-    if tradeoff is not None:
-        lines += ["## Robustness against chattering", "", "![trade-off](tradeoff.png)", ""]
-        for s in dict.fromkeys(r.scenario for r in tradeoff.records):
-            rows = chattering_at_equal_error(tradeoff, s)
-            comparable = [row for row in rows if row["ratio"] == row["ratio"]]
-            lines.append(f"**{s}**: {len(comparable)} of {len(rows)} PBSMC runs with r > 1 fall inside the "
-                         "error range of the SMC sweep.")  # fmt: skip
-            for row in comparable:
-                verdict = "less" if row["ratio"] < 1 - TIE_BAND else ("more" if row["ratio"] > 1 + TIE_BAND else "same")
+    return lines
+
+
+def _tradeoff_section(tradeoff: CampaignResult) -> list[str]:
+    """Robustness against chattering: per scenario of the sweep, PBSMC with r > 1 against the SMC at equal error.
+
+    Each comparable point's chattering ratio (:func:`chattering_at_equal_error`; within
+    :data:`TIE_BAND` of 1 is the same), the wins per law, and the PBSMC runs below the SMC's
+    lowest error.
+    """
+    lines = ["## Robustness against chattering", "", "![trade-off](tradeoff.png)", ""]
+    for s in dict.fromkeys(r.scenario for r in tradeoff.records):
+        rows = chattering_at_equal_error(tradeoff, s)
+        comparable = [row for row in rows if row["ratio"] == row["ratio"]]
+        lines.append(f"**{s}**: {len(comparable)} of {len(rows)} PBSMC runs with r > 1 fall inside the "
+                     "error range of the SMC sweep.")  # fmt: skip
+        for row in comparable:
+            verdict = "less" if row["ratio"] < 1 - TIE_BAND else ("more" if row["ratio"] > 1 + TIE_BAND else "same")
+            lines.append(
+                f"- {row['controller']}: RMSE {row['rmse']:.3g} rad, chattering {row['chattering']:.3g} N m/s "
+                f"against {row['smc_chattering']:.3g} for the SMC at the same error: {verdict} "
+                f"({row['ratio']:.3g}x)."
+            )
+        for law_name in ("explicit", "implicit"):
+            mine = [row for row in comparable if row["discretization"] == law_name]
+            if mine:
+                wins = [row for row in mine if row["ratio"] < 1.0 - TIE_BAND]
                 lines.append(
-                    f"- {row['controller']}: RMSE {row['rmse']:.3g} rad, chattering {row['chattering']:.3g} N m/s "
-                    f"against {row['smc_chattering']:.3g} for the SMC at the same error: {verdict} "
-                    f"({row['ratio']:.3g}x)."
+                    f"{law_name.capitalize()} PBSMC with r > 1 beats the boundary-layer SMC on chattering at "
+                    f"equal error in {len(wins)} of {len(mine)} comparable points here (by more than "
+                    f"{TIE_BAND:.0%})."
                 )
-            for law_name in ("explicit", "implicit"):
-                mine = [row for row in comparable if row["discretization"] == law_name]
-                if mine:
-                    wins = [row for row in mine if row["ratio"] < 1.0 - TIE_BAND]
-                    lines.append(
-                        f"{law_name.capitalize()} PBSMC with r > 1 beats the boundary-layer SMC on chattering at "
-                        f"equal error in {len(wins)} of {len(mine)} comparable points here (by more than "
-                        f"{TIE_BAND:.0%})."
-                    )
-            below = [r for r in _pbsmc(tradeoff.records) if r.scenario == s]
-            smc = [r for r in _family(tradeoff.records, SMC_FAMILY) if r.scenario == s]
-            if smc and below:
-                floor = min(r.rmse for r in smc)
-                under = [r.controller for r in below if r.rmse < floor]
-                lines.append(
-                    f"Below the lowest error of the SMC sweep ({floor:.3g} rad): "
-                    + (", ".join(under) if under else "no PBSMC run") + "."
-                )  # fmt: skip
-            lines.append("")
-    return "\n".join(lines) + "\n"
-
-
-def _ranking(records: Iterable[RunRecord], scenario: str) -> list[RunRecord]:
-    """The finished runs of ``scenario``, lowest tracking RMSE first."""
-    return sorted((r for r in _ok(records) if r.scenario == scenario and math.isfinite(r.rmse)), key=lambda r: r.rmse)
+        below = [r for r in _pbsmc(tradeoff.records) if r.scenario == s]
+        smc = [r for r in _family(tradeoff.records, SMC_FAMILY) if r.scenario == s]
+        if smc and below:
+            floor = min(r.rmse for r in smc)
+            under = [r.controller for r in below if r.rmse < floor]
+            lines.append(
+                f"Below the lowest error of the SMC sweep ({floor:.3g} rad): "
+                + (", ".join(under) if under else "no PBSMC run") + "."
+            )  # fmt: skip
+        lines.append("")
+    return lines
 
 
 def realistic_section(result: CampaignResult, horizon: CampaignResult | None) -> list[str]:
