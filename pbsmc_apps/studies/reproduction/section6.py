@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pbsmc_apps.exit_codes import verdict_record
 from pbsmc_apps.studies.reproduction.verdicts import ZERO_FRACTION
 from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
@@ -157,6 +158,7 @@ class PaperRun:
             "torque_jump_max": float(np.max(jumps)) if k_jump is not None else 0.0,
             "torque_jump_time": float(res.t[k_jump] - res.t[0]) if k_jump is not None else None,
             **res.summary(),
+            "verdict": None if res.verdict is None else verdict_record(res.verdict),  # with the command's exit code
         }
 
 
