@@ -7,7 +7,6 @@ the map from the paper's equation labels to the code.
 
 from pbsmc_robot.controllers import (
     Controller,
-    ControllerDiagnostics,
     ControlStep,
     KPESController,
     ObservedController,
@@ -67,7 +66,6 @@ __all__ = [
     "ControlLoop",
     "ControlStep",
     "Controller",
-    "ControllerDiagnostics",
     "ClockWarning",
     "DimensionError",
     "ImplausibleInputError",

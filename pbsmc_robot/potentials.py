@@ -15,7 +15,12 @@ no overflow or NaN. The value and gradient run in compiled code (numba); the
 controllers call the same functions inside their control step.
 
 A user potential subclasses :class:`Potential` and implements :meth:`value` and
-:meth:`gradient` in Python; controllers then take their general (slower) path.
+:meth:`gradient` in Python; controllers then take their general (slower) path. Under the
+implicit law (:class:`~pbsmc_robot.ImplicitStep`) they call its :meth:`Potential.proximal`,
+whose default solves the backward-Euler step numerically (scipy) for a convex, continuously
+differentiable U; a potential with kinks overrides it with its exact solver. A new compiled
+potential instead takes a ``kind`` code and a branch in :mod:`pbsmc_robot.kernels.potentials`
+and a solver in :mod:`pbsmc_robot.kernels.implicit` (docs/architecture.md).
 """
 
 from __future__ import annotations
@@ -25,93 +30,20 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from pbsmc_robot._jit import inline_jit
 from pbsmc_robot.exceptions import DimensionError, ParameterError
+from pbsmc_robot.kernels.potentials import L1L2, NORM, PYTHON, QUADRATIC, potential_gradient, potential_record
 
-NORM = 0
-L1L2 = 1
-QUADRATIC = 2
-PYTHON = -1
-
-# The norm kernel divides by max|sigma_i| so that tiny sigma neither underflows nor
-# overflows (see pbsmc_robot._jit: no fast-math).
-
-
-@inline_jit
-def _pow(x, e):
-    """x**e with the exponents of common potentials (0, 1/2, 1, 2) done without pow."""
-    if e == 1.0:
-        return x
-    if e == 0.0:
-        return 1.0
-    if e == 2.0:
-        return x * x
-    if e == 0.5:
-        return np.sqrt(x)
-    return x**e
-
-
-@inline_jit
-def _norm_potential_grad(k, r, s, sigma, out):
-    n = sigma.shape[0]
-    scale = 0.0
-    for i in range(n):
-        a = abs(sigma[i])
-        if a > scale:
-            scale = a
-    if scale == 0.0:
-        for i in range(n):
-            out[i] = 0.0
-        return 0.0
-    if np.isinf(s):
-        count = 0
-        for i in range(n):
-            if abs(sigma[i]) == scale:
-                count += 1
-        coef = k * r * _pow(scale, r - 1.0) / count
-        for i in range(n):
-            out[i] = coef * np.sign(sigma[i]) if abs(sigma[i]) == scale else 0.0
-        return k * _pow(scale, r)
-    # Work with sigma / scale throughout: ||sigma||_s = scale * nrm, nrm in [1, n^(1/s)].
-    # Forming the product scale * nrm would lose all relative precision for subnormal
-    # sigma (e.g. 5e-324 * sqrt(2) rounds to 5e-324), which skews the gradient direction.
-    acc = 0.0
-    for i in range(n):
-        acc += _pow(abs(sigma[i]) / scale, s)
-    nrm = _pow(acc, 1.0 / s)
-    coef = k * r * _pow(scale, r - 1.0) * _pow(nrm, r - 1.0)
-    for i in range(n):
-        a = abs(sigma[i])
-        out[i] = coef * _pow((a / scale) / nrm, s - 1.0) * np.sign(sigma[i]) if a > 0.0 else 0.0
-    return k * _pow(scale, r) * _pow(nrm, r)
-
-
-@inline_jit
-def potential_gradient(kind, params, sigma, out):
-    r"""Write :math:`\nabla_\sigma U(\sigma)` into ``out`` and return :math:`U(\sigma)`.
-
-    Args:
-        kind: ``NORM`` (params ``[k, r, s]``), ``L1L2`` (params ``[alpha, beta]``) or
-            ``QUADRATIC`` (params ``[k]``).
-        params: Parameters, see ``kind``.
-        sigma: Sliding variable ``(n,)``.
-        out: Gradient output ``(n,)``.
-    """
-    if kind == NORM:
-        return _norm_potential_grad(params[0], params[1], params[2], sigma, out)
-    if kind == QUADRATIC:
-        value = 0.0
-        for i in range(sigma.shape[0]):
-            value += 0.5 * params[0] * sigma[i] * sigma[i]
-            out[i] = params[0] * sigma[i]
-        return value
-    alpha = params[0]
-    beta = params[1]
-    value = 0.0
-    for i in range(sigma.shape[0]):
-        value += alpha * abs(sigma[i]) + 0.5 * beta * sigma[i] * sigma[i]
-        out[i] = alpha * np.sign(sigma[i]) + beta * sigma[i]
-    return value
+__all__ = [
+    "L1L2",
+    "NORM",
+    "PYTHON",
+    "QUADRATIC",
+    "L1L2Potential",
+    "NormPotential",
+    "Potential",
+    "QuadraticPotential",
+    "potential_gradient",
+]
 
 
 class Potential(ABC):
@@ -129,26 +61,89 @@ class Potential(ABC):
         r""":math:`\nabla_\sigma U(\sigma)`, shape ``(n,)``."""
 
     @property
-    def params(self) -> np.ndarray:
-        """Parameter vector passed to the compiled kernel (empty for Python potentials)."""
-        return np.zeros(0)
+    def record(self) -> np.void:
+        """The kernels' record of this potential (:data:`pbsmc_robot.kernels.potentials.POTENTIAL`; kind only here)."""
+        return potential_record(self.kind)
 
     @property
     def is_smooth(self) -> bool:
         """Whether U is continuously differentiable (the KPES law, Lemma 1, warns when it is not)."""
         return False
 
+    def proximal(self, w: np.ndarray, Lambda: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+        r"""The implicit reaching step: x and g with :math:`x = w - h'\Lambda g`, :math:`g \in \partial U(x)`.
+
+        Equivalently :math:`x = \arg\min_y U(y) + \tfrac12\|y - w\|^2_{(h'\Lambda)^{-1}}`
+        (docs/math.md, "The implicit reaching step"). The implicit law calls it at every step with
+        its metric (:math:`\tilde\Lambda` or its positive part: symmetric positive definite).
+
+        The default, for a convex and continuously differentiable U written in Python: scipy's
+        BFGS on that objective from w, polished by a root of the optimality condition
+        :math:`\Lambda^{-1}(y - w)/h' + \nabla U(y) = 0` (MINPACK's ``hybr``); then
+        :math:`g = \Lambda^{-1}(w - x)/h'`, so the step's equation holds to rounding. A few
+        milliseconds per call: a potential that needs speed, or has kinks (where the root is not
+        smooth), overrides this with its exact solver; the library's potentials do.
+
+        Args:
+            w: Start point, ``(n,)`` (the controller's :math:`\sigma_k + h'\hat d_k`).
+            Lambda: The metric, symmetric positive definite ``(n, n)``.
+            horizon: :math:`h' > 0`, s.
+
+        Returns:
+            ``(x, g)``, each ``(n,)``.
+        """
+        return _numerical_proximal(self, w, Lambda, horizon)
+
+
+def _numerical_proximal(
+    potential: Potential, w: np.ndarray, Lambda: np.ndarray, horizon: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`Potential.proximal`'s default (scipy, imported here: the core loads it only when used)."""
+    from scipy import linalg, optimize
+
+    w = np.ascontiguousarray(w, dtype=float)
+    lam = 0.5 * (np.asarray(Lambda, dtype=float) + np.asarray(Lambda, dtype=float).T)
+    factor = linalg.cho_factor(lam)
+    h = float(horizon)
+
+    def objective(y: np.ndarray) -> tuple[float, np.ndarray]:
+        metric_step = linalg.cho_solve(factor, y - w) / h
+        return potential.value(y) + 0.5 * float((y - w) @ metric_step), np.asarray(potential.gradient(y)) + metric_step
+
+    def optimality(y: np.ndarray) -> np.ndarray:
+        # Lambda (Lambda^-1 (y - w) / h + grad U(y)) h: the same condition, scaled like y.
+        return y - w + h * (lam @ np.asarray(potential.gradient(y), dtype=float))
+
+    gradient_scale = float(np.abs(np.asarray(potential.gradient(w), dtype=float)).max(initial=0.0))
+    start = optimize.minimize(objective, w, jac=True, method="BFGS", options={"gtol": 1e-9 * gradient_scale})
+    root = optimize.root(optimality, start.x, method="hybr", options={"xtol": 1e-15})
+    x = root.x if np.abs(optimality(root.x)).max() <= np.abs(optimality(start.x)).max() else start.x
+    return x, linalg.cho_solve(factor, w - x) / h
+
 
 class _CompiledPotential(Potential):
+    _record: np.void
+
+    @property
+    def record(self) -> np.void:
+        return self._record
+
     def value(self, sigma: np.ndarray) -> float:
         sigma = _as_sigma(sigma)
-        return float(potential_gradient(self.kind, self.params, sigma, np.empty_like(sigma)))
+        return float(potential_gradient(self._record, sigma, np.empty_like(sigma)))
 
     def gradient(self, sigma: np.ndarray) -> np.ndarray:
         sigma = _as_sigma(sigma)
         out = np.empty_like(sigma)
-        potential_gradient(self.kind, self.params, sigma, out)
+        potential_gradient(self._record, sigma, out)
         return out
+
+    def proximal(self, w: np.ndarray, Lambda: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+        """The exact compiled solver the controllers run (:func:`pbsmc_robot.implicit.reaching_step`)."""
+        from pbsmc_robot.implicit import reaching_step
+
+        step = reaching_step(self, w, Lambda, horizon)
+        return step.x, step.g
 
 
 class NormPotential(_CompiledPotential):
@@ -180,11 +175,7 @@ class NormPotential(_CompiledPotential):
         if not (s >= 1.0):
             raise ParameterError(f"NormPotential needs s >= 1 (a norm), got s={s}")
         self.k, self.r, self.s = k, r, s
-        self._params = np.array([k, r, s])
-
-    @property
-    def params(self) -> np.ndarray:
-        return self._params
+        self._record = potential_record(NORM, k=k, r=r, s=s)
 
     @property
     def is_smooth(self) -> bool:
@@ -210,11 +201,7 @@ class L1L2Potential(_CompiledPotential):
         if not (math.isfinite(alpha) and alpha > 0.0 and math.isfinite(beta) and beta > 0.0):
             raise ParameterError(f"L1L2Potential needs alpha > 0 and beta > 0, got alpha={alpha}, beta={beta}")
         self.alpha, self.beta = alpha, beta
-        self._params = np.array([alpha, beta])
-
-    @property
-    def params(self) -> np.ndarray:
-        return self._params
+        self._record = potential_record(L1L2, alpha=alpha, beta=beta)
 
     def __repr__(self) -> str:
         return f"L1L2Potential(alpha={self.alpha}, beta={self.beta})"
@@ -234,11 +221,7 @@ class QuadraticPotential(_CompiledPotential):
         if not (math.isfinite(k) and k > 0.0):
             raise ParameterError(f"QuadraticPotential needs k > 0, got k={k}")
         self.k = k
-        self._params = np.array([k])
-
-    @property
-    def params(self) -> np.ndarray:
-        return self._params
+        self._record = potential_record(QUADRATIC, k=k)
 
     @property
     def is_smooth(self) -> bool:

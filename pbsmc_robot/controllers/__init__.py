@@ -1,6 +1,6 @@
 """Controllers: the PBSMC law, the KPES law, the baselines' protocol and their shared step machinery."""
 
-from pbsmc_robot.controllers.base import ControllerDiagnostics, TrackingController
+from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.controllers.kpes import KPESController
 from pbsmc_robot.controllers.pbsmc import PBSMCController
 from pbsmc_robot.controllers.step import Controller, ControlStep, ObservedController
@@ -8,7 +8,6 @@ from pbsmc_robot.controllers.step import Controller, ControlStep, ObservedContro
 __all__ = [
     "ControlStep",
     "Controller",
-    "ControllerDiagnostics",
     "KPESController",
     "ObservedController",
     "PBSMCController",

@@ -13,9 +13,11 @@ The data flow of every controller in this package:
               -> law kernel: v, u (Feedback_Org2Err), tau = u + g
 
 A linear surface with a compiled potential runs the last four arrows in one
-compiled call (:func:`pbsmc_robot.law.linear_surface_torque`); any other surface or
-potential takes the general path through the same kernels with the surface and
-the potential evaluated in Python in between. Both paths give the same torque.
+compiled call (the law's ``linear`` kernel, :class:`pbsmc_robot.law.LawKernels`); any other
+surface or potential takes the general path through the same kernels with the surface and
+the potential evaluated in Python in between. Both paths give the same torque. Under the
+implicit law a potential written in Python also solves its reaching step in Python
+(:meth:`~pbsmc_robot.potentials.Potential.proximal`), between two compiled calls.
 """
 
 from __future__ import annotations
@@ -23,13 +25,11 @@ from __future__ import annotations
 import math
 import warnings
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot import law, momentum
-from pbsmc_robot._arrays import as_square_matrix
 from pbsmc_robot.controllers.clock import StepClock
 from pbsmc_robot.controllers.step import ControlStep
 from pbsmc_robot.discretization import ImplicitStep, positive_seconds
@@ -49,58 +49,15 @@ from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
 from pbsmc_robot.trajectories import Trajectory
 from pbsmc_robot.transform import factor_code
 
+_Limit = float | np.ndarray | None
+_Guard = InputGuard | str | None
+_Sample = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""A trajectory sample ``(q_d, qd_d, qdd_d)``."""
+_Timing = tuple[int, float, float]
+"""A step's flags, the estimate's interval and the rate limit's (:meth:`~.clock.StepClock.plan`)."""
+
 _as_float = np.asarray
 """``np.asarray(x, float)`` with the dtype positional: 70 ns against 250 ns as a keyword (measured, numpy 2)."""
-
-
-@dataclass(frozen=True)
-class ControllerDiagnostics:
-    r"""Internal quantities of one control step (all copies).
-
-    Attributes:
-        q_err: :math:`\tilde q = q \ominus q^d`, ``(nv,)``.
-        eta: :math:`\eta = T^\top p`, ``(nv,)``.
-        eta_d: :math:`\eta^d = T^{-1}\dot q^d`, ``(nv,)``.
-        eta_err: :math:`\tilde\eta = \eta - \eta^d`, ``(nv,)``.
-        sigma: Sliding variable :math:`\sigma = \phi(\tilde q, \tilde\eta)`, ``(nv,)``.
-        grad_potential: :math:`\nabla_\sigma U(\sigma)`, ``(nv,)``.
-        potential: :math:`U(\sigma)`.
-        hamiltonian: :math:`\tilde H_{smc} = \|\tilde\eta\|^2/2 + U(\sigma)` (``SMC_Error_PH_sys``).
-        Lambda: :math:`\tilde\Lambda` (``def:Lambda_tilde``), ``(nv, nv)``.
-        lambda_min: Smallest eigenvalue of :math:`\tilde\Lambda`.
-        T: Momentum factor :math:`T(q)`, ``(nv, nv)``.
-        D: :math:`D(q, \eta)`, ``(nv, nv)``.
-        tau: Joint torque, ``(nv,)``, N m.
-        sigma_predicted: Implicit law only (else None): the sigma predicted for the next
-            sample, :math:`\sigma_k + h(\hat d_k - \tilde\Lambda g)`, ``(nv,)``.
-        disturbance_estimate: Implicit law only (else None): :math:`\hat d_k`, the
-            disturbance seen in sigma coordinates, ``(nv,)``, 1/s.
-        torque_delta: What the torque and rate limits changed, commanded less the law's
-            torque, ``(nv,)``, N m (zeros without limits).
-        clock_restarts: Calls so far that restarted the estimate because of their timing.
-        implausible_inputs: Steps so far whose state broke the input guard (``"warn"`` policy).
-        limited_steps: Steps so far whose torque the limits changed.
-    """
-
-    q_err: np.ndarray
-    eta: np.ndarray
-    eta_d: np.ndarray
-    eta_err: np.ndarray
-    sigma: np.ndarray
-    grad_potential: np.ndarray
-    potential: float
-    hamiltonian: float
-    Lambda: np.ndarray
-    lambda_min: float
-    T: np.ndarray
-    D: np.ndarray
-    tau: np.ndarray
-    sigma_predicted: np.ndarray | None = None
-    disturbance_estimate: np.ndarray | None = None
-    torque_delta: np.ndarray | None = None
-    clock_restarts: int = 0
-    implausible_inputs: int = 0
-    limited_steps: int = 0
 
 
 class TrackingController(ABC):
@@ -115,7 +72,8 @@ class TrackingController(ABC):
     before it (the estimate, the prediction, the last time, the counters and ``last_step``).
     """
 
-    _law_code: int = law.PBSMC
+    _law: law.LawKernels = law.PBSMC
+    """The compiled entry points of the subclass's law (:data:`pbsmc_robot.law.PBSMC` or ``KPES``)."""
 
     def __init__(
         self,
@@ -136,31 +94,37 @@ class TrackingController(ABC):
 
         The limits, the guard and ``hold_stale`` are those of :class:`~pbsmc_robot.PBSMCController`.
         """
-        if not isinstance(robot, RobotModel):
-            raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
-        if not isinstance(surface, SlidingSurface):
-            raise ParameterError(f"surface must be a SlidingSurface, got {type(surface).__name__}")
-        if not isinstance(potential, Potential):
-            raise ParameterError(f"potential must be a Potential, got {type(potential).__name__}")
-        if not callable(trajectory):
-            raise ParameterError("trajectory must be callable: t -> (q_d, qd_d, qdd_d)")
-        if surface.n != robot.nv:
-            raise DimensionError("surface", (robot.nv,), (surface.n,), "surface size must equal nv")
+        _check_parts(robot, trajectory, surface, potential)
         self.robot = robot
         self.trajectory = trajectory
         self.surface = surface
         self.potential = potential
         self.factor = factor
         self._factor_code = factor_code(factor)
-        n = robot.nv
-        period = positive_seconds("period", period if implicit_step is None else implicit_step.period)
+        self._implicit_step = implicit_step
+        self._period = positive_seconds("period", period if implicit_step is None else implicit_step.period)
+        self._set_limits_and_guard(torque_limit, torque_rate_limit, input_guard)
+        self._allocate_workspace()
+        self._config = self._configuration()
+        self._last_step = self._step_record()
+        self._start_loop_state(hold_stale)
+        self._bind_dynamics()
+        self._sample_trajectory(0.0)
+
+    # ------------------------------------------------------------- set-up steps
+    def _set_limits_and_guard(self, torque_limit: _Limit, torque_rate_limit: _Limit, guard: _Guard) -> None:
+        n = self.robot.nv
         self.torque_limit = as_limit(torque_limit, "torque_limit", n, "N m")
         """Torque limit ``(nv,)`` (N m) the commanded torque never exceeds, or None."""
         self.torque_rate_limit = as_limit(torque_rate_limit, "torque_rate_limit", n, "N m/s")
         """Torque-rate limit ``(nv,)`` (N m/s) between consecutive commands, or None."""
-        self.input_guard = as_input_guard(input_guard)
+        self.input_guard = as_input_guard(guard)
         """The :class:`~pbsmc_robot.guards.InputGuard` of the measured state."""
-        bounds = self._bounds = self.input_guard.bounds(robot)
+        self._bounds = self.input_guard.bounds(self.robot)
+
+    def _allocate_workspace(self) -> None:
+        """The workspace (:mod:`pbsmc_robot.kernels.workspace`) with what is set once: D0, K, the limits, the guard."""
+        robot, bounds, n = self.robot, self._bounds, self.robot.nv
         self._mats, self._vecs = law.allocate(n)
         ws = self._ws = law.views(self._mats, self._vecs)
         ws.momentum.damping[:] = robot.damping
@@ -171,43 +135,60 @@ class TrackingController(ABC):
         ws.position_lower[:] = bounds.position_lower
         ws.position_upper[:] = bounds.position_upper
         ws.position_index[:] = bounds.position_index
-        self._fused = isinstance(surface, LinearSurface) and potential.kind != PYTHON
-        phi_q_diagonal = False
-        if isinstance(surface, LinearSurface):
-            ws.phi_q[:] = surface.K
-            phi_q_diagonal = bool(np.all(surface.K == np.diag(np.diag(surface.K))))
-        self._implicit_step = implicit_step
-        horizon, gain = (0.0, 0.0) if implicit_step is None else (implicit_step.horizon, implicit_step.disturbance_gain)
-        self._period = period
-        guarded = self.input_guard.policy != "off"
-        self._config = law.configuration(
-            self._factor_code, self._law_code, potential.kind, potential.params, phi_q_diagonal, robot.is_euclidean,
-            implicit_step is not None, self._period, horizon, gain, self.torque_limit is not None,
-            self.torque_rate_limit is not None, guarded and bounds.checks_velocity,
-            guarded and bounds.checks_position, self.input_guard.policy == "raise",
+        if isinstance(self.surface, LinearSurface):
+            ws.phi_q[:] = self.surface.K
+        self._fused = isinstance(self.surface, LinearSurface) and self.potential.kind != PYTHON
+        self._linear_kernel = self._law.linear
+        self._python_reaching = self.potential.kind == PYTHON and self._implicit_step is not None
+        self._saved_mats = self._mats.copy()
+        self._saved_vecs = self._vecs.copy()
+        self._saved_ws = law.views(self._saved_mats, self._saved_vecs)
+
+    def _configuration(self) -> np.ndarray:
+        """The kernels' record (:data:`pbsmc_robot.law.CONFIG`) of this controller's choices."""
+        surface, step, guard, bounds = self.surface, self._implicit_step, self.input_guard, self._bounds
+        guarded = guard.policy != "off"
+        diagonal = isinstance(surface, LinearSurface) and bool(np.all(surface.K == np.diag(np.diag(surface.K))))
+        horizon, gain = (0.0, 0.0) if step is None else (step.horizon, step.disturbance_gain)
+        return law.configuration(
+            self._factor_code, self.potential.record,
+            phi_q_diagonal=diagonal, euclidean=self.robot.is_euclidean, implicit=step is not None, period=self._period,
+            horizon=horizon, disturbance_gain=gain,
+            torque_limited=self.torque_limit is not None, rate_limited=self.torque_rate_limit is not None,
+            guard_velocity=guarded and bounds.checks_velocity, guard_position=guarded and bounds.checks_position,
+            guard_raise=guard.policy == "raise",
         )  # fmt: skip
-        mws = ws.momentum
-        implicit_law = implicit_step is not None
-        self._last_step = ControlStep(
-            ws.tau, np.full(robot.nq, np.nan), ws.q_err, sigma=ws.sigma, grad_potential=ws.grad,
+
+    def _step_record(self) -> ControlStep:
+        """``last_step``: read-only views of the workspace's step quantities."""
+        ws, mws, implicit_law = self._ws, self._ws.momentum, self._implicit_step is not None
+        return ControlStep(
+            ws.tau, np.full(self.robot.nq, np.nan), ws.q_err, sigma=ws.sigma, grad_potential=ws.grad,
             potential=ws.potential, eta=mws.eta, eta_d=mws.eta_d, eta_err=mws.eta_err, Lambda=ws.Lambda, T=mws.T,
             sigma_predicted=ws.sigma_pred if implicit_law else None,
             disturbance_estimate=ws.dhat if implicit_law else None, torque_delta=ws.limit_delta,
         )  # fmt: skip
-        self._clock = StepClock(self._period, estimates=implicit_step is not None)
+
+    def _start_loop_state(self, hold_stale: bool) -> None:
+        """The clock, the stale-sample test and the counters."""
+        self._clock = StepClock(self._period, estimates=self._implicit_step is not None)
         self._hold_stale = bool(hold_stale)
         self._last_sample = (b"", b"")
-        self._zero_sample = bytes(8 * robot.nv)
+        self._zero_sample = bytes(8 * self.robot.nv)
         self._moving = False
         self.stale_samples = 0
         """Calls whose sample repeated the previous one bit for bit while moving (held, ``hold_stale``)."""
-        self._euclidean = robot.is_euclidean
         self.lambda_violations = 0
         """Number of control steps at which Lambda~ was found not positive definite."""
         self.implausible_inputs = 0
         """Steps whose measured state broke the input guard (``"warn"`` policy; ``"raise"`` fails them)."""
         self.limited_steps = 0
         """Steps whose torque the torque or rate limit changed."""
+
+    def _bind_dynamics(self) -> None:
+        """The controller's own ``pin.Data`` and what the step reads of the model."""
+        robot = self.robot
+        self._euclidean = robot.is_euclidean
         self._shape_q = (robot.nq,)
         self._shape_v = (robot.nv,)
         self._pin_model = robot.model
@@ -215,10 +196,6 @@ class TrackingController(ABC):
         self._dynamics = robot.dynamics_data()
         self._terms = self._dynamics.terms
         self._update_terms = self._dynamics.update
-        self._saved_mats = self._mats.copy()
-        self._saved_vecs = self._vecs.copy()
-        self._saved_ws = law.views(self._saved_mats, self._saved_vecs)
-        self._sample_trajectory(0.0)
 
     @property
     def period(self) -> float:
@@ -259,36 +236,18 @@ class TrackingController(ABC):
         self._clock.reset()
         self._last_sample = (b"", b"")
 
-    def diagnostics(self, q: np.ndarray, p: np.ndarray, t: float) -> ControllerDiagnostics:
-        """The internal quantities of :meth:`compute` at the same inputs.
+    def diagnostics(self, q: np.ndarray, p: np.ndarray, t: float) -> ControlStep:
+        r""":meth:`compute` at these inputs, and a copy of its step record with D and the counters.
 
-        Called at the time of the previous call, it recomputes that step from the same prior
-        state (the implicit law's estimate does not advance twice).
+        A :class:`~pbsmc_robot.ControlStep` like ``last_step``, whose arrays are copies (they outlive
+        the next step), with ``D`` (:math:`D(q, \eta)`) and ``clock_restarts``,
+        ``implausible_inputs``, ``limited_steps`` filled. Called at the time of the previous call,
+        it recomputes that step from the same prior state (the implicit law's estimate does not
+        advance twice).
         """
-        tau = self._step(q, p, t, velocity_given=False).copy()
-        ws = self._ws
-        mws = ws.momentum
-        implicit_law = self._implicit_step is not None
-        lam = ws.Lambda.copy()
-        eta_err = mws.eta_err.copy()
-        potential = float(ws.potential[0])
-        return ControllerDiagnostics(
-            q_err=ws.q_err.copy(),
-            eta=mws.eta.copy(),
-            eta_d=mws.eta_d.copy(),
-            eta_err=eta_err,
-            sigma=ws.sigma.copy(),
-            grad_potential=ws.grad.copy(),
-            potential=potential,
-            hamiltonian=0.5 * float(eta_err @ eta_err) + potential,
-            Lambda=lam,
-            lambda_min=float(np.linalg.eigvalsh(lam)[0]),
-            T=mws.T.copy(),
+        self._step(q, p, t, velocity_given=False)
+        return self._last_step.copy(
             D=self._damping_matrix(),
-            tau=tau,
-            sigma_predicted=ws.sigma_pred.copy() if implicit_law else None,
-            disturbance_estimate=ws.dhat.copy() if implicit_law else None,
-            torque_delta=ws.limit_delta.copy(),
             clock_restarts=self.clock_restarts,
             implausible_inputs=self.implausible_inputs,
             limited_steps=self.limited_steps,
@@ -345,12 +304,12 @@ class TrackingController(ABC):
         if self._fused:
             # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
             q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
-            status = law.linear_surface_torque(
+            status = self._linear_kernel(
                 *terms, x, velocity_given, q, q_ref, qd_d, qdd_d, flags, dt, dt_command, self._config, self._mats,
                 self._vecs, self._saved_mats, self._saved_vecs,
             )  # fmt: skip
         else:
-            status = self._general_step(q, x, velocity_given, q_d, qd_d, qdd_d, flags, dt, dt_command)
+            status = self._general_step(q, x, velocity_given, (q_d, qd_d, qdd_d), (flags, dt, dt_command))
         if status:
             try:
                 self._handle_status(status, q, x, t, velocity_given, (q_d, qd_d, qdd_d))
@@ -373,57 +332,74 @@ class TrackingController(ABC):
             target[:] = source
 
     def _general_step(
-        self,
-        q: np.ndarray,
-        x: np.ndarray,
-        velocity_given: bool,
-        q_d: np.ndarray,
-        qd_d: np.ndarray,
-        qdd_d: np.ndarray,
-        flags: int,
-        dt: float,
-        dt_command: float,
+        self, q: np.ndarray, x: np.ndarray, velocity_given: bool, sample: _Sample, timing: _Timing
     ) -> int:
-        terms, ws = self._terms, self._ws
-        mats, vecs, config = self._mats, self._vecs, self._config
-        status = law.general_momentum(
-            terms.M, terms.U, terms.D, terms.C, q, x, velocity_given, qd_d, config, mats, vecs
-        )  # fmt: skip
+        """The general path: the compiled momentum terms, the surface and potential in Python, the compiled torque."""
+        (q_d, qd_d, qdd_d), (flags, dt, dt_command), terms, kernels = sample, timing, self._terms, self._law
+        storage = (self._config, self._mats, self._vecs)
+        status = int(kernels.momentum(terms.M, terms.U, terms.D, terms.C, q, x, velocity_given, qd_d, *storage))
         if status & law.STATUS_FAILED or (status and self.input_guard.policy == "raise"):
-            return int(status)
+            return status
         try:
-            q_err = self._difference(self._pin_model, q_d, q)
-            ws.q_err[:] = q_err
-            eta_err = ws.momentum.eta_err
-            if not (np.all(np.isfinite(q_err)) and np.all(np.isfinite(eta_err))):
-                return int(status) | momentum.STATUS_NONFINITE
-            sigma, phi_q, phi_eta = self.surface.evaluate(q_err, eta_err.copy())
-            ws.sigma[:] = sigma
-            ws.phi_q[:] = phi_q
-            ws.phi_eta[:] = phi_eta
-            grad = np.asarray(self.potential.gradient(ws.sigma.copy()), dtype=float)
-            if grad.shape != (self.robot.nv,):
-                raise DimensionError("potential gradient", (self.robot.nv,), grad.shape)
-            ws.grad[:] = grad
-            ws.potential[0] = float(self.potential.value(ws.sigma.copy()))
+            if not self._surface_and_potential(q, q_d):
+                return status | momentum.STATUS_NONFINITE
         except BaseException:
             self._roll_back()
             raise
         identity = isinstance(self.surface, LinearSurface)
-        return int(status) | int(
-            law.general_torque(
-                terms.g, qdd_d, identity, flags, dt, dt_command, config, mats, vecs, self._saved_mats, self._saved_vecs
-            )
-        )
+        if self._python_reaching:
+            return status | self._python_reaching_step(terms.g, qdd_d, identity, timing)
+        saved = (self._saved_mats, self._saved_vecs)
+        return status | int(kernels.torque(terms.g, qdd_d, identity, flags, dt, dt_command, *storage, *saved))
+
+    def _surface_and_potential(self, q: np.ndarray, q_d: np.ndarray) -> bool:
+        """q~, the surface (sigma and its Jacobians) and U, grad U into the workspace; False on a non-finite error."""
+        ws = self._ws
+        q_err = self._difference(self._pin_model, q_d, q)
+        ws.q_err[:] = q_err
+        eta_err = ws.momentum.eta_err
+        if not (np.all(np.isfinite(q_err)) and np.all(np.isfinite(eta_err))):
+            return False
+        sigma, phi_q, phi_eta = self.surface.evaluate(q_err, eta_err.copy())
+        ws.sigma[:] = sigma
+        ws.phi_q[:] = phi_q
+        ws.phi_eta[:] = phi_eta
+        grad = np.asarray(self.potential.gradient(ws.sigma.copy()), dtype=float)
+        if grad.shape != (self.robot.nv,):
+            raise DimensionError("potential gradient", (self.robot.nv,), grad.shape)
+        ws.grad[:] = grad
+        ws.potential[0] = float(self.potential.value(ws.sigma.copy()))
+        return True
+
+    def _python_reaching_step(self, g: np.ndarray, qdd_d: np.ndarray, identity: bool, timing: _Timing) -> int:
+        """The implicit law with a potential written in Python: its ``proximal`` between two compiled calls.
+
+        The first kernel forms the bases, Lambda~, the estimate, w and the metric; the potential's
+        :meth:`~pbsmc_robot.potentials.Potential.proximal` solves ``x = w - h' L g, g in dU(x)``;
+        the second kernel forms the torque from that g (docs/architecture.md).
+        """
+        (flags, dt, dt_command), ws, kernels = timing, self._ws, self._law
+        storage = (self._config, self._mats, self._vecs, self._saved_mats, self._saved_vecs)
+        status = int(kernels.reaching_start(g, identity, flags, dt, *storage))  # type: ignore[misc]
+        if status & momentum.STATUS_NONFINITE:
+            return status
+        step = self._implicit_step
+        assert step is not None  # _python_reaching is set only under the implicit law
+        try:
+            x, grad = self.potential.proximal(ws.prox_start.copy(), ws.implicit.metric.copy(), step.horizon)
+            x, grad = np.asarray(x, dtype=float), np.asarray(grad, dtype=float)
+            for name, value in (("proximal point", x), ("proximal gradient", grad)):
+                if value.shape != (self.robot.nv,):
+                    raise DimensionError(f"potential {name}", (self.robot.nv,), value.shape)
+            ws.prox_point[:] = x
+            ws.grad[:] = grad
+        except BaseException:
+            self._roll_back()
+            raise
+        return int(kernels.torque_from_step(g, qdd_d, identity, dt_command, status, *storage))  # type: ignore[misc]
 
     def _handle_status(
-        self,
-        status: int,
-        q: np.ndarray,
-        x: np.ndarray,
-        t: float,
-        velocity_given: bool,
-        sample: tuple[np.ndarray, np.ndarray, np.ndarray],
+        self, status: int, q: np.ndarray, x: np.ndarray, t: float, velocity_given: bool, sample: _Sample
     ) -> None:
         if status == momentum.STATUS_LAMBDA_NOT_PD:  # the common cases, kept cheap (flat timing)
             self._count_lambda_violation(t)
@@ -505,6 +481,15 @@ class TrackingController(ABC):
     def __repr__(self) -> str: ...
 
 
-def as_damping_matrix(damping: np.ndarray | float, n: int) -> np.ndarray:
-    """Coerce a scalar, vector or matrix to an ``(n, n)`` damping matrix."""
-    return as_square_matrix(damping, "damping", n)
+def _check_parts(robot: RobotModel, trajectory: Trajectory, surface: SlidingSurface, potential: Potential) -> None:
+    """The types and sizes a controller is built from (ParameterError, or DimensionError for the surface's size)."""
+    if not isinstance(robot, RobotModel):
+        raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
+    if not isinstance(surface, SlidingSurface):
+        raise ParameterError(f"surface must be a SlidingSurface, got {type(surface).__name__}")
+    if not isinstance(potential, Potential):
+        raise ParameterError(f"potential must be a Potential, got {type(potential).__name__}")
+    if not callable(trajectory):
+        raise ParameterError("trajectory must be callable: t -> (q_d, qd_d, qdd_d)")
+    if surface.n != robot.nv:
+        raise DimensionError("surface", (robot.nv,), (surface.n,), "surface size must equal nv")

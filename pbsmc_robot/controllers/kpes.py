@@ -20,7 +20,8 @@ import warnings
 import numpy as np
 
 from pbsmc_robot import law
-from pbsmc_robot.controllers.base import TrackingController, as_damping_matrix
+from pbsmc_robot._arrays import as_square_matrix
+from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.discretization import DEFAULT_PERIOD
 from pbsmc_robot.exceptions import ParameterError, PbsmcWarning
 from pbsmc_robot.guards import InputGuard
@@ -47,7 +48,7 @@ class KPESController(TrackingController):
         PbsmcWarning: A potential that is not continuously differentiable (``is_smooth`` False).
     """
 
-    _law_code = law.KPES
+    _law = law.KPES
 
     def __init__(
         self,
@@ -76,7 +77,7 @@ class KPESController(TrackingController):
                 PbsmcWarning,
                 stacklevel=2,
             )
-        damping_d = as_damping_matrix(damping, robot.nv)
+        damping_d = as_square_matrix(damping, "damping", robot.nv)
         smallest = float(np.linalg.eigvalsh(damping_d + damping_d.T)[0])
         if not smallest > 0.0:
             raise ParameterError(

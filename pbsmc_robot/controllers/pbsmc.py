@@ -10,7 +10,9 @@ reaches zero in finite time when :math:`\tilde\Lambda \succ \varepsilon I`
 
 Sampled with a zero-order hold, the law as printed chatters at the sampling rate; the
 implicit discretization (:mod:`pbsmc_robot.implicit`) replaces :math:`\nabla U(\sigma_k)`
-by the g of a proximal step and removes the chattering.
+by the g of a proximal step and removes the chattering. A potential written in Python runs
+with either: under the implicit law its :meth:`~pbsmc_robot.potentials.Potential.proximal`
+solves the step.
 """
 
 from __future__ import annotations
@@ -22,10 +24,9 @@ import numpy as np
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.discretization import DEFAULT_DISCRETIZATION, Discretization, ImplicitStep, as_discretization
-from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.guards import InputGuard
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.potentials import PYTHON, Potential
+from pbsmc_robot.potentials import Potential
 from pbsmc_robot.surfaces import SlidingSurface
 from pbsmc_robot.trajectories import ConstantTrajectory, Trajectory
 
@@ -74,7 +75,7 @@ class PBSMCController(TrackingController):
         >>> tau = ctrl.compute(q, p, t)
     """
 
-    _law_code = law.PBSMC
+    _law = law.PBSMC
 
     def __init__(
         self,
@@ -92,12 +93,6 @@ class PBSMCController(TrackingController):
     ) -> None:
         step = as_discretization(discretization)
         implicit_step = step if isinstance(step, ImplicitStep) else None
-        if implicit_step is not None and isinstance(potential, Potential) and potential.kind == PYTHON:
-            raise ParameterError(
-                "the implicit law needs a library potential with a proximal solver (NormPotential, "
-                f"L1L2Potential, QuadraticPotential), got {type(potential).__name__}; use ExplicitStep(period) "
-                "for a potential written in Python"
-            )
         self.discretization: Discretization = step
         """How the law is sampled (:class:`~pbsmc_robot.ImplicitStep` or :class:`~pbsmc_robot.ExplicitStep`)."""
         super().__init__(

@@ -1,13 +1,17 @@
-r"""What a controller shows of its last step, and the protocol :func:`pbsmc_robot.simulate` drives.
+r"""The record of one control step, and the protocol :func:`pbsmc_robot.simulate` drives.
 
-:class:`ControlStep` holds read-only views of the controller's own arrays: reading it
-costs nothing in the control step, and it shows the next step's values once that step
-runs (copy what you keep). Quantities a controller does not have are ``None``.
+:class:`ControlStep` is the one record of a step. A controller's ``last_step`` holds
+read-only views of its own arrays: reading it costs nothing in the control step, and it shows
+the next step's values once that step runs. :meth:`ControlStep.copy` (what
+``controller.diagnostics(q, p, t)`` returns) is the same record with copies that outlive the
+next step, plus what is not formed in the control step: D and the controller's counters.
+Quantities a controller does not have are ``None``.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+import math
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -38,17 +42,49 @@ class ControlStep:
         disturbance_estimate: Implicit law: :math:`\hat d_k` (1/s), or None.
         torque_delta: What the controller's torque and rate limits changed (commanded less the
             law's torque), ``(nv,)``, N m, or None.
+        D: :math:`D(q, \eta)` (``Square_PH_sys``), ``(nv, nv)``: in copies from ``diagnostics()``, else None.
+        clock_restarts: Calls so far that restarted the estimate because of their timing (copies from
+            ``diagnostics()``, else None).
+        implausible_inputs: Steps so far whose state broke the input guard (``"warn"`` policy; copies, else None).
+        limited_steps: Steps so far whose torque the limits changed (copies, else None).
+
+    Derived: :attr:`potential`, :attr:`hamiltonian`, :attr:`lambda_min`.
     """
 
+    # tau, q_d and q_err are always arrays. Every other quantity is an ndarray, or None where a
+    # controller does not have it (a baseline's sigma, the explicit law's estimate): typed Any so
+    # that a tracking controller's record reads as arrays without a cast at each use.
+    tau: np.ndarray
+    q_d: np.ndarray
+    q_err: np.ndarray
+    sigma: Any
+    grad_potential: Any
+    eta: Any
+    eta_d: Any
+    eta_err: Any
+    Lambda: Any
+    T: Any
+    sigma_predicted: Any
+    disturbance_estimate: Any
+    torque_delta: Any
+    D: Any
+    clock_restarts: int | None
+    implausible_inputs: int | None
+    limited_steps: int | None
+
     __slots__ = (
+        "D",
         "Lambda",
         "T",
         "_potential",
+        "clock_restarts",
         "disturbance_estimate",
         "eta",
         "eta_d",
         "eta_err",
         "grad_potential",
+        "implausible_inputs",
+        "limited_steps",
         "q_d",
         "q_err",
         "sigma",
@@ -74,8 +110,12 @@ class ControlStep:
         sigma_predicted: np.ndarray | None = None,
         disturbance_estimate: np.ndarray | None = None,
         torque_delta: np.ndarray | None = None,
+        D: np.ndarray | None = None,
+        clock_restarts: int | None = None,
+        implausible_inputs: int | None = None,
+        limited_steps: int | None = None,
     ) -> None:
-        """``potential`` is a ``(1,)`` view holding U(sigma); every array is stored as a read-only view."""
+        """``potential`` is a ``(1,)`` array holding U(sigma); every array is stored as a read-only view."""
 
         def ro(x: np.ndarray | None) -> np.ndarray | None:
             return None if x is None else read_only(x)
@@ -94,11 +134,45 @@ class ControlStep:
         self.sigma_predicted = ro(sigma_predicted)
         self.disturbance_estimate = ro(disturbance_estimate)
         self.torque_delta = ro(torque_delta)
+        self.D = ro(D)
+        self.clock_restarts = clock_restarts
+        self.implausible_inputs = implausible_inputs
+        self.limited_steps = limited_steps
 
     @property
     def potential(self) -> float | None:
         r""":math:`U(\sigma)` of the step, or None."""
         return None if self._potential is None else float(self._potential[0])
+
+    @property
+    def hamiltonian(self) -> float:
+        r""":math:`\tilde H_{smc} = \|\tilde\eta\|^2/2 + U(\sigma)` (``SMC_Error_PH_sys``); NaN without them."""
+        potential = self.potential
+        if potential is None or self.eta_err is None:
+            return math.nan
+        return 0.5 * float(self.eta_err @ self.eta_err) + potential
+
+    @property
+    def lambda_min(self) -> float:
+        r"""Smallest eigenvalue of :math:`\tilde\Lambda`; NaN without it."""
+        return math.nan if self.Lambda is None else float(np.linalg.eigvalsh(self.Lambda)[0])
+
+    def copy(self, **extra: Any) -> ControlStep:
+        """The same record with copies of its arrays (they outlive the next step); ``extra`` sets D and the counters."""
+
+        def cp(x: np.ndarray | None) -> np.ndarray | None:
+            return None if x is None else np.array(x)
+
+        fields: dict[str, Any] = {name: getattr(self, name) for name in ("clock_restarts", "implausible_inputs",
+                                                                          "limited_steps")}  # fmt: skip
+        fields.update(extra)
+        return ControlStep(
+            np.array(self.tau), np.array(self.q_d), np.array(self.q_err), sigma=cp(self.sigma),
+            grad_potential=cp(self.grad_potential), potential=cp(self._potential), eta=cp(self.eta),
+            eta_d=cp(self.eta_d), eta_err=cp(self.eta_err), Lambda=cp(self.Lambda), T=cp(self.T),
+            sigma_predicted=cp(self.sigma_predicted), disturbance_estimate=cp(self.disturbance_estimate),
+            torque_delta=cp(self.torque_delta), D=fields.pop("D", cp(self.D)), **fields,
+        )  # fmt: skip
 
     def __repr__(self) -> str:
         have = [name for name in self.__slots__ if not name.startswith("_") and getattr(self, name) is not None]

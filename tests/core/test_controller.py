@@ -64,13 +64,13 @@ class PythonPotential(Potential):
 def along_plant(robot: RobotModel, controller: pr.TrackingController, q: np.ndarray, v: np.ndarray, t: float):
     """Diagnostics now, and d/dt of any diagnostics field along the closed-loop plant (ABA)."""
 
-    def diag_at(qs: np.ndarray, vs: np.ndarray, ts: float) -> pr.ControllerDiagnostics:
+    def diag_at(qs: np.ndarray, vs: np.ndarray, ts: float) -> pr.ControlStep:
         return controller.diagnostics(qs, robot.momentum_from_velocity(qs, vs), ts)
 
     now = diag_at(q, v, t)
     a = pin.aba(robot.model, robot.data, q, v, now.tau - robot.damping * v)
 
-    def state(s: float) -> pr.ControllerDiagnostics:
+    def state(s: float) -> pr.ControlStep:
         return diag_at(robot.integrate(q, s * v + 0.5 * s * s * a), v + s * a, t + s)
 
     plus, minus = state(H), state(-H)

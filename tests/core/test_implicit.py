@@ -242,8 +242,8 @@ def test_positive_part_where_lambda_is_not_positive_definite(rng: np.random.Gene
 
 
 def test_reaching_step_refuses_bad_input() -> None:
-    with pytest.raises(ParameterError, match="library potential"):
-        reaching_step(PythonPotential(NormPotential(1.0)), np.ones(2), np.eye(2), 1e-3)
+    with pytest.raises(ParameterError, match="needs a Potential"):
+        reaching_step(object(), np.ones(2), np.eye(2), 1e-3)  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="horizon"):
         reaching_step(NormPotential(1.0), np.ones(2), np.eye(2), 0.0)
     with pytest.raises(pr.DimensionError, match="Lambda"):
@@ -474,8 +474,10 @@ def test_the_controller_takes_the_step_as_it_is_and_refuses_anything_else() -> N
     for text in ("implicit", "explicit", "trapezoidal"):
         with pytest.raises(ParameterError, match="ExplicitStep|ImplicitStep"):
             PBSMCController(robot, traj, surface, potential, discretization=text)  # type: ignore[arg-type]
-    with pytest.raises(ParameterError, match="library potential"):
-        PBSMCController(robot, traj, surface, PythonPotential(potential), discretization=ImplicitStep(1e-3))
+    python = PBSMCController(
+        robot, traj, surface, PythonPotential(QuadraticPotential(3.0)), discretization=ImplicitStep(1e-3)
+    )
+    assert python._python_reaching  # a potential written in Python: its own proximal step (test_python_potential.py)
     step = ImplicitStep(5e-4, 2e-3, 0.1)
     ctrl = PBSMCController(robot, traj, surface, potential, factor="symmetric", discretization=step)
     assert ctrl.discretization is step and ctrl.period == 5e-4 and "ImplicitStep(period=0.0005" in repr(ctrl)

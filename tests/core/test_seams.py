@@ -92,13 +92,19 @@ def test_each_workspace_field_is_its_own_array() -> None:
 
 
 def test_configuration_record_holds_typed_fields() -> None:
-    cfg = law.configuration(1, law.KPES, 3, np.array([2.0, 1.3, 2.0]), True, False, True, 1e-3, 2e-3, 0.3)
+    potential = pr.NormPotential(2.0, 1.3, 2.0)
+    cfg = law.configuration(1, potential.record, phi_q_diagonal=True, euclidean=False, implicit=True, period=1e-3,
+                            horizon=2e-3, disturbance_gain=0.3)  # fmt: skip
     record = cfg[0]
     assert cfg.dtype == law.CONFIG and cfg.shape == (1,)
-    assert (int(record["factor"]), int(record["law"]), int(record["potential_kind"])) == (1, law.KPES, 3)
+    assert int(record["factor"]) == 1 and int(record["potential"]["kind"]) == potential.kind
     assert bool(record["phi_q_diagonal"]) and not bool(record["euclidean"]) and bool(record["implicit"])
-    np.testing.assert_array_equal(record["potential_params"], [2.0, 1.3, 2.0, 0.0])
+    fields = record["potential"]
+    assert (float(fields["k"]), float(fields["r"]), float(fields["s"])) == (2.0, 1.3, 2.0)
+    assert float(fields["alpha"]) == float(fields["beta"]) == 0.0
     assert (float(record["period"]), float(record["horizon"]), float(record["disturbance_gain"])) == (1e-3, 2e-3, 0.3)
+    l1l2 = pr.L1L2Potential(1.5, 0.5).record
+    assert (float(l1l2["alpha"]), float(l1l2["beta"]), float(l1l2["k"])) == (1.5, 0.5, 0.0)
 
 
 @pytest.mark.parametrize("discretization", ["explicit", "implicit"])
