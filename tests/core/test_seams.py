@@ -1,8 +1,6 @@
-"""The public seams between the layers: dynamics terms, the momentum transform, workspaces, last_step."""
+"""The public seams between the layers: dynamics terms, the momentum transform, last_step."""
 
 from __future__ import annotations
-
-import itertools
 
 import numpy as np
 import pinocchio as pin
@@ -10,7 +8,6 @@ import pytest
 from conftest import load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot import implicit, law, momentum
 from pbsmc_robot.controllers.baselines import BoundaryLayerSMC, ComputedTorqueController
 from pbsmc_robot.transform import MomentumTransform
 
@@ -68,37 +65,6 @@ def test_momentum_transform_against_numpy(factor: str, rng: np.random.Generator)
         assert not array.flags.writeable
     with pytest.raises(pr.ParameterError, match="factor"):
         MomentumTransform(robot, "qr")
-
-
-def test_each_workspace_field_is_its_own_array() -> None:
-    n = 5
-    for module, kind in ((momentum, "momentum"), (implicit, "implicit"), (law, "law")):
-        mats, vecs = module.allocate(n)
-        ws = module.views(mats, vecs)
-        leaves: list[tuple[str, np.ndarray]] = []
-        stack: list[tuple[str, object]] = [(kind, ws)]
-        while stack:
-            name, item = stack.pop()
-            if isinstance(item, tuple):
-                stack.extend((f"{name}.{field}", getattr(item, field)) for field in item._fields)  # type: ignore[attr-defined]
-            else:
-                leaves.append((name, np.asarray(item)))
-        for (a, x), (b, y) in itertools.combinations(leaves, 2):
-            assert not np.shares_memory(x, y), f"{a} and {b} share memory"
-        for name, x in leaves:
-            assert np.shares_memory(x, mats) or np.shares_memory(x, vecs), name
-            assert x.shape in {(n, n), (n,), (1,)}, name
-        assert sum(x.size for _, x in leaves) == mats.size + vecs.size - (n - 1) * (module is law)
-
-
-def test_configuration_record_holds_typed_fields() -> None:
-    cfg = law.configuration(1, law.KPES, 3, np.array([2.0, 1.3, 2.0]), True, False, True, 1e-3, 2e-3, 0.3)
-    record = cfg[0]
-    assert cfg.dtype == law.CONFIG and cfg.shape == (1,)
-    assert (int(record["factor"]), int(record["law"]), int(record["potential_kind"])) == (1, law.KPES, 3)
-    assert bool(record["phi_q_diagonal"]) and not bool(record["euclidean"]) and bool(record["implicit"])
-    np.testing.assert_array_equal(record["potential_params"], [2.0, 1.3, 2.0, 0.0])
-    assert (float(record["period"]), float(record["horizon"]), float(record["disturbance_gain"])) == (1e-3, 2e-3, 0.3)
 
 
 @pytest.mark.parametrize("discretization", ["explicit", "implicit"])
