@@ -1,11 +1,25 @@
-"""Shared fixtures: real arms (bundled URDF and example-robot-data), seeded RNG."""
+"""Shared fixtures: real arms (bundled URDF and example-robot-data), seeded RNG; the kernels compiled once.
+
+Before the xdist workers start, the controlling process compiles every numba kernel path
+once in a subprocess (:func:`warm_kernels`, through the public API only), so that the
+workers load the kernels from numba's on-disk cache instead of each compiling them on its
+first call. ``PBSMC_TEST_WARMUP=0`` skips it.
+"""
 
 from __future__ import annotations
 
+import copy
 import math
+import os
+import subprocess
+import sys
+import time
+import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from pbsmc_robot import RobotModel
@@ -31,8 +45,38 @@ an arm with continuous joints (nq != nv)."""
 _CACHE: dict[str, RobotModel] = {}
 
 
+def own_data(robot: RobotModel) -> RobotModel:
+    """A shallow copy of ``robot`` sharing its (read-only) ``pin.Model`` but with Pinocchio data of its own.
+
+    Every ``pin.Data`` the arm holds, and every object built on one (its dynamics data and the
+    read-only term views of that data), is replaced by a fresh one from ``robot.dynamics_data()``
+    or ``model.createData()``; numpy arrays (the damping) are copied. A test that writes into
+    its arm's buffers (``update_terms``, ``robot.data``) cannot leak them into another test.
+    """
+    fresh = robot.dynamics_data()
+    old = vars(robot)
+    replaced: dict[int, object] = {}
+    for value in old.values():
+        if type(value) is type(fresh):
+            replaced[id(value)] = fresh
+            replaced[id(value.data)] = fresh.data
+            replaced[id(value.terms)] = fresh.terms
+    clone = copy.copy(robot)
+    for key, value in old.items():
+        if id(value) in replaced:
+            setattr(clone, key, replaced[id(value)])
+        elif isinstance(value, pin.Data):
+            setattr(clone, key, robot.model.createData())
+        elif isinstance(value, np.ndarray):
+            setattr(clone, key, value.copy())
+    # Refuse to hand out a shared buffer if the model holds its data some new way.
+    for key, value in vars(clone).items():
+        assert not (isinstance(value, pin.Data) and value is old[key]), f"RobotModel.{key} still shared"
+    return clone
+
+
 def load_arm(name: str) -> RobotModel:
-    """A fresh-per-session RobotModel by short name."""
+    """A RobotModel by short name: loaded once per process, with a ``pin.Data`` of its own at every call."""
     if name not in _CACHE:
         if name == "planar":
             _CACHE[name] = RobotModel.from_urdf(PLANAR_URDF)
@@ -40,7 +84,7 @@ def load_arm(name: str) -> RobotModel:
             _CACHE[name] = RobotModel.from_example_robot_data("panda", locked_joints=PANDA_FINGERS)
         else:
             _CACHE[name] = RobotModel.from_example_robot_data(name)
-    return _CACHE[name]
+    return own_data(_CACHE[name])
 
 
 @pytest.fixture(params=ARMS)
@@ -56,3 +100,125 @@ def planar() -> RobotModel:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261214)
+
+
+# ---------------------------------------------------------------- the kernels, compiled once
+def warm_kernels() -> None:
+    """Call every compiled kernel path once through the public API, on the bundled planar arm.
+
+    The PBSMC law explicit and implicit with both factors and every kind of potential (with
+    and without the limits), KPES, the general (Python surface and potential) path, the
+    diagnostics, the momentum transform, the baselines and a short simulation of each law.
+    numba writes what it compiles to its cache on disk (``cache=True``): the test workers load it.
+    """
+    import pbsmc_robot as pr
+    from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
+    from pbsmc_robot.controllers.baselines import (
+        BoundaryLayerSMC,
+        ComputedTorqueController,
+        PDGravityController,
+        SlotineLiController,
+    )
+    from pbsmc_robot.transform import MomentumTransform
+
+    robot = planar_arm()
+    n = robot.nv
+    sinusoid = pr.SinusoidTrajectory(robot.neutral(), 0.3 * np.ones(n), np.linspace(0.7, 1.3, n), 0.2, robot=robot)
+    trajectories = (sinusoid, pr.ConstantTrajectory(robot.neutral() + 0.1))
+    q, p, v = robot.neutral() + 0.2, np.array([0.3, -0.2]), np.array([0.1, 0.4])
+    potentials = (
+        pr.NormPotential(2.0, 1.3, 2.0),
+        pr.NormPotential(2.0, 1.0, 1.0),
+        pr.NormPotential(2.0, 1.0, 2.0),
+        pr.NormPotential(2.0, 1.5, 3.0),
+        pr.L1L2Potential(0.5, 2.0),
+        pr.QuadraticPotential(10.0),
+    )
+
+    class PythonPotential(pr.Potential):
+        """A potential the kernels do not know: the general path."""
+
+        def value(self, sigma: np.ndarray) -> float:
+            return float(sigma @ sigma)
+
+        def gradient(self, sigma: np.ndarray) -> np.ndarray:
+            return 2.0 * sigma
+
+    nonlinear = pr.NonlinearSurface(
+        lambda qe, ee: PAPER_GAINS @ qe + 0.2 * np.sin(qe) + ee,
+        lambda qe, ee: PAPER_GAINS + 0.2 * np.diag(np.cos(qe)),
+        lambda qe, ee: np.eye(n),
+        n,
+    )
+
+    def exercise(ctrl: pr.TrackingController) -> None:
+        for t in (0.0, 1e-3, 2e-3):
+            ctrl.compute(q, p, t)
+            ctrl.compute_from_velocity(q, v, t + 5e-4)
+        ctrl.diagnostics(q, p, 3e-3)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        read_only = np.array([0.3, -0.2])
+        read_only.flags.writeable = False
+        for potential in potentials:  # the potentials' own value and gradient, on writable and read-only sigma
+            for sigma in (read_only.copy(), read_only):
+                potential.value(sigma)
+                potential.gradient(sigma)
+        for factor in pr.FACTORS:
+            transform = MomentumTransform(robot, factor)
+            transform.factor_at(q)
+            transform.state(q, v, v)
+            transform.rate(q, v)
+            transform.damping(q, p)
+            surface = pr.LinearSurface(PAPER_GAINS)
+            limits: dict[str, Any] = {"torque_limit": 50.0, "torque_rate_limit": 1e4, "period": 1e-3}
+            for trajectory in trajectories:
+                for potential in potentials:
+                    for guard in ("off", "raise"):
+                        exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor, input_guard=guard))
+                        if not isinstance(potential, pr.QuadraticPotential):
+                            implicit: dict[str, Any] = {"discretization": "implicit", "period": 1e-3}
+                            exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor, **implicit,
+                                                        input_guard=guard))  # fmt: skip
+                    exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor, **limits))
+                    exercise(pr.KPESController(robot, trajectory, surface, potential, 1.0, factor))
+                    exercise(pr.KPESController(robot, trajectory, surface, potential, 1.0, factor, **limits))
+                exercise(pr.PBSMCController(robot, trajectory, surface, PythonPotential(), factor))
+                exercise(pr.PBSMCController(robot, trajectory, nonlinear, potentials[0], factor))
+                exercise(pr.PBSMCController(robot, trajectory, nonlinear, PythonPotential(), factor, **limits))
+                exercise(pr.KPESController(robot, trajectory, nonlinear, potentials[-1], 1.0, factor))
+            for discretization in ("explicit", "implicit"):
+                ctrl = pr.PBSMCController(robot, sinusoid, surface, potentials[0], factor, discretization, 1e-3)
+                pr.simulate(robot, ctrl, 0.01, q0=sinusoid(0.0)[0])
+        for baseline in (
+            ComputedTorqueController(robot, sinusoid, 100.0, 20.0),
+            PDGravityController(robot, sinusoid, 100.0, 20.0),
+            SlotineLiController(robot, sinusoid, 5.0, 10.0),
+            BoundaryLayerSMC(robot, sinusoid, 5.0, 10.0, 0.1),
+        ):
+            baseline.compute(q, p, 0.0)
+            baseline.compute_from_velocity(q, v, 1e-3)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """In the controlling process only (not in an xdist worker): compile the kernels before the workers start."""
+    if hasattr(config, "workerinput") or os.environ.get("PBSMC_TEST_WARMUP", "1") == "0":
+        return
+    if config.option.collectonly or getattr(config.option, "numprocesses", None) in (None, 0):
+        return  # no workers to spare the compilation: the first test compiles what it needs
+    start = time.perf_counter()
+    tests = str(Path(__file__).resolve().parent)
+    script = f"import sys; sys.path[:0] = {[tests, *sys.path]!r}; import conftest; conftest.warm_kernels()"
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=os.getcwd())
+    elapsed = time.perf_counter() - start
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    if result.returncode == 0:
+        message = f"numba kernels compiled or loaded from the cache before the workers start: {elapsed:.1f} s"
+    else:
+        tail = (result.stderr or result.stdout).strip().splitlines()[-1:] or ["no output"]
+        message = f"warning: kernel warm-up failed after {elapsed:.1f} s (the workers compile on their own): {tail[0]}"
+    if reporter is not None:
+        reporter.write_line(message)
+    else:
+        print(message, file=sys.stderr)
