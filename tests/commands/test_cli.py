@@ -1,14 +1,18 @@
-"""The command line and the examples run (small settings), and say what they compute."""
+"""The command line and the examples run (small settings), and write what they compute.
+
+Asserted on exit codes, the JSON files the commands write and the numbers they print, not
+on their sentences.
+"""
 
 from __future__ import annotations
 
 import json
-import re
 import runpy
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pbsmc_apps import cli
@@ -17,18 +21,31 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def test_quickstart_prints_torques(capsys: pytest.CaptureFixture[str]) -> None:
+    """The torques and lambda_min printed are those of the paper's controller at the two states."""
+    from pbsmc_apps.studies.quickstart import run_quickstart
+    from pbsmc_robot import LinearSurface, NormPotential, PBSMCController, PlanarCircleTrajectory
+    from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
+
     assert cli.main(["quickstart"]) == 0
     out = capsys.readouterr().out
-    assert "tau" in out and "lambda_min" in out and "planar_2dof" in out
+    assert out == run_quickstart() + "\n"
+    robot = planar_arm()
+    ctrl = PBSMCController(robot, PlanarCircleTrajectory(), LinearSurface(PAPER_GAINS), NormPotential(2.0, 1.3, 2.0))
+    assert robot.name in out
+    for q, p, t in [(np.zeros(2), np.zeros(2), 0.0), (np.array([-0.7, 1.4]), np.array([0.1, -0.2]), 0.5)]:
+        tau = ctrl.compute(q, p, t)
+        assert np.all(np.isfinite(tau)) and np.any(tau != 0.0)
+        assert str(np.round(tau, 4).tolist()) in out
+        assert f"{ctrl.diagnostics(q, p, t).lambda_min:.4f}" in out
 
 
 def test_bench_prints_ratio_for_both_factors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     args = ["bench", "--number", "200", "--repeat", "2", "--sim-duration", "1", "--sim-repeat", "1"]
     code = cli.main([*args, "--per-call", "300", "--poses", "6", "--out", str(tmp_path)])
-    out = capsys.readouterr().out
-    assert "cholesky" in out and "symmetric" in out and "ratio" in out and "real-time factor" in out
-    assert "implicit / explicit (cholesky)" in out and "not PD / PD" in out
-    assert "implicit, guard off / explicit (symmetric)" in out and "implicit, limits on / explicit (cholesky)" in out
+    capsys.readouterr()
+    assert {p.name for p in tmp_path.iterdir()} == {
+        "bench.json", "bench_poses.json", "bench_simulation.json", "bench_budget.json"
+    }  # fmt: skip
     rows = json.loads((tmp_path / "bench.json").read_text())
     assert {(r["factor"], r["discretization"]) for r in rows} == {
         (f, d) for f in ("cholesky", "symmetric") for d in ("explicit", "implicit")
@@ -38,14 +55,21 @@ def test_bench_prints_ratio_for_both_factors(tmp_path: Path, capsys: pytest.Capt
         for d, o in (("explicit", "guard on"), ("implicit", "guard on"), ("implicit", "guard off"),
                      ("implicit", "limits on"))
     )  # fmt: skip
-    # The budget: PASS -> 0, FAIL -> 4 (tiny timing runs on a shared machine may miss it), said either way.
+    # The budget: PASS -> 0, FAIL -> 4 (tiny timing runs on a shared machine may miss it), recorded either way
+    # with the machine's load.
     budget = json.loads((tmp_path / "bench_budget.json").read_text())
-    assert len(budget["checks"]) == 2 + 6 + 2 + 1  # explicit ratios, implicit rows, warning paths, real time
+    checks = budget["checks"]
+    assert len(checks) == 2 + 6 + 2 + 1  # explicit ratios, implicit rows, warning paths, real time
     assert code == (0 if budget["passed"] else 4)
-    assert ("budget (README): PASS" in out) == budget["passed"]
-    assert "on a shared or loaded machine they move" in out
-    for check in budget["checks"]:
-        assert f"  {'pass' if check['passed'] else 'FAIL'}  {check['name']} " in out
+    assert budget["passed"] == all(c["passed"] for c in checks)
+    for c in checks:
+        assert c["passed"] == (c["measured"] <= c["bound"] if c["at_most"] else c["measured"] >= c["bound"])
+    # The README's budget: explicit <= 3 (cholesky) and <= 4 (symmetric), implicit rows <= 1.5x explicit,
+    # the warning path <= 1.2x, the closed loop's real-time factor >= 10 (the only lower bound).
+    assert sorted(c["bound"] for c in checks if c["at_most"]) == [1.2] * 2 + [1.5] * 6 + [3.0, 4.0]
+    assert [c["bound"] for c in checks if not c["at_most"]] == [10.0]
+    [real_time] = [c for c in checks if not c["at_most"]]
+    assert budget["cores"] >= 1 and "load_average_before" in budget and "load_average_after" in budget
     assert all(r["ratio"] == pytest.approx(r["compute_us"] / r["pinocchio_us"]) for r in rows)
     assert all(0 < r["median_us"] <= r["p999_us"] for r in rows)
     poses = json.loads((tmp_path / "bench_poses.json").read_text())
@@ -53,13 +77,17 @@ def test_bench_prints_ratio_for_both_factors(tmp_path: Path, capsys: pytest.Capt
     assert all(p["poses"] == 6 and 0 <= p["not_pd"] <= 6 for p in poses)
     sim = json.loads((tmp_path / "bench_simulation.json").read_text())
     assert sim["status"] == "ok" and sim["real_time_factor"] == pytest.approx(sim["duration"] / sim["wall_time"])
+    assert real_time["measured"] == pytest.approx(sim["real_time_factor"])
 
 
 def test_help_of_the_installed_program() -> None:
     result = subprocess.run(
         [sys.executable, "-m", "pbsmc_apps.cli", "--help"], capture_output=True, text=True, check=True
     )
-    assert "quickstart" in result.stdout and "bench" in result.stdout
+    assert result.returncode == 0
+    names = [module.NAME for module in cli._command_modules()]
+    assert {"quickstart", "bench", "simulate", "check-gains", "tune"} <= set(names)
+    assert all(name in result.stdout for name in names)
 
 
 def test_quickstart_example_runs() -> None:
@@ -67,10 +95,10 @@ def test_quickstart_example_runs() -> None:
     assert "tau" in namespace["main"]()
 
 
-def test_reproduce_paper_ends_with_the_report_and_why_claims_are_not_confirmed(
+def test_reproduce_paper_records_its_verdicts_and_prints_why_claims_are_not_confirmed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Short runs (0.3 s): tracking, the t ~ 1 s reaching time... are not confirmed, and the last lines say why."""
+    """Short runs (0.3 s): tracking, the t ~ 1 s reaching time... are not confirmed, and the output says why."""
     from pbsmc_apps.commands.reproduce_paper import why_not_confirmed
     from pbsmc_apps.studies.reproduction import Status, all_verdicts
 
@@ -78,26 +106,26 @@ def test_reproduce_paper_ends_with_the_report_and_why_claims_are_not_confirmed(
     args = ["reproduce-paper", "--duration", "0.3", "--rates", "500,1000", "--laws", "explicit", "--out", str(out)]
     assert cli.main(args) == 0
     lines = capsys.readouterr().out.splitlines()
+    assert (out / "report.md").is_file() and (out / "report.md").stat().st_size > 0
     payload = json.loads((out / "metrics.json").read_text())
     doubtful = [v for v in payload["verdicts"] if v["status"] != "confirmed"]
     assert doubtful, "a 0.3 s run confirms every claim?"
-    report = next(i for i, line in enumerate(lines) if line.startswith("report: "))
-    assert lines[report].startswith(f"report: {out / 'report.md'}")
-    assert all(not line.startswith("wrote ") for line in lines[report:])  # the closing lines
-    why = lines[report + 2 : report + 2 + len(doubtful)]
-    assert lines[report + 1].startswith("not confirmed:")
-    for verdict, line in zip(doubtful, why, strict=True):
-        assert f"({verdict['status']}): measured: " in line, line
-    reaching = next(line for line in why if line.lstrip().startswith("reaching time"))
-    assert "the paper: t ~ 1.0 s" in reaching and re.search(r"at [0-9.]+( to [0-9.]+)? s", reaching)
-    # Every claim has its line, whatever its status (the paper's claims: against the paper's words),
-    # from the verdicts of the written records.
+    # The written verdicts are those of the written records: every claim, whatever its status.
     verdicts = all_verdicts(payload["runs"])
-    assert [v.status.value for v in verdicts] == [v["status"] for v in payload["verdicts"]]
-    assert [f"  {why_not_confirmed(v)}" for v in verdicts if v.status is not Status.CONFIRMED] == why
-    for v in verdicts:
-        text = why_not_confirmed(v)
-        assert "measured: " in text and ("the paper: " in text or "the claim: " in text), text
+    assert [(v.key, v.status.value) for v in verdicts] == [(v["key"], v["status"]) for v in payload["verdicts"]]
+    assert {v["status"] for v in payload["verdicts"]} <= {s.value for s in Status}
+    assert all(v["claim"] and isinstance(v["measured"], dict) for v in payload["verdicts"])
+    # The paper's reaching time (t ~ 1 s) is not reached by a 0.3 s run: measured, against the paper's.
+    reaching = next(v for v in payload["verdicts"] if v["key"] == "paper_reaching_time")
+    assert reaching["thresholds"]["paper_time"] == 1.0 and reaching["status"] != "confirmed"
+    assert reaching["measured"], reaching
+    # One line per claim not confirmed, in the verdicts' order, one after the other; none for the others.
+    why = [f"  {why_not_confirmed(v)}" for v in verdicts if v.status is not Status.CONFIRMED]
+    assert len(why) == len(doubtful)
+    start = lines.index(why[0])
+    assert lines[start : start + len(why)] == why
+    confirmed = [f"  {why_not_confirmed(v)}" for v in verdicts if v.status is Status.CONFIRMED]
+    assert not set(confirmed) & set(lines)
 
 
 @pytest.mark.parametrize("command", ["compare", "simulate", "check-gains"])
@@ -105,4 +133,4 @@ def test_a_library_error_is_a_message_and_exit_2(command: str, capsys: pytest.Ca
     """Every subcommand: an unknown robot gives 'pbsmc CMD: error: ...' on stderr, no traceback."""
     assert cli.main([command, "--robot", "no_such_robot", "--out", "/tmp/pbsmc-no-such-robot"]) == 2
     err = capsys.readouterr().err
-    assert f"pbsmc {command}: error: " in err and "no_such_robot" in err and "Traceback" not in err
+    assert command in err and "no_such_robot" in err and "Traceback" not in err

@@ -267,29 +267,39 @@ def test_cli_refuses_when_no_candidate_meets_the_limits(tmp_path: Path, capsys: 
             "--torque-rate-limit", "1", "--no-law-rate-limit", "--workers", "2", "--no-progress",
             "--out", str(out)]  # fmt: skip
     assert main(argv) == 3
-    printed = capsys.readouterr().out
-    assert "the law ran without a torque-rate limit of its own (--no-law-rate-limit): 1 N m/s was only checked" in (
-        printed
-    )
-    assert "no candidate meets the limits" in printed
-    assert "closest: candidate 1 (r=1.3 k=1 h'=50h alpha=0.01 b=1)" in printed
-    assert "torque rate" in printed and "> 1 N m/s in 2/2 samples" in printed
+    capsys.readouterr()
     doc = json.loads((out / "tuning.json").read_text())
+    # The law ran without a torque-rate limit of its own: 1 N m/s was only checked.
     assert doc["settings"]["law_rate_limit"] is False and doc["settings"]["law_torque_rate_limit"] is None
+    # The closest candidate is the long horizon (r = 1.3, k = 1, h' = 50 h, alpha = 0.01, b = 1); over the
+    # rate in both samples.
+    closest = doc["closest"]
+    assert closest == doc["candidates"][1] | {k: closest[k] for k in ("gains", "gains_text", "simulate_command")}
+    assert not closest["feasible"] and closest["rate_exceeded_samples"] == 2
+    assert closest["worst"]["peak_torque_rate"] > 1.0
+    assert [r["candidate"] for r in doc["results"] if r["candidate"] == 1 and max(r["peak_torque_rate"]) > 1.0] == [
+        1,
+        1,
+    ]
+    assert doc["grid"]["horizon_periods"] == [1.0, 50.0] and doc["grid"]["r"] == [1.3] and doc["grid"]["k"] == [1.0]
     assert "--law-torque-rate-limit" not in doc["closest"]["simulate_command"]
     assert doc["chosen"] is None and doc["closest"]["index"] == 1
     assert doc["selection"] == {**doc["selection"], "found": False, "feasible": 0, "candidates": 2}
     assert doc["closest"]["simulate_command"].startswith("pbsmc simulate --robot planar ")
     assert {p.name for p in out.iterdir()} == {"tuning.json", "report.md", "pareto.png", "timing.json"}
-    assert "no candidate meets the limits" in (out / "report.md").read_text()
+    assert (out / "report.md").stat().st_size > 0 and (out / "pareto.png").stat().st_size > 0
 
 
-def test_cli_checks_its_options_before_running(capsys: pytest.CaptureFixture) -> None:
-    assert main(["tune", "--robot", "planar", "--sensor", "ur-like", "--control-rate", "1000"]) == 2
-    assert "500 Hz sensor" in capsys.readouterr().err
-    assert main(["tune", "--robot", "planar", "--torque-rate-limit", "0"]) == 2
-    assert main(["tune", "--robot", "planar", "--disturbance-gain", "2"]) == 2
-    assert "alpha must lie in [0, 1]" in capsys.readouterr().err
+def test_cli_checks_its_options_before_running(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = ["--out", str(tmp_path / "out")]
+    assert main(["tune", "--robot", "planar", "--sensor", "ur-like", "--control-rate", "1000", *out]) == 2
+    err = capsys.readouterr().err
+    assert "--sensor ur-like" in err and "--control-rate" in err  # the two options that disagree
+    assert main(["tune", "--robot", "planar", "--torque-rate-limit", "0", *out]) == 2
+    assert "--torque-rate-limit" in capsys.readouterr().err
+    assert main(["tune", "--robot", "planar", "--disturbance-gain", "2", *out]) == 2
+    assert "2.0" in capsys.readouterr().err  # the offending alpha
+    assert not (tmp_path / "out").exists()
 
 
 # ------------------------------------------------------------------ the law's own rate limit
@@ -336,10 +346,9 @@ def test_the_printed_line_reproduces_the_rate_limited_law(
         result = tune(limited, GRID, UNCERTAINTY, 1, limits, threads, progress=False)
     argv = shlex.split(simulate_command(result, 0, "--robot planar", 0.3))
     assert main([*argv[1:], "--no-html", "--out", str(tmp_path)]) == 0
-    printed = capsys.readouterr().out
-    assert "law limits: torque none, torque rate 999.999 N m/s; they changed the law's torque at " in printed
-    assert "verdict: PASS" in printed
     metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["verdict"]["passed"] is True and metrics["verdict"]["exit_code"] == 0
+    assert [f["passed"] for f in metrics["verdict"]["findings"] if f["kind"] == "torque_rate"] == [True]
     assert metrics["law_torque_rate_limit_Nm_per_s"] == [999.999, 999.999] and metrics["law_torque_limit_Nm"] is None
     assert metrics["limited_steps"] > 0 and max(metrics["peak_torque_rate_Nm_per_s"]) <= 1000.0
     # the run is the tuning's on its first plant but for the plant: the nominal arm rates alike
@@ -347,19 +356,20 @@ def test_the_printed_line_reproduces_the_rate_limited_law(
 
 
 @pytest.mark.parametrize(
-    ("extra", "message"),
+    ("extra", "value"),
     [
-        (["--law-torque-limit", "abc"], "--law-torque-limit must be a positive number of N m, one per joint"),
-        (["--law-torque-limit", "0"], "--law-torque-limit must be a positive number"),
-        (["--law-torque-limit", "1,2,3"], "--law-torque-limit has 3 values for an arm of 2 joints"),
-        (["--law-torque-rate-limit", "-5"], "--law-torque-rate-limit must be a positive number of N m/s"),
+        (["--law-torque-limit", "abc"], "'abc'"),
+        (["--law-torque-limit", "0"], "'0'"),
+        (["--law-torque-limit", "1,2,3"], "3"),  # three values for an arm of two joints
+        (["--law-torque-rate-limit", "-5"], "-5"),
     ],
 )
 def test_simulate_refuses_bad_law_limits(
-    extra: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture
+    extra: list[str], value: str, tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
     assert main(["simulate", "--robot", "planar", "--out", str(tmp_path / "out"), *extra]) == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert extra[0] in err and value in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()  # refused before the gain search and the run
 
 
@@ -368,12 +378,11 @@ def test_simulate_passes_the_law_limits_to_the_controller(tmp_path: Path, capsys
             "symmetric", "--law-torque-limit", "urdf", "--law-torque-rate-limit", "5", "--no-html",
             "--out", str(tmp_path)]  # fmt: skip
     main(argv)
-    printed = capsys.readouterr().out
-    assert "law limits: torque 100 N m, torque rate 5 N m/s; they changed the law's torque at " in printed
+    capsys.readouterr()
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["law_torque_limit_Nm"] == [100.0, 100.0] and metrics["law_torque_rate_limit_Nm_per_s"] == [5, 5]
     assert metrics["limited_steps"] > 0 and max(metrics["peak_torque_rate_Nm_per_s"]) <= 5.0 * (1 + 1e-9)
     main([*argv[:-2], "--law-torque-limit", "5,7", "--out", str(tmp_path / "list")])
-    assert "law limits: torque 5,7 N m, torque rate 5 N m/s" in capsys.readouterr().out
     listed = json.loads((tmp_path / "list" / "metrics.json").read_text())
     assert listed["law_torque_limit_Nm"] == [5.0, 7.0] and max(listed["peak_torque_Nm"]) <= 7.0
+    assert listed["law_torque_rate_limit_Nm_per_s"] == [5, 5] and listed["limited_steps"] > 0

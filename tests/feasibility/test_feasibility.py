@@ -504,9 +504,9 @@ def test_gains_text_errors_name_the_forms() -> None:
 
 def test_cli_checks_the_paper_gains(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["check-gains", "--robot", "planar", "--gains", "[[2,0],[2,2]]", "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    assert "verdict: FEASIBLE" in out and "certificate: certified" in out and "worst pose" in out
+    capsys.readouterr()
     data = json.loads((tmp_path / "check_gains.json").read_text())
+    assert len(data["worst_q"]) == 2 and data["gains"] == [[2.0, 0.0], [2.0, 2.0]]
     expected = min_over_q2(lambda x: float(np.linalg.eigvalsh(erratum_lambda(x))[0]))
     assert data["mode"] == "check" and data["feasible"] is True
     assert abs(data["margin"] - expected) <= 1e-9
@@ -514,12 +514,14 @@ def test_cli_checks_the_paper_gains(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert data["status"] == CertificateStatus.CERTIFIED.value
 
 
-def test_cli_locks_the_panda_gripper_and_reports_infeasible(capsys: pytest.CaptureFixture[str]) -> None:
-    assert cli.main(["check-gains", "--robot", "panda", "--samples", "512"]) == 1
+def test_cli_locks_the_panda_gripper_and_reports_infeasible(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["check-gains", "--robot", "panda", "--samples", "512", "--out", str(tmp_path)]) == 1
     captured = capsys.readouterr()
-    out = captured.out
-    assert "locking the gripper joints panda_finger_joint1, panda_finger_joint2" in captured.err  # a notice
-    assert "checking K = I" in out and "verdict: INFEASIBLE" in out and "margin eps = -" in out
+    assert "panda_finger_joint1" in captured.err and "panda_finger_joint2" in captured.err  # a notice
+    data = json.loads((tmp_path / "check_gains.json").read_text())
+    # The fingers locked: seven joints, checked with K = I (no --gains), infeasible.
+    assert data["joint_names"] == [f"panda_joint{i}" for i in range(1, 8)]
+    assert data["gains"] == np.eye(7).tolist() and data["feasible"] is False and data["margin"] < 0
 
 
 def test_cli_search_prints_gains_the_check_accepts(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -541,25 +543,26 @@ def test_cli_search_prints_gains_the_check_accepts(tmp_path: Path, capsys: pytes
         == 0
     )
     out = capsys.readouterr().out
-    line = next(x for x in out.splitlines() if x.startswith("gains ("))
-    text = line.split("--gains '")[1].split("'")[0]
     data = json.loads((tmp_path / "check_gains.json").read_text())
-    assert data["mode"] == "search" and data["gains_text"] == text
-    assert cli.main(["check-gains", "--robot", "planar", "--gains", text]) == 0
-    again = capsys.readouterr().out
-    assert "verdict: FEASIBLE" in again
-    margin = float(again.split("margin eps = ")[1].split()[0])
-    assert margin == pytest.approx(data["margin"], rel=1e-5)  # the printed gains have 6 digits
+    text = data["gains_text"]
+    assert data["mode"] == "search" and f"--gains '{text}'" in out  # printed as an option to paste
+    assert cli.main(["check-gains", "--robot", "planar", "--gains", text, "--out", str(tmp_path / "again")]) == 0
+    capsys.readouterr()
+    again = json.loads((tmp_path / "again" / "check_gains.json").read_text())
+    assert again["mode"] == "check" and again["feasible"] is True
+    assert again["margin"] == pytest.approx(data["margin"], rel=1e-5)  # the printed gains have 6 digits
 
 
-def test_cli_urdf_with_a_locked_joint(capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_urdf_with_a_locked_joint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Locking joint1 leaves one joint hanging from the base: M is constant, nothing to sample."""
-    assert cli.main(["check-gains", "--urdf", str(PLANAR_URDF), "--lock-joint", "joint1", "--gains", "2"]) == 0
-    out = capsys.readouterr().out
-    assert "verdict: FEASIBLE" in out and "not sampled: joint2" in out
+    args = ["check-gains", "--urdf", str(PLANAR_URDF), "--lock-joint", "joint1", "--gains", "2", "--out", str(tmp_path)]
+    assert cli.main(args) == 0
+    capsys.readouterr()
+    data = json.loads((tmp_path / "check_gains.json").read_text())
+    assert data["feasible"] is True and data["joint_names"] == ["joint2"]
+    assert data["region"]["sampled"] == [] and [j["joint"] for j in data["region"]["not_sampled"]] == ["joint2"]
     # Lambda~ = 2 k T = 4 / sqrt(M2) for the single remaining joint.
-    margin = float(out.split("margin eps = ")[1].split()[0])
-    assert margin == pytest.approx(4.0 / math.sqrt(M2), rel=1e-5)
+    assert data["margin"] == pytest.approx(4.0 / math.sqrt(M2), rel=1e-5)
 
 
 def test_search_is_deterministic_and_balanced_by_default() -> None:

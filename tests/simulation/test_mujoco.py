@@ -378,17 +378,30 @@ def test_options_and_missing_mujoco_are_clear_errors(monkeypatch: pytest.MonkeyP
 def test_check_model_command(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    import pbsmc_robot.mujoco_model as mujoco_model
+    from pbsmc_apps.commands import check_model
+
+    comparisons: list = []
+    compare = mujoco_model.compare_dynamics
+
+    def recorded(*args: object, **kwargs: object) -> object:
+        comparisons.append(compare(*args, **kwargs))  # type: ignore[arg-type]
+        return comparisons[-1]
+
+    monkeypatch.setattr(mujoco_model, "compare_dynamics", recorded)
     assert cli.main(["check-model", "--robot", "planar", "--samples", "5"]) == 0
     out = capsys.readouterr().out
-    last = out.strip().splitlines()[-1]
-    assert last.startswith("PASS: MuJoCo against Pinocchio on planar_2dof over 5 configurations")
-    assert "bias worst at configuration" in out and "parameters (MuJoCo's, equal to Pinocchio's)" in out
+    [passed] = comparisons
+    assert passed.passed and (passed.robot, passed.samples) == ("planar_2dof", 5)
+    assert passed.inertia_error <= passed.tolerance and passed.bias_error <= passed.tolerance
+    assert passed.mismatches == ()
+    assert out.strip().splitlines()[-1] == passed.lines()[0]  # the result, last
     massless = tmp_path / "massless.urdf"
     massless.write_text(_TWO_LINKS.format(l1="", ixx="0.1"))
     assert cli.main(["check-model", "--urdf", str(massless)]) == 2
-    assert "link 'l1' (moved by joint 'j1') has no mass" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "'l1'" in err and "'j1'" in err and "Traceback" not in err  # the massless link and its joint
     # A model MuJoCo imports but with other dynamics: FAIL and exit 1, with the cause.
-    from pbsmc_apps.commands import check_model
 
     tampered = pr.RobotModel.from_urdf(PLANAR_URDF)
     assert tampered.urdf_source is not None
@@ -398,23 +411,27 @@ def test_check_model_command(
     monkeypatch.setattr(check_model, "load_robot", lambda args: tampered)
     assert cli.main(["check-model", "--robot", "planar", "--samples", "3"]) == 1
     out = capsys.readouterr().out
-    assert out.strip().splitlines()[-1].startswith("FAIL")
-    assert (
-        "cause: joint joint2: axis [0.0, 0.0, 1.0] at [1.1, 0.0, 0.0] m in MuJoCo, [0.0, 0.0, 1.0] at [1.0, 0.0, 0.0] m"
-        in out
-    )
+    failed = comparisons[-1]
+    assert not failed.passed and max(failed.inertia_error, failed.bias_error) > failed.tolerance
+    assert out.strip().splitlines()[-1] == failed.lines()[0]
+    # The cause found: joint2's anchor, at 1.1 m in MuJoCo against 1.0 m in Pinocchio.
+    [cause] = [m for m in failed.mismatches if "joint2" in m]
+    assert "1.1" in cause and "1.0" in cause
 
 
 def test_simulate_command_on_mujoco(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     args = ["simulate", "--robot", "planar", "--gains", "[[2, 0], [2, 2]]", "--duration", "0.3", "--no-html",
             "--out", str(tmp_path), "--engine", "mujoco"]  # fmt: skip
     assert cli.main(args) == 0
-    out = capsys.readouterr().out
-    assert "plant: mujoco (mujoco:implicitfast, 5000 Hz)" in out and "status: ok" in out
+    capsys.readouterr()
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["engine"] == "mujoco" and metrics["integrator"] == "mujoco:implicitfast"
+    assert metrics["status"] == "ok"
     assert cli.main([*args, "--mujoco-integrator", "rk4"]) == 0
-    assert "plant: mujoco (mujoco:rk4" in capsys.readouterr().out
+    capsys.readouterr()
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["engine"] == "mujoco" and metrics["integrator"] == "mujoco:rk4"
     args_pin = [a for a in args if a not in ("--engine", "mujoco")]
     assert cli.main([*args_pin, "--mujoco-integrator", "rk4"]) == 2
-    assert "--mujoco-integrator applies to the MuJoCo plant only; add --engine mujoco" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--mujoco-integrator" in err and "--engine" in err and "Traceback" not in err

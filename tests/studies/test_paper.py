@@ -406,7 +406,8 @@ def test_command_writes_into_the_default_folder(tmp_path: Path, monkeypatch: pyt
     assert [v["key"] for v in payload["verdicts"]] == PAPER_KEYS
     assert "implicit law side by side" not in (out / "report.md").read_text()
     printed = capsys.readouterr().out
-    assert "report.md" in printed and "finite time" in printed
+    assert str((out / "report.md").relative_to(tmp_path)) in printed  # where the report went (the default folder)
+    assert all(v["claim"] in printed for v in payload["verdicts"])  # every claim with its status
     with pytest.raises(SystemExit):
         cli.main(["reproduce-paper", "--rates", "fast"])
     with pytest.raises(SystemExit):
