@@ -44,5 +44,8 @@ def test_default_pipeline_tracks(name: str) -> None:
     row = TABLE["run_arm"](robot)
     assert row.max_error < TABLE["ERROR_BOUND"], row.markdown()
     assert row.verdict not in ("diverged", "incomplete"), row.markdown()  # a limit exceeded is reported, not hidden
-    # A slow surface mode is said plainly by the gain search (modes.SLOW_MODE_SPREAD, SLOW_TIME_CONSTANT).
-    assert not row.modes.slow or "slow surface mode" in row.gains_verdict, row.gains_verdict
+    # A slow surface mode (modes.SLOW_MODE_SPREAD, SLOW_TIME_CONSTANT) is in the gain search's verdict, with the
+    # joint it mostly moves.
+    if row.modes.slow:
+        assert row.modes.slowest_joint in robot.joint_names
+        assert row.modes.slow_reason in row.gains_verdict, row.gains_verdict
