@@ -216,7 +216,8 @@ def _without_wall_time(row: dict[str, Any]) -> dict[str, Any]:
 @dask_group
 def test_compare_gives_the_same_records_on_the_pool_and_on_dask_local(tmp_path: Path) -> None:
     pytest.importorskip("distributed")
-    base = ["compare", "--robot", "planar", "--quick", "--no-tradeoff", "--duration", "1", "--workers", "2"]
+    # 0.3 s runs (was 1 s): the check is that both executors give the same records, not what they measure.
+    base = ["compare", "--robot", "planar", "--quick", "--no-tradeoff", "--duration", "0.3", "--workers", "2"]
     assert main([*base, "--out", str(tmp_path / "pool")]) == 0
     assert main([*base, "--dask", "local", "--out", str(tmp_path / "dask")]) == 0
     records = {}
