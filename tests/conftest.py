@@ -8,7 +8,6 @@ first call. ``PBSMC_TEST_WARMUP=0`` skips it.
 
 from __future__ import annotations
 
-import copy
 import math
 import os
 import subprocess
@@ -61,7 +60,10 @@ def own_data(robot: RobotModel) -> RobotModel:
             replaced[id(value)] = fresh
             replaced[id(value.data)] = fresh.data
             replaced[id(value.terms)] = fresh.terms
-    clone = copy.copy(robot)
+    # Not copy.copy: RobotModel.__reduce__ rebuilds the arm from its pin.Model (for pickling) and drops
+    # its visual geometry loader; a shallow copy of its attributes keeps everything but the data.
+    clone = object.__new__(type(robot))
+    vars(clone).update(old)
     for key, value in old.items():
         if id(value) in replaced:
             setattr(clone, key, replaced[id(value)])
