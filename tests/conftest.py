@@ -126,8 +126,11 @@ def warm_kernels() -> None:
     robot = planar_arm()
     n = robot.nv
     sinusoid = pr.SinusoidTrajectory(robot.neutral(), 0.3 * np.ones(n), np.linspace(0.7, 1.3, n), 0.2, robot=robot)
-    trajectories = (sinusoid, pr.ConstantTrajectory(robot.neutral() + 0.1))
+    trajectories = (sinusoid, pr.ConstantTrajectory(robot.neutral() + 0.1), pr.PlanarCircleTrajectory())
     q, p, v = robot.neutral() + 0.2, np.array([0.3, -0.2]), np.array([0.1, 0.4])
+    frozen = [x.copy() for x in (q, p, v)]  # read-only inputs (records, views) compile their own variants
+    for x in frozen:
+        x.flags.writeable = False
     potentials = (
         pr.NormPotential(2.0, 1.3, 2.0),
         pr.NormPotential(2.0, 1.0, 1.0),
@@ -157,7 +160,9 @@ def warm_kernels() -> None:
         for t in (0.0, 1e-3, 2e-3):
             ctrl.compute(q, p, t)
             ctrl.compute_from_velocity(q, v, t + 5e-4)
-        ctrl.diagnostics(q, p, 3e-3)
+        ctrl.compute(frozen[0], frozen[1], 3e-3)
+        ctrl.compute_from_velocity(frozen[0], frozen[2], 3.5e-3)
+        ctrl.diagnostics(q, p, 4e-3)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
