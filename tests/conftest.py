@@ -179,24 +179,29 @@ def warm_kernels() -> None:
             transform.rate(q, v)
             transform.damping(q, p)
             surface = pr.LinearSurface(PAPER_GAINS)
-            limits: dict[str, Any] = {"torque_limit": 50.0, "torque_rate_limit": 1e4, "period": 1e-3}
+            limits: dict[str, Any] = {"torque_limit": 50.0, "torque_rate_limit": 1e4}
+            steps = (pr.ExplicitStep(1e-3), pr.ImplicitStep(1e-3))
             for trajectory in trajectories:
                 for potential in potentials:
-                    for guard in ("off", "raise"):
-                        exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor, input_guard=guard))
-                        if not isinstance(potential, pr.QuadraticPotential):
-                            implicit: dict[str, Any] = {"discretization": "implicit", "period": 1e-3}
-                            exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor, **implicit,
-                                                        input_guard=guard))  # fmt: skip
-                    exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor, **limits))
+                    for step in steps:
+                        for guard in ("off", "raise"):
+                            exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor,
+                                                        discretization=step, input_guard=guard))  # fmt: skip
+                        exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor, discretization=step,
+                                                    **limits))  # fmt: skip
                     exercise(pr.KPESController(robot, trajectory, surface, potential, 1.0, factor))
-                    exercise(pr.KPESController(robot, trajectory, surface, potential, 1.0, factor, **limits))
-                exercise(pr.PBSMCController(robot, trajectory, surface, PythonPotential(), factor))
-                exercise(pr.PBSMCController(robot, trajectory, nonlinear, potentials[0], factor))
-                exercise(pr.PBSMCController(robot, trajectory, nonlinear, PythonPotential(), factor, **limits))
+                    exercise(pr.KPESController(robot, trajectory, surface, potential, 1.0, factor, period=1e-3,
+                                               **limits))  # fmt: skip
+                for step in steps:
+                    exercise(pr.PBSMCController(robot, trajectory, surface, PythonPotential(), factor,
+                                                discretization=step))  # fmt: skip
+                    exercise(pr.PBSMCController(robot, trajectory, nonlinear, potentials[0], factor,
+                                                discretization=step))  # fmt: skip
+                exercise(pr.PBSMCController(robot, trajectory, nonlinear, PythonPotential(), factor,
+                                            discretization=pr.ExplicitStep(1e-3), **limits))  # fmt: skip
                 exercise(pr.KPESController(robot, trajectory, nonlinear, potentials[-1], 1.0, factor))
-            for discretization in ("explicit", "implicit"):
-                ctrl = pr.PBSMCController(robot, sinusoid, surface, potentials[0], factor, discretization, 1e-3)
+            for step in steps:
+                ctrl = pr.PBSMCController(robot, sinusoid, surface, potentials[0], factor, discretization=step)
                 pr.simulate(robot, ctrl, 0.01, q0=sinusoid(0.0)[0])
         for baseline in (
             ComputedTorqueController(robot, sinusoid, 100.0, 20.0),
