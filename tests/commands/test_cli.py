@@ -23,14 +23,20 @@ REPO = Path(__file__).resolve().parents[2]
 def test_quickstart_prints_torques(capsys: pytest.CaptureFixture[str]) -> None:
     """The torques and lambda_min printed are those of the paper's controller at the two states."""
     from pbsmc_apps.studies.quickstart import run_quickstart
-    from pbsmc_robot import LinearSurface, NormPotential, PBSMCController, PlanarCircleTrajectory
+    from pbsmc_robot import ExplicitStep, LinearSurface, NormPotential, PBSMCController, PlanarCircleTrajectory
     from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
 
     assert cli.main(["quickstart"]) == 0
     out = capsys.readouterr().out
     assert out == run_quickstart() + "\n"
     robot = planar_arm()
-    ctrl = PBSMCController(robot, PlanarCircleTrajectory(), LinearSurface(PAPER_GAINS), NormPotential(2.0, 1.3, 2.0))
+    ctrl = PBSMCController(
+        robot,
+        PlanarCircleTrajectory(),
+        LinearSurface(PAPER_GAINS),
+        NormPotential(2.0, 1.3, 2.0),
+        discretization=ExplicitStep(),
+    )
     assert robot.name in out
     for q, p, t in [(np.zeros(2), np.zeros(2), 0.0), (np.array([-0.7, 1.4]), np.array([0.1, -0.2]), 0.5)]:
         tau = ctrl.compute(q, p, t)
