@@ -2,10 +2,10 @@ r"""The implicit (proximal) reaching step: PBSMC sampled without chattering.
 
 Along the plant, the PBSMC closed loop is :math:`\dot\sigma = -\tilde\Lambda\nabla U(\sigma)`
 (``DotSigma``). A controller that holds its torque for a period h and evaluates
-:math:`\nabla U(\sigma_k)` (the paper's law sampled as printed, ``discretization="explicit"``)
+:math:`\nabla U(\sigma_k)` (the paper's law sampled as printed, ``discretization=ExplicitStep(h)``)
 chatters at the sampling rate for every :math:`1 \le r < 2`: the slope of
 :math:`\nabla U` is unbounded at :math:`\sigma = 0`. The implicit law
-(``discretization="implicit"``) discretizes the set-valued part by backward Euler
+(``discretization=ImplicitStep(h, horizon)``) discretizes the set-valued part by backward Euler
 (Acary and Brogliato, Systems & Control Letters 59(5), 2010; Huber, Acary and
 Brogliato, IEEE TAC 61(10), 2016): with a horizon :math:`h'` it uses the g that solves
 

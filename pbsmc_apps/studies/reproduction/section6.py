@@ -9,8 +9,8 @@ kinematics (:class:`~pbsmc_robot.PlanarCircleTrajectory`), the Cholesky factor T
 :math:`U = 2\|\sigma\|_2^{1.3}` (a) and ``Ex_1-norm_powered_1`` :math:`U = 2\|\sigma\|_1` (b),
 each run at every requested control rate (erratum 3 of ``docs/math.md``: the reaching time
 is reported as simulated, not tuned), with the paper's law sampled as printed
-(``discretization="explicit"``) and, side by side, with the implicit reaching step
-(``discretization="implicit"``, period = 1/control rate; ``docs/math.md``, "Sampled-time
+(``ExplicitStep(h)``) and, side by side, with the implicit reaching step
+(``ImplicitStep(h)``, h = 1/control rate; ``docs/math.md``, "Sampled-time
 implementation: the implicit reaching step").
 
 :func:`reaching_time_bound` is the finite-time estimate of Theorem ``thm_tracking``
