@@ -65,3 +65,15 @@ def test_the_rule_sees_a_violation(tmp_path: Path) -> None:
     bad = tmp_path / "bad.py"
     bad.write_text("import matplotlib\n\ndef f():\n    from pbsmc_apps import cli\n")
     assert _imports(bad) == [("matplotlib", True), ("pbsmc_apps", False)]
+
+
+def test_every_package_on_disk_is_listed_for_the_wheel() -> None:
+    """A package missing from pyproject.toml's list is missing from `pip install .` (not from the tests' tree)."""
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+    listed = set(tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    on_disk = {
+        ".".join(init.parent.relative_to(REPO).parts)
+        for root in ("pbsmc_robot", "pbsmc_apps")
+        for init in (REPO / root).rglob("__init__.py")
+    }
+    assert on_disk <= listed, sorted(on_disk - listed)
