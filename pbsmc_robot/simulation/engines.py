@@ -120,6 +120,33 @@ DEFAULT_PLANT_OVERSAMPLING = 5
 """Plant steps per control period when ``plant_rate`` is not given."""
 
 
+class SteppedPlant:
+    """The run-time half shared by the library's plants: a per-run stepper set up by ``reset``.
+
+    A subclass's ``reset`` sets ``self._stepper`` (an object with ``momentum(q, v)`` and
+    ``advance(t, q, v, tau, substeps)``) and ``self.substeps``; this class answers
+    :meth:`momentum` and :meth:`advance` of the :class:`SimulatedPlant` protocol from it.
+    """
+
+    _stepper: Any = None
+    substeps: int = 0
+
+    @property
+    def stepper(self) -> Any:
+        """The stepper of the run set up by the last ``reset``."""
+        if self._stepper is None:
+            raise ParameterError("the plant has no run yet: call reset(q0, v0, period, disturbances) first")
+        return self._stepper
+
+    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:math:`p = M(q) v`, ``(nv,)`` (N m s), from the plant's own inertia."""
+        return self.stepper.momentum(q, v)
+
+    def advance(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, v)`` one control period after ``t`` under the held ``tau``, in ``substeps`` steps."""
+        return self.stepper.advance(t, q, v, tau, self.substeps)
+
+
 def plant_rate_value(plant_rate: float | None) -> float | None:
     """``plant_rate`` (Hz) as a float, checked; None stays None (the default oversampling).
 

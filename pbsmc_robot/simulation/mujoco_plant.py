@@ -55,11 +55,11 @@ from pbsmc_robot.mujoco_model import (
     import_mujoco,
 )
 from pbsmc_robot.simulation.disturbances import Disturbances
-from pbsmc_robot.simulation.engines import plant_rate_value, substeps_per_period
+from pbsmc_robot.simulation.engines import SteppedPlant, plant_rate_value, substeps_per_period
 from pbsmc_robot.simulation.plant import Disturbance, _call
 
 
-class MujocoPlant:
+class MujocoPlant(SteppedPlant):
     """MuJoCo as the plant engine (:class:`~pbsmc_robot.simulation.SimulatedPlant`), on the arm's URDF.
 
     ``simulate(robot, controller, T, plant=MujocoPlant(robot, "rk4"))`` is
@@ -138,21 +138,6 @@ class MujocoPlant:
                                       disturbances.matched, disturbances.unmatched, source=self.source,
                                       options=self.options)  # fmt: skip
         self.rate = (1.0 / period) * self.substeps
-
-    @property
-    def stepper(self) -> MujocoStepper:
-        """The :class:`MujocoStepper` of the run set up by the last :meth:`reset`."""
-        if self._stepper is None:
-            raise ParameterError("the plant has no run yet: call reset(q0, v0, period, disturbances) first")
-        return self._stepper
-
-    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """:math:`p = M(q) v`, ``(nv,)`` (N m s), from MuJoCo's inertia."""
-        return self.stepper.momentum(q, v)
-
-    def advance(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(q, v)`` one control period after ``t`` under the held ``tau`` (:meth:`MujocoStepper.advance`)."""
-        return self.stepper.advance(t, q, v, tau, self.substeps)
 
     def __repr__(self) -> str:
         rate = "default" if self.plant_rate is None else f"{self.plant_rate:g} Hz"

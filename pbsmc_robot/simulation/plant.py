@@ -51,7 +51,7 @@ import pinocchio as pin
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.disturbances import Disturbance, Disturbances
-from pbsmc_robot.simulation.engines import plant_rate_value, substeps_per_period
+from pbsmc_robot.simulation.engines import SteppedPlant, plant_rate_value, substeps_per_period
 
 INTEGRATORS = ("semi-implicit", "explicit", "scipy")
 """Names of the plant integrators (module docstring)."""
@@ -208,7 +208,7 @@ class Plant:
         return f"Plant(robot={self.robot.name!r}, integrator={self.integrator!r}, step={self.step:g})"
 
 
-class PinocchioPlant:
+class PinocchioPlant(SteppedPlant):
     """The library's own plant engine (a :class:`~pbsmc_robot.simulation.SimulatedPlant`): Pinocchio's dynamics.
 
     ``simulate(robot, controller, T, plant=PinocchioPlant(model, integrator="explicit"))`` is
@@ -271,21 +271,6 @@ class PinocchioPlant:
         self._stepper = Plant(self.robot, period / self.substeps, self.integrator, disturbances.matched,
                               disturbances.unmatched, self.scipy_method, self.rtol, self.atol)  # fmt: skip
         self.rate = math.nan if self.integrator == "scipy" else (1.0 / period) * self.substeps
-
-    @property
-    def stepper(self) -> Plant:
-        """The :class:`Plant` of the run set up by the last :meth:`reset`."""
-        if self._stepper is None:
-            raise ParameterError("the plant has no run yet: call reset(q0, v0, period, disturbances) first")
-        return self._stepper
-
-    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """:math:`p = M(q) v`, ``(nv,)`` (N m s), from the plant's own inertia."""
-        return self.stepper.momentum(q, v)
-
-    def advance(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(q, v)`` one control period after ``t`` under the held ``tau`` (:meth:`Plant.advance`)."""
-        return self.stepper.advance(t, q, v, tau, self.substeps)
 
     def __repr__(self) -> str:
         rate = "default" if self.plant_rate is None else f"{self.plant_rate:g} Hz"
