@@ -1,5 +1,8 @@
 """``pbsmc tune``: choose the implicit law's r, k, h', alpha and gain scale within an arm's limits.
 
+With ``--family`` it tunes other control-law families the same way, each over its own grid
+(:mod:`~pbsmc_apps.studies.law_tuning.families`), and says which family wins within the limits.
+
 Every candidate of the grid runs on the same seeded set of perturbed plants (payload at the
 end effector, joint damping, and with ``--coulomb`` / ``--armature`` the arm's dry friction and
 armature scaled), measured through the sensor preset (and the state observer of ``--observer``,
@@ -61,6 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``pbsmc tune``."""
     from pbsmc_apps.studies.law_tuning import candidates as grid
     from pbsmc_apps.studies.law_tuning import plants
+    from pbsmc_apps.studies.law_tuning.families import DEFAULT_FAMILIES, FAMILY_NAMES
     from pbsmc_robot.observers import OBSERVERS
 
     def listed(values: tuple[float, ...], sep: str = ",") -> str:
@@ -118,6 +122,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     plant.add_argument("--noise", action="store_true",
                        help="add Gaussian noise to the measurement (1e-4 rad on q, 1e-3 rad/s on v)")  # fmt: skip
     law = parser.add_argument_group("candidate grid (comma-separated values)")
+    law.add_argument(
+        "--family", default=",".join(DEFAULT_FAMILIES), metavar="LIST",
+        help=f"control-law families to tune the same way, comma-separated: {', '.join(FAMILY_NAMES)}, or all "
+        "(default pbsmc); each over its own grid (docs/tuning.md, Families), the options below are pbsmc's",
+    )  # fmt: skip
     law.add_argument("--r", type=_floats, default=grid.DEFAULT_EXPONENTS, metavar="LIST",
                      help=f"potential exponents r, 1 <= r < 2 (default {listed(grid.DEFAULT_EXPONENTS)})")  # fmt: skip
     law.add_argument("--k", type=_floats, default=grid.DEFAULT_POTENTIAL_GAINS, metavar="LIST",
@@ -164,9 +173,11 @@ def _check(args: argparse.Namespace) -> float:
     Raises:
         ParameterError: A bad number, range or sample count, or a control rate the sensor preset is not for.
     """
+    from pbsmc_apps.studies.law_tuning.families import parse_families
     from pbsmc_robot.exceptions import ParameterError
     from pbsmc_robot.simulation.sensors import sensor_preset
 
+    parse_families(args.family)
     rate_limit = args.torque_rate_limit
     if not (rate_limit > 0.0 and math.isfinite(rate_limit)):
         raise ParameterError(f"--torque-rate-limit must be a positive number of N m/s (e.g. 1000), got {rate_limit!r}")
@@ -247,12 +258,14 @@ def run(args: argparse.Namespace) -> int:
         law_rate_limit,
         tune,
     )
+    from pbsmc_apps.studies.law_tuning.families import parse_families
     from pbsmc_apps.studies.law_tuning.report import outcome_lines, summary_table, write_outputs
     from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
     from pbsmc_robot.surfaces import LinearSurface
 
     start = time.perf_counter()
     control_rate = _check(args)
+    families = parse_families(args.family)
     grid = CandidateGrid(args.r, args.k, args.horizon_periods, args.disturbance_gain, args.bandwidth_scale)
     friction, coulomb, armature = tuple(args.friction_scale), tuple(args.coulomb), tuple(args.armature)
     payload = tuple(args.payload) if args.payload is not None else (0.0, 0.0)
@@ -289,13 +302,17 @@ def run(args: argparse.Namespace) -> int:
     observed = "" if args.observer == "none" else f", observer {args.observer}"
     where = f"Dask ({args.dask})" if args.dask else "a local process pool"
     law_text = "the law unlimited" if law_limit is None else f"the law's rate limit {law_limit:.9g} N m/s"
-    print(f"{robot.name}: {len(grid)} candidates x {args.samples} plants = {len(grid) * args.samples} runs of "
+    from pbsmc_apps.studies.law_tuning.families import PBSMC, baseline_grid
+
+    count = sum(len(grid) if f == PBSMC else len(baseline_grid(f)) for f in families)
+    family_text = "" if families == (PBSMC,) else f" of {len(families)} families ({', '.join(families)})"
+    print(f"{robot.name}: {count} candidates{family_text} x {args.samples} plants = {count * args.samples} runs of "
           f"{args.duration:g} s, sensor {args.sensor}{observed}, {law_text}, through {where}", file=sys.stderr,
           flush=True)  # fmt: skip
     announce_compile()
     with open_executor(args.dask, args.workers) as executor:
         result = tune(setup, grid, uncertainty, args.samples, limits, executor, seed=args.seed,
-                      progress=not args.no_progress)  # fmt: skip
+                      progress=not args.no_progress, families=families)  # fmt: skip
     flags = robot_flags(args)
     context = {
         "robot": {

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from pbsmc_apps.studies.law_tuning.candidates import Candidate
+from pbsmc_apps.studies.law_tuning.families import BaselineCandidate
 from pbsmc_apps.studies.law_tuning.plants import PlantSample
 from pbsmc_robot._json import jsonable
 from pbsmc_robot.exceptions import PbsmcError
@@ -149,12 +150,19 @@ class TuningSetup:
         """The candidate's surface gain :math:`K = b K_0` ``(nv, nv)``."""
         return candidate.bandwidth_scale * np.asarray(self.base_gains, dtype=float)
 
-    def controller(self, candidate: Candidate, robot: RobotModel | None = None) -> Any:
-        """The candidate's implicit ``PBSMCController`` on ``robot`` (default the setup's arm), rate-limited or not."""
+    def controller(self, candidate: Candidate | BaselineCandidate, robot: RobotModel | None = None) -> Any:
+        """The candidate's controller on ``robot`` (default the setup's arm), rate-limited or not.
+
+        An implicit PBSMC :class:`Candidate` gives its ``PBSMCController``; a
+        :class:`~pbsmc_apps.studies.law_tuning.families.BaselineCandidate` its campaign controller
+        (:meth:`~pbsmc_apps.studies.law_tuning.families.BaselineCandidate.controller`).
+        """
         from pbsmc_robot.controllers import PBSMCController
         from pbsmc_robot.potentials import NormPotential
         from pbsmc_robot.surfaces import LinearSurface
 
+        if isinstance(candidate, BaselineCandidate):
+            return candidate.controller(self, self.robot if robot is None else robot)
         h = self.control_period
         return PBSMCController(
             self.robot if robot is None else robot, self.trajectory, LinearSurface(self.gains(candidate)),
@@ -169,7 +177,7 @@ class TuningTask:
 
     setup: TuningSetup = field(repr=False)
     candidate_index: int
-    candidate: Candidate
+    candidate: Candidate | BaselineCandidate
     sample: PlantSample
 
 
@@ -268,7 +276,7 @@ def evaluate_task(task: TuningTask) -> SampleResult:
 
 
 def build_tasks(
-    setup: TuningSetup, candidates: Sequence[Candidate], samples: Sequence[PlantSample]
+    setup: TuningSetup, candidates: Sequence[Candidate | BaselineCandidate], samples: Sequence[PlantSample]
 ) -> list[TuningTask]:
     """Every candidate on every sample, candidate-major: the order of the results."""
     return [TuningTask(setup, i, candidate, sample) for i, candidate in enumerate(candidates) for sample in samples]
@@ -276,7 +284,7 @@ def build_tasks(
 
 def run_tuning(
     setup: TuningSetup,
-    candidates: Sequence[Candidate],
+    candidates: Sequence[Candidate | BaselineCandidate],
     samples: Sequence[PlantSample],
     executor: Executor,
     *,

@@ -1,5 +1,9 @@
 """What ``pbsmc tune`` writes: ``tuning.json``, ``report.md``, ``pareto.png``, and the ``pbsmc simulate`` line.
 
+With more than one family (``--family``) it also writes ``fronts.png``, and ``report.md`` and the
+printout compare the families (:mod:`~pbsmc_apps.studies.law_tuning.family_report`); ``tuning.json``
+always has ``families`` and ``winner``.
+
 ``tuning.json`` holds only what the inputs determine (no wall times, no host names), so two
 tunings with the same inputs write the same bytes whichever executor ran them; the wall times
 go to ``timing.json``. Numbers are JSON floats written by :func:`json.dumps` (shortest repr,
@@ -17,7 +21,15 @@ from typing import Any
 
 import numpy as np
 
+from pbsmc_apps.studies.law_tuning.candidates import Candidate
 from pbsmc_apps.studies.law_tuning.evaluate import LAW_RATE_MARGIN, NOISE_Q, NOISE_V
+from pbsmc_apps.studies.law_tuning.families import PBSMC
+from pbsmc_apps.studies.law_tuning.family_report import (
+    families_document,
+    families_markdown,
+    family_lines,
+    plot_fronts,
+)
 from pbsmc_apps.studies.law_tuning.select import CandidateSummary, pareto_front
 from pbsmc_apps.studies.law_tuning.study import TuningResult
 from pbsmc_robot._json import jsonable
@@ -48,12 +60,19 @@ def simulate_command(result: TuningResult, index: int, robot_flags: str, amplitu
 
     Args:
         result: The tuning.
-        index: The candidate.
+        index: The candidate, an implicit PBSMC one (``pbsmc simulate`` runs that law only).
         robot_flags: ``--robot NAME`` or ``--urdf PATH``, with any ``--lock-joint J`` and ``--keep-gripper``.
         amplitude: The trajectory's amplitude, rad.
+
+    Raises:
+        ParameterError: A candidate of another family.
     """
+    from pbsmc_robot.exceptions import ParameterError
+
     setup = result.setup
     c = result.candidates[index]
+    if not isinstance(c, Candidate):
+        raise ParameterError(f"candidate {index} ({c.label}) is not a PBSMC law: pbsmc simulate cannot run it")
     h = setup.control_period
     parts = [
         "pbsmc simulate", robot_flags,
@@ -82,7 +101,11 @@ def _candidate_entry(result: TuningResult, index: int | None, robot_flags: str, 
     setup = result.setup
     summary = result.summaries[index]
     entry = summary.as_dict(setup.control_period)
-    K = setup.gains(result.candidates[index])
+    candidate = result.candidates[index]
+    if not isinstance(candidate, Candidate):  # a baseline: its gains are its params
+        entry.update(gains=None, gains_text=None, simulate_command=None)
+        return entry
+    K = setup.gains(candidate)
     entry["gains"] = jsonable(K)
     entry["gains_text"] = gains_text(K)
     entry["simulate_command"] = simulate_command(result, index, robot_flags, amplitude)
@@ -158,6 +181,7 @@ def tuning_document(result: TuningResult, context: dict[str, Any], robot_flags: 
         },
         "chosen": _candidate_entry(result, sel.chosen, robot_flags, amplitude),
         "closest": _candidate_entry(result, sel.closest, robot_flags, amplitude),
+        **families_document(result, lambda index: _candidate_entry(result, index, robot_flags, amplitude)),
         "simulate_missing": missing_options(result),
         "runs": {
             "total": len(result.results),
@@ -268,15 +292,16 @@ def outcome_lines(result: TuningResult, robot_flags: str, amplitude: float) -> l
     sel = result.selection
     n, m = len(result.samples), len(result.candidates)
     lines = [law_limit_text(result)]
+    if len(result.families) > 1:
+        lines += family_lines(result)
     if sel.chosen is not None:
         s = result.summaries[sel.chosen]
         lines += [
             f"chosen: candidate {s.index} ({s.candidate.label}), {len(sel.feasible)}/{m} candidates within the "
             f"limits in all {n} samples",
             f"  {_figures(s)}",
-            "run it with:",
-            f"  {simulate_command(result, sel.chosen, robot_flags, amplitude)}",
         ]
+        lines += _run_lines(result, sel.chosen, robot_flags, amplitude)
     else:
         assert sel.closest is not None
         s = result.summaries[sel.closest]
@@ -286,15 +311,33 @@ def outcome_lines(result: TuningResult, robot_flags: str, amplitude: float) -> l
             f"closest: candidate {s.index} ({s.candidate.label}), normalized violation {_fmt(s.violation)}",
             f"  {_figures(s)}",
             f"  rejected: {'; '.join(s.reasons)}",
-            "it would run with (it breaks the limits):",
-            f"  {simulate_command(result, sel.closest, robot_flags, amplitude)}",
         ]
+        if isinstance(s.candidate, Candidate):
+            lines += ["it would run with (it breaks the limits):",
+                      f"  {simulate_command(result, sel.closest, robot_flags, amplitude)}"]  # fmt: skip
     lines += [f"  note: {text}" for text in missing_options(result)]
     if result.failed_runs:
         lines.append(
             f"warning: {result.failed_runs} of {len(result.results)} runs did not complete "
             f"({result.lost_runs} lost with their worker); their candidates are rejected"
         )
+    return lines
+
+
+def _run_lines(result: TuningResult, index: int, robot_flags: str, amplitude: float) -> list[str]:
+    """The lines after a choice: ``run it with:`` and its ``pbsmc simulate`` line for a PBSMC candidate.
+
+    For a baseline: where its gains are, and the best PBSMC candidate's line when the tuning had that
+    family and it has a choice.
+    """
+    if isinstance(result.candidates[index], Candidate):
+        return ["run it with:", f"  {simulate_command(result, index, robot_flags, amplitude)}"]
+    lines = ["  its gains: tuning.json, chosen.params (pbsmc simulate runs the PBSMC law only)"]
+    if PBSMC in result.families:
+        best = result.family_selection(PBSMC).chosen
+        if best is not None:
+            lines += [f"the best PBSMC candidate, {best} ({result.candidates[best].label}), runs with:",
+                      f"  {simulate_command(result, best, robot_flags, amplitude)}"]  # fmt: skip
     return lines
 
 
@@ -324,7 +367,7 @@ def report_markdown(result: TuningResult, robot_label: str, robot_flags: str, am
     lines = [
         f"# pbsmc tune: {robot_label}",
         "",
-        f"{len(result.candidates)} implicit PBSMC candidates x {n} perturbed plants = {len(result.results)} runs of "
+        f"{_candidates_text(result)} x {n} perturbed plants = {len(result.results)} runs of "
         f"{setup.duration:g} s at {setup.control_rate:g} Hz, sensor {setup.sensor or 'ideal'}"
         f"{', with measurement noise' if setup.noise else ''}{observer_text(result)}, velocity feedback"
         f"{' into the observer (the law gets its q and p)' if setup.observer else ''}.",
@@ -343,6 +386,7 @@ def report_markdown(result: TuningResult, robot_label: str, robot_flags: str, am
         "",
         "![worst-case RMSE against peak torque rate](pareto.png)",
         "",
+        *(families_markdown(result) if len(result.families) > 1 else []),
         "## Candidates",
         "",
         "Worst and median over the samples; torque as a fraction of the joint's limit (largest joint).",
@@ -372,6 +416,14 @@ def report_markdown(result: TuningResult, robot_label: str, robot_flags: str, am
     return "\n".join(lines) + "\n"
 
 
+def _candidates_text(result: TuningResult) -> str:
+    """``48 implicit PBSMC candidates`` or, with several families, ``80 candidates of 7 families (pbsmc 48, ...)``."""
+    if result.families == (PBSMC,):
+        return f"{len(result.candidates)} implicit PBSMC candidates"
+    counts = ", ".join(f"{f} {len(result.family_summaries(f))}" for f in result.families)
+    return f"{len(result.candidates)} candidates of {len(result.families)} families ({counts})"
+
+
 def _listed(values: Sequence[float]) -> str:
     return ", ".join(f"{x:.3g}" for x in values)
 
@@ -396,7 +448,10 @@ def write_outputs(
     amplitude: float,
     timing: dict[str, Any] | None = None,
 ) -> list[Path]:
-    """Write ``tuning.json``, ``report.md``, ``pareto.png`` (and ``timing.json`` if given) into ``out``."""
+    """Write ``tuning.json``, ``report.md``, ``pareto.png`` into ``out``.
+
+    Also ``fronts.png`` with several families, and ``timing.json`` if given.
+    """
     out.mkdir(parents=True, exist_ok=True)
     document = tuning_document(result, context, robot_flags, amplitude)
     paths = [out / "tuning.json", out / "report.md"]
@@ -405,6 +460,9 @@ def write_outputs(
     paths.append(
         plot_pareto(result, out / "pareto.png", f"{robot_label}: worst case over {len(result.samples)} plants")
     )
+    if len(result.families) > 1:
+        title = f"{robot_label}: each family's front, worst case over {len(result.samples)} plants"
+        paths.append(plot_fronts(result, out / "fronts.png", title))
     if timing is not None:
         (out / "timing.json").write_text(json.dumps(timing, indent=1) + "\n")
         paths.append(out / "timing.json")

@@ -34,6 +34,7 @@ import numpy as np
 
 from pbsmc_apps.studies.law_tuning.candidates import Candidate
 from pbsmc_apps.studies.law_tuning.evaluate import FAILED, LOST_PREFIXES, SampleResult
+from pbsmc_apps.studies.law_tuning.families import BaselineCandidate, family_of
 from pbsmc_robot._json import jsonable
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 
@@ -101,7 +102,7 @@ class CandidateSummary:
     """
 
     index: int
-    candidate: Candidate
+    candidate: Candidate | BaselineCandidate
     samples: int
     failures: tuple[tuple[int, str, str], ...]
     worst_rmse: float
@@ -131,10 +132,16 @@ class CandidateSummary:
         """Samples whose task never came back (a worker died)."""
         return sum(1 for _, status, message in self.failures if status == FAILED and message.startswith(LOST_PREFIXES))
 
+    @property
+    def family(self) -> str:
+        """The candidate's family name (:data:`~pbsmc_apps.studies.law_tuning.families.FAMILY_NAMES`)."""
+        return family_of(self.candidate)
+
     def as_dict(self, control_period: float) -> dict[str, Any]:
         """The summary, JSON-ready (the law's ``horizon`` in s at ``control_period`` s)."""
         return {
             "index": self.index,
+            "family": self.family,
             "label": self.candidate.label,
             "params": self.candidate.params(control_period),
             "feasible": self.feasible,
@@ -160,7 +167,7 @@ def _g(x: float) -> str:
 
 def summarize(
     index: int,
-    candidate: Candidate,
+    candidate: Candidate | BaselineCandidate,
     results: Sequence[SampleResult],
     limits: Limits,
     joint_names: Sequence[str] | None = None,
@@ -227,7 +234,7 @@ def summarize(
 
 
 def summarize_all(
-    candidates: Sequence[Candidate],
+    candidates: Sequence[Candidate | BaselineCandidate],
     results: Sequence[SampleResult],
     limits: Limits,
     joint_names: Sequence[str] | None = None,
