@@ -74,9 +74,8 @@ def test_each_baseline_candidate_builds_its_campaign_controller_with_the_stated_
         "slotine-li": (SlotineLiController, {}),
     }
     for family, (cls, gains) in expected.items():
-        controller = BaselineCandidate(family, w).controller(setup, robot)
-        assert controller.period == 1e-3
-        assert type(controller) is cls
+        controller: Any = BaselineCandidate(family, w).controller(setup, robot)
+        assert type(controller) is cls and controller.period == 1e-3
         for name, value in gains.items():
             assert np.allclose(getattr(controller, name), value * np.eye(2)), (family, name)
         assert controller.torque_rate_limit is None  # the setup has no law limit
