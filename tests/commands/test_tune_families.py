@@ -68,13 +68,13 @@ def test_each_baseline_candidate_builds_its_campaign_controller_with_the_stated_
     setup = TuningSetup(robot, trajectory, q0, np.eye(2), "cholesky", 1.0, 1000.0)
     w = 20.0
     m0 = np.diag(robot.inertia(q0))
-    expected: dict[str, tuple[type, dict[str, Any]]] = {
+    expected: dict[str, tuple[Any, dict[str, Any]]] = {
         "computed-torque": (ComputedTorqueController, {"kp": w**2, "kd": 2 * w}),
         "ct-integral": (ComputedTorqueIntegral, {"kp": 3 * w**2, "kd": 3 * w, "ki": w**3}),
         "slotine-li": (SlotineLiController, {}),
     }
     for family, (cls, gains) in expected.items():
-        controller: Any = BaselineCandidate(family, w).controller(setup, robot)
+        controller = BaselineCandidate(family, w).controller(setup, robot)
         assert type(controller) is cls and controller.period == 1e-3
         for name, value in gains.items():
             assert np.allclose(getattr(controller, name), value * np.eye(2)), (family, name)
