@@ -151,7 +151,7 @@ def plot_fronts(result: TuningResult, path: Path, title: str = "") -> Path:
     """
     from pbsmc_apps.studies._figure import GRID_ALPHA, new_figure, save_figure
 
-    fig, axes = new_figure(1, 1, (8.6, 5.6), title or "pbsmc tune: each family's front")
+    fig, axes = new_figure(1, 2, (13.0, 5.6), title or "pbsmc tune: each family's front", width_ratios=(1.6, 1.0))
     ax = axes[0, 0]
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:gray")
     for family, color in zip(result.families, colors, strict=False):
@@ -185,4 +185,29 @@ def plot_fronts(result: TuningResult, path: Path, title: str = "") -> Path:
     ax.set_ylabel("worst-case tracking RMSE [rad]")
     ax.grid(True, which="both", alpha=GRID_ALPHA)
     ax.legend(fontsize=8, loc="best")
+    _plot_choices(result, axes[0, 1], dict(zip(result.families, colors, strict=False)))
     return save_figure(fig, path)
+
+
+def _plot_choices(result: TuningResult, ax: Any, colors: dict[str, str]) -> None:
+    """Each family's choice within the limits: a bar of its worst-case RMSE, labelled with its ratio to the winner's."""
+    from pbsmc_apps.studies._figure import GRID_ALPHA
+
+    best = dict(ranking(result))
+    top = next(iter(best.values()), None)
+    names = list(reversed(result.families))
+    values = [best[f].worst_rmse if f in best else math.nan for f in names]
+    ax.barh(names, [v if math.isfinite(v) else 0.0 for v in values], color=[colors[f] for f in names])
+    for i, (family, value) in enumerate(zip(names, values, strict=True)):
+        if not math.isfinite(value):
+            ax.text(0.02, i, "none within the limits", transform=ax.get_yaxis_transform(), va="center", fontsize=8)
+        elif top is not None:
+            word = "winner" if best[family] is top else f"{value / top.worst_rmse:.3g}x"
+            ax.text(value, i, f"  {value:.3g} rad ({word})", va="center", fontsize=8)
+    if any(math.isfinite(v) and v > 0 for v in values):
+        ax.set_xscale("log")
+        finite = [v for v in values if math.isfinite(v) and v > 0]
+        ax.set_xlim(min(finite) / 3, max(finite) * 30)
+    ax.set_xlabel("worst-case RMSE of its choice [rad]")
+    ax.set_title("at the limits: lower is better", fontsize=10)
+    ax.grid(True, axis="x", which="both", alpha=GRID_ALPHA)
