@@ -39,6 +39,18 @@ predicts over the ``n`` periods with the torques commanded in them (kept), so th
 returns is of the present (a Smith-predictor-like structure; the error dynamics are not changed
 by the delay, only the model error's effect over the ``n`` predicted periods).
 
+**Real timestamps** (:meth:`MomentumObserver.observe` with ``t``, a real loop's samples): the
+reading at ``t`` is of the time ``s = t - n h``; the torques commanded are held from the time of
+the observe they follow until the next one (or, for :meth:`MomentumObserver.command_stale`, from
+one period after the previous torque). The estimate is predicted over the measured intervals
+(steps of at most ``h``), and corrected at ``s`` only when ``s`` is after the last corrected time,
+with the gains of that interval ``dt`` (:func:`observer_gains` at ``h = dt``: the triple pole
+``exp(-w_o dt)`` of a one-step prediction over ``dt``, the same continuous decay rate ``w_o``;
+``w_o dt`` clamped at :data:`MAX_BANDWIDTH_PERIOD`). An interval within
+``1e-9 h`` of ``h`` is ``h``, and one within ``1e-9 h`` of zero is zero (the rounding of ``k h``),
+so timestamps ``t0 + k h`` give the fixed-period path's numbers. A repeated ``t`` corrects
+nothing; a ``t`` before the last one is refused.
+
 Units: SI; q ``(nq,)``, p and d ``(nv,)`` (N m s, N m).
 """
 
@@ -98,9 +110,18 @@ def observer_gains(bandwidth: float, period: float) -> tuple[float, float, float
             f"observer bandwidth {w:g} rad/s at a period of {h:g} s gives w_o h = {w * h:.3g} > "
             f"{MAX_BANDWIDTH_PERIOD:g}: use a bandwidth of at most {MAX_BANDWIDTH_PERIOD / h:g} rad/s"
         )
-    a = math.exp(-w * h)
-    b = -math.expm1(-w * h)
+    return _gains(w * h, h)
+
+
+def _gains(w_h: float, h: float) -> tuple[float, float, float]:
+    """:func:`observer_gains` from ``w_o h`` and ``h``, unchecked."""
+    a = math.exp(-w_h)
+    b = -math.expm1(-w_h)
     return 1.0 - a**3, (3.0 * b**2 - 2.0 * b**3) / h, b**3 / h**2
+
+
+SAME_INTERVAL = 1e-9
+"""An interval within this fraction of the period is the period (float rounding of ``k h`` timestamps)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -159,6 +180,12 @@ class MomentumObserver:
         self._base_index: int = 0
         self._calls: int = 0
         self._now: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # the timed path (observe with t): None until the first observe of a run decides
+        self._timed: bool | None = None
+        self._t_last: float = math.nan
+        self._base_time: float = math.nan
+        self._segments: deque[tuple[float, np.ndarray]] = deque()  # (start time, torque held from it)
+        self._due: bool = False  # a command is due for the last timed observe
 
     # ---------------------------------------------------------------- state
     def reset(self, q0: np.ndarray, v0: np.ndarray | None = None, *, p0: np.ndarray | None = None) -> None:
@@ -184,6 +211,10 @@ class MomentumObserver:
         self._base_index = 0
         self._calls = 0
         self._torques.clear()
+        self._timed = None
+        self._t_last = self._base_time = math.nan
+        self._segments.clear()
+        self._due = False
 
     @property
     def started(self) -> bool:
@@ -220,17 +251,32 @@ class MomentumObserver:
         return self._now
 
     # ---------------------------------------------------------------- one period
-    def observe(self, q_meas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Read this period's measured q ``(nq,)`` (of the sample ``delay_periods`` ago); return ``(q_hat, p_hat)`` now.
+    def observe(self, q_meas: np.ndarray, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Read a measured q ``(nq,)`` (of the sample ``delay_periods`` ago); return ``(q_hat, p_hat)`` now.
+
+        Without ``t`` every call is one period after the previous one (the simulator's ``k h``).
+        With ``t`` (s, the sample's timestamp; one run uses one form) the intervals are the
+        measured ones (module docstring, "Real timestamps"): the reading is of ``t - delay_periods
+        * period``, the state of :meth:`reset` is that of the first call's ``t``, and a repeated
+        ``t`` returns the estimate without a correction.
 
         Raises:
             DimensionError: A q of the wrong shape.
-            ParameterError: No :meth:`reset` yet, or the torque of the previous period was not given
-                (:meth:`command` after every :meth:`observe`).
+            NonFiniteError: A non-finite q.
+            ParameterError: No :meth:`reset` yet, the torque of the previous call not given
+                (:meth:`command` after every :meth:`observe`), a ``t`` that is not finite or is
+                before the previous one (time going back), or the two forms mixed in one run.
         """
         if self._base is None:
             raise ParameterError("the observer has no state yet: call reset(q0, v0) first")
         y = as_vector(q_meas, "q_meas", self._nq)
+        timed = t is not None
+        if self._timed is None:
+            self._timed = timed
+        elif self._timed != timed:
+            raise ParameterError("observe(q, t) and observe(q) are mixed in one run: give t always or never")
+        if t is not None:
+            return self._observe_at(y, t)
         n = self._calls
         if len(self._torques) != n - self._base_index:
             raise ParameterError("call command(tau) with the torque commanded after every observe(q)")
@@ -252,13 +298,102 @@ class MomentumObserver:
     def command(self, tau: np.ndarray) -> None:
         """The torque ``(nv,)`` N m commanded after the last :meth:`observe` (held over the period).
 
+        With timestamps it is held from that observe's ``t`` until the next torque starts.
+
         Raises:
             DimensionError: A torque of the wrong shape.
             ParameterError: Called twice for one period.
         """
+        if self._timed:
+            if not self._due:
+                raise ParameterError("command(tau) once per observe(q): this period's torque was already given")
+            self._segments.append((self._t_last, as_vector(tau, "tau", self._nv).copy()))
+            self._due = False
+            return
         if len(self._torques) + self._base_index >= self._calls:
             raise ParameterError("command(tau) once per observe(q): this period's torque was already given")
         self._torques.append(as_vector(tau, "tau", self._nv).copy())
+
+    def command_stale(self, tau: np.ndarray) -> None:
+        """The torque ``(nv,)`` N m of a period without a fresh reading (timestamps only): no correction.
+
+        It is held from one period after the start of the previous torque until the next torque
+        starts (or the next :meth:`observe`'s ``t``, if that comes first). A real loop calls it on a
+        stale sample with the torque it wrote; the estimate is predicted over it at the next
+        :meth:`observe`, so a stale sample is never corrected twice.
+
+        Raises:
+            DimensionError: A torque of the wrong shape.
+            ParameterError: No timed :meth:`observe` yet in this run, or the last one's
+                :meth:`command` not given.
+        """
+        if not self._timed or self._due or not self._segments:
+            raise ParameterError("command_stale(tau) follows observe(q, t) and its command(tau)")
+        self._segments.append((self._segments[-1][0] + self.period, as_vector(tau, "tau", self._nv).copy()))
+
+    # ---------------------------------------------------------------- real timestamps
+    def _observe_at(self, y: np.ndarray, t_given: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`observe` at the timestamp ``t`` (module docstring, "Real timestamps")."""
+        if isinstance(t_given, bool) or not isinstance(t_given, numbers.Real) or not math.isfinite(t_given):
+            raise ParameterError(f"t must be a finite number of seconds, got {t_given!r}")
+        t = float(t_given)
+        if math.isnan(self._t_last):  # the first call of the run: the reset state is at t
+            self._base_time = t
+        else:
+            if self._due:
+                raise ParameterError("call command(tau) with the torque commanded after every observe(q)")
+            if t < self._t_last:
+                raise ParameterError(
+                    f"time went back: observe at t = {t!r} s after t = {self._t_last!r} s "
+                    "(timestamps must not decrease)"
+                )
+        segments = self._segments
+        for i, (start, tau) in enumerate(segments):  # a stale cycle's torque cannot start after this sample
+            if start > t:
+                segments[i] = (t, tau)
+        sample = t - self.delay_periods * self.period
+        assert self._base is not None
+        base = self._base
+        if sample - self._base_time > SAME_INTERVAL * self.period:
+            interval = sample - self._base_time
+            base = self._correct(*self._advance(base, self._base_time, sample), y, self._gains_over(interval))
+            self._base_time = sample
+            while len(segments) > 1 and segments[1][0] <= sample:
+                segments.popleft()
+        self._base = base
+        self._now = self._advance(base, self._base_time, t)
+        self._t_last = t
+        self._due = True
+        return self._now[0].copy(), self._now[1].copy()
+
+    def _advance(
+        self, state: tuple[np.ndarray, np.ndarray, np.ndarray], start: float, end: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``state`` at time ``start`` predicted to ``end`` under the held torques, in steps of at most h."""
+        segments = self._segments
+        h = self.period
+        for i, (begin, tau) in enumerate(segments):
+            stop = segments[i + 1][0] if i + 1 < len(segments) else math.inf
+            lo, hi = max(begin, start), min(stop, end)
+            span = hi - lo
+            if span <= SAME_INTERVAL * h:  # none (or float rounding of equal times)
+                continue
+            if abs(span - h) <= SAME_INTERVAL * h:
+                steps, dt = 1, h
+            else:
+                steps = max(1, math.ceil(span / h - SAME_INTERVAL))
+                dt = span / steps
+            for _ in range(steps):
+                state = self._predict(*state, tau, dt)
+        return state
+
+    def _gains_over(self, interval: float) -> tuple[float, float, float]:
+        """The gains of a correction ``interval`` s after the previous one (the period's if it is h)."""
+        h = self.period
+        if abs(interval - h) <= SAME_INTERVAL * h:
+            return self.gains
+        w_h = min(self.bandwidth * interval, MAX_BANDWIDTH_PERIOD)
+        return _gains(w_h, interval)
 
     # ---------------------------------------------------------------- the model
     def _inertia(self, q: np.ndarray) -> np.ndarray:
@@ -266,10 +401,11 @@ class MomentumObserver:
         return upper + np.triu(upper, 1).T
 
     def _predict(
-        self, q: np.ndarray, p: np.ndarray, d: np.ndarray, tau: np.ndarray
+        self, q: np.ndarray, p: np.ndarray, d: np.ndarray, tau: np.ndarray, dt: float | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One period of the model (symplectic Euler) under the held torque ``tau``."""
-        model, data, h = self._model, self._data, self.period
+        """One step ``dt`` (default the period) of the model (symplectic Euler) under the held torque ``tau``."""
+        model, data = self._model, self._data
+        h = self.period if dt is None else dt
         pin.crba(model, data, q)
         pin.cholesky.decompose(model, data)
         v = pin.cholesky.solve(model, data, p)
@@ -280,10 +416,15 @@ class MomentumObserver:
         return pin.integrate(model, q, h * v_next), p_next, d
 
     def _correct(
-        self, q: np.ndarray, p: np.ndarray, d: np.ndarray, y: np.ndarray
+        self,
+        q: np.ndarray,
+        p: np.ndarray,
+        d: np.ndarray,
+        y: np.ndarray,
+        gains: tuple[float, float, float] | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The predicted state corrected with the measured q ``y`` (gains scaled by M(q))."""
-        l1, l2, l3 = self.gains
+        """The predicted state corrected with the measured q ``y`` (gains scaled by M(q); default the period's)."""
+        l1, l2, l3 = self.gains if gains is None else gains
         e = pin.difference(self._model, q, y)
         inertia_e = self._inertia(q) @ e
         return pin.integrate(self._model, q, l1 * e), p + l2 * inertia_e, d + l3 * inertia_e
