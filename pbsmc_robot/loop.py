@@ -26,6 +26,13 @@ reads the clock a few times, compares timestamps and copies ``q`` into a buffer 
 CPython). Before the clock starts, ``warm_up`` calls the controller once and resets it, so the first
 call's loading of compiled kernels is not the first cycle's overrun.
 
+* **Observer** (optional, ``observer=``, docs/observer.md "In your own loop"): every fresh sample's q
+  goes through a running :class:`~pbsmc_robot.observers.MomentumObserver` at the sample's own
+  timestamp, reset from the run's first fresh sample (q and v), and the controller is called as
+  ``compute(q_hat, p_hat, t)``, the simulator's route with an observer. The observer is told every
+  torque the loop wrote (after its hold, ramp and error policies): ``command`` after a fresh
+  sample, ``command_stale`` after a stale one, which is predicted over and never corrected again.
+
 A run's state and steps are a :class:`_Run`; the policies and the report (:class:`SafeTorque`, :class:`StalePolicy`,
 :class:`LoopStopReason`, :class:`LoopReport`) are defined in :mod:`pbsmc_robot.loop_records`, importable from here.
 """
@@ -44,6 +51,7 @@ import pinocchio as pin
 from pbsmc_robot.exceptions import ParameterError, PbsmcError
 from pbsmc_robot.loop_records import LoopReport, LoopStopReason, SafeTorque, StalePolicy
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.observers.state import MomentumObserver, StateObserver, as_state_observer
 
 ReadState = Callable[[], Sequence[Any]]
 """``read_state() -> (q (nq,), v (nv,), t)`` or ``(q, v, t, seq)``: the latest sample, without blocking."""
@@ -102,11 +110,22 @@ class ControlLoop:
             written) and reset it, when the controller has ``reset()``. The first call of a
             controller loads its compiled kernels (about 40 ms), which would otherwise be the first
             cycle's overrun. Default True.
+        observer: A :class:`~pbsmc_robot.observers.StateObserver`, a name of
+            :data:`~pbsmc_robot.observers.OBSERVERS` (``"eso"``; ``"none"``: None) or None (default:
+            the controller gets the samples themselves, as without the argument). With one, the
+            controller must have ``compute(q, p, t)``: it is called with the observer's
+            ``(q_hat, p_hat)`` at each fresh sample's ``t``.
+        delay_periods: The sensor's delay, whole periods (default 0): the ``q`` of a sample
+            stamped ``t`` was measured at ``t - delay_periods * period`` (a sensor that delivers
+            at ``t`` what it measured one period earlier has 1; the simulator's ``"franka-like"``
+            preset has 1). The observer predicts over it with the torques written; without an
+            observer it must be 0.
 
     Raises:
         ParameterError: A bad period, an unknown policy name, a negative count, a non-callable
-            callback, a controller without ``compute_from_velocity`` or ``robot``, or a controller
-            period different from the loop's.
+            callback, a controller without ``compute_from_velocity`` or ``robot``, a controller
+            period different from the loop's, a bad observer (an unknown name, another type, a
+            bandwidth too high for the period, a controller without ``compute``) or delay.
 
     Example:
         >>> loop = ControlLoop(controller, arm.read_state, arm.write_torque, 1e-3)
@@ -131,6 +150,8 @@ class ControlLoop:
         watchdog_timeout: float = WATCHDOG_TIMEOUT,
         late_tolerance: float | None = None,
         warm_up: bool = True,
+        observer: StateObserver | str | None = None,
+        delay_periods: int = 0,
     ) -> None:
         self.period = _seconds("period", period)
         compute = getattr(controller, "compute_from_velocity", None)
@@ -181,6 +202,20 @@ class ControlLoop:
             LATE_FRACTION * self.period if late_tolerance is None else _seconds("late_tolerance", late_tolerance, 0.0)
         )
         self.robot: RobotModel = robot
+        self.observer: StateObserver | None = as_state_observer(observer)
+        """The observer's description (None: none)."""
+        self.delay_periods = _count("delay_periods", delay_periods)
+        self._estimator: MomentumObserver | None = None
+        if self.observer is None:
+            if self.delay_periods:
+                raise ParameterError("delay_periods is the observer's: give observer= too, or leave it at 0")
+        else:
+            if not callable(getattr(controller, "compute", None)):
+                raise ParameterError(
+                    f"an observer gives (q_hat, p_hat): the controller must have compute(q, p, t), "
+                    f"got {type(controller).__name__}"
+                )
+            self._estimator = self.observer.start(robot, self.period, self.delay_periods)
         self._model = robot.model
         self._data = robot.model.createData()  # the loop's own: never the robot's shared data
         self._nq, self._nv = robot.nq, robot.nv
@@ -192,6 +227,15 @@ class ControlLoop:
         """The report of the last run, also set when ``run`` re-raises."""
 
     # ---------------------------------------------------------------- public
+    @property
+    def estimator(self) -> MomentumObserver | None:
+        """The running observer (None without ``observer=``): ``q_hat``, ``p_hat``, ``v_hat``, ``d_hat``.
+
+        Reset at every run's first fresh sample; between cycles its estimate is that of the last
+        fresh sample's ``t``. Read it from ``write_torque`` or after a run, in the loop's thread.
+        """
+        return self._estimator
+
     def stop(self) -> None:
         """Ask a running loop to stop safely at its next cycle (reason ``stopped``); callable from any thread."""
         self._stop_requested = True
@@ -281,7 +325,8 @@ class ControlLoop:
             f"ControlLoop(robot={self.robot.name!r}, period={self.period:g}, safe_torque={str(self.safe_torque)!r}, "
             f"stale_policy={str(self.stale_policy)!r}, max_stale_cycles={self.max_stale_cycles}, "
             f"ramp_cycles={self.ramp_cycles}, max_consecutive_errors={self.max_consecutive_errors}, "
-            f"watchdog_timeout={self.watchdog_timeout:g})"
+            f"watchdog_timeout={self.watchdog_timeout:g}, observer={self.observer!r}, "
+            f"delay_periods={self.delay_periods})"
         )
 
 
@@ -314,6 +359,23 @@ class _Run:
         self.ramp_from = self.ramp_to = np.zeros(loop._nv)
         self.q: Any = None
         self.t0 = self.last_fresh = math.nan
+        self.estimator = loop._estimator
+        self.observed = False  # this cycle's sample went through the observer (a command is due)
+        self.estimating = False  # the observer was reset from this run's first fresh sample
+        if self.estimator is not None:
+            self.controller_compute = self.compute_observed
+            self.controller_momentum = loop.controller.compute
+
+    def compute_observed(self, q: Any, v: Any, t: Any) -> Any:
+        """The controller on the observer's estimate: ``compute(q_hat, p_hat, t)`` (reset at the run's first sample)."""
+        estimator = self.estimator
+        assert estimator is not None
+        if not self.estimating:
+            estimator.reset(q, v)
+            self.estimating = True
+        q_hat, p_hat = estimator.observe(q, t)
+        self.observed = True
+        return self.controller_momentum(q_hat, p_hat, t)
 
     def start(self) -> None:
         """Warm the controller up on one sample and reset it (when it has ``reset()``); start the clock."""
@@ -325,6 +387,7 @@ class _Run:
                 except PbsmcError:
                     pass  # the loop meets the same sample's fault in its first cycle
             self.reset()
+        self.estimating = self.observed = False  # the warm-up's estimate is not the run's
         self.t0 = self.last_fresh = self.clock()
 
     def cycles(self) -> LoopStopReason:
@@ -415,9 +478,16 @@ class _Run:
         return None
 
     def write(self) -> None:
-        """Write :attr:`tau`; it becomes the last torque."""
+        """Write :attr:`tau`; it becomes the last torque, and the observer's input (what the arm got)."""
         self.write_torque(self.tau)
         self.last_tau = self.tau
+        estimator = self.estimator
+        if estimator is not None and self.estimating:
+            if self.observed:
+                estimator.command(self.tau)
+            else:  # a stale sample, or one the observer refused: predicted over, not corrected
+                estimator.command_stale(self.tau)
+            self.observed = False
 
     def account(self, now: float) -> None:
         """Count the work since the wake-up ``now`` (worst, total, overrun); skip the deadlines already past."""
