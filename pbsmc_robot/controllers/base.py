@@ -28,11 +28,14 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from pbsmc_robot import law, momentum
 from pbsmc_robot.controllers.clock import StepClock
+from pbsmc_robot.controllers.disturbance_observer import MomentumResidual
 from pbsmc_robot.controllers.step import ControlStep
 from pbsmc_robot.discretization import ImplicitStep, positive_seconds
+from pbsmc_robot.dynamics_data import DynamicsTerms
 from pbsmc_robot.exceptions import (
     DimensionError,
     ImplausibleInputWarning,
@@ -55,6 +58,8 @@ _Sample = tuple[np.ndarray, np.ndarray, np.ndarray]
 """A trajectory sample ``(q_d, qd_d, qdd_d)``."""
 _Timing = tuple[int, float, float]
 """A step's flags, the estimate's interval and the rate limit's (:meth:`~.clock.StepClock.plan`)."""
+
+_cholesky_solve = pin.cholesky.solve
 
 _as_float = np.asarray
 """``np.asarray(x, float)`` with the dtype positional: 70 ns against 250 ns as a keyword (measured, numpy 2)."""
@@ -89,10 +94,12 @@ class TrackingController(ABC):
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
         hold_stale: bool = True,
+        momentum_observer: ArrayLike | None = None,
     ) -> None:
         """Shared set-up: ``period`` (s) is the control period h; ``implicit_step`` the implicit law's step.
 
-        The limits, the guard and ``hold_stale`` are those of :class:`~pbsmc_robot.PBSMCController`.
+        The limits, the guard, ``hold_stale`` and ``momentum_observer`` are those of
+        :class:`~pbsmc_robot.PBSMCController`.
         """
         _check_parts(robot, trajectory, surface, potential)
         self.robot = robot
@@ -109,6 +116,9 @@ class TrackingController(ABC):
         self._last_step = self._step_record()
         self._start_loop_state(hold_stale)
         self._bind_dynamics()
+        self._observer = (
+            None if momentum_observer is None else MomentumResidual(robot, momentum_observer, period=self._period)
+        )
         self._sample_trajectory(0.0)
 
     # ------------------------------------------------------------- set-up steps
@@ -212,6 +222,20 @@ class TrackingController(ABC):
         self._saved_mats[:] = self._mats
 
     @property
+    def momentum_observer(self) -> MomentumResidual | None:
+        """The controller's generalized-momentum observer (:mod:`.disturbance_observer`), or None (off)."""
+        return self._observer
+
+    @property
+    def momentum_residual(self) -> np.ndarray | None:
+        r"""The last step's :math:`\hat r \approx \tau_{ext}` ``(nv,)``, N m (a copy), or None without the observer.
+
+        The law ran with :math:`g(q) - \hat r` in place of :math:`g(q)`, so the command carries
+        :math:`-\hat r` (docs/math.md, "The momentum observer as the estimate").
+        """
+        return None if self._observer is None else self._observer.residual.copy()
+
+    @property
     def last_step(self) -> ControlStep:
         """Read-only views of the last control step's quantities (no copies; the next step overwrites them)."""
         return self._last_step
@@ -232,9 +256,11 @@ class TrackingController(ABC):
         return self._step(q, v, t, velocity_given=True).copy()
 
     def reset(self) -> None:
-        """Forget the previous step: a fresh start (the estimate at zero, the rate limit's reference g(q))."""
+        """Forget the previous step: a fresh start (the estimates at zero, the rate limit's reference g(q))."""
         self._clock.reset()
         self._last_sample = (b"", b"")
+        if self._observer is not None:
+            self._observer.reset()
 
     def diagnostics(self, q: np.ndarray, p: np.ndarray, t: float) -> ControlStep:
         r""":meth:`compute` at these inputs, and a copy of its step record with D and the counters.
@@ -301,27 +327,61 @@ class TrackingController(ABC):
         else:
             flags, dt, dt_command = clock.plan(t)
         terms = self._update_terms(q, x, velocity_given)
-        if self._fused:
-            # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
-            q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
-            status = self._linear_kernel(
-                *terms, x, velocity_given, q, q_ref, qd_d, qdd_d, flags, dt, dt_command, self._config, self._mats,
-                self._vecs, self._saved_mats, self._saved_vecs,
-            )  # fmt: skip
-        else:
-            status = self._general_step(q, x, velocity_given, (q_d, qd_d, qdd_d), (flags, dt, dt_command))
-        if status:
-            try:
-                self._handle_status(status, q, x, t, velocity_given, (q_d, qd_d, qdd_d))
-            except BaseException:
-                self._roll_back()
-                raise
+        observer, observed = self._observer, None
+        if observer is not None:
+            observed = observer.state()
+            terms = self._observe(terms, q, x, t, velocity_given, flags)
+        try:
+            if self._fused:
+                # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
+                q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
+                status = self._linear_kernel(
+                    *terms, x, velocity_given, q, q_ref, qd_d, qdd_d, flags, dt, dt_command, self._config,
+                    self._mats, self._vecs, self._saved_mats, self._saved_vecs,
+                )  # fmt: skip
+            else:
+                status = self._general_step(q, x, velocity_given, (q_d, qd_d, qdd_d), (flags, dt, dt_command), terms)
+            if status:
+                try:
+                    self._handle_status(status, q, x, t, velocity_given, (q_d, qd_d, qdd_d))
+                except BaseException:
+                    self._roll_back()
+                    raise
+        except BaseException:
+            if observer is not None and observed is not None:
+                observer.restore(observed)
+            raise
         clock.commit(t, flags, dt, dt_command)
         self._last_step.q_d = q_d
         if self._hold_stale:
             self._last_sample = sample
             self._moving = sample[0] != self._zero_sample  # bytes, not x.any(): a numpy reduction costs 1 us
         return self._ws.tau
+
+    def _observe(
+        self, terms: DynamicsTerms, q: np.ndarray, x: np.ndarray, t: float, velocity_given: bool, flags: int
+    ) -> DynamicsTerms:
+        r"""Advance the momentum observer to this sample; ``terms`` with :math:`g - \hat r` in place of g.
+
+        The observer (:class:`~.disturbance_observer.MomentumResidual`, its exact first-order step)
+        reads :math:`p` (measured, or :math:`M v`) and :math:`\beta = C^\top v - g - D_0 v` from
+        this step's terms and the torque held since the last committed step (``ws.tau``: the
+        command after the limits, or the held one over stale samples). A repeat (same t) reuses
+        the residual of the step it repeats; a restart of the clock (a gap or time going
+        backwards) keeps the residual and starts the balance at this sample
+        (:meth:`~.disturbance_observer.MomentumResidual.anchor`); a fresh start has r = 0.
+        """
+        observer = self._observer
+        assert observer is not None
+        if not flags & law.STEP_REPEAT:
+            if flags == law.STEP_RESET:
+                observer.anchor()
+            mass = np.triu(terms.M) + np.triu(terms.M, 1).T
+            v = x if velocity_given else _cholesky_solve(self._pin_model, self._dynamics.data, x)
+            p = mass @ v if velocity_given else x.copy()
+            beta = terms.C.T @ v - terms.g - self.robot.damping * v
+            observer.advance(t, p, beta, self._ws.tau)
+        return terms._replace(g=terms.g - observer.residual)
 
     def _roll_back(self) -> None:
         """Restore what the last committed step left (a failed call leaves no trace)."""
@@ -332,10 +392,19 @@ class TrackingController(ABC):
             target[:] = source
 
     def _general_step(
-        self, q: np.ndarray, x: np.ndarray, velocity_given: bool, sample: _Sample, timing: _Timing
+        self,
+        q: np.ndarray,
+        x: np.ndarray,
+        velocity_given: bool,
+        sample: _Sample,
+        timing: _Timing,
+        terms: DynamicsTerms,
     ) -> int:
-        """The general path: the compiled momentum terms, the surface and potential in Python, the compiled torque."""
-        (q_d, qd_d, qdd_d), (flags, dt, dt_command), terms, kernels = sample, timing, self._terms, self._law
+        """The general path: the compiled momentum terms, the surface and potential in Python, the compiled torque.
+
+        ``terms``: this step's M, U, D, C and the g the law compensates (g - r with the observer).
+        """
+        (q_d, qd_d, qdd_d), (flags, dt, dt_command), kernels = sample, timing, self._law
         storage = (self._config, self._mats, self._vecs)
         status = int(kernels.momentum(terms.M, terms.U, terms.D, terms.C, q, x, velocity_given, qd_d, *storage))
         if status & law.STATUS_FAILED or (status and self.input_guard.policy == "raise"):
@@ -476,6 +545,12 @@ class TrackingController(ABC):
         if self.input_guard != InputGuard():
             parts.append(f", input_guard={self.input_guard!r}")
         return "".join(parts)
+
+    def _observer_repr(self) -> str:
+        if self._observer is None:
+            return ""
+        gain = self._observer.gain
+        return f", momentum_observer={gain.tolist() if np.ptp(gain) else float(gain[0])!r}"
 
     @abstractmethod
     def __repr__(self) -> str: ...

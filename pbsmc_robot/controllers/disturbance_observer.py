@@ -107,6 +107,20 @@ class MomentumResidual:
             DimensionError: tau of the wrong shape.
         """
         momentum, beta = self._balance_terms(q, v)
+        return self.advance(t, momentum, beta, tau)
+
+    def advance(self, t: float, momentum: np.ndarray, beta: np.ndarray, tau: np.ndarray | None) -> np.ndarray:
+        r""":meth:`update` from the balance terms a caller already has: :math:`p` and :math:`\beta` ``(nv,)``.
+
+        ``momentum`` is :math:`p = M(q)v` (N m s), ``beta`` is :math:`C(q, v)^\top v - g(q) - D_0 v`
+        (N m), both at the sample time t (s); ``tau`` as for :meth:`update`. The exact first-order
+        step of the module docstring; the first sample after :meth:`reset` or :meth:`anchor` only
+        records the sample, a second one at the same t changes nothing.
+
+        Raises:
+            ParameterError: t before the previous sample's (call :meth:`reset` for a new run).
+            DimensionError: tau of the wrong shape.
+        """
         previous = self._previous
         if previous is None:
             self._previous = (float(t), momentum, beta)
@@ -125,6 +139,24 @@ class MomentumResidual:
         self._residual[:] = decay * self._residual + (1.0 - decay) * external
         self._previous = (float(t), momentum, beta)
         return self.residual
+
+    def anchor(self) -> None:
+        """Keep the residual but forget the last sample: the next update starts the balance there.
+
+        For a sample whose interval to the last one is not to be trusted (a gap in the loop,
+        time going backwards): nothing is integrated over it, and the estimate carries on.
+        """
+        self._previous = None
+
+    def state(self) -> tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray] | None]:
+        """A snapshot of the observer (the residual, copied, and the last sample) for :meth:`restore`."""
+        return self._residual.copy(), self._previous
+
+    def restore(self, state: tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray] | None]) -> None:
+        """Return to a :meth:`state` snapshot (a failed control step leaves no trace)."""
+        residual, previous = state
+        self._residual[:] = residual
+        self._previous = previous
 
     def _balance_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r""":math:`p = M v` and :math:`\beta = C^\top v - g - D v`, ``(nv,)`` each."""

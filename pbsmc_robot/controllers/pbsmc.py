@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController
@@ -32,7 +33,7 @@ from pbsmc_robot.trajectories import ConstantTrajectory, Trajectory
 
 
 class PBSMCController(TrackingController):
-    """PBSMC tracking law for a fully-actuated arm.
+    r"""PBSMC tracking law for a fully-actuated arm.
 
     Args:
         robot: The arm (its model is the controller's model of the plant).
@@ -62,6 +63,17 @@ class PBSMCController(TrackingController):
             ``hold_stale`` (default True) the controller then returns its last command unchanged,
             counts it in ``stale_samples``, and the next fresh sample advances the estimate over
             the whole interval the held torque acted. False: stale samples are computed as any other.
+        momentum_observer: :math:`K_O` (1/s, scalar or ``(nv,)``) of a generalized-momentum observer
+            (:class:`~pbsmc_robot.controllers.disturbance_observer.MomentumResidual`, De Luca and
+            Mattone 2003) the controller advances every step with the measured state and the torque
+            it commanded (after its limits); the law then runs with :math:`g(q) - \hat r` in place of
+            :math:`g(q)`, so the command carries :math:`-\hat r` and the limits hold on the total
+            torque. In sigma coordinates this removes :math:`\hat d = \Phi_\eta T^\top\hat r` of the
+            disturbance :math:`d = \Phi_\eta T^\top\tau_{ext}`: with ``disturbance_gain=0`` it replaces
+            the one-sample estimate, with alpha > 0 that estimate sees only what the observer leaves
+            (docs/math.md, "The momentum observer as the estimate"). The residual is
+            :attr:`momentum_residual`; on a fresh start (the first call, :meth:`reset`) it is zero, so
+            the first command's rate-limit reference stays g(q). Default None: no observer.
 
     The limits act inside the control step; the implicit law's estimate is formed from the
     torque actually commanded, so it does not wind up on a limited torque (docs/deployment.md).
@@ -90,6 +102,7 @@ class PBSMCController(TrackingController):
         torque_rate_limit: float | np.ndarray | None = None,
         input_guard: InputGuard | str | None = None,
         hold_stale: bool = True,
+        momentum_observer: ArrayLike | None = None,
     ) -> None:
         step = as_discretization(discretization)
         implicit_step = step if isinstance(step, ImplicitStep) else None
@@ -98,7 +111,7 @@ class PBSMCController(TrackingController):
         super().__init__(
             robot, trajectory, surface, potential, factor, implicit_step=implicit_step, period=step.period,
             torque_limit=torque_limit, torque_rate_limit=torque_rate_limit, input_guard=input_guard,
-            hold_stale=hold_stale,
+            hold_stale=hold_stale, momentum_observer=momentum_observer,
         )  # fmt: skip
 
     @classmethod
@@ -124,6 +137,6 @@ class PBSMCController(TrackingController):
         return (
             f"PBSMCController(robot={self.robot.name!r}, surface={self.surface!r}, "
             f"potential={self.potential!r}, factor={self.factor!r}, discretization={self.discretization!r}"
-            f"{self._limits_repr()}, "
+            f"{self._limits_repr()}{self._observer_repr()}, "
             f"trajectory={self.trajectory!r})"
         )
