@@ -68,6 +68,33 @@ def discretization_from_args(args: argparse.Namespace, control_rate: float) -> D
         raise ParameterError(f"--disturbance-gain{text.removeprefix('disturbance_gain')} (0: no estimate)") from None
 
 
+def add_momentum_observer_argument(parser: argparse.ArgumentParser) -> None:
+    """``--momentum-observer K_O``: the generalized-momentum observer as the law's disturbance estimate."""
+    parser.add_argument(
+        "--momentum-observer", type=float, default=None, metavar="K_O",
+        help="gain K_O (1/s) of a generalized-momentum observer whose estimate of the external joint torque "
+        "the law compensates (PBSMCController(momentum_observer=K_O); e.g. 50; combine with "
+        "--disturbance-gain 0 to replace the one-sample estimate; default: none)",
+    )  # fmt: skip
+
+
+def momentum_observer_from_args(args: argparse.Namespace) -> float | None:
+    """``--momentum-observer`` checked: a positive finite K_O (1/s), or None (off).
+
+    Raises:
+        ParameterError: A value that is not a positive number of 1/s.
+    """
+    from pbsmc_robot.exceptions import ParameterError
+
+    gain = args.momentum_observer
+    if gain is not None and not (gain > 0.0 and math.isfinite(gain)):
+        raise ParameterError(
+            f"--momentum-observer must be a positive number of 1/s (the observer's bandwidth K_O, e.g. 50), "
+            f"got {gain!r}; leave it out for no observer"
+        )
+    return None if gain is None else float(gain)
+
+
 URDF = "urdf"
 """The value of ``--law-torque-limit`` that means the URDF effort limits."""
 

@@ -5,6 +5,9 @@ period h with horizon h' (``--horizon``, default h) and the one-sample disturban
 (``--disturbance-gain``); ``--discretization explicit`` runs the paper's law sampled as
 printed. ``--law-torque-limit`` and ``--law-torque-rate-limit`` are the limits the controller
 itself enforces inside its step (``PBSMCController(torque_limit=..., torque_rate_limit=...)``);
+``--momentum-observer K_O`` runs the law with a generalized-momentum observer's estimate of the
+external joint torque compensated (``PBSMCController(momentum_observer=K_O)``; docs/math.md, "The
+momentum observer as the estimate").
 ``--torque-rate-limit`` (default :data:`~pbsmc_apps.studies.defaults.DEFAULT_TORQUE_RATE_LIMIT`, on
 every arm; ``none`` turns the check off) and the URDF effort limits are what the verdict checks. The math of
 the implicit step: ``docs/math.md``, section "Sampled-time implementation: the implicit
@@ -36,7 +39,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pbsmc_apps.commands._robots import add_robot_arguments, load_robot
-from pbsmc_apps.commands.law_options import add_law_arguments, add_law_limit_arguments
+from pbsmc_apps.commands.law_options import (
+    add_law_arguments,
+    add_law_limit_arguments,
+    add_momentum_observer_argument,
+)
 from pbsmc_apps.exit_codes import exit_code
 from pbsmc_apps.studies.defaults import DEFAULT_TORQUE_RATE_LIMIT, DEFAULT_TORQUE_RATE_SOURCE
 from pbsmc_robot.observers.state import OBSERVERS
@@ -105,6 +112,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--amplitude", type=float, default=0.3, help="joint sinusoid amplitude, rad (default 0.3)")
     add_law_arguments(parser)
     add_law_limit_arguments(parser)
+    add_momentum_observer_argument(parser)
     parser.add_argument(
         "--tolerance", type=float, default=None, metavar="RAD",
         help="tracking tolerance of the verdict, rad (m for prismatic joints), on the largest joint error after "
@@ -276,6 +284,7 @@ class _Options:
 
     step: Discretization
     potential: Any
+    momentum_observer: float | None
     thresholds: dict
     rate_source: str
     plant_engine: dict
@@ -331,7 +340,7 @@ def check_arguments(args: argparse.Namespace) -> _Options:
     Raises:
         ParameterError: The first bad argument, named by its option.
     """
-    from pbsmc_apps.commands.law_options import check_law_limits, discretization_from_args
+    from pbsmc_apps.commands.law_options import check_law_limits, discretization_from_args, momentum_observer_from_args
     from pbsmc_robot.exceptions import ParameterError
 
     step = discretization_from_args(args, args.control_rate)  # also the control rate
@@ -344,11 +353,12 @@ def check_arguments(args: argparse.Namespace) -> _Options:
     if args.search_budget is not None:
         _positive(args.search_budget, "--search-budget", "seconds", "30")
     potential = _check_potential(args)
+    observer = momentum_observer_from_args(args)
     check_law_limits(args)
     thresholds = verdict_options(args)
     _check_sensor(args)
     plant_engine = engine_options(args)
-    return _Options(step, potential, thresholds, torque_rate_limit(args)[1], plant_engine)
+    return _Options(step, potential, observer, thresholds, torque_rate_limit(args)[1], plant_engine)
 
 
 def check_arm_arguments(args: argparse.Namespace, robot: RobotModel) -> _ArmOptions:
@@ -384,7 +394,8 @@ def run(args: argparse.Namespace) -> int:
     from pbsmc_robot.surfaces import LinearSurface
 
     controller = PBSMCController(robot, arm.trajectory, LinearSurface(K), options.potential, factor=factor,
-                                 discretization=options.step, **arm.limits)  # fmt: skip
+                                 discretization=options.step, momentum_observer=options.momentum_observer,
+                                 **arm.limits)  # fmt: skip
     result = _simulate(args, robot, controller, options.plant_engine, options.thresholds)
     summary = _summary(args, robot, controller, result, K, factor, options)
     summary["gain_search"] = gain_record

@@ -99,6 +99,8 @@ def law_summary(controller: Any) -> dict:
     Keys: ``discretization`` (``"explicit"`` or ``"implicit"``), ``period_s`` (h),
     ``horizon_s`` (h') and ``disturbance_gain`` (alpha); the last three are None for the
     explicit law, and for controllers without a discretization (the baselines).
+    ``momentum_observer_per_s``: the PBSMC law's momentum-observer gain K_O (1/s, one per joint),
+    or None without one.
     """
     step = getattr(controller, "discretization", None)
     implicit = step if isinstance(step, ImplicitStep) else None
@@ -107,20 +109,32 @@ def law_summary(controller: Any) -> dict:
         "period_s": None if implicit is None else implicit.period,
         "horizon_s": None if implicit is None else implicit.horizon,
         "disturbance_gain": None if implicit is None else implicit.disturbance_gain,
+        "momentum_observer_per_s": _observer_gain(controller),
     }
+
+
+def _observer_gain(controller: Any) -> list[float] | None:
+    """K_O (1/s) per joint of the controller's momentum observer (``momentum_observer``), or None."""
+    observer = getattr(controller, "momentum_observer", None)
+    return None if observer is None else [float(x) for x in observer.gain]
 
 
 def law_line(law: dict) -> str:
     """One printable line of :func:`law_summary`."""
+    gains = law.get("momentum_observer_per_s")
+    observer = ""
+    if gains:
+        shown = format_number(gains[0], 4) if len(set(gains)) == 1 else ",".join(format_number(g, 4) for g in gains)
+        observer = f", momentum observer K_O = {shown} 1/s"
     if law["discretization"] == "implicit":
         return (
             f"law: implicit (proximal reaching step), h = {format_number(1e3 * law['period_s'], 4)} ms, "
             f"h' = {format_number(1e3 * law['horizon_s'], 4)} ms, "
-            f"disturbance gain alpha = {format_number(law['disturbance_gain'], 4)}"
+            f"disturbance gain alpha = {format_number(law['disturbance_gain'], 4)}{observer}"
         )
     if law["discretization"] == "explicit":
-        return "law: explicit (grad U(sigma_k), the paper's law sampled as printed)"
-    return f"law: {law['discretization']}"
+        return f"law: explicit (grad U(sigma_k), the paper's law sampled as printed){observer}"
+    return f"law: {law['discretization']}{observer}"
 
 
 def run_summary(

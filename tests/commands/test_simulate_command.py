@@ -133,6 +133,14 @@ def test_simulate_passes_horizon_and_disturbance_gain(tmp_path: Path) -> None:
     assert metrics["horizon_s"] == pytest.approx(0.004) and metrics["disturbance_gain"] == 0.0
 
 
+def test_simulate_passes_the_momentum_observer(tmp_path: Path) -> None:
+    """--momentum-observer reaches the controller and metrics.json; without it the key is None."""
+    metrics = _simulate_planar(tmp_path / "on", "--momentum-observer", "50", "--disturbance-gain", "0")
+    assert metrics["momentum_observer_per_s"] == [50.0, 50.0] and metrics["disturbance_gain"] == 0.0
+    assert metrics["status"] == "ok"
+    assert _simulate_planar(tmp_path / "off")["momentum_observer_per_s"] is None
+
+
 @pytest.mark.parametrize(
     ("extra", "named", "not_named"),
     [
