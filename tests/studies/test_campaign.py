@@ -114,7 +114,11 @@ def test_every_factory_pickles_for_process_pools() -> None:
 
 
 def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(planar_setup) -> None:
-    specs = campaign.horizon_specs()
+    specs = {
+        label: f
+        for label, f in campaign.horizon_specs().items()
+        if cast(campaign.PBSMCFactory, f).observer_ratio is None
+    }
     factories = [f for f in specs.values() if isinstance(f, campaign.PBSMCFactory)]
     assert len(factories) == len(specs)
     assert {f.discretization for f in factories} == {"implicit"}
@@ -135,6 +139,35 @@ def test_horizon_sweep_covers_h_to_50h_and_a_longer_horizon_passes_less_noise(pl
     short, long = sorted(result.records, key=lambda r: r.horizon)
     assert long.horizon_periods == pytest.approx(50.0) and long.disturbance_gain == 0.05
     assert long.chattering < 0.5 * short.chattering
+
+
+def test_horizon_sweep_compares_the_one_sample_estimate_with_the_momentum_observer(planar_setup) -> None:
+    """h' = h under the 20% payload: alpha 0, alpha 0.3 and alpha 0 + K_O = 10 omega; the main registry has none.
+
+    Measured (planar, omega = 5 rad/s, 1.5 s): RMSE 3.0e-4 rad (alpha 0), 3.8e-5 (observer), 1.0e-5
+    (alpha 0.3): here the potential's reach covers the payload and the one-sample estimate is the better one.
+    """
+    assert all(cast(campaign.PBSMCFactory, f).observer_ratio is None
+               for f in campaign.controller_specs().values() if isinstance(f, campaign.PBSMCFactory))  # fmt: skip
+    specs = campaign.horizon_specs()
+    observed = {label: f for label, f in specs.items() if cast(campaign.PBSMCFactory, f).observer_ratio is not None}
+    pairs = {(cast(campaign.PBSMCFactory, f).horizon_periods, cast(campaign.PBSMCFactory, f).disturbance_gain)
+             for f in observed.values()}  # fmt: skip
+    assert (1.0, 0.0) in pairs and {a for _, a in pairs} == {0.0}
+    one_sample = "PBSMC r=1 s=2 implicit h'=1h alpha=0.3"
+    off = "PBSMC r=1 s=2 implicit h'=1h alpha=0"
+    gmo = "PBSMC r=1 s=2 implicit h'=1h alpha=0 gmo=10w"
+    assert one_sample in specs and off in specs and gmo in observed
+    payload = campaign.Scenario("payload +20%", payload_fraction=0.2)
+    result = campaign.run_campaign(planar_setup, [off, gmo], (payload,), registry="horizon",
+                                   executor=ThreadPoolExecutor(2), progress=False)  # fmt: skip
+    by = {r.controller: r for r in result.records}
+    assert {r.status for r in result.records} == {"ok"}
+    assert by[gmo].params["momentum_observer"] == pytest.approx(10 * planar_setup.bandwidth)
+    assert by[gmo].rmse < 0.25 * by[off].rmse  # the observer as the estimate alpha 0 lacks: 3.8e-5 against 3.0e-4
+    # the sweep's tables and verdicts read the rows without the observer; observer_rows finds these
+    assert [r.controller for r in campaign.tables.observer_rows(result.records)] == [gmo]
+    assert campaign.tables.find_pbsmc(result.records, "implicit", 1.0, disturbance_gain=0.0) == [by[off]]
 
 
 def test_a_failing_run_is_a_row_not_an_exception(planar_setup) -> None:
@@ -368,6 +401,13 @@ def test_every_registry_factory_declares_its_family_and_the_params_it_builds_wit
                         assert params["disturbance_gain"] == step.disturbance_gain, label
                     else:
                         assert "horizon" not in params and "disturbance_gain" not in params, label
+                    observer = ctrl.momentum_observer
+                    if f.observer_ratio is None:
+                        assert observer is None and "momentum_observer" not in params, label
+                    else:
+                        assert observer is not None and params["observer_ratio"] == f.observer_ratio, label
+                        assert params["momentum_observer"] == pytest.approx(f.observer_ratio * w), label
+                        np.testing.assert_array_equal(observer.gain, params["momentum_observer"])
                 elif family == campaign.SMC_FAMILY:
                     assert isinstance(ctrl, BoundaryLayerSMC)
                     scale = cast(campaign.SMCFactory, factory).boundary_layer_scale

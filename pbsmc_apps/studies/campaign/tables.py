@@ -65,8 +65,13 @@ def _is_pbsmc(record: RunRecord, discretization: str | None = None) -> bool:
 
 
 def _pbsmc(records: Iterable[RunRecord], discretization: str | None = None) -> list[RunRecord]:
-    """The successful PBSMC runs (of ``discretization``, if given)."""
-    return [r for r in _ok(records) if _is_pbsmc(r, discretization)]
+    """The successful PBSMC runs (of ``discretization``, if given) without the momentum observer."""
+    return [r for r in _ok(records) if _is_pbsmc(r, discretization) and "momentum_observer" not in r.params]
+
+
+def observer_rows(records: Iterable[RunRecord]) -> list[RunRecord]:
+    """The successful PBSMC runs with the momentum observer (``params["momentum_observer"]``, K_O in 1/s)."""
+    return [r for r in _ok(records) if _is_pbsmc(r, None) and "momentum_observer" in r.params]
 
 
 def _family(records: Iterable[RunRecord], family: str) -> list[RunRecord]:

@@ -36,6 +36,7 @@ worker processes and compare by value.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -181,7 +182,10 @@ class PBSMCFactory(CampaignFactory):
 
     The law is sampled at ``setup.control_period`` (so a scenario at another control rate gets
     its own period); the implicit one with ``horizon = horizon_periods * period`` and
-    ``disturbance_gain`` (None: the library's default alpha): :meth:`step`.
+    ``disturbance_gain`` (None: the library's default alpha): :meth:`step`. ``observer_ratio``
+    (None: off) adds the generalized-momentum observer as the law's disturbance estimate,
+    ``K_O = observer_ratio * omega`` (``PBSMCController(momentum_observer=...)``; 10, the ratio of
+    ``ct-gmo``, is :data:`PBSMC_OBSERVER_RATIO`).
     """
 
     family: ClassVar[str] = PBSMC_FAMILY
@@ -191,9 +195,13 @@ class PBSMCFactory(CampaignFactory):
     discretization: str = "implicit"
     horizon_periods: float = 1.0
     disturbance_gain: float | None = None
+    observer_ratio: float | None = None
 
     def __post_init__(self) -> None:
         _check_discretization(self.discretization)
+        ratio = self.observer_ratio
+        if ratio is not None and not (ratio > 0.0 and math.isfinite(ratio)):
+            raise ParameterError(f"observer_ratio must be a positive number (K_O / omega) or None, got {ratio!r}")
 
     def step(self, setup: CampaignSetup) -> ExplicitStep | ImplicitStep:
         """How the law is sampled at ``setup``'s control period."""
@@ -203,7 +211,10 @@ class PBSMCFactory(CampaignFactory):
         return ExplicitStep(setup.control_period)
 
     def params(self, setup: CampaignSetup) -> Params:
-        """``discretization``, ``k`` (N m), ``r``, ``s``; implicit only: ``horizon`` h' (s) and ``disturbance_gain``."""
+        """``discretization``, ``k`` (N m), ``r``, ``s``; implicit only: ``horizon`` h' (s) and ``disturbance_gain``.
+
+        With the observer, ``momentum_observer`` K_O (1/s) and ``observer_ratio`` K_O / omega.
+        """
         out: Params = {
             "discretization": self.discretization,
             "k": setup.bandwidth * 0.5,  # reaching: sigma_dot = -Lambda grad U, Lambda ~ 2 omega
@@ -214,14 +225,19 @@ class PBSMCFactory(CampaignFactory):
         if isinstance(step, ImplicitStep):
             out["horizon"] = step.horizon
             out["disturbance_gain"] = step.disturbance_gain
+        if self.observer_ratio is not None:
+            out["momentum_observer"] = float(self.observer_ratio) * setup.bandwidth
+            out["observer_ratio"] = float(self.observer_ratio)
         return out
 
     def __call__(self, setup: CampaignSetup) -> PBSMCController:
         """The PBSMC controller on ``setup``'s surface and factor."""
         p = self.params(setup)
         potential = NormPotential(_num(p, "k"), _num(p, "r"), _num(p, "s"))
+        observer = _num(p, "momentum_observer") if "momentum_observer" in p else None
         return PBSMCController(setup.robot, setup.trajectory, LinearSurface(setup.gains), potential,
-                               factor=setup.factor, discretization=self.step(setup))  # fmt: skip
+                               factor=setup.factor, discretization=self.step(setup),
+                               momentum_observer=observer)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -404,6 +420,10 @@ HORIZON_PERIODS = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
 """The horizons h' / h of the horizon sweep."""
 HORIZON_DISTURBANCE_GAINS = (DEFAULT_DISTURBANCE_GAIN, 0.1, 0.05, 0.0)
 """The disturbance-estimate gains alpha of the horizon sweep (the default first; 0: estimate off)."""
+PBSMC_OBSERVER_RATIO = ComputedTorqueGMO.OBSERVER_RATIO
+"""K_O / omega of the PBSMC rows with the momentum observer (that of ``ct-gmo``)."""
+HORIZON_OBSERVER_PERIODS = (1.0, 5.0)
+"""The horizons h' / h of the sweep's momentum-observer rows (alpha 0: the observer replaces the estimate)."""
 REGISTRIES = ("main", "tradeoff", "horizon")
 """Named controller sets of :func:`~pbsmc_apps.studies.campaign.run_campaign`."""
 
@@ -467,24 +487,35 @@ def horizon_specs(
     s: float = 2.0,
     horizons: Sequence[float] = HORIZON_PERIODS,
     gains: Sequence[float] = HORIZON_DISTURBANCE_GAINS,
+    observer_horizons: Sequence[float] = HORIZON_OBSERVER_PERIODS,
 ) -> dict[str, ControllerFactory]:
-    """Implicit PBSMC over the horizon h' (in periods h) and the estimate gain alpha.
+    """Implicit PBSMC over the horizon h' (in periods h) and the estimate gain alpha; the momentum observer.
 
     The 1/h' gain of the implicit step near sigma = 0 passes measurement noise into the
     torque; a longer horizon and a smaller alpha pass less of it and reject disturbances
-    more slowly. Run under the noise scenario (and the matched step, for the cost).
+    more slowly. Run under the noise scenario (and the matched step, for the cost). The
+    rows ``... alpha=0 gmo=10w`` run the generalized-momentum observer (K_O = 10 omega) as the
+    estimate instead of the one-sample one (alpha 0), at ``observer_horizons``: the two
+    estimates side by side at h' = h (docs/math.md, "The momentum observer as the estimate").
+    The tables, plots and verdicts of the sweep read the rows without the observer.
 
     Args:
         r: Exponent of the potential.
         s: Norm of the potential.
         horizons: h' / h values.
         gains: alpha values; every horizon is run with every alpha.
+        observer_horizons: h' / h values of the observer rows (empty: none).
     """
-    return {
+    specs: dict[str, ControllerFactory] = {
         f"PBSMC r={r:g} s={s:g} implicit h'={n:g}h alpha={a:g}": PBSMCFactory(r, s, "implicit", float(n), float(a))
         for a in gains
         for n in horizons
     }
+    ratio = PBSMC_OBSERVER_RATIO
+    for n in observer_horizons:
+        label = f"PBSMC r={r:g} s={s:g} implicit h'={n:g}h alpha=0 gmo={ratio:g}w"
+        specs[label] = PBSMCFactory(r, s, "implicit", float(n), 0.0, observer_ratio=ratio)
+    return specs
 
 
 def registry_specs(registry: str = "main", discretization: str = "implicit") -> dict[str, ControllerFactory]:
