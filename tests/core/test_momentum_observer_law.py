@@ -100,7 +100,7 @@ def test_residual_converges_to_the_payload_torque_at_the_observer_rate() -> None
 
 
 def test_observer_removes_the_payload_error_that_the_one_sample_estimate_leaves() -> None:
-    """UR5 sinusoid, 20% payload, 1 s: RMSE 0.141 rad (alpha 0), 0.141 (alpha 0.3), 1.5e-5 (alpha 0 + K_O 50)."""
+    """UR5 sinusoid, 20% payload, 1 s: RMSE 0.138 rad (alpha 0), 0.137 (alpha 0.3), 1.8e-4 (alpha 0 + K_O 50)."""
     ur5 = load_arm("ur5")
     traj = sinusoid(ur5, UR5_TARGET)
     heavy = payload_plant(ur5)
