@@ -364,7 +364,7 @@ class TrackingController(ABC):
         r"""Advance the momentum observer to this sample; ``terms`` with :math:`g - \hat r` in place of g.
 
         The observer (:class:`~.disturbance_observer.MomentumResidual`, its exact first-order step)
-        reads :math:`p` (measured, or :math:`M v`) and :math:`\beta = C^\top v - g - D_0 v` from
+        reads :math:`p` (measured, or :math:`M v = U D U^\top v`) and :math:`\beta = C^\top v - g - D_0 v` from
         this step's terms and the torque held since the last committed step (``ws.tau``: the
         command after the limits, or the held one over stale samples). A repeat (same t) reuses
         the residual of the step it repeats; a restart of the clock (a gap or time going
@@ -376,9 +376,9 @@ class TrackingController(ABC):
         if not flags & law.STEP_REPEAT:
             if flags == law.STEP_RESET:
                 observer.anchor()
-            mass = np.triu(terms.M) + np.triu(terms.M, 1).T
             v = x if velocity_given else _cholesky_solve(self._pin_model, self._dynamics.data, x)
-            p = mass @ v if velocity_given else x.copy()
+            # p = M v from this step's U D U^T (2.6 us; np.triu to symmetrize M costs 14 us)
+            p = terms.U @ (terms.D * (terms.U.T @ v)) if velocity_given else x.copy()
             beta = terms.C.T @ v - terms.g - self.robot.damping * v
             observer.advance(t, p, beta, self._ws.tau)
         return terms._replace(g=terms.g - observer.residual)

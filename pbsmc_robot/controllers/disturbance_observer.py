@@ -76,6 +76,8 @@ class MomentumResidual:
         self.period = positive_seconds("period", period)
         self._data = robot.model.createData()
         self._residual = np.zeros(robot.nv)
+        self._decay = np.ones(robot.nv)
+        self._decay_dt = math.nan
         self.reset()
 
     @property
@@ -134,9 +136,11 @@ class MomentumResidual:
         tau_arr = np.asarray(tau, dtype=float)
         if tau_arr.shape != (self.robot.nv,):
             raise DimensionError("tau", (self.robot.nv,), tau_arr.shape)
-        external = (momentum - p_prev - dt * tau_arr - 0.5 * dt * (beta_prev + beta)) / dt
-        decay = np.exp(-self.gain * dt)
-        self._residual[:] = decay * self._residual + (1.0 - decay) * external
+        external = (momentum - p_prev) / dt - tau_arr - 0.5 * (beta_prev + beta)
+        if dt != self._decay_dt:  # exp(-K_O dt) once per distinct interval (a fixed-rate loop: once)
+            self._decay = np.exp(-self.gain * dt)
+            self._decay_dt = dt
+        self._residual += (1.0 - self._decay) * (external - self._residual)
         self._previous = (float(t), momentum, beta)
         return self.residual
 
