@@ -211,6 +211,7 @@ def test_printed_command_is_one_pbsmc_simulate_accepts(planar_setup: TuningSetup
     assert argv[:2] == ["pbsmc", "simulate"]
     args = build_parser().parse_args(argv[1:])
     candidate = result.candidates[1]
+    assert isinstance(candidate, Candidate)
     assert (args.k, args.r, args.s, args.disturbance_gain) == (candidate.k, candidate.r, 2.0, 0.01)
     assert args.horizon == pytest.approx(0.05) and args.discretization == "implicit"
     assert (args.sensor, args.control_rate, args.duration, args.factor) == ("franka-like", 1000.0, 1.5,
