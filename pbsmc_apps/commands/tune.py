@@ -60,6 +60,24 @@ def _floats(text: str) -> tuple[float, ...]:
     return values
 
 
+def _observer_gains(text: str) -> tuple[float | None, ...]:
+    """``--momentum-observer``: comma-separated K_O (1/s) and ``none``."""
+    values: list[float | None] = []
+    for part in (x.strip() for x in text.split(",")):
+        if not part:
+            continue
+        if part == "none":
+            values.append(None)
+            continue
+        try:
+            values.append(float(part))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected K_O values (1/s) or none, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one K_O value or none")
+    return tuple(values)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``pbsmc tune``."""
     from pbsmc_apps.studies.law_tuning import candidates as grid
@@ -142,6 +160,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     law.add_argument(
         "--bandwidth-scale", type=_floats, default=grid.DEFAULT_BANDWIDTH_SCALES, metavar="LIST",
         help=f"factors b on the default surface gain, K = b K_0 (default {listed(grid.DEFAULT_BANDWIDTH_SCALES)})",
+    )  # fmt: skip
+    law.add_argument(
+        "--momentum-observer", type=_observer_gains, default=grid.DEFAULT_MOMENTUM_OBSERVERS, metavar="LIST",
+        help="K_O (1/s) of the law's generalized-momentum observer, and none (default none: the one-sample "
+        "estimate alone); e.g. none,30,100 with --disturbance-gain 0 compares the two estimates",
     )  # fmt: skip
     run = parser.add_argument_group("runs")
     run.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run (default 5)")
@@ -266,7 +289,8 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     control_rate = _check(args)
     families = parse_families(args.family)
-    grid = CandidateGrid(args.r, args.k, args.horizon_periods, args.disturbance_gain, args.bandwidth_scale)
+    grid = CandidateGrid(args.r, args.k, args.horizon_periods, args.disturbance_gain, args.bandwidth_scale,
+                         momentum_observers=args.momentum_observer)  # fmt: skip
     friction, coulomb, armature = tuple(args.friction_scale), tuple(args.coulomb), tuple(args.armature)
     payload = tuple(args.payload) if args.payload is not None else (0.0, 0.0)
     uncertainty = Uncertainty(payload, friction, coulomb, armature)  # checked before the arm loads

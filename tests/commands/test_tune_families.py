@@ -237,3 +237,36 @@ def test_a_bad_family_exits_2_before_the_arm_loads(tmp_path: Path, capsys: pytes
     err = capsys.readouterr().err
     assert "unknown family 'slotine'; did you mean slotine-li?" in err and "searching" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_pbsmc_grid_compares_the_one_sample_estimate_with_the_momentum_observer() -> None:
+    """K_O as an axis of the pbsmc grid: the observer's candidate runs the observer, and under a payload it
+    tracks better than the law with neither estimate (alpha = 0); its printed line carries the observer."""
+    import shlex
+
+    from pbsmc_apps.cli import build_parser
+    from pbsmc_apps.studies.law_tuning.report import simulate_command
+
+    robot = load_arm("planar")
+    trajectory, box = default_joint_trajectory(robot)
+    search = default_gains(robot, box)
+    setup = TuningSetup(robot, trajectory, trajectory(0.0)[0], search.K, search.factor, 1.0, 1000.0)
+    grid = CandidateGrid((1.0,), (1.0,), (1.0,), (0.0,), (1.0,), momentum_observers=(None, 50.0))
+    assert len(grid) == 2 and [c.momentum_observer for c in grid.candidates()] == [None, 50.0]
+    assert grid.as_dict()["momentum_observer"] == [None, 50.0] and "momentum_observer" not in CandidateGrid().as_dict()
+    plain, observed = grid.candidates()
+    assert setup.controller(plain).momentum_observer is None
+    assert np.allclose(setup.controller(observed).momentum_observer.gain, 50.0)
+    assert observed.label.endswith(" K_O=50") and observed.params(1e-3)["momentum_observer"] == 50.0
+    assert "momentum_observer" not in plain.params(1e-3)
+    with ThreadPoolExecutor(2) as pool:
+        result = tune(setup, grid, Uncertainty((2.0, 2.0), (1.0, 1.0)), 1, Limits((100.0, 100.0), 1e6), pool,
+                      progress=False)  # fmt: skip
+    without, with_observer = (s.worst_rmse for s in result.summaries)
+    assert with_observer < 0.5 * without, (without, with_observer)
+    args = build_parser().parse_args(shlex.split(simulate_command(result, 1, "--robot planar", 0.3))[1:])
+    assert args.momentum_observer == 50.0 and args.disturbance_gain == 0.0
+    with pytest.raises(ParameterError, match="K_O"):
+        CandidateGrid(momentum_observers=(-1.0,))
+    with pytest.raises(ParameterError, match="K_O"):
+        CandidateGrid(momentum_observers=(None, None))

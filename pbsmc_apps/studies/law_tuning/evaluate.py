@@ -168,6 +168,7 @@ class TuningSetup:
             self.robot if robot is None else robot, self.trajectory, LinearSurface(self.gains(candidate)),
             NormPotential(candidate.k, candidate.r, candidate.s), factor=self.factor,
             discretization=candidate.step(h), torque_rate_limit=self.law_torque_rate_limit,
+            momentum_observer=candidate.momentum_observer,
         )  # fmt: skip
 
 

@@ -83,6 +83,7 @@ def simulate_command(result: TuningResult, index: int, robot_flags: str, amplitu
         f"--sensor {setup.sensor or 'ideal'}", f"--torque-rate-limit {result.limits.torque_rate:g}",
         "" if setup.law_torque_rate_limit is None else f"--law-torque-rate-limit {setup.law_torque_rate_limit:.9g}",
         "" if setup.observer is None else f"--observer {setup.observer}",
+        "" if c.momentum_observer is None else f"--momentum-observer {c.momentum_observer:g}",
     ]  # fmt: skip
     return " ".join(p for p in parts if p)
 
