@@ -1,9 +1,10 @@
 """Panda (fingers locked): an end-effector circle tracked by PBSMC within the torque-rate limit.
 
 As examples/ur5_tracking.py, on the 7-DoF Panda from its ready pose, with
-U = 2 ||sigma||_2^1.9 (norm-potential, r close to 2: a smooth input, because the Panda's
-controller rejects torque rates above 1000 N m/s; the report prints the peak rate against
-it). The model-error run adds a 0.6 kg payload (20% of the rated 3 kg) and doubles friction.
+U = 2 ||sigma||_2 (norm-potential, r = 1: it rejects the payload, and the implicit step keeps
+it smooth). The Panda's controller rejects torque rates above 1000 N m/s: the law holds its
+torque within that from the first command, and the report prints the peak rate against it.
+The model-error run adds a 0.6 kg payload (20% of the rated 3 kg) and doubles friction.
 
 The law runs with the implicit (proximal) reaching step at the 1 kHz control period
 (horizon h' = one period, disturbance gain alpha = 0.3, the library defaults; docs/math.md,
@@ -28,7 +29,7 @@ PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 PANDA = TaskTrackingExample(
     "panda",
     PANDA_READY,
-    pr.NormPotential(2.0, 1.9, 2.0),
+    pr.NormPotential(2.0, 1.0, 2.0),
     payload=0.6,
     description="Panda end-effector circle tracked by PBSMC",
     locked_joints=PANDA_FINGERS,

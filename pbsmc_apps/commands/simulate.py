@@ -102,7 +102,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
     parser.add_argument("--control-rate", type=float, default=1000.0, help="controller rate, Hz (default 1000)")
     parser.add_argument("--k", type=float, default=2.0, help="potential gain k of U = k ||sigma||_s^r (default 2)")
-    parser.add_argument("--r", type=float, default=1.3, help="potential power r, 1 <= r < 2 (default 1.3)")
+    parser.add_argument(
+        "--r", type=float, default=1.0,
+        help="potential power r, 1 <= r < 2 (default 1: the sliding mode, which rejects a constant disturbance "
+        "such as an unknown payload; the implicit step makes it smooth: docs/simulation.md)",
+    )  # fmt: skip
     parser.add_argument("--s", type=float, default=2.0, help="potential norm s >= 1 (default 2)")
     parser.add_argument(
         "--gains", default=None, help="surface gain K ('2.5', 'diag:1,2,3', '[[..],[..]]'); default: searched"

@@ -110,10 +110,13 @@ def run_task_tracking(
         q_start: Start configuration ``(nq,)``; the task starts at its end effector, at rest.
         duration: Simulated seconds per run.
         radius, omega, shape: The task (:func:`pbsmc_robot.task_space.task_in_front`).
-        potential: U(sigma); default ``NormPotential(2, 1.6, 2)``.
+        potential: U(sigma); default ``NormPotential(2, 1, 2)`` (r = 1 rejects the payload: docs/simulation.md).
         payload: Perturbed plant: point mass at the end effector, kg (the controller does not know it).
         friction_scale: Perturbed plant: factor on the URDF damping.
-        torque_rate_limit: Report the peak torque rate against this limit, N m/s.
+        torque_rate_limit: Report the peak torque rate against this limit, N m/s, and hold the law's
+            torque within it from the first command (``PBSMCController(torque_rate_limit=...)`` at the
+            limit less 1e-6 relative, :func:`~pbsmc_apps.studies.law_tuning.law_rate_limit`); None: the
+            law runs unlimited and no rate is checked.
         search_budget: Optional time limit of the gain search, s (default none: deterministic).
         discretization: How the law is sampled, with its control period (plant 5x faster):
             :class:`~pbsmc_robot.ImplicitStep` (default, 1 kHz) or :class:`~pbsmc_robot.ExplicitStep`.
@@ -124,11 +127,14 @@ def run_task_tracking(
         ParameterError: A bad discretization, horizon or gain, or a horizon or gain with the
             explicit law (checked before the gain search).
     """
+    from pbsmc_apps.studies.law_tuning.evaluate import law_rate_limit
     from pbsmc_robot.simulation import perturbed_model, simulate
 
     options: dict[str, Any] = {"discretization": discretization}
+    if torque_rate_limit is not None:
+        options["torque_rate_limit"] = law_rate_limit(torque_rate_limit)
     control_rate = discretization.rate
-    potential = potential or NormPotential(2.0, 1.6, 2.0)
+    potential = potential or NormPotential(2.0, 1.0, 2.0)
     # Refuse bad law options now, not after the IK and the gain search.
     PBSMCController(robot, ConstantTrajectory(q_start, robot.nv), LinearSurface(np.eye(robot.nv)), potential,
                     **options)  # fmt: skip
@@ -169,7 +175,7 @@ class TaskTrackingExample:
         payload: Perturbed plant: point mass at the end effector, kg.
         description: One line for the command line's help.
         locked_joints: Joints frozen when the arm is loaded (a gripper's fingers).
-        torque_rate_limit: Report the peak torque rate against this limit, N m/s.
+        torque_rate_limit: The torque-rate limit the law holds and the report checks, N m/s (None: none).
     """
 
     robot: str

@@ -23,15 +23,21 @@ def test_task_tracking_scripts(script: str, capsys: pytest.CaptureFixture[str]) 
     exact, perturbed = report.runs
     assert exact.result.status == "ok" and perturbed.result.status == "ok"
     assert exact.summary["ee_error_rms_mm"] < 1.0  # the issue's target on the exact plant at 1 kHz
-    assert perturbed.summary["ee_error_rms_mm"] > exact.summary["ee_error_rms_mm"]  # the model error is real
+    # The model error is real (the law holds the payload: its mean torque differs by the payload's gravity, N m),
+    # and r = 1 rejects it: the perturbed plant tracks within 0.05 mm (at r = 1.6 the UR5's was 1.0 mm).
+    held = np.abs(perturbed.result.tau.mean(axis=0) - exact.result.tau.mean(axis=0)).max()
+    assert held > 0.5
+    assert perturbed.summary["ee_error_rms_mm"] < 0.05
+    # Within the torque-rate limit from the first command: the law holds it.
+    assert max(perturbed.result.metrics.peak_torque_rate) <= 1000.0 * (1 + 1e-9)
     # The implicit law by default, at the library's horizon (one period) and disturbance gain.
-    assert report.law == {"discretization": "implicit", "period_s": 1e-3, "horizon_s": 1e-3, "disturbance_gain": 0.3}
+    assert report.law == {"discretization": "implicit", "period_s": 1e-3, "horizon_s": 1e-3, "disturbance_gain": 0.3,
+                          "momentum_observer_per_s": None}  # fmt: skip
     assert all(run.summary["discretization"] == "implicit" for run in report.runs)
     out = capsys.readouterr().out
     assert "end-effector error" in out and "peak torque rate" in out and "model error" in out
     assert "law: implicit (proximal reaching step), h = 1 ms, h' = 1 ms, disturbance gain alpha = 0.3" in out
-    if script.startswith("panda"):
-        assert "torque-rate limit 1000 N m/s" in out
+    assert "torque-rate limit 1000 N m/s" in out
 
 
 def test_ur5_command_line_runs_the_explicit_law_and_it_chatters(capsys: pytest.CaptureFixture[str]) -> None:
