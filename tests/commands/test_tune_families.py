@@ -81,6 +81,8 @@ def test_each_baseline_candidate_builds_its_campaign_controller_with_the_stated_
         assert controller.torque_rate_limit is None  # the setup has no law limit
     gmo = BaselineCandidate("ct-gmo", w, 3.0).controller(setup, robot)
     assert isinstance(gmo, ComputedTorqueGMO) and np.allclose(gmo.observer.gain, 3.0 * w)
+    assert BaselineCandidate("ct-gmo", w, 3.0).params(1e-3) == {"bandwidth": w, "observer_ratio": 3.0, "kp": w**2,
+                                                                "kd": 2 * w, "observer_gain": 3.0 * w}  # fmt: skip
     smc = BaselineCandidate("smc", w, 0.3).controller(setup, robot)
     assert isinstance(smc, BoundaryLayerSMC)
     assert BaselineCandidate("smc", w, 0.3).params(1e-3)["boundary_layer"] == pytest.approx(0.3 * w)

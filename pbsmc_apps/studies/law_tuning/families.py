@@ -151,9 +151,11 @@ class BaselineCandidate:
         return campaign.PDGravityFactory()
 
     def params(self, control_period: float) -> dict[str, float | str]:
-        """``bandwidth`` (rad/s) and the factory's gains by name (units in its ``params``), JSON-ready."""
+        """``bandwidth`` (rad/s), the second number by its name and the factory's gains (units in its ``params``)."""
         del control_period  # the baselines' gains do not depend on it
-        return {"bandwidth": float(self.bandwidth), **self.factory().params(cast(Any, _Nominal(self.bandwidth)))}
+        option = {} if self.option is None else {_OPTION_NAMES[self.family]: float(self.option)}
+        gains = self.factory().params(cast(Any, _Nominal(self.bandwidth)))
+        return {"bandwidth": float(self.bandwidth), **option, **gains}
 
     def controller(self, setup: TuningSetup, robot: RobotModel) -> Any:
         """The controller on ``robot`` at the setup's period, with the setup's law torque-rate limit (clipped)."""
