@@ -29,7 +29,10 @@ from pathlib import Path
 from pbsmc_apps.commands._robots import add_robot_arguments, load_robot
 
 NAME = "tune"
-HELP = "tune the implicit PBSMC law (r, k, h', alpha, gain scale) on seeded perturbed plants within the torque limits"
+HELP = (
+    "tune the implicit PBSMC law (r, k, h', alpha, gain scale) on seeded perturbed plants within the torque limits; "
+    "--family: the baselines too, each over its own grid, and the winner"
+)
 
 EXIT_NO_CANDIDATE = 3
 """Exit code when no candidate meets the limits (the closest one is shown)."""
