@@ -114,13 +114,16 @@ def test_simulate_defaults_to_the_implicit_law_and_runs_explicit_on_request(tmp_
     assert implicit["period_s"] == pytest.approx(1e-3)
     assert implicit["horizon_s"] == pytest.approx(1e-3)  # default: one control period
     assert implicit["disturbance_gain"] == pytest.approx(0.3)  # the library default
-    # The explicit law's torque rate exceeds the default limit of the verdict (1000 N m/s): exit 4.
+    # The explicit law's torque rate exceeds the default limit of the verdict (1000 N m/s): exit 4. At the
+    # default r = 1 its chattering also leaves the error over the tolerance (the less severe failure).
     explicit = _simulate_planar(tmp_path / "explicit", "--discretization", "explicit", code=4)
-    assert explicit["verdict"]["failures"] == ["exceeded_torque_rate"]
+    assert explicit["verdict"]["failures"][0] == "exceeded_torque_rate"
+    assert set(explicit["verdict"]["failures"]) <= {"exceeded_torque_rate", "missed_tolerance"}
+    assert implicit["verdict"]["failures"] == []
     assert explicit["discretization"] == "explicit"
     assert explicit["horizon_s"] is None and explicit["disturbance_gain"] is None
     # The sampled law as printed chatters at the control rate; the implicit step does not
-    # (measured: total variation ~170 against ~46000 N m/s on this run).
+    # (measured at r = 1.3: total variation ~170 against ~46000 N m/s on this run).
     assert sum(implicit["chattering_index_Nm_per_s"]) < 0.02 * sum(explicit["chattering_index_Nm_per_s"])
     assert max(implicit["peak_torque_rate_Nm_per_s"]) < 0.5 * max(explicit["peak_torque_rate_Nm_per_s"])
     # ... and tracks as well.
