@@ -66,10 +66,19 @@ HEADER = (
 )
 
 
-def run_arm(robot: pr.RobotModel, duration: float = 2.0, control_rate: float = 1000.0) -> ArmRow:
-    """The default pipeline on one arm (module docstring)."""
+def run_arm(
+    robot: pr.RobotModel,
+    duration: float = 2.0,
+    control_rate: float = 1000.0,
+    search_budget: dict[str, int] | None = None,
+) -> ArmRow:
+    """The default pipeline on one arm (module docstring).
+
+    ``search_budget``: ``n_samples``, ``n_check``, ``exchange_rounds`` of the gain search
+    (``default_gains``; default: ``search_gains``' own budgets).
+    """
     trajectory, box = default_joint_trajectory(robot)
-    gains = default_gains(robot, box, control_rate=control_rate)
+    gains = default_gains(robot, box, control_rate=control_rate, **(search_budget or {}))
     controller = pr.PBSMCController(
         robot, trajectory, pr.LinearSurface(gains.K), pr.NormPotential(2.0, 1.3, 2.0), factor=gains.factor,
         discretization=pr.ImplicitStep(1.0 / control_rate),

@@ -13,7 +13,7 @@ For each horizon and estimate gain it prints the worst RMSE over the plants, the
 fraction of the URDF limit and the peak torque rate; a run that did not complete (the plant diverged, or
 the input guard stopped it when the arm passed twice its velocity limits) counts as an infinite RMSE.
 Run: ``python examples/limits_study.py``
-(``--quick`` for a short run: two settings, two plants, 2 s).
+(``--quick`` for a short run: two settings, two plants, 2 s, and a smaller gain-search budget).
 """
 
 from __future__ import annotations
@@ -58,7 +58,8 @@ class ClippedAfter:
 def main(quick: bool = False, rate: float = 1000.0) -> list[dict]:
     robot = pr.RobotModel.from_example_robot_data("panda", lock_grippers=True)
     trajectory, box = default_joint_trajectory(robot)
-    search = default_gains(robot, box)
+    budget = {"n_samples": 1024, "n_check": 8192, "exchange_rounds": 1} if quick else {}
+    search = default_gains(robot, box, **budget)
     gains, factor = search.K, search.factor
     q0 = trajectory(0.0)[0]
     h = 1e-3
@@ -98,7 +99,7 @@ def main(quick: bool = False, rate: float = 1000.0) -> list[dict]:
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="two settings, two plants, 2 s")
+    parser.add_argument("--quick", action="store_true", help="two settings, two plants, 2 s, a smaller gain search")
     parser.add_argument("--rate", type=float, default=1000.0, help="torque-rate limit, N m/s")
     args = parser.parse_args()
     main(args.quick, args.rate)

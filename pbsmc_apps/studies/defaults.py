@@ -8,6 +8,7 @@ the region the arm will actually visit.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -79,12 +80,17 @@ def default_gains(
     control_rate: float = 1000.0,
     time_budget: float | None = None,
     seed: int = 0,
+    n_samples: int | None = None,
+    n_check: int | None = None,
+    exchange_rounds: int | None = None,
 ):
     """Surface gains from :func:`pbsmc_robot.feasibility.search_gains` over ``box`` (widened).
 
     The same policy as ``search_gains(robot)``
     (:data:`~pbsmc_robot.feasibility.search.DEFAULT_POLICY`), over the region the arm will visit.
     Deterministic for a given seed unless ``time_budget`` (s) stops it (then said in the verdict).
+    ``n_samples``, ``n_check`` and ``exchange_rounds``: ``search_gains``' sample budgets (None: its
+    defaults, which the gain cache's key records); smaller ones give a quicker, coarser search.
 
     Returns:
         The :class:`~pbsmc_robot.feasibility.GainSearchResult` (``K``, ``factor``, margin, surface
@@ -93,6 +99,8 @@ def default_gains(
     from pbsmc_robot.feasibility import search_gains
 
     region = None if box is None else box.widened(robot)
+    given = {"n_samples": n_samples, "n_check": n_check, "exchange_rounds": exchange_rounds}
+    budget: dict[str, Any] = {name: value for name, value in given.items() if value is not None}
     return search_gains(
-        robot, factor=factor, control_rate=control_rate, region=region, time_budget=time_budget, seed=seed
+        robot, factor=factor, control_rate=control_rate, region=region, time_budget=time_budget, seed=seed, **budget
     )

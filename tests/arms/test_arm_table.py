@@ -6,6 +6,13 @@ rest, ``defaults.default_gains``, the implicit law, 2 s at 1 kHz); the others ar
 the reason. The arm URDFs of PyBullet's data folder run too when ``pybullet`` is installed (a
 test-only dependency). The largest joint error after 1 s must stay below 1e-2 rad and the
 run's verdict must pass.
+
+The gain search runs with the default policy at a fixed, smaller sample budget
+(:data:`SEARCH_BUDGET`, about a fifth of the time of ``search_gains``' own): the budget only
+steers the gain's direction, K is scaled to the same speed bound (5 % of the control rate)
+whatever it is, and the full-budget table of docs/bring-your-own-urdf.md tracks to 1.4e-4 rad or
+better, 70x inside the bound (on the UR5 this budget gives surface modes 5.92 to 24.4 1/s, the
+full one 5.94 to 24.3). A pipeline that stops tracking, or a search whose gains fail, still fails.
 """
 
 from __future__ import annotations
@@ -18,6 +25,9 @@ import pytest
 import pbsmc_robot as pr
 
 TABLE = runpy.run_path(str(Path(__file__).resolve().parents[2] / "examples" / "arm_table.py"))
+
+SEARCH_BUDGET = {"n_samples": 1024, "n_check": 8192, "exchange_rounds": 1}
+"""Sample budgets of the table's gain searches (``search_gains``' defaults: 4096, 32768, 5); module docstring."""
 
 try:
     import pybullet_data  # noqa: F401
@@ -41,7 +51,7 @@ def test_default_pipeline_tracks(name: str) -> None:
         pytest.skip(f"example-robot-data cannot load it: {str(exc).splitlines()[0][:120]}")
     if not TABLE["serial_chain"](robot):
         pytest.skip(f"not a serial arm: its {robot.nv} joints branch")
-    row = TABLE["run_arm"](robot)
+    row = TABLE["run_arm"](robot, search_budget=SEARCH_BUDGET)
     assert row.max_error < TABLE["ERROR_BOUND"], row.markdown()
     assert row.verdict not in ("diverged", "incomplete"), row.markdown()  # a limit exceeded is reported, not hidden
     # A slow surface mode (modes.SLOW_MODE_SPREAD, SLOW_TIME_CONSTANT) is in the gain search's verdict, with the

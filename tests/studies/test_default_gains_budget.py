@@ -1,0 +1,37 @@
+"""``default_gains``' sample budgets reach the search; without them it is ``search_gains``' own default search."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from conftest import load_arm
+
+import pbsmc_robot.feasibility
+from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
+
+
+def test_the_sample_budgets_reach_the_search() -> None:
+    robot = load_arm("planar")
+    _, box = default_joint_trajectory(robot)
+    small = default_gains(robot, box, n_samples=256, n_check=1024, exchange_rounds=0)
+    assert "over 256 Sobol states" in small.method and "0 exchange round(s)" in small.method
+    assert "1024 scrambled Sobol states" in small.feasibility.method  # the backing check's budget
+    assert small.feasible and not small.stopped_by_time_limit
+
+
+def test_without_budgets_the_search_keeps_its_own_defaults(monkeypatch: pytest.MonkeyPatch) -> None:
+    """None passes nothing: search_gains' defaults, which the gain cache's key records, decide."""
+    calls: list[dict[str, Any]] = []
+
+    def recorded(robot: Any, **kwargs: Any) -> str:
+        calls.append(kwargs)
+        return "searched"
+
+    monkeypatch.setattr(pbsmc_robot.feasibility, "search_gains", recorded)
+    robot = load_arm("planar")
+    _, box = default_joint_trajectory(robot)
+    assert default_gains(robot, box) == "searched"
+    assert default_gains(robot, box, n_check=2048) == "searched"
+    assert not {"n_samples", "n_check", "exchange_rounds"} & set(calls[0])
+    assert calls[1]["n_check"] == 2048 and "n_samples" not in calls[1]
