@@ -8,9 +8,9 @@ test-only dependency). The largest joint error after 1 s must stay below 1e-2 ra
 run's verdict must pass.
 
 The gain search runs with the default policy at a fixed, smaller sample budget
-(:data:`SEARCH_BUDGET`, about a fifth of the time of ``search_gains``' own): the budget only
-steers the gain's direction, K is scaled to the same speed bound (5 % of the control rate)
-whatever it is, and the full-budget table of docs/bring-your-own-urdf.md tracks to 1.4e-4 rad or
+(:data:`SEARCH_BUDGET`; bravo7_gripper: 25 s of CPU against 39 s at ``search_gains``' own
+budget, kernel loading included): the budget only steers the gain's direction, K is scaled to
+the same speed bound (5 % of the control rate) whatever it is, and the full-budget table of docs/bring-your-own-urdf.md tracks to 1.4e-4 rad or
 better, 70x inside the bound (on the UR5 this budget gives surface modes 5.92 to 24.4 1/s, the
 full one 5.94 to 24.3). A pipeline that stops tracking, or a search whose gains fail, still fails.
 """
