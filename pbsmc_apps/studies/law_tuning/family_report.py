@@ -149,7 +149,7 @@ def plot_fronts(result: TuningResult, path: Path, title: str = "") -> Path:
     star its choice; the dashed vertical line is the torque-rate limit. Candidates with a sample that did
     not run are left out.
     """
-    from pbsmc_apps.studies._figure import GRID_ALPHA, new_figure, save_figure
+    from pbsmc_apps.studies._figure import new_figure, save_figure
 
     fig, axes = new_figure(1, 2, (13.0, 5.6), title or "pbsmc tune: each family's front", width_ratios=(1.6, 1.0))
     ax = axes[0, 0]
@@ -179,14 +179,21 @@ def plot_fronts(result: TuningResult, path: Path, title: str = "") -> Path:
     ax.scatter([], [], s=26, color="0.3", label="within the limits")
     ax.scatter([], [], s=26, facecolors="none", edgecolors="0.3", label="rejected")
     ax.scatter([], [], marker="*", s=160, color="0.6", edgecolors="black", label="each family's choice")
+    style_rate_rmse_axes(ax)
+    _plot_choices(result, axes[0, 1], dict(zip(result.families, colors, strict=False)))
+    return save_figure(fig, path)
+
+
+def style_rate_rmse_axes(ax: Any) -> None:
+    """Log-log axes of worst-case RMSE against worst-case peak torque rate, with their labels, grid and legend."""
+    from pbsmc_apps.studies._figure import GRID_ALPHA
+
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("worst-case peak torque rate over the samples [N m/s]")
     ax.set_ylabel("worst-case tracking RMSE [rad]")
     ax.grid(True, which="both", alpha=GRID_ALPHA)
     ax.legend(fontsize=8, loc="best")
-    _plot_choices(result, axes[0, 1], dict(zip(result.families, colors, strict=False)))
-    return save_figure(fig, path)
 
 
 def _plot_choices(result: TuningResult, ax: Any, colors: dict[str, str]) -> None:

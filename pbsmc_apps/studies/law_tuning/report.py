@@ -29,6 +29,7 @@ from pbsmc_apps.studies.law_tuning.family_report import (
     families_markdown,
     family_lines,
     plot_fronts,
+    style_rate_rmse_axes,
 )
 from pbsmc_apps.studies.law_tuning.select import CandidateSummary, pareto_front
 from pbsmc_apps.studies.law_tuning.study import TuningResult
@@ -214,7 +215,7 @@ def plot_pareto(result: TuningResult, path: Path, title: str = "") -> Path:
     front. Candidates with a sample that did not run are left out (counted
     in the legend).
     """
-    from pbsmc_apps.studies._figure import GRID_ALPHA, new_figure, save_figure
+    from pbsmc_apps.studies._figure import new_figure, save_figure
 
     fig, axes = new_figure(1, 1, (8.0, 5.4), title or "pbsmc tune: worst case over the samples")
     ax = axes[0, 0]
@@ -249,12 +250,7 @@ def plot_pareto(result: TuningResult, path: Path, title: str = "") -> Path:
     left_out = len(result.summaries) - len(shown)
     if left_out:
         ax.plot([], [], " ", label=f"not shown: {left_out} with a sample that did not run")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("worst-case peak torque rate over the samples [N m/s]")
-    ax.set_ylabel("worst-case tracking RMSE [rad]")
-    ax.grid(True, which="both", alpha=GRID_ALPHA)
-    ax.legend(fontsize=8, loc="best")
+    style_rate_rmse_axes(ax)
     return save_figure(fig, path)
 
 
