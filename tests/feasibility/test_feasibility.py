@@ -395,10 +395,6 @@ SEARCHES = [
 ]
 
 
-SEARCH_SAMPLES, SEARCH_CHECK, SEARCH_ROUNDS = 1024, 8192, 2
-"""``n_samples``, ``n_check``, ``exchange_rounds`` of the searches below (``search_gains``' defaults: 4096, 32768, 5)."""
-
-
 def confirm_with_fresh_samples(robot: RobotModel, K: np.ndarray, factor: str, claimed: float) -> float:
     """The sampled worst case of K on a fresh, 8x denser Sobol set (another scrambling, no optimizer)."""
     fresh = check_surface(robot, LinearSurface(K), factor, n_samples=65536, seed=2718, n_refine=0, certify=False)
@@ -412,15 +408,15 @@ def confirm_with_fresh_samples(robot: RobotModel, K: np.ndarray, factor: str, cl
     ("name", "factor", "structure"), SEARCHES, ids=[f"{a}-{b or 'auto'}-{c}" for a, b, c in SEARCHES]
 )
 def test_gain_search_ends_feasible_and_is_confirmed(name: str, factor: str | None, structure: str) -> None:
-    """The search's claimed margin survives a fresh, 8x denser sample set (a fixed, small budget: SEARCH_SAMPLES etc.).
+    """The default search's claimed margin survives a fresh, 8x denser sample set.
 
     The claim rests on the backing check's ``n_check`` states plus local minimisation; the
-    confirmation samples 65536 other states. A smaller budget only makes the claim easier to
-    refute (fewer states behind it), so the check is as strict at this budget as at the default one.
+    confirmation samples 65536 other states. It runs at ``search_gains``' default budget, the one
+    users get: at 1024 samples, 8192 check states and 2 exchange rounds the z1's claim (Cholesky,
+    lower) was 1.2% above its fresh worst case (1.457 against 1.439), beyond the 0.1% allowed.
     """
     robot = load_arm(name)
-    result = search_gains(robot, factor, structure, objective="norm", n_samples=SEARCH_SAMPLES, n_check=SEARCH_CHECK,
-                          exchange_rounds=SEARCH_ROUNDS)  # fmt: skip
+    result = search_gains(robot, factor, structure, objective="norm")
     assert result.feasible and result.margin > 0 and not result.stopped_by_time_limit
     assert result.verify() == pytest.approx(result.margin, abs=1e-12)
     assert result.normalized_margin == pytest.approx(result.margin / np.linalg.norm(result.K, 2))
