@@ -87,22 +87,15 @@ class _Problem:
         self.dim = region.dim + self.err_dims.size
         self.n = n
         self.count = 0
-        # What decode needs at every call, computed once: the local minimisers call it ~10^5 times
-        # per search. The same arithmetic as JointRegion.from_unit and tangent. (A fresh transform at
-        # every call: the symmetric factor's eigensolver warm-starts from its last eigenvectors.)
-        self._sampled = np.array(region.sampled, dtype=int)
-        self._lo = region.lower[self._sampled]
-        self._span = region.upper[self._sampled] - self._lo
-        self._middle = region.middle
 
     def decode(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """Tangent q ``(nv,)`` and, for a nonlinear surface, q~ and eta~ from a unit-cube point ``(dim,)``.
 
-        ``JointRegion.tangent(JointRegion.from_unit(u))`` (bit for bit), without its per-call set-up.
+        ``JointRegion.tangent_from_unit`` (its mapping is set up once per region: the local
+        minimisers call this ~10^5 times per search).
         """
         d = self.region.dim
-        dq = self._middle.copy()
-        dq[self._sampled] = self._lo + np.asarray(u[:d], dtype=float) * self._span
+        dq = self.region.tangent_from_unit(u[:d])
         if self.linear:
             return dq, None, None
         err = self.err_lo.copy()

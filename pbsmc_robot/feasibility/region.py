@@ -26,6 +26,7 @@ the middle of their range (any value gives the same :math:`M`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -123,21 +124,40 @@ class JointRegion:
         """Velocity indices of the joints proven (not just found) not to move M."""
         return tuple(j.index for j in self.inactive if j.structural)
 
+    @cached_property
+    def _unit_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(sampled indices, their lower bounds, their spans, the middle of the box)``, built once.
+
+        The gain search's local minimisers map ~10^5 unit-cube points per search through
+        :meth:`tangent_from_unit`; the set-up is the region's, not each call's.
+        """
+        idx = np.array(self.sampled, dtype=int)
+        lo = self.lower[idx]
+        return idx, lo, self.upper[idx] - lo, self.middle
+
     def tangent(self, x: np.ndarray) -> np.ndarray:
         r"""Tangent vectors :math:`\delta q` ``(..., nv)`` from sampled coordinates ``(..., dim)``.
 
         Joints that are not sampled sit at the middle of their range.
         """
+        idx, _, _, middle = self._unit_map
         x = np.asarray(x, dtype=float)
-        out = np.broadcast_to(self.middle, x.shape[:-1] + (self.lower.size,)).copy()
-        out[..., list(self.sampled)] = x
+        out = np.broadcast_to(middle, x.shape[:-1] + (self.lower.size,)).copy()
+        out[..., idx] = x
         return out
 
     def from_unit(self, u: np.ndarray) -> np.ndarray:
         """Sampled coordinates ``(..., dim)`` from points of the unit cube ``(..., dim)``."""
-        idx = list(self.sampled)
-        lo, hi = self.lower[idx], self.upper[idx]
-        return lo + np.asarray(u, dtype=float) * (hi - lo)
+        _, lo, span, _ = self._unit_map
+        return lo + np.asarray(u, dtype=float) * span
+
+    def tangent_from_unit(self, u: np.ndarray) -> np.ndarray:
+        """``tangent(from_unit(u))``, bit for bit, in one step: tangent vectors ``(..., nv)`` from unit-cube points."""
+        idx, lo, span, middle = self._unit_map
+        u = np.asarray(u, dtype=float)
+        out = np.broadcast_to(middle, u.shape[:-1] + (self.lower.size,)).copy()
+        out[..., idx] = lo + u * span
+        return out
 
     def to_unit(self, dq: np.ndarray) -> np.ndarray:
         """Unit-cube coordinates ``(..., dim)`` of tangent vectors ``(..., nv)`` (inverse of the above)."""
