@@ -44,10 +44,9 @@ def _controllers(pr: Any, robot: Any, arm: str) -> Iterator[tuple[str, Any]]:
     traj = pr.SinusoidTrajectory(robot.neutral(), 0.3 * np.ones(n), np.linspace(0.7, 1.3, n), 0.2, robot=robot)
     gains = np.diag(np.linspace(2.0, 4.0, n))
     surface = pr.LinearSurface(gains)
-    limits: dict[str, Any] = {"torque_limit": 5.0, "torque_rate_limit": 2e3}
-    if arm == "panda":  # its neutral pose lies near joint 6's limit: the guard would stop the runs
-        limits["input_guard"] = "off"
-    guard = {"input_guard": "off"} if arm == "panda" else {}
+    off = "off" if arm == "panda" else None  # its neutral pose lies near joint 6's limit: the guard would stop the runs
+    limits = {"limits": pr.Limits(torque=5.0, rate=2e3, guard=off)}
+    guard = {"limits": pr.Limits(guard=off)}
     potentials = _potentials(pr) if arm == "planar" else [_potentials(pr)[i] for i in (0, 1, 3, 7, 8)]
     for factor in pr.FACTORS:
         for pname, potential in potentials:

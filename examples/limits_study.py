@@ -4,7 +4,7 @@ The implicit law (``Feedback_v`` with the implicit reaching step, docs/math.md) 
 the franka-like sensor, on perturbed plants (unknown payload, other friction), with a torque-rate
 limit of 1000 N m/s held two ways:
 
-* ``inside``: ``PBSMCController(torque_rate_limit=...)``: the step holds each command within the
+* ``inside``: ``PBSMCController(limits=Limits(rate=...))``: the step holds each command within the
   limit and the one-sample estimate is formed from the torque actually commanded;
 * ``clip after``: the same law unlimited, its torque clipped to the same rate afterwards (the
   law's estimate does not know about the clip).
@@ -77,7 +77,7 @@ def main(quick: bool = False, rate: float = 1000.0) -> list[dict]:
                 law = pr.PBSMCController(
                     robot, trajectory, pr.LinearSurface(gains), pr.NormPotential(10.0, 1.0, 2.0), factor=factor,
                     discretization=ImplicitStep.in_periods(h, periods, alpha),
-                    torque_rate_limit=rate if mode == "inside" else None,
+                    limits=pr.Limits(rate=rate if mode == "inside" else None),
                 )  # fmt: skip
                 controller = law if mode == "inside" else ClippedAfter(law, rate, h)
                 with warnings.catch_warnings():

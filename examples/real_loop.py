@@ -8,7 +8,7 @@ matched step of 3% of the effort limits from t = 1 s; RMSE over t >= 1.5 s. It p
 1. the timestamps table: exact ``k h``, ``k h`` + uniform +-0.1 ms and +-1 us, epoch seconds
    (1.7e9 + k h, the trajectory shifted by the same offset), one missed cycle in 200: RMSE and the
    restarts the controller counted (``clock_restarts``);
-2. a 5-cycle dropout (the same q, v for 5 calls while t advances) with ``torque_rate_limit=1000``:
+2. a 5-cycle dropout (the same q, v for 5 calls while t advances) with ``limits=Limits(rate=1000)``:
    peak torque rate and the error 20 ms after the resume, held as stale (the default) and computed;
 3. the poisoning reproducer: a call with a velocity entry of 1e155 (guard off, so it reaches the
    law) raises; the next good calls equal those of a controller that never saw it;
@@ -95,7 +95,7 @@ def dropout(robot: pr.RobotModel, duration: float) -> None:
     print(f"\n5-cycle dropout at t = {start * H:g} s ({robot.name}), torque_rate_limit=1000 N m/s:")
     for hold in (True, False):
         for limit in (None, 1000.0):
-            ctrl = make_controller(robot, trajectory, torque_rate_limit=limit, hold_stale=hold)
+            ctrl = make_controller(robot, trajectory, limits=pr.Limits(rate=limit, hold_stale=hold))
             taus, errors = run_loop(robot, ctrl, lambda k: k * H, duration, dropout=(start, cycles))
             rate = float(np.abs(np.diff(taus[start - 10 : start + 200], axis=0)).max()) / H
             err = np.abs(errors).max(axis=1)
@@ -109,7 +109,7 @@ def dropout(robot: pr.RobotModel, duration: float) -> None:
 
 def poisoning(robot: pr.RobotModel) -> None:
     trajectory, _ = default_joint_trajectory(robot)
-    seen, clean = (make_controller(robot, trajectory, input_guard="off") for _ in range(2))
+    seen, clean = (make_controller(robot, trajectory, limits=pr.Limits(guard="off")) for _ in range(2))
     rng = np.random.default_rng(1)
     q0 = trajectory(0.0)[0]
     states = [(q0 + 1e-3 * rng.standard_normal(robot.nv), 0.1 * rng.standard_normal(robot.nv)) for _ in range(50)]

@@ -8,8 +8,10 @@ the map from the paper's equation labels to the code.
 from pbsmc_robot.bundled import bundled_urdf
 from pbsmc_robot.controllers import (
     Controller,
+    ControllerBase,
     ControlStep,
     KPESController,
+    NumpyLaw,
     ObservedController,
     PBSMCController,
     TrackingController,
@@ -39,7 +41,7 @@ from pbsmc_robot.feasibility import (
     parse_gains,
     search_gains,
 )
-from pbsmc_robot.guards import InputGuard
+from pbsmc_robot.limits import InputGuard, Limits
 from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque, StalePolicy
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
@@ -67,6 +69,7 @@ __all__ = [
     "ControlLoop",
     "ControlStep",
     "Controller",
+    "ControllerBase",
     "ClockWarning",
     "DimensionError",
     "ImplausibleInputError",
@@ -76,6 +79,7 @@ __all__ = [
     "GainSearchResult",
     "KPESController",
     "L1L2Potential",
+    "Limits",
     "LambdaNotPositiveWarning",
     "LinearSurface",
     "LoopReport",
@@ -84,6 +88,7 @@ __all__ = [
     "ModelError",
     "NonFiniteError",
     "NonlinearSurface",
+    "NumpyLaw",
     "NormPotential",
     "ObservedController",
     "PBSMCController",

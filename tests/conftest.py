@@ -139,7 +139,7 @@ def warm_kernels(part: str = "all") -> None:
     """
     import pbsmc_robot as pr
     from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
-    from pbsmc_robot.controllers.baselines import (
+    from pbsmc_robot.controllers import (
         BoundaryLayerSMC,
         ComputedTorqueController,
         PDGravityController,
@@ -214,26 +214,26 @@ def warm_kernels(part: str = "all") -> None:
                 transform.rate(q, v)
                 transform.damping(q, p)
             surface = pr.LinearSurface(PAPER_GAINS)
-            limits: dict[str, Any] = {"torque_limit": 50.0, "torque_rate_limit": 1e4}
+            limits = pr.Limits(torque=50.0, rate=1e4)
             steps = (pr.ExplicitStep(1e-3), pr.ImplicitStep(1e-3))
             for trajectory in trajectories:
                 for potential in potentials:
                     for step in steps:
                         for guard in ("off", "raise"):
                             exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor,
-                                                        discretization=step, input_guard=guard))  # fmt: skip
+                                                        discretization=step, limits=pr.Limits(guard=guard)))  # fmt: skip
                         exercise(pr.PBSMCController(robot, trajectory, surface, potential, factor, discretization=step,
-                                                    **limits))  # fmt: skip
+                                                    limits=limits))  # fmt: skip
                     exercise(pr.KPESController(robot, trajectory, surface, potential, 1.0, factor))
                     exercise(pr.KPESController(robot, trajectory, surface, potential, 1.0, factor, period=1e-3,
-                                               **limits))  # fmt: skip
+                                               limits=limits))  # fmt: skip
                 for step in steps:
                     exercise(pr.PBSMCController(robot, trajectory, surface, PythonPotential(), factor,
                                                 discretization=step))  # fmt: skip
                     exercise(pr.PBSMCController(robot, trajectory, nonlinear, potentials[0], factor,
                                                 discretization=step))  # fmt: skip
                 exercise(pr.PBSMCController(robot, trajectory, nonlinear, PythonPotential(), factor,
-                                            discretization=pr.ExplicitStep(1e-3), **limits))  # fmt: skip
+                                            discretization=pr.ExplicitStep(1e-3), limits=limits))  # fmt: skip
                 exercise(pr.KPESController(robot, trajectory, nonlinear, potentials[-1], 1.0, factor))
             for step in steps if part == "all" else ():
                 ctrl = pr.PBSMCController(robot, sinusoid, surface, potentials[0], factor, discretization=step)

@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     trajectory, box = default_joint_trajectory(robot, amplitude=args.amplitude)
     K, factor = _gains(args, robot, box)
     controller = PBSMCController(robot, trajectory, LinearSurface(K), potential, factor=factor, discretization=step,
-                                 momentum_observer=observer_gain)  # fmt: skip
+                                 residual_gain=observer_gain)  # fmt: skip
     samples = draw_samples(Uncertainty.default(robot), args.samples, robot, seed=args.seed) if args.samples else []
     plants = [robot, *(sample.plant(robot) for sample in samples)]
     labels = ["nominal", *(f"sample {s.index} (payload {s.payload:.3g} kg)" for s in samples)]

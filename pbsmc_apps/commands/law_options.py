@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN, Discretization, ExplicitStep, ImplicitStep
+from pbsmc_robot.limits import Limits
 
 
 def add_law_arguments(parser: argparse.ArgumentParser) -> None:
@@ -73,7 +74,7 @@ def add_momentum_observer_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--momentum-observer", type=float, default=None, metavar="K_O",
         help="gain K_O (1/s) of a generalized-momentum observer whose estimate of the external joint torque "
-        "the law compensates (PBSMCController(momentum_observer=K_O); e.g. 50; combine with "
+        "the law compensates (PBSMCController(residual_gain=K_O); e.g. 50; combine with "
         "--disturbance-gain 0 to replace the one-sample estimate; default: none)",
     )  # fmt: skip
 
@@ -149,8 +150,8 @@ def check_law_limits(args: argparse.Namespace) -> None:
         raise ParameterError(f"--law-torque-rate-limit must be a positive number of N m/s (e.g. 1000), got {rate!r}")
 
 
-def law_limit_options(args: argparse.Namespace, effort_limit: np.ndarray) -> dict:
-    """``PBSMCController`` keywords ``torque_limit`` and ``torque_rate_limit``.
+def law_limit_options(args: argparse.Namespace, effort_limit: np.ndarray) -> Limits:
+    """The controller's :class:`~pbsmc_robot.limits.Limits` (``torque`` and ``rate``; the default guard).
 
     Args:
         args: The parsed options (``law_torque_limit``, ``law_torque_rate_limit``).
@@ -171,19 +172,19 @@ def law_limit_options(args: argparse.Namespace, effort_limit: np.ndarray) -> dic
                 raise ParameterError(
                     "--law-torque-limit urdf: the URDF gives no effort limit for some joints; pass the limits in N m"
                 )
-            options["torque_limit"] = effort.copy()
+            options["torque"] = effort.copy()
         elif len(value) == 1:
-            options["torque_limit"] = value[0]
+            options["torque"] = value[0]
         elif len(value) == effort.size:
-            options["torque_limit"] = np.asarray(value, dtype=float)
+            options["torque"] = np.asarray(value, dtype=float)
         else:
             raise ParameterError(
                 f"--law-torque-limit has {len(value)} values for an arm of {effort.size} joints; give one number or "
                 f"{effort.size}"
             )
     if args.law_torque_rate_limit is not None:
-        options["torque_rate_limit"] = float(args.law_torque_rate_limit)
-    return options
+        options["rate"] = float(args.law_torque_rate_limit)
+    return Limits(**options)
 
 
 def law_limit_line(controller: object) -> str | None:

@@ -4,9 +4,9 @@ The law runs with the implicit (proximal) reaching step by default, sampled at t
 period h with horizon h' (``--horizon``, default h) and the one-sample disturbance estimate
 (``--disturbance-gain``); ``--discretization explicit`` runs the paper's law sampled as
 printed. ``--law-torque-limit`` and ``--law-torque-rate-limit`` are the limits the controller
-itself enforces inside its step (``PBSMCController(torque_limit=..., torque_rate_limit=...)``);
+itself enforces inside its step (``PBSMCController(limits=Limits(torque=..., rate=...))``);
 ``--momentum-observer K_O`` runs the law with a generalized-momentum observer's estimate of the
-external joint torque compensated (``PBSMCController(momentum_observer=K_O)``; docs/math.md, "The
+external joint torque compensated (``PBSMCController(residual_gain=K_O)``; docs/math.md, "The
 momentum observer as the estimate").
 ``--torque-rate-limit`` (default :data:`~pbsmc_apps.studies.defaults.DEFAULT_TORQUE_RATE_LIMIT`, on
 every arm; ``none`` turns the check off) and the URDF effort limits are what the verdict checks. The math of
@@ -46,6 +46,7 @@ from pbsmc_apps.commands.law_options import (
 )
 from pbsmc_apps.exit_codes import exit_code
 from pbsmc_apps.studies.defaults import DEFAULT_TORQUE_RATE_LIMIT, DEFAULT_TORQUE_RATE_SOURCE
+from pbsmc_robot.limits import Limits
 from pbsmc_robot.observers.prediction import DEFAULT_LATENCY_POLICY, LATENCY_POLICIES
 from pbsmc_robot.observers.state import OBSERVERS
 from pbsmc_robot.simulation.engines import ENGINES
@@ -306,7 +307,7 @@ class _Options:
 class _ArmOptions:
     """What the arguments give once the arm is loaded, checked (:func:`check_arm_arguments`)."""
 
-    limits: dict
+    limits: Limits
     trajectory: Any
     box: Any
     K: np.ndarray | None
@@ -406,8 +407,8 @@ def run(args: argparse.Namespace) -> int:
     from pbsmc_robot.surfaces import LinearSurface
 
     controller = PBSMCController(robot, arm.trajectory, LinearSurface(K), options.potential, factor=factor,
-                                 discretization=options.step, momentum_observer=options.momentum_observer,
-                                 **arm.limits)  # fmt: skip
+                                 discretization=options.step, residual_gain=options.momentum_observer,
+                                 limits=arm.limits)  # fmt: skip
     result = _simulate(args, robot, controller, options.plant_engine, options.thresholds)
     summary = _summary(args, robot, controller, result, K, factor, options)
     summary["gain_search"] = gain_record

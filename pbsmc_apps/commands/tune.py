@@ -12,7 +12,7 @@ the lowest worst-case RMSE among those that never exceed the URDF effort limits 
 torque-rate limit in any sample, and that survives a held-out validation on fresh plants with wider
 model errors (``--validation-samples``, ``--validation-widening``; else the family's next candidate).
 The candidates run with the law's own torque-rate limit at
-that limit (``PBSMCController(torque_rate_limit=...)``, less 1e-6 relative:
+that limit (``PBSMCController(limits=Limits(rate=...))``, less 1e-6 relative:
 :func:`~pbsmc_apps.studies.law_tuning.evaluate.law_rate_limit`) unless ``--no-law-rate-limit``;
 the law has no torque limit of its own, so the URDF effort limits stay an independent check.
 Writes ``tuning.json``, ``report.md``, ``pareto.png`` and ``timing.json`` and prints the

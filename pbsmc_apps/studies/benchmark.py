@@ -5,7 +5,7 @@ Panda (fingers locked) and the bare Pinocchio calls the law needs
 (``crba`` + ``computeCoriolisMatrix`` + ``computeGeneralizedGravity``), for both
 momentum factors and both discretizations (explicit, implicit), and prints the ratio,
 with the median and 99.9th percentile of single calls. The implicit law is also timed with
-the input guard off (``input_guard="off"``; every other row runs the default guard, which
+the input guard off (``Limits(guard="off")``; every other row runs the default guard, which
 raises on implausible measurements) and with the torque and torque-rate limits on (the URDF
 effort limits and :data:`TORQUE_RATE_LIMIT`, :func:`variant_options`). :func:`time_pose_set`
 checks that the step costs the same where Lambda~ is not positive definite (the warning
@@ -44,6 +44,7 @@ import pinocchio as pin
 from pbsmc_robot.controllers import PBSMCController
 from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.limits import Limits
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface
@@ -65,7 +66,7 @@ class StepTiming:
         factor: Momentum factor.
         discretization: ``"explicit"`` or ``"implicit"`` (the reaching step, 1 kHz period).
         options: The controller's guard and limits: ``"guard on"`` (the default input guard, no
-            limits), ``"guard off"`` (``input_guard="off"``) or ``"limits on"`` (the default guard
+            limits), ``"guard off"`` (``Limits(guard="off")``) or ``"limits on"`` (the default guard
             and the limits of :func:`variant_options`).
         pinocchio_us: crba + computeCoriolisMatrix + computeGeneralizedGravity, microseconds.
         compute_us: ``controller.compute(q, p, t)``, microseconds (best of the repeats).
@@ -117,9 +118,9 @@ def variant_options(robot: RobotModel, discretization: str, options: str) -> dic
     step = ImplicitStep(PERIOD) if discretization == ImplicitStep.name else ExplicitStep(PERIOD)
     kwargs: dict = {"discretization": step}
     if options == "guard off":
-        kwargs["input_guard"] = "off"
+        kwargs["limits"] = Limits(guard="off")
     elif options == "limits on":
-        kwargs.update(torque_limit=robot.effort_limit, torque_rate_limit=TORQUE_RATE_LIMIT)
+        kwargs["limits"] = Limits(torque=robot.effort_limit, rate=TORQUE_RATE_LIMIT)
     elif options != DEFAULT_OPTIONS:
         raise ParameterError(f"unknown bench options {options!r}; known: {sorted({o for _, o in VARIANTS})}")
     return kwargs

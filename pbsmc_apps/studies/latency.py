@@ -100,13 +100,14 @@ def controllers(
     the UR5 at 1000 N m/s", on the tuner's plants).
     """
     import pbsmc_robot as pr
-    from pbsmc_robot.controllers.baselines import ComputedTorqueGMO
+    from pbsmc_robot.controllers import ComputedTorqueGMO
 
     def implicit(periods: int, alpha: float) -> Callable:
         def make() -> Any:
             return pr.PBSMCController(
                 robot, trajectory, pr.LinearSurface(scale * gains), pr.NormPotential(10.0, r, 2.0), factor=factor,
-                discretization=pr.ImplicitStep.in_periods(period, periods, alpha), torque_rate_limit=RATE_LIMIT,
+                discretization=pr.ImplicitStep.in_periods(period, periods, alpha),
+                limits=pr.Limits(rate=RATE_LIMIT),
             )  # fmt: skip
 
         return make

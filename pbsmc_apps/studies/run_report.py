@@ -114,8 +114,8 @@ def law_summary(controller: Any) -> dict:
 
 
 def _observer_gain(controller: Any) -> list[float] | None:
-    """K_O (1/s) per joint of the controller's momentum observer (``momentum_observer``), or None."""
-    observer = getattr(controller, "momentum_observer", None)
+    """K_O (1/s) per joint of the controller's momentum residual (``momentum_residual``), or None."""
+    observer = getattr(controller, "momentum_residual", None)
     return None if observer is None else [float(x) for x in observer.gain]
 
 

@@ -114,7 +114,7 @@ def run_task_tracking(
         payload: Perturbed plant: point mass at the end effector, kg (the controller does not know it).
         friction_scale: Perturbed plant: factor on the URDF damping.
         torque_rate_limit: Report the peak torque rate against this limit, N m/s, and hold the law's
-            torque within it from the first command (``PBSMCController(torque_rate_limit=...)`` at the
+            torque within it from the first command (``PBSMCController(limits=Limits(rate=...))`` at the
             limit less 1e-6 relative, :func:`~pbsmc_apps.studies.law_tuning.law_rate_limit`); None: the
             law runs unlimited and no rate is checked.
         search_budget: Optional time limit of the gain search, s (default none: deterministic).
@@ -128,11 +128,12 @@ def run_task_tracking(
             explicit law (checked before the gain search).
     """
     from pbsmc_apps.studies.law_tuning.evaluate import law_rate_limit
+    from pbsmc_robot.limits import Limits
     from pbsmc_robot.simulation import perturbed_model, simulate
 
     options: dict[str, Any] = {"discretization": discretization}
     if torque_rate_limit is not None:
-        options["torque_rate_limit"] = law_rate_limit(torque_rate_limit)
+        options["limits"] = Limits(rate=law_rate_limit(torque_rate_limit))
     control_rate = discretization.rate
     potential = potential or NormPotential(2.0, 1.0, 2.0)
     # Refuse bad law options now, not after the IK and the gain search.

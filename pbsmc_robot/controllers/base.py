@@ -22,9 +22,9 @@ implicit law a potential written in Python also solves its reaching step in Pyth
 
 from __future__ import annotations
 
-import math
 import warnings
-from abc import ABC, abstractmethod
+from abc import abstractmethod
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -32,44 +32,41 @@ from numpy.typing import ArrayLike
 
 from pbsmc_robot import law, momentum
 from pbsmc_robot.controllers.clock import StepClock, measured_interval
-from pbsmc_robot.controllers.disturbance_observer import MomentumResidual
+from pbsmc_robot.controllers.contract import ControllerBase
+from pbsmc_robot.controllers.contract import Sample as _Sample
 from pbsmc_robot.controllers.step import ControlStep
-from pbsmc_robot.discretization import ImplicitStep, positive_seconds
+from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.dynamics_data import DynamicsTerms
 from pbsmc_robot.exceptions import (
     DimensionError,
-    ImplausibleInputWarning,
     LambdaNotPositiveWarning,
-    NonFiniteError,
     ParameterError,
     PbsmcError,
     PbsmcWarning,
 )
-from pbsmc_robot.guards import InputGuard, as_input_guard, as_limit
+from pbsmc_robot.limits import Limits
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.observers.balance import momentum_balance
+from pbsmc_robot.observers.momentum_residual import MomentumResidual
 from pbsmc_robot.potentials import PYTHON, Potential
 from pbsmc_robot.state_vector import StateSnapshot, join_snapshots, split_values
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
 from pbsmc_robot.trajectories import Trajectory
 from pbsmc_robot.transform import factor_code
 
-_Limit = float | np.ndarray | None
-_Guard = InputGuard | str | None
-_Sample = tuple[np.ndarray, np.ndarray, np.ndarray]
-"""A trajectory sample ``(q_d, qd_d, qdd_d)``."""
 _Timing = tuple[int, float, float]
 """A step's flags, the estimate's interval and the rate limit's (:meth:`~.clock.StepClock.plan`)."""
 
 _cholesky_solve = pin.cholesky.solve
 
-_as_float = np.asarray
-"""``np.asarray(x, float)`` with the dtype positional: 70 ns against 250 ns as a keyword (measured, numpy 2)."""
 
+class TrackingController(ControllerBase):
+    """The compiled momentum-coordinate tracking laws (PBSMC, KPES) on the :class:`.ControllerBase` contract.
 
-class TrackingController(ABC):
-    """Shared machinery of the momentum-coordinate tracking laws (PBSMC, KPES).
-
-    Subclasses fix the law code and its parameters. Each controller owns its workspace
+    Subclasses fix the law code and its parameters. The compiled kernel applies the input guard
+    and the torque and rate limits inside the step (the rule of
+    :func:`~pbsmc_robot.kernels.limits.clamp_torque`), from the values :meth:`_fill_limits` writes
+    into the workspace. Each controller owns its workspace
     and its own ``pin.Data`` (:meth:`~pbsmc_robot.model.RobotModel.dynamics_data`), so
     controllers on one :class:`RobotModel` can run in different threads; one controller
     must not be called from two threads at once.
@@ -91,61 +88,39 @@ class TrackingController(ABC):
         *,
         period: float,
         implicit_step: ImplicitStep | None = None,
-        torque_limit: float | np.ndarray | None = None,
-        torque_rate_limit: float | np.ndarray | None = None,
-        input_guard: InputGuard | str | None = None,
-        hold_stale: bool = True,
-        momentum_observer: ArrayLike | None = None,
+        limits: Limits | None = None,
+        residual_gain: ArrayLike | None = None,
     ) -> None:
         """Shared set-up: ``period`` (s) is the control period h; ``implicit_step`` the implicit law's step.
 
-        The limits, the guard, ``hold_stale`` and ``momentum_observer`` are those of
-        :class:`~pbsmc_robot.PBSMCController`.
+        ``limits`` and ``residual_gain`` are those of :class:`~pbsmc_robot.PBSMCController`.
         """
-        _check_parts(robot, trajectory, surface, potential)
-        self.robot = robot
-        self.trajectory = trajectory
+        super().__init__(
+            robot, trajectory, period=period if implicit_step is None else implicit_step.period, limits=limits
+        )
+        _check_parts(robot, surface, potential)
         self.surface = surface
         self.potential = potential
         self.factor = factor
         self._factor_code = factor_code(factor)
         self._implicit_step = implicit_step
-        self._period = positive_seconds("period", period if implicit_step is None else implicit_step.period)
-        self._set_limits_and_guard(torque_limit, torque_rate_limit, input_guard)
         self._allocate_workspace()
         self._config = self._configuration()
         self._last_step = self._step_record()
-        self._start_loop_state(hold_stale)
+        self._start_loop_state()
         self._bind_dynamics()
-        self._observer = (
-            None if momentum_observer is None else MomentumResidual(robot, momentum_observer, period=self._period)
-        )
+        self._observer = None if residual_gain is None else MomentumResidual(robot, residual_gain, period=self._period)
         self._sample_trajectory(0.0)
 
     # ------------------------------------------------------------- set-up steps
-    def _set_limits_and_guard(self, torque_limit: _Limit, torque_rate_limit: _Limit, guard: _Guard) -> None:
-        n = self.robot.nv
-        self.torque_limit = as_limit(torque_limit, "torque_limit", n, "N m")
-        """Torque limit ``(nv,)`` (N m) the commanded torque never exceeds, or None."""
-        self.torque_rate_limit = as_limit(torque_rate_limit, "torque_rate_limit", n, "N m/s")
-        """Torque-rate limit ``(nv,)`` (N m/s) between consecutive commands, or None."""
-        self.input_guard = as_input_guard(guard)
-        """The :class:`~pbsmc_robot.guards.InputGuard` of the measured state."""
-        self._bounds = self.input_guard.bounds(self.robot)
-
     def _allocate_workspace(self) -> None:
         """The workspace (:mod:`pbsmc_robot.kernels.workspace`) with what is set once: D0, K, the limits, the guard."""
-        robot, bounds, n = self.robot, self._bounds, self.robot.nv
+        robot, n = self.robot, self.robot.nv
         self._mats, self._vecs = law.allocate(n)
         ws = self._ws = law.views(self._mats, self._vecs)
         ws.momentum.damping[:] = robot.damping
         ws.phi_eta[:] = np.eye(n)
-        ws.torque_max[:] = np.inf if self.torque_limit is None else self.torque_limit
-        ws.torque_rate_max[:] = np.inf if self.torque_rate_limit is None else self.torque_rate_limit
-        ws.velocity_max[:] = bounds.velocity_max
-        ws.position_lower[:] = bounds.position_lower
-        ws.position_upper[:] = bounds.position_upper
-        ws.position_index[:] = bounds.position_index
+        self._fill_limits(ws)
         if isinstance(self.surface, LinearSurface):
             ws.phi_q[:] = self.surface.K
         self._fused = isinstance(self.surface, LinearSurface) and self.potential.kind != PYTHON
@@ -154,6 +129,19 @@ class TrackingController(ABC):
         self._saved_mats = self._mats.copy()
         self._saved_vecs = self._vecs.copy()
         self._saved_ws = law.views(self._saved_mats, self._saved_vecs)
+
+    def _fill_limits(self, ws: Any) -> None:
+        """Write the limits into ``ws`` (the law's workspace views): the one place the kernel reads them from.
+
+        The torque and rate limits (:class:`~pbsmc_robot.limits.TorqueLimits`) and the guard's bounds.
+        """
+        limits, bounds = self._torque_limits, self._bounds
+        ws.torque_max[:] = limits.torque_max
+        ws.torque_rate_max[:] = limits.rate_max
+        ws.velocity_max[:] = bounds.velocity_max
+        ws.position_lower[:] = bounds.position_lower
+        ws.position_upper[:] = bounds.position_upper
+        ws.position_index[:] = bounds.position_index
 
     def _configuration(self) -> np.ndarray:
         """The kernels' record (:data:`pbsmc_robot.law.CONFIG`) of this controller's choices."""
@@ -165,7 +153,7 @@ class TrackingController(ABC):
             self._factor_code, self.potential.record,
             phi_q_diagonal=diagonal, euclidean=self.robot.is_euclidean, implicit=step is not None, period=self._period,
             horizon=horizon, disturbance_gain=gain,
-            torque_limited=self.torque_limit is not None, rate_limited=self.torque_rate_limit is not None,
+            torque_limited=self._torque_limits.torque_limited, rate_limited=self._torque_limits.rate_limited,
             guard_velocity=guarded and bounds.checks_velocity, guard_position=guarded and bounds.checks_position,
             guard_raise=guard.policy == "raise",
         )  # fmt: skip
@@ -180,21 +168,11 @@ class TrackingController(ABC):
             disturbance_estimate=ws.dhat if implicit_law else None, torque_delta=ws.limit_delta,
         )  # fmt: skip
 
-    def _start_loop_state(self, hold_stale: bool) -> None:
-        """The clock, the stale-sample test and the counters."""
+    def _start_loop_state(self) -> None:
+        """The clock and the law's own counter (the shared ones are :class:`.ControllerBase`'s)."""
         self._clock = StepClock(self._period, estimates=self._implicit_step is not None)
-        self._hold_stale = bool(hold_stale)
-        self._last_sample = (b"", b"")
-        self._zero_sample = bytes(8 * self.robot.nv)
-        self._moving = False
-        self.stale_samples = 0
-        """Calls whose sample repeated the previous one bit for bit while moving (held, ``hold_stale``)."""
         self.lambda_violations = 0
         """Number of control steps at which Lambda~ was found not positive definite."""
-        self.implausible_inputs = 0
-        """Steps whose measured state broke the input guard (``"warn"`` policy; ``"raise"`` fails them)."""
-        self.limited_steps = 0
-        """Steps whose torque the torque or rate limit changed."""
 
     def _bind_dynamics(self) -> None:
         """The controller's own ``pin.Data`` and what the step reads of the model."""
@@ -209,11 +187,6 @@ class TrackingController(ABC):
         self._update_terms = self._dynamics.update
 
     @property
-    def period(self) -> float:
-        """Control period h, s: the interval the simulator and a real loop call the controller at."""
-        return self._period
-
-    @property
     def clock_restarts(self) -> int:
         """Calls that restarted the implicit law's estimate because of their timing (:mod:`.clock`)."""
         return self._clock.restarts
@@ -223,12 +196,12 @@ class TrackingController(ABC):
         self._saved_mats[:] = self._mats
 
     @property
-    def momentum_observer(self) -> MomentumResidual | None:
-        """The controller's generalized-momentum observer (:mod:`.disturbance_observer`), or None (off)."""
+    def momentum_residual(self) -> MomentumResidual | None:
+        """The controller's generalized-momentum residual (:mod:`pbsmc_robot.observers.momentum_residual`), or None."""
         return self._observer
 
     @property
-    def momentum_residual(self) -> np.ndarray | None:
+    def residual(self) -> np.ndarray | None:
         r"""The last step's :math:`\hat r \approx \tau_{ext}` ``(nv,)``, N m (a copy), or None without the observer.
 
         The law ran with :math:`g(q) - \hat r` in place of :math:`g(q)`, so the command carries
@@ -242,24 +215,9 @@ class TrackingController(ABC):
         return self._last_step
 
     # ---------------------------------------------------------------- public
-    def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
-        """Joint torque ``(nv,)`` (N m) at configuration q, momentum p (``p = M v``), time t.
-
-        Raises:
-            DimensionError: q not ``(nq,)``, p not ``(nv,)``, or a trajectory sample of wrong shape.
-            NonFiniteError: NaN or inf in the inputs.
-            SingularInertiaError: M(q) not positive definite.
-        """
-        return self._step(q, p, t, velocity_given=False).copy()
-
-    def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
-        """Joint torque ``(nv,)`` from joint velocities v (rad/s) instead of momenta."""
-        return self._step(q, v, t, velocity_given=True).copy()
-
-    def reset(self) -> None:
-        """Forget the previous step: a fresh start (the estimates at zero, the rate limit's reference g(q))."""
+    def _reset_law(self) -> None:
+        """The estimates at zero, the clock fresh (the rate limit's reference g(q)), the residual at zero."""
         self._clock.reset()
-        self._last_sample = (b"", b"")
         if self._observer is not None:
             self._observer.reset()
 
@@ -286,37 +244,13 @@ class TrackingController(ABC):
         momentum.d_matrix(self._factor_code, self._ws.momentum, self._terms.C, out)
         return out
 
-    def _sample_trajectory(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        try:
-            q_d, qd_d, qdd_d = self.trajectory(t)
-        except (TypeError, ValueError) as exc:
-            raise ParameterError(f"a trajectory must return (q_d, qd_d, qdd_d): {exc}") from exc
-        q_d = _as_float(q_d, float)
-        qd_d = _as_float(qd_d, float)
-        qdd_d = _as_float(qdd_d, float)
-        if q_d.shape != self._shape_q or qd_d.shape != self._shape_v or qdd_d.shape != self._shape_v:
-            for name, arr, shape in (
-                ("trajectory q_d", q_d, self._shape_q),
-                ("trajectory qd_d", qd_d, self._shape_v),
-                ("trajectory qdd_d", qdd_d, self._shape_v),
-            ):
-                if arr.shape != shape:
-                    raise DimensionError(name, shape, arr.shape)
-        return q_d, qd_d, qdd_d
-
     def _step(self, q: np.ndarray, x: np.ndarray, t: float, velocity_given: bool) -> np.ndarray:
-        q = _as_float(q, float)
-        x = _as_float(x, float)
-        if q.shape != self._shape_q:
-            raise DimensionError("q", self._shape_q, q.shape)
-        if x.shape != self._shape_v:
-            raise DimensionError("v" if velocity_given else "p", self._shape_v, x.shape)
-        if not math.isfinite(t):
-            raise NonFiniteError("t", [0])
+        q, x = self._inputs(q, x, t, velocity_given)
         q_d, qd_d, qdd_d = self._sample_trajectory(t)
-        if self._hold_stale:
+        stale = self._stale
+        if stale.enabled:
             sample = (x.tobytes(), q.tobytes())
-            if self._moving and sample == self._last_sample and t > self._clock.t_command:  # type: ignore[operator]
+            if stale.is_stale(sample, t, self._clock.t_command):
                 self.stale_samples += 1
                 self._clock.hold(t)
                 return self._ws.tau
@@ -355,23 +289,22 @@ class TrackingController(ABC):
             raise
         clock.commit(t, flags, dt, dt_command)
         self._last_step.q_d = q_d
-        if self._hold_stale:
-            self._last_sample = sample
-            self._moving = sample[0] != self._zero_sample  # bytes, not x.any(): a numpy reduction costs 1 us
+        if stale.enabled:
+            stale.record(sample)
         return self._ws.tau
 
     def _observe(
         self, terms: DynamicsTerms, q: np.ndarray, x: np.ndarray, t: float, velocity_given: bool, flags: int
     ) -> DynamicsTerms:
-        r"""Advance the momentum observer to this sample; ``terms`` with :math:`g - \hat r` in place of g.
+        r"""Advance the momentum residual to this sample; ``terms`` with :math:`g - \hat r` in place of g.
 
-        The observer (:class:`~.disturbance_observer.MomentumResidual`, its exact first-order step)
+        The residual (:class:`~pbsmc_robot.observers.momentum_residual.MomentumResidual`, its exact first-order step)
         reads :math:`p` (measured, or :math:`M v = U D U^\top v`) and :math:`\beta = C^\top v - g - D_0 v` from
         this step's terms and the torque held since the last committed step (``ws.tau``: the
         command after the limits, or the held one over stale samples). A repeat (same t) reuses
         the residual of the step it repeats; a restart of the clock (a gap or time going
         backwards) keeps the residual and starts the balance at this sample
-        (:meth:`~.disturbance_observer.MomentumResidual.anchor`); a fresh start has r = 0.
+        (:meth:`~pbsmc_robot.observers.momentum_residual.MomentumResidual.anchor`); a fresh start has r = 0.
         """
         observer = self._observer
         assert observer is not None
@@ -381,7 +314,7 @@ class TrackingController(ABC):
             v = x if velocity_given else _cholesky_solve(self._pin_model, self._dynamics.data, x)
             # p = M v from this step's U D U^T (2.6 us; np.triu to symmetrize M costs 14 us)
             p = terms.U @ (terms.D * (terms.U.T @ v)) if velocity_given else x.copy()
-            beta = terms.C.T @ v - terms.g - self.robot.damping * v
+            beta = momentum_balance(terms.C, v, terms.g, self.robot.damping)
             observer.advance(t, p, beta, self._ws.tau)
         return terms._replace(g=terms.g - observer.residual)
 
@@ -409,7 +342,7 @@ class TrackingController(ABC):
         (q_d, qd_d, qdd_d), (flags, dt, dt_command), kernels = sample, timing, self._law
         storage = (self._config, self._mats, self._vecs)
         status = int(kernels.momentum(terms.M, terms.U, terms.D, terms.C, q, x, velocity_given, qd_d, *storage))
-        if status & law.STATUS_FAILED or (status and self.input_guard.policy == "raise"):
+        if status & law.STATUS_FAILED or (status and self._limits.input_guard.policy == "raise"):
             return status
         try:
             if not self._surface_and_potential(q, q_d):
@@ -478,16 +411,11 @@ class TrackingController(ABC):
         if status == law.STATUS_LIMITED:
             self.limited_steps += 1
             return
-        inputs = [("q", q), ("v" if velocity_given else "p", x)]
-        inputs += list(zip(("trajectory q_d", "trajectory qd_d", "trajectory qdd_d"), sample, strict=True))
-        for name, arr in inputs:
-            arr = np.asarray(arr, dtype=float)
-            if not np.all(np.isfinite(arr)):
-                raise NonFiniteError(name, np.flatnonzero(~np.isfinite(arr)))
+        self._check_finite(q, x, velocity_given, sample)
         if status & momentum.STATUS_SINGULAR:
             raise self._dynamics.singular_inertia_error()
         if status & law.STATUS_IMPLAUSIBLE:
-            self._implausible(q, t)
+            self._guard_violation(q, t)
         if status & momentum.STATUS_NONFINITE:
             raise PbsmcError(
                 f"the control law produced a non-finite torque at t = {t} from finite inputs "
@@ -505,21 +433,12 @@ class TrackingController(ABC):
         if status & law.STATUS_LIMITED:
             self.limited_steps += 1
 
-    def _implausible(self, q: np.ndarray, t: float) -> None:
-        """Raise :class:`ImplausibleInputError` (policy ``"raise"``), or warn once and count (``"warn"``)."""
+    def _guard_violation(self, q: np.ndarray, t: float) -> None:
+        """The kernel's guard flag: the bounds' error, raised or warned (:meth:`.ControllerBase._implausible`)."""
         error = self._bounds.violation(q, self._ws.momentum.v, self.robot.joint_names)
         if error is None:  # the same comparisons as the kernel's: unreachable
             raise PbsmcError("the input guard's kernel test and its numpy test disagree")
-        if self.input_guard.policy == "raise":
-            raise error
-        self.implausible_inputs += 1
-        if self.implausible_inputs == 1:
-            warnings.warn(
-                f"{error} at t = {t:.6g}; the torque was computed from it ({self.input_guard!r}). Warned once per "
-                "controller; the count is in controller.implausible_inputs",
-                ImplausibleInputWarning,
-                stacklevel=5,
-            )
+        self._implausible(error, t, stacklevel=5)
 
     def _count_lambda_violation(self, t: float) -> None:
         self.lambda_violations += 1
@@ -539,20 +458,11 @@ class TrackingController(ABC):
                 stacklevel=5,
             )
 
-    def _limits_repr(self) -> str:
-        parts = []
-        for name, value in (("torque_limit", self.torque_limit), ("torque_rate_limit", self.torque_rate_limit)):
-            if value is not None:
-                parts.append(f", {name}={value.tolist() if np.ptp(value) else float(value[0])!r}")
-        if self.input_guard != InputGuard():
-            parts.append(f", input_guard={self.input_guard!r}")
-        return "".join(parts)
-
     def _observer_repr(self) -> str:
         if self._observer is None:
             return ""
         gain = self._observer.gain
-        return f", momentum_observer={gain.tolist() if np.ptp(gain) else float(gain[0])!r}"
+        return f", residual_gain={gain.tolist() if np.ptp(gain) else float(gain[0])!r}"
 
     # ---------------------------------------------------------------- state (pbsmc_robot.state_vector)
     _DYNAMIC_FIELDS = ("dhat", "sigma", "sigma_rate", "tau")
@@ -571,14 +481,11 @@ class TrackingController(ABC):
         if self._implicit_step is not None:  # the explicit law reads none of them
             mask[self._dynamic_rows()] = True
         matrices = np.concatenate([m.ravel() for m in law.committed_matrices(self._saved_ws)])
-        x_bytes, q_bytes = self._last_sample
-        sample = np.concatenate([np.frombuffer(x_bytes), np.frombuffer(q_bytes)]) if x_bytes else np.zeros(0)
-        blank = np.full(self.robot.nv + self.robot.nq, np.nan)
         counters = [self.stale_samples, self.lambda_violations, self.implausible_inputs, self.limited_steps]
         parts = [
             StateSnapshot(vecs.ravel(), mask.ravel()), StateSnapshot.of([(matrices, False)]), self._clock.snapshot(),
-            StateSnapshot.of([(float(bool(x_bytes)), False), (sample if x_bytes else blank, False),
-                              (float(self._moving), False), (np.array(counters, dtype=float), False)]),
+            StateSnapshot.of([*self._stale.values(self.robot.nv, self.robot.nq),
+                              (np.array(counters, dtype=float), False)]),
         ]  # fmt: skip
         if self._observer is not None:
             parts.append(self._observer.snapshot())
@@ -599,9 +506,7 @@ class TrackingController(ABC):
             offset += target.size
         self._roll_back()  # the current workspace from the saved copy
         self._clock.restore(pieces[2])
-        sample = pieces[4]
-        self._last_sample = (sample[:nv].tobytes(), sample[nv:].tobytes()) if pieces[3][0] != 0.0 else (b"", b"")
-        self._moving = bool(pieces[5][0])
+        self._stale.restore(pieces[3][0], pieces[4], pieces[5][0], nv)
         self.stale_samples, self.lambda_violations, self.implausible_inputs, self.limited_steps = (
             int(c) for c in pieces[6]
         )
@@ -624,7 +529,7 @@ class TrackingController(ABC):
         vecs, rows = self._saved_vecs, []
         stride = vecs.strides[0]
         start = vecs.__array_interface__["data"][0]
-        limited = self.torque_limit is not None or self.torque_rate_limit is not None
+        limited = self._torque_limits.active
         for name in self._DYNAMIC_FIELDS if limited else self._DYNAMIC_FIELDS[:-1]:
             view = getattr(self._saved_ws, name)
             rows.append((view.__array_interface__["data"][0] - start) // stride)
@@ -634,15 +539,11 @@ class TrackingController(ABC):
     def __repr__(self) -> str: ...
 
 
-def _check_parts(robot: RobotModel, trajectory: Trajectory, surface: SlidingSurface, potential: Potential) -> None:
-    """The types and sizes a controller is built from (ParameterError, or DimensionError for the surface's size)."""
-    if not isinstance(robot, RobotModel):
-        raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
+def _check_parts(robot: RobotModel, surface: SlidingSurface, potential: Potential) -> None:
+    """The surface's and the potential's types and size (ParameterError, or DimensionError for the surface's size)."""
     if not isinstance(surface, SlidingSurface):
         raise ParameterError(f"surface must be a SlidingSurface, got {type(surface).__name__}")
     if not isinstance(potential, Potential):
         raise ParameterError(f"potential must be a Potential, got {type(potential).__name__}")
-    if not callable(trajectory):
-        raise ParameterError("trajectory must be callable: t -> (q_d, qd_d, qdd_d)")
     if surface.n != robot.nv:
         raise DimensionError("surface", (robot.nv,), (surface.n,), "surface size must equal nv")

@@ -24,7 +24,7 @@ from pbsmc_robot._arrays import as_square_matrix
 from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.discretization import DEFAULT_PERIOD
 from pbsmc_robot.exceptions import ParameterError, PbsmcWarning
-from pbsmc_robot.guards import InputGuard
+from pbsmc_robot.limits import Limits
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import Potential
 from pbsmc_robot.surfaces import SlidingSurface
@@ -39,7 +39,8 @@ class KPESController(TrackingController):
         damping: :math:`D_d`, scalar, ``(nv,)`` diagonal or ``(nv, nv)``; asymptotic
             stability needs :math:`D_d + D_d^\top \succ 0` (``condition_thm1_posDd``).
         period: Control period h, s (default 1e-3, 1 kHz): what the simulator and the rate limit read.
-        torque_limit, torque_rate_limit, input_guard, hold_stale: As :class:`PBSMCController`.
+        limits: The limits, the guard and stale holding (:class:`~pbsmc_robot.limits.Limits`), as
+            :class:`PBSMCController`.
 
     Raises:
         ParameterError: :math:`D_d + D_d^\top` not positive definite.
@@ -60,15 +61,9 @@ class KPESController(TrackingController):
         factor: str = "cholesky",
         *,
         period: float = DEFAULT_PERIOD,
-        torque_limit: float | np.ndarray | None = None,
-        torque_rate_limit: float | np.ndarray | None = None,
-        input_guard: InputGuard | str | None = None,
-        hold_stale: bool = True,
+        limits: Limits | None = None,
     ) -> None:
-        super().__init__(
-            robot, trajectory, surface, potential, factor, period=period, torque_limit=torque_limit,
-            torque_rate_limit=torque_rate_limit, input_guard=input_guard, hold_stale=hold_stale,
-        )  # fmt: skip
+        super().__init__(robot, trajectory, surface, potential, factor, period=period, limits=limits)
         if not potential.is_smooth:
             warnings.warn(
                 f"KPES (Lemma 1, lem_genKPES) needs a continuously differentiable U; {potential!r} is not, "

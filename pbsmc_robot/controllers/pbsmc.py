@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.discretization import DEFAULT_DISCRETIZATION, Discretization, ImplicitStep, as_discretization
-from pbsmc_robot.guards import InputGuard
+from pbsmc_robot.limits import Limits
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import Potential
 from pbsmc_robot.surfaces import SlidingSurface
@@ -48,23 +48,15 @@ class PBSMCController(TrackingController):
             The implicit law advances its estimate over the interval the calls' own times give,
             when it lies within 0.5 h to 10 h (:data:`pbsmc_robot.controllers.clock.ADVANCE_BAND`);
             any other spacing restarts the estimate, counted in ``clock_restarts`` and warned once.
-        torque_limit: Torque limit per joint (N m, or N for a prismatic joint; scalar or
-            ``(nv,)``, inf: none) that the commanded torque never exceeds. Default None.
-        torque_rate_limit: Torque-rate limit per joint (N m/s; scalar or ``(nv,)``): each
-            command lies within ``torque_rate_limit * dt`` of the previous one (dt: the measured
-            interval; the first command after a start or :meth:`reset` within
-            ``torque_rate_limit * period`` of g(q)). Default None.
-        input_guard: What an implausible measurement does (:class:`~pbsmc_robot.guards.InputGuard`,
-            a policy name ``"raise"``, ``"warn"``, ``"off"``, or None for the default guard:
-            velocities beyond twice the URDF limits and q beyond the joint ranges by 0.1 rad raise).
-        hold_stale: A sample that repeats the previous call's q and velocity (or momentum) bit for
-            bit, while moving (nonzero velocity), at a later time, is stale (a sensor dropout: a
-            real encoder and velocity filter never repeat exactly while the arm moves). With
-            ``hold_stale`` (default True) the controller then returns its last command unchanged,
-            counts it in ``stale_samples``, and the next fresh sample advances the estimate over
-            the whole interval the held torque acted. False: stale samples are computed as any other.
-        momentum_observer: :math:`K_O` (1/s, scalar or ``(nv,)``) of a generalized-momentum observer
-            (:class:`~pbsmc_robot.controllers.disturbance_observer.MomentumResidual`, De Luca and
+        limits: The torque limit (N m), the torque-rate limit (N m/s; the first command after a
+            start or :meth:`reset` within ``rate * period`` of g(q)), the input guard (by default
+            velocities beyond twice the URDF limits and q beyond the joint ranges by 0.1 rad raise)
+            and stale holding (a sample that repeats the previous call's q and velocity bit for bit
+            while moving is held, counted in ``stale_samples``, and the next fresh sample advances
+            the estimate over the whole interval the held torque acted): a
+            :class:`~pbsmc_robot.limits.Limits`, or None (no limit, the default guard, stale held).
+        residual_gain: :math:`K_O` (1/s, scalar or ``(nv,)``) of a generalized-momentum residual
+            (:class:`~pbsmc_robot.observers.momentum_residual.MomentumResidual`, De Luca and
             Mattone 2003) the controller advances every step with the measured state and the torque
             it commanded (after its limits); the law then runs with :math:`g(q) - \hat r` in place of
             :math:`g(q)`, so the command carries :math:`-\hat r` and the limits hold on the total
@@ -72,8 +64,9 @@ class PBSMCController(TrackingController):
             disturbance :math:`d = \Phi_\eta T^\top\tau_{ext}`: with ``disturbance_gain=0`` it replaces
             the one-sample estimate, with alpha > 0 that estimate sees only what the observer leaves
             (docs/math.md, "The momentum observer as the estimate"). The residual is
-            :attr:`momentum_residual`; on a fresh start (the first call, :meth:`reset`) it is zero, so
-            the first command's rate-limit reference stays g(q). Default None: no observer.
+            :attr:`residual` (the object: :attr:`momentum_residual`); on a fresh start (the first
+            call, :meth:`reset`) it is zero, so the first command's rate-limit reference stays g(q).
+            Default None: no residual.
 
     The limits act inside the control step; the implicit law's estimate is formed from the
     torque actually commanded, so it does not wind up on a limited torque (docs/deployment.md).
@@ -98,11 +91,8 @@ class PBSMCController(TrackingController):
         factor: str = "cholesky",
         discretization: Discretization = DEFAULT_DISCRETIZATION,
         *,
-        torque_limit: float | np.ndarray | None = None,
-        torque_rate_limit: float | np.ndarray | None = None,
-        input_guard: InputGuard | str | None = None,
-        hold_stale: bool = True,
-        momentum_observer: ArrayLike | None = None,
+        limits: Limits | None = None,
+        residual_gain: ArrayLike | None = None,
     ) -> None:
         step = as_discretization(discretization)
         implicit_step = step if isinstance(step, ImplicitStep) else None
@@ -110,8 +100,7 @@ class PBSMCController(TrackingController):
         """How the law is sampled (:class:`~pbsmc_robot.ImplicitStep` or :class:`~pbsmc_robot.ExplicitStep`)."""
         super().__init__(
             robot, trajectory, surface, potential, factor, implicit_step=implicit_step, period=step.period,
-            torque_limit=torque_limit, torque_rate_limit=torque_rate_limit, input_guard=input_guard,
-            hold_stale=hold_stale, momentum_observer=momentum_observer,
+            limits=limits, residual_gain=residual_gain,
         )  # fmt: skip
 
     @classmethod

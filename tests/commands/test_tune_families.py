@@ -34,7 +34,7 @@ from pbsmc_apps.studies.law_tuning.families import (
     parse_families,
 )
 from pbsmc_apps.studies.law_tuning.family_report import families_document, family_lines, margin, ranking
-from pbsmc_robot.controllers.baselines import (
+from pbsmc_robot.controllers import (
     BoundaryLayerSMC,
     ComputedTorqueController,
     ComputedTorqueGMO,
@@ -80,7 +80,7 @@ def test_each_baseline_candidate_builds_its_campaign_controller_with_the_stated_
             assert np.allclose(getattr(controller, name), value * np.eye(2)), (family, name)
         assert controller.torque_rate_limit is None  # the setup has no law limit
     gmo = BaselineCandidate("ct-gmo", w, 3.0).controller(setup, robot)
-    assert isinstance(gmo, ComputedTorqueGMO) and np.allclose(gmo.observer.gain, 3.0 * w)
+    assert isinstance(gmo, ComputedTorqueGMO) and np.allclose(gmo.momentum_residual.gain, 3.0 * w)
     assert BaselineCandidate("ct-gmo", w, 3.0).params(1e-3) == {"bandwidth": w, "observer_ratio": 3.0, "kp": w**2,
                                                                 "kd": 2 * w, "observer_gain": 3.0 * w}  # fmt: skip
     smc = BaselineCandidate("smc", w, 0.3).controller(setup, robot)
@@ -261,8 +261,8 @@ def test_the_pbsmc_grid_compares_the_one_sample_estimate_with_the_momentum_obser
     assert len(grid) == 2 and [c.momentum_observer for c in grid.candidates()] == [None, 50.0]
     assert grid.as_dict()["momentum_observer"] == [None, 50.0] and "momentum_observer" not in CandidateGrid().as_dict()
     plain, observed = grid.candidates()
-    assert setup.controller(plain).momentum_observer is None
-    assert np.allclose(setup.controller(observed).momentum_observer.gain, 50.0)
+    assert setup.controller(plain).momentum_residual is None
+    assert np.allclose(setup.controller(observed).momentum_residual.gain, 50.0)
     assert observed.label.endswith(" K_O=50") and observed.params(1e-3)["momentum_observer"] == 50.0
     assert "momentum_observer" not in plain.params(1e-3)
     with ThreadPoolExecutor(2) as pool:
@@ -271,7 +271,7 @@ def test_the_pbsmc_grid_compares_the_one_sample_estimate_with_the_momentum_obser
     without, with_observer = (s.worst_rmse for s in result.summaries)
     assert with_observer < 0.5 * without, (without, with_observer)
     args = build_parser().parse_args(shlex.split(simulate_command(result, 1, "--robot planar", 0.3))[1:])
-    assert args.momentum_observer == 50.0 and args.disturbance_gain == 0.0
+    assert args.momentum_residual == 50.0 and args.disturbance_gain == 0.0
     with pytest.raises(ParameterError, match="K_O"):
         CandidateGrid(momentum_observers=(-1.0,))
     with pytest.raises(ParameterError, match="K_O"):

@@ -9,7 +9,7 @@ from conftest import ARMS, load_arm
 
 import pbsmc_robot as pr
 from pbsmc_robot import DimensionError, NonFiniteError, ParameterError, RobotModel
-from pbsmc_robot.controllers.baselines import (
+from pbsmc_robot.controllers import (
     BoundaryLayerSMC,
     ComputedTorqueController,
     PDGravityController,
@@ -50,7 +50,7 @@ def test_computed_torque_gives_linear_error_dynamics(name: str, rng: np.random.G
     robot = load_arm(name)
     traj = trajectory(robot)
     kp, kd = np.linspace(20, 40, robot.nv), np.linspace(5, 9, robot.nv)
-    ctrl = ComputedTorqueController(robot, traj, kp, kd, input_guard="off")
+    ctrl = ComputedTorqueController(robot, traj, kp, kd, limits=pr.Limits(guard="off"))
     q, v, t = random_state(robot, rng)
     (e, de), rate = flow(robot, ctrl, q, v, t, lambda qs, vs, ts: np.stack(errors(robot, traj, qs, vs, ts)))
     np.testing.assert_allclose(rate[1], -kd * de - kp * e, atol=1e-5 * max(1.0, np.abs(kp * e).max()))
@@ -62,7 +62,7 @@ def test_pd_gravity_storage_decreases_by_damping(name: str, rng: np.random.Gener
     robot = load_arm(name)
     target = robot.integrate(robot.neutral(), 0.2 * np.ones(robot.nv))
     kp, kd = 30.0, 4.0
-    ctrl = PDGravityController(robot, pr.ConstantTrajectory(target, robot.nv), kp, kd, input_guard="off")
+    ctrl = PDGravityController(robot, pr.ConstantTrajectory(target, robot.nv), kp, kd, limits=pr.Limits(guard="off"))
     q, v, t = random_state(robot, rng)
 
     def storage(qs: np.ndarray, vs: np.ndarray, ts: float) -> float:
@@ -82,7 +82,7 @@ def test_slotine_li_closed_loop(name: str, rng: np.random.Generator) -> None:
     robot = load_arm(name)
     traj = trajectory(robot)
     slope, kd = 3.0, 5.0
-    ctrl = SlotineLiController(robot, traj, slope, kd, input_guard="off")
+    ctrl = SlotineLiController(robot, traj, slope, kd, limits=pr.Limits(guard="off"))
     q, v, t = random_state(robot, rng)
 
     def s_of(qs: np.ndarray, vs: np.ndarray, ts: float) -> np.ndarray:
@@ -101,7 +101,7 @@ def test_boundary_layer_smc_reaching_law(name: str, rng: np.random.Generator) ->
     robot = load_arm(name)
     traj = trajectory(robot)
     ctrl = BoundaryLayerSMC(
-        robot, traj, slope=2.0, gain=np.linspace(5, 10, robot.nv), boundary_layer=0.5, input_guard="off"
+        robot, traj, slope=2.0, gain=np.linspace(5, 10, robot.nv), boundary_layer=0.5, limits=pr.Limits(guard="off")
     )
     q, v, t = random_state(robot, rng)
     s, rate = flow(robot, ctrl, q, v, t, ctrl.sliding_variable)

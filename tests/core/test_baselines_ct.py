@@ -14,13 +14,16 @@ import pbsmc_robot as pr
 from pbsmc_apps.studies import campaign
 from pbsmc_apps.studies.campaign import tuning
 from pbsmc_robot import ParameterError, RobotModel
-from pbsmc_robot.controllers import ComputedTorqueGMO, ComputedTorqueIntegral, MomentumResidual, pd_gravity_gains
-from pbsmc_robot.controllers.baselines import (
-    PD_MARGIN,
+from pbsmc_robot.controllers import (
     ComputedTorqueController,
+    ComputedTorqueGMO,
+    ComputedTorqueIntegral,
     PDGravityController,
+    pd_gravity_gains,
     sample_inertias,
 )
+from pbsmc_robot.controllers.pd_gravity import PD_MARGIN
+from pbsmc_robot.observers.momentum_residual import MomentumResidual
 from pbsmc_robot.simulation import StepDisturbance, perturbed_model, simulate
 
 PLANAR_TARGET = np.array([0.6, -0.8])
@@ -95,7 +98,7 @@ def test_ct_integral_anti_windup_holds_the_integral_while_the_torque_saturates()
     traj = pr.ConstantTrajectory(PLANAR_TARGET)
     q0 = PLANAR_TARGET - 0.3
     limit = np.array([5.0, 1.25])
-    guarded = ComputedTorqueIntegral.from_bandwidth(planar, traj, 5.0, torque_limit=limit)
+    guarded = ComputedTorqueIntegral.from_bandwidth(planar, traj, 5.0, limits=pr.Limits(torque=limit))
     held = simulate(planar, guarded, 3.0, q0=q0, feedback="velocity")
     blind = ComputedTorqueIntegral.from_bandwidth(planar, traj, 5.0)  # limits only in the plant: it winds up
     wound = simulate(planar, blind, 3.0, q0=q0, feedback="velocity", saturate=True, torque_limit=limit)
@@ -131,8 +134,8 @@ def test_momentum_observer_converges_to_the_external_torque_at_its_rate(feedback
     assert np.abs(residual[~on]).max() < 1e-4  # 1.3e-5 N m: the trapezoid on C^T v - g - D v
     assert np.abs(residual - closed).max() < 5e-4  # 1.0e-4 N m, for d = (1, -0.4) N m
     # the controller's own estimate at its last step (0.4 s: d (1 - e^-6) on the first joint)
-    np.testing.assert_allclose(ctrl.disturbance_estimate, residual[-1], atol=1e-9)
-    np.testing.assert_allclose(ctrl.disturbance_estimate, closed[-1], atol=2e-4)
+    np.testing.assert_allclose(ctrl.residual, residual[-1], atol=1e-9)
+    np.testing.assert_allclose(ctrl.residual, closed[-1], atol=2e-4)
 
 
 def test_momentum_observer_exact_step_is_stable_where_euler_is_not() -> None:
@@ -242,4 +245,4 @@ def test_campaign_lists_both_with_the_computed_torque_bandwidth(panda_setup) -> 
         assert isinstance(ctrl, law) and ctrl.period == pytest.approx(1 / 250)
         assert pickle.loads(pickle.dumps(factory)) == factory
     assert isinstance(gmo(setup), ComputedTorqueGMO)
-    np.testing.assert_allclose(gmo(setup).observer.gain, 10 * w)
+    np.testing.assert_allclose(gmo(setup).momentum_residual.gain, 10 * w)

@@ -100,7 +100,7 @@ def test_closed_loop_identity_sigma_dot(name: str, potential: Potential, factor:
         potential,
         discretization=ExplicitStep(),
         factor=factor,
-        input_guard="off",
+        limits=pr.Limits(guard="off"),
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)  # the identity holds regardless
@@ -124,7 +124,7 @@ def test_storage_decreases_as_theorem_2_says(name: str, factor: str, rng: np.ran
         SECTION6_POTENTIALS[0],
         factor,
         discretization=ExplicitStep(),
-        input_guard="off",
+        limits=pr.Limits(guard="off"),
     )
     checked = 0
     for _ in range(8):
@@ -151,7 +151,7 @@ def test_fused_and_general_paths_agree(arm: RobotModel, rng: np.random.Generator
             NormPotential(2.0, 1.3, 2.0),
             factor,
             discretization=ExplicitStep(),
-            input_guard="off",
+            limits=pr.Limits(guard="off"),
         )
         slow = PBSMCController(
             arm,
@@ -160,7 +160,7 @@ def test_fused_and_general_paths_agree(arm: RobotModel, rng: np.random.Generator
             PythonPotential(NormPotential(2.0, 1.3, 2.0)),
             factor,
             discretization=ExplicitStep(),
-            input_guard="off",
+            limits=pr.Limits(guard="off"),
         )
         assert fast._fused and not slow._fused
         with warnings.catch_warnings():
@@ -178,7 +178,7 @@ def test_regulation_is_feedback_genPBSMC(arm: RobotModel, factor: str, rng: np.r
     potential = NormPotential(2.0, 1.3, 2.0)
     q_target = arm.integrate(arm.neutral(), 0.1 * np.ones(arm.nv))
     ctrl = PBSMCController.regulation(
-        arm, q_target, LinearSurface(K), potential, factor, discretization=ExplicitStep(), input_guard="off"
+        arm, q_target, LinearSurface(K), potential, factor, discretization=ExplicitStep(), limits=pr.Limits(guard="off")
     )
     q, v, _ = random_state(arm, rng, spread=0.2)
     p = arm.momentum_from_velocity(q, v)
@@ -207,7 +207,7 @@ def test_kpes_closed_loop(name: str, rng: np.random.Generator) -> None:
         LinearSurface(gains(robot, "cholesky")),
         potential,
         damping=damping_d,
-        input_guard="off",
+        limits=pr.Limits(guard="off"),
     )
     for _ in range(3):
         q, v, t = random_state(robot, rng)
@@ -251,7 +251,7 @@ def test_nonlinear_surface_closed_loop(name: str, factor: str, rng: np.random.Ge
         NormPotential(2.0, 1.3, 2.0),
         factor,
         discretization=ExplicitStep(),
-        input_guard="off",
+        limits=pr.Limits(guard="off"),
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)

@@ -255,7 +255,7 @@ def test_reaching_step_refuses_bad_input() -> None:
 
 def implicit(robot: pr.RobotModel, factor: str = "symmetric", potential: pr.Potential | None = None, **options):
     step = ImplicitStep(options.pop("period", 1e-3), options.pop("horizon", None), options.pop("disturbance_gain", 0.3))
-    options.setdefault("input_guard", "off")  # random states: identities, not plausible samples
+    options.setdefault("limits", pr.Limits(guard="off"))  # random states: identities, not plausible samples
     return PBSMCController(
         robot,
         trajectory(robot),
@@ -302,7 +302,7 @@ def test_closed_loop_identity_nonlinear_surface(name: str, factor: str, rng: np.
         lambda qe, ee: np.eye(n) + 0.3 * np.diag(1.0 - np.tanh(ee) ** 2),
         n,
     )
-    ctrl = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 1.0), factor, discretization=ImplicitStep(period=1e-3), input_guard="off")  # fmt: skip
+    ctrl = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 1.0), factor, discretization=ImplicitStep(period=1e-3), limits=pr.Limits(guard="off"))  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         for _ in range(3):
@@ -324,7 +324,7 @@ def test_general_path_matches_the_fused_kernel(name: str, rng: np.random.Generat
         n=robot.nv,
     )
     fused = implicit(robot, "cholesky")
-    general = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 2.0), discretization=ImplicitStep(period=1e-3), factor="cholesky", input_guard="off")  # fmt: skip
+    general = PBSMCController(robot, trajectory(robot), surface, NormPotential(2.0, 1.0, 2.0), discretization=ImplicitStep(period=1e-3), factor="cholesky", limits=pr.Limits(guard="off"))  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         q, v, _ = random_state(robot, rng, 0.3)

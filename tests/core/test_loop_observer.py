@@ -163,7 +163,7 @@ def test_jittered_timestamps_and_dropped_samples_still_track_within_the_torque_l
     within the limits.
     """
     limit = np.array([60.0, 25.0])
-    planar, trajectory, controller = planar_setup(torque_limit=limit)
+    planar, trajectory, controller = planar_setup(limits=pr.Limits(torque=limit))
     q0 = trajectory(0.0)[0] + np.array([0.05, -0.05])
     reference = SensedArm(planar, q0)
     assert reference.loop(controller).run(duration=1.0).ok  # no observer, no jitter, no drops

@@ -1,4 +1,4 @@
-"""PBSMC with the generalized-momentum observer as its disturbance estimate (``momentum_observer=K_O``).
+"""PBSMC with the generalized-momentum observer as its disturbance estimate (``residual_gain=K_O``).
 
 The external torque of a payload plant is computed independently from Pinocchio on the two models
 (:math:`\\tau_{ext} = g_{model}(q) - g_{plant}(q)` at rest); the semantics of a step (stale samples,
@@ -36,7 +36,7 @@ def pbsmc(robot: RobotModel, traj, alpha: float = 0.0, observer: float | None = 
     """The UR5 / planar law of these tests: K = 5, U = 2 ||sigma||^1.3, h' = h, Cholesky T."""
     return pr.PBSMCController(
         robot, traj, pr.LinearSurface(5.0, n=robot.nv), pr.NormPotential(2.0, 1.3, 2.0),
-        discretization=ImplicitStep(H, H, alpha), momentum_observer=observer, **options,
+        discretization=ImplicitStep(H, H, alpha), residual_gain=observer, **options,
     )  # fmt: skip
 
 
@@ -46,7 +46,7 @@ def gravity(robot: RobotModel, q: np.ndarray) -> np.ndarray:
 
 def residual(ctrl: pr.PBSMCController) -> np.ndarray:
     """The controller's last residual (its observer is on)."""
-    r = ctrl.momentum_residual
+    r = ctrl.residual
     assert r is not None
     return r
 
@@ -123,7 +123,7 @@ def test_off_is_bit_identical_to_a_controller_built_without_the_option() -> None
         pbsmc(ur5, traj, alpha=ImplicitStep(H).disturbance_gain, observer=None),
     ):
         runs.append(simulate(ur5, ctrl, 0.3, q0=traj(0.0)[0], plant=payload_plant(ur5)))
-        assert ctrl.momentum_residual is None and ctrl.momentum_observer is None
+        assert ctrl.residual is None and ctrl.momentum_residual is None
     np.testing.assert_array_equal(runs[0].tau, runs[1].tau)
     observed = simulate(ur5, pbsmc(ur5, traj, observer=50.0), 0.3, q0=traj(0.0)[0], plant=payload_plant(ur5))
     assert not np.array_equal(observed.tau, runs[0].tau)  # the option does act
@@ -141,7 +141,7 @@ def test_momentum_and_velocity_inputs_give_the_same_torque_and_residual() -> Non
         tau_p = by_p.compute(q, mass @ v, k * H)
         tau_v = by_v.compute_from_velocity(q, v, k * H)
         np.testing.assert_allclose(tau_p, tau_v, rtol=1e-9, atol=1e-9)
-    r_now = by_v.momentum_residual
+    r_now = by_v.residual
     assert r_now is not None and np.abs(r_now).max() > 1e-3  # a real estimate (the samples are no plant)
     np.testing.assert_allclose(residual(by_p), r_now, rtol=1e-8, atol=1e-9)
 
@@ -155,7 +155,7 @@ def test_a_stale_sample_does_not_advance_the_observer() -> None:
     for k, (q, v) in enumerate(samples[:10]):
         held.compute_from_velocity(q, v, k * H)
         twin.compute_from_velocity(q, v, k * H)
-    before = held.momentum_residual
+    before = held.residual
     q, v = samples[9]
     tau_stale = held.compute_from_velocity(q, v, 10 * H)  # the sample of t = 9h again: stale
     assert held.stale_samples == 1
@@ -174,7 +174,7 @@ def test_a_call_that_raises_leaves_the_observer_as_it_was() -> None:
     for k, (q, v) in enumerate(samples[:10]):
         failed.compute_from_velocity(q, v, k * H)
         twin.compute_from_velocity(q, v, k * H)
-    before = failed.momentum_residual
+    before = failed.residual
     q, v = samples[10]
     with pytest.raises(NonFiniteError):
         failed.compute_from_velocity(q, np.array([np.nan, 0.0]), 10 * H)
@@ -198,7 +198,7 @@ def test_a_repeat_at_the_same_time_does_not_advance_the_observer_twice() -> None
         p = (np.triu(mass) + np.triu(mass, 1).T) @ v
         tau = twin.compute(q, p, k * H)
         first = repeated.compute(q, p, k * H)
-        r_now = repeated.momentum_residual
+        r_now = repeated.residual
         again = repeated.compute(q, p, k * H)
         step = repeated.diagnostics(q, p, k * H)
         # A repeat recomputes the step from the same bases; the proximal solve may differ in the last ulp
@@ -216,17 +216,17 @@ def test_reset_restarts_the_observer_and_the_rate_limit_holds_from_the_first_com
     ur5 = load_arm("ur5")
     heavy = payload_plant(ur5)
     rate = 2000.0
-    ctrl = pbsmc(ur5, pr.ConstantTrajectory(UR5_TARGET), torque_rate_limit=rate)
+    ctrl = pbsmc(ur5, pr.ConstantTrajectory(UR5_TARGET), limits=pr.Limits(rate=rate))
     result = simulate(ur5, ctrl, 0.2, q0=UR5_TARGET, plant=heavy)
     assert result.status == "ok", result.message
     assert np.abs(result.tau[0] - gravity(ur5, UR5_TARGET)).max() <= rate * H * (1 + 1e-12)
     assert np.abs(np.diff(result.tau, axis=0)).max() <= rate * H * (1 + 1e-9)
-    r_now = ctrl.momentum_residual
+    r_now = ctrl.residual
     assert r_now is not None and np.abs(r_now).max() > 10.0
     ctrl.reset()
     np.testing.assert_array_equal(residual(ctrl), 0.0)
     q, p = result.q[-1], result.p[-1]
-    fresh = pbsmc(ur5, pr.ConstantTrajectory(UR5_TARGET), torque_rate_limit=rate)
+    fresh = pbsmc(ur5, pr.ConstantTrajectory(UR5_TARGET), limits=pr.Limits(rate=rate))
     tau = ctrl.compute(q, p, 5.0)
     # Equal to 1e-10 N m, not bit for bit: the proximal solver's warm start outlives reset() (without the observer too).
     np.testing.assert_allclose(tau, fresh.compute(q, p, 5.0), rtol=1e-12, atol=1e-10)
@@ -260,7 +260,7 @@ def test_bad_observer_gains_are_refused_and_the_repr_names_the_gain() -> None:
     planar = load_arm("planar")
     traj = pr.ConstantTrajectory(PLANAR_TARGET)
     for bad in (0.0, -1.0, np.nan, [1.0, 2.0, 3.0]):
-        with pytest.raises(ParameterError, match="observer gain"):
+        with pytest.raises(ParameterError, match="residual gain"):
             pbsmc(planar, traj, observer=bad)  # type: ignore[arg-type]
-    assert "momentum_observer=50.0" in repr(pbsmc(planar, traj, observer=50.0))
+    assert "residual_gain=50.0" in repr(pbsmc(planar, traj, observer=50.0))
     assert "momentum_observer" not in repr(pbsmc(planar, traj, observer=None))

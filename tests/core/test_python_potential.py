@@ -73,7 +73,7 @@ def test_a_python_copy_of_norm_potential_gives_the_compiled_torques(name: str, r
     robot = load_arm(name)
     K = LinearSurface(gains(robot, "symmetric"))
     make = lambda potential: PBSMCController(  # noqa: E731
-        robot, trajectory(robot), K, potential, "symmetric", ImplicitStep(1e-3), input_guard="off"
+        robot, trajectory(robot), K, potential, "symmetric", ImplicitStep(1e-3), limits=pr.Limits(guard="off")
     )
     compiled, general = make(NormPotential(2.0, 1.3, 2.0)), make(PythonNorm(2.0, 1.3))
     assert compiled._fused and not general._fused and general._python_reaching
@@ -119,7 +119,7 @@ def test_the_closed_loop_of_a_python_potential_is_sigma_dot_equals_minus_lambda_
     robot = load_arm("ur5")
     potential = LogCosh(5.0)
     ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, "symmetric")), potential,
-                           "symmetric", discretization=ImplicitStep(1e-3), input_guard="off")  # fmt: skip
+                           "symmetric", discretization=ImplicitStep(1e-3), limits=pr.Limits(guard="off"))  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", pr.ClockWarning)  # along_plant calls at t and t +- 1e-6
         for _ in range(2):

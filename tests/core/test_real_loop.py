@@ -20,7 +20,7 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_joint_trajectory
-from pbsmc_robot.controllers import baselines
+from pbsmc_robot import controllers as laws
 from pbsmc_robot.controllers.clock import ADVANCE_BAND
 from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import (
@@ -127,7 +127,7 @@ def _epoch_run(robot: pr.RobotModel, offset: float, grid_trajectory: bool = Fals
     K = 3.0 * np.real(scipy.linalg.sqrtm(robot.inertia(q0)))
     ctrl = pr.PBSMCController(
         robot, trajectory, pr.LinearSurface(K), pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric",
-        discretization=pr.ImplicitStep(H, disturbance_gain=0.6), torque_rate_limit=1000.0,
+        discretization=pr.ImplicitStep(H, disturbance_gain=0.6), limits=pr.Limits(rate=1000.0),
     )  # fmt: skip
     plant = Plant(robot, H / 5, matched=StepDisturbance(0.03 * robot.effort_limit, 1.0))
     q, v = q0.copy(), np.zeros(robot.nv)
@@ -276,7 +276,7 @@ def test_a_failed_call_leaves_the_controller_as_it_was(fault: str, rng: np.rando
     guard = "off" if fault == "nonfinite-torque" else None
     K = 2.0 * np.eye(robot.nv)
     pair = [
-        pr.PBSMCController(robot, traj, pr.LinearSurface(K), pr.NormPotential(5.0, 1.0, 2.0), discretization=ImplicitStep(period=H), factor="symmetric", torque_rate_limit=500.0, input_guard=guard)
+        pr.PBSMCController(robot, traj, pr.LinearSurface(K), pr.NormPotential(5.0, 1.0, 2.0), discretization=ImplicitStep(period=H), factor="symmetric", limits=pr.Limits(rate=500.0, guard=guard))
         for _ in range(2)
     ]  # fmt: skip
     q0 = traj(0.0)[0]
@@ -331,14 +331,15 @@ def test_velocity_spike_raises_by_default_and_warn_counts() -> None:
     with pytest.raises(ImplausibleInputError, match="panda_joint4") as info:
         ctrl.compute_from_velocity(q, v, H)
     assert info.value.name == "v" and info.value.joints == ["panda_joint4"]
-    warn = _implicit(robot, input_guard="warn")
+    warn = _implicit(robot, limits=pr.Limits(guard="warn"))
     with pytest.warns(ImplausibleInputWarning, match="panda_joint4"):
         warn.compute_from_velocity(q, v, 0.0)
     warn.compute_from_velocity(q, v * 1.001, H)
     assert warn.implausible_inputs == 2
-    off = _implicit(robot, input_guard="off")
+    off = _implicit(robot, limits=pr.Limits(guard="off"))
     np.testing.assert_array_equal(
-        off.compute_from_velocity(q, v, 0.0), _implicit(robot, input_guard="warn").compute_from_velocity(q, v, 0.0)
+        off.compute_from_velocity(q, v, 0.0),
+        _implicit(robot, limits=pr.Limits(guard="warn")).compute_from_velocity(q, v, 0.0),
     )
 
 
@@ -346,7 +347,7 @@ def test_velocity_spike_raises_by_default_and_warn_counts() -> None:
 def test_position_guard_from_both_sides_of_limit_plus_margin(side: float) -> None:
     robot = load_arm("panda")
     guard = pr.InputGuard(position_margin=0.1)
-    ctrl = _implicit(robot, input_guard=guard)
+    ctrl = _implicit(robot, limits=pr.Limits(guard=guard))
     q = ctrl.trajectory(0.0)[0].copy()
     limit = robot.model.upperPositionLimit[3] if side > 0 else robot.model.lowerPositionLimit[3]
     q[3] = limit + side * (0.1 - 1e-9)
@@ -374,17 +375,17 @@ def test_guard_on_momentum_input_and_continuous_joints() -> None:
 def test_guard_arguments_are_checked() -> None:
     robot = load_arm("planar")
     with pytest.raises(ParameterError, match="policy"):
-        _implicit(robot, input_guard="ignore")
+        _implicit(robot, limits=pr.Limits(guard="ignore"))
     with pytest.raises(ParameterError, match="velocity_factor"):
         pr.InputGuard(velocity_factor=0.0)
-    with pytest.raises(ParameterError, match="torque_limit"):
-        _implicit(robot, torque_limit=[1.0, -1.0])
-    with pytest.raises(ParameterError, match="torque_rate_limit"):
-        _implicit(robot, torque_rate_limit=np.ones(3))
+    with pytest.raises(ParameterError, match="torque limit"):
+        _implicit(robot, limits=pr.Limits(torque=[1.0, -1.0]))
+    with pytest.raises(ParameterError, match="torque-rate limit"):
+        _implicit(robot, limits=pr.Limits(rate=np.ones(3)))
     traj, _ = default_joint_trajectory(robot)
     with pytest.raises(ParameterError, match="period"):  # the rate limit reads the step's period
         pr.PBSMCController(robot, traj, pr.LinearSurface(np.eye(2)), pr.NormPotential(1.0, 1.3, 2.0),
-                           discretization=ExplicitStep(0.0), torque_rate_limit=100.0)  # fmt: skip
+                           discretization=ExplicitStep(0.0), limits=pr.Limits(rate=100.0))  # fmt: skip
 
 
 # ------------------------------------------------------------------- limits
@@ -401,7 +402,7 @@ def test_limits_hold_from_the_first_command_and_through_a_dropout(hold_stale: bo
     robot = load_arm("panda")
     rate = 1000.0
     cap = 0.5 * robot.effort_limit
-    ctrl = _implicit(robot, torque_limit=cap, torque_rate_limit=rate, hold_stale=hold_stale)
+    ctrl = _implicit(robot, limits=pr.Limits(torque=cap, rate=rate, hold_stale=hold_stale))
     dropout = (1500, 5)
     taus, errors = _closed_loop(robot, ctrl, lambda k: k * H, duration=2.0, dropout=dropout)
     q0 = ctrl.trajectory(0.0)[0]
@@ -458,13 +459,13 @@ def test_predicted_rate_under_limits_is_sigma_rate_along_the_plant(
     v = 0.3 * rng.standard_normal(robot.nv)
     K = 3.0 * np.eye(robot.nv)
 
-    def law(**limits) -> pr.PBSMCController:
+    def law(torque: np.ndarray | None = None) -> pr.PBSMCController:
         return pr.PBSMCController(
             robot, traj, _surface(robot, kind, K), pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric",
-            discretization=pr.ImplicitStep(H, disturbance_gain=0.0), input_guard="off", **limits,
+            discretization=pr.ImplicitStep(H, disturbance_gain=0.0), limits=pr.Limits(torque=torque, guard="off"),
         )  # fmt: skip
 
-    limited, probe = law(torque_limit=0.05 * robot.effort_limit), law()
+    limited, probe = law(0.05 * robot.effort_limit), law()
     tau = limited.compute_from_velocity(q, v, 0.2)
     assert np.abs(_view(limited.last_step.torque_delta)).max() > 1.0  # the limit binds
     predicted = (_view(limited.last_step.sigma_predicted) - _view(limited.last_step.sigma)) / H
@@ -487,11 +488,10 @@ def test_kpes_and_the_general_path_keep_their_limits_and_roll_back(rng: np.rando
     rate, cap = 500.0, 0.5 * robot.effort_limit
     controllers = [
         pr.KPESController(robot, traj, pr.LinearSurface(K), pr.QuadraticPotential(4.0), damping=5.0,
-                          factor="symmetric", period=H, torque_limit=cap, torque_rate_limit=rate),
+                          factor="symmetric", period=H, limits=pr.Limits(torque=cap, rate=rate)),
         pr.PBSMCController(robot, traj, _surface(robot, "nonlinear", K), pr.NormPotential(5.0, 1.0, 2.0),
                            discretization=ImplicitStep(period=H),
-                           factor="symmetric", torque_limit=cap,
-                           torque_rate_limit=rate),
+                           factor="symmetric", limits=pr.Limits(torque=cap, rate=rate)),
     ]  # fmt: skip
     for ctrl in controllers:
         q = traj(0.0)[0]
@@ -522,7 +522,7 @@ def test_estimate_does_not_wind_up_against_a_binding_rate_limit() -> None:
     robot = load_arm("ur5")
     traj, _ = default_joint_trajectory(robot)
     rate = 200.0
-    informed = _implicit(robot, traj, torque_rate_limit=rate)
+    informed = _implicit(robot, traj, limits=pr.Limits(rate=rate))
     unaware = _implicit(robot, traj)
     plant = Plant(robot, H / 5)
     peaks = {}
@@ -565,13 +565,13 @@ def test_two_threads_on_one_robot_model_give_the_torques_of_each_alone(rng: np.r
     alone = []
     for states in inputs:
         out: list[np.ndarray] = []
-        run(_implicit(robot, traj, torque_rate_limit=1e4), states, out)
+        run(_implicit(robot, traj, limits=pr.Limits(rate=1e4)), states, out)
         alone.append(out)
     together: list[list[np.ndarray]] = [[], []]
     barrier = threading.Barrier(2)
     threads = [
         threading.Thread(
-            target=run, args=(_implicit(robot, traj, torque_rate_limit=1e4), inputs[i], together[i], barrier)
+            target=run, args=(_implicit(robot, traj, limits=pr.Limits(rate=1e4)), inputs[i], together[i], barrier)
         )
         for i in range(2)
     ]
@@ -592,12 +592,12 @@ def test_baselines_share_the_guard_the_limits_and_stale_holding(family: str) -> 
     robot = load_arm("ur5")
     traj, _ = default_joint_trajectory(robot)
     rate, cap = 300.0, 0.6 * robot.effort_limit
-    options = {"period": H, "torque_limit": cap, "torque_rate_limit": rate}
+    options = {"period": H, "limits": pr.Limits(torque=cap, rate=rate)}
     make = {
-        "computed-torque": lambda **o: baselines.ComputedTorqueController(robot, traj, 400.0, 40.0, **o),
-        "pd-gravity": lambda **o: baselines.PDGravityController(robot, traj, 400.0, 40.0, **o),
-        "slotine-li": lambda **o: baselines.SlotineLiController(robot, traj, 10.0, 20.0, **o),
-        "smc": lambda **o: baselines.BoundaryLayerSMC(robot, traj, 10.0, 20.0, 0.5, **o),
+        "computed-torque": lambda **o: laws.ComputedTorqueController(robot, traj, 400.0, 40.0, **o),
+        "pd-gravity": lambda **o: laws.PDGravityController(robot, traj, 400.0, 40.0, **o),
+        "slotine-li": lambda **o: laws.SlotineLiController(robot, traj, 10.0, 20.0, **o),
+        "smc": lambda **o: laws.BoundaryLayerSMC(robot, traj, 10.0, 20.0, 0.5, **o),
     }[family]
     ctrl = make(**options)
     q = robot.integrate(traj(0.0)[0], np.full(robot.nv, 0.1))
@@ -614,6 +614,6 @@ def test_baselines_share_the_guard_the_limits_and_stale_holding(family: str) -> 
     with pytest.raises(ImplausibleInputError, match="v"):
         ctrl.compute_from_velocity(q, spike, 4 * H)
     np.testing.assert_array_equal(ctrl.last_step.tau, second)  # the failed call changed nothing
-    assert make(torque_rate_limit=rate).period == 1e-3  # the default period, which the rate limit reads
+    assert make(limits=pr.Limits(rate=rate)).period == 1e-3  # the default period, which the rate limit reads
     with pytest.raises(ParameterError, match="period"):
-        make(torque_rate_limit=rate, period=0.0)
+        make(limits=pr.Limits(rate=rate), period=0.0)

@@ -179,21 +179,21 @@ def test_latency_rule_arguments() -> None:
 
 
 def _library_controllers(robot: pr.RobotModel, trajectory: Any) -> dict[str, Any]:
-    from pbsmc_robot.controllers import baselines
+    from pbsmc_robot import controllers as laws
 
-    options: dict[str, Any] = {"period": PERIOD, "input_guard": "off"}
+    options: dict[str, Any] = {"period": PERIOD, "limits": pr.Limits(guard="off")}
     return {
         "pbsmc": pr.PBSMCController(robot, trajectory, pr.LinearSurface(10.0 * np.eye(2)),
                                     pr.NormPotential(5.0, 1.0, 2.0), discretization=pr.ImplicitStep(PERIOD),
                                     factor="symmetric"),
         "kpes": pr.KPESController(robot, trajectory, pr.LinearSurface(10.0 * np.eye(2)), pr.QuadraticPotential(10.0),
                                   1.0, period=PERIOD, factor="symmetric"),
-        "computed-torque": baselines.ComputedTorqueController(robot, trajectory, 400.0, 40.0, **options),
-        "ct-integral": baselines.ComputedTorqueIntegral.from_bandwidth(robot, trajectory, 20.0, **options),
-        "ct-gmo": baselines.ComputedTorqueGMO.from_bandwidth(robot, trajectory, 20.0, **options),
-        "pd-gravity": baselines.PDGravityController(robot, trajectory, 100.0, 10.0, **options),
-        "slotine-li": baselines.SlotineLiController(robot, trajectory, 5.0, 3.0, **options),
-        "smc": baselines.BoundaryLayerSMC(robot, trajectory, 5.0, 2.0, 0.5, **options),
+        "computed-torque": laws.ComputedTorqueController(robot, trajectory, 400.0, 40.0, **options),
+        "ct-integral": laws.ComputedTorqueIntegral.from_bandwidth(robot, trajectory, 20.0, **options),
+        "ct-gmo": laws.ComputedTorqueGMO.from_bandwidth(robot, trajectory, 20.0, **options),
+        "pd-gravity": laws.PDGravityController(robot, trajectory, 100.0, 10.0, **options),
+        "slotine-li": laws.SlotineLiController(robot, trajectory, 5.0, 3.0, **options),
+        "smc": laws.BoundaryLayerSMC(robot, trajectory, 5.0, 2.0, 0.5, **options),
     }  # fmt: skip
 
 

@@ -8,7 +8,7 @@ import pytest
 from conftest import load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot.controllers.baselines import BoundaryLayerSMC, ComputedTorqueController
+from pbsmc_robot.controllers import BoundaryLayerSMC, ComputedTorqueController
 from pbsmc_robot.transform import MomentumTransform
 
 
@@ -72,7 +72,7 @@ def test_last_step_is_a_read_only_view_without_copies(discretization: str, rng: 
     robot = load_arm("kinova")  # continuous joints: q_d has nq != nv entries
     ctrl = pr.PBSMCController(
         robot, _sinusoid(robot), pr.LinearSurface(4.0, robot.nv), pr.NormPotential(2.0, 1.3, 2.0),
-        factor="symmetric", input_guard="off",
+        factor="symmetric", limits=pr.Limits(guard="off"),
         discretization=pr.ImplicitStep(1e-3) if discretization == "implicit" else pr.ExplicitStep(1e-3),
     )  # fmt: skip
     step = ctrl.last_step

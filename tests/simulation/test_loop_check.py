@@ -8,7 +8,7 @@ import pytest
 import scipy.linalg
 
 import pbsmc_robot as pr
-from pbsmc_robot.controllers.baselines import ComputedTorqueGMO, ComputedTorqueIntegral, PDGravityController
+from pbsmc_robot.controllers import ComputedTorqueGMO, ComputedTorqueIntegral, PDGravityController
 from pbsmc_robot.simulation import PinocchioPlant, simulate
 from pbsmc_robot.simulation.loop_check import check_loop
 from pbsmc_robot.simulation.loop_linear import PeriodJacobian, linearize_period, loop_matrix
@@ -25,7 +25,7 @@ def planar() -> pr.RobotModel:
 def _pbsmc(robot: pr.RobotModel, r: float = 1.0) -> pr.PBSMCController:
     return pr.PBSMCController(robot, pr.PlanarCircleTrajectory(), pr.LinearSurface(np.diag([13.2, 5.3])),
                               pr.NormPotential(2.0, r, 2.0), factor="symmetric",
-                              discretization=pr.ImplicitStep(H, 2 * H, 0.3), momentum_observer=20.0)  # fmt: skip
+                              discretization=pr.ImplicitStep(H, 2 * H, 0.3), residual_gain=20.0)  # fmt: skip
 
 
 def _controllers(robot: pr.RobotModel) -> list:
@@ -237,7 +237,7 @@ def test_a_bound_rate_limit_is_linearized_as_the_held_torque(planar: pr.RobotMod
     """Where the rate limit binds, tau = previous command + constant: d tau/d x_p = 0, d tau/d command = I."""
     q_star = np.array([0.3, 0.5])
     ctrl = PDGravityController(planar, pr.ConstantTrajectory(q_star), kp=40.0, kd=5.0, period=H,
-                               torque_rate_limit=1.0)  # fmt: skip
+                               limits=pr.Limits(rate=1.0))  # fmt: skip
     with pytest.raises(pr.ParameterError):
         check_loop(planar, ctrl, times=(0.02,), window=2, warmup=10, feedback="momentum")
     loop = SampledLoop(planar, ctrl, feedback="momentum")
@@ -252,7 +252,7 @@ def test_a_bound_rate_limit_is_linearized_as_the_held_torque(planar: pr.RobotMod
     command = [list(jac.chain_index).index(i) for i in (1, 2)]  # the snapshot's command entries
     np.testing.assert_allclose(jac.Cc[:, command], np.eye(2), atol=1e-9)
     unbound = PDGravityController(planar, pr.ConstantTrajectory(q_star), kp=40.0, kd=5.0, period=H,
-                                  torque_rate_limit=1e6)  # fmt: skip
+                                  limits=pr.Limits(rate=1e6))  # fmt: skip
     free = SampledLoop(planar, unbound, feedback="momentum")
     free.start(q, v)
     free.measure_and_compute(q, v, 0.0)

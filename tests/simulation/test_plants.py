@@ -16,7 +16,7 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_apps.commands import simulate as simulate_command
 from pbsmc_robot.bundled import PAPER_GAINS
-from pbsmc_robot.controllers.baselines import PDGravityController
+from pbsmc_robot.controllers import PDGravityController
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.simulation import (
     ENGINES,

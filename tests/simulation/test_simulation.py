@@ -325,7 +325,7 @@ def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
         pr.LinearSurface(PAPER_GAINS),
         pr.QuadraticPotential(100.0),
         discretization=ExplicitStep(1.0 / 50.0),
-        input_guard="off",
+        limits=pr.Limits(guard="off"),
     )
     lam_max = max(np.linalg.eigvalsh(lambda_tilde(planar, planar.neutral(), PAPER_GAINS)))
     rate = 50.0
@@ -418,7 +418,7 @@ def test_continuous_joints_are_integrated_on_the_manifold() -> None:
         pr.NormPotential(2.0, 1.3, 2.0),
         discretization=ExplicitStep(),
         factor="symmetric",
-        input_guard="off",
+        limits=pr.Limits(guard="off"),
     )
     res = simulate(kinova, controller, 0.3, q0=q_c)
     assert res.ok and res.q.shape[1] == kinova.nq and res.v.shape[1] == kinova.nv

@@ -30,12 +30,13 @@ from pbsmc_apps.studies.campaign.report import (
     write_report,
 )
 from pbsmc_apps.studies.campaign.tuning import CT_GMO_FAMILY, CT_INTEGRAL_FAMILY
-from pbsmc_robot.controllers import KPESController, PBSMCController
-from pbsmc_robot.controllers.baselines import (
+from pbsmc_robot.controllers import (
     BoundaryLayerSMC,
     ComputedTorqueController,
     ComputedTorqueGMO,
     ComputedTorqueIntegral,
+    KPESController,
+    PBSMCController,
     PDGravityController,
     SlotineLiController,
     pd_gravity_gains,
@@ -180,7 +181,7 @@ def test_a_failing_run_is_a_row_not_an_exception(planar_setup) -> None:
 
 
 def test_diverging_run_is_recorded_as_diverged(planar_setup) -> None:
-    from pbsmc_robot.controllers.baselines import PDGravityController
+    from pbsmc_robot.controllers import PDGravityController
 
     def unstable(setup: campaign.CampaignSetup) -> PDGravityController:
         ctrl = PDGravityController(setup.robot, setup.trajectory, 1.0, 1.0)
@@ -401,7 +402,7 @@ def test_every_registry_factory_declares_its_family_and_the_params_it_builds_wit
                         assert params["disturbance_gain"] == step.disturbance_gain, label
                     else:
                         assert "horizon" not in params and "disturbance_gain" not in params, label
-                    observer = ctrl.momentum_observer
+                    observer = ctrl.momentum_residual
                     if f.observer_ratio is None:
                         assert observer is None and "momentum_observer" not in params, label
                     else:

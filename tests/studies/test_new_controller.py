@@ -1,7 +1,7 @@
 """A new controller takes one file: written here, it runs in simulate, under the limits, and in the campaign.
 
 docs/architecture.md, "Where new parts go": a joint-space law subclasses
-:class:`~pbsmc_robot.controllers.baselines.JointSpaceController` and implements ``_torque``; the
+:class:`~pbsmc_robot.controllers.numpy_law.NumpyLaw` and implements ``_torque``; the
 input checks, the guard, the torque and rate limits, stale-sample holding and ``period`` come
 with the base class. Any object with ``compute(q, p, t)`` and ``period`` runs in ``simulate``.
 """
@@ -16,19 +16,19 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies import campaign
-from pbsmc_robot.controllers.baselines import JointSpaceController, PDGravityController
+from pbsmc_robot.controllers import NumpyLaw, PDGravityController, TrackingErrors
 from pbsmc_robot.exceptions import ImplausibleInputError
 
 
-class DampedGravityPD(JointSpaceController):
+class DampedGravityPD(NumpyLaw):
     """tau = g(q) - Kp q~ - Kd (v - qd_d): PD about the trajectory with gravity compensation, for this test."""
 
     def __init__(self, robot: pr.RobotModel, trajectory: Any, kp: float, kd: float, **options: Any) -> None:
         super().__init__(robot, trajectory, **options)
         self.kp, self.kd = kp, kd
 
-    def _torque(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
-        q_err, v_err, _, _ = self._errors(q, v, t)
+    def _torque(self, q: np.ndarray, v: np.ndarray, t: float, errors: TrackingErrors) -> np.ndarray:
+        q_err, v_err, _, _ = errors
         _, _, gravity = self._dynamics(q, v)
         return gravity - self.kp * q_err - self.kd * v_err
 
@@ -49,8 +49,8 @@ def test_a_new_joint_space_law_is_the_pd_gravity_law_it_restates(rng: np.random.
     """Independent route: the library's PD + gravity with the same diagonal gains gives the same torque."""
     robot = load_arm("ur5")
     trajectory = pr.SinusoidTrajectory(robot.neutral(), 0.2 * np.ones(robot.nv), 1.0, robot=robot)
-    mine = DampedGravityPD(robot, trajectory, 100.0, 20.0, input_guard="off")
-    reference = PDGravityController(robot, trajectory, 100.0, 20.0, input_guard="off")
+    mine = DampedGravityPD(robot, trajectory, 100.0, 20.0, limits=pr.Limits(guard="off"))
+    reference = PDGravityController(robot, trajectory, 100.0, 20.0, limits=pr.Limits(guard="off"))
     for k in range(5):
         q = robot.integrate(robot.neutral(), rng.uniform(-0.5, 0.5, robot.nv))
         v = rng.normal(size=robot.nv)
@@ -65,7 +65,7 @@ def test_the_new_law_inherits_the_period_the_guard_and_the_limits() -> None:
     middle = 0.5 * (robot.model.lowerPositionLimit + robot.model.upperPositionLimit)  # inside every joint range
     trajectory = pr.SinusoidTrajectory(middle, 0.2 * np.ones(robot.nv), 1.0, robot=robot)
     rate = 200.0
-    law = DampedGravityPD(robot, trajectory, 400.0, 40.0, period=2e-3, torque_rate_limit=rate)
+    law = DampedGravityPD(robot, trajectory, 400.0, 40.0, period=2e-3, limits=pr.Limits(rate=rate))
     result = pr.simulate(robot, law, 0.2, q0=middle + 0.05, feedback="velocity")
     assert result.status == "ok" and result.control_rate == pytest.approx(500.0)  # the controller's period
     steps = np.abs(np.diff(np.asarray(result.tau), axis=0))

@@ -29,7 +29,7 @@ def test_matched_disturbance_obeys_the_B1_inequality(name: str, factor: str, rng
         NormPotential(1.0, 1.3, 2.0),
         factor,
         discretization=ExplicitStep(),
-        input_guard="off",
+        limits=pr.Limits(guard="off"),
     )
     for _ in range(6):
         q = robot.integrate(robot.neutral(), rng.uniform(-1, 1, robot.nv))

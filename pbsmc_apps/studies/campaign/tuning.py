@@ -15,10 +15,10 @@ with :math:`R_0 = T(q_0)^{-1}` and :math:`M_0 = M(q_0)` at the trajectory's cent
 * Computed torque: :math:`K_p = \omega^2`, :math:`K_d = 2\omega` (critically damped).
 * Computed torque with integral action (``"ct-integral"``): the triple pole :math:`(s + \omega)^3`,
   :math:`K_p = 3\omega^2`, :math:`K_d = 3\omega`, :math:`K_i = \omega^3`; anti-windup by conditional
-  integration (:class:`~pbsmc_robot.controllers.baselines.ComputedTorqueIntegral`).
+  integration (:class:`~pbsmc_robot.controllers.computed_torque.ComputedTorqueIntegral`).
 * Computed torque with the momentum observer (``"ct-gmo"``): computed torque's :math:`K_p, K_d`
-  and :math:`K_O = 10\,\omega` (:class:`~pbsmc_robot.controllers.baselines.ComputedTorqueGMO`).
-* PD + gravity: the sampled rule of :func:`~pbsmc_robot.controllers.baselines.pd_gravity_gains`
+  and :math:`K_O = 10\,\omega` (:class:`~pbsmc_robot.controllers.computed_torque.ComputedTorqueGMO`).
+* PD + gravity: the sampled rule of :func:`~pbsmc_robot.controllers.pd_gravity.pd_gravity_gains`
   (critically damped at each joint's largest inertia over its range,
   :math:`h\lambda_{max}(M^{-1}K_d) \le 0.5` at the control period h); ``rule="diag_m0"`` keeps
   the former :math:`K_p = \omega^2 \mathrm{diag}(M_0)`, :math:`K_d = 2\omega\,\mathrm{diag}(M_0)`,
@@ -44,17 +44,17 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from pbsmc_robot.controllers import KPESController, PBSMCController
-from pbsmc_robot.controllers.baselines import (
-    PD_MARGIN,
-    PD_SAMPLES,
+from pbsmc_robot.controllers import (
     BoundaryLayerSMC,
     ComputedTorqueController,
     ComputedTorqueGMO,
     ComputedTorqueIntegral,
+    KPESController,
+    PBSMCController,
     PDGravityController,
     SlotineLiController,
 )
+from pbsmc_robot.controllers.pd_gravity import PD_MARGIN, PD_SAMPLES
 from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN, ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
@@ -184,7 +184,7 @@ class PBSMCFactory(CampaignFactory):
     its own period); the implicit one with ``horizon = horizon_periods * period`` and
     ``disturbance_gain`` (None: the library's default alpha): :meth:`step`. ``observer_ratio``
     (None: off) adds the generalized-momentum observer as the law's disturbance estimate,
-    ``K_O = observer_ratio * omega`` (``PBSMCController(momentum_observer=...)``; 10, the ratio of
+    ``K_O = observer_ratio * omega`` (``PBSMCController(residual_gain=...)``; 10, the ratio of
     ``ct-gmo``, is :data:`PBSMC_OBSERVER_RATIO`).
     """
 
@@ -237,7 +237,7 @@ class PBSMCFactory(CampaignFactory):
         observer = _num(p, "momentum_observer") if "momentum_observer" in p else None
         return PBSMCController(setup.robot, setup.trajectory, LinearSurface(setup.gains), potential,
                                factor=setup.factor, discretization=self.step(setup),
-                               momentum_observer=observer)  # fmt: skip
+                               residual_gain=observer)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -323,7 +323,7 @@ PD_RULES = ("sampled", "diag_m0")
 class PDGravityFactory(CampaignFactory):
     """PD + gravity with diagonal gains: the sampled rule (default) or the former ``diag(M0)`` one.
 
-    ``"sampled"``: :func:`~pbsmc_robot.controllers.baselines.pd_gravity_gains` at the bandwidth and
+    ``"sampled"``: :func:`~pbsmc_robot.controllers.pd_gravity.pd_gravity_gains` at the bandwidth and
     the setup's control period (critically damped at each joint's largest inertia over the joint
     range, ``h lambda_max(M^-1 Kd) <= margin``). ``"diag_m0"``: ``Kp = omega^2 diag(M0)``,
     ``Kd = 2 omega diag(M0)`` (unstable on the Panda at omega >= 10 rad/s with a sensor's delay).

@@ -8,7 +8,7 @@ gain (:func:`pbsmc_apps.studies.defaults.default_gains`) and ``b`` = :attr:`Cand
 Since :math:`\tilde\Lambda = K T + T^T K^T` is linear in K, ``b K_0`` keeps :math:`K_0`'s
 feasibility with the margin times ``b``; its surface modes are ``b`` times as fast. With
 :attr:`Candidate.momentum_observer` :math:`K_O` (1/s) the law also runs the generalized-momentum
-observer and carries its residual in its model (``PBSMCController(momentum_observer=K_O)``,
+observer and carries its residual in its model (``PBSMCController(residual_gain=K_O)``,
 docs/math.md, "The momentum observer as the estimate"); None (the default grid's only value) runs
 without it.
 

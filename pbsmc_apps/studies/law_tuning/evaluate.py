@@ -10,7 +10,7 @@ wrong: the result says ``"failed"`` (an exception), ``"diverged"``, ``"controlle
 
 The run is :func:`pbsmc_robot.simulate` of the candidate's
 ``PBSMCController(..., discretization=ImplicitStep(period=h, horizon=h', disturbance_gain=alpha),
-torque_rate_limit=...)`` with ``NormPotential(k, r, s)`` and ``LinearSurface(b K_0)`` on the
+limits=Limits(rate=...))`` with ``NormPotential(k, r, s)`` and ``LinearSurface(b K_0)`` on the
 sample's plant, started at rest on the trajectory, with velocity feedback (the controller forms p
 with its own model) through the setup's sensor, and Gaussian noise when the setup asks for it
 (seeded by the sample's seed). The law's own torque-rate limit is the setup's
@@ -102,7 +102,7 @@ class TuningSetup:
         control_rate: Controller rate, Hz (the implicit step's period is its inverse).
         sensor: A sensor preset name (``"franka-like"``, ``"ur-like"``) or None (exact q and v).
         noise: Add Gaussian noise of :data:`NOISE_Q` rad and :data:`NOISE_V` rad/s to the measurement.
-        law_torque_rate_limit: The law's own torque-rate limit, N m/s (``PBSMCController(torque_rate_limit=...)``),
+        law_torque_rate_limit: The law's own torque-rate limit, N m/s (``PBSMCController(limits=Limits(rate=...))``),
             or None: the law runs unlimited (the limit is then only checked).
         observer: A name of :data:`pbsmc_robot.observers.OBSERVERS` whose observer ends every run's
             measurement chain, or None (``"none"`` is stored as None): the controller reads the sensor.
@@ -158,6 +158,7 @@ class TuningSetup:
         (:meth:`~pbsmc_apps.studies.law_tuning.families.BaselineCandidate.controller`).
         """
         from pbsmc_robot.controllers import PBSMCController
+        from pbsmc_robot.limits import Limits
         from pbsmc_robot.potentials import NormPotential
         from pbsmc_robot.surfaces import LinearSurface
 
@@ -167,8 +168,8 @@ class TuningSetup:
         return PBSMCController(
             self.robot if robot is None else robot, self.trajectory, LinearSurface(self.gains(candidate)),
             NormPotential(candidate.k, candidate.r, candidate.s), factor=self.factor,
-            discretization=candidate.step(h), torque_rate_limit=self.law_torque_rate_limit,
-            momentum_observer=candidate.momentum_observer,
+            discretization=candidate.step(h), limits=Limits(rate=self.law_torque_rate_limit),
+            residual_gain=candidate.momentum_observer,
         )  # fmt: skip
 
 

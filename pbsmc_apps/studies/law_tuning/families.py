@@ -4,7 +4,7 @@ Every family runs on the same seeded plants, through the same sensor (and state 
 the same limits, and with the same own torque-rate limit in the law
 (:attr:`~pbsmc_apps.studies.law_tuning.evaluate.TuningSetup.law_torque_rate_limit`: the implicit
 PBSMC law holds it in its kernel, the joint-space baselines clip to it,
-:class:`~pbsmc_robot.controllers.baselines.JointSpaceController`). A family's candidates differ
+:class:`~pbsmc_robot.controllers.numpy_law.NumpyLaw`). A family's candidates differ
 only in the family's own gains:
 
 * ``pbsmc``: the implicit PBSMC law over :class:`~pbsmc_apps.studies.law_tuning.candidates.CandidateGrid`
@@ -22,7 +22,7 @@ only in the family's own gains:
   :data:`BOUNDARY_LAYER_SCALES`, over :data:`SMC_BANDWIDTHS`.
 * ``pd-gravity``: PD + gravity with diagonal gains critically damped at each joint's largest
   inertia over the joint range and :math:`h\,\lambda_{\max}(M^{-1}K_d) \le 0.5`
-  (:func:`~pbsmc_robot.controllers.baselines.pd_gravity_gains`), over :data:`PD_BANDWIDTHS`.
+  (:func:`~pbsmc_robot.controllers.pd_gravity.pd_gravity_gains`), over :data:`PD_BANDWIDTHS`.
 
 The baselines are the campaign's controllers
 (:mod:`pbsmc_apps.studies.campaign.tuning`) at each bandwidth of their grid, so a tuned
@@ -32,6 +32,7 @@ baseline is the campaign's row at another :math:`\omega`. ``diag(M_0)`` is the d
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, cast
@@ -160,7 +161,6 @@ class BaselineCandidate:
     def controller(self, setup: TuningSetup, robot: RobotModel) -> Any:
         """The controller on ``robot`` at the setup's period, with the setup's law torque-rate limit (clipped)."""
         from pbsmc_apps.studies.campaign.scenarios import CampaignSetup
-        from pbsmc_robot.guards import as_limit
 
         campaign_setup = CampaignSetup(
             robot, setup.trajectory, setup.q0, float(self.bandwidth), setup.factor, setup.base_gains,
@@ -168,7 +168,7 @@ class BaselineCandidate:
         )  # fmt: skip
         controller = self.factory()(campaign_setup)
         if setup.law_torque_rate_limit is not None:
-            controller.torque_rate_limit = as_limit(setup.law_torque_rate_limit, "torque_rate_limit", robot.nv, "N m/s")
+            controller.set_limits(dataclasses.replace(controller.limits, rate=setup.law_torque_rate_limit))
         return controller
 
 

@@ -108,7 +108,7 @@ def screen_candidate(
     else:
         controller = dataclasses.replace(setup, law_torque_rate_limit=None).controller(candidate, robot)
         if getattr(controller, "torque_rate_limit", None) is not None:  # a baseline given the limit by its factory
-            controller.torque_rate_limit = None
+            controller.set_limits(dataclasses.replace(controller.limits, rate=None))
     plants = [sample.plant(robot) for sample in samples]
     labels = [f"sample {sample.index}" for sample in samples]
     check = check_loop(robot, controller, plants, sensor=setup.sensor, observer=setup.observer, feedback="velocity",

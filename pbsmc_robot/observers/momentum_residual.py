@@ -1,4 +1,4 @@
-r"""The generalized-momentum disturbance observer, sampled at the controller's period.
+r"""The generalized-momentum residual (disturbance observer), sampled at the controller's period.
 
 With :math:`p = M(q)v` and Pinocchio's Coriolis matrix (:math:`\dot M = C + C^\top`), the arm
 obeys :math:`\dot p = \tau + C(q, v)^\top v - g(q) - D v + \tau_{ext}`. The residual of De Luca
@@ -42,6 +42,7 @@ from pbsmc_robot.controllers.step import read_only
 from pbsmc_robot.discretization import DEFAULT_PERIOD, positive_seconds
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.observers.balance import momentum_balance
 from pbsmc_robot.state_vector import StateSnapshot, check_size
 
 
@@ -50,9 +51,9 @@ def _observer_gain(gain: ArrayLike, nv: int) -> np.ndarray:
     try:
         arr = np.broadcast_to(np.asarray(gain, dtype=float), (nv,)).copy()
     except ValueError:
-        raise ParameterError(f"observer gain must be a scalar or ({nv},), got shape {np.shape(gain)}") from None
+        raise ParameterError(f"residual gain K_O must be a scalar or ({nv},), got shape {np.shape(gain)}") from None
     if not (np.all(np.isfinite(arr)) and np.all(arr > 0.0)):
-        raise ParameterError(f"observer gain K_O must be positive and finite (1/s), got {arr}")
+        raise ParameterError(f"residual gain K_O must be positive and finite (1/s), got {arr}")
     return arr
 
 
@@ -161,13 +162,13 @@ class MomentumResidual:
         return self._residual.copy(), self._previous
 
     def _balance_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        r""":math:`p = M v` and :math:`\beta = C^\top v - g - D v`, ``(nv,)`` each."""
+        r""":math:`p = M v` and :math:`\beta = C^\top v - g - D v` (:func:`.balance.momentum_balance`), ``(nv,)``."""
         model, data = self.robot.model, self._data
         pin.crba(model, data, q)
         mass = np.triu(data.M) + np.triu(data.M, 1).T
         coriolis = pin.computeCoriolisMatrix(model, data, q, v)
         gravity = pin.computeGeneralizedGravity(model, data, q)
-        return mass @ v, coriolis.T @ v - gravity - self.robot.damping * v
+        return mass @ v, momentum_balance(coriolis, v, gravity, self.robot.damping)
 
     def __repr__(self) -> str:
         return f"MomentumResidual(robot={self.robot.name!r}, gain={self.gain.tolist()})"

@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbsmc_robot.exceptions import ImplausibleInputError, ParameterError
 from pbsmc_robot.model import RobotModel
@@ -115,7 +116,7 @@ class InputGuard:
         nv = robot.nv
         model = robot.model
         if self.velocity_bound is not None:
-            vmax = _positive_vector(self.velocity_bound, "velocity_bound", nv, "rad/s")
+            vmax = positive_vector(self.velocity_bound, "velocity_bound", nv, "rad/s")
         else:
             rated = np.array(model.velocityLimit, dtype=float)
             sane = np.isfinite(rated) & (rated > 0.0) & (rated < 1e6)
@@ -151,16 +152,12 @@ def as_input_guard(guard: InputGuard | str | None) -> InputGuard:
     if isinstance(guard, str):
         return InputGuard(policy=guard)
     if not isinstance(guard, InputGuard):
-        raise ParameterError(f"input_guard must be an InputGuard, a policy name or None, got {type(guard).__name__}")
+        raise ParameterError(f"guard must be an InputGuard, a policy name or None, got {type(guard).__name__}")
     return guard
 
 
-def as_limit(value: float | np.ndarray | None, name: str, nv: int, unit: str) -> np.ndarray | None:
-    """A positive ``(nv,)`` limit from a scalar or vector (inf entries: no limit), or None."""
-    return None if value is None else _positive_vector(value, name, nv, unit)
-
-
-def _positive_vector(value: float | np.ndarray, name: str, nv: int, unit: str) -> np.ndarray:
+def positive_vector(value: ArrayLike, name: str, nv: int, unit: str) -> np.ndarray:
+    """A positive ``(nv,)`` vector (in ``unit``; inf entries allowed) from a scalar or ``(nv,)`` (ParameterError)."""
     arr = np.broadcast_to(np.asarray(value, dtype=float), (nv,)) if np.ndim(value) == 0 else np.asarray(value, float)
     if arr.shape != (nv,):
         raise ParameterError(f"{name} must be a scalar or shape ({nv},) in {unit}, got shape {arr.shape}")
