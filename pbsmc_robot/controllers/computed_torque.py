@@ -158,6 +158,12 @@ class ComputedTorqueIntegral(ComputedTorqueController):
     def __repr__(self) -> str:
         return f"ComputedTorqueIntegral(robot={self.robot.name!r}{self._limits_repr()})"
 
+    def _save_law(self) -> object:
+        return self._integral, self._t_integral, self.frozen_steps  # z is replaced, never written in place
+
+    def _restore_law(self, saved: object) -> None:
+        self._integral, self._t_integral, self.frozen_steps = saved  # type: ignore[misc]
+
     def _law_snapshot(self) -> StateSnapshot:
         """``[z (nv), its time, frozen steps]``; z is dynamic."""
         return StateSnapshot.of([(self._integral, True), (optional_time(self._t_integral), False),
@@ -251,6 +257,12 @@ class ComputedTorqueGMO(ComputedTorqueController):
         return f"ComputedTorqueGMO(robot={self.robot.name!r}, observer_gain={gain}{self._limits_repr()})"
 
     _reads_command = True
+
+    def _save_law(self) -> object:
+        return self.momentum_residual.state()
+
+    def _restore_law(self, saved: object) -> None:
+        self.momentum_residual.restore(saved)
 
     def _law_snapshot(self) -> StateSnapshot:
         """The momentum residual's state (:meth:`.MomentumResidual.snapshot`)."""

@@ -13,7 +13,7 @@ One call, in order:
    the last command, or :math:`g(q)` on a fresh start; the interval: the measured time since it).
 
 A call that raises leaves the controller as it was (the law's own state restored from
-:meth:`NumpyLaw._law_snapshot`).
+:meth:`NumpyLaw._save_law`).
 """
 
 from __future__ import annotations
@@ -99,7 +99,7 @@ class NumpyLaw(ControllerBase):
             return command
         self._mass = None
         v = x if velocity_given else np.linalg.solve(self._inertia(q), x)
-        saved = (self._law_snapshot().values, self.implausible_inputs)
+        saved = (self._save_law(), self.implausible_inputs)
         try:
             if self.input_guard.policy != "off":
                 error = self._bounds.violation(q, v, self.robot.joint_names)
@@ -111,7 +111,7 @@ class NumpyLaw(ControllerBase):
                 raise DimensionError("law torque", self._shape_v, tau.shape)
             status = self._clamp(tau, q, t, self._delta) if self._torque_limits.active else 0
         except BaseException:
-            self._law_restore(saved[0])
+            self._restore_law(saved[0])
             self.implausible_inputs = saved[1]
             raise
         if status:
@@ -209,6 +209,13 @@ class NumpyLaw(ControllerBase):
 
     _reads_command = False
     """Whether the law reads its last command (the ct-gmo residual does)."""
+
+    def _save_law(self) -> object:
+        """A cheap copy of the law's own state, taken before each step (none: a static law)."""
+        return None
+
+    def _restore_law(self, saved: object) -> None:
+        """Return to :meth:`_save_law`'s copy after a step that raised (none: a static law)."""
 
     def _law_snapshot(self) -> StateSnapshot:
         """The law's own state across calls (none: a static law)."""

@@ -157,9 +157,9 @@ class MomentumResidual:
         """
         self._previous = None
 
-    def state(self) -> tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray] | None]:
-        """A snapshot of the observer (the residual, copied, and the last sample) for :meth:`restore`."""
-        return self._residual.copy(), self._previous
+    def state(self) -> tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray] | None, np.ndarray, float]:
+        """A cheap copy of the observer's state for :meth:`restore`: the residual (copied), the last sample, the decay."""
+        return self._residual.copy(), self._previous, self._decay, self._decay_dt
 
     def _balance_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r""":math:`p = M v` and :math:`\beta = C^\top v - g - D v` (:func:`.balance.momentum_balance`), ``(nv,)``."""
@@ -188,9 +188,8 @@ class MomentumResidual:
     def restore(self, values: Any) -> None:
         """Return to a :meth:`state` snapshot (a failed control step leaves no trace) or a :meth:`snapshot`'s values."""
         if isinstance(values, tuple):
-            residual, previous = values
+            residual, self._previous, self._decay, self._decay_dt = values
             self._residual[:] = residual
-            self._previous = previous
             return
         nv = self.robot.nv
         x = check_size(values, 4 * nv + 3, "momentum residual")

@@ -271,7 +271,7 @@ def test_the_pbsmc_grid_compares_the_one_sample_estimate_with_the_momentum_obser
     without, with_observer = (s.worst_rmse for s in result.summaries)
     assert with_observer < 0.5 * without, (without, with_observer)
     args = build_parser().parse_args(shlex.split(simulate_command(result, 1, "--robot planar", 0.3))[1:])
-    assert args.momentum_residual == 50.0 and args.disturbance_gain == 0.0
+    assert args.momentum_observer == 50.0 and args.disturbance_gain == 0.0
     with pytest.raises(ParameterError, match="K_O"):
         CandidateGrid(momentum_observers=(-1.0,))
     with pytest.raises(ParameterError, match="K_O"):
