@@ -68,9 +68,9 @@ ROWS = [("planar", name) for name in LAWS] + [("ur5", "pbsmc-implicit")]
 ROW_IDS = [f"{arm}-{name}" for arm, name in ROWS]
 
 
-def _setup(arm: str) -> tuple[pr.RobotModel, pr.SinusoidTrajectory]:
+def _setup(arm: str, offset: float = 0.3) -> tuple[pr.RobotModel, pr.SinusoidTrajectory]:
     robot = load_arm(arm)
-    centre = robot.neutral() + 0.3
+    centre = robot.neutral() + offset
     return robot, pr.SinusoidTrajectory(centre, 0.3 * np.ones(robot.nv), 2.0, 0.1, robot=robot, ramp=0.05)
 
 
@@ -118,14 +118,17 @@ def test_limits_hold_from_the_first_command(arm: str, name: str) -> None:
     assert ctrl.limited_steps > 0
 
 
+@pytest.mark.parametrize("offset", [0.3, 2.0], ids=["g-below-the-box", "g-above-the-box"])
 @pytest.mark.parametrize("name", list(LAWS))
-def test_a_reference_beyond_the_torque_box_is_clipped_to_it(name: str) -> None:
+def test_a_reference_beyond_the_torque_box_is_clipped_to_it(name: str, offset: float) -> None:
     """UR5, a torque limit below |g(q)| by more than a step: the first command is g(q) clipped to the box.
 
     The one rule (kernels.limits.clamp_torque) for every law: where the rate window around the
-    reference misses the torque box, the command is the reference clipped to the box.
+    reference misses the torque box, the command is the reference clipped to the box. (The
+    baselines' own rule, before issue 27, gave g - rate h above the box: 28.8 N m instead of 14.4
+    at the shoulder in the ``g-above-the-box`` case.)
     """
-    robot, traj = _setup("ur5")
+    robot, traj = _setup("ur5", offset)
     q, v, t = _state(robot, traj, 0)
     gravity = robot.gravity_torque(q)
     rate = 100.0
