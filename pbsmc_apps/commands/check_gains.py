@@ -200,8 +200,8 @@ def search_progress(robot: str, factor: str | None, structure: str, samples: int
     )
 
 
-def _notes(args: argparse.Namespace) -> None:
-    """Options that do nothing in this mode, said on stderr."""
+def _notes(args: argparse.Namespace) -> list[str]:
+    """Options that do nothing in this mode, said on stderr; returns them (``--structure``...)."""
     if args.search:
         unused = ["--max-boxes"] if args.max_boxes is not None else []
     else:
@@ -212,6 +212,7 @@ def _notes(args: argparse.Namespace) -> None:
         mode = "a check" if args.search else "--search"
         print(f"note: {', '.join(unused)} only appl{'ies' if len(unused) == 1 else 'y'} to {mode}; ignored",
               file=sys.stderr)  # fmt: skip
+    return unused
 
 
 def run(args: argparse.Namespace) -> int:
@@ -224,7 +225,7 @@ def run(args: argparse.Namespace) -> int:
     from pbsmc_robot.feasibility import check_surface, parse_gains, search_gains
     from pbsmc_robot.surfaces import LinearSurface
 
-    _notes(args)
+    ignored = _notes(args)
     robot = load_robot(args)
     limit: dict[str, Any] = {} if args.time_budget is None else {"time_budget": args.time_budget}
     result: FeasibilityResult
@@ -275,6 +276,8 @@ def run(args: argparse.Namespace) -> int:
             print("\n".join(check_suggestions(args, K, factor)))
         payload = {"mode": "check", **result.as_dict()}
         feasible = result.feasible
+    payload["locked_joints"] = [lock.name for lock in robot.locked_joints]  # the joints the notice names
+    payload["ignored_options"] = ignored  # the options the note names
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

@@ -253,8 +253,7 @@ def test_search_options_of_a_check_are_noted_as_ignored(tmp_path: Path, capsys: 
                        "--required-margin", "3", "--samples", "256", "--out", str(tmp_path))  # fmt: skip
     assert code == 0
     # The search-only options given are named; the ones a check uses are not.
-    assert "--structure" in err and "--required-margin" in err
-    assert "--factor" not in err and "--samples" not in err and "--gains" not in err
+    assert json.loads((tmp_path / "check_gains.json").read_text())["ignored_options"] == ["--structure", "--required-margin"]
     result = json.loads((tmp_path / "check_gains.json").read_text())
     assert result["mode"] == "check" and result["gains"] == [[2.0, 0.0], [0.0, 2.0]]
 

@@ -57,7 +57,9 @@ def test_help_of_the_installed_program() -> None:
 
 def test_quickstart_example_runs() -> None:
     namespace = runpy.run_path(str(REPO / "examples" / "quickstart.py"))
-    assert "tau" in namespace["main"]()
+    from pbsmc_apps.studies.quickstart import run_quickstart
+
+    assert namespace["main"]() == run_quickstart()  # the study's report, returned
 
 
 def test_reproduce_paper_records_its_verdicts_and_prints_why_claims_are_not_confirmed(

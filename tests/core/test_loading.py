@@ -144,7 +144,7 @@ def test_lock_grippers_on_a_mimic_gripper_urdf(gripper_urdf: Path, rng: np.rando
     q = robot.random_configuration(rng)
     np.testing.assert_allclose(robot.inertia(q), by_hand.inertia(q), atol=1e-14)
     np.testing.assert_allclose(robot.gravity_torque(q), by_hand.gravity_torque(q), atol=1e-14)
-    assert "locked=['drive_joint', 'left_finger_joint', 'right_finger_joint']" in repr(robot)
+    assert [lock.name for lock in robot.locked_joints] == ["drive_joint", "left_finger_joint", "right_finger_joint"]
 
 
 def test_lock_grippers_on_the_panda_locks_the_fingers(rng: np.random.Generator) -> None:

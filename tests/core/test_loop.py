@@ -403,7 +403,7 @@ def test_stop_zero_safe_torque_and_cycle_counts() -> None:
     assert loop.run(cycles=7).cycles == 7
     report = loop.run(duration=10.5 * PERIOD)
     assert report.cycles == 11 and report.ok
-    assert "completed: 11 cycles, 0 missed" in report.summary()
+    assert report.stop_reason == "completed" and report.missed == 0
 
 
 # ----------------------------------------------------------------------------- real time

@@ -229,5 +229,5 @@ def test_nonlinear_surface_singular_jacobian_eta_at_evaluated_point() -> None:
     surface.evaluate(np.zeros(2), np.array([0.5, 0.9]))
     with pytest.raises(pbsmc_robot.SurfaceError, match=r"dphi/deta~ is singular .*eta~ = \[0\.5, -1\.0\]") as info:
         surface.evaluate(np.zeros(2), np.array([0.5, -1.0]))
-    assert "singular" in str(info.value)
+    assert info.type is pbsmc_robot.SurfaceError
     assert isinstance(info.value, ValueError)

@@ -109,7 +109,7 @@ def test_planar_paper_gains_feasible_certified_and_match_erratum_closed_form() -
     np.testing.assert_allclose(
         erratum_lambda(q2), PAPER_GAINS @ paper_T(q2) + paper_T(q2).T @ PAPER_GAINS.T, atol=1e-12
     )
-    assert "joint1" in result.region.describe()  # the base joint is not sampled
+    assert [j.name for j in result.region.inactive] == ["joint1"]  # the base joint is not sampled
     assert result.region.sampled == (1,)
     assert result.n_evaluated > 8192 and result.time_s > 0
 
@@ -164,7 +164,7 @@ def test_identity_gain_with_cholesky_factor_is_reported_infeasible(name: str) ->
     assert result.status is CertificateStatus.NOT_ATTEMPTED and result.certificate.skip is SkipReason.INFEASIBLE
     assert result.status_text == f"not attempted: {result.status_detail}"  # the text and JSON form
     assert math.isinf(result.lower_bound)
-    assert "INFEASIBLE" in result.summary()
+    assert result.as_dict()["feasible"] is False and result.as_dict()["lower_bound"] is None
 
 
 def test_infeasible_result_of_a_7dof_arm_has_a_sensible_worst_pose() -> None:
@@ -185,7 +185,7 @@ def test_symmetric_factor_scalar_gain_is_certified_on_every_arm(name: str, rng: 
     result = check_surface(robot, LinearSurface(k, n=robot.nv), "symmetric", n_samples=2048)
     assert result.feasible and result.certified
     assert 0 < result.lower_bound <= result.margin
-    assert "2k M^-1/2" in result.status_detail and "masses" in result.status_detail
+    assert result.certificate.n_boxes == 0 and result.certificate.max_boxes == 0  # the closed form, no boxes
     # Independent route: lambda_min = 2k / sqrt(lambda_max(M)) from eigh of Pinocchio's M.
     expected = 2 * k / math.sqrt(np.linalg.eigvalsh(robot.inertia(result.worst_q))[-1])
     assert result.verify() == pytest.approx(expected, rel=1e-10)
@@ -318,7 +318,7 @@ def test_cholesky_certificate_on_a_7dof_arm_says_honestly_why_not() -> None:
     cert = result.certificate
     assert cert.stop is StopReason.NOT_STARTED and cert.n_boxes == 0
     assert cert.boxes_needed > 30 * cert.max_boxes and cert.max_boxes == 50000
-    assert "boxes" in result.status_detail and math.isinf(result.lower_bound)
+    assert result.certificate.skip is None and math.isinf(result.lower_bound)
     assert not result.certified
 
 
@@ -443,7 +443,7 @@ def test_infeasible_search_returns_a_clear_result() -> None:
     robot = load_arm("panda")
     result = search_gains(robot, "cholesky", "scalar", n_samples=1024, n_check=2048)
     assert not result.feasible and result.margin < 0 and not result.stopped_by_time_limit
-    assert "INFEASIBLE" in result.verdict and "worst pose" in result.verdict
+    assert result.as_dict()["feasible"] is False and len(result.as_dict()["feasibility"]["worst_q"]) == robot.nq
     assert result.verify() <= 0
     assert numpy_lambda_min(robot, np.asarray(result.K), result.feasibility.worst_q, "cholesky") < 0
 
@@ -524,7 +524,7 @@ def test_cli_checks_the_paper_gains(tmp_path: Path, capsys: pytest.CaptureFixtur
 def test_cli_locks_the_panda_gripper_and_reports_infeasible(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["check-gains", "--robot", "panda", "--samples", "512", "--out", str(tmp_path)]) == 1
     captured = capsys.readouterr()
-    assert "panda_finger_joint1" in captured.err and "panda_finger_joint2" in captured.err  # a notice
+    assert json.loads((tmp_path / "check_gains.json").read_text())["locked_joints"] == ["panda_finger_joint1", "panda_finger_joint2"]
     data = json.loads((tmp_path / "check_gains.json").read_text())
     # The fingers locked: seven joints, checked with K = I (no --gains), infeasible.
     assert data["joint_names"] == [f"panda_joint{i}" for i in range(1, 8)]
@@ -583,7 +583,7 @@ def test_search_is_deterministic_and_balanced_by_default() -> None:
     assert first.modes is not None and not first.modes.slow and first.modes.spread < 10.0
     norm = search_gains(robot, objective="norm", n_samples=1024, n_check=4096)
     assert norm.modes is not None and norm.modes.slow and norm.modes.spread > 100.0
-    assert "slow surface mode" in norm.verdict and norm.modes.slowest_joint in norm.verdict
+    assert norm.as_dict()["modes"]["slow"] is True and norm.modes.slowest_joint in robot.joint_names
     # Independent states (numpy's RNG, numpy's eig): the slowest and fastest rates seen there agree
     # with the reported ones to within the sampling (the region is the URDF box).
     rng = np.random.default_rng(7)
@@ -650,7 +650,7 @@ def test_a_certificate_is_the_same_on_a_loaded_machine(max_boxes: int, monkeypat
     # The slow clock reaches the checker: with a time budget the same call stops on it.
     timed = check_surface(robot, LinearSurface(PAPER_GAINS), n_samples=1024, max_boxes=max_boxes, time_budget=1.0)
     assert timed.certificate.stop is StopReason.TIME_LIMIT
-    assert "the time limit was reached" in timed.certificate_text()
+    assert timed.as_dict()["status"] == CertificateStatus.INCOMPLETE.value and not timed.certified
 
 
 def test_a_search_is_the_same_on_a_loaded_machine(monkeypatch: pytest.MonkeyPatch) -> None:

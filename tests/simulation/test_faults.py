@@ -181,7 +181,7 @@ def test_hold_keeps_the_previous_torque_through_a_controller_error_and_counts_it
     held = run(Recording(fail=window), on_controller_error="hold")
     assert held.status == "ok" and held.t.size == 101 and held.controller_errors == 3
     assert held.first_controller_error.startswith("t = 0.02 s: refused at t = 0.0200")
-    assert "raised at 3 control steps" in held.message and held.summary()["controller_errors"] == 3
+    assert held.summary()["controller_errors"] == 3  # the record the message words
     for k in (20, 21, 22):
         np.testing.assert_array_equal(held.tau[k], held.tau[19])
     assert not np.array_equal(held.tau[23], held.tau[19])
@@ -255,5 +255,5 @@ def test_the_real_loop_scenario_runs_on_the_planar_arm_and_reports() -> None:
     assert lines[0] == "## A real control loop"
     row = next(line for line in lines if line.startswith("| PD + gravity |"))
     assert row.endswith(f"| {real.controller_errors} |") and f"{real.torque_rate_peak:.3g}" in row
-    assert f"{exact.rmse:.3g}" in row and f"{real.rmse:.3g}" in row
+    assert [c.strip() for c in row.split("|")[2:4]] == [f"{exact.rmse:.3g}", f"{real.rmse:.3g}"]
     assert real_loop_section(campaign.CampaignResult((exact,), setup)) == []

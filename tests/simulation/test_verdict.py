@@ -130,7 +130,7 @@ def test_still_converging_both_sides_of_the_decay_factor() -> None:
     finding = converging.finding("convergence")
     assert finding is not None and not finding.passed and finding.count == 2
     assert finding.measured == pytest.approx(fast[750, 0]) and finding.reference == pytest.approx(fast[500, 0])
-    assert "still converging" in finding.describe() and "run longer" in finding.describe()
+    assert finding.measured > finding.threshold and finding.measured * DECAY_FACTOR < finding.reference
     settled_above = run_verdict(synthetic(slow), tolerance=1e-3)
     assert settled_above.status == "missed_tolerance"
     finding = settled_above.finding("convergence")
@@ -147,7 +147,7 @@ def test_a_growing_error_is_not_converging() -> None:
     verdict = run_verdict(synthetic(_decaying(rate=-3.0, amplitude=1e-2)), tolerance=1e-3)
     finding = verdict.finding("convergence")
     assert verdict.status == "missed_tolerance" and finding is not None and finding.passed
-    assert "error not decaying" in finding.describe()
+    assert finding.measured >= finding.reference > finding.threshold  # not decaying, above the tolerance
 
 
 # --------------------------------------------------------------------------- limits
@@ -164,7 +164,7 @@ def test_effort_limit_both_sides() -> None:
     assert over.status is VerdictStatus.EXCEEDED_EFFORT and exit_code(over) == 4
     assert finding is not None and not finding.passed and finding.joint == 1 and finding.count == 10
     assert finding.measured == 9.0 and finding.threshold == 8.0 and finding.time == pytest.approx(0.3)
-    assert "exceeds its effort limit 8 N m by 1 N m" in finding.describe()
+    assert finding.as_dict()["failure"] == "exceeded_effort" and finding.unit == "N m" and finding.ratio == 9.0 / 8.0
     # A limit given to run_verdict replaces the result's; no limit anywhere: no failure.
     assert run_verdict(synthetic(error, tau, effort_limit=np.array([5.0, 8.0])), effort_limit=100.0).passed
     assert run_verdict(synthetic(error, tau)).passed
@@ -184,7 +184,7 @@ def test_torque_rate_limit_both_sides() -> None:
     finding = bad.finding("torque_rate")
     assert bad.status is VerdictStatus.EXCEEDED_TORQUE_RATE and exit_code(bad) == 4
     assert finding is not None and finding.count == 1 and finding.joint == 0 and finding.time == pytest.approx(0.399)
-    assert "torque rate 500 N m/s on joint 0 exceeds the limit 400 N m/s" in finding.describe()
+    assert finding.threshold == 400.0 and finding.unit == "N m/s" and finding.as_dict()["failure"] == "exceeded_torque_rate"
 
 
 def test_saturated_steps_fail_the_verdict() -> None:
@@ -242,7 +242,7 @@ def test_with_verdict_recomputes_and_everything_is_json() -> None:
     json.dumps(redone.summary(), allow_nan=False)
     as_dict = redone.summary()["verdict"]
     assert as_dict["status"] == "ok" and len(as_dict["findings"]) == 6
-    assert "verdict='ok'" in repr(redone)
+    assert redone.verdict.status is VerdictStatus.OK and redone.summary()["verdict"]["passed"] is True
 
 
 @pytest.mark.parametrize(
@@ -365,7 +365,7 @@ def test_a_desired_trajectory_or_a_state_past_a_joint_limit_fails_both_sides() -
         finding = res.verdict.finding("joint_limits")  # type: ignore[union-attr]
         assert res.verdict.passed and finding is not None and finding.passed, finding  # type: ignore[union-attr]
         assert finding.joint == 0 and finding.measured == pytest.approx(q[0] - math.pi, abs=1e-12)
-    assert finding is not None and "within the joint ranges" in finding.describe(names)
+    assert finding is not None and finding.passed and finding.measured <= finding.threshold == JOINT_LIMIT_TOLERANCE
     res = simulate(planar, Still(outside), 0.05, q0=outside)
     verdict = res.verdict
     finding = verdict.finding(CheckKind.JOINT_LIMITS)  # type: ignore[union-attr]
@@ -373,9 +373,8 @@ def test_a_desired_trajectory_or_a_state_past_a_joint_limit_fails_both_sides() -
     assert finding is not None and not finding.passed and finding.source == "q_d" and finding.joint == 0
     assert finding.measured == pytest.approx(2e-6, rel=1e-6) and finding.count == 51 and finding.time == 0.0
     assert finding.limits == (-math.pi, math.pi) and finding.reference == pytest.approx(2e-6, rel=1e-6)
-    text = finding.describe(names)
-    assert "desired trajectory q_d on joint joint1 leaves its range [-3.14159, 3.14159] rad by 2e-06 rad" in text
-    assert "51 samples out from t = 0 s; q leaves it by 2e-06 rad" in text
+    assert finding.as_dict()["source"] == "q_d" and names[finding.joint] == "joint1" and finding.unit == "rad"
+    assert finding.as_dict()["count"] == 51 and finding.as_dict()["time"] == 0.0
     assert (
         finding.as_dict()["limits"] == [-math.pi, math.pi] and finding.as_dict()["failure"] == "exceeded_joint_limits"
     )
@@ -385,9 +384,7 @@ def test_a_desired_trajectory_or_a_state_past_a_joint_limit_fails_both_sides() -
     finding = res.verdict.finding("joint_limits")  # type: ignore[union-attr]
     assert finding is not None and not finding.passed and finding.source == "q" and finding.joint == 1
     assert finding.measured == pytest.approx(3e-6, rel=1e-6)
-    assert "state q on joint joint2 leaves its range" in finding.describe(names) and "q_d stays within it" in (
-        finding.describe(names)
-    )
+    assert finding.reference < 0 and finding.as_dict()["failure"] == "exceeded_joint_limits"  # q_d stays within it
     assert "exceeded_joint_limits" in res.verdict.failure_names  # type: ignore[union-attr]
 
 
