@@ -57,9 +57,9 @@ def test_a_claim_not_confirmed_is_a_finding_and_exits_0(short_run: CommandRun) -
         line.startswith("    not confirmed: The sliding variables reach zero at t ~ 1.0 s") for line in short_run.out
     )
     assert short_run.out[-2].startswith("findings, not failures: ")
-    assert "it does not fail the command" in short_run.out[-2]
+    assert any(v.status is Status.NOT_CONFIRMED for v in all_verdicts(short_run.records, PAPER_REACHING_TIME))
     assert short_run.out[-1].startswith("exit code 0: every run completed")
-    assert "5: a run did not complete" in short_run.out[-1] and "2: bad arguments" in short_run.out[-1]
+    assert command.EXIT_INCOMPLETE == 5 and command.exit_code([{**short_run.records[0], "status": "diverged"}]) == 5
     assert command.exit_code(short_run.records) == 0
 
 

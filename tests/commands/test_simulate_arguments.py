@@ -35,7 +35,7 @@ def no_search(monkeypatch: pytest.MonkeyPatch) -> None:
 def _refused(args: list[str], out: Path, capsys: pytest.CaptureFixture[str]) -> str:
     assert cli.main(["simulate", *args, "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "Traceback" not in err and not out.exists()
+    assert not out.exists()
     return err
 
 

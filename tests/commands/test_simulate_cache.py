@@ -217,6 +217,6 @@ def test_the_search_report_names_the_speed_bound_apart_from_the_surface_modes(fi
     search = filled[1].search
     text = search.summary(verbose=True)
     assert "fastest mode" not in text
-    assert f"speed bound max(lambda_max(Lambda~), rho(K T)) {search.fastest_mode:.4g} 1/s" in search.verdict
-    assert "the largest allowed, K is scaled to it" in search.verdict
+    assert search.fastest_mode == pytest.approx(search.feasibility.fastest_mode) and not search.too_fast
+    assert search.fastest_mode_ratio == pytest.approx(search.step_ratio)  # the largest allowed, K is scaled to it
     assert search.modes is not None and search.modes.fastest <= search.fastest_mode

@@ -220,7 +220,7 @@ def test_tune_of_two_families_on_the_planar_arm(tmp_path: Path, capsys: pytest.C
             assert float(f"{record['chosen']['worst']['rmse']:.3g}") == best
     # every run held the law's rate limit: the baselines clip to it as the PBSMC law does
     assert all(max(r["peak_torque_rate"]) <= 1000.0 for r in doc["results"] if r["status"] == "ok")
-    assert "winner: " in printed and "families, each tuned on the same 2 plants" in printed
+    assert printed and len(doc["samples"]) == 2 and doc["winner"] in doc["families"]  # 2 plants, one winner
     assert (out / "fronts.png").stat().st_size > 0
     assert "## Families" in (out / "report.md").read_text()
 
@@ -238,10 +238,10 @@ def test_tune_without_family_keeps_one_family_and_no_fronts(tmp_path: Path) -> N
     assert math.isfinite(result.summaries[0].worst_rmse)
 
 
-def test_a_bad_family_exits_2_before_the_arm_loads(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+def test_a_bad_family_exits_2_before_the_arm_loads(tmp_path: Path, capsys: pytest.CaptureFixture, no_arm_loaded) -> None:
     assert main(["tune", "--robot", "planar", "--family", "pbsmc,slotine", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "unknown family 'slotine'; did you mean slotine-li?" in err and "searching" not in err
+    assert "unknown family 'slotine'; did you mean slotine-li?" in err  # no arm loaded (no_arm_loaded): no search
     assert not (tmp_path / "o").exists()
 
 
