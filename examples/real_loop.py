@@ -107,7 +107,8 @@ def dropout(robot: pr.RobotModel, duration: float) -> None:
             )
 
 
-def poisoning(robot: pr.RobotModel) -> None:
+def poisoning(robot: pr.RobotModel) -> float:
+    """Print and return how far the 39 calls after a refused one differ from a clean controller, N m."""
     trajectory, _ = default_joint_trajectory(robot)
     seen, clean = (make_controller(robot, trajectory, input_guard="off") for _ in range(2))
     rng = np.random.default_rng(1)
@@ -132,9 +133,11 @@ def poisoning(robot: pr.RobotModel) -> None:
     print(
         f"\npoisoning: the bad call raised {raised}; the next 39 calls differ from a clean controller by {worst:g} N m"
     )
+    return worst
 
 
-def threads(robot: pr.RobotModel, n: int = 3000) -> None:
+def threads(robot: pr.RobotModel, n: int = 3000) -> tuple[int, int]:
+    """Print and return how many of the two threads' torques differ from each controller alone, of how many."""
     trajectory, _ = default_joint_trajectory(robot)
     rng = np.random.default_rng(2)
     inputs = [
@@ -164,17 +167,21 @@ def threads(robot: pr.RobotModel, n: int = 3000) -> None:
         worker.join()
     wrong = sum(int(not np.array_equal(a, b)) for i in range(2) for a, b in zip(alone[i], together[i], strict=True))
     print(f"\ntwo threads on one RobotModel: {wrong} of {2 * n} torques differ from each controller alone")
+    return wrong, 2 * n
 
 
-def main(robot_name: str = "panda", quick: bool = False) -> None:
+def main(robot_name: str = "panda", quick: bool = False) -> dict[str, float]:
+    """Print every measurement; return the poisoning and threading ones (``poisoning_difference_Nm``,
+    ``thread_mismatches`` of ``thread_calls``)."""
     robot = pr.RobotModel.from_example_robot_data(robot_name, lock_grippers=True)
     duration = 2.0 if quick else 3.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", pr.LambdaNotPositiveWarning)
         timestamps(robot, duration)
         dropout(robot, duration)
-        poisoning(robot)
-        threads(robot, 500 if quick else 3000)
+        worst = poisoning(robot)
+        wrong, calls = threads(robot, 500 if quick else 3000)
+    return {"poisoning_difference_Nm": worst, "thread_mismatches": wrong, "thread_calls": calls}
 
 
 if __name__ == "__main__":

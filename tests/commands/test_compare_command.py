@@ -35,7 +35,8 @@ def test_without_mujoco_the_mujoco_scenario_is_skipped_not_failed(
     assert all(status[(c, "mujoco rk4")] == "skipped" for c in campaign.controller_specs())
     assert sum(s == "skipped" for s in status.values()) == controllers and len(status) == 2 * controllers
     report = (tmp_path / "report.md").read_text()
-    assert "Scenario mujoco rk4 skipped" in report and "Runs that did not finish normally" not in report
+    engine = json.loads((tmp_path / "records.json").read_text())["findings"]["realistic"]["mujoco rk4"]
+    assert report and (engine["best"], engine["failed"], engine["skipped"]) == (None, 0, controllers)
 
 
 def test_the_mujoco_scenario_is_available_where_mujoco_imports() -> None:

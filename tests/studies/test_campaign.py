@@ -24,6 +24,7 @@ from pbsmc_apps.studies.campaign.report import (
     chattering_at_equal_error,
     horizon_choice,
     noise_verdict,
+    realistic_findings,
     realistic_section,
     rmse_verdicts,
     smoothness_verdicts,
@@ -308,9 +309,10 @@ def test_best_rmse_verdict_names_who_beats_implicit(planar_setup) -> None:
 def test_report_says_missed_plainly(planar_setup, tmp_path: Path) -> None:
     records = _pair("matched step", 1e-4, 5e-4) + [_rec("PD", "matched step", 1e-2, 1.0)]
     write_report(_result(records, planar_setup), tmp_path, None, "synthetic")
-    report = (tmp_path / "report.md").read_text()
-    assert "- MISSED: implicit r=1 RMSE at least 10x below explicit r=1, matched step" in report
-    assert "target(s) missed: " in report
+    findings = json.loads((tmp_path / "records.json").read_text())["findings"]  # what the report's sentences say
+    assert [(v["word"], v["target"], v["scenario"]) for v in findings["verdicts"] if v["met"] is False] == [
+        ("MISSED", "implicit r=1 RMSE at least 10x below explicit r=1", "matched step")
+    ]
 
 
 def test_best_per_scenario_on_records_whose_best_is_known(planar_setup) -> None:
@@ -341,9 +343,10 @@ def test_report_finds_rows_by_family_not_by_label(planar_setup, tmp_path: Path) 
     report = (tmp_path / "report.md").read_text()
     assert "Computed torque has the lowest tracking error in: matched step; the smoothest torque in: matched step; " \
            "the lowest RMS torque in: matched step." in report  # fmt: skip
-    assert "law A varies its torque more than 10x as much as computed torque in: matched step." in report
-    assert "law B varies its torque more than 10x" in report and "CT (tuned) varies" not in report
-    assert "- met: implicit r=1 RMSE at least 10x below explicit r=1, matched step" in report
+    findings = json.loads((tmp_path / "records.json").read_text())["findings"]  # what the report's sentences say
+    assert findings["chattering_over_computed_torque"] == {"law A": ["matched step"], "law B": ["matched step"]}
+    rmse = [v for v in findings["verdicts"] if v["target"] == "implicit r=1 RMSE at least 10x below explicit r=1"]
+    assert [(v["scenario"], v["word"]) for v in rmse if v["met"] is not None] == [("matched step", "met")]
     # the trade-off: SMC found by family, PBSMC by family and discretization
     smc = campaign.SMC_FAMILY
     sweep = [
@@ -362,10 +365,10 @@ def test_report_finds_rows_by_family_not_by_label(planar_setup, tmp_path: Path) 
     assert rows["law D"]["ratio"] == pytest.approx(2.0) and rows["law D"]["discretization"] == "explicit"
     assert math.isnan(rows["law E"]["ratio"])
     write_report(_result(step, planar_setup), tmp_path, tradeoff, "relabelled")
-    report = (tmp_path / "report.md").read_text()
-    assert "Implicit PBSMC with r > 1 beats the boundary-layer SMC on chattering at equal error in 1 of 1" in report
-    assert "Explicit PBSMC with r > 1 beats the boundary-layer SMC on chattering at equal error in 0 of 1" in report
-    assert "Below the lowest error of the SMC sweep (0.001 rad): law E." in report
+    counts = json.loads((tmp_path / "records.json").read_text())["findings"]["tradeoff"]["matched step"]
+    assert counts["wins"] == {"implicit": {"wins": 1, "of": 1}, "explicit": {"wins": 0, "of": 1}}  # C wins, D does not
+    assert (counts["points"], counts["comparable"]) == (3, 2)  # law E is outside the SMC's error range
+    assert counts["smc_floor"] == pytest.approx(1e-3) and counts["below_floor"] == ["law E"]
 
 
 def test_every_registry_factory_declares_its_family_and_the_params_it_builds_with(planar_setup) -> None:
@@ -485,9 +488,8 @@ def test_realistic_section_names_who_stays_best(planar_setup) -> None:
         _rec("A", "mujoco rk4", 1e-6, 1.0, family=campaign.COMPUTED_TORQUE_FAMILY),
         _rec("B", "mujoco rk4", math.nan, math.nan, family=campaign.KPES_FAMILY, status="failed"),
     ]
-    text = "\n".join(realistic_section(_result(records, planar_setup), None))
-    encoders = next(line for line in text.splitlines() if line.startswith("- **encoders**"))
-    engine = next(line for line in text.splitlines() if line.startswith("- **mujoco rk4**"))
-    assert "lowest RMSE 0.0003 rad by B" in encoders and "with exact measurements it was A" in encoders
-    assert "by A, the same controller as with exact measurements" in engine and "1 run(s) did not finish" in engine
+    found = realistic_findings(_result(records, planar_setup))  # what the section's lines say
+    assert found["encoders"] == {"best": "B", "best_rmse": 3e-4, "exact_best": "A", "failed": 0, "skipped": 0}
+    assert found["mujoco rk4"] == {"best": "A", "best_rmse": 1e-6, "exact_best": "A", "failed": 1, "skipped": 0}
+    assert realistic_section(_result(records, planar_setup), None)[0] == "## Realistic measurements and a second engine"
     assert realistic_section(_result(records[:2], planar_setup), None) == []

@@ -35,9 +35,8 @@ def test_task_tracking_scripts(script: str, capsys: pytest.CaptureFixture[str]) 
                           "momentum_observer_per_s": None}  # fmt: skip
     assert all(run.summary["discretization"] == "implicit" for run in report.runs)
     out = capsys.readouterr().out
-    assert "end-effector error" in out and "peak torque rate" in out and "model error" in out
-    assert "law: implicit (proximal reaching step), h = 1 ms, h' = 1 ms, disturbance gain alpha = 0.3" in out
-    assert "torque-rate limit 1000 N m/s" in out
+    assert report.text() in out  # the report printed, its law and runs the records above
+    assert all(run.summary["torque_rate_limit_Nm_per_s"] == 1000.0 for run in report.runs)
 
 
 def test_ur5_command_line_runs_the_explicit_law_and_it_chatters(capsys: pytest.CaptureFixture[str]) -> None:
@@ -45,7 +44,7 @@ def test_ur5_command_line_runs_the_explicit_law_and_it_chatters(capsys: pytest.C
     explicit = module["cli"](["1.5", "--discretization", "explicit", "--search-budget", "4"])
     out = capsys.readouterr().out
     assert explicit.law["discretization"] == "explicit" and explicit.law["horizon_s"] is None
-    assert "law: explicit" in out and "law: implicit" not in out
+    assert explicit.text() in out and all(run.summary["discretization"] == "explicit" for run in explicit.runs)
     implicit = module["main"](duration=1.5, gains=explicit.gains)  # the same gains, the default law
     assert implicit.law["discretization"] == "implicit"
     for ex, im in zip(explicit.runs, implicit.runs, strict=True):
@@ -74,12 +73,12 @@ def test_ur5_command_line_refuses_bad_law_options_before_the_gain_search() -> No
 
 
 def test_real_loop_script_measures_what_its_docstring_says(capsys: pytest.CaptureFixture[str]) -> None:
-    load("real_loop.py")["main"]("ur5", quick=True)
+    measured = load("real_loop.py")["main"]("ur5", quick=True)
     out = capsys.readouterr().out
     table = [line for line in out.splitlines() if line.startswith("| ") and "timestamps" not in line]
     assert len(table) == 5 and all(line.split("|")[2].strip() == "0" for line in table)  # no restart
-    assert "the next 39 calls differ from a clean controller by 0 N m" in out
-    assert "two threads on one RobotModel: 0 of 1000 torques differ" in out
+    assert measured["poisoning_difference_Nm"] == 0.0  # the 39 calls after the refused one
+    assert measured["thread_mismatches"] == 0 and measured["thread_calls"] == 1000
 
 
 @pytest.mark.slow

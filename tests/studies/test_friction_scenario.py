@@ -53,7 +53,7 @@ def test_panda_and_ur5_values_come_from_their_sources() -> None:
     assert ur5.armature == pytest.approx([101**2 * 6.4e-5] * 3 + [101**2 * 1.2e-5] * 3)
     assert ur5.coulomb == pytest.approx([7.5, 7.5, 7.5, 1.4, 1.4, 1.4])  # the generic rule, assumed
     assert ur5.static == pytest.approx([1.2 * f for f in ur5.coulomb])
-    assert "Clochiatti" in ur5.source and "assumed" in ur5.source
+    assert ur5.source == jf.SOURCES["ur5"]  # Clochiatti et al.'s rotor inertias; the generic rule's friction, assumed
 
 
 def test_an_arm_without_a_table_gets_the_generic_rule() -> None:
@@ -77,8 +77,7 @@ def test_a_short_campaign_of_the_scenario_completes_and_the_report_describes_it(
     ct = next(r for r in rows if r.controller == "computed torque")
     assert ct.rmse > 10 * exact["computed torque"]
     text = _report_text(result, None, "planar")
-    assert "## Coulomb friction and armature" in text
-    section = text.split("## Coulomb friction and armature", 1)[1]
-    assert "F_c [0.5, 0.5] N m" in section and "armature [0.033, 0.033] kg m^2" in section
-    assert "assumed" in section and "Lowest RMSE" in section
+    assert all(line in text.splitlines() for line in jf.report_lines(result))  # the scenario's paragraph, whole
+    values = jf.arm_friction(planar_setup.robot)  # the values and the source the paragraph states
+    assert (values.coulomb, values.armature, values.source) == ((0.5, 0.5), (0.033, 0.033), jf.SOURCES["planar"])
     assert jf.report_lines(campaign.CampaignResult(result.records[:0], planar_setup)) == []

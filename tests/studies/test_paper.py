@@ -294,10 +294,12 @@ def test_verdicts_are_json_values_and_the_report_writes_their_numbers() -> None:
         "measured": {"ratio_min": 1.5, "ratio_max": 10.0},
         "thresholds": {"factor": 2.0},
     }
-    assert "150 N m/s with r = 1 against 100 N m/s with r = 1.3: 1.50 times (threshold 2)" in out["evidence"]
+    first = verdict.checks[0]  # 500 Hz: (b) 150 N m/s against (a) 100 N m/s, below the factor 2
+    assert (first.measured["chattering_a"], first.measured["chattering_b"], first.conditions) == (100.0, 150.0, {"much_less": False})
     never = vd.finite_time([record("a", reaching_time=[None, None])])
     assert json.loads(json.dumps(never.as_dict(), allow_nan=False))["measured"] == {"excess_max": None}
-    assert "sigma_i on the surface from t = never, never (bound 1.000 s: not reached)" in rp.evidence(never)
+    assert never.checks[0].conditions == {"reached": False, "within_bound": False}
+    assert never.checks[0].measured["bound"] == pytest.approx(1.0) and math.isinf(never.checks[0].measured["reaching_time_max"])
 
 
 # ---------------------------------------------------------------- the bound

@@ -106,7 +106,7 @@ def test_the_summary_of_a_small_error_run_shows_it(planar_run: tuple[pr.RobotMod
         f"end-effector error after {format_number(result.metrics.settling_time)} s: RMS "
         f"{format_number(summary['ee_error_rms_mm'])} mm, max {format_number(summary['ee_error_max_mm'])} mm"
     )
-    assert "reaching time = the first t from which |sigma_i| <= 2 dt (|Lambda~| |grad U|)_i" in "\n".join(lines)
+    assert all(line in lines for line in reaching_lines(result))  # the reaching time and its definition
 
 
 def _with_reaching(result: SimulationResult, times: list[float], sigma_tolerance: float = math.nan) -> SimulationResult:

@@ -20,29 +20,30 @@ and re-exports their public names.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 from pbsmc_apps.studies.campaign.joint_friction import report_lines as friction_report_lines
 from pbsmc_apps.studies.campaign.plots import _horizon_plot, _plots
 from pbsmc_apps.studies.campaign.runner import SKIPPED, CampaignResult, RunRecord
 from pbsmc_apps.studies.campaign.tables import (
-    _family,
     _fmt,
     _is_pbsmc,
     _ok,
-    _pbsmc,
     _ranking,
     best_per_scenario,
     chattering_at_equal_error,
+    chattering_over_computed_torque,
     find_pbsmc,
     smoothest,
     table_csv,
     table_markdown,
 )
-from pbsmc_apps.studies.campaign.tuning import COMPUTED_TORQUE_FAMILY, SMC_FAMILY
+from pbsmc_apps.studies.campaign.tuning import COMPUTED_TORQUE_FAMILY
 from pbsmc_apps.studies.campaign.verdicts import (
     BEST_TARGET_SCENARIOS,
     COST_SCENARIO_NAME,
@@ -66,6 +67,7 @@ from pbsmc_apps.studies.campaign.verdicts import (
     noise_verdict,
     rmse_verdicts,
     smoothness_verdicts,
+    tradeoff_counts,
 )
 from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN
 
@@ -88,18 +90,22 @@ __all__ = [
     "best_per_scenario",
     "best_rmse_verdicts",
     "chattering_at_equal_error",
+    "chattering_over_computed_torque",
     "count_lines",
     "find_pbsmc",
+    "findings_record",
     "horizon_choice",
     "implicit_verdicts",
     "noise_verdict",
     "real_loop_section",
+    "realistic_findings",
     "realistic_section",
     "rmse_verdicts",
     "smoothest",
     "smoothness_verdicts",
     "table_csv",
     "table_markdown",
+    "tradeoff_counts",
     "write_report",
 ]
 
@@ -125,6 +131,7 @@ def write_report(
         records["tradeoff"] = [r.as_dict() for r in tradeoff.records]
     if horizon is not None:
         records["horizon"] = [r.as_dict() for r in horizon.records]
+    records["findings"] = findings_record(result, tradeoff, horizon)
     (out / "records.json").write_text(json.dumps(records, indent=1, allow_nan=False))
     written += [out / "table.md", out / "table.csv", out / "records.json"]
     ran = result.without_skipped()  # the plots show what ran; the table keeps the skipped rows
@@ -134,6 +141,29 @@ def write_report(
     (out / "report.md").write_text(_report_text(result, tradeoff, robot_label, horizon))
     written.append(out / "report.md")
     return written
+
+
+def findings_record(
+    result: CampaignResult, tradeoff: CampaignResult | None = None, horizon: CampaignResult | None = None
+) -> dict[str, Any]:
+    """What ``report.md``'s sentences state, as values (``records.json`` ``findings``).
+
+    ``chattering_over_computed_torque``: per PBSMC label, the scenarios where it varies its torque
+    more than 10x as much as computed torque; ``verdicts``: the implicit law's targets (the
+    fields of each :class:`Verdict` and its ``word``; empty without an implicit row);
+    ``realistic``: :func:`realistic_findings`; ``tradeoff``: :func:`tradeoff_counts` per scenario of
+    the sweep (None without one).
+    """
+    has_implicit = any(_is_pbsmc(r, "implicit") for r in result.records)
+    verdicts = implicit_verdicts(result, horizon) if has_implicit else []
+    return {
+        "chattering_over_computed_torque": chattering_over_computed_torque(result),
+        "realistic": realistic_findings(result),
+        "verdicts": [{**dataclasses.asdict(v), "word": v.word} for v in verdicts],
+        "tradeoff": None
+        if tradeoff is None
+        else {s: tradeoff_counts(tradeoff, s) for s in dict.fromkeys(r.scenario for r in tradeoff.records)},
+    }
 
 
 def _report_text(
@@ -222,10 +252,7 @@ def _winner_lines(result: CampaignResult) -> list[str]:
         + "; the smoothest torque in: " + (", ".join(smooth_wins) if smooth_wins else "no scenario")
         + "; the lowest RMS torque in: " + (", ".join(torque_wins) if torque_wins else "no scenario") + "."
     )  # fmt: skip
-    smooth = {r.scenario: r for r in _family(result.records, COMPUTED_TORQUE_FAMILY)}
-    for label in dict.fromkeys(r.controller for r in result.records if _is_pbsmc(r)):
-        pb = {r.scenario: r for r in _ok(result.records) if r.controller == label}
-        chat_loss = [s for s in pb if s in smooth and pb[s].chattering > 10 * smooth[s].chattering]
+    for label, chat_loss in chattering_over_computed_torque(result).items():
         lines.append(
             f"{label} varies its torque more than 10x as much as computed torque in: "
             + (", ".join(chat_loss) if chat_loss else "no scenario") + "."
@@ -282,7 +309,8 @@ def _tradeoff_section(tradeoff: CampaignResult) -> list[str]:
     for s in dict.fromkeys(r.scenario for r in tradeoff.records):
         rows = chattering_at_equal_error(tradeoff, s)
         comparable = [row for row in rows if row["ratio"] == row["ratio"]]
-        lines.append(f"**{s}**: {len(comparable)} of {len(rows)} PBSMC runs with r > 1 fall inside the "
+        counts = tradeoff_counts(tradeoff, s)
+        lines.append(f"**{s}**: {counts['comparable']} of {counts['points']} PBSMC runs with r > 1 fall inside the "
                      "error range of the SMC sweep.")  # fmt: skip
         for row in comparable:
             verdict = "less" if row["ratio"] < 1 - TIE_BAND else ("more" if row["ratio"] > 1 + TIE_BAND else "same")
@@ -291,26 +319,47 @@ def _tradeoff_section(tradeoff: CampaignResult) -> list[str]:
                 f"against {row['smc_chattering']:.3g} for the SMC at the same error: {verdict} "
                 f"({row['ratio']:.3g}x)."
             )
-        for law_name in ("explicit", "implicit"):
-            mine = [row for row in comparable if row["discretization"] == law_name]
-            if mine:
-                wins = [row for row in mine if row["ratio"] < 1.0 - TIE_BAND]
-                lines.append(
-                    f"{law_name.capitalize()} PBSMC with r > 1 beats the boundary-layer SMC on chattering at "
-                    f"equal error in {len(wins)} of {len(mine)} comparable points here (by more than "
-                    f"{TIE_BAND:.0%})."
-                )
-        below = [r for r in _pbsmc(tradeoff.records) if r.scenario == s]
-        smc = [r for r in _family(tradeoff.records, SMC_FAMILY) if r.scenario == s]
-        if smc and below:
-            floor = min(r.rmse for r in smc)
-            under = [r.controller for r in below if r.rmse < floor]
+        for law_name, won in counts["wins"].items():
+            lines.append(
+                f"{law_name.capitalize()} PBSMC with r > 1 beats the boundary-layer SMC on chattering at "
+                f"equal error in {won['wins']} of {won['of']} comparable points here (by more than "
+                f"{TIE_BAND:.0%})."
+            )
+        floor, under = counts["smc_floor"], counts["below_floor"]
+        if floor is not None:
             lines.append(
                 f"Below the lowest error of the SMC sweep ({floor:.3g} rad): "
                 + (", ".join(under) if under else "no PBSMC run") + "."
             )  # fmt: skip
         lines.append("")
     return lines
+
+
+def _realistic_runs(result: CampaignResult, scenario: str) -> tuple[list[RunRecord], list[RunRecord], list[RunRecord]]:
+    """A realistic scenario's finished runs best first, its runs that did not finish, its skipped runs."""
+    failed = [r for r in result.records if r.scenario == scenario and r.status not in ("ok", SKIPPED)]
+    skipped = [r for r in result.skipped if r.scenario == scenario]
+    return _ranking(result.records, scenario), failed, skipped
+
+
+def realistic_findings(result: CampaignResult) -> dict[str, dict[str, Any]]:
+    """What :func:`realistic_section` says of each realistic scenario present (encoders, MuJoCo), as values.
+
+    Per scenario: ``best`` (the label with the lowest RMSE, None when no run finished),
+    ``best_rmse`` (rad), ``exact_best`` (the exact scenario's, None without one), ``failed``
+    (runs that did not finish) and ``skipped`` (runs not attempted).
+    """
+    exact = _ranking(result.records, EXACT_SCENARIO_NAME)
+    names = {r.scenario for r in result.records}
+    found = {}
+    for scenario in (ENCODER_SCENARIO_NAME, ENGINE_SCENARIO_NAME):
+        if scenario in names:
+            ranked, failed, skipped = _realistic_runs(result, scenario)
+            found[scenario] = {"best": ranked[0].controller if ranked else None,
+                               "best_rmse": ranked[0].rmse if ranked else None,
+                               "exact_best": exact[0].controller if exact else None,
+                               "failed": len(failed), "skipped": len(skipped)}  # fmt: skip
+    return found
 
 
 def realistic_section(result: CampaignResult, horizon: CampaignResult | None) -> list[str]:
@@ -327,9 +376,7 @@ def realistic_section(result: CampaignResult, horizon: CampaignResult | None) ->
     ):  # fmt: skip
         if scenario not in names:
             continue
-        ranked = _ranking(result.records, scenario)
-        failed = [r for r in result.records if r.scenario == scenario and r.status not in ("ok", SKIPPED)]
-        skipped = [r for r in result.skipped if r.scenario == scenario]
+        ranked, failed, skipped = _realistic_runs(result, scenario)
         if skipped and not ranked and not failed:
             lines.append(f"- **{scenario}** ({what}): skipped, not run here: {skipped[0].message}.")
             continue

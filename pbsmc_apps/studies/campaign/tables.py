@@ -20,7 +20,7 @@ from dataclasses import asdict
 import numpy as np
 
 from pbsmc_apps.studies.campaign.runner import CampaignResult, RunRecord
-from pbsmc_apps.studies.campaign.tuning import PBSMC_FAMILY, SMC_FAMILY
+from pbsmc_apps.studies.campaign.tuning import COMPUTED_TORQUE_FAMILY, PBSMC_FAMILY, SMC_FAMILY
 from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN
 
 
@@ -133,6 +133,20 @@ def best_per_scenario(result: CampaignResult) -> dict[str, RunRecord]:
         if r.scenario not in best or r.rmse < best[r.scenario].rmse:
             best[r.scenario] = r
     return best
+
+
+def chattering_over_computed_torque(result: CampaignResult, factor: float = 10.0) -> dict[str, list[str]]:
+    """Per PBSMC label (record order), the scenarios where its torque varies more than ``factor`` x computed torque's.
+
+    Chattering is compared to computed torque's row of the same scenario (found by family); a
+    scenario without one, or without a successful run of the label, is not listed.
+    """
+    smooth = {r.scenario: r for r in _family(result.records, COMPUTED_TORQUE_FAMILY)}
+    losses = {}
+    for label in dict.fromkeys(r.controller for r in result.records if _is_pbsmc(r)):
+        pb = {r.scenario: r for r in _ok(result.records) if r.controller == label}
+        losses[label] = [s for s in pb if s in smooth and pb[s].chattering > factor * smooth[s].chattering]
+    return losses
 
 
 def chattering_at_equal_error(tradeoff: CampaignResult, scenario: str) -> list[dict]:

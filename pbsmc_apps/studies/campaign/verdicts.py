@@ -11,10 +11,20 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from pbsmc_apps.studies.campaign.runner import CampaignResult, RunRecord
-from pbsmc_apps.studies.campaign.tables import _family, _is_pbsmc, _ok, _one, _pbsmc, find_pbsmc, smoothest
-from pbsmc_apps.studies.campaign.tuning import KPES_FAMILY
+from pbsmc_apps.studies.campaign.tables import (
+    _family,
+    _is_pbsmc,
+    _ok,
+    _one,
+    _pbsmc,
+    chattering_at_equal_error,
+    find_pbsmc,
+    smoothest,
+)
+from pbsmc_apps.studies.campaign.tuning import KPES_FAMILY, SMC_FAMILY
 
 RMSE_TARGET_SCENARIOS = ("matched step", "matched sine", "payload +20%")
 """Where implicit r = 1 should track at least :data:`RMSE_TARGET_FACTOR` x better than explicit r = 1."""
@@ -257,6 +267,29 @@ def _why(winner: RunRecord, mine: RunRecord) -> str:
                 f"{mine.chattering:.3g} N m/s)")  # fmt: skip
     return (f"at a comparable torque variation ({winner.chattering:.3g} against {mine.chattering:.3g} N m/s): "
             "its feedback rejects this disturbance better than the implicit step's")  # fmt: skip
+
+
+def tradeoff_counts(tradeoff: CampaignResult, scenario: str) -> dict[str, Any]:
+    """What the trade-off section says of one scenario of the sweep, as numbers.
+
+    Returns ``points`` (PBSMC runs with r > 1, :func:`chattering_at_equal_error`),
+    ``comparable`` (those inside the SMC sweep's error range), ``wins`` (per discretization
+    with a comparable point: ``{"wins", "of"}``, a win a ratio below 1 - :data:`TIE_BAND`),
+    ``smc_floor`` (the SMC sweep's lowest RMSE, rad) and ``below_floor`` (the PBSMC labels
+    under it); the last two None without both SMC and PBSMC runs.
+    """
+    rows = chattering_at_equal_error(tradeoff, scenario)
+    comparable = [row for row in rows if row["ratio"] == row["ratio"]]
+    wins = {}
+    for law in ("explicit", "implicit"):
+        mine = [row for row in comparable if row["discretization"] == law]
+        if mine:
+            wins[law] = {"wins": sum(row["ratio"] < 1.0 - TIE_BAND for row in mine), "of": len(mine)}
+    below = [r for r in _pbsmc(tradeoff.records) if r.scenario == scenario]
+    smc = [r for r in _family(tradeoff.records, SMC_FAMILY) if r.scenario == scenario]
+    floor = min(r.rmse for r in smc) if smc and below else None
+    under = None if floor is None else [r.controller for r in below if r.rmse < floor]
+    return {"points": len(rows), "comparable": len(comparable), "wins": wins, "smc_floor": floor, "below_floor": under}
 
 
 def implicit_verdicts(result: CampaignResult, horizon: CampaignResult | None = None) -> list[Verdict]:
