@@ -54,6 +54,12 @@ _KINDS = {
     "JointModelPrismaticUnaligned": PRISMATIC,
 }
 
+BASE_JOINT_REASON = "its parent is the base: it moves its whole subtree rigidly"
+"""The :attr:`InactiveJoint.reason` of a joint whose parent is the base (structural)."""
+
+AXISYMMETRIC_REASON = "last joint, its body's inertia is symmetric about the joint axis"
+"""The :attr:`InactiveJoint.reason` of a last joint whose body is symmetric about its axis (structural)."""
+
 _NUMERICAL_TRIALS = 16
 _NUMERICAL_RTOL = 1e-10
 _INERTIA_RTOL = 1e-12
@@ -257,11 +263,9 @@ def _inactive_joints(
         if kinds[j] == OTHER:
             continue
         if model.parents[jid] == 0:
-            found.append(InactiveJoint(j, name, True, "its parent is the base: it moves its whole subtree rigidly"))
+            found.append(InactiveJoint(j, name, True, BASE_JOINT_REASON))
         elif jid not in has_child and _body_invariant(robot, jid, kinds[j]):
-            found.append(
-                InactiveJoint(j, name, True, "last joint, its body's inertia is symmetric about the joint axis")
-            )
+            found.append(InactiveJoint(j, name, True, AXISYMMETRIC_REASON))
     known = {f.index for f in found}
     rng = np.random.default_rng(seed)
     neutral = robot.neutral()

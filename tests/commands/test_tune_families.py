@@ -238,7 +238,9 @@ def test_tune_without_family_keeps_one_family_and_no_fronts(tmp_path: Path) -> N
     assert math.isfinite(result.summaries[0].worst_rmse)
 
 
-def test_a_bad_family_exits_2_before_the_arm_loads(tmp_path: Path, capsys: pytest.CaptureFixture, no_arm_loaded) -> None:
+def test_a_bad_family_exits_2_before_the_arm_loads(
+    tmp_path: Path, capsys: pytest.CaptureFixture, no_arm_loaded
+) -> None:
     assert main(["tune", "--robot", "planar", "--family", "pbsmc,slotine", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "unknown family 'slotine'; did you mean slotine-li?" in err  # no arm loaded (no_arm_loaded): no search

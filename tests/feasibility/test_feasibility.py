@@ -34,6 +34,7 @@ from pbsmc_robot.feasibility import (
 )
 from pbsmc_robot.feasibility.certificate import CertificateStatus, SkipReason, StopReason
 from pbsmc_robot.feasibility.inertia_bounds import inertia_bound
+from pbsmc_robot.feasibility.region import AXISYMMETRIC_REASON
 from pbsmc_robot.transform import MomentumTransform
 
 ALL_ARMS = ("planar", "ur5", "panda", "kinova", "z1")
@@ -270,7 +271,7 @@ def test_axisymmetric_last_body_is_recognised_structurally(rng: np.random.Genera
     robot = _axisymmetric_wrist_arm()
     region = joint_region(robot)
     assert region.structural_inactive == (0, 2)
-    assert "symmetric about the joint axis" in region.describe()
+    assert [j.reason for j in region.inactive if j.index == 2] == [AXISYMMETRIC_REASON]
     for dq in random_tangents(robot, rng, 5):
         moved = dq.copy()
         moved[2] += 2.0
@@ -524,7 +525,8 @@ def test_cli_checks_the_paper_gains(tmp_path: Path, capsys: pytest.CaptureFixtur
 def test_cli_locks_the_panda_gripper_and_reports_infeasible(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["check-gains", "--robot", "panda", "--samples", "512", "--out", str(tmp_path)]) == 1
     captured = capsys.readouterr()
-    assert json.loads((tmp_path / "check_gains.json").read_text())["locked_joints"] == ["panda_finger_joint1", "panda_finger_joint2"]
+    locked = json.loads((tmp_path / "check_gains.json").read_text())["locked_joints"]  # the joints the notice names
+    assert captured.err and locked == ["panda_finger_joint1", "panda_finger_joint2"]
     data = json.loads((tmp_path / "check_gains.json").read_text())
     # The fingers locked: seven joints, checked with K = I (no --gains), infeasible.
     assert data["joint_names"] == [f"panda_joint{i}" for i in range(1, 8)]

@@ -184,7 +184,11 @@ def test_torque_rate_limit_both_sides() -> None:
     finding = bad.finding("torque_rate")
     assert bad.status is VerdictStatus.EXCEEDED_TORQUE_RATE and exit_code(bad) == 4
     assert finding is not None and finding.count == 1 and finding.joint == 0 and finding.time == pytest.approx(0.399)
-    assert finding.threshold == 400.0 and finding.unit == "N m/s" and finding.as_dict()["failure"] == "exceeded_torque_rate"
+    assert (
+        finding.threshold == 400.0
+        and finding.unit == "N m/s"
+        and finding.as_dict()["failure"] == "exceeded_torque_rate"
+    )
 
 
 def test_saturated_steps_fail_the_verdict() -> None:

@@ -295,11 +295,13 @@ def test_verdicts_are_json_values_and_the_report_writes_their_numbers() -> None:
         "thresholds": {"factor": 2.0},
     }
     first = verdict.checks[0]  # 500 Hz: (b) 150 N m/s against (a) 100 N m/s, below the factor 2
-    assert (first.measured["chattering_a"], first.measured["chattering_b"], first.conditions) == (100.0, 150.0, {"much_less": False})
+    assert (first.measured["chattering_a"], first.measured["chattering_b"]) == (100.0, 150.0)
+    assert first.conditions == {"much_less": False}
     never = vd.finite_time([record("a", reaching_time=[None, None])])
     assert json.loads(json.dumps(never.as_dict(), allow_nan=False))["measured"] == {"excess_max": None}
-    assert never.checks[0].conditions == {"reached": False, "within_bound": False}
-    assert never.checks[0].measured["bound"] == pytest.approx(1.0) and math.isinf(never.checks[0].measured["reaching_time_max"])
+    [check] = never.checks
+    assert check.conditions == {"reached": False, "within_bound": False}  # never reached: not within the bound
+    assert check.measured["bound"] == pytest.approx(1.0) and math.isinf(check.measured["reaching_time_max"])
 
 
 # ---------------------------------------------------------------- the bound

@@ -126,7 +126,7 @@ def write_report(
     written = []
     (out / "table.md").write_text(table_markdown(result) + "\n")
     (out / "table.csv").write_text(table_csv(result))
-    records = {"campaign": [r.as_dict() for r in result.records]}
+    records: dict[str, Any] = {"campaign": [r.as_dict() for r in result.records]}
     if tradeoff is not None:
         records["tradeoff"] = [r.as_dict() for r in tradeoff.records]
     if horizon is not None:
