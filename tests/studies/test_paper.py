@@ -294,10 +294,14 @@ def test_verdicts_are_json_values_and_the_report_writes_their_numbers() -> None:
         "measured": {"ratio_min": 1.5, "ratio_max": 10.0},
         "thresholds": {"factor": 2.0},
     }
-    assert "150 N m/s with r = 1 against 100 N m/s with r = 1.3: 1.50 times (threshold 2)" in out["evidence"]
+    first = verdict.checks[0]  # 500 Hz: (b) 150 N m/s against (a) 100 N m/s, below the factor 2
+    assert (first.measured["chattering_a"], first.measured["chattering_b"]) == (100.0, 150.0)
+    assert first.conditions == {"much_less": False}
     never = vd.finite_time([record("a", reaching_time=[None, None])])
     assert json.loads(json.dumps(never.as_dict(), allow_nan=False))["measured"] == {"excess_max": None}
-    assert "sigma_i on the surface from t = never, never (bound 1.000 s: not reached)" in rp.evidence(never)
+    [check] = never.checks
+    assert check.conditions == {"reached": False, "within_bound": False}  # never reached: not within the bound
+    assert check.measured["bound"] == pytest.approx(1.0) and math.isinf(check.measured["reaching_time_max"])
 
 
 # ---------------------------------------------------------------- the bound
