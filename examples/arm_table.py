@@ -85,7 +85,7 @@ def run_arm(
     )  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", pr.LambdaNotPositiveWarning)
-        result = pr.simulate(robot, controller, duration, q0=trajectory(0.0)[0])
+        result = pr.simulate(controller, duration, q0=trajectory(0.0)[0])
     after = np.asarray(result.tracking_error)[result.t >= 1.0]
     per_joint = np.abs(after).max(axis=0) if after.size else np.full(robot.nv, np.inf)
     region = joint_region(robot, box.widened(robot))

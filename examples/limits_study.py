@@ -34,7 +34,7 @@ class ClippedAfter:
 
     def __init__(self, inner: pr.PBSMCController, rate: float, period: float) -> None:
         self.inner, self.step, self.period = inner, rate * period, period
-        self.discretization, self.trajectory = inner.discretization, inner.trajectory
+        self.discretization, self.trajectory, self.robot = inner.discretization, inner.trajectory, inner.robot
         self._last: np.ndarray | None = None
 
     @property
@@ -63,7 +63,7 @@ def main(quick: bool = False, rate: float = 1000.0) -> list[dict]:
     gains, factor = search.K, search.factor
     q0 = trajectory(0.0)[0]
     h = 1e-3
-    plants = {"nominal": None, "3.3 kg": perturbed_model(robot, payload=3.3)}
+    plants = {"nominal": robot, "3.3 kg": perturbed_model(robot, payload=3.3)}
     if not quick:
         plants["3.3 kg, friction x2"] = perturbed_model(robot, payload=3.3, friction_scale=2.0)
         plants["friction x0.5"] = perturbed_model(robot, friction_scale=0.5)
@@ -82,7 +82,13 @@ def main(quick: bool = False, rate: float = 1000.0) -> list[dict]:
                 controller = law if mode == "inside" else ClippedAfter(law, rate, h)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    result = pr.simulate(robot, controller, duration, q0=q0, plant=plant, sensor="franka-like")
+                    result = pr.simulate(
+                        controller,
+                        duration,
+                        q0=q0,
+                        plant=pr.simulation.PinocchioPlant(plant),
+                        measurement=pr.simulation.Measurement(sensor="franka-like"),
+                    )
                 rmse = float(np.sqrt(np.mean(result.metrics.tracking_rmse**2))) if result.status == "ok" else np.inf
                 torque = float(np.max(np.abs(result.tau) / robot.effort_limit))
                 peak_rate = float(np.max(np.abs(np.diff(result.tau, axis=0)))) * result.control_rate

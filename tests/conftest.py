@@ -237,7 +237,7 @@ def warm_kernels(part: str = "all") -> None:
                 exercise(pr.KPESController(robot, trajectory, nonlinear, potentials[-1], 1.0, factor))
             for step in steps if part == "all" else ():
                 ctrl = pr.PBSMCController(robot, sinusoid, surface, potentials[0], factor, discretization=step)
-                pr.simulate(robot, ctrl, 0.01, q0=sinusoid(0.0)[0])
+                pr.simulate(ctrl, 0.01, q0=sinusoid(0.0)[0])
         if part != "all":
             return
         for baseline in (

@@ -461,15 +461,16 @@ def _simulate(
     args: argparse.Namespace, robot: RobotModel, controller: Any, plant_engine: dict, thresholds: dict
 ) -> SimulationResult:
     """The run from the trajectory's start, with the verdict of ``--tolerance`` and ``--torque-rate-limit``."""
+    from pbsmc_apps.studies.simulation_options import plant_and_measurement
     from pbsmc_robot.simulation import run_verdict, simulate
 
     q0 = controller.trajectory(0.0)[0]
-    result = simulate(
-        robot, controller, args.duration, q0=q0, saturate=args.saturate,
-        sensor=None if args.sensor == "ideal" else args.sensor,
+    plant, measurement = plant_and_measurement(
+        robot, saturate=args.saturate, sensor=None if args.sensor == "ideal" else args.sensor,
         observer=None if args.observer == "none" else args.observer, latency_policy=args.latency_policy,
         **plant_engine,
     )  # fmt: skip
+    result = simulate(controller, args.duration, q0=q0, plant=plant, measurement=measurement)
     return dataclasses.replace(result, verdict=run_verdict(result, **thresholds))
 
 

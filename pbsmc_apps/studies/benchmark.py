@@ -528,7 +528,7 @@ def time_simulation(
     sinusoids of 0.2 rad at 1 rad/s about the ready pose (the start), gravity on.
     A short run first compiles and warms the kernels.
     """
-    from pbsmc_robot.simulation import simulate
+    from pbsmc_robot.simulation import PinocchioPlant, simulate
 
     if robot is None:
         robot = RobotModel.from_example_robot_data("panda", locked_joints=PANDA_FINGERS)
@@ -539,8 +539,9 @@ def time_simulation(
     trajectory = SinusoidTrajectory(q_center, 0.2 * np.ones(n), 1.0, robot=robot)
     controller = PBSMCController(robot, trajectory, LinearSurface(gain, n=n), NormPotential(2.0, 1.3, 2.0),
                                  factor="symmetric", discretization=ExplicitStep(1.0 / control_rate))  # fmt: skip
-    simulate(robot, controller, 20.0 / control_rate, q0=q_center, plant_rate=plant_rate)
-    runs = [simulate(robot, controller, duration, q0=q_center, plant_rate=plant_rate) for _ in range(max(1, repeat))]
+    plant = PinocchioPlant(robot, plant_rate=plant_rate)
+    simulate(controller, 20.0 / control_rate, q0=q_center, plant=plant)
+    runs = [simulate(controller, duration, q0=q_center, plant=plant) for _ in range(max(1, repeat))]
     best = min(runs, key=lambda result: result.wall_time)
     return SimulationTiming(
         robot=robot.name,

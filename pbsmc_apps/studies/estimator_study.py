@@ -117,12 +117,16 @@ BANDWIDTH_SCALE = 1.0
 
 def run_one(setup: Any, candidate: Any, plant: RobotModel, estimator: Any) -> tuple[str, float, float, float]:
     """``(status, t_end, RMSE over t > SETTLE, peak torque rate)`` of one run (nan RMSE if it ended before)."""
+    from pbsmc_apps.studies.simulation_options import plant_and_measurement
     from pbsmc_robot.simulation import simulate
 
     controller = setup.controller(candidate)
+    plant_object, measurement = plant_and_measurement(
+        setup.robot, plant, feedback="velocity", sensor=setup.sensor, observer=estimator
+    )
     result = simulate(
-        setup.robot, controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1], plant=plant,
-        feedback="velocity", sensor=setup.sensor, observer=estimator,
+        controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1], plant=plant_object,
+        measurement=measurement,
     )  # fmt: skip
     late = result.t > SETTLE
     full = result.status == "ok"

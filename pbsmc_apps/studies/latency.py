@@ -124,6 +124,7 @@ def measure(
     import pbsmc_robot as pr
     from pbsmc_apps.studies.defaults import default_joint_trajectory
     from pbsmc_apps.studies.gain_cache import cached_default_gains
+    from pbsmc_apps.studies.simulation_options import plant_and_measurement
     from pbsmc_robot.simulation import sensor_preset, simulate
 
     records = []
@@ -145,8 +146,10 @@ def measure(
                         if policy == "now":
                             controller = PresentTime(controller, sensor.delay_periods * period)
                         chain_policy = "sample" if policy == "now" else policy
-                        result = simulate(robot, controller, duration, q0=q0, plant=plant, sensor=sensor,
-                                          observer=observer, latency_policy=chain_policy)  # fmt: skip
+                        plant_object, measurement = plant_and_measurement(
+                            robot, plant, sensor=sensor, observer=observer, latency_policy=chain_policy
+                        )
+                        result = simulate(controller, duration, q0=q0, plant=plant_object, measurement=measurement)
                         record = {"arm": name, "sensor": sensor_name, "plant": index, "payload": PAYLOADS[index],
                                   "law": law, "observer": observer or "none", "policy": policy,
                                   "status": result.status, "rmse": rmse_after(result)}  # fmt: skip

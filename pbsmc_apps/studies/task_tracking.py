@@ -128,6 +128,7 @@ def run_task_tracking(
             explicit law (checked before the gain search).
     """
     from pbsmc_apps.studies.law_tuning.evaluate import law_rate_limit
+    from pbsmc_apps.studies.simulation_options import plant_and_measurement
     from pbsmc_robot.simulation import perturbed_model, simulate
 
     options: dict[str, Any] = {"discretization": discretization}
@@ -158,7 +159,8 @@ def run_task_tracking(
             robot, trajectory, LinearSurface(gains.K), potential, factor=gains.factor, **options
         )
         # Encoders measure q and v: the controller forms p with its own model ("velocity").
-        result = simulate(robot, controller, duration, q0=q_start, plant=plant, feedback="velocity")
+        plant_object, measurement = plant_and_measurement(robot, plant, feedback="velocity")
+        result = simulate(controller, duration, q0=q_start, plant=plant_object, measurement=measurement)
         summary = {**law_summary(controller), **run_summary(robot, result, torque_rate_limit)}
         runs.append(TaskTrackingRun(label, result, summary))
     return TaskTrackingReport(robot, gains, trajectory, tuple(runs), law_summary(controller))

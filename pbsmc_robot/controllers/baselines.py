@@ -333,7 +333,7 @@ class ComputedTorqueIntegral(ComputedTorqueController):
     step; z = 0 at the first step and after :meth:`reset`). **Anti-windup** (conditional integration):
     the step is not taken, z is held, while the torque it would give leaves the controller's own
     ``torque_limit`` or ``torque_rate_limit`` on any joint; ``integral_limit`` (rad s) also clamps z to
-    a box. A plant that saturates outside the controller (``simulate(saturate=True)``) is not seen:
+    a box. A plant that saturates outside the controller (a plant with ``torque_limit``) is not seen:
     give the controller the same ``torque_limit``.
 
     Args:

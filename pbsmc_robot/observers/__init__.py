@@ -1,7 +1,7 @@
 """State observers: estimates of (q, p) from encoder readings and the commanded torque (docs/observer.md).
 
 * :class:`StateObserver`: the frozen description (``bandwidth`` w_o), given to
-  ``simulate(..., observer=...)`` or :class:`~pbsmc_robot.simulation.Measurement`;
+  :class:`~pbsmc_robot.simulation.Measurement` (``observer=``);
 * :class:`MomentumObserver`: the running extended-state observer of one run (q, p and a joint
   disturbance d, triple error pole at w_o, the sensor's delay predicted over with the model);
 * :class:`KinematicObserver` / :class:`KinematicEstimator`: the model-free one (a steady-state

@@ -1,7 +1,7 @@
 """What every state estimator of :mod:`pbsmc_robot.observers` is: its description and its running interface.
 
 * :class:`EstimatorDescription`: the frozen description (picklable, comparable) that
-  ``simulate(..., observer=...)``, :class:`~pbsmc_robot.simulation.Measurement` and
+  :class:`~pbsmc_robot.simulation.Measurement` (``observer=``) and
   :class:`~pbsmc_robot.loop.ControlLoop` take; :meth:`EstimatorDescription.start` runs it.
   :class:`~pbsmc_robot.observers.StateObserver` (the model-based ``"eso"``) and
   :class:`~pbsmc_robot.observers.KinematicObserver` (the model-free ``"kinematic"``) are its two.

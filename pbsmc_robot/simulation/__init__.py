@@ -12,7 +12,7 @@
 * :class:`RunVerdict`, :func:`run_verdict`: whether a run tracked within a tolerance and the
   arm's limits (every result carries one);
 * :class:`LoopFaults`, :func:`real_loop_faults`: the faults of a real control loop (clock
-  jitter and offset, missed cycles, dropouts, velocity spikes) given to ``simulate(faults=...)``;
+  jitter and offset, missed cycles, dropouts, velocity spikes) given to ``Measurement(faults=...)``;
 * :func:`perturbed_model`: a plant with a payload, other viscous friction, Coulomb and Stribeck
   friction (:class:`JointFriction`), armature, other link inertias (:func:`draw_link_inertias`: a
   seeded, physically consistent relative error of every body, :mod:`pbsmc_robot.simulation.inertia_error`);

@@ -1,10 +1,10 @@
 r"""Disturbances for :func:`pbsmc_robot.simulation.simulate`: picklable ``d(t, q, p)`` callables.
 
-A disturbance is a simulation input: ``simulate(..., matched_disturbance=d_m,
-unmatched_disturbance=d_um)`` adds ``d_m(t, q, p)`` (N m) to :math:`\dot p` and
-``d_um(t, q, p)`` (rad/s) to :math:`\dot q`. The classes here are frozen dataclasses of arrays
-and numbers, so they pickle to worker processes. :class:`Disturbances` is the pair a plant is
-given at the start of each run (:meth:`SimulatedPlant.reset <pbsmc_robot.simulation.SimulatedPlant.reset>`).
+A disturbance is a simulation input: ``simulate(..., disturbances=Disturbances(d_m, d_um))`` adds
+``d_m(t, q, p)`` (N m) to :math:`\dot p` and ``d_um(t, q, p)`` (rad/s) to :math:`\dot q`. The classes
+here are frozen dataclasses of arrays and numbers, so they pickle to worker processes.
+:class:`Disturbances` is the pair a plant is given at the start of each run
+(:meth:`SimulatedPlant.reset <pbsmc_robot.simulation.SimulatedPlant.reset>`).
 """
 
 from __future__ import annotations

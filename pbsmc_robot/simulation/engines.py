@@ -1,15 +1,15 @@
 r"""What :func:`~pbsmc_robot.simulation.simulate` needs of a plant, and the registry of the library's engines.
 
-A plant is an object: ``simulate(robot, controller, duration, plant=...)`` takes anything with the
+A plant is an object: ``simulate(controller, duration, plant=...)`` takes anything with the
 members of :class:`SimulatedPlant`. The library's are :class:`~pbsmc_robot.simulation.PinocchioPlant`
 (its own integration of Pinocchio's dynamics) and :class:`~pbsmc_robot.simulation.MujocoPlant`
 (MuJoCo on the same URDF). The simulator owns the state :math:`(q, v)` and the clock; the plant
 only advances a state it is given, so a plant holds nothing a run can leak into the next one
 beyond what :meth:`SimulatedPlant.reset` sets up.
 
-:data:`PLANT_ENGINES` names the library's engines for the keyword shortcuts
-(``simulate(..., engine="mujoco", integrator=..., plant_rate=...)``) and for the ``--engine``
-choices of ``pbsmc simulate``. A new engine is a new class (its own module) with the members of
+:data:`PLANT_ENGINES` names the library's engines for :func:`plant_from_shortcuts` (the plant of
+an engine name and its options, which the command line's ``--engine`` builds through) and for the
+``--engine`` choices of ``pbsmc simulate``. A new engine is a new class (its own module) with the members of
 :class:`SimulatedPlant`; to reach it by name, one entry here and a ``from_shortcuts`` class method
 (:class:`RegisteredEngine`). ``simulate`` is not edited (docs/engines.md, "A new engine").
 """
@@ -24,6 +24,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.disturbances import Disturbances
@@ -46,6 +47,12 @@ class SimulatedPlant(Protocol):
             ``"mujoco:rk4"``).
         rate: The plant's integration rate of the run set up by the last :meth:`reset`, Hz
             (``nan``: adaptive); recorded as ``result.plant_rate``.
+
+    Two optional members (the library's plants have them, :class:`SteppedPlant`): ``torque_limit``,
+    the actuators' limits ``(nv,)`` N m or None (the torque is clipped to them, the hits counted, and
+    they are the verdict's effort limits; None: no saturation, the verdict checks ``robot.effort_limit``),
+    and ``max_velocity``, the divergence bound, rad/s (a velocity beyond it, or a non-finite state,
+    ends the run as ``"diverged"``; default :data:`DEFAULT_MAX_VELOCITY`).
     """
 
     robot: RobotModel
@@ -89,9 +96,10 @@ class RegisteredEngine(Protocol):
     def from_shortcuts(cls, arm: RobotModel, model: RobotModel, options: Mapping[str, Any]) -> SimulatedPlant:
         """The plant of ``model`` (``arm``, or a copy with model error) from the shortcuts given to ``simulate``.
 
-        ``options`` holds only the shortcuts the caller gave (``integrator``, ``plant_rate``,
-        ``scipy_method``, ``rtol``, ``atol``, ``mujoco_integrator``, ``mujoco_options``); the engine
-        refuses those that are not its own with a :class:`~pbsmc_robot.exceptions.ParameterError`.
+        ``options`` holds only the options the caller gave (``integrator``, ``plant_rate``,
+        ``scipy_method``, ``rtol``, ``atol``, ``mujoco_integrator``, ``mujoco_options``,
+        ``torque_limit``, ``max_velocity``); the engine refuses those that are not its own with a
+        :class:`~pbsmc_robot.exceptions.ParameterError`.
         """
         ...
 
@@ -113,7 +121,11 @@ ENGINES = tuple(PLANT_ENGINES)
 """Names of the plant engines (the keys of :data:`PLANT_ENGINES`)."""
 
 DEFAULT_ENGINE = "pinocchio"
-"""The engine of ``simulate(..., plant=None)`` and of ``plant=<RobotModel>`` without ``engine=``."""
+"""The engine of :func:`plant_from_shortcuts` without ``engine`` (``simulate``'s default plant is this engine's)."""
+
+
+DEFAULT_MAX_VELOCITY = 1e4
+"""The divergence bound of a plant without ``max_velocity`` (and the library plants' default), rad/s."""
 
 
 DEFAULT_PLANT_OVERSAMPLING = 5
@@ -125,11 +137,34 @@ class SteppedPlant:
 
     A subclass's ``reset`` sets ``self._stepper`` (an object with ``momentum(q, v)`` and
     ``advance(t, q, v, tau, substeps)``) and ``self.substeps``; this class answers
-    :meth:`momentum` and :meth:`advance` of the :class:`SimulatedPlant` protocol from it.
+    :meth:`momentum` and :meth:`advance` of the :class:`SimulatedPlant` protocol from it. Its
+    constructor sets the actuators' ``torque_limit`` and the ``max_velocity`` bound
+    (:meth:`_set_actuators`).
     """
 
     _stepper: Any = None
     substeps: int = 0
+    torque_limit: np.ndarray | None = None
+    max_velocity: float = DEFAULT_MAX_VELOCITY
+
+    def _set_actuators(self, robot: RobotModel, torque_limit: Any, max_velocity: float) -> None:
+        """Check and set ``torque_limit`` (``(nv,)`` N m, > 0, or None) and ``max_velocity`` (rad/s, > 0).
+
+        Raises:
+            ParameterError: A limit or a bound that is not positive (``inf``: no bound).
+            DimensionError: A limit of another length than ``robot.nv``.
+            NonFiniteError: A limit that is not finite.
+        """
+        if torque_limit is not None:
+            limit = as_vector(torque_limit, "torque_limit", robot.nv).copy()
+            if not np.all(limit > 0):
+                raise ParameterError(f"torque_limit must be positive, got {limit.tolist()}")
+            limit.setflags(write=False)
+            self.torque_limit = limit
+        bound = float(max_velocity)
+        if not bound > 0.0:
+            raise ParameterError(f"max_velocity must be positive (rad/s), got {max_velocity!r}")
+        self.max_velocity = bound
 
     @property
     def stepper(self) -> Any:
@@ -187,7 +222,9 @@ def engine_class(engine: str) -> type[RegisteredEngine]:
 def plant_from_shortcuts(
     engine: str | None, arm: RobotModel, model: RobotModel | None, options: Mapping[str, Any]
 ) -> SimulatedPlant:
-    """The plant of the keyword shortcuts: ``engine`` (default :data:`DEFAULT_ENGINE`) on ``model`` (default ``arm``).
+    """The plant of an engine name and its options: ``engine`` (default :data:`DEFAULT_ENGINE`) on ``model``.
+
+    ``model`` defaults to ``arm``; ``options`` are the engine's (:meth:`RegisteredEngine.from_shortcuts`).
 
     Raises:
         ParameterError: An unknown engine, a ``model`` that is not a RobotModel, options of another engine.

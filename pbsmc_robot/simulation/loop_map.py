@@ -68,7 +68,7 @@ class SampledLoop:
         feedback: ``"momentum"`` or ``"velocity"``; default as :class:`~pbsmc_robot.simulation.Measurement`
             resolves it for the sensor *with* its quantization (velocity with any real sensor).
         latency_policy: One of :data:`~pbsmc_robot.observers.LATENCY_POLICIES` (None: the library's
-            default), as ``simulate(..., latency_policy=...)``.
+            default), as ``Measurement(latency_policy=...)``.
         quantize: Keep the sensor's encoder grid (a map that is then piecewise constant in q: for
             comparisons with ``simulate``, not for the linearization).
 

@@ -1,15 +1,14 @@
 r"""The measurement chain: what the controller is given of the plant's true state, and when.
 
 A :class:`Measurement` is a frozen description (picklable, comparable) of the whole chain, given
-to ``simulate(..., measurement=...)``; the keyword shortcuts ``sensor=``, ``noise_q/p/v=``,
-``feedback=`` and ``faults=`` of :func:`~pbsmc_robot.simulation.simulate` build one. Its stages run
+to ``simulate(..., measurement=...)``. Its stages run
 in this order every control period (:meth:`MeasurementChain.read`), the order of a real arm:
 
 1. **Feedback**: the true ``(q, p)`` (``"momentum"``, the paper's state feedback, p from the
    plant's inertia) or ``(q, v)`` (``"velocity"``, the default with a sensor: encoders; the
    controller forms p with its own model, through ``compute_from_velocity``).
 2. **Noise**: Gaussian, on q in the tangent space (``pin.integrate``) and on p or v, drawn from the
-   run's generator (``simulate(seed=...)``), q's draw first.
+   run's generator (``Measurement(seed=...)``), q's draw first.
 3. **Sensor** (:mod:`~pbsmc_robot.simulation.sensors`): encoder grid, velocity source, delay.
 4. **Loop faults** (:mod:`~pbsmc_robot.simulation.faults`): the controller's clock reading,
    skipped calls, stale samples of a dropout, one-sample velocity spikes.
@@ -79,6 +78,7 @@ class Measurement:
         noise_q: Standard deviation of the noise on q (tangent), rad; a number or ``(nv,)``.
         noise_p: Of the noise on p, N m s (momentum feedback only).
         noise_v: Of the noise on v, rad/s (velocity feedback only).
+        seed: Seed of the run's generator of the noise (``numpy.random.default_rng(seed)``).
         faults: The faults of a real loop (:class:`~pbsmc_robot.simulation.LoopFaults`); None or a
             :attr:`~pbsmc_robot.simulation.LoopFaults.is_none` value: a perfect loop (stored as None).
         observer: A :class:`~pbsmc_robot.observers.StateObserver` or
@@ -103,6 +103,7 @@ class Measurement:
     noise_q: Noise = 0.0
     noise_p: Noise = 0.0
     noise_v: Noise = 0.0
+    seed: int | None = 0
     faults: LoopFaults | None = None
     observer: EstimatorDescription | str | None = None
     latency_policy: str | None = None

@@ -7,7 +7,7 @@ per body, e.g. drawn physically consistent by
 :func:`~pbsmc_robot.simulation.inertia_error.draw_link_inertias`), and what a URDF does not carry:
 dry (Coulomb and Stribeck) joint friction and the reflected rotor inertia (armature). The controller
 keeps its nominal model; the simulator integrates the perturbed one
-(``simulate(robot, controller, ..., plant=perturbed_model(robot, payload=1.0, coulomb=2.0))``).
+(``simulate(controller, T, plant=PinocchioPlant(perturbed_model(robot, payload=1.0, coulomb=2.0)))``).
 
 The copy is a :class:`PerturbedModel`: a :class:`~pbsmc_robot.model.RobotModel` that also carries
 its :class:`~pbsmc_robot.simulation.friction.JointFriction` (``joint_friction``; None without dry

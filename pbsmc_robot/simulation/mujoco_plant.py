@@ -1,6 +1,6 @@
 r"""The plant engine on MuJoCo: :class:`MujocoPlant` (a :class:`~pbsmc_robot.simulation.SimulatedPlant`).
 
-:class:`MujocoPlant` is what ``simulate(..., engine="mujoco")`` builds; each run it makes a
+:class:`MujocoPlant` is the ``"mujoco"`` engine of ``simulate(..., plant=...)``; each run it makes a
 :class:`MujocoStepper` (the same interface as :class:`~pbsmc_robot.simulation.plant.Plant`: a
 fixed step, ``advance`` over a number of steps).
 
@@ -56,17 +56,16 @@ from pbsmc_robot.mujoco_model import (
     import_mujoco,
 )
 from pbsmc_robot.simulation.disturbances import Disturbances
-from pbsmc_robot.simulation.engines import SteppedPlant, plant_rate_value, substeps_per_period
+from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, SteppedPlant, plant_rate_value, substeps_per_period
 from pbsmc_robot.simulation.plant import Disturbance, _call
 
 
 class MujocoPlant(SteppedPlant):
     """MuJoCo as the plant engine (:class:`~pbsmc_robot.simulation.SimulatedPlant`), on the arm's URDF.
 
-    ``simulate(robot, controller, T, plant=MujocoPlant(robot, "rk4"))`` is
-    ``simulate(robot, controller, T, engine="mujoco", mujoco_integrator="rk4")``. MuJoCo's model is
-    built at each :meth:`reset` (its ``timestep`` is the plant step of that run's control period),
-    with two fresh ``MjData``.
+    ``simulate(controller, T, plant=MujocoPlant(controller.robot, "rk4"))`` runs the controller on MuJoCo's
+    RK4. MuJoCo's model is built at each :meth:`reset` (its ``timestep`` is the plant step of that run's
+    control period), with two fresh ``MjData``.
 
     Args:
         robot: The plant's model: an arm loaded from a URDF, or a copy with model error
@@ -80,10 +79,13 @@ class MujocoPlant(SteppedPlant):
             A plant carrying dry friction (:func:`~pbsmc_robot.simulation.perturbed_model` with
             ``coulomb=``) turns the friction loss on by itself (docs/simulation.md, "Coulomb friction
             and armature").
+        torque_limit: The actuators' limits ``(nv,)``, N m: the torque is clipped to them (the hits
+            counted) and they are the verdict's effort limits; default None: no saturation.
+        max_velocity: Divergence bound, rad/s: a velocity beyond it ends the run as ``"diverged"``.
 
     Raises:
-        ParameterError: MuJoCo not installed (with the install command), an unknown integrator, a rate
-            that is not positive, a ``source`` with other joints, a plant with Stribeck friction
+        ParameterError: MuJoCo not installed (with the install command), an unknown integrator, a rate,
+            limit or bound that is not positive, a ``source`` with other joints, a plant with Stribeck friction
             (static above Coulomb: MuJoCo has none).
         UnsupportedModelError, ModelError: At :meth:`reset`, see :func:`~pbsmc_robot.mujoco_model.build_mujoco_model`.
     """
@@ -98,9 +100,12 @@ class MujocoPlant(SteppedPlant):
         *,
         source: RobotModel | None = None,
         options: MujocoOptions | None = None,
+        torque_limit: np.ndarray | None = None,
+        max_velocity: float = DEFAULT_MAX_VELOCITY,
     ) -> None:
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
+        self._set_actuators(robot, torque_limit, max_velocity)
         if integrator not in MUJOCO_INTEGRATORS:
             raise ParameterError(f"mujoco_integrator must be one of {MUJOCO_INTEGRATORS}, got {integrator!r}")
         if source is not None and source is not robot and source.joint_names != robot.joint_names:
@@ -119,7 +124,7 @@ class MujocoPlant(SteppedPlant):
 
     @classmethod
     def from_shortcuts(cls, arm: RobotModel, model: RobotModel, options: Mapping[str, Any]) -> MujocoPlant:
-        """The plant of ``simulate(..., engine="mujoco", plant=model)`` with ``mujoco_integrator``, ``mujoco_options``.
+        """The plant of ``model`` on the engine ``"mujoco"`` with ``mujoco_integrator``, ``mujoco_options``.
 
         ``plant_rate`` applies as on the Pinocchio plant.
 
@@ -134,8 +139,9 @@ class MujocoPlant(SteppedPlant):
                 f"integrator={integrator!r} is the Pinocchio plant's; with engine='mujoco' choose "
                 "mujoco_integrator='implicitfast' (the same scheme as 'semi-implicit') or 'rk4'"
             )
+        actuators = {name: options[name] for name in ("torque_limit", "max_velocity") if name in options}
         return cls(model, options.get("mujoco_integrator", "implicitfast"), options.get("plant_rate"),
-                   source=arm, options=options.get("mujoco_options"))  # fmt: skip
+                   source=arm, options=options.get("mujoco_options"), **actuators)  # fmt: skip
 
     def reset(self, q0: np.ndarray, v0: np.ndarray, period: float, disturbances: Disturbances) -> None:
         """A fresh MuJoCo model and data (:class:`MujocoStepper`) of step ``period / substeps``."""

@@ -60,7 +60,7 @@ import pinocchio as pin
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.disturbances import Disturbance, Disturbances
-from pbsmc_robot.simulation.engines import SteppedPlant, plant_rate_value, substeps_per_period
+from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, SteppedPlant, plant_rate_value, substeps_per_period
 from pbsmc_robot.simulation.friction import JointFriction, dry_friction_step, joint_friction
 from pbsmc_robot.state_vector import StateSnapshot, check_size
 
@@ -258,8 +258,8 @@ class Plant:
 class PinocchioPlant(SteppedPlant):
     """The library's own plant engine (a :class:`~pbsmc_robot.simulation.SimulatedPlant`): Pinocchio's dynamics.
 
-    ``simulate(robot, controller, T, plant=PinocchioPlant(model, integrator="explicit"))`` is
-    ``simulate(robot, controller, T, plant=model, integrator="explicit")``; the shortcut builds this object.
+    ``simulate(controller, T, plant=PinocchioPlant(model, integrator="explicit"))`` runs the controller on
+    ``model`` (its arm, or a copy with model error) integrated by the explicit scheme.
 
     Args:
         robot: The plant's model: the controller's arm, or a copy with model error
@@ -270,10 +270,14 @@ class PinocchioPlant(SteppedPlant):
         scipy_method, rtol, atol: Options of ``solve_ivp`` (``"scipy"`` only).
         friction: Dry joint friction (:class:`~pbsmc_robot.simulation.friction.JointFriction`); default
             the one ``robot`` carries (:func:`~pbsmc_robot.simulation.perturbed_model` with ``coulomb=``).
+        torque_limit: The actuators' limits ``(nv,)``, N m: the torque is clipped to them (the hits
+            counted) and they are the verdict's effort limits; default None: no saturation.
+        max_velocity: Divergence bound, rad/s: a velocity beyond it ends the run as ``"diverged"``.
 
     Raises:
-        ParameterError: A robot that is not a RobotModel, an unknown integrator, a rate that is not positive,
-            dry friction with ``"scipy"``.
+        ParameterError: A robot that is not a RobotModel, an unknown integrator, a rate, limit or bound
+            that is not positive, dry friction with ``"scipy"``.
+        DimensionError: A torque limit of another length than ``robot.nv``.
     """
 
     engine = "pinocchio"
@@ -288,11 +292,14 @@ class PinocchioPlant(SteppedPlant):
         rtol: float = 1e-8,
         atol: float = 1e-10,
         friction: JointFriction | None = None,
+        torque_limit: np.ndarray | None = None,
+        max_velocity: float = DEFAULT_MAX_VELOCITY,
     ) -> None:
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
         if integrator not in INTEGRATORS:
             raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+        self._set_actuators(robot, torque_limit, max_velocity)
         self.friction = _active_friction(robot, integrator, friction)
         self.robot = robot
         self.integrator = integrator
@@ -304,17 +311,18 @@ class PinocchioPlant(SteppedPlant):
 
     @classmethod
     def from_shortcuts(cls, arm: RobotModel, model: RobotModel, options: Mapping[str, Any]) -> PinocchioPlant:
-        """The plant of ``simulate(..., plant=model)`` and the shortcuts ``integrator``, ``plant_rate``, ``scipy_*``.
+        """The plant of ``model`` and the options ``integrator``, ``plant_rate``, ``scipy_*``, ``torque_limit``, ...
 
-        The shortcuts of this engine: ``integrator``, ``plant_rate``, ``scipy_method``, ``rtol``, ``atol``.
+        The options of this engine: ``integrator``, ``plant_rate``, ``scipy_method``, ``rtol``, ``atol``,
+        ``torque_limit``, ``max_velocity``.
 
         Raises:
             ParameterError: A MuJoCo option (``mujoco_integrator`` other than its default, ``mujoco_options``).
         """
         if options.get("mujoco_integrator", "implicitfast") != "implicitfast" or "mujoco_options" in options:
             raise ParameterError("mujoco_integrator and mujoco_options apply to engine='mujoco'")
-        own = {name: options[name] for name in ("integrator", "plant_rate", "scipy_method", "rtol", "atol")
-               if name in options}  # fmt: skip
+        own = {name: options[name] for name in ("integrator", "plant_rate", "scipy_method", "rtol", "atol",
+                                                "torque_limit", "max_velocity") if name in options}  # fmt: skip
         return cls(model, **own)
 
     def reset(self, q0: np.ndarray, v0: np.ndarray, period: float, disturbances: Disturbances) -> None:

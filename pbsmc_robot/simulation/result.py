@@ -8,7 +8,7 @@ import numpy as np
 
 from pbsmc_robot._json import jsonable
 from pbsmc_robot.simulation.faults import LoopFaults
-from pbsmc_robot.simulation.metrics import SimulationMetrics
+from pbsmc_robot.simulation.metrics import SimulationMetrics, compute_metrics
 from pbsmc_robot.simulation.verdict import PositionLimits, RunVerdict, run_verdict
 
 STATUSES = ("ok", "diverged", "controller_error", "integrator_failed")
@@ -17,7 +17,7 @@ STATUSES = ("ok", "diverged", "controller_error", "integrator_failed")
 ``ok``: the run covered the whole duration. ``diverged``: the plant state became
 non-finite or exceeded the velocity bound. ``controller_error``: the controller raised a
 library error at a finite state (singular inertia, non-finite torque) and
-``on_controller_error="stop"`` (the default; with ``"hold"`` the run goes on under the previous
+``on_error="stop"`` (the default; with ``"hold"`` the run goes on under the previous
 torque and counts the error, :attr:`SimulationResult.controller_errors`). ``integrator_failed``:
 the adaptive integrator gave up. In every case the samples before the event are kept.
 Whether a completed run was *good* is its :attr:`SimulationResult.verdict`
@@ -32,7 +32,7 @@ class SimulationResult:
     ``N`` is the number of samples kept (``duration * control_rate + 1`` for a complete
     run, fewer if it stopped early); ``t[0] = 0`` and ``q[0] = q0``. The torque at
     sample k is the one held over :math:`[t_k, t_{k+1})` (zero-order hold). All arrays
-    are read-only. With loop faults (``simulate(faults=...)``) the arrays keep their meaning:
+    are read-only. With loop faults (``Measurement(faults=...)``) the arrays keep their meaning:
     ``t``, ``q``, ``v``, ``p`` are the true plant samples, ``tau`` the torque applied (held over
     a skipped call or a held controller error), whatever the controller was given.
 
@@ -133,6 +133,21 @@ class SimulationResult:
         """
         verdict = run_verdict(self, tolerance, torque_rate_limit, effort_limit, settling_time)
         return replace(self, verdict=verdict)
+
+    def with_metrics(
+        self, settling_time: float | None = None, sigma_tolerance: float | None = None
+    ) -> SimulationResult:
+        """A copy of this result whose metrics use these windows (None: the default), and its verdict.
+
+        The arguments are those of :func:`~pbsmc_robot.simulation.compute_metrics`: the start of the
+        tracking-error window, s (default half the run) and the band of the reaching-time metric
+        (default the step-based test), recomputed from this result's arrays; the verdict is
+        :func:`~pbsmc_robot.simulation.run_verdict` of the new metrics with the default thresholds.
+        """
+        metrics = compute_metrics(self.t, self.tracking_error, self.sigma, self.tau, self.hamiltonian,
+                                  1.0 / self.control_rate, settling_time, sigma_tolerance, self.sigma_step)  # fmt: skip
+        result = replace(self, metrics=metrics)
+        return replace(result, verdict=run_verdict(result))
 
     @property
     def duration(self) -> float:

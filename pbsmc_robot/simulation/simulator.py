@@ -5,15 +5,14 @@ loop **measures** the plant through the measurement chain
 (:class:`~pbsmc_robot.simulation.measurement.Measurement`: feedback, noise, sensor, loop faults),
 **computes** the controller's torque, **records** the sample, and **advances** the plant
 (a :class:`~pbsmc_robot.simulation.SimulatedPlant`: :class:`~pbsmc_robot.simulation.PinocchioPlant`
-by default, :class:`~pbsmc_robot.simulation.MujocoPlant` with ``engine="mujoco"``, or a user's
-object) to :math:`t_{k+1}` under the held, possibly saturated, torque.
+by default, :class:`~pbsmc_robot.simulation.MujocoPlant`, or a user's object) to :math:`t_{k+1}`
+under the held torque, clipped to the plant's actuator limit if it has one.
 A run that blows up stops with a status and keeps its samples (docs/simulation.md); every
 result carries a verdict with the default thresholds (:mod:`pbsmc_robot.simulation.verdict`).
 
 :func:`simulate` is three named steps: :func:`_set_up` (the checks, the plant and the chain of
-this run), :func:`_loop` and :func:`_result` (metrics, verdict). Its keyword shortcuts
-(``engine=``, ``integrator=``, ``plant_rate=``, ``plant=<RobotModel>``; ``sensor=``, ``noise_*=``,
-``feedback=``, ``faults=``, ``observer=``, ``latency_policy=``) build the plant and the measurement objects.
+this run), :func:`_loop` and :func:`_result` (metrics, verdict). It takes objects only: the arm
+is the controller's, the plant a plant object, the measurement a :class:`Measurement`.
 """
 
 from __future__ import annotations
@@ -21,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -30,20 +29,14 @@ from pbsmc_robot.controllers.step import Controller
 from pbsmc_robot.discretization import positive_seconds
 from pbsmc_robot.exceptions import DimensionError, ImplausibleInputError, ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.simulation.disturbances import Disturbance, Disturbances
-from pbsmc_robot.simulation.engines import ENGINES, SimulatedPlant, check_plant, plant_from_shortcuts
-from pbsmc_robot.simulation.faults import LoopFaults
+from pbsmc_robot.simulation.disturbances import Disturbances
+from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, ENGINES, SimulatedPlant, check_plant
 from pbsmc_robot.simulation.measurement import FEEDBACKS, Measurement, MeasurementChain
 from pbsmc_robot.simulation.metrics import compute_metrics
-from pbsmc_robot.simulation.plant import IntegrationFailed
+from pbsmc_robot.simulation.plant import IntegrationFailed, PinocchioPlant
 from pbsmc_robot.simulation.recorder import StepRecorder, Trace, desired, desired_range
 from pbsmc_robot.simulation.result import SimulationResult
-from pbsmc_robot.simulation.sensors import SensorModel
 from pbsmc_robot.simulation.verdict import PositionLimits, run_verdict
-
-if TYPE_CHECKING:
-    from pbsmc_robot.mujoco_model import MujocoOptions
-    from pbsmc_robot.observers.estimator import EstimatorDescription
 
 __all__ = ["CONTROLLER_ERROR_POLICIES", "ENGINES", "FEEDBACKS", "SimulatedPlant", "simulate"]
 
@@ -53,156 +46,55 @@ it with status ``"controller_error"``; ``"hold"`` holds the previous torque for 
 counts the error (:attr:`SimulationResult.controller_errors`)."""
 
 
-# Over 80 lines only by its docstring (every shortcut documented); the code is three named steps.
 def simulate(
-    robot: RobotModel,
     controller: Controller,
     duration: float,
+    *,
+    plant: SimulatedPlant | None = None,
+    measurement: Measurement | None = None,
+    disturbances: Disturbances | None = None,
     q0: np.ndarray | None = None,
     v0: np.ndarray | None = None,
-    *,
-    plant: RobotModel | SimulatedPlant | None = None,
-    measurement: Measurement | None = None,
-    plant_rate: float | None = None,
-    integrator: str | None = None,
-    saturate: bool = False,
-    torque_limit: np.ndarray | None = None,
-    matched_disturbance: Disturbance | None = None,
-    unmatched_disturbance: Disturbance | None = None,
-    feedback: str | None = None,
-    noise_q: float | np.ndarray | None = None,
-    noise_p: float | np.ndarray | None = None,
-    noise_v: float | np.ndarray | None = None,
-    seed: int | None = 0,
-    max_velocity: float = 1e4,
-    settling_time: float | None = None,
-    sigma_tolerance: float | None = None,
-    scipy_method: str | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    engine: str | None = None,
-    mujoco_integrator: str | None = None,
-    mujoco_options: MujocoOptions | None = None,
-    sensor: SensorModel | str | None = None,
-    faults: LoopFaults | None = None,
-    observer: EstimatorDescription | str | None = None,
-    latency_policy: str | None = None,
-    on_controller_error: str = "stop",
+    on_error: str = "stop",
 ) -> SimulationResult:
     r"""Simulate ``controller`` on a plant for ``duration`` seconds (docs/simulation.md).
 
     Args:
-        robot: The controller's model of the arm (also the plant's unless ``plant`` is given).
-        controller: Anything with ``compute(q, p, t) -> tau (nv,)`` and a ``period`` (s), e.g. a
-            :class:`~pbsmc_robot.PBSMCController`; with velocity feedback it needs
-            ``compute_from_velocity(q, v, t)``. It is called every ``controller.period`` seconds
-            (the controller owns the control period) and its torque held in between (zero-order hold).
+        controller: Anything with ``compute(q, p, t) -> tau (nv,)``, a ``period`` (s) and a ``robot``
+            (its :class:`~pbsmc_robot.model.RobotModel`), e.g. a :class:`~pbsmc_robot.PBSMCController`;
+            with velocity feedback it needs ``compute_from_velocity(q, v, t)``. It is called every
+            ``controller.period`` seconds and its torque held in between (zero-order hold).
         duration: Simulated time T, s; rounded to a whole number of control periods.
+        plant: A plant object (:class:`~pbsmc_robot.simulation.SimulatedPlant`: ``PinocchioPlant``,
+            ``MujocoPlant`` or a user's) with the controller's joints; its optional ``torque_limit``
+            (actuator saturation) and ``max_velocity`` (divergence bound) apply. Default
+            ``PinocchioPlant(controller.robot)``.
+        measurement: What the controller measures (:class:`~pbsmc_robot.simulation.Measurement`:
+            feedback, noise and its seed, sensor, loop faults, observer, latency policy); default
+            the exact state with momentum feedback.
+        disturbances: The matched and unmatched disturbances (:class:`~pbsmc_robot.simulation.Disturbances`,
+            ``Original_PH_sys_with_disturbance``), given to the plant at its ``reset``; default none.
         q0: Initial configuration ``(nq,)``; default ``robot.neutral()``.
         v0: Initial velocity ``(nv,)``, rad/s; default zero.
-        plant: The plant: a plant object (:class:`~pbsmc_robot.simulation.SimulatedPlant`, e.g.
-            :class:`~pbsmc_robot.simulation.PinocchioPlant`, :class:`~pbsmc_robot.simulation.MujocoPlant`
-            or a user's class), or a shortcut: a :class:`~pbsmc_robot.model.RobotModel` with the same
-            joints (model error, :func:`~pbsmc_robot.simulation.perturbed_model`) on the engine
-            ``engine``. Default: ``robot`` on the engine ``engine``.
-        measurement: What the controller measures (:class:`~pbsmc_robot.simulation.Measurement`:
-            feedback, noise, sensor, loop faults, observer); default built from the shortcuts ``feedback``,
-            ``noise_q``, ``noise_p``, ``noise_v``, ``sensor``, ``faults`` and ``observer``, which it excludes.
-        plant_rate: Shortcut (library engines): plant integration rate, Hz; default five times the
-            control rate; rounded up to a whole multiple of it. Ignored by ``integrator="scipy"``.
-        integrator: Shortcut (``engine="pinocchio"``): ``"semi-implicit"`` (damping implicit,
-            default), ``"explicit"`` or ``"scipy"`` (:mod:`pbsmc_robot.simulation.plant`).
-        saturate: Clip the torque to ``torque_limit`` (and count the hits).
-        torque_limit: Limits ``(nv,)``, N m, of the saturation (default ``robot.effort_limit``,
-            URDF) and of the verdict's effort check (default the plant's ``effort_limit``).
-        matched_disturbance: :math:`d_m(t, q, p)` added to :math:`\dot p`, N m
-            (``Original_PH_sys_with_disturbance``); given to the plant at its ``reset``.
-        unmatched_disturbance: :math:`d_{um}(t, q, p)` added to :math:`\dot q`, rad/s.
-        feedback: Shortcut (:class:`~pbsmc_robot.simulation.Measurement`): ``"momentum"`` (the
-            controller gets the plant's :math:`p = M_{plant}(q) v`, the paper's state feedback; the
-            default without a sensor) or ``"velocity"`` (the default with a sensor: it gets v and
-            forms p with its own model, as on a real arm with encoders).
-        noise_q: Shortcut: standard deviation of Gaussian noise on the measured q (tangent), rad.
-        noise_p: Shortcut: of the noise on the measured p, N m s (momentum feedback).
-        noise_v: Shortcut: of the noise on the measured v, rad/s (velocity feedback).
-        seed: Seed of the run's generator of the measurement noise.
-        max_velocity: A velocity beyond this (rad/s), or any non-finite state, ends the
-            run with status ``"diverged"``; so does a true state that the controller's input
-            guard refuses (:class:`~pbsmc_robot.exceptions.ImplausibleInputError` without faults:
-            the arm left the range it can be in).
-        settling_time: Start of the tracking-error window of the metrics and the verdict, s
-            (default T/2).
-        sigma_tolerance: Band of the reaching-time metric (default: from the run,
-            :mod:`pbsmc_robot.simulation.metrics`).
-        scipy_method, rtol, atol: Shortcuts: ``solve_ivp`` options for ``integrator="scipy"``
-            (default ``"LSODA"``, 1e-8, 1e-10).
-        engine: Shortcut: the engine of ``plant=None`` or ``plant=<RobotModel>``, a name of
-            :data:`~pbsmc_robot.simulation.PLANT_ENGINES`: ``"pinocchio"`` (default, the library
-            integrates Pinocchio's dynamics) or ``"mujoco"`` (MuJoCo on the same URDF and locked
-            joints, the ``mujoco`` extra, docs/engines.md; a plant with model error is built from
-            ``robot``'s URDF with the plant's inertias, damping and armature).
-        mujoco_integrator: Shortcut (``engine="mujoco"``): ``"implicitfast"`` (default, the scheme of
-            ``integrator="semi-implicit"``), ``"implicit"``, ``"rk4"`` or ``"euler"``.
-        mujoco_options: Shortcut (``engine="mujoco"``): joint limits, a floor, friction loss
-            (:class:`~pbsmc_robot.mujoco_model.MujocoOptions`; default all off).
-        sensor: Shortcut: a :class:`~pbsmc_robot.simulation.sensors.SensorModel` or a preset name
-            (``"ideal"``, ``"franka-like"``, ``"ur-like"``; docs/simulation.md, "Sensors"); default
-            exact q and p (or v). A sensor quantizes q, forms v and delays both by whole periods.
-        faults: Shortcut: the faults of a real control loop applied to what the controller is given
-            (:class:`~pbsmc_robot.simulation.LoopFaults`, docs/simulation.md, "Loop faults"); default
-            a perfect loop. The recorded arrays keep their meaning (the true state, the applied
-            torque); ``q_d`` and the tracking error are then the controller's trajectory at the true
-            times (plus the offset).
-        observer: Shortcut: a state observer at the end of the chain
-            (``StateObserver``, ``KinematicObserver`` or a name of
-            :data:`~pbsmc_robot.observers.OBSERVERS`, docs/observer.md); the controller then gets its
-            ``(q_hat, p_hat)`` through ``compute``. Default none.
-        latency_policy: Shortcut: how the controller handles the sensor's delay
-            (:class:`~pbsmc_robot.observers.LatencyRule`, docs/simulation.md, "The time a sample
-            carries"): ``"sample"`` (the delayed sample at its own measurement time) or ``"predict"``
-            (predicted over the delay to the time its torque is applied); default
-            :data:`~pbsmc_robot.observers.DEFAULT_LATENCY_POLICY`. With a delay, ``q_d`` and the
-            tracking error are the controller's trajectory at the true times.
-        on_controller_error: ``"stop"`` (default): a library error (:class:`~pbsmc_robot.PbsmcError`)
-            of the controller after its first step ends the run with status
-            ``"controller_error"``; ``"hold"``: the previous torque is held for that period and
-            the run goes on; the result counts the errors (``controller_errors``) and keeps the
-            first one's message. An error at the first step is always raised.
+        on_error: :data:`CONTROLLER_ERROR_POLICIES`: a library error (:class:`~pbsmc_robot.PbsmcError`)
+            of the controller after its first step ends the run (``"stop"``, status ``"controller_error"``)
+            or holds the previous torque for that period (``"hold"``, counted in ``controller_errors``).
+            An error at the first step is always raised.
 
     Returns:
-        A :class:`~pbsmc_robot.simulation.SimulationResult`; its ``status`` says whether the run
-        completed, its ``verdict`` (default thresholds, :func:`~pbsmc_robot.simulation.run_verdict`;
-        ``result.with_verdict(...)`` for others) whether it tracked within the limits.
+        A :class:`~pbsmc_robot.simulation.SimulationResult` (its ``status``; its ``verdict`` with the
+        default thresholds, ``result.with_verdict(...)`` and ``result.with_metrics(...)`` for others).
 
     Raises:
-        ParameterError: Bad rates, duration, options, faults whose events fall after the run or
-            on a joint the arm does not have, a controller without ``compute``, a plant object
-            without the members of :class:`~pbsmc_robot.simulation.SimulatedPlant`, a shortcut
-            together with the object it would build (``engine=``, ``integrator=``, ``plant_rate=``,
-            ``scipy_method=``, ``rtol=``, ``atol=``, ``mujoco_*=`` with a plant object; ``sensor=``,
-            ``feedback=``, ``noise_*=``, ``faults=``, ``observer=``, ``latency_policy=`` with
-            ``measurement=``); ``engine="mujoco"`` without MuJoCo installed (``pip install ".[mujoco]"``).
-        DimensionError: Wrong shapes of q0, v0, limits, noise, a plant with other joints.
-        ModelError: ``engine="mujoco"`` on an arm MuJoCo cannot reproduce (no URDF, a URDF
-            MuJoCo imports differently: :func:`~pbsmc_robot.mujoco_model.build_mujoco_model`).
+        ParameterError: A controller without ``compute``, ``period`` or ``robot``, a duration under one
+            period, a plant that is not a plant object (a RobotModel: ``PinocchioPlant(model)``), a
+            measurement that is not a Measurement, faults that fall after the run, a bad ``on_error``.
+        DimensionError: Wrong shapes of q0, v0, a plant with other joints.
     """
     wall_start = time.perf_counter()
-    engine_shortcuts = {"engine": engine, "integrator": integrator, "plant_rate": plant_rate,
-                        "scipy_method": scipy_method, "rtol": rtol, "atol": atol,
-                        "mujoco_integrator": mujoco_integrator, "mujoco_options": mujoco_options}  # fmt: skip
-    measurement_shortcuts = {"sensor": sensor, "feedback": feedback, "noise_q": noise_q, "noise_p": noise_p,
-                             "noise_v": noise_v, "faults": faults, "observer": observer,
-                             "latency_policy": latency_policy}  # fmt: skip
-    run = _set_up(
-        robot, controller, duration, q0, v0,
-        plant=plant, engine_shortcuts=engine_shortcuts,
-        measurement=_measurement_of(measurement, measurement_shortcuts),
-        disturbances=Disturbances(matched_disturbance, unmatched_disturbance),
-        saturate=saturate, torque_limit=torque_limit, seed=seed, max_velocity=max_velocity,
-        on_controller_error=on_controller_error,
-    )  # fmt: skip
+    run = _set_up(controller, duration, plant, measurement, disturbances, q0, v0, on_error)
     ending = _loop(run)
-    return _result(run, ending, settling_time, sigma_tolerance, wall_start)
+    return _result(run, ending, wall_start)
 
 
 # ---------------------------------------------------------------------------------- set-up
@@ -221,7 +113,7 @@ class _Run:
     t: np.ndarray
     q0: np.ndarray
     v0: np.ndarray
-    given_limit: np.ndarray | None
+    torque_limit: np.ndarray | None
     trace: Trace
     recorder: StepRecorder
     max_velocity: float
@@ -236,35 +128,45 @@ class _Ending:
     message: str
 
 
-def _measurement_of(measurement: Measurement | None, shortcuts: dict[str, Any]) -> Measurement:
-    """``measurement``, or the :class:`Measurement` of the shortcuts (not both)."""
-    given = {name: value for name, value in shortcuts.items() if value is not None}
+def _robot_of(controller: object) -> RobotModel:
+    """The controller's arm (``controller.robot``), checked."""
+    robot = getattr(controller, "robot", None)
+    if not isinstance(robot, RobotModel):
+        raise ParameterError(
+            f"the controller ({type(controller).__name__}) must have a 'robot' attribute, its RobotModel "
+            f"(the arm it controls), got {type(robot).__name__}"
+        )
+    return robot
+
+
+def _plant_of(robot: RobotModel, plant: object) -> SimulatedPlant:
+    """The plant object: ``plant`` checked, or ``PinocchioPlant(robot)`` for None."""
+    if plant is None:
+        return PinocchioPlant(robot)
+    if isinstance(plant, RobotModel):
+        raise ParameterError(
+            "plant must be a plant object (SimulatedPlant), got a RobotModel: wrap it in an engine, "
+            "PinocchioPlant(model, ...) or MujocoPlant(model, ...)"
+        )
+    return check_plant(plant, robot)
+
+
+def _measurement_of(measurement: object) -> Measurement:
+    """``measurement`` checked, or the exact state with momentum feedback for None."""
     if measurement is None:
-        return Measurement(**given)
+        return Measurement()
     if not isinstance(measurement, Measurement):
         raise ParameterError(f"measurement must be a Measurement or None, got {type(measurement).__name__}")
-    if given:
-        raise ParameterError(
-            f"{', '.join(f'{name}=' for name in given)} and measurement= both describe the measurement: "
-            f"give them to the Measurement (Measurement({', '.join(f'{name}=...' for name in given)}, ...))"
-        )
     return measurement
 
 
-def _plant_of(robot: RobotModel, plant: object, shortcuts: dict[str, Any]) -> SimulatedPlant:
-    """The plant object: ``plant`` itself, or the one the engine shortcuts build (not both)."""
-    given = {name: value for name, value in shortcuts.items() if value is not None}
-    if plant is None or isinstance(plant, RobotModel):
-        engine = given.pop("engine", None)
-        return plant_from_shortcuts(engine, robot, plant, given)
-    if given:
-        names = ", ".join(f"{name}={value!r}" if name == "engine" else f"{name}=" for name, value in given.items())
-        raise ParameterError(
-            f"{names} and a plant object ({type(plant).__name__}) both choose the plant: set the engine's "
-            "options on the object (PinocchioPlant(model, integrator=..., plant_rate=...), "
-            "MujocoPlant(model, integrator=..., options=...)), or pass plant=<RobotModel> with the shortcuts"
-        )
-    return check_plant(plant, robot)
+def _disturbances_of(disturbances: object) -> Disturbances:
+    """``disturbances`` checked, or none for None."""
+    if disturbances is None:
+        return Disturbances()
+    if not isinstance(disturbances, Disturbances):
+        raise ParameterError(f"disturbances must be a Disturbances or None, got {type(disturbances).__name__}")
+    return disturbances
 
 
 def _period_of(controller: object, duration: float) -> tuple[float, float, int]:
@@ -287,50 +189,43 @@ def _period_of(controller: object, duration: float) -> tuple[float, float, int]:
 
 
 def _set_up(
-    robot: RobotModel,
     controller: Any,
     duration: float,
+    plant: object,
+    measurement: object,
+    disturbances: object,
     q0: np.ndarray | None,
     v0: np.ndarray | None,
-    *,
-    plant: object,
-    engine_shortcuts: dict[str, Any],
-    measurement: Measurement,
-    disturbances: Disturbances,
-    saturate: bool,
-    torque_limit: np.ndarray | None,
-    seed: int | None,
-    max_velocity: float,
-    on_controller_error: str,
+    on_error: str,
 ) -> _Run:
     """The checks, then the plant and the measurement chain of this run; the controller's ``reset()``."""
-    calls = _ControlCalls.of(controller, measurement.momentum_feedback, on_controller_error)
+    chain_of = _measurement_of(measurement)
+    calls = _ControlCalls.of(controller, chain_of.momentum_feedback, on_error)
     dt, duration, n_steps = _period_of(controller, duration)
-    sim = _plant_of(robot, plant, engine_shortcuts)
+    robot = _robot_of(controller)
+    sim = _plant_of(robot, plant)
     nq, nv = robot.nq, robot.nv
     q = robot.neutral() if q0 is None else as_vector(q0, "q0", nq).copy()
     v = np.zeros(nv) if v0 is None else as_vector(v0, "v0", nv).copy()
-    given_limit = None if torque_limit is None else as_vector(torque_limit, "torque_limit", nv)
-    if given_limit is not None and not np.all(given_limit > 0):
-        raise ParameterError(f"torque_limit must be positive, got {given_limit.tolist()}")
-    limit = (robot.effort_limit if given_limit is None else given_limit) if saturate else None
-    sim.reset(q, v, dt, disturbances)
+    limit = getattr(sim, "torque_limit", None)
+    limit = None if limit is None else as_vector(limit, "the plant's torque_limit", nv)
+    sim.reset(q, v, dt, _disturbances_of(disturbances))
     n_samples = n_steps + 1
-    chain = measurement.start(robot, sim.momentum, dt, n_samples, np.random.default_rng(seed))
+    chain = chain_of.start(robot, sim.momentum, dt, n_samples, np.random.default_rng(chain_of.seed))
     reset = getattr(controller, "reset", None)
     if callable(reset):
         reset()  # a fresh run: no estimate carried over from an earlier one
     return _Run(
         robot=robot, controller=controller, calls=calls, plant=sim, chain=chain, dt=dt, duration=duration,
-        n_steps=n_steps, t=np.arange(n_samples) * dt, q0=q, v0=v, given_limit=given_limit,
-        trace=Trace(n_samples, nq, nv, limit),
-        recorder=StepRecorder(controller, n_samples, nq, nv, dt), max_velocity=float(max_velocity),
+        n_steps=n_steps, t=np.arange(n_samples) * dt, q0=q, v0=v, torque_limit=limit,
+        trace=Trace(n_samples, nq, nv, limit), recorder=StepRecorder(controller, n_samples, nq, nv, dt),
+        max_velocity=float(getattr(sim, "max_velocity", DEFAULT_MAX_VELOCITY)),
     )  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------ loop
 class _Stopped(Exception):
-    """The controller's error ended the run (``on_controller_error="stop"``)."""
+    """The controller's error ended the run (``on_error="stop"``)."""
 
     def __init__(self, ending: _Ending) -> None:
         super().__init__(ending.message)
@@ -347,12 +242,10 @@ class _ControlCalls:
         self.first_error = ""
 
     @classmethod
-    def of(cls, controller: Any, momentum_feedback: bool, on_controller_error: str) -> _ControlCalls:
+    def of(cls, controller: Any, momentum_feedback: bool, on_error: str) -> _ControlCalls:
         """The calls of ``controller`` with the feedback's method, checked."""
-        if on_controller_error not in CONTROLLER_ERROR_POLICIES:
-            raise ParameterError(
-                f"on_controller_error must be one of {CONTROLLER_ERROR_POLICIES}, got {on_controller_error!r}"
-            )
+        if on_error not in CONTROLLER_ERROR_POLICIES:
+            raise ParameterError(f"on_error must be one of {CONTROLLER_ERROR_POLICIES}, got {on_error!r}")
         compute = getattr(controller, "compute", None)
         if not callable(compute):
             raise ParameterError(f"controller must have compute(q, p, t), got {type(controller).__name__}")
@@ -360,7 +253,7 @@ class _ControlCalls:
             compute = getattr(controller, "compute_from_velocity", None)
             if not callable(compute):
                 raise ParameterError("feedback='velocity' needs a controller with compute_from_velocity(q, v, t)")
-        return cls(compute, on_controller_error == "hold")
+        return cls(compute, on_error == "hold")
 
     def torque(
         self, run: _Run, k: int, q: np.ndarray, x: np.ndarray, t_call: float, called: bool
@@ -368,7 +261,7 @@ class _ControlCalls:
         """The torque commanded at step k and whether the controller gave it (else the previous one is held).
 
         Raises:
-            _Stopped: A library error of the controller with ``on_controller_error="stop"``.
+            _Stopped: A library error of the controller with ``on_error="stop"``.
             PbsmcError: A library error at the first step.
         """
         if called:
@@ -467,9 +360,7 @@ def _diverged(k: int, t: float, dt: float, vmax: float, q: np.ndarray, max_veloc
 
 
 # ---------------------------------------------------------------------------------- result
-def _result(
-    run: _Run, ending: _Ending, settling_time: float | None, sigma_tolerance: float | None, wall_start: float
-) -> SimulationResult:
+def _result(run: _Run, ending: _Ending, wall_start: float) -> SimulationResult:
     """The kept samples as a read-only :class:`SimulationResult`, with its metrics and its verdict."""
     kept, recorder, trace, robot, plant = ending.kept, run.recorder, run.trace, run.robot, run.plant
     recorder.finish(kept)
@@ -485,7 +376,7 @@ def _result(
     q_d, tracking_error = desired(robot, run.controller, recorder, q_keep, t, clock)
     hamiltonian = 0.5 * np.einsum("ij,ij->i", recorder.eta_err[sl], recorder.eta_err[sl]) + recorder.potential[sl]
     metrics = compute_metrics(t, tracking_error, recorder.sigma[sl], trace.tau[sl], hamiltonian, run.dt,
-                              settling_time, sigma_tolerance, recorder.sigma_step[sl])  # fmt: skip
+                              None, None, recorder.sigma_step[sl])  # fmt: skip
     result = SimulationResult(
         t=_ro(t), q=_ro(q_keep), v=_ro(trace.v[sl]), p=_ro(trace.p[sl]), q_d=_ro(q_d),
         tracking_error=_ro(tracking_error), tau=_ro(trace.tau[sl]), tau_command=_ro(trace.tau_command[sl]),
@@ -494,7 +385,7 @@ def _result(
         saturation_count=int(trace.saturation_count), saturation_hits=_ro(trace.hits), control_rate=1.0 / run.dt,
         plant_rate=float(plant.rate), integrator=plant.integrator, wall_time=time.perf_counter() - wall_start,
         metrics=metrics,
-        effort_limit=_ro(plant.robot.effort_limit if run.given_limit is None else run.given_limit),
+        effort_limit=_ro(plant.robot.effort_limit if run.torque_limit is None else run.torque_limit),
         desired_range=_ro(desired_range(robot, q_d)), position_limits=PositionLimits.from_model(plant.robot.model),
         controller_errors=errors, first_controller_error=run.calls.first_error, faults=faults,
     )  # fmt: skip

@@ -43,7 +43,7 @@ from pbsmc_robot.controllers.baselines import (
     SlotineLiController,
 )
 from pbsmc_robot.exceptions import ParameterError
-from pbsmc_robot.simulation import simulate
+from pbsmc_robot.simulation import Measurement, simulate
 
 # ------------------------------------------------------------------------- names and grids
 
@@ -109,7 +109,9 @@ def test_a_baseline_runs_under_the_law_rate_limit_it_is_given() -> None:
         setup = TuningSetup(robot, trajectory, q0, np.eye(2), "cholesky", 0.5, 1000.0, "franka-like",
                             law_torque_rate_limit=limit)  # fmt: skip
         controller = setup.controller(BaselineCandidate("computed-torque", 80.0), robot)
-        result = simulate(robot, controller, 0.5, q0=q0, v0=v0, feedback="velocity", sensor="franka-like")
+        result = simulate(
+            controller, 0.5, q0=q0, v0=v0, measurement=Measurement(sensor="franka-like", feedback="velocity")
+        )
         peaks[limit] = float(np.max(result.metrics.peak_torque_rate))
     assert peaks[None] > 200.0  # the unlimited controller passes the encoder steps, far above 50
     assert peaks[50.0] <= 50.0 * (1 + 1e-9)

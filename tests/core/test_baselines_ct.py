@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pickle
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 import pytest
@@ -21,7 +20,7 @@ from pbsmc_robot.controllers.baselines import (
     PDGravityController,
     sample_inertias,
 )
-from pbsmc_robot.simulation import StepDisturbance, perturbed_model, simulate
+from pbsmc_robot.simulation import Disturbances, Measurement, PinocchioPlant, StepDisturbance, perturbed_model, simulate
 
 PLANAR_TARGET = np.array([0.6, -0.8])
 UR5_TARGET = np.array([0.3, -1.0, 1.2, -0.5, 0.4, 0.2])
@@ -52,7 +51,9 @@ def test_ct_integral_removes_the_payload_error_that_computed_torque_leaves() -> 
         "ct": ComputedTorqueController(ur5, traj, w**2, 2 * w),
         "ct-integral": ComputedTorqueIntegral.from_bandwidth(ur5, traj, w),
     }.items():
-        result = simulate(ur5, ctrl, 1.5, q0=UR5_TARGET, plant=heavy, feedback="velocity")
+        result = simulate(
+            ctrl, 1.5, q0=UR5_TARGET, plant=PinocchioPlant(heavy), measurement=Measurement(feedback="velocity")
+        )
         assert result.status == "ok", result.message
         final[name] = float(np.abs(result.tracking_error[-1]).max())
     assert final["ct"] > 0.15  # 0.196 rad
@@ -96,9 +97,15 @@ def test_ct_integral_anti_windup_holds_the_integral_while_the_torque_saturates()
     q0 = PLANAR_TARGET - 0.3
     limit = np.array([5.0, 1.25])
     guarded = ComputedTorqueIntegral.from_bandwidth(planar, traj, 5.0, torque_limit=limit)
-    held = simulate(planar, guarded, 3.0, q0=q0, feedback="velocity")
+    held = simulate(guarded, 3.0, q0=q0, measurement=Measurement(feedback="velocity"))
     blind = ComputedTorqueIntegral.from_bandwidth(planar, traj, 5.0)  # limits only in the plant: it winds up
-    wound = simulate(planar, blind, 3.0, q0=q0, feedback="velocity", saturate=True, torque_limit=limit)
+    wound = simulate(
+        blind,
+        3.0,
+        q0=q0,
+        plant=PinocchioPlant(planar, torque_limit=limit),
+        measurement=Measurement(feedback="velocity"),
+    )
     assert held.status == wound.status == "ok"
     assert guarded.frozen_steps > 100 and guarded.limited_steps >= guarded.frozen_steps  # 744 of 3000
     assert held.tracking_error.max() < 0.1  # overshoot 0.089 rad
@@ -116,8 +123,7 @@ def test_momentum_observer_converges_to_the_external_torque_at_its_rate(feedback
     d = np.array([1.0, -0.4])
     start, gain = 0.1, np.array([20.0, 50.0])
     ctrl = ComputedTorqueGMO.from_bandwidth(planar, traj, 5.0, observer_gain=gain)
-    result = simulate(planar, ctrl, 0.4, q0=traj(0.0)[0], v0=traj(0.0)[1], feedback=feedback,
-                      matched_disturbance=StepDisturbance(d, start))  # fmt: skip
+    result = simulate(ctrl, 0.4, q0=traj(0.0)[0], v0=traj(0.0)[1], measurement=Measurement(feedback=feedback), disturbances=Disturbances(matched=StepDisturbance(d, start)))  # fmt: skip
     assert result.status == "ok", result.message
     # the same observer, fed the run's samples and applied torques, outside the controller
     observer = MomentumResidual(planar, gain)
@@ -163,7 +169,14 @@ def test_ct_gmo_tracks_a_payload_plant_better_than_computed_torque() -> None:
         "ct": ComputedTorqueController(ur5, traj, 25.0, 10.0),
         "ct-gmo": ComputedTorqueGMO.from_bandwidth(ur5, traj, 5.0),
     }.items():
-        result = simulate(ur5, ctrl, 1.0, q0=traj(0.0)[0], v0=traj(0.0)[1], plant=heavy, feedback="velocity")
+        result = simulate(
+            ctrl,
+            1.0,
+            q0=traj(0.0)[0],
+            v0=traj(0.0)[1],
+            plant=PinocchioPlant(heavy),
+            measurement=Measurement(feedback="velocity"),
+        )
         assert result.status == "ok", result.message
         errors[name] = rmse(result)
     assert errors["ct-gmo"] < 0.05 * errors["ct"]
@@ -175,14 +188,12 @@ def test_both_run_under_the_franka_like_sensor_and_with_momentum_feedback(law) -
     """Encoders on a payload plant (velocity feedback); the plant's p on the exact plant; a matched step in both."""
     planar = load_arm("planar")
     traj = sinusoid(planar, PLANAR_TARGET)
-    start: dict[str, Any] = {
-        "q0": traj(0.0)[0],
-        "v0": traj(0.0)[1],
-        "matched_disturbance": StepDisturbance(np.array([1.0, 0.3]), 0.5),
-    }
-    cases: list[dict[str, Any]] = [{"sensor": "franka-like", "plant": payload_plant(planar)}, {"feedback": "momentum"}]
-    for measured in cases:
-        result = simulate(planar, law.from_bandwidth(planar, traj, 5.0), 1.0, **start, **measured)
+    step = Disturbances(matched=StepDisturbance(np.array([1.0, 0.3]), 0.5))
+    cases = [(PinocchioPlant(payload_plant(planar)), Measurement(sensor="franka-like")),
+             (PinocchioPlant(planar), Measurement(feedback="momentum"))]  # fmt: skip
+    for plant, measured in cases:
+        result = simulate(law.from_bandwidth(planar, traj, 5.0), 1.0, q0=traj(0.0)[0], v0=traj(0.0)[1], plant=plant,
+                          measurement=measured, disturbances=step)  # fmt: skip
         assert result.status == "ok", (measured, result.message)
         assert rmse(result) < 0.01, measured  # 4e-4 to 6.8e-3 rad (computed torque: 4.7e-3 to 2.0e-2)
 

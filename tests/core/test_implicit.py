@@ -35,6 +35,7 @@ from pbsmc_robot import (
 )
 from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.implicit import reaching_step
+from pbsmc_robot.simulation import Disturbances
 from pbsmc_robot.transform import MomentumTransform
 
 INF = float("inf")
@@ -386,7 +387,7 @@ def test_estimate_converges_to_the_disturbance_in_sigma_coordinates(name: str, f
     ctrl = PBSMCController.regulation(robot, q_target, LinearSurface(gains(robot, factor)), NormPotential(20.0, 1.0, 2.0),
                                       factor,
                                       discretization=ImplicitStep(period=1e-3))  # fmt: skip
-    result = simulate(robot, ctrl, 3.0, q0=robot.neutral(), matched_disturbance=lambda t, q, p: d)
+    result = simulate(ctrl, 3.0, q0=robot.neutral(), disturbances=Disturbances(matched=lambda t, q, p: d))
     assert result.status == "ok" and np.abs(result.v[-1]).max() < 1e-2
     q, p, t = result.q[-1], result.p[-1], float(result.t[-1])
     last = ctrl.diagnostics(q, p, t)  # same time as the last step: recomputed, not advanced
@@ -486,7 +487,7 @@ def test_the_controller_takes_the_step_as_it_is_and_refuses_anything_else() -> N
     default = PBSMCController(robot, traj, surface, potential)
     assert default.discretization == pr.DEFAULT_DISCRETIZATION and isinstance(default.discretization, ImplicitStep)
     # One owner of the period: the simulation samples the controller at its own period.
-    result = simulate(robot, ctrl, 0.01)
+    result = simulate(ctrl, 0.01)
     assert result.control_rate == pytest.approx(2000.0) and np.allclose(np.diff(result.t), 5e-4)
 
 
@@ -498,7 +499,7 @@ def test_implicit_law_removes_the_chattering_of_the_sampled_law() -> None:
         step = ImplicitStep(1e-3) if discretization == "implicit" else ExplicitStep(1e-3)
         ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(5.0, n=robot.nv), NormPotential(5.0, 1.0, 2.0),
                                factor="symmetric", discretization=step)  # fmt: skip
-        result = simulate(robot, ctrl, 1.0, q0=ctrl.trajectory(0.0)[0])
+        result = simulate(ctrl, 1.0, q0=ctrl.trajectory(0.0)[0])
         tau_rate = np.abs(np.diff(result.tau, axis=0)).sum(axis=0).max() / 1.0
         figures[discretization] = (tau_rate, np.abs(result.tracking_error[500:]).max())
     assert figures["implicit"][0] < 1e-2 * figures["explicit"][0], figures

@@ -22,7 +22,7 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque, StalePolicy
-from pbsmc_robot.simulation import Plant, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, Plant, simulate
 
 PERIOD = 1e-3
 PLANT_STEP = 1e-4
@@ -163,7 +163,13 @@ def test_tracks_in_fake_time_exactly_like_the_simulator() -> None:
     errors = [np.max(np.abs(ur5.difference(trajectory(t)[0], q))) for q, _, t in arm.samples]
     assert max(errors) < 1e-3, max(errors)
     # The loop in fake time is the simulator's zero-order hold: same plant, same samples.
-    res = simulate(ur5, controller, 0.999, q0=ur5.neutral(), plant_rate=1.0 / PLANT_STEP, feedback="velocity")
+    res = simulate(
+        controller,
+        0.999,
+        q0=ur5.neutral(),
+        plant=PinocchioPlant(ur5, plant_rate=1.0 / PLANT_STEP),
+        measurement=Measurement(feedback="velocity"),
+    )
     np.testing.assert_allclose(np.array([s[0] for s in arm.samples]), res.q, atol=1e-9)
     np.testing.assert_allclose(np.array(arm.written[:-1]), res.tau, atol=1e-6)
 

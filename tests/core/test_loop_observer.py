@@ -19,7 +19,7 @@ import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.loop import ControlLoop
 from pbsmc_robot.observers import StateObserver
-from pbsmc_robot.simulation import Plant, sensor_preset, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, Plant, sensor_preset, simulate
 from pbsmc_robot.simulation.sensors import Sensor
 
 PERIOD = 1e-3
@@ -127,8 +127,7 @@ def test_the_loop_with_an_observer_gives_the_simulators_torques(sensor_name: str
     planar, trajectory, controller = planar_setup()
     q0 = trajectory(0.0)[0]
     sensor_model = sensor_preset(sensor_name)
-    res = simulate(planar, controller, 0.5, q0=q0, plant_rate=1.0 / PLANT_STEP, sensor=sensor_model, observer="eso",
-                   latency_policy="predict")  # fmt: skip
+    res = simulate(controller, 0.5, q0=q0, plant=PinocchioPlant(planar, plant_rate=1.0 / PLANT_STEP), measurement=Measurement(sensor=sensor_model, observer="eso", latency_policy="predict"))  # fmt: skip
     assert res.status == "ok" and res.saturation_count == 0
     sensor = None if sensor_model.is_ideal else sensor_model.start(planar, PERIOD)
     arm = SensedArm(planar, q0, sensor=sensor)
@@ -138,7 +137,13 @@ def test_the_loop_with_an_observer_gives_the_simulators_torques(sensor_name: str
     np.testing.assert_allclose(np.array([q for q, _, _ in arm.truth]), res.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.array(arm.written[:-1]), res.tau_command, rtol=0, atol=1e-9)
     # Not the law without the observer: the estimate is what the controller got.
-    plain = simulate(planar, controller, 0.5, q0=q0, plant_rate=1.0 / PLANT_STEP, sensor=sensor_model)
+    plain = simulate(
+        controller,
+        0.5,
+        q0=q0,
+        plant=PinocchioPlant(planar, plant_rate=1.0 / PLANT_STEP),
+        measurement=Measurement(sensor=sensor_model),
+    )
     assert np.max(np.abs(plain.tau_command - res.tau_command)) > 1e-3
 
 

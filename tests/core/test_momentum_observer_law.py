@@ -16,7 +16,7 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_robot import ImplicitStep, NonFiniteError, ParameterError, RobotModel
-from pbsmc_robot.simulation import perturbed_model, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, perturbed_model, simulate
 
 UR5_TARGET = np.array([0.3, -1.0, 1.2, -0.5, 0.4, 0.2])
 PLANAR_TARGET = np.array([0.6, -0.8])
@@ -60,6 +60,7 @@ class Recorder:
 
     def __init__(self, controller: pr.PBSMCController) -> None:
         self.controller = controller
+        self.robot = controller.robot
         self.period = controller.period
         self.residuals: list[np.ndarray] = []
         self.times: list[float] = []
@@ -85,7 +86,7 @@ def test_residual_converges_to_the_payload_torque_at_the_observer_rate() -> None
     heavy = payload_plant(ur5)
     gain = 40.0
     recorder = Recorder(pbsmc(ur5, pr.ConstantTrajectory(UR5_TARGET), observer=gain))
-    result = simulate(ur5, recorder, 0.3, q0=UR5_TARGET, plant=heavy)
+    result = simulate(recorder, 0.3, q0=UR5_TARGET, plant=PinocchioPlant(heavy))
     assert result.status == "ok", result.message
     tau_ext = gravity(ur5, result.q[-1]) - gravity(heavy, result.q[-1])
     assert np.abs(tau_ext).max() > 10.0  # the payload is real (26.6 N m on the shoulder)
@@ -107,7 +108,14 @@ def test_observer_removes_the_payload_error_that_the_one_sample_estimate_leaves(
     errors = {}
     for name, (alpha, observer) in {"alpha 0": (0.0, None), "alpha 0.3": (0.3, None), "gmo": (0.0, 50.0)}.items():
         ctrl = pbsmc(ur5, traj, alpha, observer, factor="cholesky")
-        result = simulate(ur5, ctrl, 1.0, q0=traj(0.0)[0], v0=traj(0.0)[1], plant=heavy, feedback="velocity")
+        result = simulate(
+            ctrl,
+            1.0,
+            q0=traj(0.0)[0],
+            v0=traj(0.0)[1],
+            plant=PinocchioPlant(heavy),
+            measurement=Measurement(feedback="velocity"),
+        )
         assert result.status == "ok", result.message
         errors[name] = rmse(result)
     assert errors["gmo"] < 0.01 * errors["alpha 0"]
@@ -122,10 +130,10 @@ def test_off_is_bit_identical_to_a_controller_built_without_the_option() -> None
         pr.PBSMCController(ur5, traj, pr.LinearSurface(5.0, n=ur5.nv), pr.NormPotential(2.0, 1.3, 2.0)),
         pbsmc(ur5, traj, alpha=ImplicitStep(H).disturbance_gain, observer=None),
     ):
-        runs.append(simulate(ur5, ctrl, 0.3, q0=traj(0.0)[0], plant=payload_plant(ur5)))
+        runs.append(simulate(ctrl, 0.3, q0=traj(0.0)[0], plant=PinocchioPlant(payload_plant(ur5))))
         assert ctrl.momentum_residual is None and ctrl.momentum_observer is None
     np.testing.assert_array_equal(runs[0].tau, runs[1].tau)
-    observed = simulate(ur5, pbsmc(ur5, traj, observer=50.0), 0.3, q0=traj(0.0)[0], plant=payload_plant(ur5))
+    observed = simulate(pbsmc(ur5, traj, observer=50.0), 0.3, q0=traj(0.0)[0], plant=PinocchioPlant(payload_plant(ur5)))
     assert not np.array_equal(observed.tau, runs[0].tau)  # the option does act
 
 
@@ -217,7 +225,7 @@ def test_reset_restarts_the_observer_and_the_rate_limit_holds_from_the_first_com
     heavy = payload_plant(ur5)
     rate = 2000.0
     ctrl = pbsmc(ur5, pr.ConstantTrajectory(UR5_TARGET), torque_rate_limit=rate)
-    result = simulate(ur5, ctrl, 0.2, q0=UR5_TARGET, plant=heavy)
+    result = simulate(ctrl, 0.2, q0=UR5_TARGET, plant=PinocchioPlant(heavy))
     assert result.status == "ok", result.message
     assert np.abs(result.tau[0] - gravity(ur5, UR5_TARGET)).max() <= rate * H * (1 + 1e-12)
     assert np.abs(np.diff(result.tau, axis=0)).max() <= rate * H * (1 + 1e-9)
@@ -238,7 +246,7 @@ def test_two_controllers_on_one_model_in_two_threads_match_each_alone() -> None:
     ur5 = load_arm("ur5")
     heavy = payload_plant(ur5)
     traj = sinusoid(ur5, UR5_TARGET)
-    recorded = simulate(ur5, pbsmc(ur5, traj), 0.05, q0=traj(0.0)[0], plant=heavy)
+    recorded = simulate(pbsmc(ur5, traj), 0.05, q0=traj(0.0)[0], plant=PinocchioPlant(heavy))
     samples = list(zip(recorded.q, recorded.p, recorded.t, strict=True))
 
     def run(ctrl: pr.PBSMCController, out: list) -> None:

@@ -104,7 +104,7 @@ def test_a_potential_written_in_the_test_runs_the_implicit_law_in_simulate() -> 
     ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, "symmetric")), potential,
                            "symmetric", discretization=ImplicitStep(1e-3))  # fmt: skip
     q0 = robot.integrate(trajectory(robot)(0.0)[0], np.array([0.1, -0.1]))
-    result = pr.simulate(robot, ctrl, 0.3, q0=q0)
+    result = pr.simulate(ctrl, 0.3, q0=q0)
     assert result.status == "ok"
     sigma = np.linalg.norm(result.sigma, axis=1)
     assert sigma[-1] < 0.2 * sigma[0]

@@ -18,7 +18,7 @@ from test_loop_observer import PERIOD, PLANT_STEP, SensedArm, planar_setup
 
 import pbsmc_robot as pr
 from pbsmc_robot.observers import LATENCY_POLICIES, LatencyRule, latency_policy
-from pbsmc_robot.simulation import SensorModel, sensor_preset, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, SensorModel, sensor_preset, simulate
 
 pytestmark = pytest.mark.filterwarnings("ignore::pbsmc_robot.exceptions.ClockWarning")
 
@@ -47,8 +47,7 @@ def test_the_loop_gives_the_simulators_torques_under_each_latency_policy(policy:
     q0 = trajectory(0.0)[0]
     sensor_model = sensor_preset("franka-like")
     duration = 0.1
-    res = simulate(planar, controller, duration, q0=q0, plant_rate=1.0 / PLANT_STEP, sensor=sensor_model,
-                   observer=observer, latency_policy=policy)  # fmt: skip
+    res = simulate(controller, duration, q0=q0, plant=PinocchioPlant(planar, plant_rate=1.0 / PLANT_STEP), measurement=Measurement(sensor=sensor_model, observer=observer, latency_policy=policy))  # fmt: skip
     assert res.status == "ok"
     arm = SensedArm(planar, q0, sensor=sensor_model.start(planar, PERIOD))
     loop = arm.loop(controller, observer=observer, delay_periods=sensor_model.delay_periods, latency_policy=policy)
@@ -58,8 +57,7 @@ def test_the_loop_gives_the_simulators_torques_under_each_latency_policy(policy:
         np.array(arm.written[:-1]), res.tau_command, rtol=1e-12, atol=LOCK_STEP[policy, observer]
     )
     other = "sample" if policy == "predict" else "predict"  # the policy is what the torques depend on
-    alternative = simulate(planar, controller, duration, q0=q0, plant_rate=1.0 / PLANT_STEP, sensor=sensor_model,
-                           observer=observer, latency_policy=other)  # fmt: skip
+    alternative = simulate(controller, duration, q0=q0, plant=PinocchioPlant(planar, plant_rate=1.0 / PLANT_STEP), measurement=Measurement(sensor=sensor_model, observer=observer, latency_policy=other))  # fmt: skip
     assert np.max(np.abs(alternative.tau_command - res.tau_command)) > 1e-6
 
 
@@ -90,7 +88,7 @@ def test_a_delayed_sample_carries_its_measurement_time(delay: int) -> None:
     runs = {}
     for policy in LATENCY_POLICIES:
         recorder = Recorder(planar)
-        res = simulate(planar, recorder, 0.05, q0=q0, v0=v0, sensor=sensor, latency_policy=policy)
+        res = simulate(recorder, 0.05, q0=q0, v0=v0, measurement=Measurement(sensor=sensor, latency_policy=policy))
         runs[policy] = (recorder.calls, res)
     calls, res = runs["sample"]
     for k in range(delay, len(calls)):
@@ -143,7 +141,9 @@ def test_a_pure_delay_costs_the_sample_time_law_little_and_the_present_time_law_
     sensor = SensorModel(delay_periods=1)
 
     def rmse(controller: Any, policy: str) -> float:
-        res = simulate(planar, controller, 1.0, q0=q0, v0=velocity, sensor=sensor, latency_policy=policy)
+        res = simulate(
+            controller, 1.0, q0=q0, v0=velocity, measurement=Measurement(sensor=sensor, latency_policy=policy)
+        )
         assert res.status == "ok"
         return float(np.sqrt(np.mean(np.square(res.tracking_error[res.t > 0.5]))))
 
@@ -175,7 +175,7 @@ def test_latency_rule_arguments() -> None:
     assert LatencyRule(planar, "predict", 0, PERIOD).is_identity
     assert LatencyRule(planar, "sample", 2, PERIOD).is_identity
     with pytest.raises(pr.ParameterError, match="latency_policy"):
-        simulate(planar, planar_setup()[2], 0.01, latency_policy="later")
+        simulate(planar_setup()[2], 0.01, measurement=Measurement(latency_policy="later"))
 
 
 def _library_controllers(robot: pr.RobotModel, trajectory: Any) -> dict[str, Any]:
@@ -205,8 +205,7 @@ def test_every_library_controller_compares_the_sample_with_the_trajectory_at_its
     trajectory = constant_velocity(np.array([0.1, 0.2]), np.array([0.8, -0.6]))
     sensor = SensorModel(delay_periods=2)
     for name, controller in _library_controllers(planar, trajectory).items():
-        res = simulate(planar, controller, 0.02, q0=trajectory(0.0)[0], v0=trajectory(0.0)[1], sensor=sensor,
-                       latency_policy=policy)  # fmt: skip
+        res = simulate(controller, 0.02, q0=trajectory(0.0)[0], v0=trajectory(0.0)[1], measurement=Measurement(sensor=sensor, latency_policy=policy))  # fmt: skip
         n = len(res.t) - 1
         expected = trajectory((n - 2) * PERIOD if policy == "sample" else n * PERIOD)[0]
         np.testing.assert_allclose(controller.last_step.q_d, expected, rtol=0, atol=1e-15, err_msg=name)

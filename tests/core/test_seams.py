@@ -121,7 +121,7 @@ def test_simulation_records_the_baselines_desired_path() -> None:
     robot = load_arm("ur5")
     trajectory = _sinusoid(robot)
     ctrl = ComputedTorqueController(robot, trajectory, 400.0, 40.0)
-    result = pr.simulate(robot, ctrl, 0.05, q0=trajectory(0.0)[0])
+    result = pr.simulate(ctrl, 0.05, q0=trajectory(0.0)[0])
     expected = np.array([trajectory(t)[0] for t in result.t])
     np.testing.assert_array_equal(result.q_d, expected)
     assert np.all(np.isnan(result.sigma))

@@ -14,7 +14,7 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_apps.studies import campaign
 from pbsmc_apps.studies.campaign.report import real_loop_section
-from pbsmc_robot.simulation import LoopFaults, real_loop_faults, simulate
+from pbsmc_robot.simulation import LoopFaults, Measurement, real_loop_faults, simulate
 from pbsmc_robot.simulation.faults import (
     REAL_LOOP_DROPOUT_CYCLES,
     REAL_LOOP_JITTER,
@@ -33,6 +33,7 @@ class Recording:
     """
 
     def __init__(self, fail: tuple[float, float] | None = None) -> None:
+        self.robot = load_arm("planar")
         self.period = 1e-3
         self.calls: list[tuple[np.ndarray, np.ndarray, float]] = []
         self.fail = fail
@@ -69,8 +70,11 @@ class HeldByHand(Recording):
         return self.last.copy()
 
 
-def run(controller: Recording, duration: float = 0.1, **kwargs) -> pr.simulation.SimulationResult:
-    return simulate(load_arm("planar"), controller, duration, q0=np.zeros(2), feedback="velocity", **kwargs)
+def run(
+    controller: Recording, duration: float = 0.1, faults: object = None, on_error: str = "stop"
+) -> pr.simulation.SimulationResult:
+    measurement = Measurement(feedback="velocity", faults=faults)  # type: ignore[arg-type]
+    return simulate(controller, duration, q0=np.zeros(2), measurement=measurement, on_error=on_error)
 
 
 # ------------------------------------------------------------------------ clock
@@ -106,6 +110,7 @@ def test_the_offset_is_on_every_timestamp_and_the_wrapped_trajectory_is_tracked_
     class PD:
         def __init__(self, trajectory) -> None:
             self.period = 1e-3
+            self.robot = robot
             self.trajectory = trajectory
 
         def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
@@ -115,9 +120,8 @@ def test_the_offset_is_on_every_timestamp_and_the_wrapped_trajectory_is_tracked_
         compute = compute_from_velocity
 
     q0 = traj(0.0)[0]
-    plain = simulate(robot, PD(traj), 0.2, q0=q0, feedback="velocity")
-    shifted = simulate(robot, PD(lambda t: traj(t - offset)), 0.2, q0=q0, feedback="velocity",
-                       faults=LoopFaults(clock_offset=offset))  # fmt: skip
+    plain = simulate(PD(traj), 0.2, q0=q0, measurement=Measurement(feedback="velocity"))
+    shifted = simulate(PD(lambda t: traj(t - offset)), 0.2, q0=q0, measurement=Measurement(feedback="velocity", faults=LoopFaults(clock_offset=offset)))  # fmt: skip
     # q_d is the trajectory at the true times (plus the offset): traj(k h) up to the clock's rounding.
     np.testing.assert_allclose(shifted.q_d, plain.q_d, atol=1e-6)
     np.testing.assert_allclose(shifted.q, plain.q, atol=1e-5)
@@ -167,7 +171,9 @@ def test_a_velocity_spike_is_in_one_sample_only() -> None:
     # With momentum feedback the spike goes through the plant's inertia: p + M(q) dv.
     robot = load_arm("planar")
     rec_p = Recording()
-    res_p = simulate(robot, rec_p, 0.1, q0=np.zeros(2), faults=LoopFaults(velocity_spikes=[(0.03, 1, 100.0)]))
+    res_p = simulate(
+        rec_p, 0.1, q0=np.zeros(2), measurement=Measurement(faults=LoopFaults(velocity_spikes=[(0.03, 1, 100.0)]))
+    )
     spike = rec_p.calls[30][1] - res_p.p[30]
     np.testing.assert_allclose(spike, robot.inertia(res_p.q[30]) @ np.array([0.0, 100.0]), rtol=1e-12)
     np.testing.assert_array_equal(rec_p.calls[31][1], res_p.p[31])
@@ -178,7 +184,7 @@ def test_hold_keeps_the_previous_torque_through_a_controller_error_and_counts_it
     window = (0.0195, 0.0225)  # steps 20, 21 and 22
     stop = run(Recording(fail=window))
     assert stop.status == "controller_error" and stop.t.size == 20 and stop.controller_errors == 0
-    held = run(Recording(fail=window), on_controller_error="hold")
+    held = run(Recording(fail=window), on_error="hold")
     assert held.status == "ok" and held.t.size == 101 and held.controller_errors == 3
     assert held.first_controller_error.startswith("t = 0.02 s: refused at t = 0.0200")
     assert "raised at 3 control steps" in held.message and held.summary()["controller_errors"] == 3
@@ -188,7 +194,7 @@ def test_hold_keeps_the_previous_torque_through_a_controller_error_and_counts_it
     assert held.verdict is not None and held.verdict.finding("completion").passed  # type: ignore[union-attr]
     # An error at the first step is raised whatever the policy.
     with pytest.raises(pr.ParameterError, match="refused"):
-        run(Recording(fail=(0.0, 0.0)), on_controller_error="hold")
+        run(Recording(fail=(0.0, 0.0)), on_error="hold")
 
 
 # --------------------------------------------------------------------- the checks
@@ -215,8 +221,8 @@ def test_no_fault_is_the_perfect_loop_and_bad_faults_are_refused() -> None:
         run(Recording(), faults=LoopFaults(velocity_spikes=[(0.01, 2, 1.0)]))
     with pytest.raises(pr.ParameterError, match="after the last control instant"):
         run(Recording(), faults=LoopFaults(dropouts=[(0.2, 1)]))
-    with pytest.raises(pr.ParameterError, match="on_controller_error"):
-        run(Recording(), on_controller_error="ignore")
+    with pytest.raises(pr.ParameterError, match="on_error"):
+        run(Recording(), on_error="ignore")
     with pytest.raises(pr.ParameterError, match="LoopFaults"):
         run(Recording(), faults="real")
 

@@ -11,7 +11,7 @@ import pytest
 
 import pbsmc_robot as pr
 from pbsmc_robot.exceptions import DimensionError, ParameterError
-from pbsmc_robot.simulation import PinocchioPlant, perturbed_model, simulate
+from pbsmc_robot.simulation import Disturbances, MujocoPlant, PinocchioPlant, perturbed_model, simulate
 from pbsmc_robot.simulation.friction import JointFriction, dry_friction_step, joint_friction
 from pbsmc_robot.simulation.model_error import PerturbedModel
 from pbsmc_robot.simulation.plant import Plant
@@ -204,7 +204,8 @@ def test_the_scipy_integrator_refuses_dry_friction(planar: pr.RobotModel) -> Non
 class ConstantTorque:
     """A 'controller' that applies a fixed torque: isolates the plant."""
 
-    def __init__(self, tau: list[float], period: float = 1e-3) -> None:
+    def __init__(self, robot: pr.RobotModel, tau: list[float], period: float = 1e-3) -> None:
+        self.robot = robot
         self.tau = np.asarray(tau, dtype=float)
         self.period = period
 
@@ -214,10 +215,14 @@ class ConstantTorque:
 
 def test_simulate_holds_a_sticking_arm_and_zero_friction_is_bit_identical(planar: pr.RobotModel) -> None:
     """Through simulate: a torque inside the cones gives v == 0 throughout; coulomb=0 changes nothing."""
-    held = simulate(planar, ConstantTorque([0.3, -0.2]), 0.2, plant=perturbed_model(planar, coulomb=[0.5, 0.3]))
+    held = simulate(
+        ConstantTorque(planar, [0.3, -0.2]), 0.2, plant=PinocchioPlant(perturbed_model(planar, coulomb=[0.5, 0.3]))
+    )
     assert held.status == "ok" and np.all(np.asarray(held.v) == 0.0)
-    plain = simulate(planar, ConstantTorque([0.3, -0.2]), 0.2, plant=perturbed_model(planar))
-    zero = simulate(planar, ConstantTorque([0.3, -0.2]), 0.2, plant=perturbed_model(planar, coulomb=0.0))
+    plain = simulate(ConstantTorque(planar, [0.3, -0.2]), 0.2, plant=PinocchioPlant(perturbed_model(planar)))
+    zero = simulate(
+        ConstantTorque(planar, [0.3, -0.2]), 0.2, plant=PinocchioPlant(perturbed_model(planar, coulomb=0.0))
+    )
     for name in ("q", "v", "p", "tau"):
         assert np.asarray(getattr(plain, name)).tobytes() == np.asarray(getattr(zero, name)).tobytes(), name
     assert np.any(np.asarray(plain.v) != 0.0)
@@ -226,11 +231,9 @@ def test_simulate_holds_a_sticking_arm_and_zero_friction_is_bit_identical(planar
 def test_a_matched_disturbance_counts_against_the_friction_cone(planar: pr.RobotModel) -> None:
     """tau + d_m inside the cone sticks; pushed outside by d_m, the arm slides (the disturbed step is projected too)."""
     plant = perturbed_model(planar, coulomb=[0.5, 0.3])
-    inside = simulate(planar, ConstantTorque([0.3, 0.1]), 0.1, plant=plant,
-                      matched_disturbance=lambda t, q, p: np.array([0.15, -0.35]))  # fmt: skip
+    inside = simulate(ConstantTorque(planar, [0.3, 0.1]), 0.1, plant=PinocchioPlant(plant), disturbances=Disturbances(matched=lambda t, q, p: np.array([0.15, -0.35])))  # fmt: skip
     assert np.all(np.asarray(inside.v) == 0.0)
-    outside = simulate(planar, ConstantTorque([0.3, 0.1]), 0.1, plant=plant,
-                       matched_disturbance=lambda t, q, p: np.array([0.25, 0.0]))  # fmt: skip
+    outside = simulate(ConstantTorque(planar, [0.3, 0.1]), 0.1, plant=PinocchioPlant(plant), disturbances=Disturbances(matched=lambda t, q, p: np.array([0.25, 0.0])))  # fmt: skip
     v = np.asarray(outside.v)
     assert np.all(v[1:, 0] > 0.0)
 
@@ -283,10 +286,9 @@ def test_mujoco_friction_loss_agrees_with_the_library_plant(planar: pr.RobotMode
 
 @pytest.mark.skipif(not HAS_MUJOCO, reason='MuJoCo is not installed: pip install ".[mujoco]"')
 def test_mujoco_refuses_stribeck_friction(planar: pr.RobotModel) -> None:
-    from pbsmc_robot.simulation import MujocoPlant
 
     arm = perturbed_model(planar, coulomb=1.0, stribeck=1.5)
     with pytest.raises(ParameterError, match="no Stribeck bump"):
         MujocoPlant(arm, source=planar)
     with pytest.raises(ParameterError, match="no Stribeck bump"):
-        simulate(planar, ConstantTorque([0.0, 0.0]), 0.01, plant=arm, engine="mujoco")
+        simulate(ConstantTorque(planar, [0.0, 0.0]), 0.01, plant=MujocoPlant(arm, source=planar))

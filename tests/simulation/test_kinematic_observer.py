@@ -355,7 +355,9 @@ def test_simulate_and_the_loop_run_it() -> None:
     controller = pr.PBSMCController(arm, trajectory, pr.LinearSurface(np.diag([13.2245, 5.31644])),
                                     pr.NormPotential(1.0, 1.0, 2.0), factor="symmetric",
                                     discretization=pr.ImplicitStep(1e-3))  # fmt: skip
-    result = simulate(arm, controller, 0.5, q0=trajectory(0.0)[0], sensor="franka-like", observer="kinematic")
+    result = simulate(
+        controller, 0.5, q0=trajectory(0.0)[0], measurement=Measurement(sensor="franka-like", observer="kinematic")
+    )
     assert result.status == "ok"
     late = result.t > 0.25
     assert float(np.sqrt(np.mean(result.tracking_error[late] ** 2))) < 5e-3

@@ -9,7 +9,7 @@ import scipy.linalg
 
 import pbsmc_robot as pr
 from pbsmc_robot.controllers.baselines import ComputedTorqueGMO, ComputedTorqueIntegral, PDGravityController
-from pbsmc_robot.simulation import PinocchioPlant, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, simulate
 from pbsmc_robot.simulation.loop_check import check_loop
 from pbsmc_robot.simulation.loop_linear import PeriodJacobian, linearize_period, loop_matrix
 from pbsmc_robot.simulation.loop_map import SampledLoop
@@ -63,8 +63,8 @@ def _lock_step(robot: pr.RobotModel, controller, observer, policy: str, quantize
     traj = controller.trajectory
     q0, v0 = (np.array(x) for x in traj(0.0)[:2])
     q0 = q0 + 0.01  # off the trajectory: the delay and the policy change the torque
-    result = simulate(robot, controller, n * H, q0=q0, v0=v0, plant=PinocchioPlant(robot), sensor=sensor,
-                      observer=observer, latency_policy=policy, saturate=False)  # fmt: skip
+    result = simulate(controller, n * H, q0=q0, v0=v0, plant=PinocchioPlant(robot),
+                      measurement=Measurement(sensor=sensor, observer=observer, latency_policy=policy))  # fmt: skip
     assert result.status == "ok"
     loop = SampledLoop(robot, controller, PinocchioPlant(robot), sensor="franka-like", observer=observer,
                        latency_policy=policy, quantize=quantize)  # fmt: skip
@@ -205,7 +205,7 @@ def test_predicted_growth_matches_a_simulation(planar: pr.RobotModel) -> None:
     ctrl, q_star = _rest_pd(planar, 2.3 / (H * lam))
     check = check_loop(planar, ctrl, times=(0.02,), window=4, warmup=10, feedback="momentum", margins=False)
     assert not check.stable
-    result = simulate(planar, ctrl, 0.06, q0=q_star, v0=np.array([1e-7, -1e-7]), max_velocity=1e3)
+    result = simulate(ctrl, 0.06, q0=q_star, v0=np.array([1e-7, -1e-7]), plant=PinocchioPlant(planar, max_velocity=1e3))
     speed = np.max(np.abs(result.v), axis=1)
     measured = (speed[-1] / speed[-21]) ** (1.0 / 20)
     assert measured == pytest.approx(check.spectral_radius, rel=0.02)

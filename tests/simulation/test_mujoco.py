@@ -10,7 +10,6 @@ import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -20,8 +19,9 @@ from numpy.typing import ArrayLike
 import pbsmc_robot as pr
 from pbsmc_apps import cli
 from pbsmc_apps.exit_codes import exit_code
+from pbsmc_apps.studies.simulation_options import plant_and_measurement
 from pbsmc_robot.bundled import PAPER_GAINS
-from pbsmc_robot.simulation import MujocoOptions, MujocoPlant, perturbed_model, simulate
+from pbsmc_robot.simulation import Disturbances, MujocoOptions, MujocoPlant, PinocchioPlant, perturbed_model, simulate
 
 mujoco = pytest.importorskip("mujoco", minversion="4", reason='MuJoCo >= 4 is not installed: pip install ".[mujoco]"')
 
@@ -38,7 +38,8 @@ ARMS = ("planar", "ur5", "panda", "kinova", "z1")
 class ConstantTorque:
     """A 'controller' that applies a fixed torque: isolates the plant."""
 
-    def __init__(self, tau: ArrayLike, period: float = 1e-3) -> None:
+    def __init__(self, robot: pr.RobotModel, tau: ArrayLike, period: float = 1e-3) -> None:
+        self.robot = robot
         self.tau = np.asarray(tau, dtype=float)
         self.period = period
 
@@ -133,10 +134,10 @@ def test_closed_loop_agrees_on_both_engines() -> None:
     """1 kHz implicit PBSMC on a 5 kHz plant, 1 s: implicitfast is the semi-implicit scheme (1e-6 rad);
     RK4 is the exact flow (the adaptive solver's, 1e-7 rad), so it differs from both Euler runs by their own error."""
     panda, q0, controller = _panda_loop()
-    pin_run = simulate(panda, controller(), 1.0, q0=q0)
-    fast = simulate(panda, controller(), 1.0, q0=q0, engine="mujoco")
-    rk4 = simulate(panda, controller(), 1.0, q0=q0, engine="mujoco", mujoco_integrator="rk4")
-    exact = simulate(panda, controller(), 1.0, q0=q0, integrator="scipy")
+    pin_run = simulate(controller(), 1.0, q0=q0)
+    fast = simulate(controller(), 1.0, q0=q0, plant=MujocoPlant(panda))
+    rk4 = simulate(controller(), 1.0, q0=q0, plant=MujocoPlant(panda, integrator="rk4"))
+    exact = simulate(controller(), 1.0, q0=q0, plant=PinocchioPlant(panda, integrator="scipy"))
     for res in (pin_run, fast, rk4, exact):
         assert res.ok and res.t.size == 1001
     assert fast.integrator == "mujoco:implicitfast" and rk4.integrator == "mujoco:rk4"
@@ -181,10 +182,10 @@ def test_model_error_is_carried_to_mujoco() -> None:
             ur5, traj, pr.LinearSurface(10.0, n=ur5.nv), pr.NormPotential(2.0, 1.3, 2.0), discretization=ImplicitStep(period=1e-3), factor="symmetric",
         )  # fmt: skip
 
-    options: dict[str, Any] = dict(q0=ur5.integrate(q_c, 0.1 * np.ones(ur5.nv)), plant=plant)
-    pin_run = simulate(ur5, controller(), 0.5, **options)
-    mj_run = simulate(ur5, controller(), 0.5, engine="mujoco", **options)
-    exact_plant = simulate(ur5, controller(), 0.5, q0=options["q0"])
+    q0 = ur5.integrate(q_c, 0.1 * np.ones(ur5.nv))
+    pin_run = simulate(controller(), 0.5, q0=q0, plant=PinocchioPlant(plant))
+    mj_run = simulate(controller(), 0.5, q0=q0, plant=MujocoPlant(plant, source=ur5))
+    exact_plant = simulate(controller(), 0.5, q0=q0)
     assert pin_run.ok and mj_run.ok
     assert _tangent_gap(ur5, pin_run.q, mj_run.q) <= 1e-6
     assert _tangent_gap(ur5, pin_run.q, exact_plant.q) > 1e-4  # the model error is real
@@ -205,18 +206,21 @@ def test_disturbances_on_mujoco() -> None:
     planar = load_arm("planar")
     d_m, d_um = _paper_disturbances()
     tau = np.array([1.0, -0.5])
-    matched: dict[str, Any] = dict(matched_disturbance=d_m)
-    a = simulate(planar, ConstantTorque(tau, 0.01), 0.5, **matched)
-    b = simulate(planar, ConstantTorque(tau, 0.01), 0.5, engine="mujoco", **matched)
+    matched = Disturbances(matched=d_m)
+    a = simulate(ConstantTorque(planar, tau, 0.01), 0.5, disturbances=matched)
+    b = simulate(ConstantTorque(planar, tau, 0.01), 0.5, plant=MujocoPlant(planar), disturbances=matched)
     np.testing.assert_allclose(b.q, a.q, atol=1e-10)
-    both: dict[str, Any] = dict(matched_disturbance=d_m, unmatched_disturbance=d_um)
-    exact = simulate(planar, ConstantTorque(tau, 0.01), 0.5, integrator="scipy", rtol=1e-11, atol=1e-12, **both)
+    both = Disturbances(matched=d_m, unmatched=d_um)
+    scipy_plant = PinocchioPlant(planar, integrator="scipy", rtol=1e-11, atol=1e-12)
+    exact = simulate(ConstantTorque(planar, tau, 0.01), 0.5, plant=scipy_plant, disturbances=both)
     errors = []
     for rate in (2000.0, 4000.0):
-        run = simulate(planar, ConstantTorque(tau, 0.01), 0.5, plant_rate=rate, engine="mujoco", **both)
+        run = simulate(
+            ConstantTorque(planar, tau, 0.01), 0.5, plant=MujocoPlant(planar, plant_rate=rate), disturbances=both
+        )
         errors.append(float(np.max(np.abs(run.q[-1] - exact.q[-1]))))
     assert errors[0] < 1e-3 and errors[1] / errors[0] == pytest.approx(0.5, abs=0.1)
-    undisturbed = simulate(planar, ConstantTorque(tau, 0.01), 0.5, engine="mujoco")
+    undisturbed = simulate(ConstantTorque(planar, tau, 0.01), 0.5, plant=MujocoPlant(planar))
     assert np.max(np.abs(undisturbed.q[-1] - exact.q[-1])) > 1e-3
 
 
@@ -233,17 +237,24 @@ def test_saturation_and_divergence_on_mujoco() -> None:
             discretization=ExplicitStep(period),
         )
 
-    kwargs: dict[str, Any] = dict(q0=np.zeros(2), saturate=True, torque_limit=limit)
-    a = simulate(planar, controller(pr.NormPotential(2.0, 1.0, 1.0)), 0.5, **kwargs)
-    b = simulate(planar, controller(pr.NormPotential(2.0, 1.0, 1.0)), 0.5, engine="mujoco", **kwargs)
+    a = simulate(
+        controller(pr.NormPotential(2.0, 1.0, 1.0)),
+        0.5,
+        q0=np.zeros(2),
+        plant=PinocchioPlant(planar, torque_limit=limit),
+    )
+    b = simulate(
+        controller(pr.NormPotential(2.0, 1.0, 1.0)), 0.5, q0=np.zeros(2), plant=MujocoPlant(planar, torque_limit=limit)
+    )
     assert b.saturation_count == a.saturation_count > 0
     np.testing.assert_array_equal(b.saturation_hits, a.saturation_hits)
     assert np.all(np.abs(b.tau) <= limit)
     np.testing.assert_allclose(b.q, a.q, atol=1e-9)
     # The diverging sampled loop of test_simulation: same status, its samples kept, all finite.
-    unstable: dict[str, Any] = dict(q0=np.zeros(2))
-    pin_run = simulate(planar, controller(pr.QuadraticPotential(100.0), 1 / 50.0), 2.0, **unstable)
-    mj_run = simulate(planar, controller(pr.QuadraticPotential(100.0), 1 / 50.0), 2.0, engine="mujoco", **unstable)
+    pin_run = simulate(controller(pr.QuadraticPotential(100.0), 1 / 50.0), 2.0, q0=np.zeros(2))
+    mj_run = simulate(
+        controller(pr.QuadraticPotential(100.0), 1 / 50.0), 2.0, q0=np.zeros(2), plant=MujocoPlant(planar)
+    )
     assert pin_run.status == mj_run.status == "diverged"
     assert mj_run.t.size == pin_run.t.size and 1 <= mj_run.t.size < 101
     for name in ("q", "v", "p", "tau", "sigma"):
@@ -284,13 +295,12 @@ def test_implicitfast_integrates_damping_implicitly(tmp_path: Path) -> None:
     robot = pr.RobotModel.from_urdf(_link_urdf(tmp_path / "link.urdf", 1e-5, 10.0))
     robot.model.gravity.setZero()
     tau, nu = 0.5, 10.0
-    options: dict[str, Any] = dict(plant_rate=5000.0)
-    fast = simulate(robot, ConstantTorque([tau]), 0.05, engine="mujoco", **options)
+    fast = simulate(ConstantTorque(robot, [tau]), 0.05, plant=MujocoPlant(robot, plant_rate=5000.0))
     assert fast.ok
     np.testing.assert_allclose(fast.v[-1], [tau / nu], rtol=1e-10)
-    pin_run = simulate(robot, ConstantTorque([tau]), 0.05, **options)
+    pin_run = simulate(ConstantTorque(robot, [tau]), 0.05, plant=PinocchioPlant(robot, plant_rate=5000.0))
     np.testing.assert_allclose(fast.q, pin_run.q, rtol=1e-9, atol=1e-14)
-    rk4 = simulate(robot, ConstantTorque([tau]), 0.05, engine="mujoco", mujoco_integrator="rk4", **options)
+    rk4 = simulate(ConstantTorque(robot, [tau]), 0.05, plant=MujocoPlant(robot, "rk4", plant_rate=5000.0))
     assert rk4.status == "diverged" and rk4.t.size < fast.t.size and np.all(np.isfinite(rk4.v))
 
 
@@ -299,19 +309,17 @@ def test_joint_limits_and_floor_are_options(tmp_path: Path) -> None:
     sphere = '<collision><origin xyz="1 0 0"/><geometry><sphere radius="0.05"/></geometry></collision>'
     robot = pr.RobotModel.from_urdf(_link_urdf(tmp_path / "pendulum.urdf", 1e-3, 0.01, sphere, lower=-0.5, com=0.5))
     # The link starts horizontal (along x) and falls about y: the angle grows.
-    free = simulate(robot, ConstantTorque([0.0]), 1.0, engine="mujoco")
+    free = simulate(ConstantTorque(robot, [0.0]), 1.0, plant=MujocoPlant(robot))
     assert free.ok and np.max(free.q[:, 0]) > 1.0
-    limited = simulate(robot, ConstantTorque([0.0]), 1.0, engine="mujoco",
-                       mujoco_options=MujocoOptions(joint_limits=True))  # fmt: skip
+    limited = simulate(ConstantTorque(robot, [0.0]), 1.0, plant=MujocoPlant(robot, options=MujocoOptions(joint_limits=True)))  # fmt: skip
     assert limited.ok and np.max(limited.q[:, 0]) < 1e3  # no upper limit reached: same as free
     np.testing.assert_allclose(limited.q, free.q, atol=1e-12)
-    pushed = simulate(robot, ConstantTorque([-0.2]), 1.0, engine="mujoco",
-                      mujoco_options=MujocoOptions(joint_limits=True))  # fmt: skip
+    pushed = simulate(ConstantTorque(robot, [-0.2]), 1.0, plant=MujocoPlant(robot, options=MujocoOptions(joint_limits=True)))  # fmt: skip
     assert np.min(pushed.q[:, 0]) > -0.6 and pushed.q[-1, 0] == pytest.approx(-0.5, abs=0.005)  # soft limit
-    through = simulate(robot, ConstantTorque([-0.2]), 1.0, engine="mujoco")
+    through = simulate(ConstantTorque(robot, [-0.2]), 1.0, plant=MujocoPlant(robot))
     assert np.min(through.q[:, 0]) < -1.0
     # A floor 0.5 m below the axis: the sphere at the tip (1 m out) stops on it at angle asin(0.45).
-    floor = simulate(robot, ConstantTorque([0.0]), 1.0, engine="mujoco", mujoco_options=MujocoOptions(floor=-0.5))
+    floor = simulate(ConstantTorque(robot, [0.0]), 1.0, plant=MujocoPlant(robot, options=MujocoOptions(floor=-0.5)))
     assert floor.ok and np.max(floor.q[:, 0]) < np.arcsin(0.45) + 0.02
     assert floor.q[-1, 0] == pytest.approx(np.arcsin(0.45), abs=0.02)
     with pytest.raises(pr.ModelError, match="collision meshes"):
@@ -364,22 +372,23 @@ def test_urdfs_mujoco_imports_differently_are_explained(tmp_path: Path) -> None:
     with pytest.raises(pr.ModelError, match="does not reproduce Pinocchio's dynamics"):
         build_mujoco_model(planar)
     with pytest.raises(pr.ModelError, match="does not reproduce"):
-        simulate(planar, ConstantTorque([0.0, 0.0]), 0.01, engine="mujoco")
+        simulate(ConstantTorque(planar, [0.0, 0.0]), 0.01, plant=MujocoPlant(planar))
 
 
 def test_options_and_missing_mujoco_are_clear_errors(monkeypatch: pytest.MonkeyPatch) -> None:
     planar = load_arm("planar")
+    # The apps' flat options (the engine registry): an engine's options refused on the other one.
     with pytest.raises(pr.ParameterError, match="engine must be one of"):
-        simulate(planar, ConstantTorque([0.0, 0.0]), 0.01, engine="bullet")
+        plant_and_measurement(planar, engine="bullet")
     with pytest.raises(pr.ParameterError, match="apply to engine='mujoco'"):
-        simulate(planar, ConstantTorque([0.0, 0.0]), 0.01, mujoco_integrator="rk4")
+        plant_and_measurement(planar, mujoco_integrator="rk4")
     with pytest.raises(pr.ParameterError, match="Pinocchio plant's"):
-        simulate(planar, ConstantTorque([0.0, 0.0]), 0.01, engine="mujoco", integrator="scipy")
+        plant_and_measurement(planar, engine="mujoco", integrator="scipy")
     with pytest.raises(pr.ParameterError, match="mujoco_integrator must be one of"):
         MujocoPlant(planar, "leapfrog")
     monkeypatch.setitem(sys.modules, "mujoco", None)
     with pytest.raises(pr.ParameterError, match=r'pip install "\.\[mujoco\]"'):
-        simulate(planar, ConstantTorque([0.0, 0.0]), 0.01, engine="mujoco")
+        simulate(ConstantTorque(planar, [0.0, 0.0]), 0.01, plant=MujocoPlant(planar))
 
 
 # ------------------------------------------------------------------ commands

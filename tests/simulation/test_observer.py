@@ -18,7 +18,7 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.observers import MAX_BANDWIDTH_PERIOD, OBSERVERS, StateObserver, observer_gains
-from pbsmc_robot.simulation import Measurement, perturbed_model, sensor_preset, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, perturbed_model, sensor_preset, simulate
 from pbsmc_robot.simulation.plant import Plant
 
 SUBSTEPS = 10
@@ -186,8 +186,7 @@ def test_the_observer_tracks_the_panda_with_an_unknown_payload_better_than_the_s
 
     def run(horizon: float, observer: StateObserver | None) -> pr.simulation.SimulationResult:
         ctrl = _panda_pbsmc(robot, horizon)
-        return simulate(robot, ctrl, 1.0, q0=ctrl.trajectory(0.0)[0], plant=plant, sensor="franka-like",
-                        observer=observer)  # fmt: skip
+        return simulate(ctrl, 1.0, q0=ctrl.trajectory(0.0)[0], plant=PinocchioPlant(plant), measurement=Measurement(sensor="franka-like", observer=observer))  # fmt: skip
 
     def rmse(result: pr.simulation.SimulationResult) -> float:
         return float(np.sqrt(np.mean(result.tracking_error[result.t >= 0.5] ** 2)))
@@ -213,24 +212,22 @@ def test_observer_none_is_todays_run_and_a_measurement_with_an_observer_is_a_val
                                   pr.NormPotential(2.0, 1.0, 2.0), discretization=pr.ImplicitStep(1e-3))  # fmt: skip
 
     q0 = np.array([0.1, -0.2])
-    plain = simulate(planar, ctrl(), 0.2, q0=q0, sensor="franka-like")
+    plain = simulate(ctrl(), 0.2, q0=q0, measurement=Measurement(sensor="franka-like"))
     for none in (None, "none"):
-        same = simulate(planar, ctrl(), 0.2, q0=q0, sensor="franka-like", observer=none)
+        same = simulate(ctrl(), 0.2, q0=q0, measurement=Measurement(sensor="franka-like", observer=none))
         np.testing.assert_array_equal(same.q, plain.q)
         np.testing.assert_array_equal(same.tau, plain.tau)
     chain = Measurement(sensor="franka-like", observer="eso")
     assert chain.observer == OBSERVERS["eso"] == StateObserver(bandwidth=150.0)
     assert chain.momentum_feedback and chain.feedback == "velocity"
     assert hash(chain) == hash(pickle.loads(pickle.dumps(chain)))
-    a = simulate(planar, ctrl(), 0.2, q0=q0, sensor="franka-like", observer="eso")
-    b = simulate(planar, ctrl(), 0.2, q0=q0, measurement=chain)
+    a = simulate(ctrl(), 0.2, q0=q0, measurement=Measurement(sensor="franka-like", observer="eso"))
+    b = simulate(ctrl(), 0.2, q0=q0, measurement=chain)
     np.testing.assert_array_equal(a.q, b.q)
     assert not np.array_equal(a.tau, plain.tau)
-    with pytest.raises(ParameterError, match="observer= and measurement= both describe"):
-        simulate(planar, ctrl(), 0.2, measurement=chain, observer="eso")
     # with the ideal sensor (momentum feedback, no delay) the observer runs on the exact q
-    ideal = simulate(planar, ctrl(), 0.5, q0=q0, observer=StateObserver(bandwidth=100.0))
-    exact = simulate(planar, ctrl(), 0.5, q0=q0)
+    ideal = simulate(ctrl(), 0.5, q0=q0, measurement=Measurement(observer=StateObserver(bandwidth=100.0)))
+    exact = simulate(ctrl(), 0.5, q0=q0)
     assert ideal.status == "ok"
     assert np.max(np.abs(ideal.tracking_error - exact.tracking_error)) < 1e-3
 

@@ -6,6 +6,7 @@ import argparse
 import importlib.util
 import json
 import pickle
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.commands import simulate as simulate_command
+from pbsmc_apps.studies.simulation_options import plant_and_measurement
 from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.controllers.baselines import PDGravityController
 from pbsmc_robot.discretization import ImplicitStep
@@ -88,8 +90,8 @@ def test_a_plant_written_in_the_test_runs_like_the_library_plant_of_the_same_sch
     mine = EulerAbaPlant(planar, steps=4)
     assert isinstance(mine, SimulatedPlant)  # the protocol is structural: nothing to inherit
     q0 = np.array([0.1, -0.2])
-    ours = simulate(planar, pbsmc(planar), 0.5, q0=q0, plant=mine)
-    library = simulate(planar, pbsmc(planar), 0.5, q0=q0, plant=PinocchioPlant(planar, "explicit", plant_rate=4000.0))
+    ours = simulate(pbsmc(planar), 0.5, q0=q0, plant=mine)
+    library = simulate(pbsmc(planar), 0.5, q0=q0, plant=PinocchioPlant(planar, "explicit", plant_rate=4000.0))
     assert ours.ok and library.ok and mine.resets == 1
     assert ours.integrator == "test-euler-4" and ours.plant_rate == pytest.approx(4000.0) == library.plant_rate
     np.testing.assert_allclose(ours.q, library.q, rtol=0, atol=1e-12)
@@ -146,7 +148,7 @@ def test_a_closed_form_plant_gives_the_sampled_loop_in_closed_form(tmp_path: Pat
     slider = pr.RobotModel.from_urdf(path)
     mass, kp, kd, h, target = 2.0, 40.0, 6.0, 1e-2, 0.5
     pd = PDGravityController(slider, pr.ConstantTrajectory(np.array([target]), 1), kp, kd, period=h)
-    result = simulate(slider, pd, 2.0, q0=np.array([0.0]), plant=DoubleIntegrator(slider, mass))
+    result = simulate(pd, 2.0, q0=np.array([0.0]), plant=DoubleIntegrator(slider, mass))
     assert result.ok and result.integrator == "closed-form" and np.isnan(result.plant_rate)
     A = np.array([[1.0, h], [0.0, 1.0]])
     B = np.array([[0.5 * h * h / mass], [h / mass]])
@@ -156,57 +158,71 @@ def test_a_closed_form_plant_gives_the_sampled_loop_in_closed_form(tmp_path: Pat
                          for k in range(result.t.size)])  # fmt: skip
     np.testing.assert_allclose(result.q[:, 0], expected[:, 0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(result.v[:, 0], expected[:, 1], rtol=0, atol=1e-12)
-    adaptive = simulate(slider, pd, 2.0, q0=np.array([0.0]), integrator="scipy", rtol=1e-11, atol=1e-12)
+    adaptive = simulate(
+        pd, 2.0, q0=np.array([0.0]), plant=PinocchioPlant(slider, integrator="scipy", rtol=1e-11, atol=1e-12)
+    )
     np.testing.assert_allclose(adaptive.q, result.q, rtol=0, atol=1e-8)
     assert result.effort_limit is not None and result.effort_limit[0] == 50.0  # the plant's model's limits
 
 
-# ------------------------------------------------------------------ shortcuts == objects, bit for bit
-def test_the_engine_shortcuts_and_the_plant_objects_give_identical_runs(planar: pr.RobotModel) -> None:
+# ------------------------------------------------------------------ the apps' flat options == objects, bit for bit
+def test_the_flat_engine_options_and_the_plant_objects_give_identical_runs(planar: pr.RobotModel) -> None:
+    """The apps' builder (plant_and_measurement, the --engine registry) gives the plant the object gives."""
     q0 = np.zeros(2)
-    a = simulate(planar, pbsmc(planar), 0.3, q0=q0, integrator="explicit", plant_rate=3000.0)
-    b = simulate(planar, pbsmc(planar), 0.3, q0=q0, plant=PinocchioPlant(planar, "explicit", plant_rate=3000.0))
+    plant, chain = plant_and_measurement(planar, integrator="explicit", plant_rate=3000.0)
+    a = simulate(pbsmc(planar), 0.3, q0=q0, plant=plant, measurement=chain)
+    b = simulate(pbsmc(planar), 0.3, q0=q0, plant=PinocchioPlant(planar, "explicit", plant_rate=3000.0))
     assert_identical(a, b)
     heavy = perturbed_model(planar, payload=0.5, friction_scale=2.0)
-    a = simulate(planar, pbsmc(planar), 0.1, q0=q0, plant=heavy, integrator="scipy", rtol=1e-9)
-    b = simulate(planar, pbsmc(planar), 0.1, q0=q0, plant=PinocchioPlant(heavy, "scipy", rtol=1e-9))
+    a = simulate(
+        pbsmc(planar), 0.1, q0=q0, plant=plant_and_measurement(planar, heavy, integrator="scipy", rtol=1e-9)[0]
+    )
+    b = simulate(pbsmc(planar), 0.1, q0=q0, plant=PinocchioPlant(heavy, "scipy", rtol=1e-9))
     assert_identical(a, b)
     assert np.isnan(a.plant_rate) and a.integrator == "scipy"
-    plain = simulate(planar, pbsmc(planar), 0.2, q0=q0)
+    limited = plant_and_measurement(planar, saturate=True)[0]
+    assert isinstance(limited, PinocchioPlant) and limited.torque_limit is not None
+    np.testing.assert_array_equal(limited.torque_limit, planar.effort_limit)
+    plain = simulate(pbsmc(planar), 0.2, q0=q0)
     again = PinocchioPlant(planar)
-    first = simulate(planar, pbsmc(planar), 0.2, q0=q0, plant=again)
-    second = simulate(planar, pbsmc(planar), 0.2, q0=q0, plant=again)  # reset: nothing carried over
+    first = simulate(pbsmc(planar), 0.2, q0=q0, plant=again)
+    second = simulate(pbsmc(planar), 0.2, q0=q0, plant=again)  # reset: nothing carried over
     assert_identical(plain, first)
     assert_identical(first, second)
 
 
 @pytest.mark.skipif(not HAS_MUJOCO, reason='MuJoCo not installed (pip install ".[mujoco]")')
-def test_the_mujoco_shortcuts_and_the_mujoco_plant_give_identical_runs(planar: pr.RobotModel) -> None:
+def test_the_flat_mujoco_options_and_the_mujoco_plant_give_identical_runs(planar: pr.RobotModel) -> None:
     q0 = np.zeros(2)
-    a = simulate(planar, pbsmc(planar), 0.2, q0=q0, engine="mujoco", mujoco_integrator="rk4", plant_rate=4000.0)
-    b = simulate(planar, pbsmc(planar), 0.2, q0=q0, plant=MujocoPlant(planar, "rk4", plant_rate=4000.0))
+    plant = plant_and_measurement(planar, engine="mujoco", mujoco_integrator="rk4", plant_rate=4000.0)[0]
+    a = simulate(pbsmc(planar), 0.2, q0=q0, plant=plant)
+    b = simulate(pbsmc(planar), 0.2, q0=q0, plant=MujocoPlant(planar, "rk4", plant_rate=4000.0))
     assert_identical(a, b)
     assert a.integrator == "mujoco:rk4"
     heavy = perturbed_model(planar, payload=0.3)
-    a = simulate(planar, pbsmc(planar), 0.2, q0=q0, engine="mujoco", plant=heavy)
-    b = simulate(planar, pbsmc(planar), 0.2, q0=q0, plant=MujocoPlant(heavy, source=planar))
+    a = simulate(pbsmc(planar), 0.2, q0=q0, plant=plant_and_measurement(planar, heavy, engine="mujoco")[0])
+    b = simulate(pbsmc(planar), 0.2, q0=q0, plant=MujocoPlant(heavy, source=planar))
     assert_identical(a, b)
 
 
-def test_the_measurement_shortcuts_and_the_measurement_object_give_identical_runs(planar: pr.RobotModel) -> None:
+def test_the_flat_measurement_options_and_the_measurement_object_give_identical_runs(planar: pr.RobotModel) -> None:
     q0 = np.zeros(2)
     faults = real_loop_faults(0.3)
-    a = simulate(planar, pbsmc(planar), 0.3, q0=q0, sensor="franka-like", noise_v=1e-3, noise_q=1e-5, faults=faults,
-                 seed=4)  # fmt: skip
-    chain = Measurement(sensor="franka-like", noise_v=1e-3, noise_q=1e-5, faults=faults)
-    b = simulate(planar, pbsmc(planar), 0.3, q0=q0, measurement=chain, seed=4)
+    flat = plant_and_measurement(planar, sensor="franka-like", noise_v=1e-3, noise_q=1e-5, faults=faults, seed=4)[1]
+    chain = Measurement(sensor="franka-like", noise_v=1e-3, noise_q=1e-5, faults=faults, seed=4)
+    assert flat == chain
+    a = simulate(pbsmc(planar), 0.3, q0=q0, measurement=flat)
+    b = simulate(pbsmc(planar), 0.3, q0=q0, measurement=chain)
     assert_identical(a, b)
     assert chain.feedback == "velocity" and a.faults == faults
-    a = simulate(planar, pbsmc(planar), 0.2, q0=q0, noise_q=1e-4, noise_p=np.array([1e-3, 2e-3]))
-    b = simulate(planar, pbsmc(planar), 0.2, q0=q0, measurement=Measurement(noise_q=1e-4, noise_p=[1e-3, 2e-3]))
+    other = simulate(pbsmc(planar), 0.3, q0=q0, measurement=replace(chain, seed=5))
+    assert not np.array_equal(other.q, a.q)  # the seed is the noise's
+    a = simulate(pbsmc(planar), 0.2, q0=q0, measurement=Measurement(noise_q=1e-4, noise_p=np.array([1e-3, 2e-3])))
+    b = simulate(pbsmc(planar), 0.2, q0=q0, measurement=Measurement(noise_q=1e-4, noise_p=[1e-3, 2e-3]))
     assert_identical(a, b)
-    a = simulate(planar, pbsmc(planar), 0.2, q0=q0, feedback="velocity")
-    b = simulate(planar, pbsmc(planar), 0.2, q0=q0, measurement=Measurement(feedback="velocity"))
+    velocity = plant_and_measurement(planar, feedback="velocity")[1]
+    a = simulate(pbsmc(planar), 0.2, q0=q0, measurement=velocity)
+    b = simulate(pbsmc(planar), 0.2, q0=q0, measurement=Measurement(feedback="velocity"))
     assert_identical(a, b)
 
 
@@ -225,21 +241,33 @@ def test_a_measurement_is_a_value() -> None:
         Measurement(noise_q=-1.0)
 
 
-# ------------------------------------------------------------------ conflicts and bad plants
-def test_a_shortcut_together_with_its_object_is_refused(planar: pr.RobotModel) -> None:
+# ------------------------------------------------------------------ what simulate refuses
+def test_simulate_takes_objects_only(planar: pr.RobotModel) -> None:
+    """A RobotModel as the plant, a sensor name as the measurement, a callable as the disturbances are refused."""
     c = pbsmc(planar)
-    with pytest.raises(pr.ParameterError, match=r"engine='mujoco' and a plant object \(PinocchioPlant\)"):
-        simulate(planar, c, 0.01, plant=PinocchioPlant(planar), engine="mujoco")
-    with pytest.raises(pr.ParameterError, match="integrator=, plant_rate= and a plant object"):
-        simulate(planar, c, 0.01, plant=PinocchioPlant(planar), integrator="explicit", plant_rate=2000.0)
-    with pytest.raises(pr.ParameterError, match="mujoco_integrator= and a plant object"):
-        simulate(planar, c, 0.01, plant=EulerAbaPlant(planar, 2), mujoco_integrator="rk4")
-    with pytest.raises(pr.ParameterError, match="sensor= and measurement= both describe the measurement"):
-        simulate(planar, c, 0.01, measurement=Measurement(), sensor="franka-like")
-    with pytest.raises(pr.ParameterError, match="noise_q=, faults= and measurement="):
-        simulate(planar, c, 0.01, measurement=Measurement(), noise_q=0.0, faults=real_loop_faults(0.01))
+    with pytest.raises(pr.ParameterError, match="got a RobotModel"):
+        simulate(c, 0.01, plant=planar)  # type: ignore[arg-type]
     with pytest.raises(pr.ParameterError, match="measurement must be a Measurement"):
-        simulate(planar, c, 0.01, measurement="franka-like")  # type: ignore[arg-type]
+        simulate(c, 0.01, measurement="franka-like")  # type: ignore[arg-type]
+    with pytest.raises(pr.ParameterError, match="disturbances must be a Disturbances"):
+        simulate(c, 0.01, disturbances=lambda t, q, p: np.zeros(2))  # type: ignore[arg-type]
+
+    class NoArm:
+        period = 1e-3
+
+        def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
+            return np.zeros(2)
+
+    with pytest.raises(pr.ParameterError, match="'robot' attribute"):
+        simulate(NoArm(), 0.01)  # type: ignore[arg-type]
+    with pytest.raises(pr.ParameterError, match="unknown run options"):
+        plant_and_measurement(planar, noise=0.1)
+    with pytest.raises(pr.ParameterError, match="torque_limit must be positive"):
+        PinocchioPlant(planar, torque_limit=[1.0, -1.0])
+    with pytest.raises(pr.DimensionError):
+        PinocchioPlant(planar, torque_limit=[1.0])
+    with pytest.raises(pr.ParameterError, match="max_velocity must be positive"):
+        PinocchioPlant(planar, max_velocity=0.0)
 
 
 def test_a_plant_without_the_protocol_or_with_other_joints_is_refused(planar: pr.RobotModel) -> None:
@@ -252,11 +280,11 @@ def test_a_plant_without_the_protocol_or_with_other_joints_is_refused(planar: pr
             return v
 
     with pytest.raises(pr.ParameterError, match="Half has no integrator, rate, reset, advance"):
-        simulate(planar, c, 0.01, plant=Half())  # type: ignore[arg-type]
+        simulate(c, 0.01, plant=Half())  # type: ignore[arg-type]
     with pytest.raises(pr.DimensionError):
-        simulate(planar, c, 0.01, plant=EulerAbaPlant(load_arm("ur5"), 2))
+        simulate(c, 0.01, plant=EulerAbaPlant(load_arm("ur5"), 2))
     with pytest.raises(pr.DimensionError):
-        simulate(planar, c, 0.01, plant=PinocchioPlant(load_arm("ur5")))
+        simulate(c, 0.01, plant=PinocchioPlant(load_arm("ur5")))
     with pytest.raises(pr.ParameterError, match="integrator must be one of"):
         PinocchioPlant(planar, "rk4")
     with pytest.raises(pr.ParameterError, match="plant_rate must be positive"):

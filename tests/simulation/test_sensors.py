@@ -20,6 +20,7 @@ from conftest import load_arm
 from pbsmc_robot import RobotModel
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.exceptions import DimensionError, ParameterError
+from pbsmc_robot.simulation import Measurement
 from pbsmc_robot.simulation.sensors import (
     SENSOR_PRESETS,
     VELOCITY_SOURCES,
@@ -325,10 +326,11 @@ def test_bad_runs_are_refused() -> None:
 class _Probe:
     """A controller that holds a small torque and keeps what it was given (plain object, no last_step)."""
 
-    def __init__(self, nv: int) -> None:
+    def __init__(self, robot: RobotModel) -> None:
         self.period = 1e-3
+        self.robot = robot
         self.seen: list[tuple[np.ndarray, np.ndarray]] = []
-        self.nv = nv
+        self.nv = robot.nv
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
         return self.compute_from_velocity(q, p, t)
@@ -344,10 +346,9 @@ def test_simulate_feeds_the_controller_quantized_delayed_measurements() -> None:
     robot = load_arm("planar")
     counts = 4096
     model = SensorModel(counts_per_revolution=counts, velocity="difference", delay_periods=2)
-    probe = _Probe(robot.nv)
+    probe = _Probe(robot)
     # the sensor's delivery itself: the sample at its own time (the "predict" policy moves it on)
-    result = simulate(robot, probe, 0.05, q0=np.array([0.3, -0.2]), v0=np.array([1.0, -2.0]), sensor=model,
-                      latency_policy="sample")  # fmt: skip
+    result = simulate(probe, 0.05, q0=np.array([0.3, -0.2]), v0=np.array([1.0, -2.0]), measurement=Measurement(sensor=model, latency_policy="sample"))  # fmt: skip
     step = 2.0 * np.pi / counts
     quantized = step * np.round(result.q / step)  # by hand from the true samples
     dt = 1e-3
@@ -357,11 +358,11 @@ def test_simulate_feeds_the_controller_quantized_delayed_measurements() -> None:
         expected_v = result.v[0] if j == 0 else (quantized[j] - quantized[j - 1]) / dt
         np.testing.assert_allclose(v_seen, expected_v, rtol=1e-9, atol=1e-9)
     # an ideal sensor is no sensor at all
-    ideal = simulate(robot, _Probe(robot.nv), 0.05, q0=np.array([0.3, -0.2]), sensor="ideal")
-    plain = simulate(robot, _Probe(robot.nv), 0.05, q0=np.array([0.3, -0.2]))
+    ideal = simulate(_Probe(robot), 0.05, q0=np.array([0.3, -0.2]), measurement=Measurement(sensor="ideal"))
+    plain = simulate(_Probe(robot), 0.05, q0=np.array([0.3, -0.2]))
     np.testing.assert_array_equal(ideal.q, plain.q)
     with pytest.raises(ParameterError, match="feedback='velocity'"):
-        simulate(robot, _Probe(robot.nv), 0.05, sensor=model, feedback="momentum")
+        simulate(_Probe(robot), 0.05, measurement=Measurement(sensor=model, feedback="momentum"))
 
 
 def test_pbsmc_tracks_through_the_franka_like_sensor() -> None:
@@ -372,8 +373,8 @@ def test_pbsmc_tracks_through_the_franka_like_sensor() -> None:
     ctrl = pr.PBSMCController(
         robot, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.NormPotential(2.0, 1.0, 2.0), discretization=ImplicitStep(period=1e-3),
     )  # fmt: skip
-    exact = pr.simulate(robot, ctrl, 6.0)  # the paper's slow surface (K = [[2, 0], [2, 2]]): 5 s to settle
-    measured = pr.simulate(robot, ctrl, 6.0, sensor="franka-like")
+    exact = pr.simulate(ctrl, 6.0)  # the paper's slow surface (K = [[2, 0], [2, 2]]): 5 s to settle
+    measured = pr.simulate(ctrl, 6.0, measurement=pr.simulation.Measurement(sensor="franka-like"))
     assert measured.status == "ok"
     late = measured.t >= 5.0
     err_exact = float(np.abs(exact.tracking_error[late]).max())

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -18,14 +17,23 @@ import pbsmc_robot as pr
 from pbsmc_apps.exit_codes import exit_code
 from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.discretization import ExplicitStep
-from pbsmc_robot.simulation import SimulationResult, compute_metrics, perturbed_model, simulate
+from pbsmc_robot.simulation import (
+    Disturbances,
+    Measurement,
+    PinocchioPlant,
+    SimulationResult,
+    compute_metrics,
+    perturbed_model,
+    simulate,
+)
 from pbsmc_robot.transform import MomentumTransform
 
 
 class ConstantTorque:
     """A 'controller' that applies a fixed torque: isolates the plant."""
 
-    def __init__(self, tau: ArrayLike, period: float = 1e-3) -> None:
+    def __init__(self, robot: pr.RobotModel, tau: ArrayLike, period: float = 1e-3) -> None:
+        self.robot = robot
         self.tau = np.asarray(tau, dtype=float)
         self.period = period
 
@@ -53,7 +61,7 @@ def lambda_tilde(robot: pr.RobotModel, q: np.ndarray, K: np.ndarray, factor: str
 def test_result_layout_and_recorded_quantities(planar: pr.RobotModel) -> None:
     controller = paper_controller(planar, 1.3, 2.0, period=1 / 500.0)
     q0 = np.array([0.1, -0.2])
-    res = simulate(planar, controller, 0.2, q0=q0)
+    res = simulate(controller, 0.2, q0=q0)
     n = 0.2 * 500 + 1
     assert isinstance(res, SimulationResult) and res.ok and res.status == "ok"
     assert res.t.shape == (n,) and res.t[0] == 0.0 and res.t[-1] == pytest.approx(0.2)
@@ -94,17 +102,17 @@ def test_result_layout_and_recorded_quantities(planar: pr.RobotModel) -> None:
 def test_input_errors_are_clear(planar: pr.RobotModel) -> None:
     controller = paper_controller(planar, 1.3, 2.0)
     with pytest.raises(pr.DimensionError, match="q0"):
-        simulate(planar, controller, 0.1, q0=np.zeros(3))
+        simulate(controller, 0.1, q0=np.zeros(3))
     with pytest.raises(pr.ParameterError, match="compute"):
-        simulate(planar, object(), 0.1)  # type: ignore[arg-type]
+        simulate(object(), 0.1)  # type: ignore[arg-type]
     with pytest.raises(pr.ParameterError, match="control period"):
-        simulate(planar, controller, 1e-5)
+        simulate(controller, 1e-5)
     with pytest.raises(pr.ParameterError, match="integrator"):
-        simulate(planar, controller, 0.1, integrator="rk4")
+        simulate(controller, 0.1, plant=PinocchioPlant(planar, integrator="rk4"))
     with pytest.raises(pr.ParameterError, match="noise_v"):
-        simulate(planar, controller, 0.1, noise_v=0.1)
+        simulate(controller, 0.1, measurement=Measurement(noise_v=0.1))
     with pytest.raises(pr.DimensionError, match="plant"):
-        simulate(planar, controller, 0.1, plant=load_arm("ur5"))
+        simulate(controller, 0.1, plant=PinocchioPlant(load_arm("ur5")))
 
 
 # ----------------------------------------------------------- sliding and tracking
@@ -116,7 +124,7 @@ def test_sigma_stays_in_a_band_that_shrinks_with_the_period(planar: pr.RobotMode
     bands = []
     rates = (1000.0, 4000.0)
     for rate in rates:
-        res = simulate(planar, paper_controller(planar, r, s, 1.0 / rate), 1.0, q0=np.zeros(2))
+        res = simulate(paper_controller(planar, r, s, 1.0 / rate), 1.0, q0=np.zeros(2))
         m = res.metrics
         assert m.reached and m.reaching_time_max < 0.5
         dt = 1.0 / rate
@@ -130,7 +138,7 @@ def test_sigma_stays_in_a_band_that_shrinks_with_the_period(planar: pr.RobotMode
 
 
 def test_planar_arm_tracks_the_circle(planar: pr.RobotModel) -> None:
-    res = simulate(planar, paper_controller(planar, 1.3, 2.0), 3.0, q0=np.zeros(2), settling_time=2.5)
+    res = simulate(paper_controller(planar, 1.3, 2.0), 3.0, q0=np.zeros(2)).with_metrics(settling_time=2.5)
     initial = np.max(np.abs(res.tracking_error[0]))
     assert res.ok and np.all(res.metrics.tracking_max_error <= 1e-2 * initial)
     # In the sliding mode sigma = 0 gives q~_dot = -T K q~: the error keeps decaying.
@@ -141,13 +149,13 @@ def test_planar_arm_tracks_the_circle(planar: pr.RobotModel) -> None:
 
 def test_a_run_still_converging_is_reported_as_such(planar: pr.RobotModel) -> None:
     """From rest at q = 0, off the circle: a 3 s run ends inside the transient, a 6 s run settles."""
-    short = simulate(planar, paper_controller(planar, 1.3, 2.0), 3.0, q0=np.zeros(2))
+    short = simulate(paper_controller(planar, 1.3, 2.0), 3.0, q0=np.zeros(2))
     assert short.ok and short.verdict is not None
     assert short.verdict.status == "still_converging" and exit_code(short.verdict) == 3
     finding = short.verdict.finding("convergence")
     assert finding is not None and not finding.passed and finding.measured < finding.reference / 2
     assert finding.measured > finding.threshold
-    long = simulate(planar, paper_controller(planar, 1.3, 2.0), 6.0, q0=np.zeros(2))
+    long = simulate(paper_controller(planar, 1.3, 2.0), 6.0, q0=np.zeros(2))
     assert long.verdict is not None and long.verdict.passed and exit_code(long.verdict) == 0
     # The same short run with a window opened after the transient, and a loose tolerance, passes.
     assert short.with_verdict(tolerance=0.1).verdict.passed  # type: ignore[union-attr]
@@ -169,7 +177,7 @@ def test_ur5_with_gravity_tracks_with_the_symmetric_factor() -> None:
         factor="symmetric",
     )
     q0 = ur5.integrate(q_c, 0.1 * np.ones(ur5.nv))
-    res = simulate(ur5, controller, 2.0, q0=q0, settling_time=1.5)
+    res = simulate(controller, 2.0, q0=q0).with_metrics(settling_time=1.5)
     assert res.ok and res.metrics.reached
     assert np.nanmin(res.lambda_min) > 0
     error = np.max(np.abs(res.tracking_error), axis=1)
@@ -182,7 +190,7 @@ def test_ur5_with_gravity_tracks_with_the_symmetric_factor() -> None:
 
 def test_storage_decreases_monotonically_while_reaching(planar: pr.RobotModel) -> None:
     """Theorem 2: H_smc decreases; sampled, rises appear only near the floor set by the band."""
-    res = simulate(planar, paper_controller(planar, 1.3, 2.0), 1.5, q0=np.zeros(2))
+    res = simulate(paper_controller(planar, 1.3, 2.0), 1.5, q0=np.zeros(2))
     m = res.metrics
     first = m.hamiltonian_first_increase_time
     assert first > m.reaching_time_max
@@ -220,13 +228,15 @@ def test_implicit_damping_is_stable_on_a_stiff_light_link(tmp_path: Path) -> Non
     inertia, nu, tau = 1e-4, 10.0, 0.5
     link = pr.RobotModel.from_urdf(_stiff_link_urdf(tmp_path / "link.urdf", inertia, nu))
     assert link.inertia(link.neutral())[0, 0] == pytest.approx(inertia)
-    res = simulate(link, ConstantTorque([tau]), 0.05, plant_rate=5000.0)
+    res = simulate(ConstantTorque(link, [tau]), 0.05, plant=PinocchioPlant(link, plant_rate=5000.0))
     assert res.ok
     v_end = tau / nu
     np.testing.assert_allclose(res.v[-1], [v_end], rtol=1e-10)
     t_end = res.t[-1]
     np.testing.assert_allclose(res.q[-1], [v_end * (t_end - inertia / nu)], rtol=1e-9)
-    explicit = simulate(link, ConstantTorque([tau]), 0.05, plant_rate=5000.0, integrator="explicit")
+    explicit = simulate(
+        ConstantTorque(link, [tau]), 0.05, plant=PinocchioPlant(link, integrator="explicit", plant_rate=5000.0)
+    )
     assert explicit.status == "diverged"
     assert explicit.t.size < res.t.size and np.all(np.isfinite(explicit.v))
 
@@ -269,24 +279,29 @@ def test_disturbances_enter_as_in_the_paper(planar: pr.RobotModel) -> None:
     d_m, d_um = _paper_disturbances()
     tau = np.array([1.0, -0.5])
     q_ref, p_ref = _reference_qp(planar, tau, d_m, d_um, 0.5)
-    options = dict(matched_disturbance=d_m, unmatched_disturbance=d_um)
-    adaptive = simulate(planar, ConstantTorque(tau, 0.01), 0.5, integrator="scipy", rtol=1e-11, atol=1e-12, **options)
+    both = Disturbances(matched=d_m, unmatched=d_um)
+    scipy_plant = PinocchioPlant(planar, integrator="scipy", rtol=1e-11, atol=1e-12)
+    adaptive = simulate(ConstantTorque(planar, tau, 0.01), 0.5, plant=scipy_plant, disturbances=both)
     np.testing.assert_allclose(adaptive.q[-1], q_ref, atol=1e-7)
     np.testing.assert_allclose(adaptive.p[-1], p_ref, atol=1e-7)
     # The fixed-step scheme converges to it at first order.
     errors = []
     for rate in (2000.0, 4000.0):
-        fixed = simulate(planar, ConstantTorque(tau, 0.01), 0.5, plant_rate=rate, **options)
+        fixed = simulate(
+            ConstantTorque(planar, tau, 0.01), 0.5, plant=PinocchioPlant(planar, plant_rate=rate), disturbances=both
+        )
         errors.append(np.max(np.abs(fixed.q[-1] - q_ref)))
     assert errors[1] / errors[0] == pytest.approx(0.5, abs=0.1)
-    undisturbed = simulate(planar, ConstantTorque(tau, 0.01), 0.5, integrator="scipy")
+    undisturbed = simulate(ConstantTorque(planar, tau, 0.01), 0.5, plant=PinocchioPlant(planar, integrator="scipy"))
     assert np.max(np.abs(undisturbed.q[-1] - q_ref)) > 1e-3
 
 
 # ----------------------------------------------------------------------- options
 def test_torque_saturation_is_honoured(planar: pr.RobotModel) -> None:
     limit = np.array([5.0, 4.0])
-    res = simulate(planar, paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2), saturate=True, torque_limit=limit)
+    res = simulate(
+        paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2), plant=PinocchioPlant(planar, torque_limit=limit)
+    )
     assert np.all(np.abs(res.tau) <= limit)
     assert res.saturation_count > 0 and np.all(res.saturation_hits > 0)
     assert np.any(np.abs(res.tau_command) > limit)
@@ -299,14 +314,18 @@ def test_torque_saturation_is_honoured(planar: pr.RobotModel) -> None:
     assert res.verdict is not None and "saturated" in res.verdict.failure_names
     assert "exceeded_effort" not in res.verdict.failure_names and exit_code(res.verdict) == 4
     np.testing.assert_array_equal(res.effort_limit, limit)
-    urdf = simulate(planar, paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2), saturate=True)
+    urdf = simulate(
+        paper_controller(planar, 1.0, 1.0),
+        0.5,
+        q0=np.zeros(2),
+        plant=PinocchioPlant(planar, torque_limit=planar.effort_limit),
+    )
     assert urdf.saturation_count == 0  # the URDF's 100 N m never binds here
-    free = simulate(planar, paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2))
+    free = simulate(paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2))
     assert free.saturation_count == 0 and np.array_equal(free.tau, free.tau_command)
     assert free.verdict is not None and free.verdict.finding("effort").passed  # type: ignore[union-attr]
-    # Without saturation a torque_limit is only the verdict's: the same run exceeds it.
-    unclipped = simulate(planar, paper_controller(planar, 1.0, 1.0), 0.5, q0=np.zeros(2), torque_limit=limit)
-    np.testing.assert_array_equal(unclipped.tau, free.tau)
+    # Without saturation a limit is only the verdict's (with_verdict): the same run exceeds it.
+    unclipped = free.with_verdict(effort_limit=limit)
     assert unclipped.verdict is not None and "exceeded_effort" in unclipped.verdict.failure_names
     effort = unclipped.verdict.finding("effort")
     assert effort is not None and effort.measured == pytest.approx(np.max(np.abs(free.tau[:, effort.joint])))
@@ -314,7 +333,7 @@ def test_torque_saturation_is_honoured(planar: pr.RobotModel) -> None:
         np.any(np.abs(free.tau) > limit, axis=1)
     )
     with pytest.raises(pr.ParameterError, match="torque_limit must be positive"):
-        simulate(planar, paper_controller(planar, 1.0, 1.0), 0.1, torque_limit=np.array([1.0, 0.0]))
+        PinocchioPlant(planar, torque_limit=np.array([1.0, 0.0]))
 
 
 def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
@@ -330,7 +349,7 @@ def test_diverging_setup_ends_with_its_samples(planar: pr.RobotModel) -> None:
     lam_max = max(np.linalg.eigvalsh(lambda_tilde(planar, planar.neutral(), PAPER_GAINS)))
     rate = 50.0
     assert (1.0 / rate) * 100.0 * lam_max > 2.0
-    res = simulate(planar, controller, 2.0, q0=np.zeros(2))
+    res = simulate(controller, 2.0, q0=np.zeros(2))
     assert res.status == "diverged" and "diverged" in res.message
     assert 1 <= res.t.size < 2.0 * rate + 1
     assert res.t[-1] < 2.0 and np.array_equal(res.q[0], np.zeros(2))
@@ -349,19 +368,19 @@ def test_a_failing_controller_ends_the_run_with_its_samples(planar: pr.RobotMode
                 raise pr.SingularInertiaError("M(q) singular", 0.0)
             return super().compute(q, p, t)
 
-    res = simulate(planar, FailsLater([0.1, 0.0]), 0.2)
+    res = simulate(FailsLater(planar, [0.1, 0.0]), 0.2)
     assert res.status == "controller_error" and "singular" in res.message
     assert res.t.size == 50 and res.t[-1] == pytest.approx(0.049)
     assert res.verdict is not None and res.verdict.status == "incomplete" and exit_code(res.verdict) == 5
     assert res.verdict.finding("tolerance") is None  # a constant torque has no desired trajectory
     with pytest.raises(pr.DimensionError, match="controller torque"):
-        simulate(planar, ConstantTorque([1.0, 2.0, 3.0]), 0.1)
+        simulate(ConstantTorque(planar, [1.0, 2.0, 3.0]), 0.1)
 
 
 def test_mismatched_plant_is_really_used(planar: pr.RobotModel) -> None:
     plant = perturbed_model(planar, payload=0.5, friction_scale=2.0)
-    exact = simulate(planar, paper_controller(planar, 1.3, 2.0), 1.0, q0=np.zeros(2))
-    mismatched = simulate(planar, paper_controller(planar, 1.3, 2.0), 1.0, q0=np.zeros(2), plant=plant)
+    exact = simulate(paper_controller(planar, 1.3, 2.0), 1.0, q0=np.zeros(2))
+    mismatched = simulate(paper_controller(planar, 1.3, 2.0), 1.0, q0=np.zeros(2), plant=PinocchioPlant(plant))
     assert mismatched.ok
     assert np.max(np.abs(mismatched.q - exact.q)) > 1e-3
     # p is the plant's own momentum.
@@ -392,17 +411,20 @@ def test_perturbed_model_changes_what_it_says(planar: pr.RobotModel, rng: np.ran
 
 
 def test_measurement_noise_is_seeded_and_feedback_modes_agree(planar: pr.RobotModel) -> None:
-    base: dict[str, Any] = dict(q0=np.zeros(2))
-    a = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=1, **base)
-    b = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=1, **base)
-    c = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, noise_q=1e-3, noise_p=1e-3, seed=2, **base)
-    clean = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, **base)
+    def noisy(seed: int) -> Measurement:
+        return Measurement(noise_q=1e-3, noise_p=1e-3, seed=seed)
+
+    a = simulate(paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, q0=np.zeros(2), measurement=noisy(1))
+    b = simulate(paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, q0=np.zeros(2), measurement=noisy(1))
+    c = simulate(paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, q0=np.zeros(2), measurement=noisy(2))
+    clean = simulate(paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, q0=np.zeros(2))
     np.testing.assert_array_equal(a.q, b.q)
     assert np.max(np.abs(a.q - c.q)) > 0 and np.max(np.abs(a.tau - clean.tau)) > 0
     # The recorded q_d is the trajectory's, whatever the measurement noise.
     q_d = np.array([pr.PlanarCircleTrajectory()(t)[0] for t in a.t[::30]])
     np.testing.assert_allclose(a.q_d[::30], q_d, atol=1e-12)
-    by_velocity = simulate(planar, paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, feedback="velocity", **base)
+    by_velocity = simulate(paper_controller(planar, 1.3, 2.0, 1 / 500.0), 0.3, q0=np.zeros(2),
+                           measurement=Measurement(feedback="velocity"))  # fmt: skip
     np.testing.assert_allclose(by_velocity.q, clean.q, atol=1e-9)
 
 
@@ -420,7 +442,7 @@ def test_continuous_joints_are_integrated_on_the_manifold() -> None:
         factor="symmetric",
         input_guard="off",
     )
-    res = simulate(kinova, controller, 0.3, q0=q_c)
+    res = simulate(controller, 0.3, q0=q_c)
     assert res.ok and res.q.shape[1] == kinova.nq and res.v.shape[1] == kinova.nv
     # Continuous joints stay on the unit circle (cos, sin) under pin.integrate.
     for jid in range(1, kinova.model.njoints):

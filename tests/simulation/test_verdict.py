@@ -320,8 +320,9 @@ def test_a_nan_error_is_no_peak_and_never_over_the_tolerance() -> None:
 class Still:
     """Zero torque, holding a constant q_d: the horizontal planar arm stays where it starts."""
 
-    def __init__(self, q_d: np.ndarray) -> None:
+    def __init__(self, robot: pr.RobotModel, q_d: np.ndarray) -> None:
         self.period = 1e-3
+        self.robot = robot
         self.q_d = np.asarray(q_d, dtype=float)
 
     def trajectory(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -361,12 +362,12 @@ def test_a_desired_trajectory_or_a_state_past_a_joint_limit_fails_both_sides() -
     within_tol = np.array([math.pi + 0.5 * JOINT_LIMIT_TOLERANCE, -1.0])
     outside = np.array([math.pi + 2e-6, -1.0])
     for q in (inside, within_tol):
-        res = simulate(planar, Still(q), 0.05, q0=q)
+        res = simulate(Still(planar, q), 0.05, q0=q)
         finding = res.verdict.finding("joint_limits")  # type: ignore[union-attr]
         assert res.verdict.passed and finding is not None and finding.passed, finding  # type: ignore[union-attr]
         assert finding.joint == 0 and finding.measured == pytest.approx(q[0] - math.pi, abs=1e-12)
     assert finding is not None and "within the joint ranges" in finding.describe(names)
-    res = simulate(planar, Still(outside), 0.05, q0=outside)
+    res = simulate(Still(planar, outside), 0.05, q0=outside)
     verdict = res.verdict
     finding = verdict.finding(CheckKind.JOINT_LIMITS)  # type: ignore[union-attr]
     assert verdict.status is VerdictStatus.EXCEEDED_JOINT_LIMITS and exit_code(verdict) == 4  # type: ignore[union-attr, arg-type]
@@ -381,7 +382,7 @@ def test_a_desired_trajectory_or_a_state_past_a_joint_limit_fails_both_sides() -
     )
     # The state past the lower limit of joint 2, the trajectory inside: the state is named.
     q0 = np.array([0.0, -math.pi - 3e-6])
-    res = simulate(planar, Still(np.zeros(2)), 0.05, q0=q0)
+    res = simulate(Still(planar, np.zeros(2)), 0.05, q0=q0)
     finding = res.verdict.finding("joint_limits")  # type: ignore[union-attr]
     assert finding is not None and not finding.passed and finding.source == "q" and finding.joint == 1
     assert finding.measured == pytest.approx(3e-6, rel=1e-6)

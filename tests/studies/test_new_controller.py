@@ -34,11 +34,12 @@ class DampedGravityPD(JointSpaceController):
 
 
 class Hold:
-    """The smallest controller ``simulate`` accepts: a period and ``compute``."""
+    """The smallest controller ``simulate`` accepts: a period, its arm and ``compute``."""
 
     period = 2e-3
 
-    def __init__(self, tau: np.ndarray) -> None:
+    def __init__(self, robot: pr.RobotModel, tau: np.ndarray) -> None:
+        self.robot = robot
         self.tau = tau
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
@@ -66,7 +67,7 @@ def test_the_new_law_inherits_the_period_the_guard_and_the_limits() -> None:
     trajectory = pr.SinusoidTrajectory(middle, 0.2 * np.ones(robot.nv), 1.0, robot=robot)
     rate = 200.0
     law = DampedGravityPD(robot, trajectory, 400.0, 40.0, period=2e-3, torque_rate_limit=rate)
-    result = pr.simulate(robot, law, 0.2, q0=middle + 0.05, feedback="velocity")
+    result = pr.simulate(law, 0.2, q0=middle + 0.05, measurement=pr.simulation.Measurement(feedback="velocity"))
     assert result.status == "ok" and result.control_rate == pytest.approx(500.0)  # the controller's period
     steps = np.abs(np.diff(np.asarray(result.tau), axis=0))
     assert steps.max() <= rate * 2e-3 * (1 + 1e-9) and law.limited_steps > 0  # the base class's rate limit
@@ -77,7 +78,7 @@ def test_the_new_law_inherits_the_period_the_guard_and_the_limits() -> None:
 
 def test_the_smallest_protocol_controller_and_a_campaign_factory() -> None:
     planar = load_arm("planar")
-    result = pr.simulate(planar, Hold(np.array([0.1, 0.0])), 0.1)
+    result = pr.simulate(Hold(planar, np.array([0.1, 0.0])), 0.1)
     assert result.status == "ok" and result.t.size == 51 and np.allclose(np.diff(result.t), 2e-3)
 
     class NoPeriod:
@@ -85,7 +86,7 @@ def test_the_smallest_protocol_controller_and_a_campaign_factory() -> None:
             return np.zeros(2)
 
     with pytest.raises(pr.ParameterError, match="period"):
-        pr.simulate(planar, NoPeriod(), 0.1)  # type: ignore[arg-type]
+        pr.simulate(NoPeriod(), 0.1)  # type: ignore[arg-type]
 
 
 def test_a_plain_factory_runs_the_new_law_in_the_campaign_at_each_scenarios_period() -> None:

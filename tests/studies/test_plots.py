@@ -26,7 +26,7 @@ def panda_run() -> tuple[list[str], np.ndarray, SimulationResult]:
     trajectory, _ = default_joint_trajectory(robot)
     ctrl = pr.PBSMCController(robot, trajectory, pr.LinearSurface(PANDA_GAINS), pr.NormPotential(2.0, 1.3, 2.0),
                               factor="symmetric")  # fmt: skip
-    result = simulate(robot, ctrl, 0.3, q0=trajectory(0.0)[0])
+    result = simulate(ctrl, 0.3, q0=trajectory(0.0)[0])
     assert result.status == "ok"
     return list(robot.joint_names), np.asarray(robot.effort_limit), result
 

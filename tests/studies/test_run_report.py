@@ -61,7 +61,7 @@ def planar_run() -> tuple[pr.RobotModel, SimulationResult, dict]:
     surface = pr.LinearSurface(np.diag([PLANAR_GAIN, PLANAR_GAIN]))
     ctrl = pr.PBSMCController(robot, pr.PlanarCircleTrajectory(), surface, pr.NormPotential(2.0, 1.3, 2.0))
     q_d0, qd_d0, _ = ctrl.trajectory(0.0)
-    result = simulate(robot, ctrl, 0.5, q0=q_d0 + 0.01, v0=qd_d0)
+    result = simulate(ctrl, 0.5, q0=q_d0 + 0.01, v0=qd_d0)
     assert result.status == "ok"
     return robot, result, run_summary(robot, result, controller=ctrl)
 

@@ -11,7 +11,7 @@ import pbsmc_robot as pr
 from pbsmc_apps.studies.robustness import check_bounds_along
 from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.discretization import ExplicitStep
-from pbsmc_robot.simulation import SineDisturbance, simulate
+from pbsmc_robot.simulation import Disturbances, SineDisturbance, simulate
 
 
 def paper_controller(potential: pr.Potential, period: float = 1e-3) -> pr.PBSMCController:
@@ -31,8 +31,7 @@ D_UM = SineDisturbance(np.array([0.02, 0.03]), 0.5)
 def disturbed_run(potential: pr.Potential, rate: float = 1000.0):
     ctrl = paper_controller(potential, 1.0 / rate)
     q_d0, qd_d0, _ = ctrl.trajectory(0.0)
-    result = simulate(ctrl.robot, ctrl, 8.0, q0=q_d0 + 0.3, v0=qd_d0,
-                      matched_disturbance=D_M, unmatched_disturbance=D_UM)  # fmt: skip
+    result = simulate(ctrl, 8.0, q0=q_d0 + 0.3, v0=qd_d0, disturbances=Disturbances(matched=D_M, unmatched=D_UM))  # fmt: skip
     assert result.status == "ok"
     return result, check_bounds_along(result, ctrl, matched=D_M, unmatched=D_UM)
 
@@ -61,7 +60,7 @@ def test_matched_only_sigma_reaches_zero_and_state_converges() -> None:
     bands, errors = [], []
     for rate in (1000.0, 10000.0):
         ctrl = paper_controller(pr.NormPotential(6.0, 1.0, 1.0), 1.0 / rate)
-        result = simulate(ctrl.robot, ctrl, 6.0, matched_disturbance=d_m)
+        result = simulate(ctrl, 6.0, disturbances=Disturbances(matched=d_m))
         check = check_bounds_along(result, ctrl, matched=d_m)
         reaching = result.t <= result.metrics.reaching_time_max
         assert np.all(check.delU_margin[reaching] > 0.0)  # the assumption holds while reaching

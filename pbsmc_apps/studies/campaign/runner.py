@@ -135,7 +135,8 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
         The record; ``status`` is the simulation's (``"ok"``, ``"diverged"``, ...) or
         ``"failed"`` when building or simulating raised.
     """
-    from pbsmc_robot.simulation import simulate
+    from pbsmc_apps.studies.simulation_options import plant_and_measurement
+    from pbsmc_robot.simulation import Disturbances, simulate
 
     start = time.perf_counter()
     # A private copy of the arm (and so of its pin.Data) per run: runs may share a process
@@ -150,10 +151,15 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
                 f"the controller's period is {period!r} s but the scenario {scenario.name!r} runs at "
                 f"{scenario.control_rate:g} Hz: build it with period=setup.control_period"
             )
+        options = scenario.simulation_options(setup)
+        disturbances = Disturbances(
+            options.pop("matched_disturbance", None), options.pop("unmatched_disturbance", None)
+        )
+        on_error = options.pop("on_controller_error", "stop")
+        plant, measurement = plant_and_measurement(setup.robot, scenario.plant(setup), feedback="velocity", **options)
         result = simulate(
-            setup.robot, controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1],
-            plant=scenario.plant(setup), feedback="velocity",
-            **scenario.simulation_options(setup),
+            controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1], plant=plant,
+            measurement=measurement, disturbances=disturbances, on_error=on_error,
         )  # fmt: skip
     except (PbsmcError, ValueError, ArithmeticError, RuntimeError) as exc:
         return _failed(label, scenario, f"{type(exc).__name__}: {exc}", time.perf_counter() - start, fields)

@@ -244,6 +244,7 @@ def failed_result(candidate: int, sample: int, message: str, wall_time: float = 
 
 def evaluate_task(task: TuningTask) -> SampleResult:
     """Run ``task`` and measure it (module docstring); a run that raises becomes a failed result."""
+    from pbsmc_apps.studies.simulation_options import plant_and_measurement
     from pbsmc_robot.simulation import simulate
 
     start = time.perf_counter()
@@ -252,13 +253,14 @@ def evaluate_task(task: TuningTask) -> SampleResult:
     robot = copy.deepcopy(setup.robot)
     noise_q, noise_v = (NOISE_Q, NOISE_V) if setup.noise else (0.0, 0.0)
     try:
-        plant = task.sample.plant(robot)
-        controller = setup.controller(task.candidate, robot)
-        result = simulate(
-            robot, controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1], plant=plant,
-            feedback="velocity", sensor=setup.sensor, noise_q=noise_q,
+        plant, measurement = plant_and_measurement(
+            robot, task.sample.plant(robot), feedback="velocity", sensor=setup.sensor, noise_q=noise_q,
             noise_v=noise_v, seed=task.sample.seed, observer=setup.observer,
         )  # fmt: skip
+        controller = setup.controller(task.candidate, robot)
+        result = simulate(
+            controller, setup.duration, q0=setup.q0, v0=setup.trajectory(0.0)[1], plant=plant, measurement=measurement
+        )
     except (PbsmcError, ValueError, ArithmeticError, RuntimeError) as exc:
         message = f"{type(exc).__name__}: {exc}"
         return failed_result(task.candidate_index, task.sample.index, message, time.perf_counter() - start)

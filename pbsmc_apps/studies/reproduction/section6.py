@@ -34,7 +34,7 @@ from pbsmc_robot.controllers import PBSMCController
 from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.potentials import NormPotential
-from pbsmc_robot.simulation import SimulationResult, simulate
+from pbsmc_robot.simulation import PinocchioPlant, SimulationResult, simulate
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.trajectories import PlanarCircleTrajectory
 
@@ -274,12 +274,11 @@ def run_case(
         discretization=step,
     )
     result = simulate(
-        robot,
         controller,
         duration,
         q0=np.zeros(robot.nq),
         v0=np.zeros(robot.nv),
-        plant_rate=plant_oversampling * control_rate,
+        plant=PinocchioPlant(robot, plant_rate=plant_oversampling * control_rate),
     )
     lam = float(np.nanmin(result.lambda_min))
     sigma0 = result.sigma[0]
