@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from pbsmc_robot.simulation import (
     SimulationResult,
     compute_metrics,
     perturbed_model,
+    run_verdict,
     simulate,
 )
 from pbsmc_robot.transform import MomentumTransform
@@ -145,6 +147,34 @@ def test_planar_arm_tracks_the_circle(planar: pr.RobotModel) -> None:
     late = np.max(np.abs(res.tracking_error[res.t >= 2.5]))
     mid = np.max(np.abs(res.tracking_error[(res.t >= 1.0) & (res.t < 1.5)]))
     assert late < mid
+
+
+def test_with_metrics_recomputes_the_windows_from_the_result_arrays(planar: pr.RobotModel) -> None:
+    """The tracking window from t = 0.8 s: RMSE and max of the recorded error there; the default is the run's."""
+    res = simulate(paper_controller(planar, 1.3, 2.0), 1.0, q0=np.zeros(2))
+    late = res.with_metrics(settling_time=0.8)
+    window = np.abs(res.tracking_error[res.t >= 0.8])
+    np.testing.assert_array_equal(late.metrics.tracking_max_error, window.max(axis=0))
+    np.testing.assert_allclose(late.metrics.tracking_rmse, np.sqrt(np.mean(window**2, axis=0)), rtol=1e-15)
+    assert late.metrics.settling_time == 0.8 and res.metrics.settling_time == pytest.approx(0.5)
+    assert json.dumps(res.with_metrics().metrics.as_dict()) == json.dumps(res.metrics.as_dict())
+    banded = res.with_metrics(sigma_tolerance=1e-3)
+    assert banded.metrics.sigma_tolerance == 1e-3 and np.isnan(res.metrics.sigma_tolerance)
+    assert late.verdict is not None and late.verdict.settling_time == 0.8
+    expected = run_verdict(replace(res, metrics=late.metrics))
+    assert late.verdict.status == expected.status and late.verdict.findings == expected.findings
+
+
+def test_the_plant_bound_ends_a_run_beyond_its_velocity(planar: pr.RobotModel) -> None:
+    """A constant torque accelerates the arm: the plant's max_velocity ends the run there, its samples kept."""
+    free = simulate(ConstantTorque(planar, [5.0, 0.0]), 1.0)
+    speed = np.max(np.abs(free.v), axis=1)
+    bound = 0.5 * float(speed[-1])
+    bounded = simulate(ConstantTorque(planar, [5.0, 0.0]), 1.0, plant=PinocchioPlant(planar, max_velocity=bound))
+    assert free.status == "ok" and bounded.status == "diverged"
+    first_over = int(np.argmax(speed > bound))  # the sample the plant reached beyond the bound
+    assert bounded.t.size == first_over
+    np.testing.assert_array_equal(bounded.q, free.q[:first_over])
 
 
 def test_a_run_still_converging_is_reported_as_such(planar: pr.RobotModel) -> None:
