@@ -40,7 +40,15 @@ from pbsmc_robot.feasibility import (
     search_gains,
 )
 from pbsmc_robot.guards import InputGuard
-from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque, StalePolicy
+from pbsmc_robot.loop import (
+    ControlLoop,
+    FaultPolicy,
+    LoopMeasurement,
+    LoopReport,
+    LoopStopReason,
+    SafeTorque,
+    StalePolicy,
+)
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
 from pbsmc_robot.simulation import SimulationMetrics, SimulationResult, compute_metrics, perturbed_model, simulate
@@ -78,6 +86,8 @@ __all__ = [
     "L1L2Potential",
     "LambdaNotPositiveWarning",
     "LinearSurface",
+    "FaultPolicy",
+    "LoopMeasurement",
     "LoopReport",
     "LoopStopReason",
     "MomentumTransform",

@@ -54,7 +54,16 @@ import numpy as np
 import pinocchio as pin
 
 from pbsmc_robot.exceptions import ParameterError, PbsmcError
-from pbsmc_robot.loop_records import LoopReport, LoopStopReason, SafeTorque, StalePolicy
+from pbsmc_robot.loop_records import (
+    LATE_FRACTION,
+    STALE_WINDOW,
+    FaultPolicy,
+    LoopMeasurement,
+    LoopReport,
+    LoopStopReason,
+    SafeTorque,
+    StalePolicy,
+)
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.observers.estimator import EstimatorDescription, StateEstimator
 from pbsmc_robot.observers.prediction import LatencyRule
@@ -66,31 +75,17 @@ ReadState = Callable[[], Sequence[Any]]
 WriteTorque = Callable[[np.ndarray], None]
 """``write_torque(tau (nv,))``, N m. The loop never modifies an array after passing it (it may be kept)."""
 
-STALE_WINDOW = 0.02
-"""Default stale window, s: ``max_stale_cycles`` defaults to this many seconds of cycles (20 at 1 kHz)."""
-
-WATCHDOG_TIMEOUT = 0.05
-"""Default ``watchdog_timeout``, s: 2.5 times the default stale window, so that on a loop that keeps
-its rate the stale-cycle limit acts first and the watchdog catches the loops that stall."""
-
-LATE_FRACTION = 0.25
-"""Default ``late_tolerance`` as a fraction of the period (250 us at 1 kHz)."""
-
-MAX_CONSECUTIVE_ERRORS = 3
-"""Default ``max_consecutive_errors``: a one-off implausible sample is ridden through, a persistent
-fault (NaN from an encoder, a singular inertia) stops the loop on its fourth cycle."""
-
 
 class ControlLoop:
     """Calls a controller at a fixed rate against a ``read_state`` / ``write_torque`` pair.
 
     Args:
-        controller: Anything with ``compute_from_velocity(q, v, t) -> tau (nv,)`` and a ``robot``
-            (:class:`~pbsmc_robot.model.RobotModel`), e.g. a
-            :class:`~pbsmc_robot.controllers.PBSMCController`. A controller with a ``period``
-            attribute (the implicit law) must have the loop's period. Its ``reset()``, when it has
-            one, is called at the start of every run. Not thread-safe: nothing else may call the
-            controller (or use its robot's ``pin.Data``) while the loop runs.
+        controller: Anything with ``compute_from_velocity(q, v, t) -> tau (nv,)``, a ``robot``
+            (:class:`~pbsmc_robot.model.RobotModel`) and a ``period`` (s), e.g. a
+            :class:`~pbsmc_robot.controllers.PBSMCController`: the loop runs at the controller's
+            period (the controller owns it). Its ``reset()``, when it has one, is called at the start
+            of every run. Not thread-safe: nothing else may call the controller (or use its robot's
+            ``pin.Data``) while the loop runs.
         read_state: ``() -> (q, v, t)`` or ``(q, v, t, seq)``: the latest sample, without blocking
             (the watchdog cannot interrupt a call that blocks). ``t`` is the sample's timestamp, s,
             in any time base: the time the arm measured it (libfranka's ``RobotState::time``,
@@ -99,50 +94,24 @@ class ControlLoop:
             implicit law advances its disturbance estimate only when ``t`` moves by one period).
             ``seq``, if given, is a sample counter.
         write_torque: ``(tau (nv,)) -> None``, N m.
-        period: Loop period, s (1e-3 for 1 kHz).
-        clock: Monotonic clock, s.
-        sleep: ``sleep(seconds)``.
-        safe_torque: What a stop writes, :class:`SafeTorque` or its name; default ``"gravity"``.
-        stale_policy: What a stale cycle writes, :class:`StalePolicy` or its name; default ``"hold"``.
-        max_stale_cycles: Stale samples in a row that are handled by ``stale_policy``; the next one stops
-            the loop (0: the first stale sample stops it). Default: :data:`STALE_WINDOW` (20 ms) of
-            cycles, at least 1.
-        ramp_cycles: Length of the ``"ramp"``, cycles; default ``max_stale_cycles`` (at least 1), so
-            the ramp reaches the safe torque when the stale limit stops the loop.
-        max_consecutive_errors: Controller errors in a row that are ridden through by holding the
-            last torque; the next one stops the loop. Default :data:`MAX_CONSECUTIVE_ERRORS`.
-        watchdog_timeout: Longest time without a fresh sample, s, on the loop's clock; more stops
-            the loop. Must exceed the period. Default :data:`WATCHDOG_TIMEOUT`.
-        late_tolerance: A cycle that wakes up more than this after its deadline is counted late, s;
-            default :data:`LATE_FRACTION` of the period.
+        faults: The stale-data, error and watchdog policies (:class:`FaultPolicy`); default the library's.
+        measurement: The sample's delay, the latency policy and an observer (:class:`LoopMeasurement`);
+            default no delay, the default policy, no observer.
         warm_up: Before the first deadline, call the controller once on a sample (its torque is not
             written) and reset it, when the controller has ``reset()``. The first call of a
             controller loads its compiled kernels (about 40 ms), which would otherwise be the first
             cycle's overrun. Default True.
-        observer: A :class:`~pbsmc_robot.observers.StateObserver` or
-            :class:`~pbsmc_robot.observers.KinematicObserver`, a name of
-            :data:`~pbsmc_robot.observers.OBSERVERS` (``"eso"``, ``"kinematic"``; ``"none"``: None) or None (default:
-            the controller gets the samples themselves, as without the argument). With one, the
-            controller must have ``compute(q, p, t)``: it is called with the observer's
-            ``(q_hat, p_hat)`` at each fresh sample's ``t``.
-        delay_periods: The latency L from a sample's timestamp ``t`` to the time its torque acts
-            on the arm, whole periods (default 0): a sensor that delivers at ``t + period`` what it
-            measured at ``t`` has 1 (the simulator's ``"franka-like"`` and ``"ur-like"`` presets
-            have 1). ``"predict"`` predicts over it (kinematically, or the observer with the
-            torques written); ``"sample"`` uses it only to align the observer's torques.
-        latency_policy: One of :data:`~pbsmc_robot.observers.LATENCY_POLICIES` (None: the
-            default :data:`~pbsmc_robot.observers.DEFAULT_LATENCY_POLICY`, the simulator's):
-            ``"sample"`` gives the controller each sample at its own time, ``"predict"`` predicted
-            to ``t + L`` (:class:`~pbsmc_robot.observers.LatencyRule`).
+        clock: Monotonic clock, s.
+        sleep: ``sleep(seconds)``.
 
     Raises:
-        ParameterError: A bad period, an unknown policy name, a negative count, a non-callable
-            callback, a controller without ``compute_from_velocity`` or ``robot``, a controller
-            period different from the loop's, a bad observer (an unknown name, another type, a
-            bandwidth too high for the period, a controller without ``compute``), delay or latency policy.
+        ParameterError: A controller without ``compute_from_velocity``, ``robot`` or a valid ``period``,
+            ``faults`` or ``measurement`` of another type, an unknown policy name, a negative count, a
+            non-callable callback, a bad observer (an unknown name, another type, a bandwidth too
+            high for the period, a controller without ``compute``), delay or latency policy.
 
     Example:
-        >>> loop = ControlLoop(controller, arm.read_state, arm.write_torque, 1e-3)
+        >>> loop = ControlLoop(controller, arm.read_state, arm.write_torque)
         >>> report = loop.run(duration=10.0)
         >>> report.stop_reason, report.summary()
     """
@@ -152,23 +121,15 @@ class ControlLoop:
         controller: Any,
         read_state: ReadState,
         write_torque: WriteTorque,
-        period: float,
         *,
+        faults: FaultPolicy | None = None,
+        measurement: LoopMeasurement | None = None,
+        warm_up: bool = True,
         clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
-        safe_torque: SafeTorque | str = SafeTorque.GRAVITY,
-        stale_policy: StalePolicy | str = StalePolicy.HOLD,
-        max_stale_cycles: int | None = None,
-        ramp_cycles: int | None = None,
-        max_consecutive_errors: int = MAX_CONSECUTIVE_ERRORS,
-        watchdog_timeout: float = WATCHDOG_TIMEOUT,
-        late_tolerance: float | None = None,
-        warm_up: bool = True,
-        observer: EstimatorDescription | str | None = None,
-        delay_periods: int = 0,
-        latency_policy: str | None = None,
     ) -> None:
-        self.period = _seconds("period", period)
+        faults = _record("faults", FaultPolicy() if faults is None else faults, FaultPolicy)
+        measurement = _record("measurement", LoopMeasurement() if measurement is None else measurement, LoopMeasurement)
         compute = getattr(controller, "compute_from_velocity", None)
         if not callable(compute):
             raise ParameterError(
@@ -177,12 +138,8 @@ class ControlLoop:
         robot = getattr(controller, "robot", None)
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"controller.robot must be a RobotModel, got {type(robot).__name__}")
-        controller_period = getattr(controller, "period", None)
-        if controller_period is not None and abs(float(controller_period) - self.period) > 1e-9 * self.period:
-            raise ParameterError(
-                f"the controller is built for a period of {float(controller_period):g} s, the loop's period is "
-                f"{self.period:g} s; build the controller with period={self.period:g}"
-            )
+        self.period = _seconds("the controller's period", getattr(controller, "period", None))
+        """The loop's period, s: the controller's."""
         for name, func in (
             ("read_state", read_state),
             ("write_torque", write_torque),
@@ -191,21 +148,21 @@ class ControlLoop:
         ):
             if not callable(func):
                 raise ParameterError(f"{name} must be callable, got {type(func).__name__}")
+
         self.controller = controller
         self.read_state = read_state
         self.write_torque = write_torque
         self.clock = clock
         self.sleep = sleep
-        self.safe_torque = _choice("safe_torque", safe_torque, SafeTorque)
-        self.stale_policy = _choice("stale_policy", stale_policy, StalePolicy)
+        self.safe_torque = _choice("safe_torque", faults.safe_torque, SafeTorque)
+        self.stale_policy = _choice("stale_policy", faults.stale_policy, StalePolicy)
         default_stale = max(1, round(STALE_WINDOW / self.period))
-        self.max_stale_cycles = (
-            default_stale if max_stale_cycles is None else _count("max_stale_cycles", max_stale_cycles)
-        )
+        stale, ramp = faults.max_stale_cycles, faults.ramp_cycles
+        self.max_stale_cycles = default_stale if stale is None else _count("max_stale_cycles", stale)
         default_ramp = max(1, self.max_stale_cycles)
-        self.ramp_cycles = default_ramp if ramp_cycles is None else _count("ramp_cycles", ramp_cycles, minimum=1)
-        self.max_consecutive_errors = _count("max_consecutive_errors", max_consecutive_errors)
-        self.watchdog_timeout = _seconds("watchdog_timeout", watchdog_timeout)
+        self.ramp_cycles = default_ramp if ramp is None else _count("ramp_cycles", ramp, minimum=1)
+        self.max_consecutive_errors = _count("max_consecutive_errors", faults.max_consecutive_errors)
+        self.watchdog_timeout = _seconds("watchdog_timeout", faults.watchdog_timeout)
         if self.watchdog_timeout <= self.period:
             raise ParameterError(
                 f"watchdog_timeout must exceed the period ({self.period:g} s), got {self.watchdog_timeout:g} s"
@@ -213,14 +170,13 @@ class ControlLoop:
         if not isinstance(warm_up, bool):
             raise ParameterError(f"warm_up must be True or False, got {warm_up!r}")
         self.warm_up = warm_up
-        self.late_tolerance = (
-            LATE_FRACTION * self.period if late_tolerance is None else _seconds("late_tolerance", late_tolerance, 0.0)
-        )
+        late = faults.late_tolerance
+        self.late_tolerance = LATE_FRACTION * self.period if late is None else _seconds("late_tolerance", late, 0.0)
         self.robot: RobotModel = robot
-        self.observer: EstimatorDescription | None = as_state_observer(observer)
+        self.observer: EstimatorDescription | None = as_state_observer(measurement.observer)
         """The observer's description (None: none)."""
-        self.delay_periods = _count("delay_periods", delay_periods)
-        self.latency = LatencyRule(robot, latency_policy, self.delay_periods, self.period)
+        self.delay_periods = _count("delay_periods", measurement.delay_periods)
+        self.latency = LatencyRule(robot, measurement.latency_policy, self.delay_periods, self.period)
         """The latency rule (its ``policy`` and ``latency``, s)."""
         self._estimator: StateEstimator | None = None
         if self.observer is not None:
@@ -575,6 +531,13 @@ def _seconds(name: str, value: Any, minimum: float | None = None) -> float:
         bound = "positive" if minimum is None else f">= {minimum:g}"
         raise ParameterError(f"{name} must be a {bound}, finite number of seconds, got {value!r}")
     return number
+
+
+def _record(name: str, value: Any, kind: type) -> Any:
+    """``value`` if it is a ``kind``, else :class:`ParameterError` naming the type expected."""
+    if not isinstance(value, kind):
+        raise ParameterError(f"{name} must be a {kind.__name__} or None, got {type(value).__name__}")
+    return value
 
 
 def _count(name: str, value: Any, minimum: int = 0) -> int:

@@ -1,7 +1,9 @@
 """The records of :class:`~pbsmc_robot.loop.ControlLoop`: its policies and the report of one run.
 
 :class:`SafeTorque` (what a stop writes) and :class:`StalePolicy` (what a stale cycle writes) are
-chosen when the loop is built; :class:`LoopReport` says what one ``run`` did and why it stopped
+chosen when the loop is built, with the limits of its fault handling, in one :class:`FaultPolicy`;
+:class:`LoopMeasurement` is how a sample becomes the controller's input (its delay, the latency
+policy, an observer); :class:`LoopReport` says what one ``run`` did and why it stopped
 (:class:`LoopStopReason`). All are importable from :mod:`pbsmc_robot.loop` and :mod:`pbsmc_robot`.
 
 Units: s for times, N m (or N) for torques.
@@ -10,10 +12,28 @@ Units: s for times, N m (or N) for torques.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pbsmc_robot._enum import TextEnum
+
+if TYPE_CHECKING:
+    from pbsmc_robot.observers.estimator import EstimatorDescription
+
+STALE_WINDOW = 0.02
+"""Default stale window, s: ``max_stale_cycles`` defaults to this many seconds of cycles (20 at 1 kHz)."""
+
+WATCHDOG_TIMEOUT = 0.05
+"""Default ``watchdog_timeout``, s: 2.5 times the default stale window, so that on a loop that keeps
+its rate the stale-cycle limit acts first and the watchdog catches the loops that stall."""
+
+LATE_FRACTION = 0.25
+"""Default ``late_tolerance`` as a fraction of the period (250 us at 1 kHz)."""
+
+MAX_CONSECUTIVE_ERRORS = 3
+"""Default ``max_consecutive_errors``: a one-off implausible sample is ridden through, a persistent
+fault (NaN from an encoder, a singular inertia) stops the loop on its fourth cycle."""
 
 
 class SafeTorque(TextEnum):
@@ -41,6 +61,67 @@ class StalePolicy(TextEnum):
 
     HOLD = "hold"
     RAMP = "ramp"
+
+
+@dataclass(frozen=True, kw_only=True)
+class FaultPolicy:
+    """How :class:`~pbsmc_robot.loop.ControlLoop` handles stale data, controller errors and stalls (docs/deployment.md).
+
+    Keyword-only; the defaults are the library's. The loop checks the values when it is built
+    (the period-dependent defaults and bounds need the controller's period).
+
+    Attributes:
+        safe_torque: What a stop writes, :class:`SafeTorque` or its name.
+        stale_policy: What a stale cycle writes, :class:`StalePolicy` or its name.
+        max_stale_cycles: Stale samples in a row that are handled by ``stale_policy``; the next one
+            stops the loop (0: the first stale sample stops it). None: :data:`STALE_WINDOW` (20 ms)
+            of cycles, at least 1.
+        ramp_cycles: Length of the ``"ramp"``, cycles; None: ``max_stale_cycles`` (at least 1), so
+            the ramp reaches the safe torque when the stale limit stops the loop.
+        max_consecutive_errors: Controller errors in a row that are ridden through by holding the
+            last torque; the next one stops the loop.
+        watchdog_timeout: Longest time without a fresh sample, s, on the loop's clock; more stops
+            the loop. Must exceed the period.
+        late_tolerance: A cycle that wakes up more than this after its deadline is counted late, s;
+            None: :data:`LATE_FRACTION` of the period.
+    """
+
+    safe_torque: SafeTorque | str = SafeTorque.GRAVITY
+    stale_policy: StalePolicy | str = StalePolicy.HOLD
+    max_stale_cycles: int | None = None
+    ramp_cycles: int | None = None
+    max_consecutive_errors: int = MAX_CONSECUTIVE_ERRORS
+    watchdog_timeout: float = WATCHDOG_TIMEOUT
+    late_tolerance: float | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopMeasurement:
+    """How :class:`~pbsmc_robot.loop.ControlLoop` turns a sample into the controller's input (docs/observer.md).
+
+    The loop's counterpart of the simulator's :class:`~pbsmc_robot.simulation.Measurement` latency
+    and observer stages; keyword-only, checked when the loop is built.
+
+    Attributes:
+        delay_periods: The latency L from a sample's timestamp ``t`` to the time its torque acts
+            on the arm, whole periods: a sensor that delivers at ``t + period`` what it measured at
+            ``t`` has 1 (the simulator's ``"franka-like"`` and ``"ur-like"`` presets have 1).
+            ``"predict"`` predicts over it (kinematically, or the observer with the torques
+            written); ``"sample"`` uses it only to align the observer's torques.
+        latency_policy: One of :data:`~pbsmc_robot.observers.LATENCY_POLICIES` (None: the default
+            :data:`~pbsmc_robot.observers.DEFAULT_LATENCY_POLICY`, the simulator's): ``"sample"``
+            gives the controller each sample at its own time, ``"predict"`` predicted to ``t + L``
+            (:class:`~pbsmc_robot.observers.LatencyRule`).
+        observer: A :class:`~pbsmc_robot.observers.StateObserver` or
+            :class:`~pbsmc_robot.observers.KinematicObserver`, a name of
+            :data:`~pbsmc_robot.observers.OBSERVERS` (``"eso"``, ``"kinematic"``; ``"none"``: None)
+            or None (the controller gets the samples themselves). With one, the controller must
+            have ``compute(q, p, t)``: it is called with the observer's ``(q_hat, p_hat)``.
+    """
+
+    delay_periods: int = 0
+    latency_policy: str | None = None
+    observer: EstimatorDescription | str | None = None
 
 
 class LoopStopReason(TextEnum):

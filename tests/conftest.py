@@ -79,6 +79,24 @@ def own_data(robot: RobotModel) -> RobotModel:
     return clone
 
 
+LOOP_FAULT_OPTIONS = ("safe_torque", "stale_policy", "max_stale_cycles", "ramp_cycles", "max_consecutive_errors",
+                      "watchdog_timeout", "late_tolerance")  # fmt: skip
+LOOP_MEASUREMENT_OPTIONS = ("delay_periods", "latency_policy", "observer")
+
+
+def loop_keywords(**options: Any) -> dict[str, Any]:
+    """ControlLoop's keywords from flat options: the FaultPolicy's and the LoopMeasurement's fields grouped."""
+    from pbsmc_robot.loop import FaultPolicy, LoopMeasurement
+
+    faults = {name: options.pop(name) for name in LOOP_FAULT_OPTIONS if name in options}
+    measured = {name: options.pop(name) for name in LOOP_MEASUREMENT_OPTIONS if name in options}
+    if faults:
+        options["faults"] = FaultPolicy(**faults)
+    if measured:
+        options["measurement"] = LoopMeasurement(**measured)
+    return options
+
+
 def load_arm(name: str) -> RobotModel:
     """A RobotModel by short name: loaded once per process, with a ``pin.Data`` of its own at every call."""
     if name not in _CACHE:

@@ -133,7 +133,7 @@ class KinematicObserver(EstimatorDescription):
 
     An :class:`~pbsmc_robot.observers.EstimatorDescription`, as the model-based
     :class:`~pbsmc_robot.observers.StateObserver` is, so every place that takes one
-    (``Measurement(observer=...)``, ``ControlLoop(observer=...)``, the named table) takes it.
+    (``Measurement(observer=...)``, ``LoopMeasurement(observer=...)``, the named table) takes it.
 
     Attributes:
         bandwidth: w_o, rad/s: the tracking index ``(w_o h)^order`` of every joint's filter (module

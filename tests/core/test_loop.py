@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import load_arm
+from conftest import load_arm, loop_keywords
 
 import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
@@ -131,7 +131,12 @@ class FakeArm:
     def loop(self, controller: Any, **options: Any) -> ControlLoop:
         options.setdefault("warm_up", False)  # read i is cycle i (test_the_warm_up_is_invisible checks True)
         return ControlLoop(
-            controller, self.read_state, self.write_torque, PERIOD, clock=self.clock, sleep=self.sleep, **options
+            controller,
+            self.read_state,
+            self.write_torque,
+            clock=self.clock,
+            sleep=self.sleep,
+            **loop_keywords(**options),
         )
 
 
@@ -247,7 +252,7 @@ def test_a_sequence_number_must_move_too() -> None:
 
     written: list[np.ndarray] = []
     clock = FakeArm(planar, np.zeros(2))
-    loop = ControlLoop(controller, read, written.append, PERIOD, clock=clock.clock, sleep=clock.sleep, warm_up=False)
+    loop = ControlLoop(controller, read, written.append, clock=clock.clock, sleep=clock.sleep, warm_up=False)
     report = loop.run(cycles=6)
     assert report.ok and report.cycles == 6 and report.stale == 2
     assert written[2] is written[1] and written[4] is written[3]  # held: the same torque again
@@ -322,10 +327,9 @@ def test_ctrl_c_stops_safely_then_propagates() -> None:
         controller,
         arm.read_state,
         arm.write_torque,
-        PERIOD,
         clock=arm.clock,
         sleep=sleep,
-        safe_torque=SafeTorque.GRAVITY,
+        faults=pr.FaultPolicy(safe_torque=SafeTorque.GRAVITY),
     )
     with pytest.raises(KeyboardInterrupt):
         loop.run(duration=1.0)
@@ -458,7 +462,8 @@ def test_real_time_against_a_plant_thread() -> None:
     thread = threading.Thread(target=arm, daemon=True)
     thread.start()
     try:
-        loop = ControlLoop(controller, read_state, write_torque, PERIOD, max_stale_cycles=200, watchdog_timeout=0.25)
+        faults = pr.FaultPolicy(max_stale_cycles=200, watchdog_timeout=0.25)
+        loop = ControlLoop(controller, read_state, write_torque, faults=faults)
         report = loop.run(duration=0.6)
     finally:
         running.clear()
@@ -480,22 +485,36 @@ def test_real_time_against_a_plant_thread() -> None:
 
 
 # -------------------------------------------------------------------------- bad arguments
+class _WithPeriod:
+    """A controller whose period is the test's (the loop runs at the controller's period)."""
+
+    def __init__(self, period: Any) -> None:
+        self.robot = load_arm("planar")
+        self.period = period
+
+    def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        return np.zeros(2)
+
+
 def _loop(**options: Any) -> ControlLoop:
     planar = load_arm("planar")
     controller = implicit_controller(planar, pr.ConstantTrajectory(np.zeros(2), 2))
-    period = options.pop("period", PERIOD)
+    if "period" in options:
+        controller = _WithPeriod(options.pop("period"))
     read = options.pop("read_state", lambda: (np.zeros(2), np.zeros(2), 0.0))
-    return ControlLoop(options.pop("controller", controller), read, lambda tau: None, period, **options)
+    return ControlLoop(options.pop("controller", controller), read, lambda tau: None, **loop_keywords(**options))
 
 
 @pytest.mark.parametrize(
     ("options", "match"),
     [
-        ({"period": 0.0}, r"period must be a positive, finite number of seconds, got 0\.0"),
+        ({"period": 0.0}, r"the controller's period must be a positive, finite number of seconds, got 0\.0"),
         ({"period": -1e-3}, r"period must be a positive"),
         ({"period": math.nan}, r"period must be a positive"),
         ({"period": "1e-3"}, r"period must be a positive.*got '1e-3'"),
-        ({"period": 2e-3}, r"controller is built for a period of 0\.001 s, the loop's period is 0\.002 s"),
+        ({"period": None}, r"the controller's period must be a positive.*got None"),
+        ({"faults": "hold"}, r"faults must be a FaultPolicy or None, got str"),
+        ({"measurement": {"delay_periods": 1}}, r"measurement must be a LoopMeasurement or None, got dict"),
         ({"safe_torque": "brake"}, r"safe_torque must be one of \['gravity', 'zero'\], got 'brake'"),
         ({"stale_policy": "freeze"}, r"stale_policy must be one of \['hold', 'ramp'\], got 'freeze'"),
         ({"max_stale_cycles": -1}, r"max_stale_cycles must be an integer >= 0, got -1"),

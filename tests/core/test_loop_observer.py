@@ -1,4 +1,4 @@
-"""The state observer inside the fixed-rate loop (ControlLoop(observer=...), docs/observer.md "In your own loop").
+"""The state observer inside the fixed-rate loop (LoopMeasurement(observer=...), docs/observer.md "In your own loop").
 
 Faster than real time, as in test_loop.py: a fake clock whose ``sleep`` steps the library's ``Plant``
 (a real Pinocchio model) under the torque last written, and an arm that samples its state, through
@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import load_arm
+from conftest import load_arm, loop_keywords
 
 import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
@@ -109,7 +109,12 @@ class SensedArm:
     def loop(self, controller: Any, **options: Any) -> ControlLoop:
         options.setdefault("warm_up", False)  # read i is cycle i
         return ControlLoop(
-            controller, self.read_state, self.write_torque, PERIOD, clock=self.clock, sleep=self.sleep, **options
+            controller,
+            self.read_state,
+            self.write_torque,
+            clock=self.clock,
+            sleep=self.sleep,
+            **loop_keywords(**options),
         )
 
 
@@ -202,7 +207,7 @@ def estimates_of(arm: SensedArm, controller: Any, **options: Any) -> tuple[Contr
         arm.write_torque(tau)
 
     options.setdefault("warm_up", False)
-    loop = ControlLoop(controller, arm.read_state, write, PERIOD, clock=arm.clock, sleep=arm.sleep, **options)
+    loop = ControlLoop(controller, arm.read_state, write, clock=arm.clock, sleep=arm.sleep, **loop_keywords(**options))
     return loop, rows
 
 
@@ -322,6 +327,7 @@ class VelocityOnly:
 
     def __init__(self, robot: pr.RobotModel) -> None:
         self.robot = robot
+        self.period = PERIOD
 
     def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
         return np.zeros(self.robot.nv)

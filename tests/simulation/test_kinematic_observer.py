@@ -361,8 +361,8 @@ def test_simulate_and_the_loop_run_it() -> None:
     assert result.status == "ok"
     late = result.t > 0.25
     assert float(np.sqrt(np.mean(result.tracking_error[late] ** 2))) < 5e-3
-    loop = pr.ControlLoop(controller, lambda: (np.zeros(2), np.zeros(2), 0.0), lambda tau: None, 1e-3,
-                          observer="kinematic", delay_periods=1)  # fmt: skip
+    loop = pr.ControlLoop(controller, lambda: (np.zeros(2), np.zeros(2), 0.0), lambda tau: None,
+                          measurement=pr.LoopMeasurement(observer="kinematic", delay_periods=1))  # fmt: skip
     assert isinstance(loop.estimator, KinematicEstimator) and loop.estimator.delay_periods == 1
 
 
