@@ -32,8 +32,11 @@ from pbsmc_robot.exceptions import (
     UnsupportedModelError,
 )
 from pbsmc_robot.feasibility import (
+    CheckBudget,
     FeasibilityResult,
+    GainGoal,
     GainSearchResult,
+    SearchBudget,
     check_surface,
     format_gains,
     parse_gains,
@@ -80,7 +83,10 @@ __all__ = [
     "ImplausibleInputError",
     "ImplausibleInputWarning",
     "InputGuard",
+    "CheckBudget",
     "FeasibilityResult",
+    "GainGoal",
+    "SearchBudget",
     "GainSearchResult",
     "KPESController",
     "L1L2Potential",

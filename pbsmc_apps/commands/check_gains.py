@@ -221,21 +221,17 @@ def run(args: argparse.Namespace) -> int:
     """
     import numpy as np
 
-    from pbsmc_robot.feasibility import check_surface, parse_gains, search_gains
+    from pbsmc_robot.feasibility import CheckBudget, GainGoal, SearchBudget, check_surface, parse_gains, search_gains
     from pbsmc_robot.surfaces import LinearSurface
 
     _notes(args)
     robot = load_robot(args)
-    limit: dict[str, Any] = {} if args.time_budget is None else {"time_budget": args.time_budget}
     result: FeasibilityResult
     if args.search:
         factor = None if args.factor in (None, "auto") else args.factor
-        options = {
-            "objective": args.objective or "rate",
-            "control_rate": args.control_rate or 1000.0,
-            "step_ratio": args.step_ratio or 0.05,
-            "required_margin": args.required_margin,
-        }
+        goal = GainGoal(
+            objective=args.objective or "rate", step_ratio=args.step_ratio or 0.05, required_margin=args.required_margin
+        )
         structure = args.structure or "diagonal"
         samples = args.samples or DEFAULT_SAMPLES["search"]
         progress(search_progress(robot.name, factor, structure, samples, args.time_budget))
@@ -243,10 +239,9 @@ def run(args: argparse.Namespace) -> int:
             robot,
             factor,
             structure,
-            n_samples=samples,
-            seed=args.seed,
-            **options,
-            **limit,
+            control_rate=args.control_rate or 1000.0,
+            goal=goal,
+            budget=SearchBudget(n_samples=samples, seed=args.seed, time_budget=args.time_budget),
         )
         print(found.summary(args.verbose))
         if not found.feasible:
@@ -261,15 +256,10 @@ def run(args: argparse.Namespace) -> int:
         else:
             K = parse_gains(args.gains, robot.nv)
         boxes: dict[str, Any] = {} if args.max_boxes is None else {"max_boxes": args.max_boxes}
-        result = check_surface(
-            robot,
-            LinearSurface(K),
-            factor,
-            n_samples=args.samples or DEFAULT_SAMPLES["check"],
-            seed=args.seed,
-            **limit,
-            **boxes,
+        budget = CheckBudget(
+            n_samples=args.samples or DEFAULT_SAMPLES["check"], seed=args.seed, time_budget=args.time_budget, **boxes
         )
+        result = check_surface(robot, LinearSurface(K), factor, budget=budget)
         print(result.summary(args.verbose))
         if not result.feasible:
             print("\n".join(check_suggestions(args, K, factor)))

@@ -96,11 +96,10 @@ def default_gains(
         The :class:`~pbsmc_robot.feasibility.GainSearchResult` (``K``, ``factor``, margin, surface
         modes, and how it was established). Check ``feasible`` before use.
     """
-    from pbsmc_robot.feasibility import search_gains
+    from pbsmc_robot.feasibility import SearchBudget, search_gains
 
     region = None if box is None else box.widened(robot)
     given = {"n_samples": n_samples, "n_check": n_check, "exchange_rounds": exchange_rounds}
-    budget: dict[str, Any] = {name: value for name, value in given.items() if value is not None}
-    return search_gains(
-        robot, factor=factor, control_rate=control_rate, region=region, time_budget=time_budget, seed=seed, **budget
-    )
+    sizes: dict[str, Any] = {name: value for name, value in given.items() if value is not None}
+    budget = SearchBudget(time_budget=time_budget, seed=seed, **sizes)
+    return search_gains(robot, factor=factor, control_rate=control_rate, region=region, budget=budget)

@@ -99,11 +99,18 @@ def model_fingerprint(robot: RobotModel) -> dict:
 
 
 def _search_settings() -> dict:
-    """The defaults of :func:`~pbsmc_robot.feasibility.search_gains` that ``default_gains`` leaves as they are."""
-    from pbsmc_robot.feasibility import search_gains
+    """The defaults of :func:`~pbsmc_robot.feasibility.search_gains` that ``default_gains`` leaves as they are.
+
+    The goal's and the budget's fields (:class:`~pbsmc_robot.feasibility.GainGoal`,
+    :class:`~pbsmc_robot.feasibility.SearchBudget`) by name, beside the call's own defaults.
+    """
+    from pbsmc_robot.feasibility import GainGoal, SearchBudget, search_gains
 
     params = inspect.signature(search_gains).parameters
-    return {name: p.default for name, p in params.items() if name not in _EXPLICIT}
+    settings = {name: p.default for name, p in params.items() if name not in (*_EXPLICIT, "goal", "budget")}
+    settings |= dataclasses.asdict(GainGoal())
+    settings |= {name: value for name, value in dataclasses.asdict(SearchBudget()).items() if name not in _EXPLICIT}
+    return settings
 
 
 def _code_versions() -> dict:

@@ -18,6 +18,8 @@ within :math:`a^2 U(\sigma_0)^{1 - 2\rho}/(\varepsilon c^2)`.
 * :func:`search_gains` -> :class:`GainSearchResult`: the gain K (and factor) with the
   largest worst-case margin per unit gain, scaled to the control rate.
 * :func:`parse_gains` / :func:`format_gains`: the text form of K on the command line.
+* :class:`CheckBudget`, :class:`SearchBudget` (:mod:`.budget`): what a check or a search may spend;
+  :class:`GainGoal` (:mod:`.goal`): what a search asks of the gains.
 
 Modules: :mod:`.region` (the joint box, joints that do not move M), :mod:`.evaluation`
 (batched Lambda~), :mod:`.inertia_bounds` (rigorous bounds of M and dM/dq),
@@ -25,15 +27,20 @@ Modules: :mod:`.region` (the joint box, joints that do not move M), :mod:`.evalu
 problem as linear programs), :mod:`.search` (its result in :mod:`.search_result`), :mod:`.gains_text`.
 """
 
+from pbsmc_robot.feasibility.budget import CheckBudget, SearchBudget
 from pbsmc_robot.feasibility.certificate import Certificate, CertificateStatus, SkipReason, StopReason
 from pbsmc_robot.feasibility.check import check_surface
 from pbsmc_robot.feasibility.gains_text import format_gains, parse_gains
+from pbsmc_robot.feasibility.goal import GainGoal
 from pbsmc_robot.feasibility.region import InactiveJoint, JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
 from pbsmc_robot.feasibility.search import FactorCandidate, GainSearchResult, search_gains
 
 __all__ = [
     "Certificate",
+    "CheckBudget",
+    "GainGoal",
+    "SearchBudget",
     "CertificateStatus",
     "SkipReason",
     "StopReason",

@@ -16,9 +16,10 @@ Assumption ``asm_positive_Lambda_Tracking`` asks :math:`\tilde\Lambda(q, \tilde 
    rigorous Lipschitz bound, within the box budget (and the optional time limit). The status
    (:class:`~pbsmc_robot.feasibility.certificate.CertificateStatus`) says which, or why not.
 
-No step reads the clock to decide anything unless ``time_budget`` is given: for a given
-seed and budgets the result (margin, worst state, certificate, boxes) is the same on a loaded
-machine as on an idle one; only the reported times differ.
+No step reads the clock to decide anything unless the budget's ``time_budget`` is given: for a
+given budget (:class:`~pbsmc_robot.feasibility.budget.CheckBudget`, its seed included) the
+result (margin, worst state, certificate, boxes) is the same on a loaded machine as on an idle
+one; only the reported times differ.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from scipy.optimize import minimize
 from pbsmc_robot.exceptions import DimensionError, ModelError, ParameterError
 from pbsmc_robot.feasibility import certificate as cert
 from pbsmc_robot.feasibility import evaluation as ev
+from pbsmc_robot.feasibility.budget import CheckBudget
 from pbsmc_robot.feasibility.inertia_bounds import inertia_bound
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
@@ -193,16 +195,8 @@ def refine_minima(
     return np.array(values), np.array(points)
 
 
-def _check_arguments(
-    robot: RobotModel,
-    surface: SlidingSurface,
-    factor: str,
-    n_samples: int,
-    n_refine: int,
-    time_budget: float | None,
-    max_boxes: int,
-) -> None:
-    """Reject what :func:`check_surface` cannot check (its ``Raises`` section), in that order."""
+def _check_arguments(robot: RobotModel, surface: SlidingSurface, factor: str, budget: object) -> CheckBudget:
+    """Reject what :func:`check_surface` cannot check (its ``Raises`` section), in that order; the budget."""
     if not isinstance(robot, RobotModel):
         raise ModelError(f"check_surface needs a RobotModel, got {type(robot).__name__}")
     if not isinstance(surface, SlidingSurface):
@@ -213,14 +207,11 @@ def _check_arguments(
         raise DimensionError("surface size", (robot.nv,), (surface.n,), f"{robot.name} has nv = {robot.nv}")
     if factor not in FACTORS:
         raise ParameterError(f"factor must be one of {FACTORS}, got {factor!r}")
-    if not (isinstance(n_samples, int | np.integer) and n_samples >= 1):
-        raise ParameterError(f"n_samples must be a positive integer, got {n_samples!r}")
-    if not (isinstance(n_refine, int | np.integer) and n_refine >= 0):
-        raise ParameterError(f"n_refine must be a non-negative integer, got {n_refine!r}")
-    if time_budget is not None and not (time_budget > 0 and math.isfinite(time_budget)):
-        raise ParameterError(f"time_budget must be a positive number of seconds or None, got {time_budget!r}")
-    if not (isinstance(max_boxes, int | np.integer) and max_boxes >= 1):
-        raise ParameterError(f"max_boxes must be a positive integer, got {max_boxes!r}")
+    if budget is None:
+        return CheckBudget()
+    if not isinstance(budget, CheckBudget):
+        raise ParameterError(f"budget must be a CheckBudget or None, got {type(budget).__name__}")
+    return budget
 
 
 @dataclass(frozen=True)
@@ -377,13 +368,8 @@ def check_surface(
     *,
     q_err_bounds: Bounds = None,
     eta_err_bounds: Bounds = None,
-    n_samples: int = 8192,
-    n_refine: int = 16,
-    seed: int = 0,
-    time_budget: float | None = None,
     certify: bool = True,
-    certificate_rtol: float = 1e-2,
-    max_boxes: int = 50000,
+    budget: CheckBudget | None = None,
 ) -> FeasibilityResult:
     r"""Check Assumption ``asm_positive_Lambda_Tracking`` for a surface over a region.
 
@@ -397,18 +383,10 @@ def check_surface(
         q_err_bounds: Box of :math:`\tilde q` for a nonlinear surface: a half-width or
             ``(lower, upper)``, rad or m. Ignored for a linear surface.
         eta_err_bounds: Box of :math:`\tilde\eta`, likewise.
-        n_samples: Sobol samples (rounded up to a power of two).
-        n_refine: Local minimisations, started from low samples spread over the region
-            (:func:`~pbsmc_robot.feasibility.evaluation.spread_worst`).
-        seed: Seed of the Sobol scrambling (different seeds give independent sample sets).
-        time_budget: Optional time limit for the certificate, s (sampling and refinement always
-            complete, about 15 us per state). Without it the result depends only on the inputs,
-            the seed and the sample and box budgets (the same on a loaded machine); a certificate
-            stopped by the limit says so in its detail.
         certify: Attempt a certified lower bound.
-        certificate_rtol: The branch and bound stops when its bound is within this fraction
-            of the sampled minimum.
-        max_boxes: Box budget of the certificate's branch and bound.
+        budget: The samples, local minimisations, seed, certificate boxes and tolerance and optional
+            time limit (:class:`~pbsmc_robot.feasibility.budget.CheckBudget`); default its defaults.
+            Without a time limit the result depends only on the inputs and the budget.
 
     Returns:
         A :class:`FeasibilityResult`; ``result.verify()`` recomputes the worst eigenvalue.
@@ -416,12 +394,12 @@ def check_surface(
     Raises:
         ModelError: ``robot`` is not a RobotModel.
         DimensionError: The surface's size is not ``robot.nv``.
-        ParameterError: Unknown factor, bad budget or sample count, nonlinear surface
+        ParameterError: Unknown factor, a budget that is not a CheckBudget, nonlinear surface
             without its error box.
     """
     start = time.perf_counter()
-    _check_arguments(robot, surface, factor, n_samples, n_refine, time_budget, max_boxes)
-    deadline = None if time_budget is None else start + float(time_budget)
+    budget = _check_arguments(robot, surface, factor, budget)
+    deadline = None if budget.time_budget is None else start + float(budget.time_budget)
     if not isinstance(region, JointRegion):
         region = joint_region(robot, region)
     q_box = eta_box = None
@@ -429,8 +407,8 @@ def check_surface(
         q_box = _error_box(q_err_bounds, robot.nv, "q_err_bounds")
         eta_box = _error_box(eta_err_bounds, robot.nv, "eta_err_bounds")
     problem = _Problem(robot, region, surface, factor, q_box, eta_box)
-    sampled = _sampled_margin(problem, n_samples, n_refine, seed)  # 1. samples, 2. local minimisation
+    sampled = _sampled_margin(problem, budget.n_samples, budget.n_refine, budget.seed)  # 1. samples, 2. minimisation
     certificate, margin, worst_u, method = _certify(  # 3. certificate
-        problem, sampled, certify, deadline, certificate_rtol, max_boxes
+        problem, sampled, certify, deadline, budget.certificate_rtol, budget.max_boxes
     )
     return _result(problem, sampled, certificate, margin, worst_u, method, start)

@@ -30,15 +30,16 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from pbsmc_robot.exceptions import ModelError, ParameterError
 from pbsmc_robot.feasibility import evaluation as ev
+from pbsmc_robot.feasibility.budget import CheckBudget, SearchBudget
 from pbsmc_robot.feasibility.certificate import StopReason
 from pbsmc_robot.feasibility.check import check_surface, refine_minima
-from pbsmc_robot.feasibility.cutting_plane import OBJECTIVES, STRUCTURES, MarginProgram
+from pbsmc_robot.feasibility.cutting_plane import STRUCTURES, MarginProgram
+from pbsmc_robot.feasibility.goal import GainGoal
 from pbsmc_robot.feasibility.modes import SurfaceModes, surface_modes
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
@@ -157,31 +158,34 @@ class _SearchOptions:
     deadline: float | None
 
     @classmethod
-    def checked(cls, start: float, **options: Any) -> _SearchOptions:
+    def checked(
+        cls, start: float, factor: str | None, structure: str, control_rate: float, goal: object, budget: object
+    ) -> _SearchOptions:
         """The options of a search started at ``start`` (``time.perf_counter()``), in the order of ``Raises``.
 
         Raises:
-            ParameterError: Unknown factor, structure or objective; non-positive rate, ratio,
-                margin or budget.
+            ParameterError: Unknown factor or structure; a non-positive rate; a goal that is not a
+                GainGoal or a budget that is not a SearchBudget.
         """
-        factor, structure, objective = options["factor"], options["structure"], options["objective"]
         if factor is not None and factor not in FACTORS:
             raise ParameterError(f"factor must be one of {FACTORS} or None (the search chooses), got {factor!r}")
         if structure not in STRUCTURES:
             raise ParameterError(f"structure must be one of {STRUCTURES}, got {structure!r}")
-        if objective not in OBJECTIVES:
-            raise ParameterError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-        for name in ("control_rate", "step_ratio"):
-            value = options[name]
-            if not (value > 0 and math.isfinite(value)):
-                raise ParameterError(f"{name} must be a positive number, got {value!r}")
-        time_budget, required_margin = options["time_budget"], options["required_margin"]
-        if time_budget is not None and not (time_budget > 0 and math.isfinite(time_budget)):
-            raise ParameterError(f"time_budget must be a positive number of seconds or None, got {time_budget!r}")
-        if required_margin is not None and not (required_margin > 0 and math.isfinite(required_margin)):
-            raise ParameterError(f"required_margin must be a positive number of 1/s, got {required_margin!r}")
-        deadline = None if time_budget is None else start + float(time_budget)
-        return cls(**options, deadline=deadline)
+        if not (control_rate > 0 and math.isfinite(control_rate)):
+            raise ParameterError(f"control_rate must be a positive number, got {control_rate!r}")
+        goal = GainGoal() if goal is None else goal
+        if not isinstance(goal, GainGoal):
+            raise ParameterError(f"goal must be a GainGoal or None, got {type(goal).__name__}")
+        budget = SearchBudget() if budget is None else budget
+        if not isinstance(budget, SearchBudget):
+            raise ParameterError(f"budget must be a SearchBudget or None, got {type(budget).__name__}")
+        time_budget = budget.time_budget
+        return cls(
+            factor=factor, structure=structure, objective=goal.objective, control_rate=control_rate,
+            step_ratio=goal.step_ratio, required_margin=goal.required_margin, n_samples=budget.n_samples,
+            n_check=budget.n_check, seed=budget.seed, exchange_rounds=budget.exchange_rounds,
+            time_budget=time_budget, deadline=None if time_budget is None else start + float(time_budget),
+        )  # fmt: skip
 
 
 def _search_factors(
@@ -208,9 +212,8 @@ def _search_factors(
             robot, region, name, opts.structure, opts.objective, opts.n_samples, opts.seed, opts.exchange_rounds, share
         )
         timed_out = timed_out or stopped
-        check = check_surface(
-            robot, LinearSurface(K_dir), name, region, n_samples=opts.n_check, seed=opts.seed + 1, certify=False
-        )
+        backing = CheckBudget(n_samples=opts.n_check, seed=opts.seed + 1)
+        check = check_surface(robot, LinearSurface(K_dir), name, region, certify=False, budget=backing)
         checks[name] = check
         candidates.append(
             FactorCandidate(
@@ -334,8 +337,9 @@ def _backed_result(
     K, how_scaled = _scale(best.K, direction_check, opts)
     remaining = None if opts.deadline is None else max(opts.deadline - time.perf_counter(), 1e-3)
     final = check_surface(
-        robot, LinearSurface(K), best.factor, region, n_samples=opts.n_check, seed=opts.seed + 1, time_budget=remaining
-    )
+        robot, LinearSurface(K), best.factor, region,
+        budget=CheckBudget(n_samples=opts.n_check, seed=opts.seed + 1, time_budget=remaining),
+    )  # fmt: skip
     timed_out = timed_out or final.certificate.stop is StopReason.TIME_LIMIT
     modes = surface_modes(robot, region, K, best.factor, seed=opts.seed + 2)
     fastest = final.fastest_mode
@@ -373,16 +377,10 @@ def search_gains(
     factor: str | None = None,
     structure: str = "diagonal",
     *,
-    objective: str = "rate",
     control_rate: float = 1000.0,
-    step_ratio: float = 0.05,
-    required_margin: float | None = None,
     region: JointRegion | tuple[np.ndarray, np.ndarray] | None = None,
-    n_samples: int = 4096,
-    n_check: int = 32768,
-    seed: int = 0,
-    exchange_rounds: int = 5,
-    time_budget: float | None = None,
+    goal: GainGoal | None = None,
+    budget: SearchBudget | None = None,
 ) -> GainSearchResult:
     r"""Find surface gains K with :math:`\tilde\Lambda \succ \varepsilon I` over the region (module docstring).
 
@@ -390,24 +388,16 @@ def search_gains(
         robot: The arm.
         factor: ``"cholesky"``, ``"symmetric"``, or None to let the search choose (and say why).
         structure: ``"scalar"`` (kI), ``"diagonal"``, ``"lower"`` (lower-triangular) or ``"full"``.
-        objective: ``"rate"`` (default: margin per unit of the fastest rate, which balances the
-            slowest and fastest modes; :data:`DEFAULT_POLICY`) or ``"norm"`` (margin per unit
-            ||K||_2, which on arms with a wide inertia spread leaves heavy joints slow).
         control_rate: Sampling rate of the controller, Hz.
-        step_ratio: Bound on :attr:`GainSearchResult.fastest_mode_ratio`, the fastest mode
-            :math:`\max_q \max(\lambda_{\max}(\tilde\Lambda(q)), \rho(K T(q)))` (1/s, over the backing
-            check's samples) times the control period :math:`1/f_c`; without ``required_margin``
-            K is scaled so that this ratio equals ``step_ratio``, and ``too_fast`` says when it
-            exceeds it.
-        required_margin: A margin :math:`\varepsilon` (1/s) to meet with the least gain.
         region: Joint region (see :func:`check_surface`); default the URDF limits.
-        n_samples: Sobol states of the search.
-        n_check: Sobol states of the independent backing check.
-        seed: Seed of the search's samples; the backing check uses ``seed + 1``.
-        exchange_rounds: Rounds of local minimisation added to the samples.
-        time_budget: Optional time limit, s. Without it (the default) the result depends only
-            on the arm, the options, ``seed`` and the sample budgets: the same on a loaded
-            machine as on an idle one. A search that the limit stops says so in its verdict.
+        goal: The objective, the bound ``step_ratio`` on :attr:`GainSearchResult.fastest_mode_ratio`
+            (the fastest mode over the backing check's samples times :math:`1/f_c`; ``too_fast``
+            says when it is exceeded) and an optional ``required_margin``
+            (:class:`~pbsmc_robot.feasibility.goal.GainGoal`); default :data:`DEFAULT_POLICY`.
+        budget: The search's and the backing check's samples, the seed, the exchange rounds and an
+            optional time limit (:class:`~pbsmc_robot.feasibility.budget.SearchBudget`); default its
+            defaults. Without a time limit the result depends only on the arm, the options and the
+            budget: the same on a loaded machine as on an idle one.
 
     Returns:
         A :class:`GainSearchResult`. An infeasible request (no K of the structure found) is a
@@ -415,26 +405,13 @@ def search_gains(
 
     Raises:
         ModelError: ``robot`` is not a RobotModel.
-        ParameterError: Unknown factor, structure or objective; non-positive rate, ratio,
-            margin or budget.
+        ParameterError: Unknown factor or structure; a non-positive rate; a goal or budget of
+            another type.
     """
     start = time.perf_counter()
     if not isinstance(robot, RobotModel):
         raise ModelError(f"search_gains needs a RobotModel, got {type(robot).__name__}")
-    opts = _SearchOptions.checked(
-        start,
-        factor=factor,
-        structure=structure,
-        objective=objective,
-        control_rate=control_rate,
-        step_ratio=step_ratio,
-        required_margin=required_margin,
-        n_samples=n_samples,
-        n_check=n_check,
-        seed=seed,
-        exchange_rounds=exchange_rounds,
-        time_budget=time_budget,
-    )
+    opts = _SearchOptions.checked(start, factor, structure, control_rate, goal, budget)
     if not isinstance(region, JointRegion):
         region = joint_region(robot, region)
     candidates, checks, timed_out = _search_factors(robot, region, opts)  # 1. directions

@@ -159,7 +159,9 @@ def test_certificate_stopped_by_its_budget_is_reported(
 
 
 def test_search_output_is_brief_by_default() -> None:
-    found = feasibility.search_gains(load_arm("planar"), "cholesky", "lower", n_samples=256, n_check=1024)
+    found = feasibility.search_gains(
+        load_arm("planar"), "cholesky", "lower", budget=feasibility.SearchBudget(n_samples=256, n_check=1024)
+    )
     brief, verbose = found.summary(), found.summary(verbose=True)
     assert solver_words(brief) == [], brief
     assert "LP" in solver_words(verbose) and "Sobol" in solver_words(verbose)

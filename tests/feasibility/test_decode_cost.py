@@ -12,7 +12,7 @@ import pytest
 from conftest import load_arm
 
 from pbsmc_robot import LinearSurface
-from pbsmc_robot.feasibility import check_surface
+from pbsmc_robot.feasibility import CheckBudget, check_surface
 from pbsmc_robot.feasibility.check import _Problem
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 
@@ -49,7 +49,6 @@ def test_the_local_minimisation_does_not_rebuild_the_mapping(monkeypatch: pytest
         return original(self, u)
 
     monkeypatch.setattr(JointRegion, "from_unit", counted)
-    result = check_surface(robot, LinearSurface(np.eye(robot.nv)), "cholesky", region, n_samples=64, n_refine=2,
-                           certify=False)  # fmt: skip
+    result = check_surface(robot, LinearSurface(np.eye(robot.nv)), "cholesky", region, certify=False, budget=CheckBudget(n_samples=64, n_refine=2))  # fmt: skip
     assert result.n_evaluated > 500  # the minimisers did evaluate many points ...
     assert calls["from_unit"] <= 5, calls  # ... without the region's per-call set-up

@@ -22,6 +22,9 @@ from pbsmc_robot import LinearSurface, NonlinearSurface, ParameterError, RobotMo
 from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.exceptions import DimensionError
 from pbsmc_robot.feasibility import (
+    CheckBudget,
+    GainGoal,
+    SearchBudget,
     certificate,
     check,
     check_surface,
@@ -157,7 +160,7 @@ def test_scaling_k_scales_the_margin_and_keeps_the_sign() -> None:
 def test_identity_gain_with_cholesky_factor_is_reported_infeasible(name: str) -> None:
     robot = load_arm(name)
     K = np.eye(robot.nv)
-    result = check_surface(robot, LinearSurface(K), "cholesky", n_samples=2048)
+    result = check_surface(robot, LinearSurface(K), "cholesky", budget=CheckBudget(n_samples=2048))
     assert not result.feasible and result.margin < 0
     assert result.verify() == pytest.approx(result.margin, abs=1e-12)
     assert numpy_lambda_min(robot, K, result.worst_q, "cholesky") == pytest.approx(result.margin, rel=1e-8)
@@ -169,7 +172,7 @@ def test_identity_gain_with_cholesky_factor_is_reported_infeasible(name: str) ->
 
 def test_infeasible_result_of_a_7dof_arm_has_a_sensible_worst_pose() -> None:
     robot = load_arm("panda")
-    result = check_surface(robot, LinearSurface(np.eye(7)), n_samples=1024)
+    result = check_surface(robot, LinearSurface(np.eye(7)), budget=CheckBudget(n_samples=1024))
     lo, hi = result.region.lower, result.region.upper
     assert np.all(result.worst_angles >= lo - 1e-12) and np.all(result.worst_angles <= hi + 1e-12)
     np.testing.assert_allclose(robot.configuration_from_tangent(result.worst_angles), result.worst_q, atol=1e-12)
@@ -182,7 +185,7 @@ def test_infeasible_result_of_a_7dof_arm_has_a_sensible_worst_pose() -> None:
 def test_symmetric_factor_scalar_gain_is_certified_on_every_arm(name: str, rng: np.random.Generator) -> None:
     robot = load_arm(name)
     k = 1.7
-    result = check_surface(robot, LinearSurface(k, n=robot.nv), "symmetric", n_samples=2048)
+    result = check_surface(robot, LinearSurface(k, n=robot.nv), "symmetric", budget=CheckBudget(n_samples=2048))
     assert result.feasible and result.certified
     assert 0 < result.lower_bound <= result.margin
     assert "2k M^-1/2" in result.status_detail and "masses" in result.status_detail
@@ -279,7 +282,7 @@ def test_axisymmetric_last_body_is_recognised_structurally(rng: np.random.Genera
             robot.inertia(robot.configuration_from_tangent(dq)),
             atol=1e-13,
         )
-    result = check_surface(robot, LinearSurface(np.diag([3.0, 2.0, 1.0])), n_samples=256)
+    result = check_surface(robot, LinearSurface(np.diag([3.0, 2.0, 1.0])), budget=CheckBudget(n_samples=256))
     assert result.region.sampled == (1,)
 
 
@@ -311,7 +314,7 @@ def test_user_region_and_its_errors() -> None:
 def test_cholesky_certificate_on_a_7dof_arm_says_honestly_why_not() -> None:
     robot = load_arm("panda")
     K = np.diag([4.7, 4.7, 1.4, 1.1, 0.14, 0.2, 0.077])  # a feasible diagonal gain (search below)
-    result = check_surface(robot, LinearSurface(K), n_samples=2048)
+    result = check_surface(robot, LinearSurface(K), budget=CheckBudget(n_samples=2048))
     assert result.feasible
     assert result.status is CertificateStatus.INCOMPLETE and result.status_text == "incomplete: budget"
     # Not started: the estimated number of boxes is far beyond the budget (no clock decides it).
@@ -336,7 +339,7 @@ def _tanh_surface(K: np.ndarray, alpha: float) -> NonlinearSurface:
 def test_nonlinear_surface_checked_over_the_error_box(alpha: float) -> None:
     robot = load_arm("planar")
     surface = _tanh_surface(PAPER_GAINS, alpha)
-    result = check_surface(robot, surface, q_err_bounds=0.5, eta_err_bounds=1.0, n_samples=1024)
+    result = check_surface(robot, surface, q_err_bounds=0.5, eta_err_bounds=1.0, budget=CheckBudget(n_samples=1024))
     assert result.status is CertificateStatus.NOT_ATTEMPTED
     assert result.certificate.skip is SkipReason.NONLINEAR_SURFACE
     assert result.worst_q_err is not None and np.all(np.abs(result.worst_q_err) <= 0.5 + 1e-12)
@@ -370,13 +373,13 @@ def test_bad_arguments_are_rejected_with_their_names() -> None:
     with pytest.raises(DimensionError, match="surface size"):
         check_surface(robot, LinearSurface(np.eye(3)))
     with pytest.raises(ParameterError, match="time_budget"):
-        check_surface(robot, LinearSurface(PAPER_GAINS), time_budget=0.0)
+        check_surface(robot, LinearSurface(PAPER_GAINS), budget=CheckBudget(time_budget=0.0))
     with pytest.raises(ParameterError, match="n_samples"):
-        check_surface(robot, LinearSurface(PAPER_GAINS), n_samples=0)
+        check_surface(robot, LinearSurface(PAPER_GAINS), budget=CheckBudget(n_samples=0))
     with pytest.raises(ParameterError, match="structure"):
         search_gains(robot, structure="banded")
     with pytest.raises(ParameterError, match="required_margin"):
-        search_gains(robot, required_margin=-1.0)
+        search_gains(robot, goal=GainGoal(required_margin=-1.0))
     with pytest.raises(ParameterError, match="control_rate"):
         search_gains(robot, control_rate=0.0)
 
@@ -397,7 +400,9 @@ SEARCHES = [
 
 def confirm_with_fresh_samples(robot: RobotModel, K: np.ndarray, factor: str, claimed: float) -> float:
     """The sampled worst case of K on a fresh, 8x denser Sobol set (another scrambling, no optimizer)."""
-    fresh = check_surface(robot, LinearSurface(K), factor, n_samples=65536, seed=2718, n_refine=0, certify=False)
+    fresh = check_surface(
+        robot, LinearSurface(K), factor, certify=False, budget=CheckBudget(n_samples=65536, seed=2718, n_refine=0)
+    )
     assert fresh.feasible
     assert fresh.margin >= claimed * (1 - 1e-3), (fresh.margin, claimed)
     return fresh.margin
@@ -416,7 +421,7 @@ def test_gain_search_ends_feasible_and_is_confirmed(name: str, factor: str | Non
     lower) was 1.2% above its fresh worst case (1.457 against 1.439), beyond the 0.1% allowed.
     """
     robot = load_arm(name)
-    result = search_gains(robot, factor, structure, objective="norm")
+    result = search_gains(robot, factor, structure, goal=GainGoal(objective="norm"))
     assert result.feasible and result.margin > 0 and not result.stopped_by_time_limit
     assert result.verify() == pytest.approx(result.margin, abs=1e-12)
     assert result.normalized_margin == pytest.approx(result.margin / np.linalg.norm(result.K, 2))
@@ -441,7 +446,7 @@ def test_gain_search_ends_feasible_and_is_confirmed(name: str, factor: str | Non
 
 def test_infeasible_search_returns_a_clear_result() -> None:
     robot = load_arm("panda")
-    result = search_gains(robot, "cholesky", "scalar", n_samples=1024, n_check=2048)
+    result = search_gains(robot, "cholesky", "scalar", budget=SearchBudget(n_samples=1024, n_check=2048))
     assert not result.feasible and result.margin < 0 and not result.stopped_by_time_limit
     assert "INFEASIBLE" in result.verdict and "worst pose" in result.verdict
     assert result.verify() <= 0
@@ -451,7 +456,7 @@ def test_infeasible_search_returns_a_clear_result() -> None:
 def test_search_meets_a_required_margin_with_the_least_gain() -> None:
     robot = load_arm("planar")
     free = search_gains(robot, "cholesky", "lower")
-    asked = search_gains(robot, "cholesky", "lower", required_margin=1.0)
+    asked = search_gains(robot, "cholesky", "lower", goal=GainGoal(required_margin=1.0))
     assert asked.margin == pytest.approx(1.0, rel=1e-6)
     np.testing.assert_allclose(asked.K, free.K * (1.0 / free.margin), rtol=1e-6)  # homogeneity
     assert asked.normalized_margin == pytest.approx(free.normalized_margin, rel=1e-6)
@@ -463,18 +468,18 @@ def test_search_meets_a_required_margin_with_the_least_gain() -> None:
 
 def test_search_says_when_the_margin_is_too_fast_for_the_rate() -> None:
     robot = load_arm("planar")
-    slow_rate = search_gains(robot, "cholesky", "diagonal", required_margin=50.0, control_rate=100.0)
+    slow_rate = search_gains(robot, "cholesky", "diagonal", control_rate=100.0, goal=GainGoal(required_margin=50.0))
     assert slow_rate.feasible and slow_rate.too_fast
     assert slow_rate.fastest_mode_ratio > slow_rate.step_ratio
     assert slow_rate.verdict.startswith("too fast")
-    fast_rate = search_gains(robot, "cholesky", "diagonal", required_margin=50.0, control_rate=1e5)
+    fast_rate = search_gains(robot, "cholesky", "diagonal", control_rate=1e5, goal=GainGoal(required_margin=50.0))
     assert not fast_rate.too_fast and fast_rate.fastest_mode_ratio == pytest.approx(slow_rate.fastest_mode_ratio / 1e3)
 
 
 def test_rate_objective_improves_margin_per_fastest_mode() -> None:
     robot = load_arm("planar")
-    by_norm = search_gains(robot, "cholesky", "lower", objective="norm")
-    by_rate = search_gains(robot, "cholesky", "lower", objective="rate")
+    by_norm = search_gains(robot, "cholesky", "lower", goal=GainGoal(objective="norm"))
+    by_rate = search_gains(robot, "cholesky", "lower", goal=GainGoal(objective="rate"))
     assert by_rate.margin_per_rate >= by_norm.margin_per_rate * (1 - 2e-3)
     assert by_norm.normalized_margin >= by_rate.normalized_margin * (1 - 2e-3)
 
@@ -576,12 +581,12 @@ def test_search_is_deterministic_and_balanced_by_default() -> None:
     """search_gains(robot) twice gives the same K (no wall clock decides); the default policy
     ('rate') keeps the UR10's surface modes within 10x, where 'norm' leaves one 150x slower."""
     robot = RobotModel.from_example_robot_data("ur10")
-    first = search_gains(robot, n_samples=1024, n_check=4096)
-    again = search_gains(robot, n_samples=1024, n_check=4096)
+    first = search_gains(robot, budget=SearchBudget(n_samples=1024, n_check=4096))
+    again = search_gains(robot, budget=SearchBudget(n_samples=1024, n_check=4096))
     np.testing.assert_array_equal(first.K, again.K)
     assert first.factor == again.factor and first.objective == "rate"
     assert first.modes is not None and not first.modes.slow and first.modes.spread < 10.0
-    norm = search_gains(robot, objective="norm", n_samples=1024, n_check=4096)
+    norm = search_gains(robot, goal=GainGoal(objective="norm"), budget=SearchBudget(n_samples=1024, n_check=4096))
     assert norm.modes is not None and norm.modes.slow and norm.modes.spread > 100.0
     assert "slow surface mode" in norm.verdict and norm.modes.slowest_joint in norm.verdict
     # Independent states (numpy's RNG, numpy's eig): the slowest and fastest rates seen there agree
@@ -603,7 +608,7 @@ def test_search_is_deterministic_and_balanced_by_default() -> None:
 
 def test_a_time_limit_that_stops_the_search_is_said() -> None:
     robot = load_arm("panda")
-    result = search_gains(robot, "cholesky", n_samples=1024, n_check=2048, time_budget=1e-3)
+    result = search_gains(robot, "cholesky", budget=SearchBudget(n_samples=1024, n_check=2048, time_budget=1e-3))
     assert result.stopped_by_time_limit and "stopped at the time limit" in result.verdict
 
 
@@ -635,9 +640,14 @@ def _certificate_outcome(result) -> tuple:
 def test_a_certificate_is_the_same_on_a_loaded_machine(max_boxes: int, monkeypatch: pytest.MonkeyPatch) -> None:
     """Twice, then with a clock that jumps 1000 s per reading: the same bounds, boxes and words."""
     robot = load_arm("planar")
-    runs = [check_surface(robot, LinearSurface(PAPER_GAINS), n_samples=1024, max_boxes=max_boxes) for _ in range(2)]
+    runs = [
+        check_surface(robot, LinearSurface(PAPER_GAINS), budget=CheckBudget(n_samples=1024, max_boxes=max_boxes))
+        for _ in range(2)
+    ]
     _on_a_slow_machine(monkeypatch)
-    runs.append(check_surface(robot, LinearSurface(PAPER_GAINS), n_samples=1024, max_boxes=max_boxes))
+    runs.append(
+        check_surface(robot, LinearSurface(PAPER_GAINS), budget=CheckBudget(n_samples=1024, max_boxes=max_boxes))
+    )
     first = _certificate_outcome(runs[0])
     assert all(_certificate_outcome(r) == first for r in runs[1:])
     cert = runs[0].certificate
@@ -648,16 +658,18 @@ def test_a_certificate_is_the_same_on_a_loaded_machine(max_boxes: int, monkeypat
         assert cert.status is CertificateStatus.CERTIFIED and cert.stop is None and cert.n_boxes > 1000
         assert 0 < cert.lower_bound <= runs[0].margin and cert.covered == pytest.approx(1.0)
     # The slow clock reaches the checker: with a time budget the same call stops on it.
-    timed = check_surface(robot, LinearSurface(PAPER_GAINS), n_samples=1024, max_boxes=max_boxes, time_budget=1.0)
+    timed = check_surface(
+        robot, LinearSurface(PAPER_GAINS), budget=CheckBudget(n_samples=1024, max_boxes=max_boxes, time_budget=1.0)
+    )
     assert timed.certificate.stop is StopReason.TIME_LIMIT
     assert "the time limit was reached" in timed.certificate_text()
 
 
 def test_a_search_is_the_same_on_a_loaded_machine(monkeypatch: pytest.MonkeyPatch) -> None:
     robot = load_arm("planar")
-    idle = search_gains(robot, "cholesky", "lower", n_samples=256, n_check=1024)
+    idle = search_gains(robot, "cholesky", "lower", budget=SearchBudget(n_samples=256, n_check=1024))
     _on_a_slow_machine(monkeypatch)
-    loaded = search_gains(robot, "cholesky", "lower", n_samples=256, n_check=1024)
+    loaded = search_gains(robot, "cholesky", "lower", budget=SearchBudget(n_samples=256, n_check=1024))
     np.testing.assert_array_equal(loaded.K, idle.K)
     assert _certificate_outcome(loaded.feasibility) == _certificate_outcome(idle.feasibility)
     assert (loaded.verdict, loaded.method) == (idle.verdict, idle.method) and not loaded.stopped_by_time_limit

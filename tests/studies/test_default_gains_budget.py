@@ -9,6 +9,7 @@ from conftest import load_arm
 
 import pbsmc_robot.feasibility
 from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
+from pbsmc_robot.feasibility import SearchBudget
 
 
 def test_the_sample_budgets_reach_the_search() -> None:
@@ -21,7 +22,7 @@ def test_the_sample_budgets_reach_the_search() -> None:
 
 
 def test_without_budgets_the_search_keeps_its_own_defaults(monkeypatch: pytest.MonkeyPatch) -> None:
-    """None passes nothing: search_gains' defaults, which the gain cache's key records, decide."""
+    """None keeps the budget's own defaults (SearchBudget's, which the gain cache's key records)."""
     calls: list[dict[str, Any]] = []
 
     def recorded(robot: Any, **kwargs: Any) -> str:
@@ -33,5 +34,6 @@ def test_without_budgets_the_search_keeps_its_own_defaults(monkeypatch: pytest.M
     _, box = default_joint_trajectory(robot)
     assert default_gains(robot, box) == "searched"
     assert default_gains(robot, box, n_check=2048) == "searched"
-    assert not {"n_samples", "n_check", "exchange_rounds"} & set(calls[0])
-    assert calls[1]["n_check"] == 2048 and "n_samples" not in calls[1]
+    assert calls[0]["budget"] == SearchBudget()
+    assert calls[1]["budget"] == SearchBudget(n_check=2048)
+    assert calls[1]["budget"].n_samples == SearchBudget().n_samples

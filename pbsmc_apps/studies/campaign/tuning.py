@@ -117,12 +117,14 @@ def feasible_factor(
     ``offset +- 1.5 amp`` (rad, ``(nq,)`` each), 5 s per factor; ``"symmetric"`` when
     neither is proven feasible.
     """
-    from pbsmc_robot.feasibility import check_surface
+    from pbsmc_robot.feasibility import CheckBudget, check_surface
 
     box = (offset - 1.5 * amp, offset + 1.5 * amp)
     for factor in ("cholesky", "symmetric"):
         gains = surface_gains(robot, bandwidth, q_center, factor)
-        result = check_surface(robot, LinearSurface(gains), factor=factor, region=box, time_budget=5.0)
+        result = check_surface(
+            robot, LinearSurface(gains), factor=factor, region=box, budget=CheckBudget(time_budget=5.0)
+        )
         if result.feasible:
             return factor
     return "symmetric"
