@@ -73,7 +73,7 @@ class SimulationResult:
             holds ``q_d`` and ``q`` to (:class:`~pbsmc_robot.simulation.verdict.PositionLimits`);
             None: no check.
         controller_errors: Control steps at which the controller raised a library error and the
-            previous torque was held (``on_controller_error="hold"``); 0 otherwise.
+            previous torque was held (``simulate(..., on_error="hold")``); 0 otherwise.
         first_controller_error: The first such error's message (``""`` if none).
         faults: The :class:`~pbsmc_robot.simulation.LoopFaults` of the run (None: a perfect loop).
     """
