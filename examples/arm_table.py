@@ -19,6 +19,7 @@ import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +71,7 @@ def run_arm(
     robot: pr.RobotModel,
     duration: float = 2.0,
     control_rate: float = 1000.0,
-    search_budget: dict[str, int] | None = None,
+    search_budget: dict[str, Any] | None = None,
 ) -> ArmRow:
     """The default pipeline on one arm (module docstring).
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import warnings
+from typing import Any
 
 import numpy as np
 
@@ -58,7 +59,7 @@ class ClippedAfter:
 def main(quick: bool = False, rate: float = 1000.0) -> list[dict]:
     robot = pr.RobotModel.from_example_robot_data("panda", lock_grippers=True)
     trajectory, box = default_joint_trajectory(robot)
-    budget = {"n_samples": 1024, "n_check": 8192, "exchange_rounds": 1} if quick else {}
+    budget: dict[str, Any] = {"n_samples": 1024, "n_check": 8192, "exchange_rounds": 1} if quick else {}
     search = default_gains(robot, box, **budget)
     gains, factor = search.K, search.factor
     q0 = trajectory(0.0)[0]
