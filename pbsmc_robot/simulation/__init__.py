@@ -3,9 +3,9 @@
 * :func:`simulate`: zero-order-hold controller on a :class:`SimulatedPlant`
   (:mod:`pbsmc_robot.simulation.engines`): :class:`PinocchioPlant`, integrated on the manifold
   with the URDF damping implicit (:mod:`pbsmc_robot.simulation.plant`), or :class:`MujocoPlant` on
-  the same URDF (``engine="mujoco"``, :mod:`pbsmc_robot.simulation.mujoco_plant`, the ``mujoco``
-  extra); disturbances, saturation, divergence detection;
-* :class:`Measurement`: what the controller is given (feedback, noise, sensor, loop faults,
+  the same URDF (:mod:`pbsmc_robot.simulation.mujoco_plant`, the ``mujoco`` extra); disturbances
+  (:class:`Disturbances`), the plant's saturation (``torque_limit``) and divergence bound (``max_velocity``);
+* :class:`Measurement`: what the controller is given (feedback, noise and its seed, sensor, loop faults,
   an observer: :class:`StateObserver`, :data:`OBSERVERS`, docs/observer.md;
   :mod:`pbsmc_robot.simulation.measurement`);
 * :class:`SimulationResult`, :class:`SimulationMetrics`, :func:`compute_metrics`;
