@@ -19,6 +19,7 @@ import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +71,7 @@ def run_arm(
     robot: pr.RobotModel,
     duration: float = 2.0,
     control_rate: float = 1000.0,
-    search_budget: dict[str, int] | None = None,
+    search_budget: dict[str, Any] | None = None,
 ) -> ArmRow:
     """The default pipeline on one arm (module docstring).
 
@@ -85,7 +86,7 @@ def run_arm(
     )  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", pr.LambdaNotPositiveWarning)
-        result = pr.simulate(robot, controller, duration, q0=trajectory(0.0)[0])
+        result = pr.simulate(controller, duration, q0=trajectory(0.0)[0])
     after = np.asarray(result.tracking_error)[result.t >= 1.0]
     per_joint = np.abs(after).max(axis=0) if after.size else np.full(robot.nv, np.inf)
     region = joint_region(robot, box.widened(robot))

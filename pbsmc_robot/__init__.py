@@ -34,15 +34,26 @@ from pbsmc_robot.exceptions import (
     UnsupportedModelError,
 )
 from pbsmc_robot.feasibility import (
+    CheckBudget,
     FeasibilityResult,
+    GainGoal,
     GainSearchResult,
+    SearchBudget,
     check_surface,
     format_gains,
     parse_gains,
     search_gains,
 )
 from pbsmc_robot.limits import InputGuard, Limits
-from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque, StalePolicy
+from pbsmc_robot.loop import (
+    ControlLoop,
+    FaultPolicy,
+    LoopMeasurement,
+    LoopReport,
+    LoopStopReason,
+    SafeTorque,
+    StalePolicy,
+)
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import L1L2Potential, NormPotential, Potential, QuadraticPotential
 from pbsmc_robot.simulation import SimulationMetrics, SimulationResult, compute_metrics, perturbed_model, simulate
@@ -75,13 +86,18 @@ __all__ = [
     "ImplausibleInputError",
     "ImplausibleInputWarning",
     "InputGuard",
+    "CheckBudget",
     "FeasibilityResult",
+    "GainGoal",
+    "SearchBudget",
     "GainSearchResult",
     "KPESController",
     "L1L2Potential",
     "Limits",
     "LambdaNotPositiveWarning",
     "LinearSurface",
+    "FaultPolicy",
+    "LoopMeasurement",
     "LoopReport",
     "LoopStopReason",
     "MomentumTransform",

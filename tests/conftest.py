@@ -79,6 +79,24 @@ def own_data(robot: RobotModel) -> RobotModel:
     return clone
 
 
+LOOP_FAULT_OPTIONS = ("safe_torque", "stale_policy", "max_stale_cycles", "ramp_cycles", "max_consecutive_errors",
+                      "watchdog_timeout", "late_tolerance")  # fmt: skip
+LOOP_MEASUREMENT_OPTIONS = ("delay_periods", "latency_policy", "observer")
+
+
+def loop_keywords(**options: Any) -> dict[str, Any]:
+    """ControlLoop's keywords from flat options: the FaultPolicy's and the LoopMeasurement's fields grouped."""
+    from pbsmc_robot.loop import FaultPolicy, LoopMeasurement
+
+    faults = {name: options.pop(name) for name in LOOP_FAULT_OPTIONS if name in options}
+    measured = {name: options.pop(name) for name in LOOP_MEASUREMENT_OPTIONS if name in options}
+    if faults:
+        options["faults"] = FaultPolicy(**faults)
+    if measured:
+        options["measurement"] = LoopMeasurement(**measured)
+    return options
+
+
 def load_arm(name: str) -> RobotModel:
     """A RobotModel by short name: loaded once per process, with a ``pin.Data`` of its own at every call."""
     if name not in _CACHE:
@@ -237,7 +255,7 @@ def warm_kernels(part: str = "all") -> None:
                 exercise(pr.KPESController(robot, trajectory, nonlinear, potentials[-1], 1.0, factor))
             for step in steps if part == "all" else ():
                 ctrl = pr.PBSMCController(robot, sinusoid, surface, potentials[0], factor, discretization=step)
-                pr.simulate(robot, ctrl, 0.01, q0=sinusoid(0.0)[0])
+                pr.simulate(ctrl, 0.01, q0=sinusoid(0.0)[0])
         if part != "all":
             return
         for baseline in (

@@ -1,4 +1,4 @@
-"""The state observer inside the fixed-rate loop (ControlLoop(observer=...), docs/observer.md "In your own loop").
+"""The state observer inside the fixed-rate loop (LoopMeasurement(observer=...), docs/observer.md "In your own loop").
 
 Faster than real time, as in test_loop.py: a fake clock whose ``sleep`` steps the library's ``Plant``
 (a real Pinocchio model) under the torque last written, and an arm that samples its state, through
@@ -13,13 +13,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import load_arm
+from conftest import load_arm, loop_keywords
 
 import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.loop import ControlLoop
 from pbsmc_robot.observers import StateObserver
-from pbsmc_robot.simulation import Plant, sensor_preset, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, Plant, sensor_preset, simulate
 from pbsmc_robot.simulation.sensors import Sensor
 
 PERIOD = 1e-3
@@ -109,7 +109,12 @@ class SensedArm:
     def loop(self, controller: Any, **options: Any) -> ControlLoop:
         options.setdefault("warm_up", False)  # read i is cycle i
         return ControlLoop(
-            controller, self.read_state, self.write_torque, PERIOD, clock=self.clock, sleep=self.sleep, **options
+            controller,
+            self.read_state,
+            self.write_torque,
+            clock=self.clock,
+            sleep=self.sleep,
+            **loop_keywords(**options),
         )
 
 
@@ -127,8 +132,7 @@ def test_the_loop_with_an_observer_gives_the_simulators_torques(sensor_name: str
     planar, trajectory, controller = planar_setup()
     q0 = trajectory(0.0)[0]
     sensor_model = sensor_preset(sensor_name)
-    res = simulate(planar, controller, 0.5, q0=q0, plant_rate=1.0 / PLANT_STEP, sensor=sensor_model, observer="eso",
-                   latency_policy="predict")  # fmt: skip
+    res = simulate(controller, 0.5, q0=q0, plant=PinocchioPlant(planar, plant_rate=1.0 / PLANT_STEP), measurement=Measurement(sensor=sensor_model, observer="eso", latency_policy="predict"))  # fmt: skip
     assert res.status == "ok" and res.saturation_count == 0
     sensor = None if sensor_model.is_ideal else sensor_model.start(planar, PERIOD)
     arm = SensedArm(planar, q0, sensor=sensor)
@@ -138,7 +142,13 @@ def test_the_loop_with_an_observer_gives_the_simulators_torques(sensor_name: str
     np.testing.assert_allclose(np.array([q for q, _, _ in arm.truth]), res.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.array(arm.written[:-1]), res.tau_command, rtol=0, atol=1e-9)
     # Not the law without the observer: the estimate is what the controller got.
-    plain = simulate(planar, controller, 0.5, q0=q0, plant_rate=1.0 / PLANT_STEP, sensor=sensor_model)
+    plain = simulate(
+        controller,
+        0.5,
+        q0=q0,
+        plant=PinocchioPlant(planar, plant_rate=1.0 / PLANT_STEP),
+        measurement=Measurement(sensor=sensor_model),
+    )
     assert np.max(np.abs(plain.tau_command - res.tau_command)) > 1e-3
 
 
@@ -197,7 +207,7 @@ def estimates_of(arm: SensedArm, controller: Any, **options: Any) -> tuple[Contr
         arm.write_torque(tau)
 
     options.setdefault("warm_up", False)
-    loop = ControlLoop(controller, arm.read_state, write, PERIOD, clock=arm.clock, sleep=arm.sleep, **options)
+    loop = ControlLoop(controller, arm.read_state, write, clock=arm.clock, sleep=arm.sleep, **loop_keywords(**options))
     return loop, rows
 
 
@@ -317,6 +327,7 @@ class VelocityOnly:
 
     def __init__(self, robot: pr.RobotModel) -> None:
         self.robot = robot
+        self.period = PERIOD
 
     def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
         return np.zeros(self.robot.nv)
