@@ -128,8 +128,8 @@ def run_task_tracking(
             explicit law (checked before the gain search).
     """
     from pbsmc_apps.studies.law_tuning.evaluate import law_rate_limit
-    from pbsmc_robot.limits import Limits
     from pbsmc_apps.studies.simulation_options import plant_and_measurement
+    from pbsmc_robot.limits import Limits
     from pbsmc_robot.simulation import perturbed_model, simulate
 
     options: dict[str, Any] = {"discretization": discretization}

@@ -158,7 +158,7 @@ class MomentumResidual:
         self._previous = None
 
     def state(self) -> tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray] | None, np.ndarray, float]:
-        """A cheap copy of the observer's state for :meth:`restore`: the residual (copied), the last sample, the decay."""
+        """A cheap copy of the state for :meth:`restore`: the residual (copied), the last sample, the decay."""
         return self._residual.copy(), self._previous, self._decay, self._decay_dt
 
     def _balance_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -44,6 +44,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
@@ -100,7 +101,7 @@ class MujocoPlant(SteppedPlant):
         *,
         source: RobotModel | None = None,
         options: MujocoOptions | None = None,
-        torque_limit: np.ndarray | None = None,
+        torque_limit: ArrayLike | None = None,
         max_velocity: float = DEFAULT_MAX_VELOCITY,
     ) -> None:
         if not isinstance(robot, RobotModel):

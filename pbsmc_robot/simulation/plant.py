@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.model import RobotModel
@@ -292,7 +293,7 @@ class PinocchioPlant(SteppedPlant):
         rtol: float = 1e-8,
         atol: float = 1e-10,
         friction: JointFriction | None = None,
-        torque_limit: np.ndarray | None = None,
+        torque_limit: ArrayLike | None = None,
         max_velocity: float = DEFAULT_MAX_VELOCITY,
     ) -> None:
         if not isinstance(robot, RobotModel):

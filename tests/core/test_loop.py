@@ -498,7 +498,7 @@ class _WithPeriod:
 
 def _loop(**options: Any) -> ControlLoop:
     planar = load_arm("planar")
-    controller = implicit_controller(planar, pr.ConstantTrajectory(np.zeros(2), 2))
+    controller: Any = implicit_controller(planar, pr.ConstantTrajectory(np.zeros(2), 2))
     if "period" in options:
         controller = _WithPeriod(options.pop("period"))
     read = options.pop("read_state", lambda: (np.zeros(2), np.zeros(2), 0.0))
