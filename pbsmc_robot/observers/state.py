@@ -13,7 +13,8 @@ so the prediction is not biased by it (Han 2009, the extended state of active di
 rejection control; De Luca and Mattone 2003/2005, residuals of the generalized momentum).
 
 **Discrete time, period h.** One prediction step is symplectic Euler on the model with the
-commanded torque held (ZOH): ``p+ = p + h (tau + C^T v - g - D v + d)``, ``v+ = M^-1 p+``,
+commanded torque held (ZOH): ``p+ = p + h (tau + beta + d)`` with the momentum balance
+``beta = C^T v - g - D v`` (:func:`~pbsmc_robot.observers.balance.momentum_balance`), ``v+ = M^-1 p+``,
 ``q+ = q (+) h v+``. A measurement ``y`` of q corrects the predicted state (a current-estimate
 Luenberger observer): with ``e = y (-) q`` (tangent),
 
@@ -70,6 +71,7 @@ import pinocchio as pin
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
+from pbsmc_robot.observers.balance import momentum_balance
 from pbsmc_robot.observers.estimator import EstimatorDescription
 from pbsmc_robot.state_vector import StateSnapshot, check_size
 
@@ -462,7 +464,7 @@ class MomentumObserver:
         v = pin.cholesky.solve(model, data, p)
         coriolis = pin.computeCoriolisMatrix(model, data, q, v)
         gravity = pin.computeGeneralizedGravity(model, data, q)
-        p_next = p + h * (tau + coriolis.T @ v - gravity - self._damping * v + d)
+        p_next = p + h * (tau + momentum_balance(coriolis, v, gravity, self._damping) + d)
         v_next = pin.cholesky.solve(model, data, p_next)
         return pin.integrate(model, q, h * v_next), p_next, d
 
