@@ -12,12 +12,14 @@ import math
 import pickle
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.observers import MAX_BANDWIDTH_PERIOD, OBSERVERS, StateObserver, observer_gains
+from pbsmc_robot.observers.balance import momentum_balance
 from pbsmc_robot.simulation import Measurement, PinocchioPlant, perturbed_model, sensor_preset, simulate
 from pbsmc_robot.simulation.plant import Plant
 
@@ -55,6 +57,30 @@ def test_the_gains_put_a_triple_error_pole_at_exp_minus_w_h(w_h: float) -> None:
     if w_h == 0.01:  # one period of the continuous ESO's gains 3 w, 3 w^2, w^3 for small w h
         w = w_h / h
         np.testing.assert_allclose([l1 / h, l2 / h, l3 / h], [3 * w, 3 * w**2, w**3], rtol=0.02)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_the_momentum_balance_is_m_dot_v_minus_the_bias_and_damping(name: str) -> None:
+    """beta = C^T v - g - D v against dM/dt v - (C v + g) - D v, with dM/dt by central differences of crba."""
+    arm = load_arm(name)
+    model, data = arm.model, arm.model.createData()
+    rng = np.random.default_rng(27)
+    damping = rng.uniform(0.1, 2.0, arm.nv)
+    q = pin.randomConfiguration(model, -np.ones(arm.nq), np.ones(arm.nq))
+    v = rng.uniform(-1.0, 1.0, arm.nv)
+
+    def inertia(x: np.ndarray) -> np.ndarray:
+        upper = np.triu(pin.crba(model, data, x))
+        return upper + np.triu(upper, 1).T
+
+    eps = 1e-6
+    m_dot = (inertia(pin.integrate(model, q, eps * v)) - inertia(pin.integrate(model, q, -eps * v))) / (2 * eps)
+    bias = pin.rnea(model, data, q, v, np.zeros(arm.nv))  # C(q, v) v + g(q)
+    expected = m_dot @ v - bias - damping * v
+    coriolis = pin.computeCoriolisMatrix(model, data, q, v).copy()
+    gravity = pin.computeGeneralizedGravity(model, data, q).copy()
+    beta = momentum_balance(coriolis, v, gravity, damping)
+    np.testing.assert_allclose(beta, expected, rtol=0, atol=1e-7 * (1.0 + np.max(np.abs(expected))))
 
 
 def test_bad_input_is_refused_with_a_clear_error() -> None:
