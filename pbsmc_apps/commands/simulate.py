@@ -49,7 +49,7 @@ from pbsmc_apps.studies.defaults import DEFAULT_TORQUE_RATE_LIMIT, DEFAULT_TORQU
 from pbsmc_robot.limits import Limits
 from pbsmc_robot.observers.prediction import DEFAULT_LATENCY_POLICY, LATENCY_POLICIES
 from pbsmc_robot.observers.state import OBSERVERS
-from pbsmc_robot.simulation.engines import ENGINES
+from pbsmc_robot.simulation.engines import PLANT_ENGINES
 
 if TYPE_CHECKING:
     from pbsmc_robot.discretization import Discretization
@@ -132,7 +132,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--saturate", action="store_true", help="clip torques at the URDF effort limits")
     engine = parser.add_argument_group("plant engine (docs/engines.md)")
     engine.add_argument(
-        "--engine", choices=ENGINES, default="pinocchio",
+        "--engine", choices=tuple(PLANT_ENGINES), default="pinocchio",
         help="integrate the plant with the library's Pinocchio plant (default) or with MuJoCo on the same URDF "
         "(pip install \".[mujoco]\")",
     )  # fmt: skip

@@ -25,7 +25,7 @@ See docs/simulation.md and docs/engines.md.
 from pbsmc_robot.mujoco_model import MUJOCO_INTEGRATORS, MujocoOptions
 from pbsmc_robot.observers import OBSERVERS, StateObserver
 from pbsmc_robot.simulation.disturbances import Disturbances, SineDisturbance, StepDisturbance
-from pbsmc_robot.simulation.engines import PLANT_ENGINES
+from pbsmc_robot.simulation.engines import PLANT_ENGINES, SimulatedPlant
 from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, real_loop_faults
 from pbsmc_robot.simulation.friction import JointFriction
 from pbsmc_robot.simulation.inertia_error import draw_link_inertias, perturb_inertia
@@ -38,13 +38,10 @@ from pbsmc_robot.simulation.result import STATUSES, SimulationResult
 from pbsmc_robot.simulation.sensors import SENSOR_PRESETS, Sensor, SensorModel, sensor_preset
 from pbsmc_robot.simulation.simulator import (
     CONTROLLER_ERROR_POLICIES,
-    ENGINES,
     FEEDBACKS,
-    SimulatedPlant,
     simulate,
 )
 from pbsmc_robot.simulation.verdict import (
-    VERDICT_STATUSES,
     CheckKind,
     Finding,
     PositionLimits,
@@ -71,12 +68,10 @@ __all__ = [
     "Sensor",
     "SensorModel",
     "sensor_preset",
-    "ENGINES",
     "FEEDBACKS",
     "INTEGRATORS",
     "MUJOCO_INTEGRATORS",
     "STATUSES",
-    "VERDICT_STATUSES",
     "CheckKind",
     "Finding",
     "MujocoOptions",

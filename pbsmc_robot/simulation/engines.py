@@ -117,9 +117,6 @@ PLANT_ENGINES: Mapping[str, str] = MappingProxyType(
 (:class:`~pbsmc_robot.simulation.MujocoPlant`, the ``mujoco`` extra; docs/engines.md). The
 ``--engine`` choices of ``pbsmc simulate`` are these keys."""
 
-ENGINES = tuple(PLANT_ENGINES)
-"""Names of the plant engines (the keys of :data:`PLANT_ENGINES`)."""
-
 DEFAULT_ENGINE = "pinocchio"
 """The engine of :func:`plant_from_shortcuts` without ``engine`` (``simulate``'s default plant is this engine's)."""
 
@@ -209,11 +206,11 @@ def engine_class(engine: str) -> type[RegisteredEngine]:
     """The plant class registered as ``engine``.
 
     Raises:
-        ParameterError: An unknown name (the message lists :data:`ENGINES`).
+        ParameterError: An unknown name (the message lists the keys of :data:`PLANT_ENGINES`).
     """
     target = PLANT_ENGINES.get(engine) if isinstance(engine, str) else None
     if target is None:
-        raise ParameterError(f"engine must be one of {ENGINES}, got {engine!r}")
+        raise ParameterError(f"engine must be one of {tuple(PLANT_ENGINES)}, got {engine!r}")
     module, name = target.split(":")
     cls: type[RegisteredEngine] = getattr(importlib.import_module(module), name)
     return cls

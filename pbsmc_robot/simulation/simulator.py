@@ -30,7 +30,7 @@ from pbsmc_robot.discretization import positive_seconds
 from pbsmc_robot.exceptions import DimensionError, ImplausibleInputError, ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.disturbances import Disturbances
-from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, ENGINES, SimulatedPlant, check_plant
+from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, SimulatedPlant, check_plant
 from pbsmc_robot.simulation.measurement import FEEDBACKS, Measurement, MeasurementChain
 from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.plant import IntegrationFailed, PinocchioPlant
@@ -38,7 +38,7 @@ from pbsmc_robot.simulation.recorder import StepRecorder, Trace, desired, desire
 from pbsmc_robot.simulation.result import SimulationResult
 from pbsmc_robot.simulation.verdict import PositionLimits, run_verdict
 
-__all__ = ["CONTROLLER_ERROR_POLICIES", "ENGINES", "FEEDBACKS", "SimulatedPlant", "simulate"]
+__all__ = ["CONTROLLER_ERROR_POLICIES", "FEEDBACKS", "simulate"]
 
 CONTROLLER_ERROR_POLICIES = ("stop", "hold")
 """What a library error of the controller does to the run (after its first step): ``"stop"`` ends

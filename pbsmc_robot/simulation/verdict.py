@@ -37,7 +37,7 @@ one :class:`Finding` (docs/simulation.md has the same definitions):
 
 A controller without a desired trajectory (``q_d`` all nan) gets no ``tolerance`` or
 ``convergence`` finding. The verdict's :attr:`RunVerdict.status` is the most severe failure
-(:data:`VERDICT_STATUSES`, most severe last), ``"ok"`` when every check passed, and
+(:class:`VerdictStatus`, its members in order of severity, most severe last), ``"ok"`` when every check passed, and
 the exit code a command makes of it is the command's business (``pbsmc simulate``'s are in its
 ``--help``).
 
@@ -61,7 +61,6 @@ from pbsmc_robot.simulation.verdict_records import (
     FAILURES,
     JOINT_LIMIT_TOLERANCE,
     MAX_LIMIT_RANGE,
-    VERDICT_STATUSES,
     CheckKind,
     Finding,
     PositionLimits,
@@ -81,7 +80,6 @@ __all__ = [
     "FAILURES",
     "JOINT_LIMIT_TOLERANCE",
     "MAX_LIMIT_RANGE",
-    "VERDICT_STATUSES",
     "CheckKind",
     "Finding",
     "PositionLimits",

@@ -51,7 +51,12 @@ class CheckKind(TextEnum):
 
 
 class VerdictStatus(TextEnum):
-    """A :attr:`RunVerdict.status`: ``ok`` or the failure of a check; behaves as its value (``"ok"``...)."""
+    """A :attr:`RunVerdict.status`: ``ok`` or the failure of a check; behaves as its value (``"ok"``...).
+
+    The members, least severe first, are the table of the possible statuses (``tuple(VerdictStatus)``);
+    the verdict names the most severe failure. ``incomplete``: the run stopped on a controller or
+    integrator error.
+    """
 
     OK = "ok"
     MISSED_TOLERANCE = "missed_tolerance"
@@ -65,13 +70,8 @@ class VerdictStatus(TextEnum):
 
     @property
     def severity(self) -> int:
-        """Rank in :data:`VERDICT_STATUSES`: 0 for ``ok``, the higher the more severe."""
-        return VERDICT_STATUSES.index(self)
-
-
-VERDICT_STATUSES: tuple[VerdictStatus, ...] = tuple(VerdictStatus)
-"""Possible :attr:`RunVerdict.status` values, least severe first; the verdict names the most
-severe failure. ``incomplete``: the run stopped on a controller or integrator error."""
+        """Rank in the members' order (least severe first): 0 for ``ok``, the higher the more severe."""
+        return tuple(VerdictStatus).index(self)
 
 FAILURES: Mapping[CheckKind, VerdictStatus] = {
     CheckKind.TOLERANCE: VerdictStatus.MISSED_TOLERANCE,
@@ -244,7 +244,7 @@ class RunVerdict:
     """Whether a run was good, from :func:`run_verdict`.
 
     Attributes:
-        status: :attr:`VerdictStatus.OK` or the most severe failure (:data:`VERDICT_STATUSES`).
+        status: :attr:`VerdictStatus.OK` or the most severe failure (:class:`VerdictStatus` lists them least severe first).
         findings: One :class:`Finding` per check made, in the order tolerance, convergence,
             effort, torque rate, joint limits, saturation, completion.
         tolerance: Per-joint tolerance used ``(nv,)``, rad (m for prismatic joints).

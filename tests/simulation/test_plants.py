@@ -21,7 +21,6 @@ from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.controllers import PDGravityController
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.simulation import (
-    ENGINES,
     PLANT_ENGINES,
     Disturbances,
     Measurement,
@@ -294,12 +293,12 @@ def test_a_plant_without_the_protocol_or_with_other_joints_is_refused(planar: pr
 
 
 def test_the_registry_names_the_engines_and_the_command_line_reads_it() -> None:
-    assert ENGINES == tuple(PLANT_ENGINES) == ("pinocchio", "mujoco")
+    assert tuple(PLANT_ENGINES) == ("pinocchio", "mujoco")
     parser = argparse.ArgumentParser()
     simulate_command.add_arguments(parser)
     (engine,) = [action for action in parser._actions if "--engine" in action.option_strings]
-    assert tuple(engine.choices or ()) == ENGINES
-    for name in ENGINES:
+    assert tuple(engine.choices or ()) == tuple(PLANT_ENGINES)
+    for name in PLANT_ENGINES:
         cls = pr.simulation.engines.engine_class(name)
         assert callable(getattr(cls, "from_shortcuts", None))
     with pytest.raises(pr.ParameterError, match="engine must be one of"):

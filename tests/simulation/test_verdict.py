@@ -12,7 +12,7 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.exit_codes import EXIT_CODES, exit_code
-from pbsmc_robot.simulation import VERDICT_STATUSES, RunVerdict, SimulationResult, run_verdict, simulate
+from pbsmc_robot.simulation import RunVerdict, SimulationResult, run_verdict, simulate
 from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.verdict import (
     DECAY_FACTOR,
@@ -232,7 +232,7 @@ def test_the_most_severe_failure_names_the_verdict() -> None:
     lines = verdict.lines()
     assert lines[0] == "verdict: FAIL (diverged, exceeded_effort, missed_tolerance)"
     assert [line.split()[0] for line in lines[1:]] == ["FAIL"] * 3 + ["pass"] * 3
-    assert set(EXIT_CODES) == set(VERDICT_STATUSES)
+    assert set(EXIT_CODES) == set(VerdictStatus)
 
 
 # -------------------------------------------------------------------- the result API
@@ -268,10 +268,10 @@ def test_bad_thresholds_are_refused(kwargs: dict, message: str) -> None:
 
 # ------------------------------------------------------------- findings as values
 def test_statuses_and_kinds_are_enums_that_read_as_their_strings() -> None:
-    assert [s.value for s in VERDICT_STATUSES] == ["ok", "missed_tolerance", "still_converging", "saturated",
+    assert [s.value for s in VerdictStatus] == ["ok", "missed_tolerance", "still_converging", "saturated",
                                                    "exceeded_torque_rate", "exceeded_effort", "exceeded_joint_limits",
                                                    "incomplete", "diverged"]  # fmt: skip
-    assert [s.severity for s in VERDICT_STATUSES] == list(range(9))
+    assert [s.severity for s in VerdictStatus] == list(range(9))
     assert EXIT_CODES["missed_tolerance"] == 3 and VerdictStatus("diverged") is VerdictStatus.DIVERGED  # type: ignore[index]
     assert {CheckKind.EFFORT: 1}["effort"] == 1 and f"{CheckKind.TORQUE_RATE}" == "torque_rate"  # type: ignore[index]
     assert repr(VerdictStatus.OK) == "'ok'"  # so SimulationResult's repr reads as before
