@@ -1,7 +1,7 @@
 """The implicit law as a user's own 1 kHz loop calls it: clocks, a dropout, a bad sample, two threads.
 
 The controller is called through ``compute_from_velocity(q, v, t)`` from a plain loop around the
-library's plant (``pbsmc_robot.simulation.Plant``, 5 kHz, ZOH), with the implicit law of
+library's plant (``pbsmc_robot.simulation.PinocchioStepper``, 5 kHz, ZOH), with the implicit law of
 docs/math.md (symmetric factor, ``K = 3 M(q0)^1/2``, ``NormPotential(5, 1, 2)``, alpha = 0.3) and a
 matched step of 3% of the effort limits from t = 1 s; RMSE over t >= 1.5 s. It prints:
 
@@ -29,7 +29,7 @@ import scipy.linalg
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_joint_trajectory
-from pbsmc_robot.simulation import Plant, StepDisturbance
+from pbsmc_robot.simulation import PinocchioStepper, StepDisturbance
 
 H = 1e-3
 
@@ -46,7 +46,7 @@ def make_controller(robot: pr.RobotModel, trajectory, **options) -> pr.PBSMCCont
 
 def run_loop(robot, controller, times, duration, dropout=None, t_offset=0.0):
     """A user's loop: ``times(k)`` is the k-th call's clock reading (None: a missed cycle, torque held)."""
-    plant = Plant(robot, H / 5, matched=StepDisturbance(0.03 * robot.effort_limit, 1.0))
+    plant = PinocchioStepper(robot, H / 5, matched=StepDisturbance(0.03 * robot.effort_limit, 1.0))
     q, v = controller.trajectory(t_offset)[0].copy(), np.zeros(robot.nv)
     sample = (q, v)
     taus, errors, tau = [], [], None

@@ -30,7 +30,7 @@ CPython). Before the clock starts, ``warm_up`` calls the controller once and res
 call's loading of compiled kernels is not the first cycle's overrun.
 
 * **Observer** (optional, ``observer=``, docs/observer.md "In your own loop"): every fresh sample's q
-  goes through a running :class:`~pbsmc_robot.observers.StateEstimator` at the present
+  goes through a running :class:`~pbsmc_robot.observers.ObserverRunner` at the present
   ``t + L`` (its estimate is of the present), reset from the run's first fresh sample (q and v), and
   the controller is called as ``compute(q_hat, p_hat, t + L)`` (``"predict"``) or on the estimate at
   the sample's time, ``compute(q_s, p_s, t)`` (``"sample"``), the simulator's route with an
@@ -65,9 +65,9 @@ from pbsmc_robot.loop_records import (
     StalePolicy,
 )
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.observers.estimator import EstimatorDescription, StateEstimator
+from pbsmc_robot.observers.estimator import Observer, ObserverRunner
 from pbsmc_robot.observers.prediction import LatencyRule
-from pbsmc_robot.observers.state import as_state_observer
+from pbsmc_robot.observers.state import as_observer
 
 ReadState = Callable[[], Sequence[Any]]
 """``read_state() -> (q (nq,), v (nv,), t)`` or ``(q, v, t, seq)``: the latest sample, without blocking."""
@@ -173,12 +173,12 @@ class ControlLoop:
         late = faults.late_tolerance
         self.late_tolerance = LATE_FRACTION * self.period if late is None else _seconds("late_tolerance", late, 0.0)
         self.robot: RobotModel = robot
-        self.observer: EstimatorDescription | None = as_state_observer(measurement.observer)
+        self.observer: Observer | None = as_observer(measurement.observer)
         """The observer's description (None: none)."""
         self.delay_periods = _count("delay_periods", measurement.delay_periods)
         self.latency = LatencyRule(robot, measurement.latency_policy, self.delay_periods, self.period)
         """The latency rule (its ``policy`` and ``latency``, s)."""
-        self._estimator: StateEstimator | None = None
+        self._estimator: ObserverRunner | None = None
         if self.observer is not None:
             if not callable(getattr(controller, "compute", None)):
                 raise ParameterError(
@@ -198,7 +198,7 @@ class ControlLoop:
 
     # ---------------------------------------------------------------- public
     @property
-    def estimator(self) -> StateEstimator | None:
+    def estimator(self) -> ObserverRunner | None:
         """The running estimator (None without ``observer=``): ``q_hat``, ``p_hat``, ``v_hat`` (the eso's ``d_hat``).
 
         Reset at every run's first fresh sample; between cycles its estimate (``q_hat``, ...) is of

@@ -19,7 +19,7 @@ import numpy as np
 from pbsmc_robot._enum import TextEnum
 
 if TYPE_CHECKING:
-    from pbsmc_robot.observers.estimator import EstimatorDescription
+    from pbsmc_robot.observers.estimator import Observer
 
 STALE_WINDOW = 0.02
 """Default stale window, s: ``max_stale_cycles`` defaults to this many seconds of cycles (20 at 1 kHz)."""
@@ -121,7 +121,7 @@ class LoopMeasurement:
 
     delay_periods: int = 0
     latency_policy: str | None = None
-    observer: EstimatorDescription | str | None = None
+    observer: Observer | str | None = None
 
 
 class LoopStopReason(TextEnum):

@@ -283,9 +283,9 @@ def _check(args: argparse.Namespace) -> float:
 def _check_observer(name: str, rate: float) -> None:
     """Refuse an unknown observer, or one whose bandwidth is too high for the control rate (ParameterError)."""
     from pbsmc_robot.exceptions import ParameterError
-    from pbsmc_robot.observers import as_state_observer
+    from pbsmc_robot.observers import as_observer
 
-    observer = as_state_observer(name)
+    observer = as_observer(name)
     if observer is not None:
         try:
             observer.gains_at(1.0 / rate)  # the eso's bound on w_o h; the kinematic's admit any (docs/observer.md)

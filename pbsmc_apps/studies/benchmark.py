@@ -293,7 +293,7 @@ def time_observer(
 ) -> ObserverTiming:
     """Time one control step of the running observer :data:`OBSERVER_NAME` on ``robot`` (default: Panda).
 
-    A step is what the measurement chain does each period (``MeasurementChain.read``'s observer
+    A step is what the measurement chain does each period (``MeasurementRunner.read``'s observer
     stage and ``commanded``): ``observe(q_meas)``, then ``command(tau)``. The measured q
     alternates between two samples 1e-6 rad apart near the neutral pose (a loop's samples
     change), the torque is gravity there (the estimate stays near rest). With the default delay

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.simulation.engines import SimulatedPlant, plant_from_shortcuts
+from pbsmc_robot.simulation.engines import Plant, plant_from_shortcuts
 from pbsmc_robot.simulation.measurement import Measurement
 
 PLANT_OPTIONS = ("integrator", "plant_rate", "scipy_method", "rtol", "atol", "mujoco_integrator", "mujoco_options")
@@ -31,7 +31,7 @@ def plant_and_measurement(
     engine: str | None = None,
     saturate: bool = False,
     **options: Any,
-) -> tuple[SimulatedPlant, Measurement]:
+) -> tuple[Plant, Measurement]:
     """The plant and the measurement of a run described by flat options.
 
     Args:

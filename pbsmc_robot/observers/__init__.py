@@ -2,24 +2,24 @@
 
 * :class:`StateObserver`: the frozen description (``bandwidth`` w_o), given to
   :class:`~pbsmc_robot.simulation.Measurement` (``observer=``);
-* :class:`MomentumObserver`: the running extended-state observer of one run (q, p and a joint
+* :class:`StateObserverRunner`: the running extended-state observer of one run (q, p and a joint
   disturbance d, triple error pole at w_o, the sensor's delay predicted over with the model);
-* :class:`KinematicObserver` / :class:`KinematicEstimator`: the model-free one (a steady-state
+* :class:`KinematicObserver` / :class:`KinematicObserverRunner`: the model-free one (a steady-state
   Kalman filter of q, v, a per joint on a white-jerk model, the delay predicted over with
   kinematics only; :func:`kinematic_gains`);
-* :class:`EstimatorDescription`: what both descriptions are (``start``, ``bandwidth_at``, ``gains_at``);
-  :class:`StateEstimator`: the runner interface both running estimators have (with
+* :class:`Observer`: what both descriptions are (``start``, ``bandwidth_at``, ``gains_at``);
+  :class:`ObserverRunner`: the runner interface both running estimators have (with
   ``sample_estimate``, ``snapshot`` and ``restore``);
 * :data:`OBSERVERS`: the named ones (``"none"``, ``"eso"``, ``"kinematic"``); :func:`observer_gains`;
 * :class:`LatencyRule` (:mod:`.prediction`): which state and time a controller is given for a
   delayed sample, the sample's own (``"sample"``) or predicted to the torque's (``"predict"``).
 """
 
-from pbsmc_robot.observers.estimator import EstimatorDescription, StateEstimator
+from pbsmc_robot.observers.estimator import Observer, ObserverRunner
 from pbsmc_robot.observers.kinematic import (
     DEFAULT_KINEMATIC_ORDER,
-    KinematicEstimator,
     KinematicObserver,
+    KinematicObserverRunner,
     kinematic_gains,
 )
 from pbsmc_robot.observers.prediction import (
@@ -31,9 +31,9 @@ from pbsmc_robot.observers.prediction import (
 from pbsmc_robot.observers.state import (
     MAX_BANDWIDTH_PERIOD,
     OBSERVERS,
-    MomentumObserver,
     StateObserver,
-    as_state_observer,
+    StateObserverRunner,
+    as_observer,
     observer_gains,
 )
 
@@ -43,14 +43,14 @@ __all__ = [
     "LATENCY_POLICIES",
     "MAX_BANDWIDTH_PERIOD",
     "OBSERVERS",
-    "EstimatorDescription",
-    "KinematicEstimator",
+    "Observer",
+    "KinematicObserverRunner",
     "KinematicObserver",
     "LatencyRule",
-    "MomentumObserver",
-    "StateEstimator",
+    "StateObserverRunner",
+    "ObserverRunner",
     "StateObserver",
-    "as_state_observer",
+    "as_observer",
     "kinematic_gains",
     "latency_policy",
     "observer_gains",

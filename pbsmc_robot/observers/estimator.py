@@ -1,18 +1,18 @@
 """What every state estimator of :mod:`pbsmc_robot.observers` is: its description and its running interface.
 
-* :class:`EstimatorDescription`: the frozen description (picklable, comparable) that
+* :class:`Observer`: the frozen description (picklable, comparable) that
   :class:`~pbsmc_robot.simulation.Measurement` (``observer=``) and
-  :class:`~pbsmc_robot.loop.ControlLoop` take; :meth:`EstimatorDescription.start` runs it.
+  :class:`~pbsmc_robot.loop.ControlLoop` take; :meth:`Observer.start` runs it.
   :class:`~pbsmc_robot.observers.StateObserver` (the model-based ``"eso"``) and
   :class:`~pbsmc_robot.observers.KinematicObserver` (the model-free ``"kinematic"``) are its two.
-* :class:`StateEstimator`: the running estimator of one run. The measurement chain and the loop
-  drive it through these calls only: :meth:`StateEstimator.reset` at a run's first sample, then
-  every period :meth:`StateEstimator.observe` and :meth:`StateEstimator.command` (or, in a real
-  loop, :meth:`StateEstimator.command_stale` after a stale sample); the latency rule reads the
-  present estimate or :attr:`StateEstimator.sample_estimate`; the sampled-loop check its
-  :meth:`StateEstimator.snapshot` and :meth:`StateEstimator.restore`
-  (:mod:`pbsmc_robot.state_vector`). :class:`~pbsmc_robot.observers.MomentumObserver` and
-  :class:`~pbsmc_robot.observers.KinematicEstimator` satisfy it.
+* :class:`ObserverRunner`: the running estimator of one run. The measurement chain and the loop
+  drive it through these calls only: :meth:`ObserverRunner.reset` at a run's first sample, then
+  every period :meth:`ObserverRunner.observe` and :meth:`ObserverRunner.command` (or, in a real
+  loop, :meth:`ObserverRunner.command_stale` after a stale sample); the latency rule reads the
+  present estimate or :attr:`ObserverRunner.sample_estimate`; the sampled-loop check its
+  :meth:`ObserverRunner.snapshot` and :meth:`ObserverRunner.restore`
+  (:mod:`pbsmc_robot.state_vector`). :class:`~pbsmc_robot.observers.StateObserverRunner` and
+  :class:`~pbsmc_robot.observers.KinematicObserverRunner` satisfy it.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from pbsmc_robot.model import RobotModel
 
 
-class StateEstimator(Protocol):
+class ObserverRunner(Protocol):
     """A running estimate of the present ``(q, p)`` from delayed encoder readings (docs/observer.md).
 
     Attributes:
@@ -91,11 +91,11 @@ class StateEstimator(Protocol):
 
 
 @dataclass(frozen=True, kw_only=True)
-class EstimatorDescription(ABC):
+class Observer(ABC):
     """The description of a state estimator (module docstring): what a run starts, at any period."""
 
     @abstractmethod
-    def start(self, robot: RobotModel, period: float, delay_periods: int = 0) -> StateEstimator:
+    def start(self, robot: RobotModel, period: float, delay_periods: int = 0) -> ObserverRunner:
         """The running estimator of one run on ``robot`` (the controller's model) at ``period`` s.
 
         ``delay_periods``: the sensor's delay n (a reading is of the sample n periods ago).
@@ -121,4 +121,4 @@ class EstimatorDescription(ABC):
         """
 
 
-__all__ = ["EstimatorDescription", "StateEstimator"]
+__all__ = ["Observer", "ObserverRunner"]

@@ -43,7 +43,7 @@ that chose it is in docs/observer.md, "Under model error".
 
 **Delay.** A reading at step k is the sample of step ``k - n``: the estimate is kept (and
 corrected) at the sample's time, then predicted to the present with ``F^n`` (kinematics only:
-no torque, no model). **Real timestamps** (:meth:`KinematicEstimator.observe` with ``t``): the
+no torque, no model). **Real timestamps** (:meth:`KinematicObserverRunner.observe` with ``t``): the
 reading at ``t`` is of ``s = t - n h``; the kept estimate is predicted over the measured interval
 ``dt`` (``F(dt)``) and corrected at ``s`` with the gains of ``lambda = (w_o dt)^order`` (the same
 continuous bandwidth); an interval within ``1e-9 h`` of h is h, one within ``1e-9 h`` of zero is
@@ -51,8 +51,8 @@ no new sample (a repeated ``t``: no correction); a ``t`` before the last one is 
 
 The momentum interface is ``p_hat = M(q_hat) v_hat`` with the controller's model (CRBA): the
 model enters nothing else, so q_hat and v_hat are the same whatever the model. The commanded
-torques are accepted (:meth:`KinematicEstimator.command`, the calls of
-:class:`~pbsmc_robot.observers.MomentumObserver`) and used for nothing.
+torques are accepted (:meth:`KinematicObserverRunner.command`, the calls of
+:class:`~pbsmc_robot.observers.StateObserverRunner`) and used for nothing.
 
 Units: SI; q ``(nq,)``, v ``(nv,)`` rad/s, a ``(nv,)`` rad/s^2 (zero at order 2), p ``(nv,)`` N m s.
 
@@ -77,7 +77,7 @@ from scipy.optimize import brentq
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.observers.estimator import EstimatorDescription
+from pbsmc_robot.observers.estimator import Observer
 from pbsmc_robot.observers.state import SAME_INTERVAL, _bandwidth, _period
 from pbsmc_robot.state_vector import StateSnapshot, check_size
 
@@ -128,10 +128,10 @@ def _gains(w_h: float, h: float, order: int) -> tuple[float, float, float]:
 
 
 @dataclass(frozen=True, kw_only=True)
-class KinematicObserver(EstimatorDescription):
+class KinematicObserver(Observer):
     """The description of the model-free kinematic estimator (picklable); :meth:`start` runs it.
 
-    An :class:`~pbsmc_robot.observers.EstimatorDescription`, as the model-based
+    An :class:`~pbsmc_robot.observers.Observer`, as the model-based
     :class:`~pbsmc_robot.observers.StateObserver` is, so every place that takes one
     (``Measurement(observer=...)``, ``LoopMeasurement(observer=...)``, the named table) takes it.
 
@@ -168,19 +168,19 @@ class KinematicObserver(EstimatorDescription):
         """
         return kinematic_gains(self.bandwidth_at(period), period, self.order)
 
-    def start(self, robot: RobotModel, period: float, delay_periods: int = 0) -> KinematicEstimator:
+    def start(self, robot: RobotModel, period: float, delay_periods: int = 0) -> KinematicObserverRunner:
         """The running estimator of one run on ``robot`` (used only for ``p = M v``) at period ``period`` s.
 
         Raises:
             ParameterError: A bad robot, period or delay.
         """
-        return KinematicEstimator(robot, period, self.bandwidth_at(period), delay_periods, self.order)
+        return KinematicObserverRunner(robot, period, self.bandwidth_at(period), delay_periods, self.order)
 
 
 _State = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-class KinematicEstimator:
+class KinematicObserverRunner:
     """The running kinematic estimator: :meth:`observe` (then :meth:`command`, ignored) every period.
 
     Attributes:
@@ -281,7 +281,7 @@ class KinematicEstimator:
 
         The time ``delay_periods`` periods before the present: the state the last :meth:`observe`
         corrected with its reading (before any correction: the state of :meth:`reset`), as
-        :attr:`~pbsmc_robot.observers.MomentumObserver.sample_estimate`. Without a delay it is the
+        :attr:`~pbsmc_robot.observers.StateObserverRunner.sample_estimate`. Without a delay it is the
         present estimate (``q_hat``, ``p_hat``).
 
         Raises:
@@ -441,7 +441,7 @@ class KinematicEstimator:
 __all__ = [
     "DEFAULT_KINEMATIC_ORDER",
     "ORDERS",
-    "KinematicEstimator",
+    "KinematicObserverRunner",
     "KinematicObserver",
     "kinematic_gains",
 ]

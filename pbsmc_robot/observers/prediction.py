@@ -19,13 +19,13 @@ policies (:data:`LATENCY_POLICIES`):
   5e-7 s^2 times a at 1 ms, about 1e-6 rad at the default trajectories' few rad/s^2, below the
   tracking errors of docs/simulation.md, and the only acceleration a velocity-only rule has is the
   difference of the filtered velocity, whose encoder noise times L is larger). With a state
-  estimator (:class:`~pbsmc_robot.observers.StateEstimator`, which already predicts over the
-  delay: :class:`~pbsmc_robot.observers.MomentumObserver` with the model and the torques
-  commanded, :class:`~pbsmc_robot.observers.KinematicEstimator` with kinematics alone), its
+  estimator (:class:`~pbsmc_robot.observers.ObserverRunner`, which already predicts over the
+  delay: :class:`~pbsmc_robot.observers.StateObserverRunner` with the model and the torques
+  commanded, :class:`~pbsmc_robot.observers.KinematicObserverRunner` with kinematics alone), its
   estimate of the present, at :math:`t_a`.
 
 With an estimator and ``"sample"`` the controller gets its corrected estimate at the sample's
-time (:attr:`~pbsmc_robot.observers.StateEstimator.sample_estimate`) at :math:`t_s`.
+time (:attr:`~pbsmc_robot.observers.ObserverRunner.sample_estimate`) at :math:`t_s`.
 With :math:`L = 0` both policies give the sample itself.
 """
 
@@ -39,7 +39,7 @@ import pinocchio as pin
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.observers.estimator import StateEstimator
+from pbsmc_robot.observers.estimator import ObserverRunner
 
 LATENCY_POLICIES = ("sample", "predict")
 """How a controller handles a sample's latency (module docstring)."""
@@ -114,12 +114,12 @@ class LatencyRule:
         q_now = pin.integrate(self._model, as_vector(q, "q", self._nq), self.latency * as_vector(v, "v", self._nv))
         return q_now, v, t_sample + self.latency
 
-    def observed(self, observer: StateEstimator, t_sample: float) -> tuple[np.ndarray, np.ndarray, float]:
+    def observed(self, observer: ObserverRunner, t_sample: float) -> tuple[np.ndarray, np.ndarray, float]:
         """What the controller gets after ``observer.observe`` read a sample of ``t_sample`` s: ``(q, p, t)``.
 
         ``"predict"``: the estimator's estimate of the present ``(q_hat, p_hat)`` at ``t_s + L``;
         ``"sample"``: its estimate at the sample's time (``sample_estimate``) at ``t_s``. Any
-        :class:`~pbsmc_robot.observers.StateEstimator` (``"eso"`` or ``"kinematic"``).
+        :class:`~pbsmc_robot.observers.ObserverRunner` (``"eso"`` or ``"kinematic"``).
         """
         if self.policy == "predict":
             return observer.q_hat, observer.p_hat, t_sample + self.latency

@@ -40,9 +40,9 @@ predicts over the ``n`` periods with the torques commanded in them (kept), so th
 returns is of the present (a Smith-predictor-like structure; the error dynamics are not changed
 by the delay, only the model error's effect over the ``n`` predicted periods).
 
-**Real timestamps** (:meth:`MomentumObserver.observe` with ``t``, a real loop's samples): the
+**Real timestamps** (:meth:`StateObserverRunner.observe` with ``t``, a real loop's samples): the
 reading at ``t`` is of the time ``s = t - n h``; the torques commanded are held from the time of
-the observe they follow until the next one (or, for :meth:`MomentumObserver.command_stale`, from
+the observe they follow until the next one (or, for :meth:`StateObserverRunner.command_stale`, from
 one period after the previous torque). The estimate is predicted over the measured intervals
 (steps of at most ``h``), and corrected at ``s`` only when ``s`` is after the last corrected time,
 with the gains of that interval ``dt`` (:func:`observer_gains` at ``h = dt``: the triple pole
@@ -72,7 +72,7 @@ from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.observers.balance import momentum_balance
-from pbsmc_robot.observers.estimator import EstimatorDescription
+from pbsmc_robot.observers.estimator import Observer
 from pbsmc_robot.state_vector import StateSnapshot, check_size
 
 MAX_BANDWIDTH_PERIOD = 0.5
@@ -135,10 +135,10 @@ SAME_INTERVAL = 1e-9
 
 
 @dataclass(frozen=True, kw_only=True)
-class StateObserver(EstimatorDescription):
+class StateObserver(Observer):
     """The description of an extended-state observer (picklable, comparable); :meth:`start` runs it.
 
-    The model-based :class:`~pbsmc_robot.observers.EstimatorDescription` (``"eso"``).
+    The model-based :class:`~pbsmc_robot.observers.Observer` (``"eso"``).
 
     Attributes:
         bandwidth: w_o, rad/s: a triple pole of every joint's estimation error (module docstring).
@@ -152,13 +152,13 @@ class StateObserver(EstimatorDescription):
     def __post_init__(self) -> None:
         object.__setattr__(self, "bandwidth", _bandwidth(self.bandwidth))
 
-    def start(self, robot: RobotModel, period: float, delay_periods: int = 0) -> MomentumObserver:
+    def start(self, robot: RobotModel, period: float, delay_periods: int = 0) -> StateObserverRunner:
         """The running observer of one run on ``robot`` (the controller's model) at period ``period`` s.
 
         Raises:
             ParameterError: A bad period or delay, or ``bandwidth * period`` beyond :data:`MAX_BANDWIDTH_PERIOD`.
         """
-        return MomentumObserver(robot, period, self.bandwidth, delay_periods)
+        return StateObserverRunner(robot, period, self.bandwidth, delay_periods)
 
     def bandwidth_at(self, period: float) -> float:
         """w_o (rad/s) at any control period: :attr:`bandwidth`.
@@ -178,7 +178,7 @@ class StateObserver(EstimatorDescription):
         return observer_gains(self.bandwidth, period)
 
 
-class MomentumObserver:
+class StateObserverRunner:
     """The running observer (:class:`StateObserver.start`): :meth:`observe` then :meth:`command`, every period.
 
     Attributes:
@@ -522,7 +522,7 @@ class MomentumObserver:
         self._timed = False if self._calls else None
 
 
-class _ObserverTable(Mapping[str, "EstimatorDescription | None"]):
+class _ObserverTable(Mapping[str, "Observer | None"]):
     """The named observers (read-only), built on first use.
 
     Lazily, since :mod:`pbsmc_robot.observers.kinematic` builds on this module's
@@ -530,9 +530,9 @@ class _ObserverTable(Mapping[str, "EstimatorDescription | None"]):
     """
 
     def __init__(self) -> None:
-        self._table: Mapping[str, EstimatorDescription | None] | None = None
+        self._table: Mapping[str, Observer | None] | None = None
 
-    def _entries(self) -> Mapping[str, EstimatorDescription | None]:
+    def _entries(self) -> Mapping[str, Observer | None]:
         if self._table is None:
             from pbsmc_robot.observers.kinematic import KinematicObserver
 
@@ -541,7 +541,7 @@ class _ObserverTable(Mapping[str, "EstimatorDescription | None"]):
             )
         return self._table
 
-    def __getitem__(self, name: str) -> EstimatorDescription | None:
+    def __getitem__(self, name: str) -> Observer | None:
         return self._entries()[name]
 
     def __iter__(self) -> Iterator[str]:
@@ -554,19 +554,19 @@ class _ObserverTable(Mapping[str, "EstimatorDescription | None"]):
         return f"OBSERVERS({dict(self._entries())!r})"
 
 
-OBSERVERS: Mapping[str, EstimatorDescription | None] = _ObserverTable()
+OBSERVERS: Mapping[str, Observer | None] = _ObserverTable()
 """The named observers (read-only): ``"none"`` (no observer), ``"eso"`` (the model-based
 extended-state observer, w_o = 150 rad/s) and ``"kinematic"`` (the model-free kinematic
 estimator, :class:`~pbsmc_robot.observers.kinematic.KinematicObserver`); docs/observer.md."""
 
 
-def as_state_observer(observer: EstimatorDescription | str | None) -> EstimatorDescription | None:
-    """An :class:`~pbsmc_robot.observers.EstimatorDescription` (or None) from one, a name of :data:`OBSERVERS`, or None.
+def as_observer(observer: Observer | str | None) -> Observer | None:
+    """An :class:`~pbsmc_robot.observers.Observer` (or None) from one, a name of :data:`OBSERVERS`, or None.
 
     Raises:
         ParameterError: An unknown name or another type.
     """
-    if observer is None or isinstance(observer, EstimatorDescription):
+    if observer is None or isinstance(observer, Observer):
         return observer
     if isinstance(observer, str):
         try:
@@ -581,8 +581,8 @@ def as_state_observer(observer: EstimatorDescription | str | None) -> EstimatorD
 __all__ = [
     "MAX_BANDWIDTH_PERIOD",
     "OBSERVERS",
-    "MomentumObserver",
+    "StateObserverRunner",
     "StateObserver",
-    "as_state_observer",
+    "as_observer",
     "observer_gains",
 ]

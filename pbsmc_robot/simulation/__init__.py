@@ -1,6 +1,6 @@
 """Closed-loop simulation of a controller on a plant object (Pinocchio's, MuJoCo's, or a user's).
 
-* :func:`simulate`: zero-order-hold controller on a :class:`SimulatedPlant`
+* :func:`simulate`: zero-order-hold controller on a :class:`Plant`
   (:mod:`pbsmc_robot.simulation.engines`): :class:`PinocchioPlant`, integrated on the manifold
   with the URDF damping implicit (:mod:`pbsmc_robot.simulation.plant`), or :class:`MujocoPlant` on
   the same URDF (:mod:`pbsmc_robot.simulation.mujoco_plant`, the ``mujoco`` extra); disturbances
@@ -25,7 +25,7 @@ See docs/simulation.md and docs/engines.md.
 from pbsmc_robot.mujoco_model import MUJOCO_INTEGRATORS, MujocoOptions
 from pbsmc_robot.observers import OBSERVERS, StateObserver
 from pbsmc_robot.simulation.disturbances import Disturbances, SineDisturbance, StepDisturbance
-from pbsmc_robot.simulation.engines import PLANT_ENGINES, SimulatedPlant
+from pbsmc_robot.simulation.engines import PLANT_ENGINES, Plant
 from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, real_loop_faults
 from pbsmc_robot.simulation.friction import JointFriction
 from pbsmc_robot.simulation.inertia_error import draw_link_inertias, perturb_inertia
@@ -33,9 +33,9 @@ from pbsmc_robot.simulation.measurement import Measurement
 from pbsmc_robot.simulation.metrics import SimulationMetrics, compute_metrics
 from pbsmc_robot.simulation.model_error import PerturbedModel, perturbed_model
 from pbsmc_robot.simulation.mujoco_plant import MujocoPlant
-from pbsmc_robot.simulation.plant import INTEGRATORS, PinocchioPlant, Plant
+from pbsmc_robot.simulation.plant import INTEGRATORS, PinocchioPlant, PinocchioStepper
 from pbsmc_robot.simulation.result import STATUSES, SimulationResult
-from pbsmc_robot.simulation.sensors import SENSOR_PRESETS, Sensor, SensorModel, sensor_preset
+from pbsmc_robot.simulation.sensors import SENSOR_PRESETS, Sensor, SensorRunner, sensor_preset
 from pbsmc_robot.simulation.simulator import (
     CONTROLLER_ERROR_POLICIES,
     FEEDBACKS,
@@ -65,8 +65,8 @@ __all__ = [
     "PositionLimits",
     "real_loop_faults",
     "SENSOR_PRESETS",
+    "SensorRunner",
     "Sensor",
-    "SensorModel",
     "sensor_preset",
     "FEEDBACKS",
     "INTEGRATORS",
@@ -76,9 +76,9 @@ __all__ = [
     "Finding",
     "MujocoOptions",
     "MujocoPlant",
-    "Plant",
+    "PinocchioStepper",
     "RunVerdict",
-    "SimulatedPlant",
+    "Plant",
     "SimulationMetrics",
     "SimulationResult",
     "SineDisturbance",

@@ -4,7 +4,7 @@ A disturbance is a simulation input: ``simulate(..., disturbances=Disturbances(d
 ``d_m(t, q, p)`` (N m) to :math:`\dot p` and ``d_um(t, q, p)`` (rad/s) to :math:`\dot q`. The classes
 here are frozen dataclasses of arrays and numbers, so they pickle to worker processes.
 :class:`Disturbances` is the pair a plant is given at the start of each run
-(:meth:`SimulatedPlant.reset <pbsmc_robot.simulation.SimulatedPlant.reset>`).
+(:meth:`Plant.reset <pbsmc_robot.simulation.Plant.reset>`).
 """
 
 from __future__ import annotations

@@ -1,16 +1,16 @@
 r"""What :func:`~pbsmc_robot.simulation.simulate` needs of a plant, and the registry of the library's engines.
 
 A plant is an object: ``simulate(controller, duration, plant=...)`` takes anything with the
-members of :class:`SimulatedPlant`. The library's are :class:`~pbsmc_robot.simulation.PinocchioPlant`
+members of :class:`Plant`. The library's are :class:`~pbsmc_robot.simulation.PinocchioPlant`
 (its own integration of Pinocchio's dynamics) and :class:`~pbsmc_robot.simulation.MujocoPlant`
 (MuJoCo on the same URDF). The simulator owns the state :math:`(q, v)` and the clock; the plant
 only advances a state it is given, so a plant holds nothing a run can leak into the next one
-beyond what :meth:`SimulatedPlant.reset` sets up.
+beyond what :meth:`Plant.reset` sets up.
 
 :data:`PLANT_ENGINES` names the library's engines for :func:`plant_from_shortcuts` (the plant of
 an engine name and its options, which the command line's ``--engine`` builds through) and for the
 ``--engine`` choices of ``pbsmc simulate``. A new engine is a new class (its own module) with the members of
-:class:`SimulatedPlant`; to reach it by name, one entry here and a ``from_shortcuts`` class method
+:class:`Plant`; to reach it by name, one entry here and a ``from_shortcuts`` class method
 (:class:`RegisteredEngine`). ``simulate`` is not edited (docs/engines.md, "A new engine").
 """
 
@@ -31,7 +31,7 @@ from pbsmc_robot.simulation.disturbances import Disturbances
 
 
 @runtime_checkable
-class SimulatedPlant(Protocol):
+class Plant(Protocol):
     """What :func:`~pbsmc_robot.simulation.simulate` needs of a plant (docs/engines.md, "The plant protocol").
 
     :class:`~pbsmc_robot.simulation.PinocchioPlant` and :class:`~pbsmc_robot.simulation.MujocoPlant`
@@ -48,7 +48,7 @@ class SimulatedPlant(Protocol):
         rate: The plant's integration rate of the run set up by the last :meth:`reset`, Hz
             (``nan``: adaptive); recorded as ``result.plant_rate``.
 
-    Two optional members (the library's plants have them, :class:`SteppedPlant`): ``torque_limit``,
+    Two optional members (the library's plants have them, :class:`StepperBackedPlant`): ``torque_limit``,
     the actuators' limits ``(nv,)`` N m or None (the torque is clipped to them, the hits counted, and
     they are the verdict's effort limits; None: no saturation, the verdict checks ``robot.effort_limit``),
     and ``max_velocity``, the divergence bound, rad/s (a velocity beyond it, or a non-finite state,
@@ -86,14 +86,14 @@ class SimulatedPlant(Protocol):
 
 
 PLANT_MEMBERS = ("robot", "integrator", "rate", "reset", "momentum", "advance")
-"""The members of :class:`SimulatedPlant` that :func:`check_plant` asks for."""
+"""The members of :class:`Plant` that :func:`check_plant` asks for."""
 
 
 class RegisteredEngine(Protocol):
     """A plant class reachable by name (:data:`PLANT_ENGINES`): it maps the keyword shortcuts onto itself."""
 
     @classmethod
-    def from_shortcuts(cls, arm: RobotModel, model: RobotModel, options: Mapping[str, Any]) -> SimulatedPlant:
+    def from_shortcuts(cls, arm: RobotModel, model: RobotModel, options: Mapping[str, Any]) -> Plant:
         """The plant of ``model`` (``arm``, or a copy with model error) from the shortcuts given to ``simulate``.
 
         ``options`` holds only the options the caller gave (``integrator``, ``plant_rate``,
@@ -129,12 +129,12 @@ DEFAULT_PLANT_OVERSAMPLING = 5
 """Plant steps per control period when ``plant_rate`` is not given."""
 
 
-class SteppedPlant:
+class StepperBackedPlant:
     """The run-time half shared by the library's plants: a per-run stepper set up by ``reset``.
 
     A subclass's ``reset`` sets ``self._stepper`` (an object with ``momentum(q, v)`` and
     ``advance(t, q, v, tau, substeps)``) and ``self.substeps``; this class answers
-    :meth:`momentum` and :meth:`advance` of the :class:`SimulatedPlant` protocol from it. Its
+    :meth:`momentum` and :meth:`advance` of the :class:`Plant` protocol from it. Its
     constructor sets the actuators' ``torque_limit`` and the ``max_velocity`` bound
     (:meth:`_set_actuators`).
     """
@@ -218,7 +218,7 @@ def engine_class(engine: str) -> type[RegisteredEngine]:
 
 def plant_from_shortcuts(
     engine: str | None, arm: RobotModel, model: RobotModel | None, options: Mapping[str, Any]
-) -> SimulatedPlant:
+) -> Plant:
     """The plant of an engine name and its options: ``engine`` (default :data:`DEFAULT_ENGINE`) on ``model``.
 
     ``model`` defaults to ``arm``; ``options`` are the engine's (:meth:`RegisteredEngine.from_shortcuts`).
@@ -230,15 +230,13 @@ def plant_from_shortcuts(
     cls = engine_class(DEFAULT_ENGINE if engine is None else engine)
     plant_model = arm if model is None else model
     if not isinstance(plant_model, RobotModel):
-        raise ParameterError(
-            f"plant must be a RobotModel or a plant object (SimulatedPlant), got {type(plant_model).__name__}"
-        )
+        raise ParameterError(f"plant must be a RobotModel or a plant object (Plant), got {type(plant_model).__name__}")
     _check_joints(plant_model, arm)
     return cls.from_shortcuts(arm, plant_model, options)
 
 
-def check_plant(plant: object, arm: RobotModel) -> SimulatedPlant:
-    """``plant`` if it has the members of :class:`SimulatedPlant` and the arm's ``(nq, nv)``.
+def check_plant(plant: object, arm: RobotModel) -> Plant:
+    """``plant`` if it has the members of :class:`Plant` and the arm's ``(nq, nv)``.
 
     Raises:
         ParameterError: A member missing (the message names it) or a ``robot`` that is not a RobotModel.
@@ -247,12 +245,12 @@ def check_plant(plant: object, arm: RobotModel) -> SimulatedPlant:
     missing = [name for name in PLANT_MEMBERS if not hasattr(plant, name)]
     if missing:
         raise ParameterError(
-            f"plant must be a RobotModel or a plant object with {', '.join(PLANT_MEMBERS)} (SimulatedPlant, "
+            f"plant must be a RobotModel or a plant object with {', '.join(PLANT_MEMBERS)} (Plant, "
             f"docs/engines.md); {type(plant).__name__} has no {', '.join(missing)}"
         )
     for name in ("reset", "momentum", "advance"):
         if not callable(getattr(plant, name)):
-            raise ParameterError(f"the plant's {name} must be a method (SimulatedPlant)")
+            raise ParameterError(f"the plant's {name} must be a method (Plant)")
     model = plant.robot  # type: ignore[attr-defined]
     if not isinstance(model, RobotModel):
         raise ParameterError(f"the plant's robot must be a RobotModel, got {type(model).__name__}")

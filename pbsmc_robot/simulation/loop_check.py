@@ -49,7 +49,7 @@ import numpy as np
 from pbsmc_robot._json import jsonable
 from pbsmc_robot.exceptions import ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.observers.estimator import EstimatorDescription
+from pbsmc_robot.observers.estimator import Observer
 from pbsmc_robot.observers.prediction import latency_policy as checked_policy
 from pbsmc_robot.simulation.loop_linear import (
     DEFAULT_STEP,
@@ -60,7 +60,7 @@ from pbsmc_robot.simulation.loop_linear import (
     monodromy,
 )
 from pbsmc_robot.simulation.loop_map import SampledLoop
-from pbsmc_robot.simulation.sensors import SensorModel
+from pbsmc_robot.simulation.sensors import Sensor
 
 STABILIZING_GRID = tuple(2.0 ** (e / 2.0) for e in range(-12, 5))
 """Factors on the plant's torque deviation an unstable loop is tried at: 1/64 to 4 in steps of sqrt(2)."""
@@ -218,8 +218,8 @@ def check_loop(
     controller: Any,
     plants: Sequence[RobotModel] | None = None,
     *,
-    sensor: SensorModel | str | None = None,
-    observer: EstimatorDescription | str | None = None,
+    sensor: Sensor | str | None = None,
+    observer: Observer | str | None = None,
     feedback: str | None = None,
     times: Sequence[float] = DEFAULT_TIMES,
     window: int = DEFAULT_WINDOW,

@@ -35,20 +35,20 @@ import pinocchio as pin
 
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.observers.estimator import EstimatorDescription
+from pbsmc_robot.observers.estimator import Observer
 from pbsmc_robot.observers.prediction import LatencyRule
 from pbsmc_robot.simulation.disturbances import Disturbances
 from pbsmc_robot.simulation.measurement import Measurement, controller_sample
 from pbsmc_robot.simulation.plant import PinocchioPlant
-from pbsmc_robot.simulation.sensors import SensorModel, as_sensor_model
+from pbsmc_robot.simulation.sensors import Sensor, as_sensor
 from pbsmc_robot.state_vector import StateSnapshot, join_snapshots, split_values
 
 __all__ = ["SampledLoop", "unquantized"]
 
 
-def unquantized(sensor: SensorModel | str | None) -> SensorModel:
+def unquantized(sensor: Sensor | str | None) -> Sensor:
     """The sensor model without its encoder grid (same velocity source, filter and delay)."""
-    model = as_sensor_model(sensor)
+    model = as_sensor(sensor)
     return dataclasses.replace(model, counts_per_revolution=None, counts_per_metre=None)
 
 
@@ -87,8 +87,8 @@ class SampledLoop:
         controller: Any,
         plant: RobotModel | PinocchioPlant | None = None,
         *,
-        sensor: SensorModel | str | None = None,
-        observer: EstimatorDescription | str | None = None,
+        sensor: Sensor | str | None = None,
+        observer: Observer | str | None = None,
         feedback: str | None = None,
         latency_policy: str | None = None,
         quantize: bool = False,
@@ -100,7 +100,7 @@ class SampledLoop:
         for name in ("snapshot", "restore", "compute", "reset"):
             if not callable(getattr(controller, name, None)):
                 raise ParameterError(f"the controller ({type(controller).__name__}) has no {name}()")
-        full = as_sensor_model(sensor)
+        full = as_sensor(sensor)
         resolved = Measurement(sensor=full, feedback=feedback).feedback
         self.measurement = Measurement(sensor=full if quantize else unquantized(full), feedback=resolved,
                                        observer=observer, latency_policy=latency_policy)  # fmt: skip
@@ -154,7 +154,7 @@ class SampledLoop:
 
         ``t_sample`` (s) is the time of the sample the sensor delivers now (:meth:`sample_time`; ``simulate``
         stamps it ``(k - d) h``); the controller gets the state and time of :attr:`rule`, as in
-        :meth:`~pbsmc_robot.simulation.measurement.MeasurementChain.read`.
+        :meth:`~pbsmc_robot.simulation.measurement.MeasurementRunner.read`.
         """
         x = self.plant.momentum(q, v) if self._measured_p else v
         q_m, x_m = (q, x) if self.sensor is None else self.sensor.measure(q, x)

@@ -2,7 +2,7 @@ r"""The measurement chain: what the controller is given of the plant's true stat
 
 A :class:`Measurement` is a frozen description (picklable, comparable) of the whole chain, given
 to ``simulate(..., measurement=...)``. Its stages run
-in this order every control period (:meth:`MeasurementChain.read`), the order of a real arm:
+in this order every control period (:meth:`MeasurementRunner.read`), the order of a real arm:
 
 1. **Feedback**: the true ``(q, p)`` (``"momentum"``, the paper's state feedback, p from the
    plant's inertia) or ``(q, v)`` (``"velocity"``, the default with a sensor: encoders; the
@@ -14,7 +14,7 @@ in this order every control period (:meth:`MeasurementChain.read`), the order of
    skipped calls, stale samples of a dropout, one-sample velocity spikes.
 5. **Observer** (optional, :mod:`pbsmc_robot.observers`, docs/observer.md): an estimate of the
    present ``(q, p)`` from the measured q (the sensor's delay predicted over), the first sample's
-   velocity (its initial state) and the torque commanded (:meth:`MeasurementChain.commanded`,
+   velocity (its initial state) and the torque commanded (:meth:`MeasurementRunner.commanded`,
    called after every control call). With an observer the controller gets ``(q_hat, p_hat)``
    through ``compute`` (momentum feedback), whatever the sensor measures.
 6. **Latency** (:class:`~pbsmc_robot.observers.LatencyRule`, ``latency_policy``): the sample
@@ -42,11 +42,11 @@ import pinocchio as pin
 
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.observers.estimator import EstimatorDescription, StateEstimator
+from pbsmc_robot.observers.estimator import Observer, ObserverRunner
 from pbsmc_robot.observers.prediction import LatencyRule, latency_policy
-from pbsmc_robot.observers.state import as_state_observer
+from pbsmc_robot.observers.state import as_observer
 from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, as_loop_faults
-from pbsmc_robot.simulation.sensors import Sensor, SensorModel, as_sensor_model
+from pbsmc_robot.simulation.sensors import Sensor, SensorRunner, as_sensor
 
 FEEDBACKS = ("momentum", "velocity")
 """What the controller is given besides q: the plant's momentum p, or its velocity v."""
@@ -71,7 +71,7 @@ class Measurement:
     Keyword-only; the defaults are the exact state with momentum feedback and a perfect loop.
 
     Attributes:
-        sensor: A :class:`~pbsmc_robot.simulation.SensorModel` or a preset name (stored as the
+        sensor: A :class:`~pbsmc_robot.simulation.Sensor` or a preset name (stored as the
             model); default the ideal sensor (exact q and v, no delay).
         feedback: ``"momentum"`` or ``"velocity"`` (:data:`FEEDBACKS`); default ``"momentum"``
             with the ideal sensor, ``"velocity"`` with another (stored resolved).
@@ -83,7 +83,7 @@ class Measurement:
             :attr:`~pbsmc_robot.simulation.LoopFaults.is_none` value: a perfect loop (stored as None).
         observer: A :class:`~pbsmc_robot.observers.StateObserver` or
             :class:`~pbsmc_robot.observers.KinematicObserver` (an
-            :class:`~pbsmc_robot.observers.EstimatorDescription`), a name of
+            :class:`~pbsmc_robot.observers.Observer`), a name of
             :data:`~pbsmc_robot.observers.OBSERVERS` (stored as the description; ``"none"``: None) or
             None (default: the controller gets the measurement itself). With one, ``feedback`` is
             what the sensor stage gives the observer and the controller gets ``(q_hat, p_hat)``.
@@ -98,22 +98,22 @@ class Measurement:
             an unknown latency policy.
     """
 
-    sensor: SensorModel | str | None = None
+    sensor: Sensor | str | None = None
     feedback: str | None = None
     noise_q: Noise = 0.0
     noise_p: Noise = 0.0
     noise_v: Noise = 0.0
     seed: int | None = 0
     faults: LoopFaults | None = None
-    observer: EstimatorDescription | str | None = None
+    observer: Observer | str | None = None
     latency_policy: str | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "latency_policy", latency_policy(self.latency_policy))
         set_(self, "faults", as_loop_faults(self.faults))
-        set_(self, "observer", as_state_observer(self.observer))
-        sensor = as_sensor_model(self.sensor)
+        set_(self, "observer", as_observer(self.observer))
+        sensor = as_sensor(self.sensor)
         set_(self, "sensor", sensor)
         feedback = self.feedback
         if feedback is None:
@@ -131,9 +131,9 @@ class Measurement:
             raise ParameterError("noise_p applies to feedback='momentum'; with velocity feedback use noise_v")
 
     @property
-    def sensor_model(self) -> SensorModel:
-        """The sensor as a :class:`~pbsmc_robot.simulation.SensorModel` (never a name after construction)."""
-        assert isinstance(self.sensor, SensorModel)
+    def sensor_model(self) -> Sensor:
+        """The sensor as a :class:`~pbsmc_robot.simulation.Sensor` (never a name after construction)."""
+        assert isinstance(self.sensor, Sensor)
         return self.sensor
 
     @property
@@ -145,15 +145,15 @@ class Measurement:
         return self.feedback == "momentum" or self.observer is not None
 
     @property
-    def state_observer(self) -> EstimatorDescription | None:
-        """The observer as an :class:`~pbsmc_robot.observers.EstimatorDescription` (never a name after construction)."""
-        assert self.observer is None or isinstance(self.observer, EstimatorDescription)
+    def state_observer(self) -> Observer | None:
+        """The observer as an :class:`~pbsmc_robot.observers.Observer` (never a name after construction)."""
+        assert self.observer is None or isinstance(self.observer, Observer)
         return self.observer
 
     def start(
         self, robot: RobotModel, momentum_of: Any, dt: float, n_samples: int, rng: np.random.Generator
-    ) -> MeasurementChain:
-        """The chain of one run (:class:`MeasurementChain`).
+    ) -> MeasurementRunner:
+        """The chain of one run (:class:`MeasurementRunner`).
 
         Args:
             robot: The controller's arm (the noise on q is integrated on it; the sensor reads its joints).
@@ -167,17 +167,17 @@ class Measurement:
             ParameterError: A sensor meant for another rate, faults that fall after the run or on a
                 joint the arm does not have, an observer bandwidth too high for ``dt``.
         """
-        return MeasurementChain(self, robot, momentum_of, dt, n_samples, rng)
+        return MeasurementRunner(self, robot, momentum_of, dt, n_samples, rng)
 
 
-class MeasurementChain:
+class MeasurementRunner:
     """The measurement of one run (:meth:`Measurement.start`): call :meth:`read` once per control instant, in order.
 
     Attributes:
         measurement: The description.
         faults: The run's loop faults (None: a perfect loop).
         momentum_feedback: Whether ``read`` gives p (else v).
-        observer: The run's :class:`~pbsmc_robot.observers.StateEstimator` (None: none).
+        observer: The run's :class:`~pbsmc_robot.observers.ObserverRunner` (None: none).
     """
 
     def __init__(
@@ -200,9 +200,9 @@ class MeasurementChain:
         std_v = _noise(measurement.noise_v, "noise_v", nv)
         self._std_x = std_p if measured_p else std_v
         sensor = measurement.sensor_model
-        self._meter: Sensor | None = None if sensor.is_ideal else sensor.start(robot, dt)
+        self._meter: SensorRunner | None = None if sensor.is_ideal else sensor.start(robot, dt)
         observer = measurement.state_observer
-        self.observer: StateEstimator | None = (
+        self.observer: ObserverRunner | None = (
             None if observer is None else observer.start(robot, dt, sensor.delay_periods)
         )
         plan = None if self.faults is None else self.faults.schedule(n_samples, dt, nv)
@@ -263,7 +263,7 @@ class MeasurementChain:
 
 def controller_sample(
     rule: LatencyRule,
-    observer: StateEstimator | None,
+    observer: ObserverRunner | None,
     momentum: bool,
     first: bool,
     q: np.ndarray,
@@ -275,7 +275,7 @@ def controller_sample(
     With an observer: the observer (reset from this sample when ``first``: q and p, or q and v)
     reads q, and ``rule.observed`` gives its estimate and time. Without one: momentum feedback
     (``momentum``: no sensor, so no delay) gives the sample itself; velocity feedback goes through
-    ``rule.velocity_sample``. One rule for :meth:`MeasurementChain.read` and the sampled-loop check's
+    ``rule.velocity_sample``. One rule for :meth:`MeasurementRunner.read` and the sampled-loop check's
     loop map (:class:`~pbsmc_robot.simulation.loop_map.SampledLoop`).
 
     Returns:

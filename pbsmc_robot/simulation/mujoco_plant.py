@@ -1,7 +1,7 @@
-r"""The plant engine on MuJoCo: :class:`MujocoPlant` (a :class:`~pbsmc_robot.simulation.SimulatedPlant`).
+r"""The plant engine on MuJoCo: :class:`MujocoPlant` (a :class:`~pbsmc_robot.simulation.Plant`).
 
 :class:`MujocoPlant` is the ``"mujoco"`` engine of ``simulate(..., plant=...)``; each run it makes a
-:class:`MujocoStepper` (the same interface as :class:`~pbsmc_robot.simulation.plant.Plant`: a
+:class:`MujocoStepper` (the same interface as :class:`~pbsmc_robot.simulation.plant.PinocchioStepper`: a
 fixed step, ``advance`` over a number of steps).
 
 MuJoCo integrates :math:`M(q)\dot v + n(q, v) + D_0 v = \tau + d_m` on a model built from the
@@ -57,12 +57,17 @@ from pbsmc_robot.mujoco_model import (
     import_mujoco,
 )
 from pbsmc_robot.simulation.disturbances import Disturbances
-from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, SteppedPlant, plant_rate_value, substeps_per_period
+from pbsmc_robot.simulation.engines import (
+    DEFAULT_MAX_VELOCITY,
+    StepperBackedPlant,
+    plant_rate_value,
+    substeps_per_period,
+)
 from pbsmc_robot.simulation.plant import Disturbance, _call
 
 
-class MujocoPlant(SteppedPlant):
-    """MuJoCo as the plant engine (:class:`~pbsmc_robot.simulation.SimulatedPlant`), on the arm's URDF.
+class MujocoPlant(StepperBackedPlant):
+    """MuJoCo as the plant engine (:class:`~pbsmc_robot.simulation.Plant`), on the arm's URDF.
 
     ``simulate(controller, T, plant=MujocoPlant(controller.robot, "rk4"))`` runs the controller on MuJoCo's
     RK4. MuJoCo's model is built at each :meth:`reset` (its ``timestep`` is the plant step of that run's

@@ -61,21 +61,26 @@ from numpy.typing import ArrayLike
 from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.disturbances import Disturbance, Disturbances
-from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, SteppedPlant, plant_rate_value, substeps_per_period
+from pbsmc_robot.simulation.engines import (
+    DEFAULT_MAX_VELOCITY,
+    StepperBackedPlant,
+    plant_rate_value,
+    substeps_per_period,
+)
 from pbsmc_robot.simulation.friction import JointFriction, dry_friction_step, joint_friction
 from pbsmc_robot.state_vector import StateSnapshot, check_size
 
 INTEGRATORS = ("semi-implicit", "explicit", "scipy")
 """Names of the plant integrators (module docstring)."""
 
-__all__ = ["INTEGRATORS", "Disturbance", "IntegrationFailed", "PinocchioPlant", "Plant"]
+__all__ = ["INTEGRATORS", "Disturbance", "IntegrationFailed", "PinocchioPlant", "PinocchioStepper"]
 
 
 class IntegrationFailed(RuntimeError):
     """The adaptive integrator gave up; the simulator turns it into the result's status."""
 
 
-class Plant:
+class PinocchioStepper:
     """One simulated arm: its Pinocchio model, a private ``pin.Data`` and an integrator of fixed step.
 
     The stepper of :class:`PinocchioPlant` (which ``simulate`` runs), usable alone: ``advance``
@@ -253,11 +258,11 @@ class Plant:
         return pin.integrate(model, q0, y[:n]), y[n:].copy()
 
     def __repr__(self) -> str:
-        return f"Plant(robot={self.robot.name!r}, integrator={self.integrator!r}, step={self.step:g})"
+        return f"PinocchioStepper(robot={self.robot.name!r}, integrator={self.integrator!r}, step={self.step:g})"
 
 
-class PinocchioPlant(SteppedPlant):
-    """The library's own plant engine (a :class:`~pbsmc_robot.simulation.SimulatedPlant`): Pinocchio's dynamics.
+class PinocchioPlant(StepperBackedPlant):
+    """The library's own plant engine (a :class:`~pbsmc_robot.simulation.Plant`): Pinocchio's dynamics.
 
     ``simulate(controller, T, plant=PinocchioPlant(model, integrator="explicit"))`` runs the controller on
     ``model`` (its arm, or a copy with model error) integrated by the explicit scheme.
@@ -308,7 +313,7 @@ class PinocchioPlant(SteppedPlant):
         self.scipy_method, self.rtol, self.atol = scipy_method, rtol, atol
         self.rate = math.nan
         self.substeps = 0
-        self._stepper: Plant | None = None
+        self._stepper: PinocchioStepper | None = None
 
     @classmethod
     def from_shortcuts(cls, arm: RobotModel, model: RobotModel, options: Mapping[str, Any]) -> PinocchioPlant:
@@ -329,7 +334,7 @@ class PinocchioPlant(SteppedPlant):
     def reset(self, q0: np.ndarray, v0: np.ndarray, period: float, disturbances: Disturbances) -> None:
         """A fresh stepper (its own ``pin.Data``) of step ``period / substeps`` under ``disturbances``."""
         self.substeps = substeps_per_period(period, self.plant_rate)
-        self._stepper = Plant(self.robot, period / self.substeps, self.integrator, disturbances.matched,
+        self._stepper = PinocchioStepper(self.robot, period / self.substeps, self.integrator, disturbances.matched,
                               disturbances.unmatched, self.scipy_method, self.rtol, self.atol,
                               self.friction)  # fmt: skip
         self.rate = math.nan if self.integrator == "scipy" else (1.0 / period) * self.substeps

@@ -1,7 +1,7 @@
 r"""Joint sensor models: encoder quantization of q, the velocity source, a measurement delay.
 
-A :class:`SensorModel` is a frozen description (picklable, comparable); :meth:`SensorModel.start`
-makes the :class:`Sensor` of one run, which turns the plant's true state into what a real
+A :class:`Sensor` is a frozen description (picklable, comparable); :meth:`Sensor.start`
+makes the :class:`SensorRunner` of one run, which turns the plant's true state into what a real
 arm's controller reads, once per control period :math:`\Delta t`:
 
 1. **Encoders.** Each revolute (or helical) joint angle is rounded to the grid of
@@ -43,7 +43,7 @@ from pbsmc_robot.model import RobotModel
 from pbsmc_robot.state_vector import StateSnapshot, check_size, join_snapshots
 
 VelocitySource = Literal["exact", "difference", "filtered"]
-"""Where the measured velocity comes from (see :class:`SensorModel`)."""
+"""Where the measured velocity comes from (see :class:`Sensor`)."""
 
 VELOCITY_SOURCES: tuple[VelocitySource, ...] = ("exact", "difference", "filtered")
 """The velocity sources, in order of realism."""
@@ -71,7 +71,7 @@ def _positive(value: object, name: str) -> float | None:
 
 
 @dataclass(frozen=True, kw_only=True)
-class SensorModel:
+class Sensor:
     """What the controller measures of the arm: encoder grid, velocity source, delay.
 
     Keyword-only; the defaults are the ideal sensor (exact q and v, no delay): :attr:`is_ideal`.
@@ -132,7 +132,7 @@ class SensorModel:
             and self.delay_periods == 0
         )
 
-    def start(self, robot: RobotModel, dt: float) -> Sensor:
+    def start(self, robot: RobotModel, dt: float) -> SensorRunner:
         """The sensor of one run on ``robot`` sampled every ``dt`` seconds.
 
         Raises:
@@ -140,21 +140,21 @@ class SensorModel:
                 is not positive, ``1 / dt`` differs from :attr:`control_rate`, or the cut-off
                 is not below the Nyquist frequency ``1 / (2 dt)``.
         """
-        return Sensor(self, robot, dt)
+        return SensorRunner(self, robot, dt)
 
 
-def _preset_table() -> Mapping[str, SensorModel]:
+def _preset_table() -> Mapping[str, Sensor]:
     return MappingProxyType(
         {
-            "ideal": SensorModel(),
-            "franka-like": SensorModel(
+            "ideal": Sensor(),
+            "franka-like": Sensor(
                 counts_per_revolution=2**19,
                 velocity="filtered",
                 cutoff_hz=100.0,
                 delay_periods=1,
                 control_rate=1000.0,
             ),
-            "ur-like": SensorModel(
+            "ur-like": Sensor(
                 counts_per_revolution=2**18,
                 velocity="filtered",
                 cutoff_hz=50.0,
@@ -165,7 +165,7 @@ def _preset_table() -> Mapping[str, SensorModel]:
     )
 
 
-SENSOR_PRESETS: Mapping[str, SensorModel] = _preset_table()
+SENSOR_PRESETS: Mapping[str, Sensor] = _preset_table()
 """The named sensor models (read-only): ``"ideal"``, ``"franka-like"``, ``"ur-like"``.
 
 Values and reasons in docs/simulation.md, "Sensors"; the encoder counts are assumptions of
@@ -173,7 +173,7 @@ encoder grade, not a vendor's figures.
 """
 
 
-def sensor_preset(name: str) -> SensorModel:
+def sensor_preset(name: str) -> Sensor:
     """The preset called ``name`` (a key of :data:`SENSOR_PRESETS`).
 
     Raises:
@@ -185,37 +185,37 @@ def sensor_preset(name: str) -> SensorModel:
         raise ParameterError(f"unknown sensor preset {name!r}; known: {', '.join(SENSOR_PRESETS)}") from None
 
 
-def as_sensor_model(sensor: SensorModel | str | None) -> SensorModel:
-    """A :class:`SensorModel` from a model, a preset name, or None (the ideal sensor).
+def as_sensor(sensor: Sensor | str | None) -> Sensor:
+    """A :class:`Sensor` from a model, a preset name, or None (the ideal sensor).
 
     Raises:
         ParameterError: An unknown preset name or another type.
     """
     if sensor is None:
         return SENSOR_PRESETS["ideal"]
-    if isinstance(sensor, SensorModel):
+    if isinstance(sensor, Sensor):
         return sensor
     if isinstance(sensor, str):
         return sensor_preset(sensor)
-    raise ParameterError(f"sensor must be a SensorModel, a preset name or None, got {type(sensor).__name__}")
+    raise ParameterError(f"sensor must be a Sensor, a preset name or None, got {type(sensor).__name__}")
 
 
-class Sensor:
+class SensorRunner:
     """The measurement of one run: call :meth:`measure` once per control period, in order.
 
-    Made by :meth:`SensorModel.start`. It keeps the previous quantized sample, the filter's
+    Made by :meth:`Sensor.start`. It keeps the previous quantized sample, the filter's
     state and the last ``d + 1`` measurements; :meth:`reset` forgets them.
 
     Attributes:
-        model: The :class:`SensorModel`.
+        model: The :class:`Sensor`.
         robot: The arm whose joints are measured.
         dt: Control period, s.
         alpha: Gain of the low-pass, ``1 - exp(-2 pi f_c dt)`` (1 without a filter).
     """
 
-    def __init__(self, model: SensorModel, robot: RobotModel, dt: float) -> None:
-        if not isinstance(model, SensorModel):
-            raise ParameterError(f"model must be a SensorModel, got {type(model).__name__}")
+    def __init__(self, model: Sensor, robot: RobotModel, dt: float) -> None:
+        if not isinstance(model, Sensor):
+            raise ParameterError(f"model must be a Sensor, got {type(model).__name__}")
         if not isinstance(robot, RobotModel):
             raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
         dt = float(dt)
@@ -379,9 +379,9 @@ class Sensor:
 __all__ = [
     "SENSOR_PRESETS",
     "VELOCITY_SOURCES",
+    "SensorRunner",
     "Sensor",
-    "SensorModel",
     "VelocitySource",
-    "as_sensor_model",
+    "as_sensor",
     "sensor_preset",
 ]

@@ -4,7 +4,7 @@ At each control instant :math:`t_k = k\,\Delta t` (:math:`\Delta t` = ``controll
 loop **measures** the plant through the measurement chain
 (:class:`~pbsmc_robot.simulation.measurement.Measurement`: feedback, noise, sensor, loop faults),
 **computes** the controller's torque, **records** the sample, and **advances** the plant
-(a :class:`~pbsmc_robot.simulation.SimulatedPlant`: :class:`~pbsmc_robot.simulation.PinocchioPlant`
+(a :class:`~pbsmc_robot.simulation.Plant`: :class:`~pbsmc_robot.simulation.PinocchioPlant`
 by default, :class:`~pbsmc_robot.simulation.MujocoPlant`, or a user's object) to :math:`t_{k+1}`
 under the held torque, clipped to the plant's actuator limit if it has one.
 A run that blows up stops with a status and keeps its samples (docs/simulation.md); every
@@ -30,8 +30,8 @@ from pbsmc_robot.discretization import positive_seconds
 from pbsmc_robot.exceptions import DimensionError, ImplausibleInputError, ParameterError, PbsmcError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.simulation.disturbances import Disturbances
-from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, SimulatedPlant, check_plant
-from pbsmc_robot.simulation.measurement import FEEDBACKS, Measurement, MeasurementChain
+from pbsmc_robot.simulation.engines import DEFAULT_MAX_VELOCITY, Plant, check_plant
+from pbsmc_robot.simulation.measurement import FEEDBACKS, Measurement, MeasurementRunner
 from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.plant import IntegrationFailed, PinocchioPlant
 from pbsmc_robot.simulation.recorder import StepRecorder, Trace, desired, desired_range
@@ -50,7 +50,7 @@ def simulate(
     controller: Controller,
     duration: float,
     *,
-    plant: SimulatedPlant | None = None,
+    plant: Plant | None = None,
     measurement: Measurement | None = None,
     disturbances: Disturbances | None = None,
     q0: np.ndarray | None = None,
@@ -65,7 +65,7 @@ def simulate(
             with velocity feedback it needs ``compute_from_velocity(q, v, t)``. It is called every
             ``controller.period`` seconds and its torque held in between (zero-order hold).
         duration: Simulated time T, s; rounded to a whole number of control periods.
-        plant: A plant object (:class:`~pbsmc_robot.simulation.SimulatedPlant`: ``PinocchioPlant``,
+        plant: A plant object (:class:`~pbsmc_robot.simulation.Plant`: ``PinocchioPlant``,
             ``MujocoPlant`` or a user's) with the controller's joints; its optional ``torque_limit``
             (actuator saturation) and ``max_velocity`` (divergence bound) apply. Default
             ``PinocchioPlant(controller.robot)``.
@@ -105,8 +105,8 @@ class _Run:
     robot: RobotModel
     controller: Any
     calls: _ControlCalls
-    plant: SimulatedPlant
-    chain: MeasurementChain
+    plant: Plant
+    chain: MeasurementRunner
     dt: float
     duration: float
     n_steps: int
@@ -139,13 +139,13 @@ def _robot_of(controller: object) -> RobotModel:
     return robot
 
 
-def _plant_of(robot: RobotModel, plant: object) -> SimulatedPlant:
+def _plant_of(robot: RobotModel, plant: object) -> Plant:
     """The plant object: ``plant`` checked, or ``PinocchioPlant(robot)`` for None."""
     if plant is None:
         return PinocchioPlant(robot)
     if isinstance(plant, RobotModel):
         raise ParameterError(
-            "plant must be a plant object (SimulatedPlant), got a RobotModel: wrap it in an engine, "
+            "plant must be a plant object (Plant), got a RobotModel: wrap it in an engine, "
             "PinocchioPlant(model, ...) or MujocoPlant(model, ...)"
         )
     return check_plant(plant, robot)

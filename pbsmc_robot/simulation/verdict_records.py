@@ -73,6 +73,7 @@ class VerdictStatus(TextEnum):
         """Rank in the members' order (least severe first): 0 for ``ok``, the higher the more severe."""
         return tuple(VerdictStatus).index(self)
 
+
 FAILURES: Mapping[CheckKind, VerdictStatus] = {
     CheckKind.TOLERANCE: VerdictStatus.MISSED_TOLERANCE,
     CheckKind.CONVERGENCE: VerdictStatus.STILL_CONVERGING,

@@ -1,8 +1,8 @@
 """The fixed-rate control loop (pbsmc_robot.loop): scheduling, stale data, errors, watchdog, safe stop.
 
 Faster than real time: a fake clock whose ``sleep`` advances fake time and steps the library's
-``Plant`` synchronously (a real arm whose sensor, driver and clock the test controls). Real time:
-the ``Plant`` stepped in another thread at 1 kHz against ``time.monotonic()``.
+``PinocchioStepper`` synchronously (a real arm whose sensor, driver and clock the test controls). Real time:
+the ``PinocchioStepper`` stepped in another thread at 1 kHz against ``time.monotonic()``.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from conftest import load_arm, loop_keywords
 import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque, StalePolicy
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, Plant, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, PinocchioStepper, simulate
 
 PERIOD = 1e-3
 PLANT_STEP = 1e-4
@@ -55,7 +55,7 @@ def gravity(robot: pr.RobotModel, q: np.ndarray) -> np.ndarray:
 
 
 class FakeArm:
-    """Fake time plus the library's Plant: ``sleep`` (and any ``elapse``) integrates the arm.
+    """Fake time plus the library's PinocchioStepper: ``sleep`` (and any ``elapse``) integrates the arm.
 
     The sensor publishes ``(q, v, t)`` with ``t`` the plant's own time on its step grid. Hooks
     keyed by the read (or write) index inject faults: ``freeze`` (the sensor stops updating: stale
@@ -65,7 +65,7 @@ class FakeArm:
 
     def __init__(self, robot: pr.RobotModel, q0: np.ndarray, start: float = 100.0) -> None:
         self.robot = robot
-        self.plant = Plant(robot, PLANT_STEP, integrator="semi-implicit")
+        self.plant = PinocchioStepper(robot, PLANT_STEP, integrator="semi-implicit")
         self.start = start  # the fake clock's origin: the loop must not assume it is zero
         self.elapsed = 0.0
         self.steps = 0
@@ -418,11 +418,11 @@ def test_stop_zero_safe_torque_and_cycle_counts() -> None:
 
 # ----------------------------------------------------------------------------- real time
 def test_real_time_against_a_plant_thread() -> None:
-    """The loop at 1 kHz in this thread, the Plant at 1 kHz in another, for 0.6 s of wall time."""
+    """The loop at 1 kHz in this thread, the PinocchioStepper at 1 kHz in another, for 0.6 s of wall time."""
     planar = load_arm("planar")
     trajectory = pr.SinusoidTrajectory(np.zeros(2), 0.2 * np.ones(2), 3.0, robot=planar, ramp=0.2)
     controller = implicit_controller(planar, trajectory)
-    plant = Plant(planar, PERIOD / 5, integrator="semi-implicit")
+    plant = PinocchioStepper(planar, PERIOD / 5, integrator="semi-implicit")
     lock = threading.Lock()
     state: dict[str, Any] = {"q": np.zeros(2), "v": np.zeros(2), "tau": np.zeros(2), "tick": 0}
     running = threading.Event()

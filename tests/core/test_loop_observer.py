@@ -1,6 +1,6 @@
 """The state observer inside the fixed-rate loop (LoopMeasurement(observer=...), docs/observer.md "In your own loop").
 
-Faster than real time, as in test_loop.py: a fake clock whose ``sleep`` steps the library's ``Plant``
+Faster than real time, as in test_loop.py: a fake clock whose ``sleep`` steps the library's ``PinocchioStepper``
 (a real Pinocchio model) under the torque last written, and an arm that samples its state, through
 an optional sensor model, when the loop reads it. The expected values come from other routes: the
 simulator on the same plant and sensor, the plant's true state, the controller's own limits.
@@ -19,8 +19,8 @@ import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.loop import ControlLoop
 from pbsmc_robot.observers import StateObserver
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, Plant, sensor_preset, simulate
-from pbsmc_robot.simulation.sensors import Sensor
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, PinocchioStepper, sensor_preset, simulate
+from pbsmc_robot.simulation.sensors import SensorRunner
 
 PERIOD = 1e-3
 SUB = 10  # plant steps per period
@@ -45,10 +45,10 @@ def planar_setup(**options: Any) -> tuple[pr.RobotModel, pr.SinusoidTrajectory, 
 
 
 class SensedArm:
-    """Fake time, the library's Plant, and a sensor that samples the arm when the loop reads it.
+    """Fake time, the library's PinocchioStepper, and a sensor that samples the arm when the loop reads it.
 
     ``read_state`` returns ``(q, v, t)`` of the plant's state at the last plant step, through
-    ``sensor`` (a started :class:`~pbsmc_robot.simulation.sensors.Sensor`, measured once per fresh
+    ``sensor`` (a started :class:`~pbsmc_robot.simulation.sensors.SensorRunner`, measured once per fresh
     sample) if given; ``t`` is the time the sample was measured: that step's time (exactly
     ``k * PERIOD`` on the period grid) less the sensor's delay, the simulator's stamp.
     ``jitter(i)`` adds seconds to the i-th sleep (a wake-up early or late); ``drop`` holds the read
@@ -57,9 +57,13 @@ class SensedArm:
     """
 
     def __init__(
-        self, plant_model: pr.RobotModel, q0: np.ndarray, v0: np.ndarray | None = None, sensor: Sensor | None = None
+        self,
+        plant_model: pr.RobotModel,
+        q0: np.ndarray,
+        v0: np.ndarray | None = None,
+        sensor: SensorRunner | None = None,
     ) -> None:
-        self.plant = Plant(plant_model, PLANT_STEP, integrator="semi-implicit")
+        self.plant = PinocchioStepper(plant_model, PLANT_STEP, integrator="semi-implicit")
         self.start = 50.0  # the loop's clock origin: not the arm's time base
         self.elapsed = 0.0
         self.steps = 0
@@ -368,7 +372,7 @@ def _drive_jittered(timed: bool, seed: int = 3) -> tuple[float, float]:
     times (intervals 0.8 h to 1.2 h, a 3 h gap every 100 samples); its worst q and v errors after 0.1 s."""
     arm = _undamped_planar()
     rng = np.random.default_rng(seed)
-    plant = Plant(arm, PLANT_STEP)
+    plant = PinocchioStepper(arm, PLANT_STEP)
     q, v = np.array([0.3, -0.4]), np.zeros(2)
     observer = StateObserver().start(arm, PERIOD)
     observer.reset(q, v)
@@ -425,7 +429,7 @@ def test_a_stale_period_is_predicted_with_the_torque_written_and_not_corrected()
     arm = _undamped_planar()
     errors = []
     for told in (True, False):
-        plant = Plant(arm, PLANT_STEP)
+        plant = PinocchioStepper(arm, PLANT_STEP)
         q, v = np.array([0.3, -0.4]), np.array([0.1, 0.2])
         observer = StateObserver().start(arm, PERIOD)
         observer.reset(q, v)

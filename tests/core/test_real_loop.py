@@ -32,7 +32,7 @@ from pbsmc_robot.exceptions import (
     PbsmcError,
     SingularInertiaError,
 )
-from pbsmc_robot.simulation import Plant, StepDisturbance
+from pbsmc_robot.simulation import PinocchioStepper, StepDisturbance
 
 H = 1e-3
 
@@ -51,7 +51,7 @@ def _implicit(robot: pr.RobotModel, trajectory=None, **options) -> pr.PBSMCContr
 
 def _closed_loop(robot, controller, times, duration=3.0, dropout=None, step=True):
     """Run ``controller`` on the library's plant; ``times(k)`` is the k-th call's timestamp or None (missed)."""
-    plant = Plant(robot, H / 5, matched=StepDisturbance(0.03 * robot.effort_limit, 1.0) if step else None)
+    plant = PinocchioStepper(robot, H / 5, matched=StepDisturbance(0.03 * robot.effort_limit, 1.0) if step else None)
     q, v = controller.trajectory(0.0)[0].copy(), np.zeros(robot.nv)
     stale = (q, v)
     taus, errors, tau = [], [], None
@@ -129,7 +129,7 @@ def _epoch_run(robot: pr.RobotModel, offset: float, grid_trajectory: bool = Fals
         robot, trajectory, pr.LinearSurface(K), pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric",
         discretization=pr.ImplicitStep(H, disturbance_gain=0.6), limits=pr.Limits(rate=1000.0),
     )  # fmt: skip
-    plant = Plant(robot, H / 5, matched=StepDisturbance(0.03 * robot.effort_limit, 1.0))
+    plant = PinocchioStepper(robot, H / 5, matched=StepDisturbance(0.03 * robot.effort_limit, 1.0))
     q, v = q0.copy(), np.zeros(robot.nv)
     taus, errors = [], []
     for k in range(int(round(2.5 / H)) + 1):
@@ -524,7 +524,7 @@ def test_estimate_does_not_wind_up_against_a_binding_rate_limit() -> None:
     rate = 200.0
     informed = _implicit(robot, traj, limits=pr.Limits(rate=rate))
     unaware = _implicit(robot, traj)
-    plant = Plant(robot, H / 5)
+    plant = PinocchioStepper(robot, H / 5)
     peaks = {}
     for label, ctrl in (("informed", informed), ("clip after", unaware)):
         q, v = robot.integrate(traj(0.0)[0], np.full(robot.nv, 0.05)), np.zeros(robot.nv)

@@ -18,14 +18,14 @@ from test_loop_observer import PERIOD, PLANT_STEP, SensedArm, planar_setup
 
 import pbsmc_robot as pr
 from pbsmc_robot.observers import LATENCY_POLICIES, LatencyRule, latency_policy
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, SensorModel, sensor_preset, simulate
+from pbsmc_robot.simulation import Measurement, PinocchioPlant, Sensor, sensor_preset, simulate
 
 pytestmark = pytest.mark.filterwarnings("ignore::pbsmc_robot.exceptions.ClockWarning")
 
 # Largest |tau_loop - tau_simulate| over the 0.1 s run, N m (and 1e-12 of |tau|, up to 50 N m).
 # Measured: 1.4e-17 (sample), 2.2e-16 (predict), 3.8e-12 (predict, eso: 1e-13 of the torque),
 # 2.8e-17 (sample and predict, kinematic: the loop's timestamped path against simulate's fixed period);
-# (sample, eso) 1.4e-10: the two plants (the driver's Plant and simulate's) differ at the last bit
+# (sample, eso) 1.4e-10: the two plants (the driver's PinocchioStepper and simulate's) differ at the last bit
 # (1e-17 N m in the torques of the first route), and that closed loop (the observer's estimate one
 # period old) amplifies it, to 1.0e-9 by 0.3 s.
 LOCK_STEP = {
@@ -83,7 +83,7 @@ def test_a_delayed_sample_carries_its_measurement_time(delay: int) -> None:
     """With a pure delay of d periods the controller's k-th call gets the true state of step k - d
     with the time (k - d) h (``"sample"``), or that state moved on by d h v at k h (``"predict"``)."""
     planar = load_arm("planar")
-    sensor = SensorModel(delay_periods=delay)
+    sensor = Sensor(delay_periods=delay)
     q0, v0 = np.array([0.2, -0.3]), np.array([0.5, -0.4])
     runs = {}
     for policy in LATENCY_POLICIES:
@@ -138,7 +138,7 @@ def test_a_pure_delay_costs_the_sample_time_law_little_and_the_present_time_law_
     planar = load_arm("planar")
     q0, velocity = np.array([0.1, 0.2]), np.array([0.8, -0.6])
     trajectory = constant_velocity(q0, velocity)
-    sensor = SensorModel(delay_periods=1)
+    sensor = Sensor(delay_periods=1)
 
     def rmse(controller: Any, policy: str) -> float:
         res = simulate(
@@ -203,7 +203,7 @@ def test_every_library_controller_compares_the_sample_with_the_trajectory_at_its
     trajectory at the sample's time (n - 2) h (``"sample"``) or at the torque's n h (``"predict"``)."""
     planar = load_arm("planar")
     trajectory = constant_velocity(np.array([0.1, 0.2]), np.array([0.8, -0.6]))
-    sensor = SensorModel(delay_periods=2)
+    sensor = Sensor(delay_periods=2)
     for name, controller in _library_controllers(planar, trajectory).items():
         res = simulate(controller, 0.02, q0=trajectory(0.0)[0], v0=trajectory(0.0)[1], measurement=Measurement(sensor=sensor, latency_policy=policy))  # fmt: skip
         n = len(res.t) - 1

@@ -14,7 +14,7 @@ from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.simulation import Disturbances, MujocoPlant, PinocchioPlant, perturbed_model, simulate
 from pbsmc_robot.simulation.friction import JointFriction, dry_friction_step, joint_friction
 from pbsmc_robot.simulation.model_error import PerturbedModel
-from pbsmc_robot.simulation.plant import Plant
+from pbsmc_robot.simulation.plant import PinocchioStepper
 
 HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None
 STEP = 1e-3
@@ -37,7 +37,9 @@ def one_joint(kind: str = "revolute", damping: float = 0.0) -> pr.RobotModel:
     return pr.RobotModel.from_pinocchio(model)
 
 
-def steps(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+def steps(
+    plant: PinocchioStepper, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int
+) -> tuple[np.ndarray, np.ndarray]:
     """``n + 1`` states ``(q, v)`` of single plant steps under the held torque."""
     qs, vs = [q], [v]
     for _ in range(n):
@@ -51,7 +53,7 @@ def steps(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int) -
 def test_a_torque_below_breakaway_holds_the_joint_exactly_at_rest() -> None:
     """|tau| < F_s: v == 0 exactly at every step (no chattering, no sign flips), q never moves."""
     arm = perturbed_model(one_joint(damping=0.2), coulomb=1.0, stribeck=1.5, stribeck_velocity=0.05)
-    plant = Plant(arm, STEP)
+    plant = PinocchioStepper(arm, STEP)
     for tau in (1.49, -1.49, 0.0):
         qs, vs = steps(plant, arm.neutral(), np.zeros(1), np.array([tau]), 2000)
         assert np.all(vs == 0.0) and np.all(qs == arm.neutral())
@@ -60,7 +62,7 @@ def test_a_torque_below_breakaway_holds_the_joint_exactly_at_rest() -> None:
 def test_a_planar_arm_inside_its_friction_cones_stays_at_rest(planar: pr.RobotModel) -> None:
     """Coupled inertia, mixed signs: every |tau_i| < F_s,i keeps both joints at exactly zero velocity."""
     arm = perturbed_model(planar, coulomb=[1.0, 0.5], stribeck=[1.2, 0.6], armature=[0.05, 0.02])
-    plant = Plant(arm, STEP)
+    plant = PinocchioStepper(arm, STEP)
     q0 = planar.configuration_from_tangent(np.array([0.3, -0.8]))
     qs, vs = steps(plant, q0, np.zeros(2), np.array([1.19, -0.59]), 1000)
     assert np.all(vs == 0.0) and np.all(qs == q0)
@@ -70,7 +72,7 @@ def test_a_torque_above_breakaway_accelerates_at_the_coulomb_rate_once_moving() 
     """|tau| > F_s breaks away; then (M + h b)(v+ - v) = h (tau - F(v) sign v - b v), F -> F_c beyond v_s."""
     b, fc, fs, vs_ = 0.2, 1.0, 1.5, 0.05
     arm = perturbed_model(one_joint(damping=b), coulomb=fc, stribeck=fs, stribeck_velocity=vs_, armature=0.1)
-    plant = Plant(arm, STEP)
+    plant = PinocchioStepper(arm, STEP)
     m_eff = float(plant.inertia(arm.neutral())[0, 0])
     assert m_eff == pytest.approx(0.28 + 0.5 * 0.2**2 + 0.1, rel=1e-12)  # I_zz + m r^2 + armature
     tau = 1.6
@@ -90,7 +92,7 @@ def test_a_torque_above_breakaway_accelerates_at_the_coulomb_rate_once_moving() 
 def test_coulomb_friction_never_adds_energy(planar: pr.RobotModel, integrator: str) -> None:
     """Unforced, undamped (b = 0) horizontal arm with Coulomb friction: 1/2 v'Mv non-increasing each step, to rest."""
     arm = perturbed_model(planar, friction_scale=0.0, coulomb=[1.5, 0.8], armature=[0.01, 0.01])
-    plant = Plant(arm, STEP, integrator)
+    plant = PinocchioStepper(arm, STEP, integrator)
     qs, vs = steps(plant, planar.neutral(), np.array([2.0, -3.0]), np.zeros(2), 3000)
     energy = np.array([0.5 * v @ plant.inertia(q) @ v for q, v in zip(qs, vs, strict=True)])
     assert np.all(np.diff(energy) <= 1e-15 * energy[0])
@@ -118,7 +120,7 @@ def test_a_sliding_block_follows_the_closed_form() -> None:
     """Prismatic block, b = 0, constant tau > F_c = F_s: v(t) = (tau - F_c) t / m, x(t) by the Euler sum."""
     block = perturbed_model(one_joint("prismatic"), coulomb=3.0)
     mass, tau = 2.0, 5.0
-    plant = Plant(block, STEP)
+    plant = PinocchioStepper(block, STEP)
     qs, vs = steps(plant, block.neutral(), np.zeros(1), np.array([tau]), 1000)
     t = STEP * np.arange(1001)
     np.testing.assert_allclose(vs[:, 0], (tau - 3.0) * t / mass, rtol=1e-12, atol=1e-15)
@@ -133,7 +135,7 @@ def test_the_plant_inertia_is_crba_plus_the_armature(planar: pr.RobotModel, rng:
     """Pinocchio's crba/aba/rnea add model.armature; the plant's M is the nominal crba + diag(armature)."""
     armature = np.array([0.3, 0.07])
     arm = perturbed_model(planar, armature=armature)
-    plant = Plant(arm, STEP)
+    plant = PinocchioStepper(arm, STEP)
     np.testing.assert_array_equal(planar.model.armature, np.zeros(2))  # the controller's model keeps none
     for _ in range(5):
         q, v = planar.random_configuration(rng), rng.standard_normal(2)
@@ -197,7 +199,7 @@ def test_the_scipy_integrator_refuses_dry_friction(planar: pr.RobotModel) -> Non
     with pytest.raises(ParameterError, match="'scipy' integrator cannot integrate dry"):
         PinocchioPlant(arm, integrator="scipy")
     with pytest.raises(ParameterError, match="'scipy' integrator cannot integrate dry"):
-        Plant(arm, STEP, "scipy")
+        PinocchioStepper(arm, STEP, "scipy")
     PinocchioPlant(perturbed_model(planar, coulomb=0.0), integrator="scipy")  # zero friction: nothing to refuse
 
 
@@ -274,7 +276,7 @@ def test_mujoco_friction_loss_agrees_with_the_library_plant(planar: pr.RobotMode
     np.testing.assert_array_equal(m.dof_frictionloss, [1.0, 0.5])
     np.testing.assert_array_equal(m.dof_armature, [0.05, 0.02])
     assert m.opt.noslip_iterations >= 10
-    qp, vp = _run(Plant(arm, 2e-4), planar)
+    qp, vp = _run(PinocchioStepper(arm, 2e-4), planar)
     qm, vm = _run(stepper, planar)
     assert np.max(np.abs(qp - qm)) < 5e-4
     assert np.max(np.abs(qp[:301] - qm[:301])) < 1e-12  # both sliding: the friction loss sits on its bound

@@ -19,13 +19,13 @@ from scipy.linalg import solve_discrete_are
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
 from pbsmc_robot.observers import (
     OBSERVERS,
-    EstimatorDescription,
-    KinematicEstimator,
     KinematicObserver,
-    MomentumObserver,
-    StateEstimator,
+    KinematicObserverRunner,
+    Observer,
+    ObserverRunner,
     StateObserver,
-    as_state_observer,
+    StateObserverRunner,
+    as_observer,
     kinematic_gains,
 )
 from pbsmc_robot.simulation import Measurement, perturbed_model, sensor_preset
@@ -302,18 +302,18 @@ def test_it_is_named_and_taken_wherever_an_observer_is() -> None:
 
     arm = load_arm("planar")
     described = OBSERVERS["kinematic"]
-    assert isinstance(described, KinematicObserver) and isinstance(described, EstimatorDescription)
+    assert isinstance(described, KinematicObserver) and isinstance(described, Observer)
     assert not isinstance(described, StateObserver)  # its bandwidth may be None: not a StateObserver's number
-    assert as_state_observer("kinematic") == KinematicObserver() != StateObserver()
+    assert as_observer("kinematic") == KinematicObserver() != StateObserver()
     assert described.bandwidth is None and described.order == 2  # the preset: order 2 at w_o = 1 / h
     assert described.bandwidth_at(2e-3) == 500.0 and KinematicObserver(bandwidth=80.0).bandwidth_at(2e-3) == 80.0
     assert pickle.loads(pickle.dumps(described)) == described
     measurement = Measurement(sensor="franka-like", observer="kinematic")
     assert measurement.state_observer == described and measurement.momentum_feedback
     estimator = described.start(arm, 1e-3, 1)
-    assert isinstance(estimator, KinematicEstimator)
-    assert isinstance(StateObserver().start(arm, 1e-3, 1), MomentumObserver)
-    members = [name for name in vars(StateEstimator) if not name.startswith("_")]
+    assert isinstance(estimator, KinematicObserverRunner)
+    assert isinstance(StateObserver().start(arm, 1e-3, 1), StateObserverRunner)
+    members = [name for name in vars(ObserverRunner) if not name.startswith("_")]
     assert {
         "reset",
         "observe",
@@ -327,7 +327,7 @@ def test_it_is_named_and_taken_wherever_an_observer_is() -> None:
         "snapshot",
         "restore",
     } <= set(members)
-    for runner in (KinematicEstimator, MomentumObserver):  # the runner interface, by name
+    for runner in (KinematicObserverRunner, StateObserverRunner):  # the runner interface, by name
         assert all(hasattr(runner, name) for name in members if name not in ("period", "delay_periods"))
     assert estimator.period == 1e-3 and estimator.delay_periods == 1 and estimator.bandwidth == 1000.0
     assert estimator.gains == pytest.approx((0.75, 500.0, 0.0), rel=1e-12)  # lambda = 1: alpha 3/4, beta 1/2
@@ -363,7 +363,7 @@ def test_simulate_and_the_loop_run_it() -> None:
     assert float(np.sqrt(np.mean(result.tracking_error[late] ** 2))) < 5e-3
     loop = pr.ControlLoop(controller, lambda: (np.zeros(2), np.zeros(2), 0.0), lambda tau: None,
                           measurement=pr.LoopMeasurement(observer="kinematic", delay_periods=1))  # fmt: skip
-    assert isinstance(loop.estimator, KinematicEstimator) and loop.estimator.delay_periods == 1
+    assert isinstance(loop.estimator, KinematicObserverRunner) and loop.estimator.delay_periods == 1
 
 
 def test_bad_input_is_refused_with_a_clear_error() -> None:
@@ -380,7 +380,7 @@ def test_bad_input_is_refused_with_a_clear_error() -> None:
     with pytest.raises(ParameterError, match="delay_periods"):
         KinematicObserver().start(arm, 1e-3, -1)
     with pytest.raises(ParameterError, match="RobotModel"):
-        KinematicEstimator("planar", 1e-3, 100.0)  # type: ignore[arg-type]
+        KinematicObserverRunner("planar", 1e-3, 100.0)  # type: ignore[arg-type]
     estimator = KinematicObserver().start(arm, 1e-3)
     with pytest.raises(ParameterError, match="reset"):
         estimator.observe(np.zeros(2))
@@ -524,7 +524,7 @@ def test_the_sampled_loop_restores_it_with_the_rest_of_the_chain() -> None:
                                     pr.NormPotential(2.0, 1.0, 2.0), factor="symmetric",
                                     discretization=pr.ImplicitStep(h, 2 * h, 0.3))  # fmt: skip
     loop = SampledLoop(arm, controller, sensor="franka-like", observer="kinematic")
-    assert isinstance(loop.observer, KinematicEstimator)
+    assert isinstance(loop.observer, KinematicObserverRunner)
     q, v = (np.array(x) for x in controller.trajectory(0.0)[:2])
     loop.start(q, v)
     for k in range(20):

@@ -92,13 +92,13 @@ def test_the_loop_gives_the_controller_what_simulate_gives_it(planar: pr.RobotMo
 
 def test_the_kinematic_estimator_in_the_loop(planar: pr.RobotModel) -> None:
     """observer="kinematic" through the state protocol (snapshot()/restore() of the estimator)."""
-    from pbsmc_robot.observers.kinematic import KinematicEstimator
+    from pbsmc_robot.observers.kinematic import KinematicObserverRunner
 
-    if not callable(getattr(KinematicEstimator, "snapshot", None)):
+    if not callable(getattr(KinematicObserverRunner, "snapshot", None)):
         with pytest.raises(pr.ParameterError, match="snapshot"):
             SampledLoop(planar, _pbsmc(planar), sensor="franka-like", observer="kinematic")
-        pytest.skip("KinematicEstimator has no snapshot()/restore() yet (the loop map refuses it, tested above)")
-    policies = ["predict", "sample"] if hasattr(KinematicEstimator, "sample_estimate") else ["predict"]
+        pytest.skip("KinematicObserverRunner has no snapshot()/restore() yet (the loop map refuses it, tested above)")
+    policies = ["predict", "sample"] if hasattr(KinematicObserverRunner, "sample_estimate") else ["predict"]
     for policy in policies:
         _lock_step(planar, _pbsmc(planar), "kinematic", policy, True)
     test_restore_then_step_gives_the_same_torque_bit_for_bit(planar, 0, "kinematic")

@@ -21,14 +21,14 @@ from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.observers import MAX_BANDWIDTH_PERIOD, OBSERVERS, StateObserver, observer_gains
 from pbsmc_robot.observers.balance import momentum_balance
 from pbsmc_robot.simulation import Measurement, PinocchioPlant, perturbed_model, sensor_preset, simulate
-from pbsmc_robot.simulation.plant import Plant
+from pbsmc_robot.simulation.plant import PinocchioStepper
 
 SUBSTEPS = 10
 
 
 def _drive(robot, plant_model, observer, sensor, q0, v0, steps, h, torque):
     """Run the plant under ``torque(k, q)`` and the observer on the sensor's readings; arrays per step."""
-    plant = Plant(plant_model, h / SUBSTEPS)
+    plant = PinocchioStepper(plant_model, h / SUBSTEPS)
     q, v = q0.copy(), v0.copy()
     rows = {"q": [], "v": [], "q_hat": [], "v_hat": [], "v_sensor": [], "d_hat": []}
     for k in range(steps):

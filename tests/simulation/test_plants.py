@@ -26,7 +26,7 @@ from pbsmc_robot.simulation import (
     Measurement,
     MujocoPlant,
     PinocchioPlant,
-    SimulatedPlant,
+    Plant,
     SimulationResult,
     perturbed_model,
     real_loop_faults,
@@ -87,7 +87,7 @@ class EulerAbaPlant:
 def test_a_plant_written_in_the_test_runs_like_the_library_plant_of_the_same_scheme(planar: pr.RobotModel) -> None:
     """The user's ABA/Euler plant against PinocchioPlant(integrator='explicit') at the same rate: the same trajectory."""
     mine = EulerAbaPlant(planar, steps=4)
-    assert isinstance(mine, SimulatedPlant)  # the protocol is structural: nothing to inherit
+    assert isinstance(mine, Plant)  # the protocol is structural: nothing to inherit
     q0 = np.array([0.1, -0.2])
     ours = simulate(pbsmc(planar), 0.5, q0=q0, plant=mine)
     library = simulate(pbsmc(planar), 0.5, q0=q0, plant=PinocchioPlant(planar, "explicit", plant_rate=4000.0))

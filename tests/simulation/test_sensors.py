@@ -25,8 +25,8 @@ from pbsmc_robot.simulation.sensors import (
     SENSOR_PRESETS,
     VELOCITY_SOURCES,
     Sensor,
-    SensorModel,
-    as_sensor_model,
+    SensorRunner,
+    as_sensor,
     sensor_preset,
 )
 
@@ -34,7 +34,7 @@ PI = math.pi
 EIGHTH = PI / 4  # the grid step of an 8-count encoder
 
 
-def _run(sensor: Sensor, qs: np.ndarray, vs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _run(sensor: SensorRunner, qs: np.ndarray, vs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     out = [sensor.measure(q, v) for q, v in zip(qs, vs, strict=True)]
     return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
@@ -45,7 +45,7 @@ def _circle(theta: float, radius: float = 1.0) -> list[float]:
 
 # ------------------------------------------------------------------------ quantization
 def test_revolute_angles_round_to_the_nearest_count() -> None:
-    sensor = SensorModel(counts_per_revolution=8).start(load_arm("planar"), 1e-3)
+    sensor = Sensor(counts_per_revolution=8).start(load_arm("planar"), 1e-3)
     # angle / (pi/4): 0.3 -> 0.38, -0.3 -> -0.38, 1.0 -> 1.27, -1.0 -> -1.27, 2.0 -> 2.55,
     # -2.5 -> -3.18, 3.0 -> 3.82, -3.0 -> -3.82
     cases = {
@@ -60,7 +60,7 @@ def test_revolute_angles_round_to_the_nearest_count() -> None:
 
 def test_exact_half_counts_go_to_the_even_count() -> None:
     """numpy's rounding: 0.5 -> 0, 1.5 -> 2, 2.5 -> 2, -0.5 -> 0, -1.5 -> -2, -2.5 -> -2 counts."""
-    sensor = SensorModel(counts_per_revolution=8).start(load_arm("planar"), 1e-3)
+    sensor = Sensor(counts_per_revolution=8).start(load_arm("planar"), 1e-3)
     for half, even in ((0.5, 0), (1.5, 2), (2.5, 2), (-0.5, 0), (-1.5, -2), (-2.5, -2), (3.5, 4)):
         angle = half * EIGHTH
         assert angle / EIGHTH == half  # the input is exactly on a half count
@@ -71,7 +71,7 @@ def test_exact_half_counts_go_to_the_even_count() -> None:
 def test_an_encoder_grade_grid_reads_within_half_a_count(rng: np.random.Generator) -> None:
     counts = 2**19
     step = 2 * PI / counts  # 1.198e-5 rad
-    sensor = SensorModel(counts_per_revolution=counts).start(load_arm("planar"), 1e-3)
+    sensor = Sensor(counts_per_revolution=counts).start(load_arm("planar"), 1e-3)
     # 0.1 rad = 0.1 * 524288 / (2 pi) = 8344.30 counts -> 8344; -0.1 -> -8344
     np.testing.assert_allclose(sensor.quantize(np.array([0.1, -0.1])), [8344 * step, -8344 * step], rtol=1e-15)
     q = rng.uniform(-PI, PI, size=(200, 2))
@@ -84,7 +84,7 @@ def test_an_encoder_grade_grid_reads_within_half_a_count(rng: np.random.Generato
 def test_continuous_joints_quantize_their_angle_and_stay_on_the_circle() -> None:
     kinova = load_arm("kinova")
     assert kinova.joint_types == ["continuous", "revolute", "revolute", "continuous", "revolute", "continuous"]
-    sensor = SensorModel(counts_per_revolution=8).start(kinova, 1e-3)
+    sensor = Sensor(counts_per_revolution=8).start(kinova, 1e-3)
     # continuous 3.1 (3.95 counts -> 4: pi), revolute 1.0 (-> pi/4), revolute -2.5 (-> -3pi/4),
     # continuous -2.0 given off the unit circle (-2.55 -> -3: -3pi/4), revolute 0.3 (-> 0),
     # continuous -3.1 (-3.95 -> -4: -pi)
@@ -100,10 +100,10 @@ def test_prismatic_joints_use_counts_per_metre_or_stay_exact() -> None:
     panda = RobotModel.from_pinocchio(erd.load("panda").model)  # 7 revolute joints, 2 prismatic fingers
     assert panda.position_units[-2:] == ["m", "m"]
     q = np.array([0.1, -0.1, 0.0, -1.0, 0.0, 1.0, 0.3, 0.01234, 0.03456])
-    angles_only = SensorModel(counts_per_revolution=8).start(panda, 1e-3).quantize(q)
+    angles_only = Sensor(counts_per_revolution=8).start(panda, 1e-3).quantize(q)
     np.testing.assert_allclose(angles_only, [0, 0, 0, -EIGHTH, 0, EIGHTH, 0, 0.01234, 0.03456], rtol=0, atol=1e-15)
     # 10^4 counts/m (0.1 mm): 123.4 -> 123, 345.6 -> 346 counts
-    fingers_only = SensorModel(counts_per_metre=10_000).start(panda, 1e-3).quantize(q)
+    fingers_only = Sensor(counts_per_metre=10_000).start(panda, 1e-3).quantize(q)
     np.testing.assert_allclose(fingers_only, [*q[:7], 0.0123, 0.0346], rtol=0, atol=1e-15)
 
 
@@ -111,7 +111,7 @@ def test_prismatic_joints_use_counts_per_metre_or_stay_exact() -> None:
 def test_difference_of_a_quantized_ramp() -> None:
     """q = (+2t, -2t) at dt = 0.1 s on an 8-count grid; the velocity jumps by a count per period."""
     dt = 0.1
-    sensor = SensorModel(counts_per_revolution=8, velocity="difference").start(load_arm("planar"), dt)
+    sensor = Sensor(counts_per_revolution=8, velocity="difference").start(load_arm("planar"), dt)
     t = dt * np.arange(7)
     qs = np.column_stack([2 * t, -2 * t])
     vs = np.tile([2.0, -2.0], (7, 1))
@@ -128,7 +128,7 @@ def test_difference_of_a_quantized_ramp() -> None:
 def test_difference_of_a_sine_is_the_chord_slope() -> None:
     """(sin w t_k - sin w t_k-1) / dt = 2 sin(w dt / 2) cos(w (t_k - dt/2)) / dt, exact q."""
     dt, amplitude, omega = 1e-3, 0.4, 2 * PI * 3.0
-    sensor = SensorModel(velocity="difference").start(load_arm("planar"), dt)
+    sensor = Sensor(velocity="difference").start(load_arm("planar"), dt)
     t = dt * np.arange(400)
     qs = np.column_stack([amplitude * np.sin(omega * t), np.full_like(t, 0.7)])
     vs = np.column_stack([amplitude * omega * np.cos(omega * t), np.zeros_like(t)])
@@ -142,7 +142,7 @@ def test_difference_of_a_sine_is_the_chord_slope() -> None:
 def test_the_difference_wraps_across_pi_on_a_continuous_joint() -> None:
     kinova = load_arm("kinova")
     dt = 0.01
-    sensor = SensorModel(velocity="difference").start(kinova, dt)
+    sensor = Sensor(velocity="difference").start(kinova, dt)
     q = kinova.neutral()
     q[0:2] = _circle(PI - 0.05)
     sensor.measure(q, np.zeros(6))
@@ -154,7 +154,7 @@ def test_the_difference_wraps_across_pi_on_a_continuous_joint() -> None:
 def test_filtered_ramp_follows_the_continuous_step_response() -> None:
     """A ramp of rate r read at rest at t = 0: the filter's output is r (1 - exp(-2 pi fc t_k)) at the samples."""
     dt, fc, rate = 1e-3, 20.0, 1.5
-    sensor = SensorModel(velocity="filtered", cutoff_hz=fc).start(load_arm("planar"), dt)
+    sensor = Sensor(velocity="filtered", cutoff_hz=fc).start(load_arm("planar"), dt)
     t = dt * np.arange(300)
     qs = np.column_stack([rate * t, -rate * t])
     vs = np.zeros_like(qs)  # the first sample's velocity (and the filter's initial state): 0
@@ -173,7 +173,7 @@ def test_filtered_sine_is_the_steady_state_plus_a_decaying_transient() -> None:
     """
     dt, fc, amplitude = 1e-3, 10.0, 0.3
     omega = 2 * PI * fc  # a sine at the cut-off frequency
-    sensor = SensorModel(velocity="filtered", cutoff_hz=fc).start(load_arm("planar"), dt)
+    sensor = Sensor(velocity="filtered", cutoff_hz=fc).start(load_arm("planar"), dt)
     n = 1000
     t = dt * np.arange(n)
     qs = np.column_stack([amplitude * np.sin(omega * t), np.zeros(n)])
@@ -195,7 +195,7 @@ def test_filtered_sine_is_the_steady_state_plus_a_decaying_transient() -> None:
 
 # ------------------------------------------------------------------------ delay
 def test_the_delay_shifts_by_whole_periods_and_holds_the_first_measurement() -> None:
-    sensor = SensorModel(delay_periods=2).start(load_arm("planar"), 1e-3)
+    sensor = Sensor(delay_periods=2).start(load_arm("planar"), 1e-3)
     k = np.arange(6.0)
     q_meas, v_meas = _run(sensor, np.column_stack([0.1 * k, -0.1 * k]), np.column_stack([k, -k]))
     np.testing.assert_allclose(q_meas[:, 0], [0, 0, 0, 0.1, 0.2, 0.3], rtol=0, atol=1e-15)
@@ -207,7 +207,7 @@ def test_the_delay_shifts_by_whole_periods_and_holds_the_first_measurement() -> 
 def test_delay_applies_after_quantization_and_difference() -> None:
     """The ramp of test_difference_of_a_quantized_ramp, one period late."""
     dt = 0.1
-    model = SensorModel(counts_per_revolution=8, velocity="difference", delay_periods=1)
+    model = Sensor(counts_per_revolution=8, velocity="difference", delay_periods=1)
     sensor = model.start(load_arm("planar"), dt)
     t = dt * np.arange(7)
     q_meas, v_meas = _run(sensor, np.column_stack([2 * t, -2 * t]), np.tile([2.0, -2.0], (7, 1)))
@@ -217,7 +217,7 @@ def test_delay_applies_after_quantization_and_difference() -> None:
 
 
 def test_reset_starts_a_new_run() -> None:
-    sensor = SensorModel(velocity="filtered", cutoff_hz=50.0, delay_periods=3).start(load_arm("planar"), 1e-3)
+    sensor = Sensor(velocity="filtered", cutoff_hz=50.0, delay_periods=3).start(load_arm("planar"), 1e-3)
     for k in range(10):
         sensor.measure(np.array([0.01 * k, 0.0]), np.array([10.0, 0.0]))
     sensor.reset()
@@ -227,8 +227,8 @@ def test_reset_starts_a_new_run() -> None:
 
 def test_the_ideal_sensor_returns_the_state_unchanged(rng: np.random.Generator) -> None:
     kinova = load_arm("kinova")
-    model = as_sensor_model(None)
-    assert model == SensorModel() == SENSOR_PRESETS["ideal"] and model.is_ideal
+    model = as_sensor(None)
+    assert model == Sensor() == SENSOR_PRESETS["ideal"] and model.is_ideal
     sensor = model.start(kinova, 1e-3)
     for _ in range(3):
         q, v = kinova.random_configuration(rng), rng.normal(size=6)
@@ -241,15 +241,15 @@ def test_the_ideal_sensor_returns_the_state_unchanged(rng: np.random.Generator) 
 # ------------------------------------------------------------------------ presets
 def test_preset_values() -> None:
     franka, ur = sensor_preset("franka-like"), sensor_preset("ur-like")
-    assert franka == SensorModel(
+    assert franka == Sensor(
         counts_per_revolution=524288, velocity="filtered", cutoff_hz=100.0, delay_periods=1, control_rate=1000.0
     )
-    assert ur == SensorModel(
+    assert ur == Sensor(
         counts_per_revolution=262144, velocity="filtered", cutoff_hz=50.0, delay_periods=1, control_rate=500.0
     )
     assert not franka.is_ideal and not ur.is_ideal
     assert list(SENSOR_PRESETS) == ["ideal", "franka-like", "ur-like"]
-    assert as_sensor_model("ur-like") is ur and as_sensor_model(franka) is franka
+    assert as_sensor("ur-like") is ur and as_sensor(franka) is franka
     # both filters: exp(-2 pi 100 / 1000) = exp(-2 pi 50 / 500) = 0.533488
     assert franka.start(load_arm("panda"), 1e-3).alpha == pytest.approx(0.466512, abs=1e-6)
     assert ur.start(load_arm("ur5"), 2e-3).alpha == pytest.approx(0.466512, abs=1e-6)
@@ -295,27 +295,27 @@ def test_models_are_frozen_and_picklable() -> None:
 )
 def test_bad_models_are_refused(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ParameterError, match=message):
-        SensorModel(**kwargs)  # type: ignore[arg-type]
+        Sensor(**kwargs)  # type: ignore[arg-type]
 
 
 def test_numpy_integers_are_accepted() -> None:
-    model = SensorModel(counts_per_revolution=np.int64(4096), delay_periods=np.int32(2))
+    model = Sensor(counts_per_revolution=np.int64(4096), delay_periods=np.int32(2))
     assert type(model.counts_per_revolution) is int and type(model.delay_periods) is int
 
 
 def test_bad_runs_are_refused() -> None:
     planar = load_arm("planar")
     with pytest.raises(ParameterError, match="below the Nyquist frequency 500 Hz"):
-        SensorModel(velocity="filtered", cutoff_hz=500.0).start(planar, 1e-3)
+        Sensor(velocity="filtered", cutoff_hz=500.0).start(planar, 1e-3)
     with pytest.raises(ParameterError, match="dt must be a positive period"):
-        SensorModel().start(planar, 0.0)
+        Sensor().start(planar, 0.0)
     with pytest.raises(ParameterError, match="robot must be a RobotModel"):
-        SensorModel().start(planar.model, 1e-3)
+        Sensor().start(planar.model, 1e-3)
     with pytest.raises(ParameterError, match="unknown sensor preset 'franka'; known: ideal, franka-like, ur-like"):
         sensor_preset("franka")
-    with pytest.raises(ParameterError, match="sensor must be a SensorModel"):
-        as_sensor_model(8)  # type: ignore[arg-type]
-    sensor = SensorModel().start(planar, 1e-3)
+    with pytest.raises(ParameterError, match="sensor must be a Sensor"):
+        as_sensor(8)  # type: ignore[arg-type]
+    sensor = Sensor().start(planar, 1e-3)
     with pytest.raises(DimensionError):
         sensor.measure(np.zeros(3), np.zeros(2))
     with pytest.raises(DimensionError):
@@ -345,7 +345,7 @@ def test_simulate_feeds_the_controller_quantized_delayed_measurements() -> None:
 
     robot = load_arm("planar")
     counts = 4096
-    model = SensorModel(counts_per_revolution=counts, velocity="difference", delay_periods=2)
+    model = Sensor(counts_per_revolution=counts, velocity="difference", delay_periods=2)
     probe = _Probe(robot)
     # the sensor's delivery itself: the sample at its own time (the "predict" policy moves it on)
     result = simulate(probe, 0.05, q0=np.array([0.3, -0.2]), v0=np.array([1.0, -2.0]), measurement=Measurement(sensor=model, latency_policy="sample"))  # fmt: skip

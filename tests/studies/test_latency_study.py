@@ -16,7 +16,7 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies import latency
-from pbsmc_robot.simulation import Measurement, SensorModel, simulate
+from pbsmc_robot.simulation import Measurement, Sensor, simulate
 
 
 def test_rmse_after_is_the_metrics_rmse_over_the_same_window() -> None:
@@ -26,7 +26,7 @@ def test_rmse_after_is_the_metrics_rmse_over_the_same_window() -> None:
                                     pr.NormPotential(5.0, 1.0, 2.0), factor="symmetric")  # fmt: skip
     after = 0.1005  # between two samples: "> after" and the metrics' ">= settling_time" are the same window
     res = simulate(
-        controller, 0.3, q0=np.zeros(2), measurement=Measurement(sensor=SensorModel(delay_periods=1))
+        controller, 0.3, q0=np.zeros(2), measurement=Measurement(sensor=Sensor(delay_periods=1))
     ).with_metrics(settling_time=after)
     per_joint = np.asarray(res.metrics.tracking_rmse)
     assert latency.rmse_after(res, after) == pytest.approx(float(np.sqrt(np.mean(per_joint**2))), rel=1e-12)

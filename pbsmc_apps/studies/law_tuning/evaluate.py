@@ -125,21 +125,21 @@ class TuningSetup:
 
     def __post_init__(self) -> None:
         from pbsmc_robot.exceptions import ParameterError
-        from pbsmc_robot.observers import OBSERVERS, as_state_observer
+        from pbsmc_robot.observers import OBSERVERS, as_observer
 
         if self.observer is None:
             return
         if not isinstance(self.observer, str):
             raise ParameterError(f"observer must be a name ({', '.join(OBSERVERS)}) or None, got {self.observer!r}")
-        if as_state_observer(self.observer) is None:  # an unknown name raises here
+        if as_observer(self.observer) is None:  # an unknown name raises here
             object.__setattr__(self, "observer", None)
 
     @property
     def state_observer(self) -> Any:
         """The :class:`~pbsmc_robot.observers.StateObserver` of :attr:`observer`, or None."""
-        from pbsmc_robot.observers import as_state_observer
+        from pbsmc_robot.observers import as_observer
 
-        return as_state_observer(self.observer)
+        return as_observer(self.observer)
 
     @property
     def control_period(self) -> float:
