@@ -245,7 +245,7 @@ class RunVerdict:
     """Whether a run was good, from :func:`run_verdict`.
 
     Attributes:
-        status: :attr:`VerdictStatus.OK` or the most severe failure (:class:`VerdictStatus` lists them least severe first).
+        status: :attr:`VerdictStatus.OK` or the most severe failure (the members of :class:`VerdictStatus`).
         findings: One :class:`Finding` per check made, in the order tolerance, convergence,
             effort, torque rate, joint limits, saturation, completion.
         tolerance: Per-joint tolerance used ``(nv,)``, rad (m for prismatic joints).
