@@ -1,17 +1,21 @@
-r"""The tracking laws as the controllers run them: which compiled kernels each law calls.
+r"""The tracking laws as the controllers run them: their one interface to the compiled kernels.
 
-The kernels are in :mod:`pbsmc_robot.kernels` (one module per law, one function per paper
-equation in :mod:`pbsmc_robot.kernels.equations`). Each law is a :class:`LawKernels`, the
-entry points a controller calls in one control step:
+A controller owns a workspace record, :func:`record` of its configuration
+(:func:`configuration`, whose ``law`` is :data:`PBSMC` or :data:`KPES`) and its storage
+(:func:`allocate`, and a copy of it at the last committed step). :func:`kernels` gives the
+compiled entries of its path (:mod:`pbsmc_robot.kernels.entries`, one body for both laws):
 
 * ``linear``: the whole step for a linear surface and a compiled potential (one call);
 * ``momentum`` then ``torque``: the general path, with the surface and the potential
   evaluated in Python in between;
-* ``reaching_start`` then ``torque_from_step`` (PBSMC only): the implicit law with a potential
-  written in Python, whose :meth:`~pbsmc_robot.potentials.Potential.proximal` runs in between.
+* ``momentum``, ``reaching_start`` then ``torque_from_step``: the implicit law with a
+  potential written in Python, whose :meth:`~pbsmc_robot.potentials.Potential.proximal` runs
+  between the last two.
 
-:data:`PBSMC` (``Feedback_v``, erratum 2) and :data:`KPES` (``lem_genKPES``), both composed with
-``Feedback_Org2Err`` (docs/math.md).
+Each entry has one compiled signature, given explicitly (:func:`kernels`): its input arrays
+typed read-only and of any layout, so that a writable or a read-only array, contiguous or
+strided, calls the same machine code (numba converts the argument once compilation is
+disabled), and its workspace record typed as the controller's own arrays.
 """
 
 from __future__ import annotations
@@ -19,60 +23,143 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
-from pbsmc_robot.kernels import kpes, pbsmc
+import numba
+import numpy as np
+from numba.core import types
+
+from pbsmc_robot.kernels import entries
+from pbsmc_robot.kernels.momentum import d_matrix
 from pbsmc_robot.kernels.status import (
     STATUS_FAILED,
     STATUS_IMPLAUSIBLE,
-    STATUS_IMPLAUSIBLE_POSITION,
-    STATUS_IMPLAUSIBLE_VELOCITY,
+    STATUS_LAMBDA_NOT_PD,
     STATUS_LIMITED,
+    STATUS_NONFINITE,
+    STATUS_PROX_INEXACT,
+    STATUS_SINGULAR,
     STEP_ADVANCE,
     STEP_FRESH,
     STEP_REPEAT,
     STEP_RESET,
 )
-from pbsmc_robot.kernels.tracking import CONFIG, configuration
-from pbsmc_robot.kernels.workspace import LAW, LawWorkspace, allocate, committed_matrices, views_py
+from pbsmc_robot.kernels.tracking import CONFIG, KPES, PBSMC, configuration
+from pbsmc_robot.kernels.workspace import allocate, committed_matrices, views_py
 
 views = views_py
-"""The :data:`LawWorkspace` of storage from :func:`allocate`, built in Python."""
+"""The :data:`~pbsmc_robot.kernels.workspace.LawWorkspace` of storage from :func:`allocate`, built in Python."""
+
+Record = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""A workspace record: ``(config, mats, vecs, saved_mats, saved_vecs)`` (:func:`record`)."""
+
+
+def record(config: np.ndarray, mats: np.ndarray, vecs: np.ndarray, saved_mats: np.ndarray,
+           saved_vecs: np.ndarray) -> Record:  # fmt: skip
+    """A controller's workspace record, built once: what every compiled entry takes as its last argument.
+
+    ``config``: :func:`configuration` ``(1,)``; ``mats (rows, nv, nv)``, ``vecs (rows, nv)``:
+    :func:`allocate`; ``saved_mats``, ``saved_vecs``: their copy at the last committed step. A
+    plain tuple (numba reads a tuple of arrays in about the time of as many arguments; a
+    NamedTuple costs twice that).
+    """
+    return (config, mats, vecs, saved_mats, saved_vecs)
 
 
 class LawKernels(NamedTuple):
-    """The compiled entry points of one tracking law (module docstring)."""
+    """The compiled entries one controller's path calls (module docstring); the others raise."""
 
-    name: str
-    linear: Callable[..., Any]
-    momentum: Callable[..., Any]
-    torque: Callable[..., Any]
-    reaching_start: Callable[..., Any] | None
-    torque_from_step: Callable[..., Any] | None
+    linear: Callable[..., int]
+    momentum: Callable[..., int]
+    torque: Callable[..., int]
+    reaching_start: Callable[..., int]
+    torque_from_step: Callable[..., int]
 
 
-PBSMC = LawKernels("PBSMC", pbsmc.linear_surface_torque, pbsmc.general_momentum, pbsmc.general_torque,
-                   pbsmc.general_reaching_start, pbsmc.general_torque_from_step)  # fmt: skip
-"""The PBSMC law (:mod:`pbsmc_robot.kernels.pbsmc`)."""
-KPES = LawKernels("KPES", kpes.linear_surface_torque, kpes.general_momentum, kpes.general_torque, None, None)
-"""The KPES law (:mod:`pbsmc_robot.kernels.kpes`)."""
+_MATRIX = types.Array(types.float64, 2, "A", readonly=True)
+_VECTOR = types.Array(types.float64, 1, "A", readonly=True)
+_INPUTS: dict[str, tuple[Any, ...]] = {
+    # the arguments before the record: M U d C g x velocity_given q q_ref qd_d qdd_d step_mode dt dt_command
+    "linear": (_MATRIX, _MATRIX, _VECTOR, _MATRIX, _VECTOR, _VECTOR, types.boolean, _VECTOR, _VECTOR, _VECTOR,
+               _VECTOR, types.int64, types.float64, types.float64),
+    # M U d C q x velocity_given qd_d
+    "momentum": (_MATRIX, _MATRIX, _VECTOR, _MATRIX, _VECTOR, _VECTOR, types.boolean, _VECTOR),
+    # g qdd_d eta_identity step_mode dt dt_command
+    "torque": (_VECTOR, _VECTOR, types.boolean, types.int64, types.float64, types.float64),
+    # g eta_identity step_mode dt
+    "reaching_start": (_VECTOR, types.boolean, types.int64, types.float64),
+    # g qdd_d eta_identity dt_command status
+    "torque_from_step": (_VECTOR, _VECTOR, types.boolean, types.float64, types.int64),
+}  # fmt: skip
+"""Each entry's input types: every array read-only and of layout ``A`` (any writable or read-only float array)."""
+
+DISPATCHERS: dict[str, Any] = {
+    "linear": entries.linear_step,
+    "momentum": entries.general_momentum,
+    "torque": entries.general_torque,
+    "reaching_start": entries.general_reaching_start,
+    "torque_from_step": entries.general_torque_from_step,
+}
+"""The numba dispatchers of the entries, by :class:`LawKernels` field."""
+
+
+def signature(name: str, workspace: Record) -> tuple[Any, ...]:
+    """The one signature entry ``name`` is compiled for: its input types, then the type of ``workspace``."""
+    return (*_INPUTS[name], numba.typeof(workspace))
+
+
+def _not_on_path(*args: Any) -> int:
+    raise RuntimeError("this controller's path does not call this compiled entry")
+
+
+def kernels(workspace: Record, *, fused: bool, python_reaching: bool) -> LawKernels:
+    """The compiled entries of a controller's path, each compiled (or loaded from numba's cache) on first use.
+
+    ``workspace``: the controller's :func:`record`; ``fused``: a linear surface and a compiled
+    potential (the ``linear`` entry); ``python_reaching``: the implicit law with a potential
+    written in Python (``reaching_start`` and ``torque_from_step`` in place of ``torque``).
+    Each entry gets its one explicit :func:`signature`, then compiling is disabled, so that no
+    call ever compiles another specialization.
+    """
+    names: tuple[str, ...]
+    if fused:
+        names = ("linear",)
+    else:
+        names = ("momentum", "reaching_start", "torque_from_step") if python_reaching else ("momentum", "torque")
+    found: dict[str, Callable[..., int]] = {}
+    for name in names:
+        dispatcher = DISPATCHERS[name]
+        sig = signature(name, workspace)
+        if sig not in dispatcher.overloads:
+            dispatcher.disable_compile(False)  # numba's public switch, back on for this one signature
+            dispatcher.compile(sig)
+        dispatcher.disable_compile()
+        found[name] = dispatcher
+    return LawKernels(**{name: found.get(name, _not_on_path) for name in LawKernels._fields})
+
 
 __all__ = [
     "CONFIG",
+    "DISPATCHERS",
     "KPES",
-    "LAW",
     "PBSMC",
     "STATUS_FAILED",
     "STATUS_IMPLAUSIBLE",
-    "STATUS_IMPLAUSIBLE_POSITION",
-    "STATUS_IMPLAUSIBLE_VELOCITY",
+    "STATUS_LAMBDA_NOT_PD",
     "STATUS_LIMITED",
+    "STATUS_NONFINITE",
+    "STATUS_PROX_INEXACT",
+    "STATUS_SINGULAR",
     "STEP_ADVANCE",
     "STEP_FRESH",
     "STEP_REPEAT",
     "STEP_RESET",
     "LawKernels",
-    "LawWorkspace",
+    "Record",
     "allocate",
     "committed_matrices",
     "configuration",
+    "d_matrix",
+    "kernels",
+    "record",
+    "signature",
     "views",
 ]

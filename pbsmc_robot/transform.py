@@ -8,7 +8,7 @@ r"""The momentum transform of one arm and one factor: T(q), its inverse, eta, th
 * ``"symmetric"``: :math:`T = M^{-1/2}` from the eigendecomposition of M.
 
 :class:`MomentumTransform` evaluates them with the same compiled kernels as the
-controllers (:mod:`pbsmc_robot.momentum`) and returns frozen results (copies). The
+controllers (:mod:`pbsmc_robot.kernels.momentum`) and returns frozen results (copies). The
 model layer (:class:`~pbsmc_robot.model.RobotModel`) supplies M, its factorization and
 C(q, v); it knows nothing of factors.
 """
@@ -20,9 +20,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pbsmc_robot import momentum
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.kernels import momentum
+from pbsmc_robot.kernels.status import STATUS_SINGULAR
 
 if TYPE_CHECKING:
     from pbsmc_robot.model import RobotModel
@@ -104,7 +105,7 @@ class MomentumTransform:
         self.code = factor_code(factor)
         n = robot.nv
         self._storage = momentum.allocate(n)
-        self._ws = momentum.views(*self._storage)
+        self._ws = momentum.MOMENTUM.views_py(*self._storage)
         self._ws.damping[:] = robot.damping
 
     def factor_at(self, q: np.ndarray) -> MomentumFactor:
@@ -170,7 +171,7 @@ class MomentumTransform:
         return self.state(q, T @ as_vector(eta, "eta", self.robot.nv)).D
 
     def _raise_for(self, status: int) -> None:
-        if status == momentum.STATUS_SINGULAR:
+        if status == STATUS_SINGULAR:
             raise self.robot.singular_inertia_error()
 
     def __repr__(self) -> str:

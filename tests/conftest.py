@@ -131,8 +131,9 @@ def warm_kernels(part: str = "all") -> None:
     numba writes what it compiles to its cache on disk (``cache=True``): the test workers load it.
 
     ``part`` (:data:`WARM_PARTS`): ``all`` is everything; ``shared`` the small functions every
-    controller calls (trajectories, the potentials' value and gradient); then ``pbsmc`` (the PBSMC
-    controllers' steps) and ``kpes`` (the KPES controllers' steps and the momentum transform)
+    controller calls (trajectories, the potentials' value and gradient, the compiled entries both
+    laws share); then ``pbsmc`` (the PBSMC controllers' steps) and ``kpes`` (the KPES
+    controllers' steps and the momentum transform)
     compile disjoint sets of functions, so they run side by side on two cores without writing
     the same function's cache index (numba's index is per function); ``all`` after them loads
     those and compiles what is left (diagnostics, simulations, baselines).
@@ -204,7 +205,14 @@ def warm_kernels(part: str = "all") -> None:
                     potential.gradient(sigma)
             for trajectory in trajectories:
                 trajectory(0.0)
-        if part == "shared":
+        if part == "shared":  # the entries both laws share, compiled when a controller of each path is built
+            paths: list[tuple[pr.SlidingSurface, pr.Potential, Any]] = [
+                (pr.LinearSurface(PAPER_GAINS), potentials[0], pr.ExplicitStep(1e-3)),
+                (nonlinear, potentials[0], pr.ExplicitStep(1e-3)),
+                (pr.LinearSurface(PAPER_GAINS), PythonPotential(), pr.ImplicitStep(1e-3)),
+            ]
+            for path_surface, path_potential, path_step in paths:
+                pr.PBSMCController(robot, sinusoid, path_surface, path_potential, discretization=path_step)
             return
         for factor in pr.FACTORS:
             if part in ("kpes", "all"):

@@ -277,9 +277,9 @@ def kernels_cached() -> bool:
     """
     try:
         from pbsmc_robot import implicit
-        from pbsmc_robot.kernels import kpes, pbsmc
+        from pbsmc_robot.kernels import entries
 
-        kernels = (pbsmc.linear_surface_torque, kpes.linear_surface_torque, implicit.proximal_step)
+        kernels = (entries.linear_step, implicit.proximal_step)
         return all(bool(kernel._cache._cache_file._load_index()) for kernel in kernels)
     except Exception:  # numba's cache internals moved: say nothing is known to be cached
         return False

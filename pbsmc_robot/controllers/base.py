@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from pbsmc_robot import law, momentum
+from pbsmc_robot import law
 from pbsmc_robot.controllers.clock import StepClock, measured_interval
 from pbsmc_robot.controllers.disturbance_observer import MomentumResidual
 from pbsmc_robot.controllers.step import ControlStep
@@ -78,8 +78,8 @@ class TrackingController(ABC):
     before it (the estimate, the prediction, the last time, the counters and ``last_step``).
     """
 
-    _law: law.LawKernels = law.PBSMC
-    """The compiled entry points of the subclass's law (:data:`pbsmc_robot.law.PBSMC` or ``KPES``)."""
+    _law: int = law.PBSMC
+    """The subclass's law (:data:`pbsmc_robot.law.PBSMC` or ``KPES``), the configuration's ``law``."""
 
     def __init__(
         self,
@@ -114,6 +114,7 @@ class TrackingController(ABC):
         self._set_limits_and_guard(torque_limit, torque_rate_limit, input_guard)
         self._allocate_workspace()
         self._config = self._configuration()
+        self._bind_kernels()
         self._last_step = self._step_record()
         self._start_loop_state(hold_stale)
         self._bind_dynamics()
@@ -149,7 +150,6 @@ class TrackingController(ABC):
         if isinstance(self.surface, LinearSurface):
             ws.phi_q[:] = self.surface.K
         self._fused = isinstance(self.surface, LinearSurface) and self.potential.kind != PYTHON
-        self._linear_kernel = self._law.linear
         self._python_reaching = self.potential.kind == PYTHON and self._implicit_step is not None
         self._saved_mats = self._mats.copy()
         self._saved_vecs = self._vecs.copy()
@@ -162,13 +162,19 @@ class TrackingController(ABC):
         diagonal = isinstance(surface, LinearSurface) and bool(np.all(surface.K == np.diag(np.diag(surface.K))))
         horizon, gain = (0.0, 0.0) if step is None else (step.horizon, step.disturbance_gain)
         return law.configuration(
-            self._factor_code, self.potential.record,
+            self._law, self._factor_code, self.potential.record,
             phi_q_diagonal=diagonal, euclidean=self.robot.is_euclidean, implicit=step is not None, period=self._period,
             horizon=horizon, disturbance_gain=gain,
             torque_limited=self.torque_limit is not None, rate_limited=self.torque_rate_limit is not None,
             guard_velocity=guarded and bounds.checks_velocity, guard_position=guarded and bounds.checks_position,
             guard_raise=guard.policy == "raise",
         )  # fmt: skip
+
+    def _bind_kernels(self) -> None:
+        """The workspace record (:func:`pbsmc_robot.law.record`) and the compiled entries of this controller's path."""
+        self._record = law.record(self._config, self._mats, self._vecs, self._saved_mats, self._saved_vecs)
+        self._kernels = law.kernels(self._record, fused=self._fused, python_reaching=self._python_reaching)
+        self._linear_kernel = self._kernels.linear
 
     def _step_record(self) -> ControlStep:
         """``last_step``: read-only views of the workspace's step quantities."""
@@ -283,7 +289,7 @@ class TrackingController(ABC):
     # --------------------------------------------------------------- internal
     def _damping_matrix(self) -> np.ndarray:
         out = np.zeros((self.robot.nv, self.robot.nv))
-        momentum.d_matrix(self._factor_code, self._ws.momentum, self._terms.C, out)
+        law.d_matrix(self._factor_code, self._ws.momentum, self._terms.C, out)
         return out
 
     def _sample_trajectory(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -338,9 +344,8 @@ class TrackingController(ABC):
                 # The kernel forms q~ = q - q_d itself on Euclidean arms (q~ by pin.difference otherwise).
                 q_ref = q_d if self._euclidean else self._difference(self._pin_model, q_d, q)
                 status = self._linear_kernel(
-                    *terms, x, velocity_given, q, q_ref, qd_d, qdd_d, flags, dt, dt_command, self._config,
-                    self._mats, self._vecs, self._saved_mats, self._saved_vecs,
-                )  # fmt: skip
+                    *terms, x, velocity_given, q, q_ref, qd_d, qdd_d, flags, dt, dt_command, self._record
+                )
             else:
                 status = self._general_step(q, x, velocity_given, (q_d, qd_d, qdd_d), (flags, dt, dt_command), terms)
             if status:
@@ -406,22 +411,21 @@ class TrackingController(ABC):
 
         ``terms``: this step's M, U, D, C and the g the law compensates (g - r with the observer).
         """
-        (q_d, qd_d, qdd_d), (flags, dt, dt_command), kernels = sample, timing, self._law
-        storage = (self._config, self._mats, self._vecs)
-        status = int(kernels.momentum(terms.M, terms.U, terms.D, terms.C, q, x, velocity_given, qd_d, *storage))
+        (q_d, qd_d, qdd_d), (flags, dt, dt_command), kernels = sample, timing, self._kernels
+        record = self._record
+        status = int(kernels.momentum(terms.M, terms.U, terms.D, terms.C, q, x, velocity_given, qd_d, record))
         if status & law.STATUS_FAILED or (status and self.input_guard.policy == "raise"):
             return status
         try:
             if not self._surface_and_potential(q, q_d):
-                return status | momentum.STATUS_NONFINITE
+                return status | law.STATUS_NONFINITE
         except BaseException:
             self._roll_back()
             raise
         identity = isinstance(self.surface, LinearSurface)
         if self._python_reaching:
             return status | self._python_reaching_step(terms.g, qdd_d, identity, timing)
-        saved = (self._saved_mats, self._saved_vecs)
-        return status | int(kernels.torque(terms.g, qdd_d, identity, flags, dt, dt_command, *storage, *saved))
+        return status | int(kernels.torque(terms.g, qdd_d, identity, flags, dt, dt_command, record))
 
     def _surface_and_potential(self, q: np.ndarray, q_d: np.ndarray) -> bool:
         """q~, the surface (sigma and its Jacobians) and U, grad U into the workspace; False on a non-finite error."""
@@ -449,10 +453,9 @@ class TrackingController(ABC):
         :meth:`~pbsmc_robot.potentials.Potential.proximal` solves ``x = w - h' L g, g in dU(x)``;
         the second kernel forms the torque from that g (docs/architecture.md).
         """
-        (flags, dt, dt_command), ws, kernels = timing, self._ws, self._law
-        storage = (self._config, self._mats, self._vecs, self._saved_mats, self._saved_vecs)
-        status = int(kernels.reaching_start(g, identity, flags, dt, *storage))  # type: ignore[misc]
-        if status & momentum.STATUS_NONFINITE:
+        (flags, dt, dt_command), ws, kernels = timing, self._ws, self._kernels
+        status = int(kernels.reaching_start(g, identity, flags, dt, self._record))
+        if status & law.STATUS_NONFINITE:
             return status
         step = self._implicit_step
         assert step is not None  # _python_reaching is set only under the implicit law
@@ -467,12 +470,12 @@ class TrackingController(ABC):
         except BaseException:
             self._roll_back()
             raise
-        return int(kernels.torque_from_step(g, qdd_d, identity, dt_command, status, *storage))  # type: ignore[misc]
+        return int(kernels.torque_from_step(g, qdd_d, identity, dt_command, status, self._record))
 
     def _handle_status(
         self, status: int, q: np.ndarray, x: np.ndarray, t: float, velocity_given: bool, sample: _Sample
     ) -> None:
-        if status == momentum.STATUS_LAMBDA_NOT_PD:  # the common cases, kept cheap (flat timing)
+        if status == law.STATUS_LAMBDA_NOT_PD:  # the common cases, kept cheap (flat timing)
             self._count_lambda_violation(t)
             return
         if status == law.STATUS_LIMITED:
@@ -484,23 +487,23 @@ class TrackingController(ABC):
             arr = np.asarray(arr, dtype=float)
             if not np.all(np.isfinite(arr)):
                 raise NonFiniteError(name, np.flatnonzero(~np.isfinite(arr)))
-        if status & momentum.STATUS_SINGULAR:
+        if status & law.STATUS_SINGULAR:
             raise self._dynamics.singular_inertia_error()
         if status & law.STATUS_IMPLAUSIBLE:
             self._implausible(q, t)
-        if status & momentum.STATUS_NONFINITE:
+        if status & law.STATUS_NONFINITE:
             raise PbsmcError(
                 f"the control law produced a non-finite torque at t = {t} from finite inputs "
                 "(overflow in the potential or a nearly singular M(q))"
             )
-        if status & momentum.STATUS_PROX_INEXACT:
+        if status & law.STATUS_PROX_INEXACT:
             warnings.warn(
                 f"the implicit reaching step did not meet its tolerance at t = {t:.6g}; the torque uses "
                 "the solver's last iterate (finite). Please report the potential and Lambda~",
                 PbsmcWarning,
                 stacklevel=4,
             )
-        if status & momentum.STATUS_LAMBDA_NOT_PD:
+        if status & law.STATUS_LAMBDA_NOT_PD:
             self._count_lambda_violation(t)
         if status & law.STATUS_LIMITED:
             self.limited_steps += 1

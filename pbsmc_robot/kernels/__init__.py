@@ -10,9 +10,11 @@ module                      what
 ``eigen``                   cyclic Jacobi, warm-started (M, :math:`\tilde\Lambda`)
 ``momentum``                ``Definition_T``, ``Square_PH_sys``: T, R, Z, D, eta, eta~
 ``equations``               ``def:Lambda_tilde``, ``Feedback_v``, ``lem_genKPES``, ``Feedback_Org2Err``
-``tracking``                what both laws share: the configuration record, bases, guard, limits, commit
-``pbsmc``                   the PBSMC law's entry points (explicit and implicit)
-``kpes``                    the KPES law's entry points
+``limits``                  the torque and rate limits' rule (:func:`~pbsmc_robot.kernels.limits.clamp_torque`)
+``tracking``                what both laws share: the configuration record (with the law), bases, guard, commit
+``pbsmc``                   the PBSMC law (explicit and implicit), inlined into the entries
+``kpes``                    the KPES law, inlined into the entries
+``entries``                 the compiled entries of a step, one body for both laws, on the workspace record
 ``implicit/``               the implicit reaching step: the metric and one solver per potential
 ==========================  ===========================================================================
 

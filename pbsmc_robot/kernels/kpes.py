@@ -5,20 +5,17 @@ r"""The KPES tracking law, compiled: ``lem_genKPES`` composed with ``Feedback_Or
 .. math::
     v = -(D_d - D)\tilde\eta - (T^\top\Phi_q^\top + D_d\Phi_\eta^\top)\nabla_\sigma U ,
 
-giving ``General_KPES_sys`` in the error coordinates. Its own entry points, with the same
-arguments as :mod:`pbsmc_robot.kernels.pbsmc`'s: :func:`linear_surface_torque` (fused) and
-:func:`general_momentum`, :func:`general_torque` (the general path). :math:`\tilde\Lambda` is
-formed for ``last_step`` (``def:Lambda_tilde``); the KPES law does not use it.
+giving ``General_KPES_sys`` in the error coordinates. :func:`tracking_torque` is inlined into
+the compiled entries both laws share (:mod:`pbsmc_robot.kernels.entries`). :math:`\tilde\Lambda`
+is formed for ``last_step`` (``def:Lambda_tilde``); the KPES law does not use it.
 """
 
 from __future__ import annotations
 
 from pbsmc_robot._jit import inline_jit
-from pbsmc_robot.kernels.entry import entry_jit
 from pbsmc_robot.kernels.equations import kpes_feedback, lambda_tilde, org2err_torque, phi_q_times_t
 from pbsmc_robot.kernels.status import STATUS_NONFINITE, STATUS_OK
-from pbsmc_robot.kernels.tracking import bases, commit, failed, limit_torque, linear_surface, momentum_and_guard
-from pbsmc_robot.kernels.workspace import views
+from pbsmc_robot.kernels.tracking import bases, limit_torque
 
 
 @inline_jit
@@ -38,38 +35,4 @@ def tracking_torque(ws, prev, qdd_d, g, eta_identity, step_mode, dt_command, cfg
         return status | STATUS_NONFINITE
     if cfg.torque_limited or cfg.rate_limited:
         status |= limit_torque(ws, dt_command, cfg)
-    return status
-
-
-@entry_jit("M", "U", "d", "C", "g", "x", "q", "q_ref", "qd_d", "qdd_d")
-def linear_surface_torque(M, U, d, C, g, x, velocity_given, q, q_ref, qd_d, qdd_d, step_mode, dt, dt_command, config,
-                          mats, vecs, saved_mats, saved_vecs):  # fmt: skip
-    """One KPES control step for a linear surface and a compiled potential (arguments: the PBSMC kernel's)."""
-    cfg = config[0]
-    ws = views(mats, vecs)
-    status = linear_surface(M, U, d, C, x, velocity_given, q, q_ref, qd_d, True, cfg, ws)
-    if failed(status, cfg):
-        return status
-    saved = views(saved_mats, saved_vecs)
-    status |= tracking_torque(ws, saved, qdd_d, g, True, step_mode, dt_command, cfg)
-    if not failed(status, cfg):
-        commit(ws, saved, vecs, saved_vecs)
-    return status
-
-
-@entry_jit("M", "U", "d", "C", "q", "x", "qd_d")
-def general_momentum(M, U, d, C, q, x, velocity_given, qd_d, config, mats, vecs):
-    r"""The momentum terms of the general path, with :math:`D\eta^d`, and the input guard."""
-    return momentum_and_guard(M, U, d, C, q, x, velocity_given, qd_d, True, config[0], views(mats, vecs))
-
-
-@entry_jit("g", "qdd_d")
-def general_torque(g, qdd_d, eta_identity, step_mode, dt, dt_command, config, mats, vecs, saved_mats, saved_vecs):
-    """The KPES torque once the surface and the potential are in the workspace (general path)."""
-    cfg = config[0]
-    ws = views(mats, vecs)
-    saved = views(saved_mats, saved_vecs)
-    status = tracking_torque(ws, saved, qdd_d, g, eta_identity, step_mode, dt_command, cfg)
-    if not failed(status, cfg):
-        commit(ws, saved, vecs, saved_vecs)
     return status

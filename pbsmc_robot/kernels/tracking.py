@@ -1,11 +1,12 @@
 r"""What both tracking laws' kernels share: the configuration record, the step's bases, the input guard, the limits.
 
-The laws themselves are :mod:`pbsmc_robot.kernels.pbsmc` and :mod:`pbsmc_robot.kernels.kpes`,
-each with its own compiled entry points; this module holds what a control step does around
-the law: the typed configuration (:data:`CONFIG`, with the potential's record
-:data:`pbsmc_robot.kernels.potentials.POTENTIAL`), the momentum terms and the guard, the
-linear surface, the bases from the committed step, the torque and rate limits, and the
-commit that makes a step last.
+The laws themselves are :mod:`pbsmc_robot.kernels.pbsmc` and :mod:`pbsmc_robot.kernels.kpes`;
+both run through the same compiled entries (:mod:`pbsmc_robot.kernels.entries`), which read
+the law from the configuration. This module holds what a control step does around the law:
+the typed configuration (:data:`CONFIG`, with the law code, :data:`PBSMC` or :data:`KPES`, and
+the potential's record :data:`pbsmc_robot.kernels.potentials.POTENTIAL`), the momentum terms
+and the guard, the linear surface, the bases from the committed step, the torque and rate
+limits (:func:`pbsmc_robot.kernels.limits.clamp_torque`), and the commit that makes a step last.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from pbsmc_robot._jit import inline_jit
+from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.kernels.limits import clamp_torque
 from pbsmc_robot.kernels.momentum import momentum_state
 from pbsmc_robot.kernels.potentials import POTENTIAL, potential_gradient
 from pbsmc_robot.kernels.status import (
@@ -20,7 +23,6 @@ from pbsmc_robot.kernels.status import (
     STATUS_IMPLAUSIBLE,
     STATUS_IMPLAUSIBLE_POSITION,
     STATUS_IMPLAUSIBLE_VELOCITY,
-    STATUS_LIMITED,
     STATUS_NONFINITE,
     STATUS_OK,
     STEP_FRESH,
@@ -28,8 +30,14 @@ from pbsmc_robot.kernels.status import (
 )
 from pbsmc_robot.kernels.workspace import committed_matrices_jit
 
+PBSMC = 0
+"""The PBSMC law (``Feedback_v``, erratum 2; :mod:`pbsmc_robot.kernels.pbsmc`): a :data:`CONFIG` ``law``."""
+KPES = 1
+"""The KPES law (``lem_genKPES``; :mod:`pbsmc_robot.kernels.kpes`): a :data:`CONFIG` ``law``."""
+
 CONFIG = np.dtype(
     [
+        ("law", np.int64),
         ("factor", np.int64),
         ("potential", POTENTIAL),
         ("phi_q_diagonal", np.bool_),
@@ -50,6 +58,7 @@ CONFIG = np.dtype(
 
 
 def configuration(
+    law: int,
     factor: int,
     potential: np.void,
     *,
@@ -67,6 +76,7 @@ def configuration(
 ) -> np.ndarray:
     """Pack a controller's choices into the kernels' configuration record (shape ``(1,)``, :data:`CONFIG`).
 
+    ``law``: :data:`PBSMC` or :data:`KPES` (the tracking law the entries run);
     ``factor``: ``CHOLESKY`` or ``SYMMETRIC``; ``potential``: the potential's
     :data:`~pbsmc_robot.kernels.potentials.POTENTIAL` record. ``euclidean``: nq == nv and
     q~ = q - q_d (revolute and prismatic joints only), so the fused kernel forms q~ itself;
@@ -77,8 +87,11 @@ def configuration(
     ``guard_velocity``, ``guard_position``: the input guard's tests; ``guard_raise``: a broken
     bound fails the step (else it is reported and the step goes on).
     """
+    if law not in (PBSMC, KPES):
+        raise ParameterError(f"law must be PBSMC ({PBSMC}) or KPES ({KPES}), got {law!r}")
     cfg = np.zeros(1, dtype=CONFIG)
     record = cfg[0]
+    record["law"] = law
     record["factor"] = factor
     record["potential"] = potential
     for name, value in (("phi_q_diagonal", phi_q_diagonal), ("euclidean", euclidean), ("implicit", implicit),
@@ -148,38 +161,11 @@ def bases(ws, prev, g, step_mode):
 def limit_torque(ws, dt, cfg):
     r"""Hold ``ws.tau`` within the torque box and within ``torque_rate_max * dt`` of ``ws.tau_base``.
 
-    The difference goes to ``ws.limit_delta``; returns ``STATUS_LIMITED`` when it is not zero.
-    Where the reference lies outside the torque box (a fresh start whose :math:`g(q)` exceeds
-    it), the torque box wins.
+    The rule is :func:`pbsmc_robot.kernels.limits.clamp_torque` (written once); the difference
+    goes to ``ws.limit_delta``. Returns ``STATUS_LIMITED`` when it is not zero.
     """
-    tau = ws.tau
-    delta = ws.limit_delta
-    status = 0
-    for i in range(tau.shape[0]):
-        cap = ws.torque_max[i] if cfg.torque_limited else np.inf
-        lo = -cap
-        hi = cap
-        if cfg.rate_limited:
-            step = ws.torque_rate_max[i] * dt
-            ref = ws.tau_base[i]
-            if ref - step > lo:
-                lo = ref - step
-            if ref + step < hi:
-                hi = ref + step
-            if lo > hi:
-                lo = min(max(ref, -cap), cap)
-                hi = lo
-        value = tau[i]
-        out = value
-        if value < lo:
-            out = lo
-        elif value > hi:
-            out = hi
-        delta[i] = out - value
-        if out != value:
-            tau[i] = out
-            status = STATUS_LIMITED
-    return status
+    return clamp_torque(ws.tau, ws.tau_base, ws.torque_max, ws.torque_rate_max, dt, cfg.torque_limited,
+                        cfg.rate_limited, ws.limit_delta)  # fmt: skip
 
 
 @inline_jit

@@ -1,4 +1,4 @@
-"""The entry kernels compile one specialization for writable and read-only inputs (pbsmc_robot.kernels.entry)."""
+"""The compiled entries (pbsmc_robot.kernels.entries through pbsmc_robot.law): one signature each, for any input."""
 
 from __future__ import annotations
 
@@ -6,51 +6,93 @@ import numpy as np
 import pytest
 from numba.core import types
 
-from pbsmc_robot import RobotModel
-from pbsmc_robot.kernels import kpes, pbsmc
-from pbsmc_robot.kernels.entry import entry_jit
+import pbsmc_robot as pr
+from pbsmc_robot import RobotModel, law
+from pbsmc_robot.bundled import PAPER_GAINS
+from pbsmc_robot.exceptions import ParameterError
 
 
-@entry_jit("a")
-def _sum_into(a, out):
-    out[0] = a[0] + a[1]
-    return out[0]
+class _PythonQuadratic(pr.Potential):
+    """U = |sigma|^2 written in Python: the general path (and the Python reaching step, implicit)."""
+
+    def value(self, sigma: np.ndarray) -> float:
+        return float(sigma @ sigma)
+
+    def gradient(self, sigma: np.ndarray) -> np.ndarray:
+        return 2.0 * sigma
 
 
-def test_writable_and_read_only_inputs_share_one_specialization() -> None:
-    frozen = np.array([1.0, 2.0])
-    frozen.flags.writeable = False
-    out = np.zeros(1)
-    assert _sum_into(np.array([3.0, 4.0]), out) == 7.0
-    assert _sum_into(frozen, out) == 3.0
-    assert _sum_into(np.array([5.0, 6.0]), out) == 11.0
-    (signature,) = _sum_into.signatures
-    assert not signature[0].mutable and signature[1].mutable  # the input read-only, the output writable
+def _controllers(robot: RobotModel) -> list[pr.TrackingController]:
+    """A PBSMC (explicit, implicit) and a KPES controller on each path: fused, general, Python reaching step."""
+    traj = pr.ConstantTrajectory(robot.neutral() + 0.1)
+    surface = pr.LinearSurface(PAPER_GAINS)
+    nonlinear = pr.NonlinearSurface(
+        lambda qe, ee: PAPER_GAINS @ qe + ee, lambda qe, ee: PAPER_GAINS, lambda qe, ee: np.eye(robot.nv), robot.nv
+    )
+    out: list[pr.TrackingController] = []
+    for step in (pr.ExplicitStep(1e-3), pr.ImplicitStep(1e-3)):
+        out.append(pr.PBSMCController(robot, traj, surface, pr.QuadraticPotential(10.0), discretization=step))
+        out.append(pr.PBSMCController(robot, traj, nonlinear, pr.QuadraticPotential(10.0), discretization=step))
+        out.append(pr.PBSMCController(robot, traj, surface, _PythonQuadratic(), discretization=step))
+    out.append(pr.KPESController(robot, traj, surface, pr.QuadraticPotential(10.0), 1.0))
+    out.append(pr.KPESController(robot, traj, nonlinear, pr.QuadraticPotential(10.0), 1.0))
+    return out
 
 
-def test_unknown_input_name_is_refused() -> None:
-    with pytest.raises(ValueError, match="no arguments named"):
-        entry_jit("b")(lambda a: a)
-
-
-def test_controller_entry_kernels_compile_read_only_inputs(planar: RobotModel) -> None:
-    """After writable and read-only states, every compiled step has its input arrays read-only."""
-    import pbsmc_robot as pr
-    from pbsmc_robot.bundled import PAPER_GAINS
-
-    traj = pr.ConstantTrajectory(planar.neutral() + 0.1)
-    for make in (
-        lambda: pr.PBSMCController(planar, traj, pr.LinearSurface(PAPER_GAINS), pr.QuadraticPotential(10.0)),
-        lambda: pr.KPESController(planar, traj, pr.LinearSurface(PAPER_GAINS), pr.QuadraticPotential(10.0), 1.0),
-    ):
-        ctrl = make()
-        q, p = planar.neutral() + 0.2, np.array([0.3, -0.2])
-        ctrl.compute(q, p, 0.0)
+def _inputs(robot: RobotModel, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """The same (q, p) as a writable, a read-only or a strided (non-contiguous) array."""
+    q, p = robot.neutral() + 0.2, np.array([0.3, -0.2])
+    if kind == "read-only":
+        q, p = q.copy(), p.copy()
         q.flags.writeable = False
         p.flags.writeable = False
-        ctrl.compute(q, p, 1e-3)
-    for kernel in (pbsmc.linear_surface_torque, kpes.linear_surface_torque):
-        assert kernel.signatures
-        for signature in kernel.signatures:
-            inputs = [signature[i] for i in (0, 1, 2, 3, 4, 5, 7, 8, 9, 10)]  # M U d C g x, q q_ref qd_d qdd_d
-            assert all(isinstance(t, types.Array) and not t.mutable for t in inputs), signature
+    elif kind == "strided":
+        q, p = np.repeat(q, 2)[::2], np.repeat(p, 2)[::2]
+        assert not q.flags.c_contiguous
+    return q, p
+
+
+def test_every_input_kind_calls_one_signature_per_entry(planar: RobotModel) -> None:
+    """Writable, read-only and strided inputs: each entry has its one explicit signature, and the same torques."""
+    torques: dict[str, list[np.ndarray]] = {}
+    for kind in ("writable", "read-only", "strided"):
+        torques[kind] = []
+        for ctrl in _controllers(planar):
+            q, p = _inputs(planar, kind)
+            torques[kind].append(ctrl.compute(q, p, 0.0))
+            torques[kind].append(ctrl.compute_from_velocity(q, p, 1e-3))
+    for kind in ("read-only", "strided"):
+        for a, b in zip(torques["writable"], torques[kind], strict=True):
+            assert a.tobytes() == b.tobytes()
+    record = _controllers(planar)[0]._record
+    for name, dispatcher in law.DISPATCHERS.items():
+        assert dispatcher.signatures == [law.signature(name, record)], name
+        (signature,) = dispatcher.signatures
+        arrays = [t for t in signature[:-1] if isinstance(t, types.Array)]
+        assert arrays and all(not t.mutable and t.layout == "A" for t in arrays), signature
+        assert all(t.mutable for t in signature[-1])  # the record: the controller's own (writable) arrays
+
+
+def test_a_path_gets_its_entries_only(planar: RobotModel) -> None:
+    fused, general, python_reaching = _controllers(planar)[3:6]  # implicit: fused, nonlinear surface, Python potential
+    assert fused._kernels.linear is law.DISPATCHERS["linear"]
+    assert general._kernels.torque is law.DISPATCHERS["torque"]
+    assert python_reaching._kernels.torque_from_step is law.DISPATCHERS["torque_from_step"]
+    with pytest.raises(RuntimeError):
+        fused._kernels.torque()
+    with pytest.raises(RuntimeError):
+        python_reaching._kernels.torque()
+
+
+def test_the_record_is_the_controllers_storage(planar: RobotModel) -> None:
+    ctrl = _controllers(planar)[0]
+    parts = (ctrl._config, ctrl._mats, ctrl._vecs, ctrl._saved_mats, ctrl._saved_vecs)
+    assert all(a is b for a, b in zip(ctrl._record, parts, strict=True))
+    assert law.record(*parts) == ctrl._record
+
+
+def test_configuration_names_its_law(planar: RobotModel) -> None:
+    pbsmc, kpes = _controllers(planar)[0], _controllers(planar)[-2]
+    assert (int(pbsmc._config[0]["law"]), int(kpes._config[0]["law"])) == (law.PBSMC, law.KPES)
+    with pytest.raises(ParameterError):
+        law.configuration(7, 0, pbsmc.potential.record, phi_q_diagonal=True, euclidean=True)
