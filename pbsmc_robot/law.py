@@ -12,10 +12,12 @@ compiled entries of its path (:mod:`pbsmc_robot.kernels.entries`, one body for b
   potential written in Python, whose :meth:`~pbsmc_robot.potentials.Potential.proximal` runs
   between the last two.
 
-Each entry has one compiled signature, given explicitly (:func:`kernels`): its input arrays
+Each entry has one compiled signature, given explicitly (:func:`kernels`): its input vectors
 typed read-only and of any layout, so that a writable or a read-only array, contiguous or
 strided, calls the same machine code (numba converts the argument once compilation is
-disabled), and its workspace record typed as the controller's own arrays.
+disabled); its matrices (M, U, C: always the controller's own Pinocchio buffers) typed as
+those buffers, read-only (a layout-``A`` matrix made the explicit step's entry 0.1 us slower);
+its workspace record typed as the controller's own arrays.
 """
 
 from __future__ import annotations
@@ -74,7 +76,8 @@ class LawKernels(NamedTuple):
     torque_from_step: Callable[..., int]
 
 
-_MATRIX = types.Array(types.float64, 2, "A", readonly=True)
+_MATRIX = "matrix"
+"""Where an entry takes M, U or C: the type of the controller's own matrices (:func:`signature`)."""
 _VECTOR = types.Array(types.float64, 1, "A", readonly=True)
 _INPUTS: dict[str, tuple[Any, ...]] = {
     # the arguments before the record: M U d C g x velocity_given q q_ref qd_d qdd_d step_mode dt dt_command
@@ -89,7 +92,7 @@ _INPUTS: dict[str, tuple[Any, ...]] = {
     # g qdd_d eta_identity dt_command status
     "torque_from_step": (_VECTOR, _VECTOR, types.boolean, types.float64, types.int64),
 }  # fmt: skip
-"""Each entry's input types: every array read-only and of layout ``A`` (any writable or read-only float array)."""
+"""Each entry's input types: every vector read-only and of layout ``A`` (any writable or read-only float array)."""
 
 DISPATCHERS: dict[str, Any] = {
     "linear": entries.linear_step,
@@ -101,19 +104,26 @@ DISPATCHERS: dict[str, Any] = {
 """The numba dispatchers of the entries, by :class:`LawKernels` field."""
 
 
-def signature(name: str, workspace: Record) -> tuple[Any, ...]:
-    """The one signature entry ``name`` is compiled for: its input types, then the type of ``workspace``."""
-    return (*_INPUTS[name], numba.typeof(workspace))
+def signature(name: str, workspace: Record, matrix: np.ndarray) -> tuple[Any, ...]:
+    """The one signature entry ``name`` is compiled for: its input types, then the type of ``workspace``.
+
+    ``matrix``: one of the controller's M, U, C buffers ``(nv, nv)``; the matrices are typed as
+    it is, read-only (Pinocchio's are column-major: layout ``F``; a ``1 x 1`` one reads as ``C``).
+    """
+    matrix_type = numba.typeof(matrix).copy(readonly=True)
+    inputs = tuple(matrix_type if t is _MATRIX else t for t in _INPUTS[name])
+    return (*inputs, numba.typeof(workspace))
 
 
 def _not_on_path(*args: Any) -> int:
     raise RuntimeError("this controller's path does not call this compiled entry")
 
 
-def kernels(workspace: Record, *, fused: bool, python_reaching: bool) -> LawKernels:
+def kernels(workspace: Record, matrix: np.ndarray, *, fused: bool, python_reaching: bool) -> LawKernels:
     """The compiled entries of a controller's path, each compiled (or loaded from numba's cache) on first use.
 
-    ``workspace``: the controller's :func:`record`; ``fused``: a linear surface and a compiled
+    ``workspace``: the controller's :func:`record`; ``matrix``: one of its M, U, C buffers
+    (:func:`signature`); ``fused``: a linear surface and a compiled
     potential (the ``linear`` entry); ``python_reaching``: the implicit law with a potential
     written in Python (``reaching_start`` and ``torque_from_step`` in place of ``torque``).
     Each entry gets its one explicit :func:`signature`, then compiling is disabled, so that no
@@ -127,7 +137,7 @@ def kernels(workspace: Record, *, fused: bool, python_reaching: bool) -> LawKern
     found: dict[str, Callable[..., int]] = {}
     for name in names:
         dispatcher = DISPATCHERS[name]
-        sig = signature(name, workspace)
+        sig = signature(name, workspace, matrix)
         if sig not in dispatcher.overloads:
             dispatcher.disable_compile(False)  # numba's public switch, back on for this one signature
             dispatcher.compile(sig)

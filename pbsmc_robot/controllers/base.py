@@ -114,10 +114,10 @@ class TrackingController(ABC):
         self._set_limits_and_guard(torque_limit, torque_rate_limit, input_guard)
         self._allocate_workspace()
         self._config = self._configuration()
-        self._bind_kernels()
         self._last_step = self._step_record()
         self._start_loop_state(hold_stale)
         self._bind_dynamics()
+        self._bind_kernels()
         self._observer = (
             None if momentum_observer is None else MomentumResidual(robot, momentum_observer, period=self._period)
         )
@@ -173,7 +173,9 @@ class TrackingController(ABC):
     def _bind_kernels(self) -> None:
         """The workspace record (:func:`pbsmc_robot.law.record`) and the compiled entries of this controller's path."""
         self._record = law.record(self._config, self._mats, self._vecs, self._saved_mats, self._saved_vecs)
-        self._kernels = law.kernels(self._record, fused=self._fused, python_reaching=self._python_reaching)
+        self._kernels = law.kernels(
+            self._record, self._terms.M, fused=self._fused, python_reaching=self._python_reaching
+        )
         self._linear_kernel = self._kernels.linear
 
     def _step_record(self) -> ControlStep:

@@ -64,12 +64,14 @@ def test_every_input_kind_calls_one_signature_per_entry(planar: RobotModel) -> N
     for kind in ("read-only", "strided"):
         for a, b in zip(torques["writable"], torques[kind], strict=True):
             assert a.tobytes() == b.tobytes()
-    record = _controllers(planar)[0]._record
+    ctrl = _controllers(planar)[0]
     for name, dispatcher in law.DISPATCHERS.items():
-        assert dispatcher.signatures == [law.signature(name, record)], name
+        assert dispatcher.signatures == [law.signature(name, ctrl._record, ctrl._terms.M)], name
         (signature,) = dispatcher.signatures
-        arrays = [t for t in signature[:-1] if isinstance(t, types.Array)]
-        assert arrays and all(not t.mutable and t.layout == "A" for t in arrays), signature
+        vectors = [t for t in signature[:-1] if isinstance(t, types.Array) and t.ndim == 1]
+        matrices = [t for t in signature[:-1] if isinstance(t, types.Array) and t.ndim == 2]
+        assert vectors and all(not t.mutable and t.layout == "A" for t in vectors), signature
+        assert all(not t.mutable and t.layout == "F" for t in matrices), signature  # Pinocchio's column-major M, U, C
         assert all(t.mutable for t in signature[-1])  # the record: the controller's own (writable) arrays
 
 
