@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from pbsmc_robot.transform import FACTORS
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -48,7 +50,7 @@ def _controllers(pr: Any, robot: Any, arm: str) -> Iterator[tuple[str, Any]]:
     limits = {"limits": pr.Limits(torque=5.0, rate=2e3, guard=off)}
     guard = {"limits": pr.Limits(guard=off)}
     potentials = _potentials(pr) if arm == "planar" else [_potentials(pr)[i] for i in (0, 1, 3, 7, 8)]
-    for factor in pr.FACTORS:
+    for factor in FACTORS:
         for pname, potential in potentials:
             for sname, step in (("explicit", pr.ExplicitStep(1e-3)), ("implicit", pr.ImplicitStep(1e-3))):
                 yield (

@@ -25,6 +25,7 @@ import numpy as np
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
+from pbsmc_robot.exceptions import LambdaNotPositiveWarning
 from pbsmc_robot.feasibility.modes import surface_modes
 from pbsmc_robot.feasibility.region import joint_region
 
@@ -85,7 +86,7 @@ def run_arm(
         discretization=pr.ImplicitStep(1.0 / control_rate),
     )  # fmt: skip
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", pr.LambdaNotPositiveWarning)
+        warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         result = pr.simulate(controller, duration, q0=trajectory(0.0)[0])
     after = np.asarray(result.tracking_error)[result.t >= 1.0]
     per_joint = np.abs(after).max(axis=0) if after.size else np.full(robot.nv, np.inf)

@@ -27,7 +27,9 @@ import numpy as np
 import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
 from pbsmc_robot.discretization import ImplicitStep
-from pbsmc_robot.simulation import perturbed_model
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.plant import PinocchioPlant
 
 
 class ClippedAfter:
@@ -87,8 +89,8 @@ def main(quick: bool = False, rate: float = 1000.0) -> list[dict]:
                         controller,
                         duration,
                         q0=q0,
-                        plant=pr.simulation.PinocchioPlant(plant),
-                        measurement=pr.simulation.Measurement(sensor="franka-like"),
+                        plant=PinocchioPlant(plant),
+                        measurement=Measurement(sensor="franka-like"),
                     )
                 rmse = float(np.sqrt(np.mean(result.metrics.tracking_rmse**2))) if result.status == "ok" else np.inf
                 torque = float(np.max(np.abs(result.tau) / robot.effort_limit))

@@ -1,7 +1,7 @@
 """The implicit law as a user's own 1 kHz loop calls it: clocks, a dropout, a bad sample, two threads.
 
 The controller is called through ``compute_from_velocity(q, v, t)`` from a plain loop around the
-library's plant (``pbsmc_robot.simulation.PinocchioStepper``, 5 kHz, ZOH), with the implicit law of
+library's plant (``pbsmc_robot.simulation.plant.PinocchioStepper``, 5 kHz, ZOH), with the implicit law of
 docs/math.md (symmetric factor, ``K = 3 M(q0)^1/2``, ``NormPotential(5, 1, 2)``, alpha = 0.3) and a
 matched step of 3% of the effort limits from t = 1 s; RMSE over t >= 1.5 s. It prints:
 
@@ -29,7 +29,9 @@ import scipy.linalg
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_joint_trajectory
-from pbsmc_robot.simulation import PinocchioStepper, StepDisturbance
+from pbsmc_robot.exceptions import LambdaNotPositiveWarning
+from pbsmc_robot.simulation.disturbances import StepDisturbance
+from pbsmc_robot.simulation.plant import PinocchioStepper
 
 H = 1e-3
 
@@ -176,7 +178,7 @@ def main(robot_name: str = "panda", quick: bool = False) -> dict[str, float]:
     robot = pr.RobotModel.from_example_robot_data(robot_name, lock_grippers=True)
     duration = 2.0 if quick else 3.0
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", pr.LambdaNotPositiveWarning)
+        warnings.simplefilter("ignore", LambdaNotPositiveWarning)
         timestamps(robot, duration)
         dropout(robot, duration)
         worst = poisoning(robot)

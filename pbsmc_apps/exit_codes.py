@@ -1,6 +1,6 @@
 """Exit codes of the ``pbsmc`` commands: what a command makes of a run's verdict.
 
-The library's verdict (:class:`pbsmc_robot.simulation.RunVerdict`) names the failures; the exit
+The library's verdict (:class:`pbsmc_robot.simulation.verdict_records.RunVerdict`) names the failures; the exit
 code is the command line's convention and lives here, beside the commands.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from pbsmc_robot.simulation.verdict import RunVerdict, VerdictStatus
+from pbsmc_robot.simulation.verdict_records import RunVerdict, VerdictStatus
 
 EXIT_CODES: Mapping[VerdictStatus, int] = {
     VerdictStatus.OK: 0,

@@ -3,8 +3,7 @@
 Pinocchio's algorithms write into a ``pin.Data``; :class:`DynamicsData` owns one and hands out
 read-only views of its buffers (:class:`DynamicsTerms`), filled by one call per control step.
 :class:`~pbsmc_robot.model.RobotModel` owns one for its own use and makes one per controller
-(:meth:`~pbsmc_robot.model.RobotModel.dynamics_data`); both are importable from
-:mod:`pbsmc_robot.model` too.
+(:meth:`~pbsmc_robot.model.RobotModel.dynamics_data`).
 
 Units: SI; ``q`` ``(nq,)``, ``v`` and ``p`` ``(nv,)``.
 """

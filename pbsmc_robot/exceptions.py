@@ -117,7 +117,7 @@ class TrajectoryError(PbsmcError, ValueError):
 class ImplausibleInputError(PbsmcError, ValueError):
     """A measured state is finite but implausible: a velocity beyond its bound, or q past a joint limit.
 
-    Raised by a controller whose :class:`~pbsmc_robot.limits.InputGuard` policy is ``"raise"``
+    Raised by a controller whose :class:`~pbsmc_robot.limits.guard.InputGuard` policy is ``"raise"``
     (the controller is left as it was before the call).
 
     Attributes:
@@ -138,7 +138,7 @@ class ImplausibleInputError(PbsmcError, ValueError):
 
 
 class ImplausibleInputWarning(PbsmcWarning):
-    """A measured state broke an :class:`~pbsmc_robot.limits.InputGuard` bound under the ``"warn"`` policy."""
+    """A measured state broke an :class:`~pbsmc_robot.limits.guard.InputGuard` bound under the ``"warn"`` policy."""
 
 
 class ClockWarning(PbsmcWarning):

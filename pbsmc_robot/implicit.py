@@ -63,16 +63,11 @@ import numpy as np
 
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
 from pbsmc_robot.kernels import status as mt
-from pbsmc_robot.kernels.implicit import (
-    IMPLICIT,
-    POSITIVE_PART_FLOOR,
-    ImplicitWorkspace,
-    box_qp,
-    positive_metric,
-    proximal_step,
-    solution_status,
-)
-from pbsmc_robot.potentials import PYTHON, Potential
+from pbsmc_robot.kernels.implicit.box import box_qp
+from pbsmc_robot.kernels.implicit.step import POSITIVE_PART_FLOOR, positive_metric, proximal_step, solution_status
+from pbsmc_robot.kernels.implicit.workspace import IMPLICIT, ImplicitWorkspace
+from pbsmc_robot.kernels.potentials import PYTHON
+from pbsmc_robot.potentials import Potential
 
 allocate = IMPLICIT.allocate
 """Zeroed storage ``(mats, vecs)`` of the implicit step for ``n`` joints."""

@@ -9,7 +9,7 @@ documented policies (``docs/deployment.md``):
   loop never runs catch-up bursts on old samples.
 * **Samples.** ``read_state()`` returns ``(q, v, t)`` or ``(q, v, t, seq)``, ``t`` the sample's own
   timestamp (s): the time it was measured. The controller is called through the latency rule
-  (:class:`~pbsmc_robot.observers.LatencyRule`, ``latency_policy`` and ``delay_periods``): as
+  (:class:`~pbsmc_robot.observers.prediction.LatencyRule`, ``latency_policy`` and ``delay_periods``): as
   ``compute_from_velocity(q, v, t)`` (``"sample"``), or on the state predicted over the latency
   ``L = delay_periods * period`` at ``t + L`` (``"predict"``), the simulator's rule. A sample is
   *fresh* when ``t`` is greater than the last fresh sample's (and, with a ``seq``, ``seq`` differs
@@ -30,7 +30,7 @@ CPython). Before the clock starts, ``warm_up`` calls the controller once and res
 call's loading of compiled kernels is not the first cycle's overrun.
 
 * **Observer** (optional, ``observer=``, docs/observer.md "In your own loop"): every fresh sample's q
-  goes through a running :class:`~pbsmc_robot.observers.ObserverRunner` at the present
+  goes through a running :class:`~pbsmc_robot.observers.estimator.ObserverRunner` at the present
   ``t + L`` (its estimate is of the present), reset from the run's first fresh sample (q and v), and
   the controller is called as ``compute(q_hat, p_hat, t + L)`` (``"predict"``) or on the estimate at
   the sample's time, ``compute(q_s, p_s, t)`` (``"sample"``), the simulator's route with an
@@ -39,7 +39,7 @@ call's loading of compiled kernels is not the first cycle's overrun.
   sample, ``command_stale`` after a stale one, which is predicted over and never corrected again.
 
 A run's state and steps are a :class:`_Run`; the policies and the report (:class:`SafeTorque`, :class:`StalePolicy`,
-:class:`LoopStopReason`, :class:`LoopReport`) are defined in :mod:`pbsmc_robot.loop_records`, importable from here.
+:class:`LoopStopReason`, :class:`LoopReport`) are defined in :mod:`pbsmc_robot.loop_records`.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ class ControlLoop:
     Args:
         controller: Anything with ``compute_from_velocity(q, v, t) -> tau (nv,)``, a ``robot``
             (:class:`~pbsmc_robot.model.RobotModel`) and a ``period`` (s), e.g. a
-            :class:`~pbsmc_robot.controllers.PBSMCController`: the loop runs at the controller's
+            :class:`~pbsmc_robot.controllers.pbsmc.PBSMCController`: the loop runs at the controller's
             period (the controller owns it). Its ``reset()``, when it has one, is called at the start
             of every run. Not thread-safe: nothing else may call the controller (or use its robot's
             ``pin.Data``) while the loop runs.

@@ -99,7 +99,7 @@ class FaultPolicy:
 class LoopMeasurement:
     """How :class:`~pbsmc_robot.loop.ControlLoop` turns a sample into the controller's input (docs/observer.md).
 
-    The loop's counterpart of the simulator's :class:`~pbsmc_robot.simulation.Measurement` latency
+    The loop's counterpart of the simulator's :class:`~pbsmc_robot.simulation.measurement.Measurement` latency
     and observer stages; keyword-only, checked when the loop is built.
 
     Attributes:
@@ -108,13 +108,13 @@ class LoopMeasurement:
             ``t`` has 1 (the simulator's ``"franka-like"`` and ``"ur-like"`` presets have 1).
             ``"predict"`` predicts over it (kinematically, or the observer with the torques
             written); ``"sample"`` uses it only to align the observer's torques.
-        latency_policy: One of :data:`~pbsmc_robot.observers.LATENCY_POLICIES` (None: the default
-            :data:`~pbsmc_robot.observers.DEFAULT_LATENCY_POLICY`, the simulator's): ``"sample"``
+        latency_policy: One of :data:`~pbsmc_robot.observers.prediction.LATENCY_POLICIES` (None: the default
+            :data:`~pbsmc_robot.observers.prediction.DEFAULT_LATENCY_POLICY`, the simulator's): ``"sample"``
             gives the controller each sample at its own time, ``"predict"`` predicted to ``t + L``
-            (:class:`~pbsmc_robot.observers.LatencyRule`).
-        observer: A :class:`~pbsmc_robot.observers.StateObserver` or
-            :class:`~pbsmc_robot.observers.KinematicObserver`, a name of
-            :data:`~pbsmc_robot.observers.OBSERVERS` (``"eso"``, ``"kinematic"``; ``"none"``: None)
+            (:class:`~pbsmc_robot.observers.prediction.LatencyRule`).
+        observer: A :class:`~pbsmc_robot.observers.state.StateObserver` or
+            :class:`~pbsmc_robot.observers.kinematic.KinematicObserver`, a name of
+            :data:`~pbsmc_robot.observers.state.OBSERVERS` (``"eso"``, ``"kinematic"``; ``"none"``: None)
             or None (the controller gets the samples themselves). With one, the controller must
             have ``compute(q, p, t)``: it is called with the observer's ``(q_hat, p_hat)``.
     """

@@ -12,9 +12,9 @@ factor :math:`T(q)` and the terms built on it belong to :mod:`pbsmc_robot.transf
 Reading a URDF, the gripper-locking rule and the loaders' bodies are in :mod:`pbsmc_robot.loading`
 (:meth:`RobotModel.from_urdf`, :meth:`~RobotModel.from_example_robot_data` and
 :meth:`~RobotModel.from_pinocchio` call it; this module imports it, not the reverse), the
-per-owner ``pin.Data`` in :mod:`pbsmc_robot.dynamics_data`. Their :class:`LockedJoint`,
+per-owner ``pin.Data`` in :mod:`pbsmc_robot.dynamics_data`. :class:`LockedJoint`,
 :class:`UrdfSource`, :data:`GRIPPER_WORDS`, :class:`DynamicsData` and :class:`DynamicsTerms`
-are importable from here too.
+are defined there.
 
 Units: SI. ``q`` has shape ``(nq,)``; ``v``, ``p``, ``eta`` shape ``(nv,)``; with
 continuous joints ``nq != nv`` and differences of configurations are taken with
@@ -34,7 +34,6 @@ from pbsmc_robot import loading
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.dynamics_data import DynamicsData, DynamicsTerms
 from pbsmc_robot.exceptions import ModelError, SingularInertiaError, UnsupportedModelError
-from pbsmc_robot.loading import GRIPPER_WORDS as GRIPPER_WORDS  # re-exported: importable from here as before
 from pbsmc_robot.loading import LockedJoint, UrdfSource, _mimic_error, _model_mimic
 
 

@@ -23,14 +23,14 @@ file, not a copy of Pinocchio's model), from the text recorded in
 * MuJoCo's constraints (joint limits, contacts, friction loss) are disabled unless
   :class:`MujocoOptions` asks for them, so by default both engines integrate
   :math:`M(q)\dot v + n(q, v) + D_0 v = \tau`;
-* a plant that carries dry friction (:func:`~pbsmc_robot.simulation.perturbed_model` with
+* a plant that carries dry friction (:func:`~pbsmc_robot.simulation.model_error.perturbed_model` with
   ``coulomb=``, a :class:`~pbsmc_robot.simulation.friction.JointFriction`) turns MuJoCo's friction
   loss on, the Coulomb levels as ``dof_frictionloss``, as the Pinocchio plant applies them, with
   :data:`DRY_FRICTION_NOSLIP_ITERATIONS` no-slip iterations (MuJoCo's friction loss is a soft
   constraint). MuJoCo has no Stribeck bump: a plant whose static friction exceeds its Coulomb
   friction is refused.
 
-A plant with model error (:func:`~pbsmc_robot.simulation.perturbed_model`) has no URDF of
+A plant with model error (:func:`~pbsmc_robot.simulation.model_error.perturbed_model`) has no URDF of
 its own: it is built from its nominal arm's URDF, then each joint body whose inertia differs,
 and the damping, armature and friction loss, are set from the plant's ``pin.Model`` by name
 (:func:`build_mujoco_model`, ``dynamics=``). Either way the build compares MuJoCo's mass
@@ -39,8 +39,8 @@ matrix and bias forces with Pinocchio's and refuses a model that differs
 same comparison over many configurations (``pbsmc check-model``).
 
 The URDF preparation is :mod:`pbsmc_robot.mujoco_urdf`, the comparison's records and workings
-:mod:`pbsmc_robot.mujoco_compare` (:class:`Discrepancy`, :class:`DynamicsComparison`, importable
-from here); neither imports this module, which builds the ``MjModel``.
+:mod:`pbsmc_robot.mujoco_compare` (:class:`Discrepancy`, :class:`DynamicsComparison`); neither imports
+this module, which builds the ``MjModel``.
 
 MuJoCo is optional: ``pip install ".[mujoco]"`` (MuJoCo >= 4). Importing this module does
 not import it. See ``docs/engines.md``.
@@ -60,7 +60,6 @@ import pinocchio as pin
 from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import ModelError, ParameterError, UnsupportedModelError
 from pbsmc_robot.model import RobotModel
-from pbsmc_robot.mujoco_compare import Discrepancy as Discrepancy  # re-exported (DynamicsComparison too)
 from pbsmc_robot.mujoco_compare import DynamicsComparison, _compare
 from pbsmc_robot.mujoco_urdf import _import_error, _prepare, _Prepared
 

@@ -16,7 +16,7 @@ controllers call the same functions inside their control step.
 
 A user potential subclasses :class:`Potential` and implements :meth:`value` and
 :meth:`gradient` in Python; controllers then take their general (slower) path. Under the
-implicit law (:class:`~pbsmc_robot.ImplicitStep`) they call its :meth:`Potential.proximal`,
+implicit law (:class:`~pbsmc_robot.discretization.ImplicitStep`) they call its :meth:`Potential.proximal`,
 whose default solves the backward-Euler step numerically (scipy) for a convex, continuously
 differentiable U; a potential with kinks overrides it with its exact solver. A new compiled
 potential instead takes a ``kind`` code and a branch in :mod:`pbsmc_robot.kernels.potentials`

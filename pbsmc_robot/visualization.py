@@ -357,7 +357,7 @@ def export_html(
     Args:
         robot: The arm that was simulated (its meshes are drawn).
         result: A simulation result with ``t (N,)``, ``q (N, nq)`` and optionally
-            ``q_d (N, nq)`` (e.g. :class:`pbsmc_robot.simulation.SimulationResult`).
+            ``q_d (N, nq)`` (e.g. :class:`pbsmc_robot.simulation.result.SimulationResult`).
         path: Output ``.html`` file.
         speed: Replay speed, 1 = real time, < 1 slower.
         fps: Animation frame rate.

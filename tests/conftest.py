@@ -23,6 +23,9 @@ import pinocchio as pin
 import pytest
 
 from pbsmc_robot import RobotModel
+from pbsmc_robot.controllers.base import TrackingController
+from pbsmc_robot.surfaces import SlidingSurface
+from pbsmc_robot.transform import FACTORS
 
 REPO = Path(__file__).resolve().parent.parent
 os.environ["PBSMC_CACHE_DIR"] = tempfile.mkdtemp(prefix="pbsmc-test-cache-")  # no gains cached in ~/.cache
@@ -86,7 +89,7 @@ LOOP_MEASUREMENT_OPTIONS = ("delay_periods", "latency_policy", "observer")
 
 def loop_keywords(**options: Any) -> dict[str, Any]:
     """ControlLoop's keywords from flat options: the FaultPolicy's and the LoopMeasurement's fields grouped."""
-    from pbsmc_robot.loop import FaultPolicy, LoopMeasurement
+    from pbsmc_robot.loop_records import FaultPolicy, LoopMeasurement
 
     faults = {name: options.pop(name) for name in LOOP_FAULT_OPTIONS if name in options}
     measured = {name: options.pop(name) for name in LOOP_MEASUREMENT_OPTIONS if name in options}
@@ -158,12 +161,10 @@ def warm_kernels(part: str = "all") -> None:
     """
     import pbsmc_robot as pr
     from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
-    from pbsmc_robot.controllers import (
-        BoundaryLayerSMC,
-        ComputedTorqueController,
-        PDGravityController,
-        SlotineLiController,
-    )
+    from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
+    from pbsmc_robot.controllers.computed_torque import ComputedTorqueController
+    from pbsmc_robot.controllers.pd_gravity import PDGravityController
+    from pbsmc_robot.controllers.slotine_li import SlotineLiController
     from pbsmc_robot.transform import MomentumTransform
 
     robot = planar_arm()
@@ -201,7 +202,7 @@ def warm_kernels(part: str = "all") -> None:
 
     law = {"pbsmc": pr.PBSMCController, "kpes": pr.KPESController}.get(part)
 
-    def exercise(ctrl: pr.TrackingController) -> None:
+    def exercise(ctrl: TrackingController) -> None:
         if part == "shared" or (law is not None and not isinstance(ctrl, law)):
             return  # another part's controller (its kernels are that part's to compile)
         for t in (0.0, 1e-3, 2e-3):
@@ -224,7 +225,7 @@ def warm_kernels(part: str = "all") -> None:
             for trajectory in trajectories:
                 trajectory(0.0)
         if part == "shared":  # the entries both laws share, compiled when a controller of each path is built
-            paths: list[tuple[pr.SlidingSurface, pr.Potential, Any]] = [
+            paths: list[tuple[SlidingSurface, pr.Potential, Any]] = [
                 (pr.LinearSurface(PAPER_GAINS), potentials[0], pr.ExplicitStep(1e-3)),
                 (nonlinear, potentials[0], pr.ExplicitStep(1e-3)),
                 (pr.LinearSurface(PAPER_GAINS), PythonPotential(), pr.ImplicitStep(1e-3)),
@@ -232,7 +233,7 @@ def warm_kernels(part: str = "all") -> None:
             for path_surface, path_potential, path_step in paths:
                 pr.PBSMCController(robot, sinusoid, path_surface, path_potential, discretization=path_step)
             return
-        for factor in pr.FACTORS:
+        for factor in FACTORS:
             if part in ("kpes", "all"):
                 transform = MomentumTransform(robot, factor)
                 transform.factor_at(q)

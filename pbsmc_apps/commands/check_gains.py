@@ -7,7 +7,7 @@ Examples::
     pbsmc check-gains --urdf arm.urdf --lock-joint gripper --search --structure lower
     pbsmc check-gains --robot ur5 --search --out results/
 
-Gains are read by :func:`pbsmc_robot.feasibility.parse_gains` (``2.5``, ``scalar:2.5``,
+Gains are read by :func:`pbsmc_robot.feasibility.gains_text.parse_gains` (``2.5``, ``scalar:2.5``,
 ``diag:1,2,3``, ``[1,2,3]`` or ``[[2,0],[2,2]]``); ``--search`` prints the gains it finds in
 the same form. The output is a few plain lines (verdict, margin, worst pose, the certificate
 in words); ``--verbose`` adds the solver's details (Sobol states, boxes of the branch and
@@ -33,7 +33,8 @@ from pbsmc_apps.commands._robots import add_robot_arguments, load_robot
 if TYPE_CHECKING:
     import numpy as np
 
-    from pbsmc_robot.feasibility import FeasibilityResult, GainSearchResult
+    from pbsmc_robot.feasibility.result import FeasibilityResult
+    from pbsmc_robot.feasibility.search_result import GainSearchResult
 
 NAME = "check-gains"
 HELP = "check that Lambda~ = K T + T^T K^T stays positive over the joint range, or --search gains that do"
@@ -222,7 +223,11 @@ def run(args: argparse.Namespace) -> int:
     """
     import numpy as np
 
-    from pbsmc_robot.feasibility import CheckBudget, GainGoal, SearchBudget, check_surface, parse_gains, search_gains
+    from pbsmc_robot.feasibility.budget import CheckBudget, SearchBudget
+    from pbsmc_robot.feasibility.check import check_surface
+    from pbsmc_robot.feasibility.gains_text import parse_gains
+    from pbsmc_robot.feasibility.goal import GainGoal
+    from pbsmc_robot.feasibility.search import search_gains
     from pbsmc_robot.surfaces import LinearSurface
 
     ignored = _notes(args)

@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from pbsmc_apps.commands.simulate import _check_potential, _check_sensor
     from pbsmc_apps.studies.defaults import default_joint_trajectory
     from pbsmc_apps.studies.law_tuning.plants import Uncertainty, draw_samples
-    from pbsmc_robot.controllers import PBSMCController
+    from pbsmc_robot.controllers.pbsmc import PBSMCController
     from pbsmc_robot.exceptions import ParameterError
     from pbsmc_robot.simulation.loop_check import check_loop
     from pbsmc_robot.surfaces import LinearSurface
@@ -123,7 +123,7 @@ def _gains(args: argparse.Namespace, robot: RobotModel, box: Any) -> tuple[np.nd
     """``--gains`` (parsed) or the cached default gains; their factor."""
     from pbsmc_apps.studies.gain_cache import cached_default_gains
     from pbsmc_robot.exceptions import ParameterError
-    from pbsmc_robot.feasibility import parse_gains
+    from pbsmc_robot.feasibility.gains_text import parse_gains
 
     if args.gains:
         return parse_gains(args.gains, robot.nv), args.factor or "cholesky"

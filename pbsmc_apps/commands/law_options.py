@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN, Discretization, ExplicitStep, ImplicitStep
-from pbsmc_robot.limits import Limits
+from pbsmc_robot.limits.bundle import Limits
 
 
 def add_law_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,7 +43,7 @@ def discretization_from_args(args: argparse.Namespace, control_rate: float) -> D
     Raises:
         ParameterError: ``--horizon`` or ``--disturbance-gain`` with the explicit law, a control
             rate that is not a positive number of Hz, or a horizon or gain that
-            :class:`~pbsmc_robot.ImplicitStep` refuses (named by its option).
+            :class:`~pbsmc_robot.discretization.ImplicitStep` refuses (named by its option).
     """
     from pbsmc_robot.exceptions import ParameterError
 
@@ -151,7 +151,7 @@ def check_law_limits(args: argparse.Namespace) -> None:
 
 
 def law_limit_options(args: argparse.Namespace, effort_limit: np.ndarray) -> Limits:
-    """The controller's :class:`~pbsmc_robot.limits.Limits` (``torque`` and ``rate``; the default guard).
+    """The controller's :class:`~pbsmc_robot.limits.bundle.Limits` (``torque`` and ``rate``; the default guard).
 
     Args:
         args: The parsed options (``law_torque_limit``, ``law_torque_rate_limit``).

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pbsmc_apps.exit_codes import EXIT_CODES
-from pbsmc_robot.simulation.verdict import VerdictStatus
+from pbsmc_robot.simulation.verdict_records import VerdictStatus
 
 if TYPE_CHECKING:
     from pbsmc_apps.studies.reproduction.verdicts import Check, Verdict

@@ -46,7 +46,7 @@ from pbsmc_apps.commands.law_options import (
 )
 from pbsmc_apps.exit_codes import exit_code
 from pbsmc_apps.studies.defaults import DEFAULT_TORQUE_RATE_LIMIT, DEFAULT_TORQUE_RATE_SOURCE
-from pbsmc_robot.limits import Limits
+from pbsmc_robot.limits.bundle import Limits
 from pbsmc_robot.observers.prediction import DEFAULT_LATENCY_POLICY, LATENCY_POLICIES
 from pbsmc_robot.observers.state import OBSERVERS
 from pbsmc_robot.simulation.engines import PLANT_ENGINES
@@ -54,8 +54,8 @@ from pbsmc_robot.simulation.engines import PLANT_ENGINES
 if TYPE_CHECKING:
     from pbsmc_robot.discretization import Discretization
     from pbsmc_robot.model import RobotModel
-    from pbsmc_robot.simulation import SimulationResult
-    from pbsmc_robot.simulation.verdict import RunVerdict
+    from pbsmc_robot.simulation.result import SimulationResult
+    from pbsmc_robot.simulation.verdict_records import RunVerdict
 
 NAME = "simulate"
 HELP = "simulate PBSMC tracking on an example-robot-data arm or a URDF; metrics, verdict, plots, replay"
@@ -179,7 +179,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def engine_options(args: argparse.Namespace) -> dict:
-    """:func:`~pbsmc_robot.simulation.simulate` keywords of ``--engine`` and the ``--mujoco-*`` options.
+    """:func:`~pbsmc_robot.simulation.simulator.simulate` keywords of ``--engine`` and the ``--mujoco-*`` options.
 
     Checked before anything slow runs (the gain search); with ``--engine mujoco`` MuJoCo is imported.
 
@@ -240,7 +240,7 @@ def torque_rate_line(limit: float | None, source: str) -> str:
 
 
 def verdict_options(args: argparse.Namespace) -> dict:
-    """:func:`~pbsmc_robot.simulation.run_verdict` keywords of ``--tolerance``, ``--torque-rate-limit``.
+    """:func:`~pbsmc_robot.simulation.verdict.run_verdict` keywords of ``--tolerance``, ``--torque-rate-limit``.
 
     Checked before anything slow runs (the gain search).
 
@@ -262,7 +262,7 @@ def verdict_lines(verdict: RunVerdict, joint_names: list[str], rate_source: str 
 
     ``rate_source``: where the torque-rate limit came from (:func:`torque_rate_limit`).
     """
-    from pbsmc_robot.simulation.verdict import DEFAULT_TOLERANCE_FLOOR, DEFAULT_TOLERANCE_FRACTION
+    from pbsmc_robot.simulation.verdict_records import DEFAULT_TOLERANCE_FLOOR, DEFAULT_TOLERANCE_FRACTION
 
     rule = f"{100 * DEFAULT_TOLERANCE_FRACTION:g}% of the range of q_d, at least {DEFAULT_TOLERANCE_FLOOR:g} rad"
     tol_hint = "--tolerance" if not verdict.default_tolerance else f"default: {rule}; set --tolerance"
@@ -382,7 +382,7 @@ def check_arm_arguments(args: argparse.Namespace, robot: RobotModel) -> _ArmOpti
     """
     from pbsmc_apps.commands.law_options import law_limit_options
     from pbsmc_apps.studies.defaults import default_joint_trajectory
-    from pbsmc_robot.feasibility import parse_gains
+    from pbsmc_robot.feasibility.gains_text import parse_gains
 
     limits = law_limit_options(args, robot.effort_limit)
     K = parse_gains(args.gains, robot.nv) if args.gains else None
@@ -403,7 +403,7 @@ def run(args: argparse.Namespace) -> int:
     if chosen is None:
         return 2
     K, factor, gain_record = chosen
-    from pbsmc_robot.controllers import PBSMCController
+    from pbsmc_robot.controllers.pbsmc import PBSMCController
     from pbsmc_robot.surfaces import LinearSurface
 
     controller = PBSMCController(robot, arm.trajectory, LinearSurface(K), options.potential, factor=factor,
@@ -430,7 +430,8 @@ def _gains(args: argparse.Namespace, robot: RobotModel, arm: _ArmOptions) -> tup
     or read from the gain cache. One line says which (``--verbose``: the full report).
     """
     from pbsmc_apps.studies.gain_cache import cached_default_gains
-    from pbsmc_robot.feasibility import check_surface, format_gains
+    from pbsmc_robot.feasibility.check import check_surface
+    from pbsmc_robot.feasibility.gains_text import format_gains
     from pbsmc_robot.surfaces import LinearSurface
 
     if arm.K is not None:
@@ -463,7 +464,8 @@ def _simulate(
 ) -> SimulationResult:
     """The run from the trajectory's start, with the verdict of ``--tolerance`` and ``--torque-rate-limit``."""
     from pbsmc_apps.studies.simulation_options import plant_and_measurement
-    from pbsmc_robot.simulation import run_verdict, simulate
+    from pbsmc_robot.simulation.simulator import simulate
+    from pbsmc_robot.simulation.verdict import run_verdict
 
     q0 = controller.trajectory(0.0)[0]
     plant, measurement = plant_and_measurement(
@@ -487,7 +489,7 @@ def _summary(
     """The run's summary (metrics.json, and its printed ``lines``)."""
     from pbsmc_apps.commands.law_options import law_limit_line
     from pbsmc_apps.studies.run_report import run_summary
-    from pbsmc_robot.feasibility import format_gains
+    from pbsmc_robot.feasibility.gains_text import format_gains
 
     rate_limit = options.thresholds["torque_rate_limit"]
     summary = run_summary(robot, result, torque_rate_limit=rate_limit, controller=controller)

@@ -99,7 +99,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from pbsmc_apps.studies.law_tuning import candidates as grid
     from pbsmc_apps.studies.law_tuning import plants
     from pbsmc_apps.studies.law_tuning.families import DEFAULT_FAMILIES, FAMILY_NAMES
-    from pbsmc_robot.observers import OBSERVERS
+    from pbsmc_robot.observers.state import OBSERVERS
 
     def listed(values: tuple[float, ...], sep: str = ",") -> str:
         return sep.join(f"{v:g}" for v in values)
@@ -283,7 +283,7 @@ def _check(args: argparse.Namespace) -> float:
 def _check_observer(name: str, rate: float) -> None:
     """Refuse an unknown observer, or one whose bandwidth is too high for the control rate (ParameterError)."""
     from pbsmc_robot.exceptions import ParameterError
-    from pbsmc_robot.observers import as_observer
+    from pbsmc_robot.observers.state import as_observer
 
     observer = as_observer(name)
     if observer is not None:
@@ -336,7 +336,8 @@ def run(args: argparse.Namespace) -> int:
     from pbsmc_apps.studies.law_tuning.families import parse_families
     from pbsmc_apps.studies.law_tuning.report import outcome_lines, summary_table, write_outputs
     from pbsmc_apps.studies.law_tuning.screen import loop_screen
-    from pbsmc_robot.feasibility import check_surface, format_gains, parse_gains
+    from pbsmc_robot.feasibility.check import check_surface
+    from pbsmc_robot.feasibility.gains_text import format_gains, parse_gains
     from pbsmc_robot.surfaces import LinearSurface
 
     start = time.perf_counter()

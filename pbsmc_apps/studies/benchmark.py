@@ -41,10 +41,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import pinocchio as pin
 
-from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.controllers.pbsmc import PBSMCController
 from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
-from pbsmc_robot.limits import Limits
+from pbsmc_robot.limits.bundle import Limits
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface
@@ -258,7 +258,7 @@ class ObserverTiming:
 
     Attributes:
         robot: Robot name.
-        observer: Its name in :data:`pbsmc_robot.observers.OBSERVERS` (``"eso"``).
+        observer: Its name in :data:`pbsmc_robot.observers.state.OBSERVERS` (``"eso"``).
         bandwidth: w_o, rad/s.
         delay_periods: The sensor delay it predicts over, periods (the franka-like sensor's: 1).
         pinocchio_us: crba + computeCoriolisMatrix + computeGeneralizedGravity, microseconds.
@@ -301,7 +301,7 @@ def time_observer(
     Timing as :func:`time_control_step`: best of ``repeat`` x ``number``, interleaved with the bare
     Pinocchio calls, and ``per_call`` single steps (0: none) for the median and the 99.9th percentile.
     """
-    from pbsmc_robot.observers import OBSERVERS
+    from pbsmc_robot.observers.state import OBSERVERS
     from pbsmc_robot.simulation.sensors import sensor_preset
 
     if robot is None:
@@ -523,13 +523,14 @@ def time_simulation(
     gain: float = 3.0,
     repeat: int = 3,
 ) -> SimulationTiming:
-    """Time :func:`pbsmc_robot.simulate` on the Panda (default) tracking joint sinusoids.
+    """Time :func:`pbsmc_robot.simulation.simulator.simulate` on the Panda (default) tracking joint sinusoids.
 
     Symmetric factor, ``LinearSurface(gain * I)``, ``NormPotential(2, 1.3, 2)``,
     sinusoids of 0.2 rad at 1 rad/s about the ready pose (the start), gravity on.
     A short run first compiles and warms the kernels.
     """
-    from pbsmc_robot.simulation import PinocchioPlant, simulate
+    from pbsmc_robot.simulation.plant import PinocchioPlant
+    from pbsmc_robot.simulation.simulator import simulate
 
     if robot is None:
         robot = RobotModel.from_example_robot_data("panda", locked_joints=PANDA_FINGERS)

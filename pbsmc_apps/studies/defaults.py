@@ -1,7 +1,7 @@
 """Sensible defaults for a new arm: a joint trajectory inside the limits, gains from the checker.
 
 Used by ``pbsmc simulate``, the example scripts and the comparison campaign, so that every
-default gain in the library comes from :func:`pbsmc_robot.feasibility.search_gains` over
+default gain in the library comes from :func:`pbsmc_robot.feasibility.search.search_gains` over
 the region the arm will actually visit.
 """
 
@@ -84,7 +84,7 @@ def default_gains(
     n_check: int | None = None,
     exchange_rounds: int | None = None,
 ):
-    """Surface gains from :func:`pbsmc_robot.feasibility.search_gains` over ``box`` (widened).
+    """Surface gains from :func:`pbsmc_robot.feasibility.search.search_gains` over ``box`` (widened).
 
     The same policy as ``search_gains(robot)``
     (:data:`~pbsmc_robot.feasibility.search.DEFAULT_POLICY`), over the region the arm will visit.
@@ -93,10 +93,11 @@ def default_gains(
     defaults, which the gain cache's key records); smaller ones give a quicker, coarser search.
 
     Returns:
-        The :class:`~pbsmc_robot.feasibility.GainSearchResult` (``K``, ``factor``, margin, surface
+        The :class:`~pbsmc_robot.feasibility.search_result.GainSearchResult` (``K``, ``factor``, margin, surface
         modes, and how it was established). Check ``feasible`` before use.
     """
-    from pbsmc_robot.feasibility import SearchBudget, search_gains
+    from pbsmc_robot.feasibility.budget import SearchBudget
+    from pbsmc_robot.feasibility.search import search_gains
 
     region = None if box is None else box.widened(robot)
     given = {"n_samples": n_samples, "n_check": n_check, "exchange_rounds": exchange_rounds}

@@ -40,7 +40,7 @@ from pbsmc_robot.model import RobotModel
 ARMS = {"panda": ("franka-like", 1000.0), "ur5": ("ur-like", 500.0)}
 """The arms measured: sensor preset and control rate (Hz)."""
 ESTIMATORS = ("none", "eso", "kinematic")
-"""The estimators compared (names of :data:`pbsmc_robot.observers.OBSERVERS`)."""
+"""The estimators compared (names of :data:`pbsmc_robot.observers.state.OBSERVERS`)."""
 RATE_LIMIT = 1000.0
 """The torque-rate limit, N m/s: the laws run at ``law_rate_limit(RATE_LIMIT)`` = 999.999 N m/s (as ``pbsmc tune``)."""
 SETTLE = 1.0
@@ -118,7 +118,7 @@ BANDWIDTH_SCALE = 1.0
 def run_one(setup: Any, candidate: Any, plant: RobotModel, estimator: Any) -> tuple[str, float, float, float]:
     """``(status, t_end, RMSE over t > SETTLE, peak torque rate)`` of one run (nan RMSE if it ended before)."""
     from pbsmc_apps.studies.simulation_options import plant_and_measurement
-    from pbsmc_robot.simulation import simulate
+    from pbsmc_robot.simulation.simulator import simulate
 
     controller = setup.controller(candidate)
     plant_object, measurement = plant_and_measurement(
@@ -166,7 +166,7 @@ def measure(
 
 
 def label_of(estimator: Any) -> str:
-    """``kinematic order=N w=W`` for a :class:`~pbsmc_robot.observers.KinematicObserver` off the table."""
+    """``kinematic order=N w=W`` for a :class:`~pbsmc_robot.observers.kinematic.KinematicObserver` off the table."""
     w = "1/h" if estimator.bandwidth is None else f"{estimator.bandwidth:g}"
     return f"kinematic order={estimator.order} w={w}"
 
@@ -309,7 +309,7 @@ def choose(records: Sequence[RunRecord]) -> list[Choice]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line (module docstring); prints the table, returns 0."""
-    from pbsmc_robot.observers import KinematicObserver
+    from pbsmc_robot.observers.kinematic import KinematicObserver
 
     parser = argparse.ArgumentParser(prog="python -m pbsmc_apps.studies.estimator_study", description=__doc__)
     parser.add_argument("--arms", default="panda,ur5", help="comma-separated: panda, ur5 (default both)")

@@ -7,7 +7,7 @@ the content of everything the search depends on (:func:`search_key`): the Pinocc
 position, velocity and effort limits, damping, friction, armature, gravity), the locked joints
 and the positions they were locked at, the search box, the factor asked for (None: the search
 chooses), the control rate, the seed and the search's other settings
-(:func:`~pbsmc_robot.feasibility.search_gains` defaults), the library's source and version, the
+(:func:`~search_gains` defaults), the library's source and version, the
 versions of Pinocchio, NumPy and SciPy, and :data:`CACHE_FORMAT`. Any change to one of them
 is another key.
 
@@ -36,7 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from pbsmc_robot.feasibility import format_gains
+from pbsmc_robot.feasibility.budget import SearchBudget
+from pbsmc_robot.feasibility.gains_text import format_gains
+from pbsmc_robot.feasibility.goal import GainGoal
+from pbsmc_robot.feasibility.search import search_gains
 from pbsmc_robot.model import RobotModel
 
 CACHE_FORMAT = 1
@@ -99,13 +102,11 @@ def model_fingerprint(robot: RobotModel) -> dict:
 
 
 def _search_settings() -> dict:
-    """The defaults of :func:`~pbsmc_robot.feasibility.search_gains` that ``default_gains`` leaves as they are.
+    """The defaults of :func:`~search_gains` that ``default_gains`` leaves as they are.
 
-    The goal's and the budget's fields (:class:`~pbsmc_robot.feasibility.GainGoal`,
-    :class:`~pbsmc_robot.feasibility.SearchBudget`) by name, beside the call's own defaults.
+    The goal's and the budget's fields (:class:`~GainGoal`,
+    :class:`~SearchBudget`) by name, beside the call's own defaults.
     """
-    from pbsmc_robot.feasibility import GainGoal, SearchBudget, search_gains
-
     params = inspect.signature(search_gains).parameters
     settings = {name: p.default for name, p in params.items() if name not in (*_EXPLICIT, "goal", "budget")}
     settings |= dataclasses.asdict(GainGoal())
@@ -183,7 +184,7 @@ class GainChoice:
         source: ``"searched"`` or ``"cache"``.
         cache_path: The entry read or written; None when nothing was cached.
         cache_note: Why nothing was cached (or "" when it was, or on a hit).
-        search: The :class:`~pbsmc_robot.feasibility.GainSearchResult` (None on a cache hit).
+        search: The :class:`~GainSearchResult` (None on a cache hit).
     """
 
     K: np.ndarray

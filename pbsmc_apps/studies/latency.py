@@ -1,12 +1,12 @@
 r"""The latency study: which time a delayed sample is compared at (docs/simulation.md, "The time a sample carries").
 
 For the Panda (franka-like sensor, 1 kHz) and the UR5 (ur-like sensor, 500 Hz), on plants with
-model error (:func:`pbsmc_robot.simulation.perturbed_model`: payload 0 and 1 kg, armature 0.1 on
+model error (:func:`pbsmc_robot.simulation.model_error.perturbed_model`: payload 0 and 1 kg, armature 0.1 on
 every joint, friction scale 2, mass scale drawn uniformly in 0.7..1.3 per body, seeded), every
 law of :data:`LAWS` (the implicit PBSMC law at ``h' = h, alpha = 0.6`` and ``h' = 5 h, alpha =
 0.3``, both with a torque-rate limit of 999 N m/s, and ``ct-gmo`` at w = 40 rad/s), with and
 without ``observer="eso"``, under each latency policy of
-:data:`~pbsmc_robot.observers.LATENCY_POLICIES` and, for comparison, the former ``"now"``
+:data:`~pbsmc_robot.observers.prediction.LATENCY_POLICIES` and, for comparison, the former ``"now"``
 convention (the delayed sample handed the present time: :class:`PresentTime`; with the observer
 the former route was the observer's present estimate at the present time, which is ``"predict"``,
 so ``"now"`` runs without it only). The measure is the
@@ -80,7 +80,7 @@ def rmse_after(result: Any, after: float = AFTER) -> float:
 
 def plants(robot: Any, seed: int = 0) -> list[Any]:
     """The model-error plants of ``robot`` (module docstring), one per payload, mass scales seeded."""
-    from pbsmc_robot.simulation import perturbed_model
+    from pbsmc_robot.simulation.model_error import perturbed_model
 
     out = []
     for index, payload in enumerate(PAYLOADS):
@@ -100,7 +100,7 @@ def controllers(
     the UR5 at 1000 N m/s", on the tuner's plants).
     """
     import pbsmc_robot as pr
-    from pbsmc_robot.controllers import ComputedTorqueGMO
+    from pbsmc_robot.controllers.computed_torque import ComputedTorqueGMO
 
     def implicit(periods: int, alpha: float) -> Callable:
         def make() -> Any:
@@ -126,7 +126,8 @@ def measure(
     from pbsmc_apps.studies.defaults import default_joint_trajectory
     from pbsmc_apps.studies.gain_cache import cached_default_gains
     from pbsmc_apps.studies.simulation_options import plant_and_measurement
-    from pbsmc_robot.simulation import sensor_preset, simulate
+    from pbsmc_robot.simulation.sensors import sensor_preset
+    from pbsmc_robot.simulation.simulator import simulate
 
     records = []
     for name, sensor_name in arms:

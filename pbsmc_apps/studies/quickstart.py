@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
-from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.controllers.pbsmc import PBSMCController
 from pbsmc_robot.discretization import ExplicitStep
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface

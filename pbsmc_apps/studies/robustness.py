@@ -154,8 +154,8 @@ def check_bounds_along(
     ``asm_nonzero_delU`` margin uses the instantaneous disturbance.
 
     Args:
-        result: A :class:`~pbsmc_robot.simulation.SimulationResult` (t, q, p).
-        controller: The :class:`~pbsmc_robot.PBSMCController` that produced it (its model,
+        result: A :class:`~pbsmc_robot.simulation.result.SimulationResult` (t, q, p).
+        controller: The :class:`~pbsmc_robot.controllers.pbsmc.PBSMCController` that produced it (its model,
             surface ``LinearSurface(K)`` with psi(q~) = K q~, and factor are used).
         matched: The run's :math:`d_m(t, q, p)` (or None).
         unmatched: The run's :math:`d_{um}(t, q, p)` (or None).

@@ -52,7 +52,7 @@ def format_values(values: Any, digits: int = 3, inf: str | None = None) -> str:
 def reaching_lines(result: Any) -> list[str]:
     """The sigma reaching times (s) with their special values in words, then their definition.
 
-    The definition is the test of :func:`~pbsmc_robot.simulation.compute_metrics` that the run
+    The definition is the test of :func:`~pbsmc_robot.simulation.metrics.compute_metrics` that the run
     used: the band ``sigma_tolerance``, the law's step ``beta`` (``result.sigma_step``), or the
     sampled step of sigma.
     """
@@ -146,7 +146,7 @@ def run_summary(
     """A JSON-ready summary with a ``lines`` entry of printable text (errors after settling).
 
     With ``controller``, the summary starts with its :func:`law_summary` (keys and a line).
-    ``verdict`` is the result's :class:`~pbsmc_robot.simulation.RunVerdict` as a dictionary
+    ``verdict`` is the result's :class:`~pbsmc_robot.simulation.verdict_records.RunVerdict` as a dictionary
     (None for a result without one); with ``torque_rate_limit`` and a verdict that did not
     check the torque rate, the verdict is recomputed with that limit and its other thresholds.
     """

@@ -1,7 +1,7 @@
 """The apps' flat run options (``--engine``, ``--saturate``, a scenario's noise, ...) as the objects ``simulate`` takes.
 
-:func:`pbsmc_robot.simulation.simulate` takes a plant object and a
-:class:`~pbsmc_robot.simulation.Measurement`; the commands and studies describe a run by flat
+:func:`pbsmc_robot.simulation.simulator.simulate` takes a plant object and a
+:class:`~pbsmc_robot.simulation.measurement.Measurement`; the commands and studies describe a run by flat
 options (a command's flags, a campaign scenario's fields). :func:`plant_and_measurement` is the one
 place where those options become the two objects: the plant through the engine registry
 (:func:`~pbsmc_robot.simulation.engines.plant_from_shortcuts`, the ``--engine`` names), the
@@ -21,7 +21,7 @@ PLANT_OPTIONS = ("integrator", "plant_rate", "scipy_method", "rtol", "atol", "mu
 
 MEASUREMENT_OPTIONS = ("sensor", "feedback", "noise_q", "noise_p", "noise_v", "seed", "faults", "observer",
                        "latency_policy")  # fmt: skip
-"""The options :func:`plant_and_measurement` hands to :class:`~pbsmc_robot.simulation.Measurement`, by name."""
+"""The options :func:`plant_and_measurement` hands to :class:`~.measurement.Measurement`, by name."""
 
 
 def plant_and_measurement(
@@ -37,7 +37,7 @@ def plant_and_measurement(
     Args:
         robot: The controller's arm.
         model: The plant's model (the arm, or a copy with model error); default ``robot``.
-        engine: A name of :data:`~pbsmc_robot.simulation.PLANT_ENGINES` (default ``"pinocchio"``).
+        engine: A name of :data:`~pbsmc_robot.simulation.engines.PLANT_ENGINES` (default ``"pinocchio"``).
         saturate: Clip the torque to ``robot.effort_limit`` (the plant's ``torque_limit``).
         **options: :data:`PLANT_OPTIONS` (to the engine) and :data:`MEASUREMENT_OPTIONS` (to the
             Measurement); None values are left out (the object's default).

@@ -27,9 +27,9 @@ import pinocchio as pin
 
 from pbsmc_apps.studies.defaults import JointBox, default_gains
 from pbsmc_apps.studies.run_report import law_line, law_summary, run_summary
-from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.controllers.pbsmc import PBSMCController
 from pbsmc_robot.discretization import DEFAULT_DISCRETIZATION, Discretization
-from pbsmc_robot.feasibility import GainSearchResult
+from pbsmc_robot.feasibility.search_result import GainSearchResult
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import NormPotential
 from pbsmc_robot.surfaces import LinearSurface
@@ -119,7 +119,7 @@ def run_task_tracking(
             law runs unlimited and no rate is checked.
         search_budget: Optional time limit of the gain search, s (default none: deterministic).
         discretization: How the law is sampled, with its control period (plant 5x faster):
-            :class:`~pbsmc_robot.ImplicitStep` (default, 1 kHz) or :class:`~pbsmc_robot.ExplicitStep`.
+            :class:`~.discretization.ImplicitStep` (default, 1 kHz) or :class:`~.discretization.ExplicitStep`.
         gains: A previous report's ``gains`` (a gain search result with ``K`` and
             ``factor``) to reuse instead of searching: the same task with another law.
 
@@ -129,8 +129,9 @@ def run_task_tracking(
     """
     from pbsmc_apps.studies.law_tuning.evaluate import law_rate_limit
     from pbsmc_apps.studies.simulation_options import plant_and_measurement
-    from pbsmc_robot.limits import Limits
-    from pbsmc_robot.simulation import perturbed_model, simulate
+    from pbsmc_robot.limits.bundle import Limits
+    from pbsmc_robot.simulation.model_error import perturbed_model
+    from pbsmc_robot.simulation.simulator import simulate
 
     options: dict[str, Any] = {"discretization": discretization}
     if torque_rate_limit is not None:

@@ -44,11 +44,12 @@ from pbsmc_robot.exceptions import (
     PbsmcError,
     PbsmcWarning,
 )
-from pbsmc_robot.limits import Limits
+from pbsmc_robot.kernels.potentials import PYTHON
+from pbsmc_robot.limits.bundle import Limits
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.observers.balance import momentum_balance
 from pbsmc_robot.observers.momentum_residual import MomentumResidual
-from pbsmc_robot.potentials import PYTHON, Potential
+from pbsmc_robot.potentials import Potential
 from pbsmc_robot.state_vector import StateSnapshot, join_snapshots, split_values
 from pbsmc_robot.surfaces import LinearSurface, SlidingSurface
 from pbsmc_robot.trajectories import Trajectory
@@ -93,7 +94,7 @@ class TrackingController(ControllerBase):
     ) -> None:
         """Shared set-up: ``period`` (s) is the control period h; ``implicit_step`` the implicit law's step.
 
-        ``limits`` and ``residual_gain`` are those of :class:`~pbsmc_robot.PBSMCController`.
+        ``limits`` and ``residual_gain`` are those of :class:`~pbsmc_robot.controllers.pbsmc.PBSMCController`.
         """
         super().__init__(
             robot, trajectory, period=period if implicit_step is None else implicit_step.period, limits=limits
@@ -133,7 +134,7 @@ class TrackingController(ControllerBase):
     def _fill_limits(self, ws: Any) -> None:
         """Write the limits into ``ws`` (the law's workspace views): the one place the kernel reads them from.
 
-        The torque and rate limits (:class:`~pbsmc_robot.limits.TorqueLimits`) and the guard's bounds.
+        The torque and rate limits (:class:`~pbsmc_robot.limits.torque.TorqueLimits`) and the guard's bounds.
         """
         limits, bounds = self._torque_limits, self._bounds
         ws.torque_max[:] = limits.torque_max
@@ -232,7 +233,7 @@ class TrackingController(ControllerBase):
     def diagnostics(self, q: np.ndarray, p: np.ndarray, t: float) -> ControlStep:
         r""":meth:`compute` at these inputs, and a copy of its step record with D and the counters.
 
-        A :class:`~pbsmc_robot.ControlStep` like ``last_step``, whose arrays are copies (they outlive
+        A :class:`~pbsmc_robot.controllers.step.ControlStep` like ``last_step``, whose arrays are copies (they outlive
         the next step), with ``D`` (:math:`D(q, \eta)`) and ``clock_restarts``,
         ``implausible_inputs``, ``limited_steps`` filled. Called at the time of the previous call,
         it recomputes that step from the same prior state (the implicit law's estimate does not
@@ -457,7 +458,7 @@ class TrackingController(ControllerBase):
             warnings.warn(
                 f"Lambda~ is not positive definite at t = {t:.6g} (smallest eigenvalue {lam_min:.4g}): "
                 f"Assumption asm_positive_Lambda_Tracking fails here; {remedy}. "
-                "Check the gains with pbsmc_robot.check_surface or use factor='symmetric'. "
+                "Check the gains with pbsmc_robot.feasibility.check.check_surface or use factor='symmetric'. "
                 "Warned once per controller; the count is in controller.lambda_violations",
                 LambdaNotPositiveWarning,
                 stacklevel=5,

@@ -29,7 +29,7 @@ class BoundaryLayerSMC(NumpyLaw):
 
     Args:
         robot, trajectory: As for PBSMC.
-        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.Limits`) of
+        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.bundle.Limits`) of
             :class:`~pbsmc_robot.controllers.numpy_law.NumpyLaw`.
         slope: :math:`\Lambda` (1/s) of the sliding surface.
         gain: Switching gain K (N m), scalar or ``(nv,)``.

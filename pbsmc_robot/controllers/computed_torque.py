@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from pbsmc_robot.controllers.numpy_law import NumpyLaw, TrackingErrors, gain_matrix, positive_number
-from pbsmc_robot.limits import positive_vector
+from pbsmc_robot.limits.guard import positive_vector
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.observers.momentum_residual import MomentumResidual
 from pbsmc_robot.state_vector import StateSnapshot, check_size, optional_time, time_of
@@ -44,7 +44,7 @@ class ComputedTorqueController(NumpyLaw):
 
     Args:
         robot, trajectory: As for PBSMC.
-        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.Limits`) of
+        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.bundle.Limits`) of
             :class:`~pbsmc_robot.controllers.numpy_law.NumpyLaw`.
         kp: :math:`K_p` (1/s^2), scalar, ``(nv,)`` or ``(nv, nv)``.
         kd: :math:`K_d` (1/s), same forms.
@@ -90,7 +90,7 @@ class ComputedTorqueIntegral(ComputedTorqueController):
         kd: :math:`K_d` (1/s), same forms.
         ki: :math:`K_i` (1/s^3), same forms.
         integral_limit: Box on each :math:`|z_i|`, rad s, scalar or ``(nv,)``; None: no box.
-        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.Limits`) of
+        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.bundle.Limits`) of
             :class:`~pbsmc_robot.controllers.numpy_law.NumpyLaw`.
     """
 
@@ -195,7 +195,7 @@ class ComputedTorqueGMO(ComputedTorqueController):
         kp: :math:`K_p` (1/s^2), scalar, ``(nv,)`` or ``(nv, nv)``.
         kd: :math:`K_d` (1/s), same forms.
         observer_gain: :math:`K_O` (1/s), scalar or ``(nv,)``.
-        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.Limits`) of
+        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.bundle.Limits`) of
             :class:`~pbsmc_robot.controllers.numpy_law.NumpyLaw`.
     """
 

@@ -6,7 +6,7 @@ baselines, a new one) behaves the same around its torque:
 * ``compute(q, p, t)`` and ``compute_from_velocity(q, v, t)``: torque ``(nv,)``, N m;
 * the input checks: q ``(nq,)``, p or v ``(nv,)``, finite, t finite, and the trajectory's three
   samples ``(q_d (nq,), qd_d (nv,), qdd_d (nv,))``;
-* the limits (:class:`~pbsmc_robot.limits.Limits`): the torque and rate limits by the one rule
+* the limits (:class:`~pbsmc_robot.limits.bundle.Limits`): the torque and rate limits by the one rule
   :func:`~pbsmc_robot.kernels.limits.clamp_torque`, the input guard (``"raise"``: the call fails
   and the controller is unchanged; ``"warn"``: warned once per controller, each step counted;
   ``"off"``), stale-sample holding (:mod:`pbsmc_robot.limits.stale`);
@@ -37,7 +37,8 @@ from pbsmc_robot.exceptions import (
     NonFiniteError,
     ParameterError,
 )
-from pbsmc_robot.limits import InputGuard, Limits, as_limits
+from pbsmc_robot.limits.bundle import Limits, as_limits
+from pbsmc_robot.limits.guard import InputGuard
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.trajectories import Trajectory
 
@@ -56,7 +57,7 @@ class ControllerBase(ABC):
         trajectory: ``t -> (q_d (nq,), qd_d (nv,), qdd_d (nv,))``.
         period: Control period h, s: the interval the simulator and a real loop call the controller at.
         limits: The torque and rate limits, the input guard and stale holding
-            (:class:`~pbsmc_robot.limits.Limits`); None: no limit, the default guard, stale samples held.
+            (:class:`~pbsmc_robot.limits.bundle.Limits`); None: no limit, the default guard, stale samples held.
 
     Raises:
         ParameterError: A robot that is not a RobotModel, a trajectory that is not callable, a bad period or limits.
@@ -96,7 +97,7 @@ class ControllerBase(ABC):
 
     @property
     def limits(self) -> Limits:
-        """The :class:`~pbsmc_robot.limits.Limits` the controller holds its command and inputs to."""
+        """The :class:`~pbsmc_robot.limits.bundle.Limits` the controller holds its command and inputs to."""
         return self._limits
 
     @property
@@ -111,7 +112,7 @@ class ControllerBase(ABC):
 
     @property
     def input_guard(self) -> InputGuard:
-        """The :class:`~pbsmc_robot.limits.InputGuard` of the measured state."""
+        """The :class:`~pbsmc_robot.limits.guard.InputGuard` of the measured state."""
         return self._limits.input_guard
 
     @property

@@ -24,7 +24,7 @@ from pbsmc_robot._arrays import as_square_matrix
 from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.discretization import DEFAULT_PERIOD
 from pbsmc_robot.exceptions import ParameterError, PbsmcWarning
-from pbsmc_robot.limits import Limits
+from pbsmc_robot.limits.bundle import Limits
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import Potential
 from pbsmc_robot.surfaces import SlidingSurface
@@ -39,7 +39,7 @@ class KPESController(TrackingController):
         damping: :math:`D_d`, scalar, ``(nv,)`` diagonal or ``(nv, nv)``; asymptotic
             stability needs :math:`D_d + D_d^\top \succ 0` (``condition_thm1_posDd``).
         period: Control period h, s (default 1e-3, 1 kHz): what the simulator and the rate limit read.
-        limits: The limits, the guard and stale holding (:class:`~pbsmc_robot.limits.Limits`), as
+        limits: The limits, the guard and stale holding (:class:`~pbsmc_robot.limits.bundle.Limits`), as
             :class:`PBSMCController`.
 
     Raises:

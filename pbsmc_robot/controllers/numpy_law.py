@@ -31,7 +31,7 @@ from pbsmc_robot.controllers.contract import ControllerBase, Sample
 from pbsmc_robot.controllers.step import ControlStep, read_only
 from pbsmc_robot.discretization import DEFAULT_PERIOD
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
-from pbsmc_robot.limits import Limits, as_limits
+from pbsmc_robot.limits.bundle import Limits, as_limits
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.state_vector import StateSnapshot, check_size, join_snapshots, optional_time, time_of
 from pbsmc_robot.trajectories import Trajectory
@@ -58,7 +58,7 @@ class NumpyLaw(ControllerBase):
     Args:
         robot, trajectory: As :class:`~pbsmc_robot.controllers.contract.ControllerBase`.
         period: Control period h, s (default 1e-3).
-        limits: :class:`~pbsmc_robot.limits.Limits`, or None.
+        limits: :class:`~pbsmc_robot.limits.bundle.Limits`, or None.
     """
 
     def __init__(
@@ -164,7 +164,7 @@ class NumpyLaw(ControllerBase):
         return reference, float(dt)
 
     def _clamp(self, tau: np.ndarray, q: np.ndarray, t: float, delta: np.ndarray) -> int:
-        """``tau`` held within the limits in place (:meth:`~pbsmc_robot.limits.TorqueLimits.clamp`); its status."""
+        """``tau`` held within the limits in place (:meth:`~.TorqueLimits.clamp`); its status."""
         limits = self._torque_limits
         if limits.rate_limited:
             reference, dt = self._reference(q, t)

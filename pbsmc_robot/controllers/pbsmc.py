@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 from pbsmc_robot import law
 from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.discretization import DEFAULT_DISCRETIZATION, Discretization, ImplicitStep, as_discretization
-from pbsmc_robot.limits import Limits
+from pbsmc_robot.limits.bundle import Limits
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.potentials import Potential
 from pbsmc_robot.surfaces import SlidingSurface
@@ -42,9 +42,9 @@ class PBSMCController(TrackingController):
         potential: U(sigma), e.g. ``NormPotential(k=2, r=1.3, s=2)``.
         factor: ``"cholesky"`` (the paper's lower-triangular T) or ``"symmetric"`` (M^-1/2).
         discretization: How the law is sampled, a value that holds the control period h:
-            :class:`~pbsmc_robot.ImplicitStep` (the proximal reaching step, chattering-free under
+            :class:`~pbsmc_robot.discretization.ImplicitStep` (the proximal reaching step, chattering-free under
             a zero-order hold; the default, ``ImplicitStep(period=1e-3)``) or
-            :class:`~pbsmc_robot.ExplicitStep` (grad U(sigma_k), the paper's law as printed).
+            :class:`~pbsmc_robot.discretization.ExplicitStep` (grad U(sigma_k), the paper's law as printed).
             The implicit law advances its estimate over the interval the calls' own times give,
             when it lies within 0.5 h to 10 h (:data:`pbsmc_robot.controllers.clock.ADVANCE_BAND`);
             any other spacing restarts the estimate, counted in ``clock_restarts`` and warned once.
@@ -54,7 +54,7 @@ class PBSMCController(TrackingController):
             and stale holding (a sample that repeats the previous call's q and velocity bit for bit
             while moving is held, counted in ``stale_samples``, and the next fresh sample advances
             the estimate over the whole interval the held torque acted): a
-            :class:`~pbsmc_robot.limits.Limits`, or None (no limit, the default guard, stale held).
+            :class:`~pbsmc_robot.limits.bundle.Limits`, or None (no limit, the default guard, stale held).
         residual_gain: :math:`K_O` (1/s, scalar or ``(nv,)``) of a generalized-momentum residual
             (:class:`~pbsmc_robot.observers.momentum_residual.MomentumResidual`, De Luca and
             Mattone 2003) the controller advances every step with the measured state and the torque
@@ -97,7 +97,7 @@ class PBSMCController(TrackingController):
         step = as_discretization(discretization)
         implicit_step = step if isinstance(step, ImplicitStep) else None
         self.discretization: Discretization = step
-        """How the law is sampled (:class:`~pbsmc_robot.ImplicitStep` or :class:`~pbsmc_robot.ExplicitStep`)."""
+        """How the law is sampled (:class:`~.discretization.ImplicitStep` or :class:`~.discretization.ExplicitStep`)."""
         super().__init__(
             robot, trajectory, surface, potential, factor, implicit_step=implicit_step, period=step.period,
             limits=limits, residual_gain=residual_gain,

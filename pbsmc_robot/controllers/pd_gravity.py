@@ -114,7 +114,7 @@ class PDGravityController(NumpyLaw):
 
     Args:
         robot, trajectory: As for PBSMC.
-        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.Limits`) of
+        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.bundle.Limits`) of
             :class:`~pbsmc_robot.controllers.numpy_law.NumpyLaw`.
         kp: Stiffness (N m/rad), scalar, ``(nv,)`` or ``(nv, nv)``.
         kd: Damping (N m s/rad), same forms.

@@ -20,7 +20,7 @@ class SlotineLiController(NumpyLaw):
 
     Args:
         robot, trajectory: As for PBSMC.
-        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.Limits`) of
+        options: ``period`` (s) and ``limits`` (:class:`~pbsmc_robot.limits.bundle.Limits`) of
             :class:`~pbsmc_robot.controllers.numpy_law.NumpyLaw`.
         slope: :math:`\Lambda` (1/s) of the reference :math:`\dot q_r = \dot q^d - \Lambda e`.
         kd: :math:`K_d` (N m s/rad) on :math:`s = \dot e + \Lambda e`.

@@ -1,4 +1,4 @@
-r"""The record of one control step, and the protocol :func:`pbsmc_robot.simulate` drives.
+r"""The record of one control step, and the protocol :func:`pbsmc_robot.simulation.simulator.simulate` drives.
 
 :class:`ControlStep` is the one record of a step. A controller's ``last_step`` holds
 read-only views of its own arrays: reading it costs nothing in the control step, and it shows
@@ -181,7 +181,7 @@ class ControlStep:
 
 @runtime_checkable
 class Controller(Protocol):
-    """What :func:`pbsmc_robot.simulate` drives: anything with ``compute(q, p, t)`` and a ``period``.
+    """What :func:`~.simulator.simulate` drives: anything with ``compute(q, p, t)`` and a ``period``.
 
     The library's controllers and baselines are :class:`ObservedController` s as well; the
     simulator records their steps through ``last_step``. A plain controller is simulated

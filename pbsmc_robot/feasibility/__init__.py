@@ -25,33 +25,7 @@ Modules: :mod:`.region` (the joint box, joints that do not move M), :mod:`.evalu
 (batched Lambda~), :mod:`.inertia_bounds` (rigorous bounds of M and dM/dq),
 :mod:`.certificate` (lower bounds), :mod:`.check`, :mod:`.cutting_plane` (the max-min
 problem as linear programs), :mod:`.search` (its result in :mod:`.search_result`), :mod:`.gains_text`.
+
+Nothing is re-exported here: import each name from the module that defines it (docs/architecture.md,
+"Public names").
 """
-
-from pbsmc_robot.feasibility.budget import CheckBudget, SearchBudget
-from pbsmc_robot.feasibility.certificate import Certificate, CertificateStatus, SkipReason, StopReason
-from pbsmc_robot.feasibility.check import check_surface
-from pbsmc_robot.feasibility.gains_text import format_gains, parse_gains
-from pbsmc_robot.feasibility.goal import GainGoal
-from pbsmc_robot.feasibility.region import InactiveJoint, JointRegion, joint_region
-from pbsmc_robot.feasibility.result import FeasibilityResult
-from pbsmc_robot.feasibility.search import FactorCandidate, GainSearchResult, search_gains
-
-__all__ = [
-    "Certificate",
-    "CheckBudget",
-    "GainGoal",
-    "SearchBudget",
-    "CertificateStatus",
-    "SkipReason",
-    "StopReason",
-    "FactorCandidate",
-    "FeasibilityResult",
-    "GainSearchResult",
-    "InactiveJoint",
-    "JointRegion",
-    "check_surface",
-    "format_gains",
-    "joint_region",
-    "parse_gains",
-    "search_gains",
-]

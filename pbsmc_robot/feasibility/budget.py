@@ -1,9 +1,9 @@
 """The budgets of the feasibility tools: how much :func:`check_surface` and :func:`search_gains` may spend.
 
 A budget is a frozen value (keyword-only, checked at construction, with the library's defaults):
-:class:`CheckBudget` for :func:`~pbsmc_robot.feasibility.check_surface` (Sobol samples, local
+:class:`CheckBudget` for :func:`~pbsmc_robot.feasibility.check.check_surface` (Sobol samples, local
 minimisations, the certificate's boxes and tolerance, an optional time limit, the seed) and
-:class:`SearchBudget` for :func:`~pbsmc_robot.feasibility.search_gains` (its samples, the
+:class:`SearchBudget` for :func:`~pbsmc_robot.feasibility.search.search_gains` (its samples, the
 backing check's, the exchange rounds, an optional time limit, the seed). Without a time limit a
 result depends only on the inputs and the budget: the same on a loaded machine as on an idle one.
 """
@@ -33,7 +33,7 @@ def _time_budget(value: float | None) -> None:
 
 @dataclass(frozen=True, kw_only=True)
 class CheckBudget:
-    """What one :func:`~pbsmc_robot.feasibility.check_surface` may spend (module docstring).
+    """What one :func:`~pbsmc_robot.feasibility.check.check_surface` may spend (module docstring).
 
     Attributes:
         n_samples: Sobol samples (rounded up to a power of two).
@@ -69,7 +69,7 @@ class CheckBudget:
 
 @dataclass(frozen=True, kw_only=True)
 class SearchBudget:
-    """What one :func:`~pbsmc_robot.feasibility.search_gains` may spend (module docstring).
+    """What one :func:`~pbsmc_robot.feasibility.search.search_gains` may spend (module docstring).
 
     Attributes:
         n_samples: Sobol states of the search.

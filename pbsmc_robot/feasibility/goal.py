@@ -1,4 +1,4 @@
-"""What :func:`~pbsmc_robot.feasibility.search_gains` asks of the gains: the objective, the step bound, a margin.
+"""What :func:`~pbsmc_robot.feasibility.search.search_gains` asks of the gains: the objective, the step bound, a margin.
 
 :class:`GainGoal` is a frozen value (keyword-only, checked at construction); its defaults are the
 library's policy (:data:`~pbsmc_robot.feasibility.search.DEFAULT_POLICY`): the margin per unit of
@@ -22,7 +22,7 @@ class GainGoal:
         objective: ``"rate"`` (margin per unit of the fastest rate, which balances the slowest and
             fastest modes) or ``"norm"`` (margin per unit :math:`\|K\|_2`, which on arms with a wide
             inertia spread leaves heavy joints slow); :data:`~pbsmc_robot.feasibility.cutting_plane.OBJECTIVES`.
-        step_ratio: Bound on :attr:`~pbsmc_robot.feasibility.GainSearchResult.fastest_mode_ratio`, the
+        step_ratio: Bound on :attr:`~pbsmc_robot.feasibility.search_result.GainSearchResult.fastest_mode_ratio`, the
             fastest mode :math:`\max_q \max(\lambda_{\max}(\tilde\Lambda(q)), \rho(K T(q)))` (1/s) times
             the control period; without ``required_margin`` K is scaled so that this ratio equals it.
         required_margin: A margin :math:`\varepsilon` (1/s) to meet with the least gain; None: none.

@@ -20,7 +20,7 @@ is concave and positively homogeneous in K. So the search works on the *directio
 3. **Scale.** With ``required_margin`` the direction is scaled to meet it with the least gain
    (homogeneity); otherwise so that the fastest mode, about
    :math:`\max(\lambda_{\max}(\tilde\Lambda), \rho(K T))`, is ``step_ratio`` times the control rate.
-4. **Backing.** The final K is checked by :func:`~pbsmc_robot.feasibility.check_surface` on a
+4. **Backing.** The final K is checked by :func:`~pbsmc_robot.feasibility.check.check_surface` on a
    sample set independent of the search's (another Sobol scrambling, twice as dense), with
    local minimisation and a certificate attempt: that :class:`FeasibilityResult` is the claim.
 """
@@ -43,7 +43,7 @@ from pbsmc_robot.feasibility.goal import GainGoal
 from pbsmc_robot.feasibility.modes import SurfaceModes, surface_modes
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 from pbsmc_robot.feasibility.result import FeasibilityResult
-from pbsmc_robot.feasibility.search_result import FactorCandidate, GainSearchResult  # also importable from here
+from pbsmc_robot.feasibility.search_result import FactorCandidate, GainSearchResult
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.transform import FACTORS, MomentumTransform

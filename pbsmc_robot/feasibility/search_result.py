@@ -1,4 +1,4 @@
-r"""The outcome of :func:`~pbsmc_robot.feasibility.search_gains`: :class:`GainSearchResult`.
+r"""The outcome of :func:`~pbsmc_robot.feasibility.search.search_gains`: :class:`GainSearchResult`.
 
 Beside the gains and their backing check it keeps a :class:`FactorCandidate` for every factor
 searched.
@@ -46,14 +46,14 @@ class FactorCandidate:
 
 @dataclass(frozen=True)
 class GainSearchResult:
-    r"""Gains found by :func:`~pbsmc_robot.feasibility.search_gains` and the check that backs them.
+    r"""Gains found by :func:`~pbsmc_robot.feasibility.search.search_gains` and the check that backs them.
 
     Attributes:
         K: The surface gain ``(nv, nv)`` of :math:`\sigma = K\tilde q + \tilde\eta`.
         factor: The momentum factor it is meant for.
         structure: ``"scalar"``, ``"diagonal"``, ``"lower"`` or ``"full"``.
         objective: ``"norm"`` or ``"rate"``.
-        feasibility: :func:`~pbsmc_robot.feasibility.check_surface` of K on an independent sample set: the claim.
+        feasibility: :func:`~pbsmc_robot.feasibility.check.check_surface` of K on an independent sample set: the claim.
         normalized_margin: :math:`\varepsilon/\|K\|_2`.
         margin_per_rate: :math:`\varepsilon` / :attr:`fastest_mode`.
         fastest_mode: About the law's fastest rate,
@@ -105,7 +105,7 @@ class GainSearchResult:
 
     @property
     def gains_text(self) -> str:
-        """K in the command-line form (:func:`~pbsmc_robot.feasibility.format_gains`)."""
+        """K in the command-line form (:func:`~pbsmc_robot.feasibility.gains_text.format_gains`)."""
         return format_gains(self.K)
 
     def verify(self) -> float:

@@ -5,21 +5,7 @@
   :func:`pbsmc_robot.kernels.limits.clamp_torque`.
 * :class:`InputGuard`: the bounds on the measured state and what breaking one does.
 * :class:`StaleHold`: the stale-sample test.
+
+Nothing is re-exported here: import each name from the module that defines it (docs/architecture.md,
+"Public names").
 """
-
-from pbsmc_robot.limits.bundle import Limits, as_limits
-from pbsmc_robot.limits.guard import GUARD_POLICIES, GuardBounds, InputGuard, as_input_guard, positive_vector
-from pbsmc_robot.limits.stale import StaleHold
-from pbsmc_robot.limits.torque import TorqueLimits
-
-__all__ = [
-    "GUARD_POLICIES",
-    "GuardBounds",
-    "InputGuard",
-    "Limits",
-    "StaleHold",
-    "TorqueLimits",
-    "as_input_guard",
-    "as_limits",
-    "positive_vector",
-]

@@ -23,7 +23,7 @@ class Limits:
         rate: Torque-rate limit per joint, N m/s, scalar or ``(nv,)``: each command lies within
             ``rate * dt`` of the previous one (dt the measured interval; the first command after a
             start or a reset within ``rate * period`` of g(q)); None: off.
-        guard: What an implausible measurement does: an :class:`~pbsmc_robot.limits.InputGuard`,
+        guard: What an implausible measurement does: an :class:`~pbsmc_robot.limits.guard.InputGuard`,
             a policy name (``"raise"``, ``"warn"``, ``"off"``) or None (the default guard).
         hold_stale: Whether a stale sample is held (:mod:`pbsmc_robot.limits.stale`). Default True.
 
@@ -46,7 +46,7 @@ class Limits:
 
     @property
     def input_guard(self) -> InputGuard:
-        """The guard as an :class:`~pbsmc_robot.limits.InputGuard` (a policy name or None resolved)."""
+        """The guard as an :class:`~pbsmc_robot.limits.guard.InputGuard` (a policy name or None resolved)."""
         guard = self.guard
         assert isinstance(guard, InputGuard)  # __post_init__ resolved it
         return guard

@@ -1,7 +1,7 @@
 """State observers: estimates of (q, p) from encoder readings and the commanded torque (docs/observer.md).
 
 * :class:`StateObserver`: the frozen description (``bandwidth`` w_o), given to
-  :class:`~pbsmc_robot.simulation.Measurement` (``observer=``);
+  :class:`~pbsmc_robot.simulation.measurement.Measurement` (``observer=``);
 * :class:`StateObserverRunner`: the running extended-state observer of one run (q, p and a joint
   disturbance d, triple error pole at w_o, the sensor's delay predicted over with the model);
 * :class:`KinematicObserver` / :class:`KinematicObserverRunner`: the model-free one (a steady-state
@@ -13,45 +13,7 @@
 * :data:`OBSERVERS`: the named ones (``"none"``, ``"eso"``, ``"kinematic"``); :func:`observer_gains`;
 * :class:`LatencyRule` (:mod:`.prediction`): which state and time a controller is given for a
   delayed sample, the sample's own (``"sample"``) or predicted to the torque's (``"predict"``).
+
+Nothing is re-exported here: import each name from the module that defines it (docs/architecture.md,
+"Public names").
 """
-
-from pbsmc_robot.observers.estimator import Observer, ObserverRunner
-from pbsmc_robot.observers.kinematic import (
-    DEFAULT_KINEMATIC_ORDER,
-    KinematicObserver,
-    KinematicObserverRunner,
-    kinematic_gains,
-)
-from pbsmc_robot.observers.prediction import (
-    DEFAULT_LATENCY_POLICY,
-    LATENCY_POLICIES,
-    LatencyRule,
-    latency_policy,
-)
-from pbsmc_robot.observers.state import (
-    MAX_BANDWIDTH_PERIOD,
-    OBSERVERS,
-    StateObserver,
-    StateObserverRunner,
-    as_observer,
-    observer_gains,
-)
-
-__all__ = [
-    "DEFAULT_KINEMATIC_ORDER",
-    "DEFAULT_LATENCY_POLICY",
-    "LATENCY_POLICIES",
-    "MAX_BANDWIDTH_PERIOD",
-    "OBSERVERS",
-    "Observer",
-    "KinematicObserverRunner",
-    "KinematicObserver",
-    "LatencyRule",
-    "StateObserverRunner",
-    "ObserverRunner",
-    "StateObserver",
-    "as_observer",
-    "kinematic_gains",
-    "latency_policy",
-    "observer_gains",
-]

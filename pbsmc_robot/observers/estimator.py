@@ -1,18 +1,18 @@
 """What every state estimator of :mod:`pbsmc_robot.observers` is: its description and its running interface.
 
 * :class:`Observer`: the frozen description (picklable, comparable) that
-  :class:`~pbsmc_robot.simulation.Measurement` (``observer=``) and
+  :class:`~pbsmc_robot.simulation.measurement.Measurement` (``observer=``) and
   :class:`~pbsmc_robot.loop.ControlLoop` take; :meth:`Observer.start` runs it.
-  :class:`~pbsmc_robot.observers.StateObserver` (the model-based ``"eso"``) and
-  :class:`~pbsmc_robot.observers.KinematicObserver` (the model-free ``"kinematic"``) are its two.
+  :class:`~pbsmc_robot.observers.state.StateObserver` (the model-based ``"eso"``) and
+  :class:`~pbsmc_robot.observers.kinematic.KinematicObserver` (the model-free ``"kinematic"``) are its two.
 * :class:`ObserverRunner`: the running estimator of one run. The measurement chain and the loop
   drive it through these calls only: :meth:`ObserverRunner.reset` at a run's first sample, then
   every period :meth:`ObserverRunner.observe` and :meth:`ObserverRunner.command` (or, in a real
   loop, :meth:`ObserverRunner.command_stale` after a stale sample); the latency rule reads the
   present estimate or :attr:`ObserverRunner.sample_estimate`; the sampled-loop check its
   :meth:`ObserverRunner.snapshot` and :meth:`ObserverRunner.restore`
-  (:mod:`pbsmc_robot.state_vector`). :class:`~pbsmc_robot.observers.StateObserverRunner` and
-  :class:`~pbsmc_robot.observers.KinematicObserverRunner` satisfy it.
+  (:mod:`pbsmc_robot.state_vector`). :class:`~pbsmc_robot.observers.state.StateObserverRunner` and
+  :class:`~pbsmc_robot.observers.kinematic.KinematicObserverRunner` satisfy it.
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ no new sample (a repeated ``t``: no correction); a ``t`` before the last one is 
 The momentum interface is ``p_hat = M(q_hat) v_hat`` with the controller's model (CRBA): the
 model enters nothing else, so q_hat and v_hat are the same whatever the model. The commanded
 torques are accepted (:meth:`KinematicObserverRunner.command`, the calls of
-:class:`~pbsmc_robot.observers.StateObserverRunner`) and used for nothing.
+:class:`~pbsmc_robot.observers.state.StateObserverRunner`) and used for nothing.
 
 Units: SI; q ``(nq,)``, v ``(nv,)`` rad/s, a ``(nv,)`` rad/s^2 (zero at order 2), p ``(nv,)`` N m s.
 
@@ -131,8 +131,8 @@ def _gains(w_h: float, h: float, order: int) -> tuple[float, float, float]:
 class KinematicObserver(Observer):
     """The description of the model-free kinematic estimator (picklable); :meth:`start` runs it.
 
-    An :class:`~pbsmc_robot.observers.Observer`, as the model-based
-    :class:`~pbsmc_robot.observers.StateObserver` is, so every place that takes one
+    An :class:`~pbsmc_robot.observers.estimator.Observer`, as the model-based
+    :class:`~pbsmc_robot.observers.state.StateObserver` is, so every place that takes one
     (``Measurement(observer=...)``, ``LoopMeasurement(observer=...)``, the named table) takes it.
 
     Attributes:
@@ -281,7 +281,7 @@ class KinematicObserverRunner:
 
         The time ``delay_periods`` periods before the present: the state the last :meth:`observe`
         corrected with its reading (before any correction: the state of :meth:`reset`), as
-        :attr:`~pbsmc_robot.observers.StateObserverRunner.sample_estimate`. Without a delay it is the
+        :attr:`~pbsmc_robot.observers.state.StateObserverRunner.sample_estimate`. Without a delay it is the
         present estimate (``q_hat``, ``p_hat``).
 
         Raises:

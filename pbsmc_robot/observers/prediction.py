@@ -1,7 +1,7 @@
 r"""Which state and time a controller is given for a delayed sample: the latency rule.
 
 A sample measured at :math:`t_s` reaches the controller, and its torque the arm, a latency
-:math:`L` later: :math:`t_a = t_s + L`. In :func:`~pbsmc_robot.simulation.simulate`, :math:`L`
+:math:`L` later: :math:`t_a = t_s + L`. In :func:`~pbsmc_robot.simulation.simulator.simulate`, :math:`L`
 is the sensor's ``delay_periods * h``; in :class:`~pbsmc_robot.loop.ControlLoop` its
 ``delay_periods * period`` argument. One :class:`LatencyRule` serves both, with one of two
 policies (:data:`LATENCY_POLICIES`):
@@ -19,13 +19,13 @@ policies (:data:`LATENCY_POLICIES`):
   5e-7 s^2 times a at 1 ms, about 1e-6 rad at the default trajectories' few rad/s^2, below the
   tracking errors of docs/simulation.md, and the only acceleration a velocity-only rule has is the
   difference of the filtered velocity, whose encoder noise times L is larger). With a state
-  estimator (:class:`~pbsmc_robot.observers.ObserverRunner`, which already predicts over the
-  delay: :class:`~pbsmc_robot.observers.StateObserverRunner` with the model and the torques
-  commanded, :class:`~pbsmc_robot.observers.KinematicObserverRunner` with kinematics alone), its
+  estimator (:class:`~pbsmc_robot.observers.estimator.ObserverRunner`, which already predicts over the
+  delay: :class:`~pbsmc_robot.observers.state.StateObserverRunner` with the model and the torques
+  commanded, :class:`~pbsmc_robot.observers.kinematic.KinematicObserverRunner` with kinematics alone), its
   estimate of the present, at :math:`t_a`.
 
 With an estimator and ``"sample"`` the controller gets its corrected estimate at the sample's
-time (:attr:`~pbsmc_robot.observers.ObserverRunner.sample_estimate`) at :math:`t_s`.
+time (:attr:`~pbsmc_robot.observers.estimator.ObserverRunner.sample_estimate`) at :math:`t_s`.
 With :math:`L = 0` both policies give the sample itself.
 """
 
@@ -45,7 +45,7 @@ LATENCY_POLICIES = ("sample", "predict")
 """How a controller handles a sample's latency (module docstring)."""
 
 DEFAULT_LATENCY_POLICY = "predict"
-"""The policy of :func:`~pbsmc_robot.simulation.simulate` and :class:`~pbsmc_robot.loop.ControlLoop`
+"""The policy of :func:`~pbsmc_robot.simulation.simulator.simulate` and :class:`~pbsmc_robot.loop.ControlLoop`
 without ``latency_policy=`` (docs/simulation.md, "The time a sample carries": measured)."""
 
 
@@ -119,7 +119,7 @@ class LatencyRule:
 
         ``"predict"``: the estimator's estimate of the present ``(q_hat, p_hat)`` at ``t_s + L``;
         ``"sample"``: its estimate at the sample's time (``sample_estimate``) at ``t_s``. Any
-        :class:`~pbsmc_robot.observers.ObserverRunner` (``"eso"`` or ``"kinematic"``).
+        :class:`~pbsmc_robot.observers.estimator.ObserverRunner` (``"eso"`` or ``"kinematic"``).
         """
         if self.policy == "predict":
             return observer.q_hat, observer.p_hat, t_sample + self.latency

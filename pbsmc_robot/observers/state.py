@@ -138,7 +138,7 @@ SAME_INTERVAL = 1e-9
 class StateObserver(Observer):
     """The description of an extended-state observer (picklable, comparable); :meth:`start` runs it.
 
-    The model-based :class:`~pbsmc_robot.observers.Observer` (``"eso"``).
+    The model-based :class:`~pbsmc_robot.observers.estimator.Observer` (``"eso"``).
 
     Attributes:
         bandwidth: w_o, rad/s: a triple pole of every joint's estimation error (module docstring).
@@ -561,7 +561,7 @@ estimator, :class:`~pbsmc_robot.observers.kinematic.KinematicObserver`); docs/ob
 
 
 def as_observer(observer: Observer | str | None) -> Observer | None:
-    """An :class:`~pbsmc_robot.observers.Observer` (or None) from one, a name of :data:`OBSERVERS`, or None.
+    """An :class:`~pbsmc_robot.observers.estimator.Observer` (or None) from one, a name of :data:`OBSERVERS`, or None.
 
     Raises:
         ParameterError: An unknown name or another type.

@@ -20,74 +20,7 @@
   disturbances ``d(t, q, p)``.
 
 See docs/simulation.md and docs/engines.md.
+
+Nothing is re-exported here: import each name from the module that defines it (docs/architecture.md,
+"Public names").
 """
-
-from pbsmc_robot.mujoco_model import MUJOCO_INTEGRATORS, MujocoOptions
-from pbsmc_robot.observers import OBSERVERS, StateObserver
-from pbsmc_robot.simulation.disturbances import Disturbances, SineDisturbance, StepDisturbance
-from pbsmc_robot.simulation.engines import PLANT_ENGINES, Plant
-from pbsmc_robot.simulation.faults import FaultSchedule, LoopFaults, real_loop_faults
-from pbsmc_robot.simulation.friction import JointFriction
-from pbsmc_robot.simulation.inertia_error import draw_link_inertias, perturb_inertia
-from pbsmc_robot.simulation.measurement import Measurement
-from pbsmc_robot.simulation.metrics import SimulationMetrics, compute_metrics
-from pbsmc_robot.simulation.model_error import PerturbedModel, perturbed_model
-from pbsmc_robot.simulation.mujoco_plant import MujocoPlant
-from pbsmc_robot.simulation.plant import INTEGRATORS, PinocchioPlant, PinocchioStepper
-from pbsmc_robot.simulation.result import STATUSES, SimulationResult
-from pbsmc_robot.simulation.sensors import SENSOR_PRESETS, Sensor, SensorRunner, sensor_preset
-from pbsmc_robot.simulation.simulator import (
-    CONTROLLER_ERROR_POLICIES,
-    FEEDBACKS,
-    simulate,
-)
-from pbsmc_robot.simulation.verdict import (
-    CheckKind,
-    Finding,
-    PositionLimits,
-    RunVerdict,
-    VerdictStatus,
-    run_verdict,
-)
-
-__all__ = [
-    "JointFriction",
-    "PerturbedModel",
-    "CONTROLLER_ERROR_POLICIES",
-    "Disturbances",
-    "FaultSchedule",
-    "Measurement",
-    "OBSERVERS",
-    "StateObserver",
-    "PLANT_ENGINES",
-    "PinocchioPlant",
-    "LoopFaults",
-    "PositionLimits",
-    "real_loop_faults",
-    "SENSOR_PRESETS",
-    "SensorRunner",
-    "Sensor",
-    "sensor_preset",
-    "FEEDBACKS",
-    "INTEGRATORS",
-    "MUJOCO_INTEGRATORS",
-    "STATUSES",
-    "CheckKind",
-    "Finding",
-    "MujocoOptions",
-    "MujocoPlant",
-    "PinocchioStepper",
-    "RunVerdict",
-    "Plant",
-    "SimulationMetrics",
-    "SimulationResult",
-    "SineDisturbance",
-    "StepDisturbance",
-    "VerdictStatus",
-    "compute_metrics",
-    "draw_link_inertias",
-    "perturb_inertia",
-    "perturbed_model",
-    "run_verdict",
-    "simulate",
-]

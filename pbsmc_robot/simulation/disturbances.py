@@ -1,10 +1,10 @@
-r"""Disturbances for :func:`pbsmc_robot.simulation.simulate`: picklable ``d(t, q, p)`` callables.
+r"""Disturbances for :func:`pbsmc_robot.simulation.simulator.simulate`: picklable ``d(t, q, p)`` callables.
 
 A disturbance is a simulation input: ``simulate(..., disturbances=Disturbances(d_m, d_um))`` adds
 ``d_m(t, q, p)`` (N m) to :math:`\dot p` and ``d_um(t, q, p)`` (rad/s) to :math:`\dot q`. The classes
 here are frozen dataclasses of arrays and numbers, so they pickle to worker processes.
 :class:`Disturbances` is the pair a plant is given at the start of each run
-(:meth:`Plant.reset <pbsmc_robot.simulation.Plant.reset>`).
+(:meth:`Plant.reset <pbsmc_robot.simulation.engines.Plant.reset>`).
 """
 
 from __future__ import annotations

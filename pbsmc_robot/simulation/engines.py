@@ -1,8 +1,8 @@
-r"""What :func:`~pbsmc_robot.simulation.simulate` needs of a plant, and the registry of the library's engines.
+r"""What :func:`~pbsmc_robot.simulation.simulator.simulate` needs of a plant, and the registry of the library's engines.
 
 A plant is an object: ``simulate(controller, duration, plant=...)`` takes anything with the
-members of :class:`Plant`. The library's are :class:`~pbsmc_robot.simulation.PinocchioPlant`
-(its own integration of Pinocchio's dynamics) and :class:`~pbsmc_robot.simulation.MujocoPlant`
+members of :class:`Plant`. The library's are :class:`~pbsmc_robot.simulation.plant.PinocchioPlant`
+(its own integration of Pinocchio's dynamics) and :class:`~pbsmc_robot.simulation.mujoco_plant.MujocoPlant`
 (MuJoCo on the same URDF). The simulator owns the state :math:`(q, v)` and the clock; the plant
 only advances a state it is given, so a plant holds nothing a run can leak into the next one
 beyond what :meth:`Plant.reset` sets up.
@@ -32,9 +32,9 @@ from pbsmc_robot.simulation.disturbances import Disturbances
 
 @runtime_checkable
 class Plant(Protocol):
-    """What :func:`~pbsmc_robot.simulation.simulate` needs of a plant (docs/engines.md, "The plant protocol").
+    """What :func:`~pbsmc_robot.simulation.simulator.simulate` needs of a plant (docs/engines.md, "The plant protocol").
 
-    :class:`~pbsmc_robot.simulation.PinocchioPlant` and :class:`~pbsmc_robot.simulation.MujocoPlant`
+    :class:`~pbsmc_robot.simulation.plant.PinocchioPlant` and :class:`~pbsmc_robot.simulation.mujoco_plant.MujocoPlant`
     implement it; so may a user's class (nothing to inherit). The simulator calls :meth:`reset` once
     per run, then per control period :meth:`momentum` of the sampled state and :meth:`advance` under
     the torque it holds; it reads :attr:`robot`, :attr:`integrator` and :attr:`rate` for the result.
@@ -62,7 +62,7 @@ class Plant(Protocol):
     def reset(self, q0: np.ndarray, v0: np.ndarray, period: float, disturbances: Disturbances) -> None:
         """Set up a run that starts at ``(q0, v0)`` and is advanced every ``period`` s under ``disturbances``.
 
-        Called once per :func:`~pbsmc_robot.simulation.simulate`, before any other call of the run.
+        Called once per :func:`~pbsmc_robot.simulation.simulator.simulate`, before any other call of the run.
         A :class:`~pbsmc_robot.exceptions.ParameterError` here (a disturbance the plant cannot apply,
         a rate that does not fit the period) is the caller's error and propagates.
         """
@@ -113,8 +113,8 @@ PLANT_ENGINES: Mapping[str, str] = MappingProxyType(
 """The library's plant engines by name: ``module:Class`` of a :class:`RegisteredEngine`, imported when used.
 
 ``"pinocchio"`` (the default) is the library's own integration of Pinocchio's dynamics
-(:class:`~pbsmc_robot.simulation.PinocchioPlant`); ``"mujoco"`` is MuJoCo on the same URDF
-(:class:`~pbsmc_robot.simulation.MujocoPlant`, the ``mujoco`` extra; docs/engines.md). The
+(:class:`~pbsmc_robot.simulation.plant.PinocchioPlant`); ``"mujoco"`` is MuJoCo on the same URDF
+(:class:`~pbsmc_robot.simulation.mujoco_plant.MujocoPlant`, the ``mujoco`` extra; docs/engines.md). The
 ``--engine`` choices of ``pbsmc simulate`` are these keys."""
 
 DEFAULT_ENGINE = "pinocchio"

@@ -1,7 +1,7 @@
 r"""The faults of a real control loop: what a 1 kHz loop on a real arm does to the samples a controller gets.
 
 A :class:`LoopFaults` is a frozen description (picklable, comparable) given to
-:func:`~pbsmc_robot.simulation.simulate` (``faults=...``). It changes only what the
+:func:`~pbsmc_robot.simulation.simulator.simulate` (``faults=...``). It changes only what the
 controller is *given* and *when it is called*; the plant keeps being sampled at the control
 instants :math:`t_k = k h` (:math:`h = 1/f_c`) and integrated under the torque actually
 applied, and the result's arrays keep their meaning (the true state, the applied torque):

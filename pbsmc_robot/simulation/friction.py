@@ -23,7 +23,7 @@ step :math:`A(v^+ - v_{free}) \in -h\,F\,\partial|v^+|`, so a joint whose free t
 projected Gauss-Seidel (exact coordinate minimisations, soft thresholds) followed by an exact
 solve on the sticking / sliding pattern it found.
 
-:class:`JointFriction` holds the parameters. :func:`~pbsmc_robot.simulation.perturbed_model`
+:class:`JointFriction` holds the parameters. :func:`~pbsmc_robot.simulation.model_error.perturbed_model`
 (``coulomb=``, ``stribeck=``, ``stribeck_velocity=``) returns a plant model that carries one
 (:func:`joint_friction` reads it); the Coulomb levels are also written to the copy's
 ``pin.Model.friction`` (what MuJoCo's ``frictionloss`` is built from). A model without one, such
@@ -115,7 +115,7 @@ class JointFriction:
 
 
 def joint_friction(robot: RobotModel) -> JointFriction | None:
-    """The :class:`JointFriction` a plant model carries (:func:`~pbsmc_robot.simulation.perturbed_model`), or None."""
+    """The :class:`JointFriction` a plant model carries (:func:`~.model_error.perturbed_model`), or None."""
     friction = getattr(robot, "joint_friction", None)
     return friction if isinstance(friction, JointFriction) else None
 

@@ -168,7 +168,7 @@ class LoopCheck:
         reason: The verdict in words.
         windows: Every window.
         kink: The largest one-sided disagreement of the finite differences.
-        latency_policy: The latency rule's policy the loop ran with (:data:`~pbsmc_robot.observers.LATENCY_POLICIES`).
+        latency_policy: The latency rule's policy the loop ran with (:data:`~.prediction.LATENCY_POLICIES`).
         wall_time: Seconds the check took.
         holds_surface: No window found the r = 1 law on its reaching piece: the law held sigma = 0 on
             every plant (always True for other laws). False: k does not reject some plant's disturbance
@@ -237,14 +237,14 @@ def check_loop(
         controller: A library controller on ``robot`` with ``trajectory``, ``period`` and the state
             accessors; without torque or rate limits unless ``limits``.
         plants: The plants' models (default ``[robot]``; perturbed ones from
-            :func:`~pbsmc_robot.simulation.perturbed_model`).
+            :func:`~pbsmc_robot.simulation.model_error.perturbed_model`).
         sensor, observer, feedback: As for ``simulate`` (the sensor without its quantization).
         times: Window start times, s (each at least ``warmup`` periods in).
         window: Periods per window (W >= 1).
         warmup: Periods of warm-up before each window (>= 1).
         latency_policy: Which state and time the controller gets for a delayed sample, as for
-            ``simulate`` (:data:`~pbsmc_robot.observers.LATENCY_POLICIES`; None: the library's default,
-            :data:`~pbsmc_robot.observers.DEFAULT_LATENCY_POLICY`).
+            ``simulate`` (:data:`~pbsmc_robot.observers.prediction.LATENCY_POLICIES`; None: the library's default,
+            :data:`~pbsmc_robot.observers.prediction.DEFAULT_LATENCY_POLICY`).
         step: Relative finite-difference step.
         margins: Compute the delay and gain margins (the verdict does not need them).
         labels: A label per plant (default ``nominal`` for ``robot`` itself, else ``plant i``).

@@ -1,7 +1,7 @@
 r"""One control period of the whole sampled loop as a map of its state, built from the loop's parts.
 
 :class:`SampledLoop` runs, for one period :math:`[t_k, t_k + h)`, exactly what
-:func:`~pbsmc_robot.simulation.simulate` runs (simulation/simulator.py, ``_loop``; the
+:func:`~pbsmc_robot.simulation.simulator.simulate` runs (simulation/simulator.py, ``_loop``; the
 measurement chain of simulation/measurement.py): **measure** (the plant's q and v, or p; the
 sensor's velocity filter and delay line; the state observer), **compute** (the controller's
 torque), the observer is told the **commanded** torque, then the plant **advances** under the
@@ -11,9 +11,9 @@ held torque (zero-order hold). Its state is one vector,
 
 (each part's :meth:`~pbsmc_robot.state_vector.LoopStateful.snapshot`), so that
 :math:`x_{k+1} = F_k(x_k)`. Which state and time the controller is given for the delayed sample
-is the measurement chain's own rule, :class:`~pbsmc_robot.observers.LatencyRule` (stage 6 of
+is the measurement chain's own rule, :class:`~pbsmc_robot.observers.prediction.LatencyRule` (stage 6 of
 simulation/measurement.py), built with the same policy (``latency_policy``, default the library's
-:data:`~pbsmc_robot.observers.DEFAULT_LATENCY_POLICY`), delay and period: a sample measured at
+:data:`~pbsmc_robot.observers.prediction.DEFAULT_LATENCY_POLICY`), delay and period: a sample measured at
 :math:`t_s = t_k - d h` is given at :math:`t_s` (``"sample"``) or predicted to :math:`t_s + d h`
 (``"predict"``), exactly as ``simulate`` gives it (test: the torques of a stepped loop equal
 ``simulate``'s to 1e-12 N m for both policies, with and without an observer).
@@ -60,20 +60,20 @@ class SampledLoop:
         controller: A controller with ``compute``/``compute_from_velocity``, ``period``, ``reset`` and the
             state accessors ``snapshot()``/``restore(values)`` (the library's controllers have them).
         plant: The plant's model (default ``robot``; a perturbed one from
-            :func:`~pbsmc_robot.simulation.perturbed_model`) or a :class:`~pbsmc_robot.simulation.PinocchioPlant`.
+            :func:`~.model_error.perturbed_model`) or a :class:`~pbsmc_robot.simulation.plant.PinocchioPlant`.
         sensor: A sensor model or preset name (quantization dropped, :func:`unquantized`, unless
             ``quantize``); None: exact.
         observer: A ``StateObserver``, a ``KinematicObserver`` or a name of
-            :data:`~pbsmc_robot.observers.OBSERVERS`; None: none.
-        feedback: ``"momentum"`` or ``"velocity"``; default as :class:`~pbsmc_robot.simulation.Measurement`
+            :data:`~pbsmc_robot.observers.state.OBSERVERS`; None: none.
+        feedback: ``"momentum"`` or ``"velocity"``; default as :class:`~pbsmc_robot.simulation.measurement.Measurement`
             resolves it for the sensor *with* its quantization (velocity with any real sensor).
-        latency_policy: One of :data:`~pbsmc_robot.observers.LATENCY_POLICIES` (None: the library's
+        latency_policy: One of :data:`~pbsmc_robot.observers.prediction.LATENCY_POLICIES` (None: the library's
             default), as ``Measurement(latency_policy=...)``.
         quantize: Keep the sensor's encoder grid (a map that is then piecewise constant in q: for
             comparisons with ``simulate``, not for the linearization).
 
     Attributes:
-        rule: The loop's :class:`~pbsmc_robot.observers.LatencyRule`.
+        rule: The loop's :class:`~pbsmc_robot.observers.prediction.LatencyRule`.
 
     Raises:
         ParameterError: A controller, sensor or observer without the state accessors, a controller

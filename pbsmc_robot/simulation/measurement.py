@@ -17,7 +17,7 @@ in this order every control period (:meth:`MeasurementRunner.read`), the order o
    velocity (its initial state) and the torque commanded (:meth:`MeasurementRunner.commanded`,
    called after every control call). With an observer the controller gets ``(q_hat, p_hat)``
    through ``compute`` (momentum feedback), whatever the sensor measures.
-6. **Latency** (:class:`~pbsmc_robot.observers.LatencyRule`, ``latency_policy``): the sample
+6. **Latency** (:class:`~pbsmc_robot.observers.prediction.LatencyRule`, ``latency_policy``): the sample
    carries its measurement time :math:`t_s` (the clock reading of the step it was measured at,
    :math:`d` periods before the call with a sensor delay of :math:`d`; before the run's first
    :math:`d` steps the sensor repeats the first measurement, stamped :math:`t_0 - (d - k) h` as if
@@ -71,7 +71,7 @@ class Measurement:
     Keyword-only; the defaults are the exact state with momentum feedback and a perfect loop.
 
     Attributes:
-        sensor: A :class:`~pbsmc_robot.simulation.Sensor` or a preset name (stored as the
+        sensor: A :class:`~pbsmc_robot.simulation.sensors.Sensor` or a preset name (stored as the
             model); default the ideal sensor (exact q and v, no delay).
         feedback: ``"momentum"`` or ``"velocity"`` (:data:`FEEDBACKS`); default ``"momentum"``
             with the ideal sensor, ``"velocity"`` with another (stored resolved).
@@ -79,17 +79,17 @@ class Measurement:
         noise_p: Of the noise on p, N m s (momentum feedback only).
         noise_v: Of the noise on v, rad/s (velocity feedback only).
         seed: Seed of the run's generator of the noise (``numpy.random.default_rng(seed)``).
-        faults: The faults of a real loop (:class:`~pbsmc_robot.simulation.LoopFaults`); None or a
-            :attr:`~pbsmc_robot.simulation.LoopFaults.is_none` value: a perfect loop (stored as None).
-        observer: A :class:`~pbsmc_robot.observers.StateObserver` or
-            :class:`~pbsmc_robot.observers.KinematicObserver` (an
-            :class:`~pbsmc_robot.observers.Observer`), a name of
-            :data:`~pbsmc_robot.observers.OBSERVERS` (stored as the description; ``"none"``: None) or
+        faults: The faults of a real loop (:class:`~pbsmc_robot.simulation.faults.LoopFaults`); None or a
+            :attr:`~pbsmc_robot.simulation.faults.LoopFaults.is_none` value: a perfect loop (stored as None).
+        observer: A :class:`~pbsmc_robot.observers.state.StateObserver` or
+            :class:`~pbsmc_robot.observers.kinematic.KinematicObserver` (an
+            :class:`~pbsmc_robot.observers.estimator.Observer`), a name of
+            :data:`~pbsmc_robot.observers.state.OBSERVERS` (stored as the description; ``"none"``: None) or
             None (default: the controller gets the measurement itself). With one, ``feedback`` is
             what the sensor stage gives the observer and the controller gets ``(q_hat, p_hat)``.
-        latency_policy: One of :data:`~pbsmc_robot.observers.LATENCY_POLICIES`: the sample at its
+        latency_policy: One of :data:`~pbsmc_robot.observers.prediction.LATENCY_POLICIES`: the sample at its
             own time (``"sample"``) or predicted over the sensor's delay (``"predict"``); None (stored
-            resolved): :data:`~pbsmc_robot.observers.DEFAULT_LATENCY_POLICY`.
+            resolved): :data:`~pbsmc_robot.observers.prediction.DEFAULT_LATENCY_POLICY`.
 
     Raises:
         ParameterError: An unknown sensor preset or feedback, a sensor with momentum feedback, a
@@ -132,7 +132,7 @@ class Measurement:
 
     @property
     def sensor_model(self) -> Sensor:
-        """The sensor as a :class:`~pbsmc_robot.simulation.Sensor` (never a name after construction)."""
+        """The sensor as a :class:`~pbsmc_robot.simulation.sensors.Sensor` (never a name after construction)."""
         assert isinstance(self.sensor, Sensor)
         return self.sensor
 
@@ -146,7 +146,7 @@ class Measurement:
 
     @property
     def state_observer(self) -> Observer | None:
-        """The observer as an :class:`~pbsmc_robot.observers.Observer` (never a name after construction)."""
+        """The observer as an :class:`~pbsmc_robot.observers.estimator.Observer` (never a name after construction)."""
         assert self.observer is None or isinstance(self.observer, Observer)
         return self.observer
 
@@ -177,7 +177,7 @@ class MeasurementRunner:
         measurement: The description.
         faults: The run's loop faults (None: a perfect loop).
         momentum_feedback: Whether ``read`` gives p (else v).
-        observer: The run's :class:`~pbsmc_robot.observers.ObserverRunner` (None: none).
+        observer: The run's :class:`~pbsmc_robot.observers.estimator.ObserverRunner` (None: none).
     """
 
     def __init__(

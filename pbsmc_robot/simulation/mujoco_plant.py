@@ -1,4 +1,4 @@
-r"""The plant engine on MuJoCo: :class:`MujocoPlant` (a :class:`~pbsmc_robot.simulation.Plant`).
+r"""The plant engine on MuJoCo: :class:`MujocoPlant` (a :class:`~pbsmc_robot.simulation.engines.Plant`).
 
 :class:`MujocoPlant` is the ``"mujoco"`` engine of ``simulate(..., plant=...)``; each run it makes a
 :class:`MujocoStepper` (the same interface as :class:`~pbsmc_robot.simulation.plant.PinocchioStepper`: a
@@ -56,18 +56,18 @@ from pbsmc_robot.mujoco_model import (
     dry_friction_of,
     import_mujoco,
 )
-from pbsmc_robot.simulation.disturbances import Disturbances
+from pbsmc_robot.simulation.disturbances import Disturbance, Disturbances
 from pbsmc_robot.simulation.engines import (
     DEFAULT_MAX_VELOCITY,
     StepperBackedPlant,
     plant_rate_value,
     substeps_per_period,
 )
-from pbsmc_robot.simulation.plant import Disturbance, _call
+from pbsmc_robot.simulation.plant import _call
 
 
 class MujocoPlant(StepperBackedPlant):
-    """MuJoCo as the plant engine (:class:`~pbsmc_robot.simulation.Plant`), on the arm's URDF.
+    """MuJoCo as the plant engine (:class:`~pbsmc_robot.simulation.engines.Plant`), on the arm's URDF.
 
     ``simulate(controller, T, plant=MujocoPlant(controller.robot, "rk4"))`` runs the controller on MuJoCo's
     RK4. MuJoCo's model is built at each :meth:`reset` (its ``timestep`` is the plant step of that run's
@@ -75,14 +75,14 @@ class MujocoPlant(StepperBackedPlant):
 
     Args:
         robot: The plant's model: an arm loaded from a URDF, or a copy with model error
-            (:func:`~pbsmc_robot.simulation.perturbed_model`) together with ``source``.
+            (:func:`~pbsmc_robot.simulation.model_error.perturbed_model`) together with ``source``.
         integrator: One of :data:`~pbsmc_robot.mujoco_model.MUJOCO_INTEGRATORS` (module docstring).
         plant_rate: MuJoCo's rate ``1 / timestep``, Hz; default five times the control rate; rounded
             up to a whole multiple of it.
         source: The arm whose URDF is imported when ``robot`` has none (the nominal model of a
             perturbed plant); it must have ``robot``'s joints.
         options: Joint limits, floor, friction loss (:class:`~pbsmc_robot.mujoco_model.MujocoOptions`).
-            A plant carrying dry friction (:func:`~pbsmc_robot.simulation.perturbed_model` with
+            A plant carrying dry friction (:func:`~pbsmc_robot.simulation.model_error.perturbed_model` with
             ``coulomb=``) turns the friction loss on by itself (docs/simulation.md, "Coulomb friction
             and armature").
         torque_limit: The actuators' limits ``(nv,)``, N m: the torque is clipped to them (the hits
@@ -167,7 +167,7 @@ class MujocoStepper:
 
     Args:
         robot: The plant's model: an arm loaded from a URDF, or a copy with model error
-            (:func:`~pbsmc_robot.simulation.perturbed_model`) together with ``source``.
+            (:func:`~pbsmc_robot.simulation.model_error.perturbed_model`) together with ``source``.
         step: MuJoCo's step :math:`h`, s.
         integrator: One of :data:`~pbsmc_robot.mujoco_model.MUJOCO_INTEGRATORS`.
         matched: :math:`d_m(t, q, p)` (N m) or None.

@@ -1,7 +1,7 @@
 r"""The simulated plant: ``Original_PH_sys_with_disturbance`` integrated on the manifold.
 
 The plant is a :class:`~pbsmc_robot.model.RobotModel` (possibly a perturbed copy of
-the controller's, :func:`~pbsmc_robot.simulation.perturbed_model`) with its own
+the controller's, :func:`~pbsmc_robot.simulation.model_error.perturbed_model`) with its own
 ``pin.Data``. Its state is :math:`(q, v)` with :math:`p = M(q) v`; the paper's
 disturbed plant
 
@@ -39,7 +39,7 @@ Integrators over one plant step :math:`h` (``pin.integrate`` for the configurati
   :math:`q = q_k \oplus \delta` (exact for 1-DoF joints, whose groups are abelian).
 
 Dry friction (Coulomb and Stribeck, :class:`~pbsmc_robot.simulation.friction.JointFriction`, carried
-by a model of :func:`~pbsmc_robot.simulation.perturbed_model` or given as ``friction=``) is
+by a model of :func:`~pbsmc_robot.simulation.model_error.perturbed_model` or given as ``friction=``) is
 implicit in both Euler schemes: each step's velocity without it, :math:`v_{free}`, is projected by
 :func:`~pbsmc_robot.simulation.friction.dry_friction_step` in the metric the step factors
 (:math:`A = M + h D_0` semi-implicit, :math:`M` explicit), so a joint whose torque stays inside the
@@ -262,20 +262,20 @@ class PinocchioStepper:
 
 
 class PinocchioPlant(StepperBackedPlant):
-    """The library's own plant engine (a :class:`~pbsmc_robot.simulation.Plant`): Pinocchio's dynamics.
+    """The library's own plant engine (a :class:`~pbsmc_robot.simulation.engines.Plant`): Pinocchio's dynamics.
 
     ``simulate(controller, T, plant=PinocchioPlant(model, integrator="explicit"))`` runs the controller on
     ``model`` (its arm, or a copy with model error) integrated by the explicit scheme.
 
     Args:
         robot: The plant's model: the controller's arm, or a copy with model error
-            (:func:`~pbsmc_robot.simulation.perturbed_model`).
+            (:func:`~pbsmc_robot.simulation.model_error.perturbed_model`).
         integrator: One of :data:`INTEGRATORS` (module docstring).
         plant_rate: Integration rate, Hz; default five times the control rate; rounded up to a
             whole multiple of it at each :meth:`reset`. Ignored by ``"scipy"``.
         scipy_method, rtol, atol: Options of ``solve_ivp`` (``"scipy"`` only).
         friction: Dry joint friction (:class:`~pbsmc_robot.simulation.friction.JointFriction`); default
-            the one ``robot`` carries (:func:`~pbsmc_robot.simulation.perturbed_model` with ``coulomb=``).
+            the one ``robot`` carries (:func:`~pbsmc_robot.simulation.model_error.perturbed_model` with ``coulomb=``).
         torque_limit: The actuators' limits ``(nv,)``, N m: the torque is clipped to them (the hits
             counted) and they are the verdict's effort limits; default None: no saturation.
         max_velocity: Divergence bound, rad/s: a velocity beyond it ends the run as ``"diverged"``.

@@ -2,7 +2,7 @@
 
 :class:`Trace` holds the plant's samples and the torques (commanded and applied, with the
 saturation counts); :class:`StepRecorder` copies the controller's
-:class:`~pbsmc_robot.controllers.ControlStep` (sigma, grad U, eta~, U, q_d, Lambda~ by chunks);
+:class:`~pbsmc_robot.controllers.step.ControlStep` (sigma, grad U, eta~, U, q_d, Lambda~ by chunks);
 :func:`desired` and :func:`desired_range` give the result's q_d and tracking error.
 """
 
@@ -63,7 +63,7 @@ class Trace:
 
 
 class StepRecorder:
-    """Copies each step's quantities from the controller's :class:`~pbsmc_robot.controllers.ControlStep`.
+    """Copies each step's quantities from the controller's :class:`~pbsmc_robot.controllers.step.ControlStep`.
 
     The step holds read-only views of the controller's arrays, so a sample is a copy of a
     few rows (no recomputation). A controller without ``last_step`` (or a quantity its

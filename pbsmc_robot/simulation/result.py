@@ -1,4 +1,4 @@
-"""The result of :func:`pbsmc_robot.simulate`: sampled time series, status and metrics."""
+"""The result of :func:`pbsmc_robot.simulation.simulator.simulate`: sampled time series, status and metrics."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import numpy as np
 from pbsmc_robot._json import jsonable
 from pbsmc_robot.simulation.faults import LoopFaults
 from pbsmc_robot.simulation.metrics import SimulationMetrics, compute_metrics
-from pbsmc_robot.simulation.verdict import PositionLimits, RunVerdict, run_verdict
+from pbsmc_robot.simulation.verdict import run_verdict
+from pbsmc_robot.simulation.verdict_records import PositionLimits, RunVerdict
 
 STATUSES = ("ok", "diverged", "controller_error", "integrator_failed")
 """Possible :attr:`SimulationResult.status` values.
@@ -60,14 +61,14 @@ class SimulationResult:
         plant_rate: Plant integration rate, Hz (``nan`` for the adaptive integrator).
         integrator: Plant integrator name.
         wall_time: Wall-clock time of the run, s.
-        metrics: :class:`~pbsmc_robot.simulation.SimulationMetrics` of the kept samples.
+        metrics: :class:`~pbsmc_robot.simulation.metrics.SimulationMetrics` of the kept samples.
         effort_limit: Effort limits of the verdict's effort check ``(nv,)``, N m (``inf``: none):
-            the plant's URDF limits, or ``torque_limit`` of :func:`~pbsmc_robot.simulation.simulate`;
+            the plant's URDF limits, or ``torque_limit`` of :func:`~pbsmc_robot.simulation.simulator.simulate`;
             None if unknown (no effort check).
         desired_range: Peak-to-peak range of :math:`q^d` over the run per joint ``(nv,)``, in
             tangent coordinates, rad or m (the scale of the default tolerance); None if unknown.
-        verdict: :class:`~pbsmc_robot.simulation.RunVerdict` with the default thresholds
-            (:func:`~pbsmc_robot.simulation.run_verdict`); :meth:`with_verdict` recomputes it
+        verdict: :class:`~pbsmc_robot.simulation.verdict_records.RunVerdict` with the default thresholds
+            (:func:`~pbsmc_robot.simulation.verdict.run_verdict`); :meth:`with_verdict` recomputes it
             with others. None only for a result built without one.
         position_limits: The plant's URDF position limits the verdict's ``joint_limits`` check
             holds ``q_d`` and ``q`` to (:class:`~pbsmc_robot.simulation.verdict.PositionLimits`);
@@ -75,7 +76,7 @@ class SimulationResult:
         controller_errors: Control steps at which the controller raised a library error and the
             previous torque was held (``simulate(..., on_error="hold")``); 0 otherwise.
         first_controller_error: The first such error's message (``""`` if none).
-        faults: The :class:`~pbsmc_robot.simulation.LoopFaults` of the run (None: a perfect loop).
+        faults: The :class:`~pbsmc_robot.simulation.faults.LoopFaults` of the run (None: a perfect loop).
     """
 
     t: np.ndarray
@@ -127,7 +128,7 @@ class SimulationResult:
     ) -> SimulationResult:
         """A copy of this result whose verdict uses these thresholds (None: the default).
 
-        The arguments are those of :func:`~pbsmc_robot.simulation.run_verdict`: tolerance (rad,
+        The arguments are those of :func:`~pbsmc_robot.simulation.verdict.run_verdict`: tolerance (rad,
         m for prismatic joints), torque-rate limit (N m/s; default not checked), effort limit
         (N m; default :attr:`effort_limit`), settling time (s; default the metrics').
         """
@@ -139,10 +140,10 @@ class SimulationResult:
     ) -> SimulationResult:
         """A copy of this result whose metrics use these windows (None: the default), and its verdict.
 
-        The arguments are those of :func:`~pbsmc_robot.simulation.compute_metrics`: the start of the
+        The arguments are those of :func:`~pbsmc_robot.simulation.metrics.compute_metrics`: the start of the
         tracking-error window, s (default half the run) and the band of the reaching-time metric
         (default the step-based test), recomputed from this result's arrays; the verdict is
-        :func:`~pbsmc_robot.simulation.run_verdict` of the new metrics with the default thresholds.
+        :func:`~pbsmc_robot.simulation.verdict.run_verdict` of the new metrics with the default thresholds.
         """
         metrics = compute_metrics(self.t, self.tracking_error, self.sigma, self.tau, self.hamiltonian,
                                   1.0 / self.control_rate, settling_time, sigma_tolerance, self.sigma_step)  # fmt: skip

@@ -4,8 +4,8 @@ At each control instant :math:`t_k = k\,\Delta t` (:math:`\Delta t` = ``controll
 loop **measures** the plant through the measurement chain
 (:class:`~pbsmc_robot.simulation.measurement.Measurement`: feedback, noise, sensor, loop faults),
 **computes** the controller's torque, **records** the sample, and **advances** the plant
-(a :class:`~pbsmc_robot.simulation.Plant`: :class:`~pbsmc_robot.simulation.PinocchioPlant`
-by default, :class:`~pbsmc_robot.simulation.MujocoPlant`, or a user's object) to :math:`t_{k+1}`
+(a :class:`~pbsmc_robot.simulation.engines.Plant`: :class:`~pbsmc_robot.simulation.plant.PinocchioPlant`
+by default, :class:`~pbsmc_robot.simulation.mujoco_plant.MujocoPlant`, or a user's object) to :math:`t_{k+1}`
 under the held torque, clipped to the plant's actuator limit if it has one.
 A run that blows up stops with a status and keeps its samples (docs/simulation.md); every
 result carries a verdict with the default thresholds (:mod:`pbsmc_robot.simulation.verdict`).
@@ -36,7 +36,8 @@ from pbsmc_robot.simulation.metrics import compute_metrics
 from pbsmc_robot.simulation.plant import IntegrationFailed, PinocchioPlant
 from pbsmc_robot.simulation.recorder import StepRecorder, Trace, desired, desired_range
 from pbsmc_robot.simulation.result import SimulationResult
-from pbsmc_robot.simulation.verdict import PositionLimits, run_verdict
+from pbsmc_robot.simulation.verdict import run_verdict
+from pbsmc_robot.simulation.verdict_records import PositionLimits
 
 __all__ = ["CONTROLLER_ERROR_POLICIES", "FEEDBACKS", "simulate"]
 
@@ -61,28 +62,28 @@ def simulate(
 
     Args:
         controller: Anything with ``compute(q, p, t) -> tau (nv,)``, a ``period`` (s) and a ``robot``
-            (its :class:`~pbsmc_robot.model.RobotModel`), e.g. a :class:`~pbsmc_robot.PBSMCController`;
+            (its :class:`~pbsmc_robot.model.RobotModel`), e.g. a :class:`~.pbsmc.PBSMCController`;
             with velocity feedback it needs ``compute_from_velocity(q, v, t)``. It is called every
             ``controller.period`` seconds and its torque held in between (zero-order hold).
         duration: Simulated time T, s; rounded to a whole number of control periods.
-        plant: A plant object (:class:`~pbsmc_robot.simulation.Plant`: ``PinocchioPlant``,
+        plant: A plant object (:class:`~pbsmc_robot.simulation.engines.Plant`: ``PinocchioPlant``,
             ``MujocoPlant`` or a user's) with the controller's joints; its optional ``torque_limit``
             (actuator saturation) and ``max_velocity`` (divergence bound) apply. Default
             ``PinocchioPlant(controller.robot)``.
-        measurement: What the controller measures (:class:`~pbsmc_robot.simulation.Measurement`:
+        measurement: What the controller measures (:class:`~pbsmc_robot.simulation.measurement.Measurement`:
             feedback, noise and its seed, sensor, loop faults, observer, latency policy); default
             the exact state with momentum feedback.
-        disturbances: The matched and unmatched disturbances (:class:`~pbsmc_robot.simulation.Disturbances`,
+        disturbances: The matched and unmatched disturbances (:class:`~.disturbances.Disturbances`,
             ``Original_PH_sys_with_disturbance``), given to the plant at its ``reset``; default none.
         q0: Initial configuration ``(nq,)``; default ``robot.neutral()``.
         v0: Initial velocity ``(nv,)``, rad/s; default zero.
-        on_error: :data:`CONTROLLER_ERROR_POLICIES`: a library error (:class:`~pbsmc_robot.PbsmcError`)
+        on_error: :data:`CONTROLLER_ERROR_POLICIES`: a library error (:class:`~pbsmc_robot.exceptions.PbsmcError`)
             of the controller after its first step ends the run (``"stop"``, status ``"controller_error"``)
             or holds the previous torque for that period (``"hold"``, counted in ``controller_errors``).
             An error at the first step is always raised.
 
     Returns:
-        A :class:`~pbsmc_robot.simulation.SimulationResult` (its ``status``; its ``verdict`` with the
+        A :class:`~pbsmc_robot.simulation.result.SimulationResult` (its ``status``; its ``verdict`` with the
         default thresholds, ``result.with_verdict(...)`` and ``result.with_metrics(...)`` for others).
 
     Raises:

@@ -1,6 +1,6 @@
 r"""The verdict of a closed-loop run: did it track, and did it stay within the arm's limits?
 
-:attr:`SimulationResult.status <pbsmc_robot.simulation.SimulationResult.status>` says whether
+:attr:`SimulationResult.status <pbsmc_robot.simulation.result.SimulationResult.status>` says whether
 the run *completed*; the verdict says whether it was *good*. :func:`run_verdict` computes it
 from the result's arrays alone (no model, no re-simulation) with these checks, each giving
 one :class:`Finding` (docs/simulation.md has the same definitions):
@@ -19,7 +19,7 @@ one :class:`Finding` (docs/simulation.md has the same definitions):
   above the tolerance and fell by more than half over the last part of the run. A longer run
   would tell whether it settles; the window opened inside the transient.
 * ``effort``: the applied torque :math:`|\tau_i|` against the effort limit (the plant's URDF
-  ``effort``, or ``torque_limit`` of :func:`~pbsmc_robot.simulation.simulate`), N m (N for
+  ``effort``, or ``torque_limit`` of :func:`~pbsmc_robot.simulation.simulator.simulate`), N m (N for
   prismatic joints). Fails when a sample exceeds a limit; counts those samples and names the
   joint with the largest peak/limit ratio.
 * ``torque_rate`` (only with a limit): :math:`|\tau_i(t_{k+1}) - \tau_i(t_k)|/\Delta t`

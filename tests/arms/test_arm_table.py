@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-import pbsmc_robot as pr
+from pbsmc_robot.exceptions import ModelError, UnsupportedModelError
 
 TABLE = runpy.run_path(str(Path(__file__).resolve().parents[2] / "examples" / "arm_table.py"))
 
@@ -45,9 +45,9 @@ except ImportError:
 def test_default_pipeline_tracks(name: str) -> None:
     try:
         robot = TABLE["load"](name)
-    except pr.UnsupportedModelError as exc:
+    except UnsupportedModelError as exc:
         pytest.skip(f"not a fully-actuated fixed-base arm: {str(exc).splitlines()[0][:120]}")
-    except pr.ModelError as exc:  # example-robot-data lists it but cannot load it here
+    except ModelError as exc:  # example-robot-data lists it but cannot load it here
         pytest.skip(f"example-robot-data cannot load it: {str(exc).splitlines()[0][:120]}")
     if not TABLE["serial_chain"](robot):
         pytest.skip(f"not a serial arm: its {robot.nv} joints branch")

@@ -18,10 +18,14 @@ import numpy as np
 import pytest
 from conftest import PLANAR_URDF, load_arm
 
+import pbsmc_robot.feasibility.check as feasibility_check
+import pbsmc_robot.feasibility.search as feasibility_search
 from pbsmc_apps import cli
 from pbsmc_apps.commands.check_gains import check_suggestions, robot_flags, search_progress, search_suggestions
-from pbsmc_robot import feasibility
+from pbsmc_robot.feasibility.budget import SearchBudget
 from pbsmc_robot.feasibility.certificate import CertificateStatus, SkipReason, StopReason
+from pbsmc_robot.feasibility.gains_text import parse_gains
+from pbsmc_robot.feasibility.search import search_gains
 
 PAPER = "[[2,0],[2,2]]"
 PLANAR = ["check-gains", "--urdf", str(PLANAR_URDF)]
@@ -47,13 +51,14 @@ def solver_words(text: str) -> list[str]:
 def record(monkeypatch: pytest.MonkeyPatch, name: str) -> list[Any]:
     """The results of ``feasibility.<name>`` (check_surface, search_gains) the command computes, in order."""
     results: list[Any] = []
-    function = getattr(feasibility, name)
+    owner = feasibility_check if name == "check_surface" else feasibility_search
+    function = getattr(owner, name)
 
     def recorded(*args: Any, **kwargs: Any) -> Any:
         results.append(function(*args, **kwargs))
         return results[-1]
 
-    monkeypatch.setattr(feasibility, name, recorded)
+    monkeypatch.setattr(owner, name, recorded)
     return results
 
 
@@ -159,16 +164,14 @@ def test_certificate_stopped_by_its_budget_is_reported(
 
 
 def test_search_output_is_brief_by_default() -> None:
-    found = feasibility.search_gains(
-        load_arm("planar"), "cholesky", "lower", budget=feasibility.SearchBudget(n_samples=256, n_check=1024)
-    )
+    found = search_gains(load_arm("planar"), "cholesky", "lower", budget=SearchBudget(n_samples=256, n_check=1024))
     brief, verbose = found.summary(), found.summary(verbose=True)
     assert solver_words(brief) == [], brief
     assert "LP" in solver_words(verbose) and "Sobol" in solver_words(verbose)
     # The first line is the gains as options of the command line: they read back to the gains found.
     words = shlex.split(brief.splitlines()[0].split(":", 1)[1])
     assert words[0] == "--gains" and words[-2:] == ["--factor", found.factor] and found.factor == "cholesky"
-    np.testing.assert_allclose(feasibility.parse_gains(words[1], 2), found.K, rtol=1e-3, atol=1e-6)
+    np.testing.assert_allclose(parse_gains(words[1], 2), found.K, rtol=1e-3, atol=1e-6)
     assert found.structure == "lower" and found.verdict in brief
     assert all(line in verbose for line in brief.splitlines()[:3])
 
@@ -224,8 +227,8 @@ def test_bad_numbers_are_refused_before_anything_runs(
     def never(*args: object, **kwargs: object) -> None:
         raise AssertionError("a check or a search ran")
 
-    monkeypatch.setattr(feasibility, "check_surface", never)
-    monkeypatch.setattr(feasibility, "search_gains", never)
+    monkeypatch.setattr(feasibility_check, "check_surface", never)
+    monkeypatch.setattr(feasibility_search, "search_gains", never)
     with pytest.raises(SystemExit) as exit_info:
         cli.main([*PLANAR, "--search", f"{option}={value}"])
     assert exit_info.value.code == 2
@@ -239,7 +242,7 @@ def test_bad_gains_and_a_missing_urdf_exit_2(
     def never(*args: object, **kwargs: object) -> None:
         raise AssertionError("a check ran")
 
-    monkeypatch.setattr(feasibility, "check_surface", never)
+    monkeypatch.setattr(feasibility_check, "check_surface", never)
     out = ["--out", str(tmp_path / "out")]
     code, _, err = run(capsys, *PLANAR, "--gains", "diag:1,x", *out)
     assert code == 2 and "diag:1,x" in err

@@ -34,7 +34,7 @@ def test_bad_arguments_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_latency_policy_reaches_the_check(tmp_path: Path) -> None:
-    from pbsmc_robot.observers import DEFAULT_LATENCY_POLICY
+    from pbsmc_robot.observers.prediction import DEFAULT_LATENCY_POLICY
 
     radii = {}
     for policy in ("sample", "predict", None):

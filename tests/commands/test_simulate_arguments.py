@@ -12,10 +12,10 @@ from typing import Any
 
 import pytest
 
+import pbsmc_robot.feasibility.check as feasibility_check
 from pbsmc_apps import cli
 from pbsmc_apps.commands import simulate
 from pbsmc_apps.studies import defaults
-from pbsmc_robot import feasibility
 
 
 def _forbid(monkeypatch: pytest.MonkeyPatch, owner: Any, name: str) -> None:
@@ -29,7 +29,7 @@ def _forbid(monkeypatch: pytest.MonkeyPatch, owner: Any, name: str) -> None:
 def no_search(monkeypatch: pytest.MonkeyPatch) -> None:
     """No gain search and no check of given gains may run."""
     _forbid(monkeypatch, defaults, "default_gains")
-    _forbid(monkeypatch, feasibility, "check_surface")
+    _forbid(monkeypatch, feasibility_check, "check_surface")
 
 
 def _refused(args: list[str], out: Path, capsys: pytest.CaptureFixture[str]) -> str:

@@ -18,7 +18,7 @@ from pbsmc_apps import cli
 from pbsmc_apps.studies import defaults, gain_cache
 from pbsmc_apps.studies.defaults import default_joint_trajectory
 from pbsmc_robot import RobotModel
-from pbsmc_robot.feasibility import format_gains
+from pbsmc_robot.feasibility.gains_text import format_gains
 
 PLANAR_URDF = Path(__file__).resolve().parents[2] / "urdf" / "planar_2dof.urdf"
 

@@ -19,7 +19,7 @@ from pbsmc_apps.commands.simulate import EXIT_HELP
 from pbsmc_apps.exit_codes import EXIT_CODES
 from pbsmc_apps.studies import defaults
 from pbsmc_apps.studies.defaults import DEFAULT_TORQUE_RATE_LIMIT, DEFAULT_TORQUE_RATE_SOURCE
-from pbsmc_robot.feasibility import format_gains, parse_gains
+from pbsmc_robot.feasibility.gains_text import format_gains, parse_gains
 
 ARMS = ["ur3", "ur5", "ur10", "panda", "kinova", "z1", "double_pendulum"]
 
@@ -147,7 +147,7 @@ def test_simulate_passes_the_momentum_observer(tmp_path: Path) -> None:
 def test_simulate_passes_the_latency_policy(tmp_path: Path) -> None:
     """--latency-policy reaches simulate (the franka-like sensor's one period of delay) and metrics.json;
     the default is the library's."""
-    from pbsmc_robot.observers import DEFAULT_LATENCY_POLICY
+    from pbsmc_robot.observers.prediction import DEFAULT_LATENCY_POLICY
 
     # the verdict is not what is compared
     SENSED = ("--sensor", "franka-like", "--tolerance", "0.1", "--torque-rate-limit", "none")  # fmt: skip

@@ -36,7 +36,7 @@ from pbsmc_apps.studies.law_tuning import (
 )
 from pbsmc_apps.studies.law_tuning.report import dumps, simulate_command, tuning_document
 from pbsmc_robot.exceptions import ParameterError
-from pbsmc_robot.feasibility import parse_gains
+from pbsmc_robot.feasibility.gains_text import parse_gains
 
 # ------------------------------------------------------------------ hand-built selection
 

@@ -34,16 +34,13 @@ from pbsmc_apps.studies.law_tuning.families import (
     parse_families,
 )
 from pbsmc_apps.studies.law_tuning.family_report import families_document, family_lines, margin, ranking
-from pbsmc_robot.controllers import (
-    BoundaryLayerSMC,
-    ComputedTorqueController,
-    ComputedTorqueGMO,
-    ComputedTorqueIntegral,
-    PDGravityController,
-    SlotineLiController,
-)
+from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueController, ComputedTorqueGMO, ComputedTorqueIntegral
+from pbsmc_robot.controllers.pd_gravity import PDGravityController
+from pbsmc_robot.controllers.slotine_li import SlotineLiController
 from pbsmc_robot.exceptions import ParameterError
-from pbsmc_robot.simulation import Measurement, simulate
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.simulator import simulate
 
 # ------------------------------------------------------------------------- names and grids
 

@@ -15,7 +15,7 @@ from conftest import load_arm
 from pbsmc_apps.cli import build_parser, main
 from pbsmc_apps.studies.law_tuning import TuningSetup
 from pbsmc_apps.studies.law_tuning.report import observer_record, observer_text
-from pbsmc_robot.observers import OBSERVERS
+from pbsmc_robot.observers.state import OBSERVERS
 
 BASE = ["tune", "--robot", "planar", "--samples", "2", "--validation-samples", "1", "--duration", "0.5",
         "--r", "1.3", "--k", "1", "--horizon-periods", "50", "--disturbance-gain", "0.01", "--bandwidth-scale", "1",

@@ -8,13 +8,12 @@ import pytest
 from conftest import ARMS, load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot import DimensionError, NonFiniteError, ParameterError, RobotModel
-from pbsmc_robot.controllers import (
-    BoundaryLayerSMC,
-    ComputedTorqueController,
-    PDGravityController,
-    SlotineLiController,
-)
+from pbsmc_robot import RobotModel
+from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueController
+from pbsmc_robot.controllers.pd_gravity import PDGravityController
+from pbsmc_robot.controllers.slotine_li import SlotineLiController
+from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
 
 H = 1e-6
 

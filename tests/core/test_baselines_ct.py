@@ -12,18 +12,16 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_apps.studies import campaign
 from pbsmc_apps.studies.campaign import tuning
-from pbsmc_robot import ParameterError, RobotModel
-from pbsmc_robot.controllers import (
-    ComputedTorqueController,
-    ComputedTorqueGMO,
-    ComputedTorqueIntegral,
-    PDGravityController,
-    pd_gravity_gains,
-    sample_inertias,
-)
-from pbsmc_robot.controllers.pd_gravity import PD_MARGIN
+from pbsmc_robot import RobotModel
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueController, ComputedTorqueGMO, ComputedTorqueIntegral
+from pbsmc_robot.controllers.pd_gravity import PD_MARGIN, PDGravityController, pd_gravity_gains, sample_inertias
+from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.observers.momentum_residual import MomentumResidual
-from pbsmc_robot.simulation import Disturbances, Measurement, PinocchioPlant, StepDisturbance, perturbed_model, simulate
+from pbsmc_robot.simulation.disturbances import Disturbances, StepDisturbance
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.plant import PinocchioPlant
+from pbsmc_robot.simulation.simulator import simulate
 
 PLANAR_TARGET = np.array([0.6, -0.8])
 UR5_TARGET = np.array([0.3, -1.0, 1.2, -0.5, 0.4, 0.2])

@@ -19,24 +19,23 @@ import pytest
 from conftest import load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot.controllers import (
-    BoundaryLayerSMC,
-    ComputedTorqueController,
-    ComputedTorqueGMO,
-    ComputedTorqueIntegral,
-    ControllerBase,
-    NumpyLaw,
-    PDGravityController,
-    SlotineLiController,
-    TrackingController,
-)
+from pbsmc_robot.controllers.base import TrackingController
+from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueController, ComputedTorqueGMO, ComputedTorqueIntegral
+from pbsmc_robot.controllers.contract import ControllerBase
+from pbsmc_robot.controllers.numpy_law import NumpyLaw
+from pbsmc_robot.controllers.pd_gravity import PDGravityController
+from pbsmc_robot.controllers.slotine_li import SlotineLiController
+from pbsmc_robot.controllers.step import ObservedController
+from pbsmc_robot.discretization import Discretization
 from pbsmc_robot.exceptions import DimensionError, ImplausibleInputError, ImplausibleInputWarning, NonFiniteError
+from pbsmc_robot.limits.guard import InputGuard
 
 H = 1e-3
 Factory = Callable[[pr.RobotModel, Any, "pr.Limits | None"], ControllerBase]
 
 
-def _pbsmc(step: pr.Discretization) -> Factory:
+def _pbsmc(step: Discretization) -> Factory:
     def make(robot: pr.RobotModel, traj: Any, limits: pr.Limits | None) -> ControllerBase:
         return pr.PBSMCController(robot, traj, pr.LinearSurface(3.0 * np.eye(robot.nv)), pr.NormPotential(5.0, 1.0, 2.0),
                                   "symmetric", step, limits=limits)  # fmt: skip
@@ -95,8 +94,8 @@ def test_every_law_is_a_controller_base(arm: str, name: str) -> None:
     robot, traj = _setup(arm)
     ctrl = LAWS[name](robot, traj, None)
     assert isinstance(ctrl, ControllerBase) and isinstance(ctrl, TrackingController | NumpyLaw)
-    assert isinstance(ctrl, pr.ObservedController) and ctrl.period == H
-    assert ctrl.limits.input_guard == pr.InputGuard() and ctrl.limits.hold_stale
+    assert isinstance(ctrl, ObservedController) and ctrl.period == H
+    assert ctrl.limits.input_guard == InputGuard() and ctrl.limits.hold_stale
 
 
 @pytest.mark.parametrize(("arm", "name"), ROWS, ids=ROW_IDS)

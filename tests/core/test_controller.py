@@ -16,19 +16,18 @@ from conftest import ARMS, load_arm, section6_lambda
 
 import pbsmc_robot as pr
 from pbsmc_robot import (
-    DimensionError,
     KPESController,
-    LambdaNotPositiveWarning,
     LinearSurface,
-    NonFiniteError,
     NonlinearSurface,
     NormPotential,
-    ParameterError,
     PBSMCController,
     Potential,
     RobotModel,
 )
+from pbsmc_robot.controllers.base import TrackingController
+from pbsmc_robot.controllers.step import ControlStep
 from pbsmc_robot.discretization import ExplicitStep
+from pbsmc_robot.exceptions import DimensionError, LambdaNotPositiveWarning, NonFiniteError, ParameterError
 from pbsmc_robot.transform import MomentumTransform
 
 FACTORS = ("cholesky", "symmetric")
@@ -61,16 +60,16 @@ class PythonPotential(Potential):
         return self.inner.gradient(sigma)
 
 
-def along_plant(robot: RobotModel, controller: pr.TrackingController, q: np.ndarray, v: np.ndarray, t: float):
+def along_plant(robot: RobotModel, controller: TrackingController, q: np.ndarray, v: np.ndarray, t: float):
     """Diagnostics now, and d/dt of any diagnostics field along the closed-loop plant (ABA)."""
 
-    def diag_at(qs: np.ndarray, vs: np.ndarray, ts: float) -> pr.ControlStep:
+    def diag_at(qs: np.ndarray, vs: np.ndarray, ts: float) -> ControlStep:
         return controller.diagnostics(qs, robot.momentum_from_velocity(qs, vs), ts)
 
     now = diag_at(q, v, t)
     a = pin.aba(robot.model, robot.data, q, v, now.tau - robot.damping * v)
 
-    def state(s: float) -> pr.ControlStep:
+    def state(s: float) -> ControlStep:
         return diag_at(robot.integrate(q, s * v + 0.5 * s * s * a), v + s * a, t + s)
 
     plus, minus = state(H), state(-H)

@@ -9,6 +9,7 @@ from numba.core import types
 import pbsmc_robot as pr
 from pbsmc_robot import RobotModel, law
 from pbsmc_robot.bundled import PAPER_GAINS
+from pbsmc_robot.controllers.base import TrackingController
 from pbsmc_robot.exceptions import ParameterError
 
 
@@ -22,14 +23,14 @@ class _PythonQuadratic(pr.Potential):
         return 2.0 * sigma
 
 
-def _controllers(robot: RobotModel) -> list[pr.TrackingController]:
+def _controllers(robot: RobotModel) -> list[TrackingController]:
     """A PBSMC (explicit, implicit) and a KPES controller on each path: fused, general, Python reaching step."""
     traj = pr.ConstantTrajectory(robot.neutral() + 0.1)
     surface = pr.LinearSurface(PAPER_GAINS)
     nonlinear = pr.NonlinearSurface(
         lambda qe, ee: PAPER_GAINS @ qe + ee, lambda qe, ee: PAPER_GAINS, lambda qe, ee: np.eye(robot.nv), robot.nv
     )
-    out: list[pr.TrackingController] = []
+    out: list[TrackingController] = []
     for step in (pr.ExplicitStep(1e-3), pr.ImplicitStep(1e-3)):
         out.append(pr.PBSMCController(robot, traj, surface, pr.QuadraticPotential(10.0), discretization=step))
         out.append(pr.PBSMCController(robot, traj, nonlinear, pr.QuadraticPotential(10.0), discretization=step))

@@ -24,18 +24,17 @@ from test_controller import PythonPotential, along_plant, gains, random_state, t
 import pbsmc_robot as pr
 from pbsmc_robot import (
     L1L2Potential,
-    LambdaNotPositiveWarning,
     LinearSurface,
     NonlinearSurface,
     NormPotential,
-    ParameterError,
     PBSMCController,
     QuadraticPotential,
     simulate,
 )
-from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
+from pbsmc_robot.discretization import DEFAULT_DISCRETIZATION, ExplicitStep, ImplicitStep
+from pbsmc_robot.exceptions import ClockWarning, DimensionError, LambdaNotPositiveWarning, ParameterError
 from pbsmc_robot.implicit import reaching_step
-from pbsmc_robot.simulation import Disturbances
+from pbsmc_robot.simulation.disturbances import Disturbances
 from pbsmc_robot.transform import MomentumTransform
 
 INF = float("inf")
@@ -247,7 +246,7 @@ def test_reaching_step_refuses_bad_input() -> None:
         reaching_step(object(), np.ones(2), np.eye(2), 1e-3)  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="horizon"):
         reaching_step(NormPotential(1.0), np.ones(2), np.eye(2), 0.0)
-    with pytest.raises(pr.DimensionError, match="Lambda"):
+    with pytest.raises(DimensionError, match="Lambda"):
         reaching_step(NormPotential(1.0), np.ones(2), np.eye(3), 1e-3)
 
 
@@ -419,7 +418,7 @@ def test_estimate_restarts_after_a_gap_and_on_reset(rng: np.random.Generator) ->
     p = robot.momentum_from_velocity(q, v)
     ctrl.compute(q, p, 0.0)
     assert np.abs(ctrl.diagnostics(q, p + 0.1, 0.001).disturbance_estimate).max() > 0.0
-    with pytest.warns(pr.ClockWarning, match="restarted"):  # 10.5 periods on: outside the band
+    with pytest.warns(ClockWarning, match="restarted"):  # 10.5 periods on: outside the band
         assert np.all(ctrl.diagnostics(q, p + 0.2, 0.0115).disturbance_estimate == 0.0)
     assert ctrl.clock_restarts == 1
     ctrl.compute(q, p, 0.0125)
@@ -457,7 +456,7 @@ def test_the_implicit_step_is_one_validated_value() -> None:
     step = ImplicitStep(1e-3)
     assert (step.period, step.horizon, step.disturbance_gain) == (1e-3, 1e-3, 0.3) and step.horizon_periods == 1.0
     assert ImplicitStep.in_periods(2e-3, 5.0, 0.1) == ImplicitStep(2e-3, 1e-2, 0.1)
-    assert ExplicitStep().period == pr.DEFAULT_DISCRETIZATION.period == 1e-3
+    assert ExplicitStep().period == DEFAULT_DISCRETIZATION.period == 1e-3
     for bad in (dict(period=-1.0), dict(period=0.0), dict(period=float("nan")), dict(period=1e-3, horizon=0.0),
                 dict(period=1e-3, horizon=float("inf")), dict(period=1e-3, disturbance_gain=1.5),
                 dict(period=1e-3, disturbance_gain=float("nan"))):  # fmt: skip
@@ -485,7 +484,7 @@ def test_the_controller_takes_the_step_as_it_is_and_refuses_anything_else() -> N
     record = ctrl._config[0]  # the kernel's record holds the same numbers, unchanged
     assert (float(record["period"]), float(record["horizon"]), float(record["disturbance_gain"])) == (5e-4, 2e-3, 0.1)
     default = PBSMCController(robot, traj, surface, potential)
-    assert default.discretization == pr.DEFAULT_DISCRETIZATION and isinstance(default.discretization, ImplicitStep)
+    assert default.discretization == DEFAULT_DISCRETIZATION and isinstance(default.discretization, ImplicitStep)
     # One owner of the period: the simulation samples the controller at its own period.
     result = simulate(ctrl, 0.01)
     assert result.control_rate == pytest.approx(2000.0) and np.allclose(np.diff(result.t), 5e-4)

@@ -18,9 +18,13 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_robot.controllers.computed_torque import computed_torque
+from pbsmc_robot.controllers.pd_gravity import PDGravityController
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.kernels.status import STATUS_LIMITED
-from pbsmc_robot.limits import InputGuard, Limits, StaleHold, TorqueLimits, as_limits
+from pbsmc_robot.limits.bundle import Limits, as_limits
+from pbsmc_robot.limits.guard import InputGuard
+from pbsmc_robot.limits.stale import StaleHold
+from pbsmc_robot.limits.torque import TorqueLimits
 from pbsmc_robot.observers.balance import momentum_balance
 
 
@@ -88,7 +92,7 @@ def test_every_controller_reads_the_same_limits() -> None:
     traj = pr.ConstantTrajectory(np.array([0.3, 0.5]))
     limits = Limits(torque=[3.0, 2.0], rate=50.0, guard="warn", hold_stale=False)
     law = pr.PBSMCController(robot, traj, pr.LinearSurface(np.eye(2)), pr.NormPotential(1.0, 1.0, 2.0), limits=limits)
-    baseline = pr.controllers.PDGravityController(robot, traj, 10.0, 1.0, limits=limits)
+    baseline = PDGravityController(robot, traj, 10.0, 1.0, limits=limits)
     for ctrl in (law, baseline):
         np.testing.assert_array_equal(ctrl.torque_limit, [3.0, 2.0])
         np.testing.assert_array_equal(ctrl.torque_rate_limit, [50.0, 50.0])

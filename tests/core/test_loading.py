@@ -17,9 +17,9 @@ from conftest import PANDA_FINGERS, load_arm
 
 from pbsmc_apps import cli
 from pbsmc_apps.commands._robots import load_robot
-from pbsmc_robot import ModelError, RobotModel, UnsupportedModelError
-from pbsmc_robot.exceptions import MimicJointError, PbsmcWarning
-from pbsmc_robot.model import LockedJoint
+from pbsmc_robot import RobotModel
+from pbsmc_robot.exceptions import MimicJointError, ModelError, PbsmcWarning, UnsupportedModelError
+from pbsmc_robot.loading import LockedJoint
 
 DRIVEN = ("left_finger_joint", "right_finger_joint")
 GRIPPER = ("drive_joint", "left_finger_joint", "right_finger_joint")

@@ -21,8 +21,12 @@ from conftest import load_arm, loop_keywords
 
 import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
-from pbsmc_robot.loop import ControlLoop, LoopReport, LoopStopReason, SafeTorque, StalePolicy
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, PinocchioStepper, simulate
+from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.loop import ControlLoop
+from pbsmc_robot.loop_records import FaultPolicy, LoopReport, LoopStopReason, SafeTorque, StalePolicy
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.plant import PinocchioPlant, PinocchioStepper
+from pbsmc_robot.simulation.simulator import simulate
 
 PERIOD = 1e-3
 PLANT_STEP = 1e-4
@@ -329,7 +333,7 @@ def test_ctrl_c_stops_safely_then_propagates() -> None:
         arm.write_torque,
         clock=arm.clock,
         sleep=sleep,
-        faults=pr.FaultPolicy(safe_torque=SafeTorque.GRAVITY),
+        faults=FaultPolicy(safe_torque=SafeTorque.GRAVITY),
     )
     with pytest.raises(KeyboardInterrupt):
         loop.run(duration=1.0)
@@ -462,7 +466,7 @@ def test_real_time_against_a_plant_thread() -> None:
     thread = threading.Thread(target=arm, daemon=True)
     thread.start()
     try:
-        faults = pr.FaultPolicy(max_stale_cycles=200, watchdog_timeout=0.25)
+        faults = FaultPolicy(max_stale_cycles=200, watchdog_timeout=0.25)
         loop = ControlLoop(controller, read_state, write_torque, faults=faults)
         report = loop.run(duration=0.6)
     finally:
@@ -530,15 +534,15 @@ def _loop(**options: Any) -> ControlLoop:
     ],
 )
 def test_bad_arguments_are_parameter_errors(options: dict[str, Any], match: str) -> None:
-    with pytest.raises(pr.ParameterError, match=match):
+    with pytest.raises(ParameterError, match=match):
         _loop(**options)
 
 
 def test_bad_run_arguments_and_a_malformed_sample() -> None:
     loop = _loop()
-    with pytest.raises(pr.ParameterError, match=r"duration must be a positive, finite number of seconds, got -1"):
+    with pytest.raises(ParameterError, match=r"duration must be a positive, finite number of seconds, got -1"):
         loop.run(duration=-1)
-    with pytest.raises(pr.ParameterError, match=r"cycles must be an integer >= 1, got 0"):
+    with pytest.raises(ParameterError, match=r"cycles must be an integer >= 1, got 0"):
         loop.run(cycles=0)
 
     class NoRobot:
@@ -547,11 +551,9 @@ def test_bad_run_arguments_and_a_malformed_sample() -> None:
         def compute_from_velocity(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
             return np.zeros(2)
 
-    with pytest.raises(pr.ParameterError, match=r"controller\.robot must be a RobotModel, got NoneType"):
+    with pytest.raises(ParameterError, match=r"controller\.robot must be a RobotModel, got NoneType"):
         _loop(controller=NoRobot())
     bad = _loop(read_state=lambda: (np.zeros(2), np.zeros(2)), sleep=lambda s: None)
-    with pytest.raises(
-        pr.ParameterError, match=r"read_state must return \(q, v, t\) or \(q, v, t, seq\), got 2 values"
-    ):
+    with pytest.raises(ParameterError, match=r"read_state must return \(q, v, t\) or \(q, v, t, seq\), got 2 values"):
         bad.run(cycles=3)
     assert bad.last_report is not None and bad.last_report.stop_reason == "exception"

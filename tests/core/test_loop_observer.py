@@ -17,10 +17,13 @@ from conftest import load_arm, loop_keywords
 
 import pbsmc_robot as pr
 from pbsmc_robot.discretization import ImplicitStep
+from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.loop import ControlLoop
-from pbsmc_robot.observers import StateObserver
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, PinocchioStepper, sensor_preset, simulate
-from pbsmc_robot.simulation.sensors import SensorRunner
+from pbsmc_robot.observers.state import StateObserver
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.plant import PinocchioPlant, PinocchioStepper
+from pbsmc_robot.simulation.sensors import SensorRunner, sensor_preset
+from pbsmc_robot.simulation.simulator import simulate
 
 PERIOD = 1e-3
 SUB = 10  # plant steps per period
@@ -356,13 +359,13 @@ def test_bad_observer_arguments_are_parameter_errors(options: dict[str, Any], ma
     if options.pop("velocity_only", False):
         controller = VelocityOnly(planar)
     arm = SensedArm(planar, np.zeros(2))
-    with pytest.raises(pr.ParameterError, match=match):
+    with pytest.raises(ParameterError, match=match):
         arm.loop(controller, **options)
 
 
 # ----------------------------------------------------------------------- the observer on real timestamps
 def _undamped_planar() -> pr.RobotModel:
-    from pbsmc_robot.simulation import perturbed_model
+    from pbsmc_robot.simulation.model_error import perturbed_model
 
     return perturbed_model(load_arm("planar"), friction_scale=0.0)
 
@@ -457,28 +460,28 @@ def test_timestamp_errors_are_parameter_errors() -> None:
     arm = load_arm("planar")
     observer = StateObserver().start(arm, PERIOD)
     observer.reset(np.zeros(2))
-    with pytest.raises(pr.ParameterError, match="command_stale"):
+    with pytest.raises(ParameterError, match="command_stale"):
         observer.command_stale(np.zeros(2))  # no timed observe yet
     q_first, _ = observer.observe(np.zeros(2), 1.0)
-    with pytest.raises(pr.ParameterError, match="command_stale"):
+    with pytest.raises(ParameterError, match="command_stale"):
         observer.command_stale(np.zeros(2))  # the command is due first
     observer.command(np.ones(2))
     # A repeated timestamp: no correction, however different the reading.
     q_again, p_again = observer.observe(np.array([0.1, 0.1]), 1.0)
     np.testing.assert_array_equal(q_again, q_first)
     observer.command(np.ones(2))
-    with pytest.raises(pr.ParameterError, match=r"time went back: observe at t = 0\.999 s after t = 1\.0 s"):
+    with pytest.raises(ParameterError, match=r"time went back: observe at t = 0\.999 s after t = 1\.0 s"):
         observer.observe(np.zeros(2), 0.999)
     for bad in (math.nan, math.inf, "1.0"):
-        with pytest.raises(pr.ParameterError, match="t must be a finite number of seconds"):
+        with pytest.raises(ParameterError, match="t must be a finite number of seconds"):
             observer.observe(np.zeros(2), bad)  # type: ignore[arg-type]
-    with pytest.raises(pr.ParameterError, match="mixed in one run"):
+    with pytest.raises(ParameterError, match="mixed in one run"):
         observer.observe(np.zeros(2))
     fixed = StateObserver().start(arm, PERIOD)
     fixed.reset(np.zeros(2))
     fixed.observe(np.zeros(2))
     fixed.command(np.zeros(2))
-    with pytest.raises(pr.ParameterError, match="command_stale"):
+    with pytest.raises(ParameterError, match="command_stale"):
         fixed.command_stale(np.zeros(2))
-    with pytest.raises(pr.ParameterError, match="mixed in one run"):
+    with pytest.raises(ParameterError, match="mixed in one run"):
         fixed.observe(np.zeros(2), 1e-3)

@@ -8,12 +8,12 @@ import pinocchio as pin
 import pytest
 from conftest import PANDA_FINGERS, PLANAR_URDF, load_arm
 
-from pbsmc_robot import (
+from pbsmc_robot import RobotModel
+from pbsmc_robot.exceptions import (
     DimensionError,
     ModelError,
     NonFiniteError,
     ParameterError,
-    RobotModel,
     SingularInertiaError,
     UnsupportedModelError,
 )

@@ -15,8 +15,12 @@ import pytest
 from conftest import load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot import ImplicitStep, NonFiniteError, ParameterError, RobotModel
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, perturbed_model, simulate
+from pbsmc_robot import ImplicitStep, RobotModel
+from pbsmc_robot.exceptions import NonFiniteError, ParameterError
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.plant import PinocchioPlant
+from pbsmc_robot.simulation.simulator import simulate
 
 UR5_TARGET = np.array([0.3, -1.0, 1.2, -0.5, 0.4, 0.2])
 PLANAR_TARGET = np.array([0.6, -0.8])

@@ -9,6 +9,7 @@ import pytest
 
 import pbsmc_robot
 from pbsmc_robot import L1L2Potential, NormPotential, QuadraticPotential
+from pbsmc_robot.exceptions import DimensionError, ParameterError
 
 R_GRID = (1.0, 1.1, 1.3, 1.6, 1.9)
 S_GRID = (1.0, 1.5, 2.0, 3.0, np.inf)
@@ -232,44 +233,44 @@ def test_gradient_accepts_lists_and_ints() -> None:
 
 @pytest.mark.parametrize("k", [0.0, -1.0, np.nan, np.inf])
 def test_norm_potential_rejects_bad_k(k: float) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"NormPotential needs k > 0 \(Assumption asm_U\)"):
+    with pytest.raises(ParameterError, match=r"NormPotential needs k > 0 \(Assumption asm_U\)"):
         NormPotential(k, 1.0, 2.0)
 
 
 @pytest.mark.parametrize("r", [0.5, 0.999, 2.0, 2.5, np.nan])
 def test_norm_potential_rejects_bad_r(r: float) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"NormPotential needs 1 <= r < 2 .*rho = \(r-1\)/r < 1/2"):
+    with pytest.raises(ParameterError, match=r"NormPotential needs 1 <= r < 2 .*rho = \(r-1\)/r < 1/2"):
         NormPotential(1.0, r, 2.0)
 
 
 @pytest.mark.parametrize("s", [0.5, 0.0, -np.inf, np.nan])
 def test_norm_potential_rejects_bad_s(s: float) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"NormPotential needs s >= 1 \(a norm\)"):
+    with pytest.raises(ParameterError, match=r"NormPotential needs s >= 1 \(a norm\)"):
         NormPotential(1.0, 1.5, s)
 
 
 @pytest.mark.parametrize(("alpha", "beta"), [(0.0, 1.0), (-1.0, 1.0), (1.0, 0.0), (1.0, -2.0), (np.nan, 1.0)])
 def test_l1l2_potential_rejects_bad_parameters(alpha: float, beta: float) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"L1L2Potential needs alpha > 0 and beta > 0"):
+    with pytest.raises(ParameterError, match=r"L1L2Potential needs alpha > 0 and beta > 0"):
         L1L2Potential(alpha, beta)
 
 
 @pytest.mark.parametrize("k", [0.0, -3.0, np.nan])
 def test_quadratic_potential_rejects_bad_k(k: float) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"QuadraticPotential needs k > 0"):
+    with pytest.raises(ParameterError, match=r"QuadraticPotential needs k > 0"):
         QuadraticPotential(k)
 
 
 def test_parameter_error_is_a_value_error() -> None:
     with pytest.raises(ValueError, match="NormPotential needs k > 0"):
         NormPotential(-1.0)
-    assert issubclass(pbsmc_robot.ParameterError, pbsmc_robot.PbsmcError)
+    assert issubclass(ParameterError, pbsmc_robot.exceptions.PbsmcError)
 
 
 @pytest.mark.parametrize(
     "pot", [NormPotential(1.0, 1.5, 2.0), L1L2Potential(1.0, 1.0), QuadraticPotential(1.0)], ids=repr
 )
 @pytest.mark.parametrize("method", ["gradient", "value"])
-def test_two_dimensional_sigma_raises_dimension_error(pot: pbsmc_robot.Potential, method: str) -> None:
-    with pytest.raises(pbsmc_robot.DimensionError, match=r"sigma must have shape \(n,\), got \(2, 3\)"):
+def test_two_dimensional_sigma_raises_dimension_error(pot: pbsmc_robot.potentials.Potential, method: str) -> None:
+    with pytest.raises(DimensionError, match=r"sigma must have shape \(n,\), got \(2, 3\)"):
         getattr(pot, method)(np.ones((2, 3)))

@@ -17,6 +17,8 @@ from test_controller import along_plant, gains, random_state, trajectory
 
 import pbsmc_robot as pr
 from pbsmc_robot import ImplicitStep, LinearSurface, NormPotential, PBSMCController, Potential
+from pbsmc_robot.controllers.step import ControlStep
+from pbsmc_robot.exceptions import ClockWarning
 from pbsmc_robot.implicit import reaching_step
 
 
@@ -89,7 +91,7 @@ def test_a_python_copy_of_norm_potential_gives_the_compiled_torques(name: str, r
     assert general.lambda_violations == compiled.lambda_violations == 0
 
 
-def _step_equation_residual(potential: Potential, d: pr.ControlStep, horizon: float) -> float:
+def _step_equation_residual(potential: Potential, d: ControlStep, horizon: float) -> float:
     """|g - grad U(x)| / |g| with x = w - h' Lambda~ g, w = sigma + h' dhat: the step's equation in numpy."""
     assert d.sigma is not None and d.disturbance_estimate is not None and d.Lambda is not None
     g = np.asarray(d.grad_potential)
@@ -98,7 +100,7 @@ def _step_equation_residual(potential: Potential, d: pr.ControlStep, horizon: fl
 
 
 def test_a_potential_written_in_the_test_runs_the_implicit_law_in_simulate() -> None:
-    """log cosh under ImplicitStep(1e-3) in pbsmc_robot.simulate: it tracks, and each step solves its equation."""
+    """log cosh under ImplicitStep(1e-3) in pbsmc_robot.simulation.simulator.simulate: it tracks, and each step solves its equation."""
     robot = load_arm("planar")
     potential = LogCosh(20.0)
     ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, "symmetric")), potential,
@@ -121,7 +123,7 @@ def test_the_closed_loop_of_a_python_potential_is_sigma_dot_equals_minus_lambda_
     ctrl = PBSMCController(robot, trajectory(robot), LinearSurface(gains(robot, "symmetric")), potential,
                            "symmetric", discretization=ImplicitStep(1e-3), limits=pr.Limits(guard="off"))  # fmt: skip
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", pr.ClockWarning)  # along_plant calls at t and t +- 1e-6
+        warnings.simplefilter("ignore", ClockWarning)  # along_plant calls at t and t +- 1e-6
         for _ in range(2):
             q, v, t = random_state(robot, rng, 0.3)
             now, rate = along_plant(robot, ctrl, q, v, t)

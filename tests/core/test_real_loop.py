@@ -20,8 +20,11 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_joint_trajectory
-from pbsmc_robot import controllers as laws
+from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
 from pbsmc_robot.controllers.clock import ADVANCE_BAND
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueController
+from pbsmc_robot.controllers.pd_gravity import PDGravityController
+from pbsmc_robot.controllers.slotine_li import SlotineLiController
 from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import (
     ClockWarning,
@@ -32,7 +35,10 @@ from pbsmc_robot.exceptions import (
     PbsmcError,
     SingularInertiaError,
 )
-from pbsmc_robot.simulation import PinocchioStepper, StepDisturbance
+from pbsmc_robot.limits.guard import InputGuard
+from pbsmc_robot.simulation.disturbances import StepDisturbance
+from pbsmc_robot.simulation.plant import PinocchioStepper
+from pbsmc_robot.surfaces import SlidingSurface
 
 H = 1e-3
 
@@ -346,7 +352,7 @@ def test_velocity_spike_raises_by_default_and_warn_counts() -> None:
 @pytest.mark.parametrize("side", [-1.0, 1.0])
 def test_position_guard_from_both_sides_of_limit_plus_margin(side: float) -> None:
     robot = load_arm("panda")
-    guard = pr.InputGuard(position_margin=0.1)
+    guard = InputGuard(position_margin=0.1)
     ctrl = _implicit(robot, limits=pr.Limits(guard=guard))
     q = ctrl.trajectory(0.0)[0].copy()
     limit = robot.model.upperPositionLimit[3] if side > 0 else robot.model.lowerPositionLimit[3]
@@ -366,7 +372,7 @@ def test_guard_on_momentum_input_and_continuous_joints() -> None:
     v[0] = 10.0
     with pytest.raises(ImplausibleInputError, match="v"):
         ctrl.compute(q, robot.momentum_from_velocity(q, v), 0.0)
-    bounds = pr.InputGuard().bounds(robot)
+    bounds = InputGuard().bounds(robot)
     joint_kinds = robot.joint_types
     for i, kind in enumerate(joint_kinds):
         assert (bounds.position_index[i] >= 0) == (kind != "continuous")
@@ -377,7 +383,7 @@ def test_guard_arguments_are_checked() -> None:
     with pytest.raises(ParameterError, match="policy"):
         _implicit(robot, limits=pr.Limits(guard="ignore"))
     with pytest.raises(ParameterError, match="velocity_factor"):
-        pr.InputGuard(velocity_factor=0.0)
+        InputGuard(velocity_factor=0.0)
     with pytest.raises(ParameterError, match="torque limit"):
         _implicit(robot, limits=pr.Limits(torque=[1.0, -1.0]))
     with pytest.raises(ParameterError, match="torque-rate limit"):
@@ -435,7 +441,7 @@ def test_a_stale_sample_is_held_and_an_identical_sample_at_rest_is_not() -> None
     assert not np.array_equal(at_rest.last_step.q_d, q_d_first)  # the step ran at the new time
 
 
-def _surface(robot: pr.RobotModel, kind: str, K: np.ndarray) -> pr.SlidingSurface:
+def _surface(robot: pr.RobotModel, kind: str, K: np.ndarray) -> SlidingSurface:
     if kind == "linear":
         return pr.LinearSurface(K)
     n = robot.nv
@@ -594,10 +600,10 @@ def test_baselines_share_the_guard_the_limits_and_stale_holding(family: str) -> 
     rate, cap = 300.0, 0.6 * robot.effort_limit
     options = {"period": H, "limits": pr.Limits(torque=cap, rate=rate)}
     make = {
-        "computed-torque": lambda **o: laws.ComputedTorqueController(robot, traj, 400.0, 40.0, **o),
-        "pd-gravity": lambda **o: laws.PDGravityController(robot, traj, 400.0, 40.0, **o),
-        "slotine-li": lambda **o: laws.SlotineLiController(robot, traj, 10.0, 20.0, **o),
-        "smc": lambda **o: laws.BoundaryLayerSMC(robot, traj, 10.0, 20.0, 0.5, **o),
+        "computed-torque": lambda **o: ComputedTorqueController(robot, traj, 400.0, 40.0, **o),
+        "pd-gravity": lambda **o: PDGravityController(robot, traj, 400.0, 40.0, **o),
+        "slotine-li": lambda **o: SlotineLiController(robot, traj, 10.0, 20.0, **o),
+        "smc": lambda **o: BoundaryLayerSMC(robot, traj, 10.0, 20.0, 0.5, **o),
     }[family]
     ctrl = make(**options)
     q = robot.integrate(traj(0.0)[0], np.full(robot.nv, 0.1))

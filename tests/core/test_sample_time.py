@@ -17,8 +17,12 @@ from conftest import load_arm
 from test_loop_observer import PERIOD, PLANT_STEP, SensedArm, planar_setup
 
 import pbsmc_robot as pr
-from pbsmc_robot.observers import LATENCY_POLICIES, LatencyRule, latency_policy
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, Sensor, sensor_preset, simulate
+from pbsmc_robot.exceptions import DimensionError, ParameterError
+from pbsmc_robot.observers.prediction import LATENCY_POLICIES, LatencyRule, latency_policy
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.plant import PinocchioPlant
+from pbsmc_robot.simulation.sensors import Sensor, sensor_preset
+from pbsmc_robot.simulation.simulator import simulate
 
 pytestmark = pytest.mark.filterwarnings("ignore::pbsmc_robot.exceptions.ClockWarning")
 
@@ -164,22 +168,29 @@ def test_a_pure_delay_costs_the_sample_time_law_little_and_the_present_time_law_
 def test_latency_rule_arguments() -> None:
     planar = load_arm("planar")
     assert latency_policy(None) in LATENCY_POLICIES
-    with pytest.raises(pr.ParameterError, match="latency_policy must be one of"):
+    with pytest.raises(ParameterError, match="latency_policy must be one of"):
         latency_policy("now")
-    with pytest.raises(pr.ParameterError, match="delay_periods must be a whole number"):
+    with pytest.raises(ParameterError, match="delay_periods must be a whole number"):
         LatencyRule(planar, "predict", -1, PERIOD)
     rule = LatencyRule(planar, "predict", 2, PERIOD)
     assert rule.latency == pytest.approx(2 * PERIOD) and not rule.is_identity
-    with pytest.raises(pr.DimensionError):
+    with pytest.raises(DimensionError):
         rule.velocity_sample(np.zeros(3), np.zeros(2), 0.0)
     assert LatencyRule(planar, "predict", 0, PERIOD).is_identity
     assert LatencyRule(planar, "sample", 2, PERIOD).is_identity
-    with pytest.raises(pr.ParameterError, match="latency_policy"):
+    with pytest.raises(ParameterError, match="latency_policy"):
         simulate(planar_setup()[2], 0.01, measurement=Measurement(latency_policy="later"))
 
 
 def _library_controllers(robot: pr.RobotModel, trajectory: Any) -> dict[str, Any]:
-    from pbsmc_robot import controllers as laws
+    from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
+    from pbsmc_robot.controllers.computed_torque import (
+        ComputedTorqueController,
+        ComputedTorqueGMO,
+        ComputedTorqueIntegral,
+    )
+    from pbsmc_robot.controllers.pd_gravity import PDGravityController
+    from pbsmc_robot.controllers.slotine_li import SlotineLiController
 
     options: dict[str, Any] = {"period": PERIOD, "limits": pr.Limits(guard="off")}
     return {
@@ -188,12 +199,12 @@ def _library_controllers(robot: pr.RobotModel, trajectory: Any) -> dict[str, Any
                                     factor="symmetric"),
         "kpes": pr.KPESController(robot, trajectory, pr.LinearSurface(10.0 * np.eye(2)), pr.QuadraticPotential(10.0),
                                   1.0, period=PERIOD, factor="symmetric"),
-        "computed-torque": laws.ComputedTorqueController(robot, trajectory, 400.0, 40.0, **options),
-        "ct-integral": laws.ComputedTorqueIntegral.from_bandwidth(robot, trajectory, 20.0, **options),
-        "ct-gmo": laws.ComputedTorqueGMO.from_bandwidth(robot, trajectory, 20.0, **options),
-        "pd-gravity": laws.PDGravityController(robot, trajectory, 100.0, 10.0, **options),
-        "slotine-li": laws.SlotineLiController(robot, trajectory, 5.0, 3.0, **options),
-        "smc": laws.BoundaryLayerSMC(robot, trajectory, 5.0, 2.0, 0.5, **options),
+        "computed-torque": ComputedTorqueController(robot, trajectory, 400.0, 40.0, **options),
+        "ct-integral": ComputedTorqueIntegral.from_bandwidth(robot, trajectory, 20.0, **options),
+        "ct-gmo": ComputedTorqueGMO.from_bandwidth(robot, trajectory, 20.0, **options),
+        "pd-gravity": PDGravityController(robot, trajectory, 100.0, 10.0, **options),
+        "slotine-li": SlotineLiController(robot, trajectory, 5.0, 3.0, **options),
+        "smc": BoundaryLayerSMC(robot, trajectory, 5.0, 2.0, 0.5, **options),
     }  # fmt: skip
 
 

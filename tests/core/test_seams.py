@@ -8,8 +8,11 @@ import pytest
 from conftest import load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot.controllers import BoundaryLayerSMC, ComputedTorqueController
-from pbsmc_robot.transform import MomentumTransform
+from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueController
+from pbsmc_robot.controllers.step import ObservedController
+from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.transform import FACTORS, MomentumTransform
 
 
 def _sinusoid(robot: pr.RobotModel) -> pr.SinusoidTrajectory:
@@ -37,7 +40,7 @@ def test_update_terms_returns_read_only_views_of_pinocchio(name: str, rng: np.ra
     np.testing.assert_allclose(U @ np.diag(terms.D) @ U.T, M, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("factor", pr.FACTORS)
+@pytest.mark.parametrize("factor", FACTORS)
 def test_momentum_transform_against_numpy(factor: str, rng: np.random.Generator) -> None:
     robot = load_arm("panda")
     transform = MomentumTransform(robot, factor)
@@ -63,7 +66,7 @@ def test_momentum_transform_against_numpy(factor: str, rng: np.random.Generator)
     np.testing.assert_allclose(state.D + state.D.T, 2 * result.T.T @ np.diag(robot.damping) @ result.T, atol=1e-9)
     for array in (state.T, state.T_dot, state.D, result.T):
         assert not array.flags.writeable
-    with pytest.raises(pr.ParameterError, match="factor"):
+    with pytest.raises(ParameterError, match="factor"):
         MomentumTransform(robot, "qr")
 
 
@@ -105,7 +108,7 @@ def test_baselines_show_their_step_and_reset(rng: np.random.Generator) -> None:
         ComputedTorqueController(robot, trajectory, 100.0, 20.0),
         BoundaryLayerSMC(robot, trajectory, 5.0, 10.0, 0.1),
     ):
-        assert isinstance(ctrl, pr.ObservedController)
+        assert isinstance(ctrl, ObservedController)
         ctrl.reset()
         q = robot.random_configuration(rng)
         v = rng.normal(size=robot.nv)

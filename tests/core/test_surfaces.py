@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import pbsmc_robot
 from pbsmc_robot import LinearSurface, NonlinearSurface
+from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError, SurfaceError
 
 
 @pytest.fixture
@@ -61,7 +61,7 @@ def test_linear_surface_scalar_gain_with_n(n: int) -> None:
 
 
 def test_linear_surface_scalar_gain_needs_n() -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"scalar k needs n \(the number of joints\)"):
+    with pytest.raises(ParameterError, match=r"scalar k needs n \(the number of joints\)"):
         LinearSurface(2.0)
 
 
@@ -79,18 +79,18 @@ def test_linear_surface_vector_gain_is_diagonal() -> None:
     ids=["zero", "rank-1", "zero-diagonal-entry", "ill-conditioned-vector"],
 )
 def test_linear_surface_rejects_singular_K(K: np.ndarray) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"needs a nonsingular K .*Lemma lem_genKPES.*cond\(K\)"):
+    with pytest.raises(ParameterError, match=r"needs a nonsingular K .*Lemma lem_genKPES.*cond\(K\)"):
         LinearSurface(K)
 
 
 def test_linear_surface_scalar_zero_gain_is_singular() -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match="nonsingular K"):
+    with pytest.raises(ParameterError, match="nonsingular K"):
         LinearSurface(0.0, n=2)
 
 
 @pytest.mark.parametrize("shape", [(2, 3), (3, 2), (2, 2, 2)])
 def test_linear_surface_rejects_non_square_K(shape: tuple[int, ...]) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=rf"needs a square K, got shape \({shape[0]}, {shape[1]}"):
+    with pytest.raises(ParameterError, match=rf"needs a square K, got shape \({shape[0]}, {shape[1]}"):
         LinearSurface(np.ones(shape))
 
 
@@ -99,9 +99,9 @@ def test_linear_surface_rejects_non_square_K(shape: tuple[int, ...]) -> None:
 def test_linear_surface_rejects_non_finite_K(bad: float) -> None:
     K = np.eye(3)
     K[1, 2] = bad
-    with pytest.raises(pbsmc_robot.ParameterError, match="LinearSurface needs a finite K"):
+    with pytest.raises(ParameterError, match="LinearSurface needs a finite K"):
         LinearSurface(K)
-    with pytest.raises(pbsmc_robot.ParameterError, match="LinearSurface needs a finite K"):
+    with pytest.raises(ParameterError, match="LinearSurface needs a finite K"):
         LinearSurface(bad, n=2)
 
 
@@ -174,12 +174,12 @@ def test_nonlinear_surface_reduces_to_linear(rng: np.random.Generator) -> None:
 
 
 def test_nonlinear_surface_requires_phi_zero_at_origin() -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match=r"needs phi\(0, 0\) = 0, got \[0\.5, 0\.5\]"):
+    with pytest.raises(ParameterError, match=r"needs phi\(0, 0\) = 0, got \[0\.5, 0\.5\]"):
         NonlinearSurface(lambda q, e: q + e + 0.5, lambda q, e: np.eye(2), lambda q, e: np.eye(2), 2)
 
 
 def test_nonlinear_surface_phi_wrong_shape_at_construction() -> None:
-    with pytest.raises(pbsmc_robot.DimensionError, match=r"phi\(0, 0\) must have shape \(3,\), got \(2,\)"):
+    with pytest.raises(DimensionError, match=r"phi\(0, 0\) must have shape \(3,\), got \(2,\)"):
         NonlinearSurface(lambda q, e: (q + e)[:2], lambda q, e: np.eye(3), lambda q, e: np.eye(3), 3)
 
 
@@ -189,7 +189,7 @@ def test_nonlinear_surface_phi_wrong_shape_at_evaluation() -> None:
         return sigma if not np.any(sigma) else np.append(sigma, 0.0)
 
     surface = NonlinearSurface(phi, lambda q, e: np.eye(2), lambda q, e: np.eye(2), 2)
-    with pytest.raises(pbsmc_robot.DimensionError, match=r"phi\(q_err, eta_err\) must have shape \(2,\), got \(3,\)"):
+    with pytest.raises(DimensionError, match=r"phi\(q_err, eta_err\) must have shape \(2,\), got \(3,\)"):
         surface.evaluate(np.ones(2), np.zeros(2))
 
 
@@ -199,7 +199,7 @@ def test_nonlinear_surface_jacobian_wrong_shape(which: str) -> None:
     jac_q, jac_eta = (bad, good) if which == "q" else (good, bad)
     surface = NonlinearSurface(lambda q, e: q + e, jac_q, jac_eta, 2)
     name = "dphi/dq~" if which == "q" else "dphi/deta~"
-    with pytest.raises(pbsmc_robot.DimensionError, match=rf"{name} must have shape \(2, 2\), got \(3, 3\)"):
+    with pytest.raises(DimensionError, match=rf"{name} must have shape \(2, 2\), got \(3, 3\)"):
         surface.evaluate(np.ones(2), np.ones(2))
 
 
@@ -207,7 +207,7 @@ def test_nonlinear_surface_jacobian_non_finite() -> None:
     surface = NonlinearSurface(
         lambda q, e: q + e, lambda q, e: np.array([[1.0, np.nan], [0.0, 1.0]]), lambda q, e: np.eye(2), 2
     )
-    with pytest.raises(pbsmc_robot.NonFiniteError, match=r"dphi/dq~ must be finite, got NaN or inf at indices \[1\]"):
+    with pytest.raises(NonFiniteError, match=r"dphi/dq~ must be finite, got NaN or inf at indices \[1\]"):
         surface.evaluate(np.ones(2), np.ones(2))
 
 
@@ -217,7 +217,7 @@ def test_nonlinear_surface_singular_jacobian_q_at_evaluated_point() -> None:
         lambda q, e: q - q**3 / 3.0 + e, lambda q, e: np.diag(1.0 - q**2), lambda q, e: np.eye(2), 2
     )
     surface.evaluate(np.array([0.3, -0.5]), np.zeros(2))  # fine away from |q_i| = 1
-    with pytest.raises(pbsmc_robot.SurfaceError, match=r"dphi/dq~ is singular at q~ = \[1\.0, 0\.2\].*lem_genKPES"):
+    with pytest.raises(SurfaceError, match=r"dphi/dq~ is singular at q~ = \[1\.0, 0\.2\].*lem_genKPES"):
         surface.evaluate(np.array([1.0, 0.2]), np.zeros(2))
 
 
@@ -227,7 +227,7 @@ def test_nonlinear_surface_singular_jacobian_eta_at_evaluated_point() -> None:
         lambda q, e: q + e - e**3 / 3.0, lambda q, e: np.eye(2), lambda q, e: np.diag(1.0 - e**2), 2
     )
     surface.evaluate(np.zeros(2), np.array([0.5, 0.9]))
-    with pytest.raises(pbsmc_robot.SurfaceError, match=r"dphi/deta~ is singular .*eta~ = \[0\.5, -1\.0\]") as info:
+    with pytest.raises(SurfaceError, match=r"dphi/deta~ is singular .*eta~ = \[0\.5, -1\.0\]") as info:
         surface.evaluate(np.zeros(2), np.array([0.5, -1.0]))
-    assert info.type is pbsmc_robot.SurfaceError
+    assert info.type is SurfaceError
     assert isinstance(info.value, ValueError)

@@ -7,8 +7,7 @@ import pinocchio as pin
 import pytest
 from conftest import load_arm
 
-from pbsmc_robot import ParameterError
-from pbsmc_robot.exceptions import TrajectoryError
+from pbsmc_robot.exceptions import ParameterError, TrajectoryError
 from pbsmc_robot.task_space import PlanarTask, joint_trajectory_for_task, task_in_front
 
 UR5_START = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])

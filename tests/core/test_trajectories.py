@@ -8,7 +8,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-import pbsmc_robot
 from pbsmc_robot import (
     ConstantTrajectory,
     PlanarCircleTrajectory,
@@ -16,6 +15,7 @@ from pbsmc_robot import (
     SinusoidTrajectory,
     SplineTrajectory,
 )
+from pbsmc_robot.exceptions import DimensionError, ParameterError
 
 H = 1e-5  # finite-difference step, s
 
@@ -74,7 +74,7 @@ def test_constant_trajectory_nv_for_continuous_joints(kinova: RobotModel) -> Non
 
 @pytest.mark.parametrize("bad", [np.array([0.0, np.nan]), np.ones((2, 2)), np.array([np.inf])])
 def test_constant_trajectory_rejects_bad_target(bad: np.ndarray) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match="q_target must be a finite vector"):
+    with pytest.raises(ParameterError, match="q_target must be a finite vector"):
         ConstantTrajectory(bad)
 
 
@@ -111,7 +111,7 @@ def test_ramped_sinusoid_derivatives_and_rest_start(rng: np.random.Generator, n:
     for t in (1.5, 2.0, 7.3):  # after the ramp it is the plain sinusoid
         for a, b in zip(ramped(t), plain(t), strict=True):
             np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
-    with pytest.raises(pbsmc_robot.ParameterError, match="ramp must be a non-negative"):
+    with pytest.raises(ParameterError, match="ramp must be a non-negative"):
         SinusoidTrajectory(q_center, ramp=-1.0, **kwargs)
 
 
@@ -140,9 +140,9 @@ def test_sinusoid_starts_at_center_on_continuous_joints(kinova: RobotModel) -> N
 
 
 def test_sinusoid_rejects_non_finite_parameters() -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match="SinusoidTrajectory omega must be finite"):
+    with pytest.raises(ParameterError, match="SinusoidTrajectory omega must be finite"):
         SinusoidTrajectory(np.zeros(2), amplitude=np.asarray(0.1), omega=np.inf)
-    with pytest.raises(pbsmc_robot.ParameterError, match="SinusoidTrajectory amplitude must be finite"):
+    with pytest.raises(ParameterError, match="SinusoidTrajectory amplitude must be finite"):
         SinusoidTrajectory(np.zeros(2), amplitude=np.array([0.1, np.nan]))
 
 
@@ -172,7 +172,7 @@ def test_sinusoid_continuous_joints(rng: np.random.Generator, kinova: RobotModel
 
 
 def test_sinusoid_continuous_joints_wrong_center_shape(kinova: RobotModel) -> None:
-    with pytest.raises(pbsmc_robot.DimensionError, match=r"q_center must have shape \(9,\), got \(6,\)"):
+    with pytest.raises(DimensionError, match=r"q_center must have shape \(9,\), got \(6,\)"):
         SinusoidTrajectory(np.zeros(6), amplitude=np.asarray(0.1), robot=kinova)
 
 
@@ -243,29 +243,29 @@ def test_spline_continuous_joints(rng: np.random.Generator, kinova: RobotModel) 
 
 @pytest.mark.parametrize("shape", [(3,), (2, 2), (4, 2), (3, 2, 1)])
 def test_spline_rejects_wrong_shape_waypoints(shape: tuple[int, ...]) -> None:
-    with pytest.raises(pbsmc_robot.DimensionError, match=r"waypoints must have shape \(3, 'nq'\)"):
+    with pytest.raises(DimensionError, match=r"waypoints must have shape \(3, 'nq'\)"):
         SplineTrajectory(np.array([0.0, 1.0, 2.0]), np.zeros(shape))
 
 
 def test_spline_rejects_wrong_shape_waypoints_for_robot(kinova: RobotModel) -> None:
-    with pytest.raises(pbsmc_robot.DimensionError, match=r"q_center must have shape \(9,\), got \(6,\)"):
+    with pytest.raises(DimensionError, match=r"q_center must have shape \(9,\), got \(6,\)"):
         SplineTrajectory(np.array([0.0, 1.0]), np.zeros((2, 6)), robot=kinova)
 
 
 @pytest.mark.parametrize("times", [[0.0, 0.0, 1.0], [0.0, 2.0, 1.0], [1.0, 0.0], [0.0, np.nan]])
 def test_spline_rejects_non_increasing_times(times: list[float]) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match="knot times must be strictly increasing"):
+    with pytest.raises(ParameterError, match="knot times must be strictly increasing"):
         SplineTrajectory(np.array(times), np.zeros((len(times), 2)))
 
 
 @pytest.mark.parametrize("times", [[0.0], [], [[0.0, 1.0]]])
 def test_spline_needs_two_knots(times: list) -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match="needs at least 2 knot times"):
+    with pytest.raises(ParameterError, match="needs at least 2 knot times"):
         SplineTrajectory(np.array(times), np.zeros((1, 2)))
 
 
 def test_spline_rejects_non_finite_waypoints() -> None:
-    with pytest.raises(pbsmc_robot.ParameterError, match="SplineTrajectory waypoints must be finite"):
+    with pytest.raises(ParameterError, match="SplineTrajectory waypoints must be finite"):
         SplineTrajectory(np.array([0.0, 1.0]), np.array([[0.0, 1.0], [np.inf, 0.0]]))
 
 
@@ -322,7 +322,5 @@ def test_planar_circle_derivatives_match_finite_differences(rng: np.random.Gener
     ],
 )
 def test_planar_circle_outside_workspace_raises(kwargs: dict) -> None:
-    with pytest.raises(
-        pbsmc_robot.ParameterError, match=r"circle radii span \[.*\] m, outside the nonsingular workspace"
-    ):
+    with pytest.raises(ParameterError, match=r"circle radii span \[.*\] m, outside the nonsingular workspace"):
         PlanarCircleTrajectory(**kwargs)

@@ -12,7 +12,8 @@ import pytest
 from conftest import load_arm
 
 import pbsmc_robot as pr
-from pbsmc_robot import ModelError, ParameterError, visualization
+from pbsmc_robot import visualization
+from pbsmc_robot.exceptions import ModelError, ParameterError
 from pbsmc_robot.visualization import OfflineWindow, end_effector_positions, export_html, replay_samples
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

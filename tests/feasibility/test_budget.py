@@ -7,9 +7,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-import pbsmc_robot as pr
 from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
-from pbsmc_robot.feasibility import CheckBudget, GainGoal, SearchBudget, check_surface, search_gains
+from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.feasibility.budget import CheckBudget, SearchBudget
+from pbsmc_robot.feasibility.check import check_surface
+from pbsmc_robot.feasibility.goal import GainGoal
+from pbsmc_robot.feasibility.search import search_gains
 from pbsmc_robot.surfaces import LinearSurface
 
 
@@ -45,15 +48,15 @@ def test_the_check_budget_is_what_the_check_spends() -> None:
     ],
 )
 def test_a_bad_value_is_refused_when_the_record_is_built(kind: type, options: dict[str, Any], match: str) -> None:
-    with pytest.raises(pr.ParameterError, match=match):
+    with pytest.raises(ParameterError, match=match):
         kind(**options)
 
 
 def test_the_tools_take_only_their_records() -> None:
     robot = planar_arm()
-    with pytest.raises(pr.ParameterError, match="budget must be a CheckBudget"):
+    with pytest.raises(ParameterError, match="budget must be a CheckBudget"):
         check_surface(robot, LinearSurface(PAPER_GAINS), budget=SearchBudget())  # type: ignore[arg-type]
-    with pytest.raises(pr.ParameterError, match="budget must be a SearchBudget"):
+    with pytest.raises(ParameterError, match="budget must be a SearchBudget"):
         search_gains(robot, budget=CheckBudget())  # type: ignore[arg-type]
-    with pytest.raises(pr.ParameterError, match="goal must be a GainGoal"):
+    with pytest.raises(ParameterError, match="goal must be a GainGoal"):
         search_gains(robot, goal="rate")  # type: ignore[arg-type]

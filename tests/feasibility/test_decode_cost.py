@@ -12,8 +12,8 @@ import pytest
 from conftest import load_arm
 
 from pbsmc_robot import LinearSurface
-from pbsmc_robot.feasibility import CheckBudget, check_surface
-from pbsmc_robot.feasibility.check import _Problem
+from pbsmc_robot.feasibility.budget import CheckBudget
+from pbsmc_robot.feasibility.check import _Problem, check_surface
 from pbsmc_robot.feasibility.region import JointRegion, joint_region
 
 

@@ -18,26 +18,18 @@ from conftest import PLANAR_URDF, load_arm
 from scipy.optimize import brentq, minimize_scalar
 
 from pbsmc_apps import cli
-from pbsmc_robot import LinearSurface, NonlinearSurface, ParameterError, RobotModel
+from pbsmc_robot import LinearSurface, NonlinearSurface, RobotModel
 from pbsmc_robot.bundled import PAPER_GAINS
-from pbsmc_robot.exceptions import DimensionError
-from pbsmc_robot.feasibility import (
-    CheckBudget,
-    GainGoal,
-    SearchBudget,
-    certificate,
-    check,
-    check_surface,
-    cutting_plane,
-    format_gains,
-    joint_region,
-    parse_gains,
-    search,
-    search_gains,
-)
+from pbsmc_robot.exceptions import DimensionError, ParameterError
+from pbsmc_robot.feasibility import certificate, check, cutting_plane, search
+from pbsmc_robot.feasibility.budget import CheckBudget, SearchBudget
 from pbsmc_robot.feasibility.certificate import CertificateStatus, SkipReason, StopReason
+from pbsmc_robot.feasibility.check import check_surface
+from pbsmc_robot.feasibility.gains_text import format_gains, parse_gains
+from pbsmc_robot.feasibility.goal import GainGoal
 from pbsmc_robot.feasibility.inertia_bounds import inertia_bound
-from pbsmc_robot.feasibility.region import AXISYMMETRIC_REASON
+from pbsmc_robot.feasibility.region import AXISYMMETRIC_REASON, joint_region
+from pbsmc_robot.feasibility.search import search_gains
 from pbsmc_robot.transform import MomentumTransform
 
 ALL_ARMS = ("planar", "ur5", "panda", "kinova", "z1")

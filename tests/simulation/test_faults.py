@@ -14,13 +14,18 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_apps.studies import campaign
 from pbsmc_apps.studies.campaign.report import real_loop_section
-from pbsmc_robot.simulation import LoopFaults, Measurement, real_loop_faults, simulate
+from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.simulation.faults import (
     REAL_LOOP_DROPOUT_CYCLES,
     REAL_LOOP_JITTER,
     REAL_LOOP_MISSED_CYCLE_EVERY,
     REAL_LOOP_SPIKE,
+    LoopFaults,
+    real_loop_faults,
 )
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.simulator import simulate
 
 DT = 1e-3
 Q_REF = np.array([0.4, -0.3])
@@ -41,7 +46,7 @@ class Recording:
     def _tau(self, q: np.ndarray, x: np.ndarray, t: float) -> np.ndarray:
         self.calls.append((np.array(q), np.array(x), float(t)))
         if self.fail is not None and self.fail[0] <= t <= self.fail[1]:
-            raise pr.ParameterError(f"refused at t = {t:.4f}")
+            raise ParameterError(f"refused at t = {t:.4f}")
         return 30.0 * (Q_REF - q) - 8.0 * x
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
@@ -72,7 +77,7 @@ class HeldByHand(Recording):
 
 def run(
     controller: Recording, duration: float = 0.1, faults: object = None, on_error: str = "stop"
-) -> pr.simulation.SimulationResult:
+) -> SimulationResult:
     measurement = Measurement(feedback="velocity", faults=faults)  # type: ignore[arg-type]
     return simulate(controller, duration, q0=np.zeros(2), measurement=measurement, on_error=on_error)
 
@@ -193,7 +198,7 @@ def test_hold_keeps_the_previous_torque_through_a_controller_error_and_counts_it
     assert not np.array_equal(held.tau[23], held.tau[19])
     assert held.verdict is not None and held.verdict.finding("completion").passed  # type: ignore[union-attr]
     # An error at the first step is raised whatever the policy.
-    with pytest.raises(pr.ParameterError, match="refused"):
+    with pytest.raises(ParameterError, match="refused"):
         run(Recording(fail=(0.0, 0.0)), on_error="hold")
 
 
@@ -215,15 +220,15 @@ def test_no_fault_is_the_perfect_loop_and_bad_faults_are_refused() -> None:
         ({"velocity_spikes": [(0.1, 0)]}, "tuple"),
     ]
     for kwargs, message in cases:
-        with pytest.raises(pr.ParameterError, match=message):
+        with pytest.raises(ParameterError, match=message):
             LoopFaults(**kwargs)
-    with pytest.raises(pr.ParameterError, match="joint 2, but the arm has 2 joints"):
+    with pytest.raises(ParameterError, match="joint 2, but the arm has 2 joints"):
         run(Recording(), faults=LoopFaults(velocity_spikes=[(0.01, 2, 1.0)]))
-    with pytest.raises(pr.ParameterError, match="after the last control instant"):
+    with pytest.raises(ParameterError, match="after the last control instant"):
         run(Recording(), faults=LoopFaults(dropouts=[(0.2, 1)]))
-    with pytest.raises(pr.ParameterError, match="on_error"):
+    with pytest.raises(ParameterError, match="on_error"):
         run(Recording(), on_error="ignore")
-    with pytest.raises(pr.ParameterError, match="LoopFaults"):
+    with pytest.raises(ParameterError, match="LoopFaults"):
         run(Recording(), faults="real")
 
 
@@ -237,7 +242,7 @@ def test_the_real_loop_preset_and_its_schedule() -> None:
     assert plan.skipped_count == 20 and plan.skipped[199] and not plan.skipped[200]
     assert np.flatnonzero(plan.stale).tolist() == [1600, 1601, 1602, 1603, 1604]
     assert list(plan.spikes) == [2800] and plan.spikes[2800].tolist() == [0.0, 100.0]
-    with pytest.raises(pr.ParameterError, match="duration"):
+    with pytest.raises(ParameterError, match="duration"):
         real_loop_faults(0.0)
 
 

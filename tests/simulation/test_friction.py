@@ -11,10 +11,12 @@ import pytest
 
 import pbsmc_robot as pr
 from pbsmc_robot.exceptions import DimensionError, ParameterError
-from pbsmc_robot.simulation import Disturbances, MujocoPlant, PinocchioPlant, perturbed_model, simulate
+from pbsmc_robot.simulation.disturbances import Disturbances
 from pbsmc_robot.simulation.friction import JointFriction, dry_friction_step, joint_friction
-from pbsmc_robot.simulation.model_error import PerturbedModel
-from pbsmc_robot.simulation.plant import PinocchioStepper
+from pbsmc_robot.simulation.model_error import PerturbedModel, perturbed_model
+from pbsmc_robot.simulation.mujoco_plant import MujocoPlant
+from pbsmc_robot.simulation.plant import PinocchioPlant, PinocchioStepper
+from pbsmc_robot.simulation.simulator import simulate
 
 HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None
 STEP = 1e-3

@@ -8,14 +8,16 @@ import pytest
 from conftest import load_arm
 
 from pbsmc_robot.exceptions import DimensionError, ParameterError
-from pbsmc_robot.simulation import draw_link_inertias, perturb_inertia, perturbed_model
 from pbsmc_robot.simulation.inertia_error import (
+    draw_link_inertias,
     inertia_parameters,
     inertias_from_parameters,
     log_cholesky,
+    perturb_inertia,
     radius_of_gyration,
     second_moment,
 )
+from pbsmc_robot.simulation.model_error import perturbed_model
 
 ARMS = ("planar", "ur5", "panda")
 

@@ -17,18 +17,13 @@ from conftest import load_arm
 from scipy.linalg import solve_discrete_are
 
 from pbsmc_robot.exceptions import DimensionError, NonFiniteError, ParameterError
-from pbsmc_robot.observers import (
-    OBSERVERS,
-    KinematicObserver,
-    KinematicObserverRunner,
-    Observer,
-    ObserverRunner,
-    StateObserver,
-    StateObserverRunner,
-    as_observer,
-    kinematic_gains,
-)
-from pbsmc_robot.simulation import Measurement, perturbed_model, sensor_preset
+from pbsmc_robot.loop_records import LoopMeasurement
+from pbsmc_robot.observers.estimator import Observer, ObserverRunner
+from pbsmc_robot.observers.kinematic import KinematicObserver, KinematicObserverRunner, kinematic_gains
+from pbsmc_robot.observers.state import OBSERVERS, StateObserver, StateObserverRunner, as_observer
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.sensors import sensor_preset
 
 
 def _model(h: float, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -348,7 +343,7 @@ def test_it_is_named_and_taken_wherever_an_observer_is() -> None:
 def test_simulate_and_the_loop_run_it() -> None:
     """A closed-loop run through the measurement chain: the plant's true state tracks."""
     import pbsmc_robot as pr
-    from pbsmc_robot.simulation import simulate
+    from pbsmc_robot.simulation.simulator import simulate
 
     arm = load_arm("planar")
     trajectory = pr.SinusoidTrajectory(np.array([0.3, -0.4]), np.array([0.2, 0.1]), np.array([2.0, 3.0]))
@@ -362,7 +357,7 @@ def test_simulate_and_the_loop_run_it() -> None:
     late = result.t > 0.25
     assert float(np.sqrt(np.mean(result.tracking_error[late] ** 2))) < 5e-3
     loop = pr.ControlLoop(controller, lambda: (np.zeros(2), np.zeros(2), 0.0), lambda tau: None,
-                          measurement=pr.LoopMeasurement(observer="kinematic", delay_periods=1))  # fmt: skip
+                          measurement=LoopMeasurement(observer="kinematic", delay_periods=1))  # fmt: skip
     assert isinstance(loop.estimator, KinematicObserverRunner) and loop.estimator.delay_periods == 1
 
 
@@ -413,7 +408,7 @@ def _crba(robot: object, q: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------------ the common description
 def test_every_description_gives_the_bandwidth_and_gains_its_running_estimator_has() -> None:
     """bandwidth_at(h) and gains_at(h) of both descriptions against the estimator start(robot, h) builds."""
-    from pbsmc_robot.observers import MAX_BANDWIDTH_PERIOD, observer_gains
+    from pbsmc_robot.observers.state import MAX_BANDWIDTH_PERIOD, observer_gains
 
     arm = load_arm("planar")
     for description in (

@@ -8,11 +8,17 @@ import pytest
 import scipy.linalg
 
 import pbsmc_robot as pr
-from pbsmc_robot.controllers import ComputedTorqueGMO, ComputedTorqueIntegral, PDGravityController
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, simulate
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueGMO, ComputedTorqueIntegral
+from pbsmc_robot.controllers.pd_gravity import PDGravityController
+from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.observers.prediction import DEFAULT_LATENCY_POLICY
 from pbsmc_robot.simulation.loop_check import check_loop
 from pbsmc_robot.simulation.loop_linear import PeriodJacobian, linearize_period, loop_matrix
 from pbsmc_robot.simulation.loop_map import SampledLoop
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.plant import PinocchioPlant
+from pbsmc_robot.simulation.simulator import simulate
 
 H = 1e-3
 
@@ -95,7 +101,7 @@ def test_the_kinematic_estimator_in_the_loop(planar: pr.RobotModel) -> None:
     from pbsmc_robot.observers.kinematic import KinematicObserverRunner
 
     if not callable(getattr(KinematicObserverRunner, "snapshot", None)):
-        with pytest.raises(pr.ParameterError, match="snapshot"):
+        with pytest.raises(ParameterError, match="snapshot"):
             SampledLoop(planar, _pbsmc(planar), sensor="franka-like", observer="kinematic")
         pytest.skip("KinematicObserverRunner has no snapshot()/restore() yet (the loop map refuses it, tested above)")
     policies = ["predict", "sample"] if hasattr(KinematicObserverRunner, "sample_estimate") else ["predict"]
@@ -127,8 +133,8 @@ def test_check_loop_takes_the_latency_policy(planar: pr.RobotModel) -> None:
                        margins=False, latency_policy="sample")  # fmt: skip
     assert check.latency_policy == "sample" and check.as_dict()["latency_policy"] == "sample"
     assert check_loop(planar, _pbsmc(planar, 1.5), sensor="franka-like", times=(0.05,), window=2, warmup=20,
-                      margins=False).latency_policy == pr.observers.DEFAULT_LATENCY_POLICY  # fmt: skip
-    with pytest.raises(pr.ParameterError):
+                      margins=False).latency_policy == DEFAULT_LATENCY_POLICY  # fmt: skip
+    with pytest.raises(ParameterError):
         check_loop(planar, _pbsmc(planar), times=(0.05,), window=2, warmup=20, latency_policy="now")
 
 
@@ -219,7 +225,7 @@ def test_the_r1_law_is_linearized_within_one_piece(planar: pr.RobotModel) -> Non
 
 
 def test_the_r1_law_reports_its_piece(planar: pr.RobotModel) -> None:
-    plant = pr.simulation.perturbed_model(planar, payload=1.0)
+    plant = perturbed_model(planar, payload=1.0)
     pieces = {}
     for k in (1e-3, 50.0):
         ctrl = pr.PBSMCController(planar, pr.PlanarCircleTrajectory(), pr.LinearSurface(np.diag([13.2, 5.3])),
@@ -238,7 +244,7 @@ def test_a_bound_rate_limit_is_linearized_as_the_held_torque(planar: pr.RobotMod
     q_star = np.array([0.3, 0.5])
     ctrl = PDGravityController(planar, pr.ConstantTrajectory(q_star), kp=40.0, kd=5.0, period=H,
                                limits=pr.Limits(rate=1.0))  # fmt: skip
-    with pytest.raises(pr.ParameterError):
+    with pytest.raises(ParameterError):
         check_loop(planar, ctrl, times=(0.02,), window=2, warmup=10, feedback="momentum")
     loop = SampledLoop(planar, ctrl, feedback="momentum")
     q, v = q_star + 0.2, np.zeros(2)  # far off: the PD torque moves by far more than 1 N m/s * h

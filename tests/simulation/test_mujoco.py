@@ -21,7 +21,13 @@ from pbsmc_apps import cli
 from pbsmc_apps.exit_codes import exit_code
 from pbsmc_apps.studies.simulation_options import plant_and_measurement
 from pbsmc_robot.bundled import PAPER_GAINS
-from pbsmc_robot.simulation import Disturbances, MujocoOptions, MujocoPlant, PinocchioPlant, perturbed_model, simulate
+from pbsmc_robot.exceptions import ModelError, ParameterError, UnsupportedModelError
+from pbsmc_robot.mujoco_model import MujocoOptions
+from pbsmc_robot.simulation.disturbances import Disturbances
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.mujoco_plant import MujocoPlant
+from pbsmc_robot.simulation.plant import PinocchioPlant
+from pbsmc_robot.simulation.simulator import simulate
 
 mujoco = pytest.importorskip("mujoco", minversion="4", reason='MuJoCo >= 4 is not installed: pip install ".[mujoco]"')
 
@@ -322,7 +328,7 @@ def test_joint_limits_and_floor_are_options(tmp_path: Path) -> None:
     floor = simulate(ConstantTorque(robot, [0.0]), 1.0, plant=MujocoPlant(robot, options=MujocoOptions(floor=-0.5)))
     assert floor.ok and np.max(floor.q[:, 0]) < np.arcsin(0.45) + 0.02
     assert floor.q[-1, 0] == pytest.approx(np.arcsin(0.45), abs=0.02)
-    with pytest.raises(pr.ModelError, match="collision meshes"):
+    with pytest.raises(ModelError, match="collision meshes"):
         build_mujoco_model(_meshed(tmp_path), options=MujocoOptions(floor=0.0))
 
 
@@ -351,13 +357,13 @@ def test_urdfs_mujoco_imports_differently_are_explained(tmp_path: Path) -> None:
     massless = tmp_path / "massless.urdf"
     massless.write_text(_TWO_LINKS.format(l1="", ixx="0.1"))
     robot = pr.RobotModel.from_urdf(massless)  # Pinocchio accepts it: l2's mass keeps M invertible
-    with pytest.raises(pr.UnsupportedModelError, match=r"link 'l1' \(moved by joint 'j1'\) has no mass"):
+    with pytest.raises(UnsupportedModelError, match=r"link 'l1' \(moved by joint 'j1'\) has no mass"):
         build_mujoco_model(robot)
     unphysical = tmp_path / "unphysical.urdf"
     unphysical.write_text(_TWO_LINKS.format(l1=_L1, ixx="1.0"))
-    with pytest.raises(pr.UnsupportedModelError, match=r"<inertia> of link 'l2'.*A \+ B >= C"):
+    with pytest.raises(UnsupportedModelError, match=r"<inertia> of link 'l2'.*A \+ B >= C"):
         build_mujoco_model(pr.RobotModel.from_urdf(unphysical))
-    with pytest.raises(pr.UnsupportedModelError, match="no URDF"):
+    with pytest.raises(UnsupportedModelError, match="no URDF"):
         build_mujoco_model(pr.RobotModel.from_pinocchio(load_arm("planar").model))
     # A URDF that no longer says what Pinocchio loaded: the comparison fails and names the body.
     planar = pr.RobotModel.from_urdf(PLANAR_URDF)
@@ -369,25 +375,25 @@ def test_urdfs_mujoco_imports_differently_are_explained(tmp_path: Path) -> None:
     assert not comparison.passed and comparison.summary().startswith("FAIL")
     assert any("body of joint joint1" in cause and "mass 1.2 kg in MuJoCo, 1 kg in Pinocchio" in cause
                for cause in comparison.mismatches)  # fmt: skip
-    with pytest.raises(pr.ModelError, match="does not reproduce Pinocchio's dynamics"):
+    with pytest.raises(ModelError, match="does not reproduce Pinocchio's dynamics"):
         build_mujoco_model(planar)
-    with pytest.raises(pr.ModelError, match="does not reproduce"):
+    with pytest.raises(ModelError, match="does not reproduce"):
         simulate(ConstantTorque(planar, [0.0, 0.0]), 0.01, plant=MujocoPlant(planar))
 
 
 def test_options_and_missing_mujoco_are_clear_errors(monkeypatch: pytest.MonkeyPatch) -> None:
     planar = load_arm("planar")
     # The apps' flat options (the engine registry): an engine's options refused on the other one.
-    with pytest.raises(pr.ParameterError, match="engine must be one of"):
+    with pytest.raises(ParameterError, match="engine must be one of"):
         plant_and_measurement(planar, engine="bullet")
-    with pytest.raises(pr.ParameterError, match="apply to engine='mujoco'"):
+    with pytest.raises(ParameterError, match="apply to engine='mujoco'"):
         plant_and_measurement(planar, mujoco_integrator="rk4")
-    with pytest.raises(pr.ParameterError, match="Pinocchio plant's"):
+    with pytest.raises(ParameterError, match="Pinocchio plant's"):
         plant_and_measurement(planar, engine="mujoco", integrator="scipy")
-    with pytest.raises(pr.ParameterError, match="mujoco_integrator must be one of"):
+    with pytest.raises(ParameterError, match="mujoco_integrator must be one of"):
         MujocoPlant(planar, "leapfrog")
     monkeypatch.setitem(sys.modules, "mujoco", None)
-    with pytest.raises(pr.ParameterError, match=r'pip install "\.\[mujoco\]"'):
+    with pytest.raises(ParameterError, match=r'pip install "\.\[mujoco\]"'):
         simulate(ConstantTorque(planar, [0.0, 0.0]), 0.01, plant=MujocoPlant(planar))
 
 

@@ -18,10 +18,14 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_robot.exceptions import DimensionError, ParameterError
-from pbsmc_robot.observers import MAX_BANDWIDTH_PERIOD, OBSERVERS, StateObserver, observer_gains
 from pbsmc_robot.observers.balance import momentum_balance
-from pbsmc_robot.simulation import Measurement, PinocchioPlant, perturbed_model, sensor_preset, simulate
-from pbsmc_robot.simulation.plant import PinocchioStepper
+from pbsmc_robot.observers.state import MAX_BANDWIDTH_PERIOD, OBSERVERS, StateObserver, observer_gains
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.plant import PinocchioPlant, PinocchioStepper
+from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.sensors import sensor_preset
+from pbsmc_robot.simulation.simulator import simulate
 
 SUBSTEPS = 10
 
@@ -210,14 +214,14 @@ def test_the_observer_tracks_the_panda_with_an_unknown_payload_better_than_the_s
     plant = perturbed_model(robot, payload=3.0)
     eso = StateObserver(bandwidth=150.0)
 
-    def run(horizon: float, observer: StateObserver | None) -> pr.simulation.SimulationResult:
+    def run(horizon: float, observer: StateObserver | None) -> SimulationResult:
         ctrl = _panda_pbsmc(robot, horizon)
         return simulate(ctrl, 1.0, q0=ctrl.trajectory(0.0)[0], plant=PinocchioPlant(plant), measurement=Measurement(sensor="franka-like", observer=observer))  # fmt: skip
 
-    def rmse(result: pr.simulation.SimulationResult) -> float:
+    def rmse(result: SimulationResult) -> float:
         return float(np.sqrt(np.mean(result.tracking_error[result.t >= 0.5] ** 2)))
 
-    def peak_rate(result: pr.simulation.SimulationResult) -> float:
+    def peak_rate(result: SimulationResult) -> float:
         return float(np.max(np.abs(np.diff(result.tau, axis=0)))) / 1e-3
 
     alone, observed = run(1e-3, None), run(1e-3, eso)

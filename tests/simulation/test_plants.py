@@ -18,20 +18,19 @@ import pbsmc_robot as pr
 from pbsmc_apps.commands import simulate as simulate_command
 from pbsmc_apps.studies.simulation_options import plant_and_measurement
 from pbsmc_robot.bundled import PAPER_GAINS
-from pbsmc_robot.controllers import PDGravityController
+from pbsmc_robot.controllers.pd_gravity import PDGravityController
 from pbsmc_robot.discretization import ImplicitStep
-from pbsmc_robot.simulation import (
-    PLANT_ENGINES,
-    Disturbances,
-    Measurement,
-    MujocoPlant,
-    PinocchioPlant,
-    Plant,
-    SimulationResult,
-    perturbed_model,
-    real_loop_faults,
-    simulate,
-)
+from pbsmc_robot.exceptions import DimensionError, ParameterError
+from pbsmc_robot.simulation.disturbances import Disturbances
+from pbsmc_robot.simulation.engines import PLANT_ENGINES, Plant, engine_class
+from pbsmc_robot.simulation.faults import LoopFaults, real_loop_faults
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.mujoco_plant import MujocoPlant
+from pbsmc_robot.simulation.plant import PinocchioPlant
+from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.sensors import sensor_preset
+from pbsmc_robot.simulation.simulator import simulate
 
 HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None
 ARRAYS = ("t", "q", "v", "p", "q_d", "tracking_error", "tau", "tau_command", "sigma", "sigma_step", "hamiltonian",
@@ -227,16 +226,16 @@ def test_the_flat_measurement_options_and_the_measurement_object_give_identical_
 
 def test_a_measurement_is_a_value() -> None:
     chain = Measurement(sensor="ur-like", noise_v=[1e-3, 2e-3])
-    assert chain == Measurement(sensor=pr.simulation.sensor_preset("ur-like"), noise_v=(1e-3, 2e-3))
+    assert chain == Measurement(sensor=sensor_preset("ur-like"), noise_v=(1e-3, 2e-3))
     assert hash(chain) == hash(pickle.loads(pickle.dumps(chain)))
-    assert Measurement().feedback == "momentum" and Measurement(faults=pr.simulation.LoopFaults()).faults is None
-    with pytest.raises(pr.ParameterError, match="noise_v applies to feedback='velocity'"):
+    assert Measurement().feedback == "momentum" and Measurement(faults=LoopFaults()).faults is None
+    with pytest.raises(ParameterError, match="noise_v applies to feedback='velocity'"):
         Measurement(noise_v=0.1)
-    with pytest.raises(pr.ParameterError, match="noise_p applies to feedback='momentum'"):
+    with pytest.raises(ParameterError, match="noise_p applies to feedback='momentum'"):
         Measurement(feedback="velocity", noise_p=0.1)
-    with pytest.raises(pr.ParameterError, match="a sensor measures"):
+    with pytest.raises(ParameterError, match="a sensor measures"):
         Measurement(sensor="franka-like", feedback="momentum")
-    with pytest.raises(pr.ParameterError, match="finite and >= 0"):
+    with pytest.raises(ParameterError, match="finite and >= 0"):
         Measurement(noise_q=-1.0)
 
 
@@ -244,11 +243,11 @@ def test_a_measurement_is_a_value() -> None:
 def test_simulate_takes_objects_only(planar: pr.RobotModel) -> None:
     """A RobotModel as the plant, a sensor name as the measurement, a callable as the disturbances are refused."""
     c = pbsmc(planar)
-    with pytest.raises(pr.ParameterError, match="got a RobotModel"):
+    with pytest.raises(ParameterError, match="got a RobotModel"):
         simulate(c, 0.01, plant=planar)  # type: ignore[arg-type]
-    with pytest.raises(pr.ParameterError, match="measurement must be a Measurement"):
+    with pytest.raises(ParameterError, match="measurement must be a Measurement"):
         simulate(c, 0.01, measurement="franka-like")  # type: ignore[arg-type]
-    with pytest.raises(pr.ParameterError, match="disturbances must be a Disturbances"):
+    with pytest.raises(ParameterError, match="disturbances must be a Disturbances"):
         simulate(c, 0.01, disturbances=lambda t, q, p: np.zeros(2))  # type: ignore[arg-type]
 
     class NoArm:
@@ -257,15 +256,15 @@ def test_simulate_takes_objects_only(planar: pr.RobotModel) -> None:
         def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
             return np.zeros(2)
 
-    with pytest.raises(pr.ParameterError, match="'robot' attribute"):
+    with pytest.raises(ParameterError, match="'robot' attribute"):
         simulate(NoArm(), 0.01)
-    with pytest.raises(pr.ParameterError, match="unknown run options"):
+    with pytest.raises(ParameterError, match="unknown run options"):
         plant_and_measurement(planar, noise=0.1)
-    with pytest.raises(pr.ParameterError, match="torque_limit must be positive"):
+    with pytest.raises(ParameterError, match="torque_limit must be positive"):
         PinocchioPlant(planar, torque_limit=[1.0, -1.0])
-    with pytest.raises(pr.DimensionError):
+    with pytest.raises(DimensionError):
         PinocchioPlant(planar, torque_limit=[1.0])
-    with pytest.raises(pr.ParameterError, match="max_velocity must be positive"):
+    with pytest.raises(ParameterError, match="max_velocity must be positive"):
         PinocchioPlant(planar, max_velocity=0.0)
 
 
@@ -278,17 +277,17 @@ def test_a_plant_without_the_protocol_or_with_other_joints_is_refused(planar: pr
         def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
             return v
 
-    with pytest.raises(pr.ParameterError, match="Half has no integrator, rate, reset, advance"):
+    with pytest.raises(ParameterError, match="Half has no integrator, rate, reset, advance"):
         simulate(c, 0.01, plant=Half())  # type: ignore[arg-type]
-    with pytest.raises(pr.DimensionError):
+    with pytest.raises(DimensionError):
         simulate(c, 0.01, plant=EulerAbaPlant(load_arm("ur5"), 2))
-    with pytest.raises(pr.DimensionError):
+    with pytest.raises(DimensionError):
         simulate(c, 0.01, plant=PinocchioPlant(load_arm("ur5")))
-    with pytest.raises(pr.ParameterError, match="integrator must be one of"):
+    with pytest.raises(ParameterError, match="integrator must be one of"):
         PinocchioPlant(planar, "rk4")
-    with pytest.raises(pr.ParameterError, match="plant_rate must be positive"):
+    with pytest.raises(ParameterError, match="plant_rate must be positive"):
         PinocchioPlant(planar, plant_rate=-1.0)
-    with pytest.raises(pr.ParameterError, match="call reset"):
+    with pytest.raises(ParameterError, match="call reset"):
         PinocchioPlant(planar).momentum(np.zeros(2), np.zeros(2))
 
 
@@ -299,7 +298,7 @@ def test_the_registry_names_the_engines_and_the_command_line_reads_it() -> None:
     (engine,) = [action for action in parser._actions if "--engine" in action.option_strings]
     assert tuple(engine.choices or ()) == tuple(PLANT_ENGINES)
     for name in PLANT_ENGINES:
-        cls = pr.simulation.engines.engine_class(name)
+        cls = engine_class(name)
         assert callable(getattr(cls, "from_shortcuts", None))
-    with pytest.raises(pr.ParameterError, match="engine must be one of"):
-        pr.simulation.engines.engine_class("bullet")
+    with pytest.raises(ParameterError, match="engine must be one of"):
+        engine_class("bullet")

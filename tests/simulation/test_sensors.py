@@ -20,7 +20,7 @@ from conftest import load_arm
 from pbsmc_robot import RobotModel
 from pbsmc_robot.discretization import ImplicitStep
 from pbsmc_robot.exceptions import DimensionError, ParameterError
-from pbsmc_robot.simulation import Measurement
+from pbsmc_robot.simulation.measurement import Measurement
 from pbsmc_robot.simulation.sensors import (
     SENSOR_PRESETS,
     VELOCITY_SOURCES,
@@ -374,7 +374,7 @@ def test_pbsmc_tracks_through_the_franka_like_sensor() -> None:
         robot, pr.PlanarCircleTrajectory(), pr.LinearSurface(PAPER_GAINS), pr.NormPotential(2.0, 1.0, 2.0), discretization=ImplicitStep(period=1e-3),
     )  # fmt: skip
     exact = pr.simulate(ctrl, 6.0)  # the paper's slow surface (K = [[2, 0], [2, 2]]): 5 s to settle
-    measured = pr.simulate(ctrl, 6.0, measurement=pr.simulation.Measurement(sensor="franka-like"))
+    measured = pr.simulate(ctrl, 6.0, measurement=Measurement(sensor="franka-like"))
     assert measured.status == "ok"
     late = measured.t >= 5.0
     err_exact = float(np.abs(exact.tracking_error[late]).max())

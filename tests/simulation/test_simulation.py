@@ -18,16 +18,15 @@ import pbsmc_robot as pr
 from pbsmc_apps.exit_codes import exit_code
 from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.discretization import ExplicitStep
-from pbsmc_robot.simulation import (
-    Disturbances,
-    Measurement,
-    PinocchioPlant,
-    SimulationResult,
-    compute_metrics,
-    perturbed_model,
-    run_verdict,
-    simulate,
-)
+from pbsmc_robot.exceptions import DimensionError, ParameterError, SingularInertiaError
+from pbsmc_robot.simulation.disturbances import Disturbances
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.metrics import compute_metrics
+from pbsmc_robot.simulation.model_error import perturbed_model
+from pbsmc_robot.simulation.plant import PinocchioPlant
+from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.simulator import simulate
+from pbsmc_robot.simulation.verdict import run_verdict
 from pbsmc_robot.transform import MomentumTransform
 
 
@@ -103,17 +102,17 @@ def test_result_layout_and_recorded_quantities(planar: pr.RobotModel) -> None:
 
 def test_input_errors_are_clear(planar: pr.RobotModel) -> None:
     controller = paper_controller(planar, 1.3, 2.0)
-    with pytest.raises(pr.DimensionError, match="q0"):
+    with pytest.raises(DimensionError, match="q0"):
         simulate(controller, 0.1, q0=np.zeros(3))
-    with pytest.raises(pr.ParameterError, match="compute"):
+    with pytest.raises(ParameterError, match="compute"):
         simulate(object(), 0.1)  # type: ignore[arg-type]
-    with pytest.raises(pr.ParameterError, match="control period"):
+    with pytest.raises(ParameterError, match="control period"):
         simulate(controller, 1e-5)
-    with pytest.raises(pr.ParameterError, match="integrator"):
+    with pytest.raises(ParameterError, match="integrator"):
         simulate(controller, 0.1, plant=PinocchioPlant(planar, integrator="rk4"))
-    with pytest.raises(pr.ParameterError, match="noise_v"):
+    with pytest.raises(ParameterError, match="noise_v"):
         simulate(controller, 0.1, measurement=Measurement(noise_v=0.1))
-    with pytest.raises(pr.DimensionError, match="plant"):
+    with pytest.raises(DimensionError, match="plant"):
         simulate(controller, 0.1, plant=PinocchioPlant(load_arm("ur5")))
 
 
@@ -362,7 +361,7 @@ def test_torque_saturation_is_honoured(planar: pr.RobotModel) -> None:
     assert effort.threshold == limit[effort.joint] and effort.count == np.count_nonzero(
         np.any(np.abs(free.tau) > limit, axis=1)
     )
-    with pytest.raises(pr.ParameterError, match="torque_limit must be positive"):
+    with pytest.raises(ParameterError, match="torque_limit must be positive"):
         PinocchioPlant(planar, torque_limit=np.array([1.0, 0.0]))
 
 
@@ -395,7 +394,7 @@ def test_a_failing_controller_ends_the_run_with_its_samples(planar: pr.RobotMode
     class FailsLater(ConstantTorque):
         def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
             if t >= 0.05:
-                raise pr.SingularInertiaError("M(q) singular", 0.0)
+                raise SingularInertiaError("M(q) singular", 0.0)
             return super().compute(q, p, t)
 
     res = simulate(FailsLater(planar, [0.1, 0.0]), 0.2)
@@ -403,7 +402,7 @@ def test_a_failing_controller_ends_the_run_with_its_samples(planar: pr.RobotMode
     assert res.t.size == 50 and res.t[-1] == pytest.approx(0.049)
     assert res.verdict is not None and res.verdict.status == "incomplete" and exit_code(res.verdict) == 5
     assert res.verdict.finding("tolerance") is None  # a constant torque has no desired trajectory
-    with pytest.raises(pr.DimensionError, match="controller torque"):
+    with pytest.raises(DimensionError, match="controller torque"):
         simulate(ConstantTorque(planar, [1.0, 2.0, 3.0]), 0.1)
 
 
@@ -434,9 +433,9 @@ def test_perturbed_model_changes_what_it_says(planar: pr.RobotModel, rng: np.ran
     J = pin.computeFrameJacobian(model, data, q, model.getFrameId("tip"), pin.LOCAL_WORLD_ALIGNED)[:3]
     np.testing.assert_allclose(loaded.inertia(q) - M, mass * J.T @ J, atol=1e-12)
     np.testing.assert_array_equal(planar.inertia(q), M)  # the nominal model is untouched
-    with pytest.raises(pr.ParameterError, match="payload"):
+    with pytest.raises(ParameterError, match="payload"):
         perturbed_model(planar, payload=-1.0)
-    with pytest.raises(pr.DimensionError, match="friction_scale"):
+    with pytest.raises(DimensionError, match="friction_scale"):
         perturbed_model(planar, friction_scale=np.array([1.0, 2.0, 3.0]))
 
 

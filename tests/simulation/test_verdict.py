@@ -12,20 +12,22 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.exit_codes import EXIT_CODES, exit_code
-from pbsmc_robot.simulation import RunVerdict, SimulationResult, run_verdict, simulate
+from pbsmc_robot.exceptions import DimensionError, ParameterError
 from pbsmc_robot.simulation.metrics import compute_metrics
-from pbsmc_robot.simulation.verdict import (
+from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.simulator import simulate
+from pbsmc_robot.simulation.verdict import default_tolerance, run_verdict
+from pbsmc_robot.simulation.verdict_records import (
     DECAY_FACTOR,
     DEFAULT_TOLERANCE_FLOOR,
     JOINT_LIMIT_TOLERANCE,
     CheckKind,
     Finding,
     PositionLimits,
+    RunVerdict,
     VerdictStatus,
-    default_tolerance,
-    describe_finding,
-    verdict_lines,
 )
+from pbsmc_robot.simulation.verdict_text import describe_finding, verdict_lines
 
 DT = 1e-3
 
@@ -260,9 +262,9 @@ def test_with_verdict_recomputes_and_everything_is_json() -> None:
     ],
 )
 def test_bad_thresholds_are_refused(kwargs: dict, message: str) -> None:
-    with pytest.raises(pr.ParameterError, match=message):
+    with pytest.raises(ParameterError, match=message):
         run_verdict(synthetic(constant(0.0)), **kwargs)
-    with pytest.raises(pr.DimensionError, match="tolerance"):
+    with pytest.raises(DimensionError, match="tolerance"):
         run_verdict(synthetic(constant(0.0)), tolerance=np.ones(3))
 
 
@@ -409,5 +411,5 @@ def test_joint_limit_findings_on_arrays_and_no_check_without_limits() -> None:
     none = PositionLimits(np.full(2, -math.inf), np.full(2, math.inf), np.full(2, -1))
     assert run_verdict(replace(result, position_limits=none), tolerance=1.0).finding("joint_limits") is None
     json.dumps(run_verdict(result, tolerance=1.0).as_dict(), allow_nan=False)
-    with pytest.raises(pr.DimensionError, match="position limits"):
+    with pytest.raises(DimensionError, match="position limits"):
         PositionLimits(np.zeros(2), np.ones(3), np.zeros(2))

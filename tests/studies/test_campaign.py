@@ -31,20 +31,15 @@ from pbsmc_apps.studies.campaign.report import (
     write_report,
 )
 from pbsmc_apps.studies.campaign.tuning import CT_GMO_FAMILY, CT_INTEGRAL_FAMILY
-from pbsmc_robot.controllers import (
-    BoundaryLayerSMC,
-    ComputedTorqueController,
-    ComputedTorqueGMO,
-    ComputedTorqueIntegral,
-    KPESController,
-    PBSMCController,
-    PDGravityController,
-    SlotineLiController,
-    pd_gravity_gains,
-)
+from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueController, ComputedTorqueGMO, ComputedTorqueIntegral
+from pbsmc_robot.controllers.kpes import KPESController
+from pbsmc_robot.controllers.pbsmc import PBSMCController
+from pbsmc_robot.controllers.pd_gravity import PDGravityController, pd_gravity_gains
+from pbsmc_robot.controllers.slotine_li import SlotineLiController
 from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN, ImplicitStep
 from pbsmc_robot.potentials import NormPotential
-from pbsmc_robot.simulation import SineDisturbance, StepDisturbance
+from pbsmc_robot.simulation.disturbances import SineDisturbance, StepDisturbance
 
 STEP = campaign.Scenario("matched step", matched="step")
 
@@ -182,7 +177,7 @@ def test_a_failing_run_is_a_row_not_an_exception(planar_setup) -> None:
 
 
 def test_diverging_run_is_recorded_as_diverged(planar_setup) -> None:
-    from pbsmc_robot.controllers import PDGravityController
+    from pbsmc_robot.controllers.pd_gravity import PDGravityController
 
     def unstable(setup: campaign.CampaignSetup) -> PDGravityController:
         ctrl = PDGravityController(setup.robot, setup.trajectory, 1.0, 1.0)

@@ -7,9 +7,9 @@ from typing import Any
 import pytest
 from conftest import load_arm
 
-import pbsmc_robot.feasibility
+import pbsmc_robot.feasibility.search
 from pbsmc_apps.studies.defaults import default_gains, default_joint_trajectory
-from pbsmc_robot.feasibility import SearchBudget
+from pbsmc_robot.feasibility.budget import SearchBudget
 
 
 def test_the_sample_budgets_reach_the_search() -> None:
@@ -29,7 +29,7 @@ def test_without_budgets_the_search_keeps_its_own_defaults(monkeypatch: pytest.M
         calls.append(kwargs)
         return "searched"
 
-    monkeypatch.setattr(pbsmc_robot.feasibility, "search_gains", recorded)
+    monkeypatch.setattr(pbsmc_robot.feasibility.search, "search_gains", recorded)
     robot = load_arm("planar")
     _, box = default_joint_trajectory(robot)
     assert default_gains(robot, box) == "searched"

@@ -16,7 +16,9 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies import latency
-from pbsmc_robot.simulation import Measurement, Sensor, simulate
+from pbsmc_robot.simulation.measurement import Measurement
+from pbsmc_robot.simulation.sensors import Sensor
+from pbsmc_robot.simulation.simulator import simulate
 
 
 def test_rmse_after_is_the_metrics_rmse_over_the_same_window() -> None:

@@ -16,8 +16,10 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies import campaign
-from pbsmc_robot.controllers import NumpyLaw, PDGravityController, TrackingErrors
-from pbsmc_robot.exceptions import ImplausibleInputError
+from pbsmc_robot.controllers.numpy_law import NumpyLaw, TrackingErrors
+from pbsmc_robot.controllers.pd_gravity import PDGravityController
+from pbsmc_robot.exceptions import ImplausibleInputError, ParameterError
+from pbsmc_robot.simulation.measurement import Measurement
 
 
 class DampedGravityPD(NumpyLaw):
@@ -67,7 +69,7 @@ def test_the_new_law_inherits_the_period_the_guard_and_the_limits() -> None:
     trajectory = pr.SinusoidTrajectory(middle, 0.2 * np.ones(robot.nv), 1.0, robot=robot)
     rate = 200.0
     law = DampedGravityPD(robot, trajectory, 400.0, 40.0, period=2e-3, limits=pr.Limits(rate=rate))
-    result = pr.simulate(law, 0.2, q0=middle + 0.05, measurement=pr.simulation.Measurement(feedback="velocity"))
+    result = pr.simulate(law, 0.2, q0=middle + 0.05, measurement=Measurement(feedback="velocity"))
     assert result.status == "ok" and result.control_rate == pytest.approx(500.0)  # the controller's period
     steps = np.abs(np.diff(np.asarray(result.tau), axis=0))
     assert steps.max() <= rate * 2e-3 * (1 + 1e-9) and law.limited_steps > 0  # the base class's rate limit
@@ -85,7 +87,7 @@ def test_the_smallest_protocol_controller_and_a_campaign_factory() -> None:
         def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:
             return np.zeros(2)
 
-    with pytest.raises(pr.ParameterError, match="period"):
+    with pytest.raises(ParameterError, match="period"):
         pr.simulate(NoPeriod(), 0.1)  # type: ignore[arg-type]
 
 

@@ -14,7 +14,8 @@ from conftest import load_arm
 import pbsmc_robot as pr
 from pbsmc_apps.studies.defaults import default_joint_trajectory
 from pbsmc_apps.studies.plots import LIMIT_LABEL, LIMIT_TO_SCALE, plot_torques, torques_figure
-from pbsmc_robot.simulation import SimulationResult, simulate
+from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.simulator import simulate
 
 PANDA_GAINS = np.diag([3.48867, 6.87993, 3.06554, 3.10266, 1.18864, 2.0626, 0.475192])
 """The surface gains (symmetric factor) of ``pbsmc simulate --robot panda``'s gain search."""

@@ -9,8 +9,9 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies.robustness import section5_bounds
-from pbsmc_robot import DimensionError, LinearSurface, NormPotential, PBSMCController
+from pbsmc_robot import LinearSurface, NormPotential, PBSMCController
 from pbsmc_robot.discretization import ExplicitStep
+from pbsmc_robot.exceptions import DimensionError
 from pbsmc_robot.transform import MomentumTransform
 
 H = 1e-6

@@ -12,7 +12,8 @@ from conftest import load_arm
 
 import pbsmc_robot as pr
 from pbsmc_apps.studies.run_report import format_number, format_values, reaching_lines, run_summary
-from pbsmc_robot.simulation import SimulationResult, simulate
+from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.simulator import simulate
 
 
 @pytest.mark.parametrize(

@@ -11,7 +11,8 @@ import pbsmc_robot as pr
 from pbsmc_apps.studies.robustness import check_bounds_along
 from pbsmc_robot.bundled import PAPER_GAINS
 from pbsmc_robot.discretization import ExplicitStep
-from pbsmc_robot.simulation import Disturbances, SineDisturbance, simulate
+from pbsmc_robot.simulation.disturbances import Disturbances, SineDisturbance
+from pbsmc_robot.simulation.simulator import simulate
 
 
 def paper_controller(potential: pr.Potential, period: float = 1e-3) -> pr.PBSMCController:

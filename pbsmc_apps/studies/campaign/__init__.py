@@ -8,8 +8,8 @@
   :func:`run_campaign` through any executor;
 * :mod:`~pbsmc_apps.studies.campaign.report`: tables, plots and the written verdicts.
 
-The disturbances the scenarios apply are :class:`pbsmc_robot.simulation.StepDisturbance`
-and :class:`pbsmc_robot.simulation.SineDisturbance`.
+The disturbances the scenarios apply are :class:`pbsmc_robot.simulation.disturbances.StepDisturbance`
+and :class:`pbsmc_robot.simulation.disturbances.SineDisturbance`.
 """
 
 from pbsmc_apps.studies.campaign.runner import (

@@ -5,7 +5,7 @@ inertia (armature). :func:`arm_friction` returns both for every joint of an arm,
 number comes from: the table :data:`TABLE` for the arms with a source, the generic rule
 (:func:`generic_joint`) for every other joint. Per joint: Coulomb :math:`F_c` (N m), breakaway
 :math:`F_s \ge F_c` (N m), Stribeck velocity :math:`v_s` (rad/s) and armature (kg m^2), the
-parameters of :func:`pbsmc_robot.simulation.perturbed_model` (docs/simulation.md, "Coulomb friction
+parameters of :func:`pbsmc_robot.simulation.model_error.perturbed_model` (docs/simulation.md, "Coulomb friction
 and armature").
 
 **Panda** (``panda``, ``panda_collision``; joints ``panda_joint1`` to ``7``).
@@ -190,7 +190,7 @@ class ArmFriction:
         return len(self.joint_names)
 
     def plant_options(self, coulomb_scale: ArrayLike = 1.0, armature_scale: ArrayLike = 1.0) -> dict[str, Any]:
-        """The keywords of :func:`~pbsmc_robot.simulation.perturbed_model` for these values times the factors.
+        """The keywords of :func:`~.model_error.perturbed_model` for these values times the factors.
 
         ``coulomb_scale`` multiplies :math:`F_c` and :math:`F_s` (the Stribeck velocity stays),
         ``armature_scale`` the armature; each a scalar or ``(nv,)``. A factor of 0 on every joint

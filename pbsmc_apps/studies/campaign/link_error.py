@@ -59,7 +59,7 @@ class ArmModelError:
     source: str
 
     def plant_options(self, robot: RobotModel) -> dict[str, Any]:
-        """The keywords of :func:`~pbsmc_robot.simulation.perturbed_model`: the drawn inertias, armature, damping."""
+        """The keywords of :func:`~.model_error.perturbed_model`: the drawn inertias, armature, damping."""
         from pbsmc_robot.simulation.inertia_error import draw_link_inertias
 
         return {"inertias": draw_link_inertias(robot, self.link_error, self.seed),

@@ -441,7 +441,7 @@ def real_loop_section(result: CampaignResult, scenario: str = REAL_LOOP_SCENARIO
     lines = [
         "## A real control loop",
         "",
-        "The exact plant behind the faults of a real 1 kHz loop (`pbsmc_robot.simulation.real_loop_faults`): "
+        "The exact plant behind the faults of a real 1 kHz loop (`pbsmc_robot.simulation.faults.real_loop_faults`): "
         "the controller reads a clock jittered by +-10% of the period, one call in 200 is missed (the previous "
         "torque is held two periods), one 5-cycle dropout at 40% of the run repeats the sample before it, and "
         "one sample at 70% carries a +100 rad/s velocity spike on the first joint; a controller error holds "

@@ -136,7 +136,8 @@ def run_one(setup: CampaignSetup, label: str, factory: ControllerFactory, scenar
         ``"failed"`` when building or simulating raised.
     """
     from pbsmc_apps.studies.simulation_options import plant_and_measurement
-    from pbsmc_robot.simulation import Disturbances, simulate
+    from pbsmc_robot.simulation.disturbances import Disturbances
+    from pbsmc_robot.simulation.simulator import simulate
 
     start = time.perf_counter()
     # A private copy of the arm (and so of its pin.Data) per run: runs may share a process

@@ -89,15 +89,15 @@ class Scenario:
         unmatched: Add a sinusoidal unmatched disturbance d_um (rad/s) to q_dot.
         noise: Gaussian measurement noise on q and p.
         control_rate: Controller rate, Hz.
-        engine: The plant's engine, ``"pinocchio"`` or ``"mujoco"`` (:func:`pbsmc_robot.simulate`).
+        engine: The plant's engine, ``"pinocchio"`` or ``"mujoco"`` (:func:`pbsmc_robot.simulation.simulator.simulate`).
         mujoco_integrator: MuJoCo's integrator (``engine="mujoco"``), e.g. ``"rk4"``.
         sensor: A sensor preset (:data:`pbsmc_robot.simulation.sensors.SENSOR_PRESETS`), or None
             for exact measurements; the controller then gets ``(q, v)`` from it (velocity feedback).
-        faults: The faults of a real control loop (:class:`~pbsmc_robot.simulation.LoopFaults`),
+        faults: The faults of a real control loop (:class:`~pbsmc_robot.simulation.faults.LoopFaults`),
             or a function of the run length returning them (picklable, e.g.
-            :func:`~pbsmc_robot.simulation.real_loop_faults`, which places its dropout and spike
+            :func:`~pbsmc_robot.simulation.faults.real_loop_faults`, which places its dropout and spike
             at 40% and 70% of the run); None: a perfect loop.
-        on_controller_error: ``"stop"`` or ``"hold"`` (:func:`pbsmc_robot.simulate`): whether a
+        on_controller_error: ``"stop"`` or ``"hold"`` (:func:`pbsmc_robot.simulation.simulator.simulate`): whether a
             library error of the controller ends the run or holds the previous torque.
     """
 
@@ -147,7 +147,7 @@ class Scenario:
         """
         if self.payload_fraction == 0.0 and self.friction_scale == 1.0 and not (self.joint_friction or self.link_error):
             return None
-        from pbsmc_robot.simulation import perturbed_model
+        from pbsmc_robot.simulation.model_error import perturbed_model
 
         arm_mass = float(sum(inertia.mass for inertia in setup.robot.model.inertias))
         dry = self.friction_values(setup)
@@ -170,7 +170,7 @@ class Scenario:
         return arm_friction(setup.robot) if self.joint_friction else None
 
     def simulation_options(self, setup: CampaignSetup) -> dict[str, Any]:
-        """The disturbance and noise keywords of :func:`pbsmc_robot.simulation.simulate` for this scenario.
+        """The disturbance and noise keywords of :func:`pbsmc_robot.simulation.simulator.simulate` for this scenario.
 
         The matched step and sine have the magnitude ``setup.disturbance_scale`` (N m per
         joint); the unmatched sine :data:`UNMATCHED_AMPLITUDE` rad/s on every joint.
@@ -211,7 +211,7 @@ rotor inertia and added joint damping (:func:`~pbsmc_apps.studies.campaign.link_
 the controllers' model is the URDF's."""
 
 REAL_LOOP_SCENARIO = Scenario("real loop", faults=real_loop_faults, on_controller_error="hold")
-"""The exact plant behind a real 1 kHz loop (:func:`~pbsmc_robot.simulation.real_loop_faults`: clock
+"""The exact plant behind a real 1 kHz loop (:func:`~pbsmc_robot.simulation.faults.real_loop_faults`: clock
 jitter +-10%, one call in 200 missed, a 5-cycle dropout at 40% of the run, a +100 rad/s one-sample
 velocity spike at 70%); a controller error holds the previous torque and is counted."""
 

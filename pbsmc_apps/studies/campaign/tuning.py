@@ -44,17 +44,12 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from pbsmc_robot.controllers import (
-    BoundaryLayerSMC,
-    ComputedTorqueController,
-    ComputedTorqueGMO,
-    ComputedTorqueIntegral,
-    KPESController,
-    PBSMCController,
-    PDGravityController,
-    SlotineLiController,
-)
-from pbsmc_robot.controllers.pd_gravity import PD_MARGIN, PD_SAMPLES
+from pbsmc_robot.controllers.boundary_layer import BoundaryLayerSMC
+from pbsmc_robot.controllers.computed_torque import ComputedTorqueController, ComputedTorqueGMO, ComputedTorqueIntegral
+from pbsmc_robot.controllers.kpes import KPESController
+from pbsmc_robot.controllers.pbsmc import PBSMCController
+from pbsmc_robot.controllers.pd_gravity import PD_MARGIN, PD_SAMPLES, PDGravityController
+from pbsmc_robot.controllers.slotine_li import SlotineLiController
 from pbsmc_robot.discretization import DEFAULT_DISTURBANCE_GAIN, ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
@@ -113,11 +108,12 @@ def feasible_factor(
 ) -> str:
     r"""The momentum factor whose :math:`K = \omega T(q_0)^{-1}` keeps Lambda~ positive (Cholesky preferred).
 
-    Checked with :func:`pbsmc_robot.feasibility.check_surface` over the box
+    Checked with :func:`pbsmc_robot.feasibility.check.check_surface` over the box
     ``offset +- 1.5 amp`` (rad, ``(nq,)`` each), 5 s per factor; ``"symmetric"`` when
     neither is proven feasible.
     """
-    from pbsmc_robot.feasibility import CheckBudget, check_surface
+    from pbsmc_robot.feasibility.budget import CheckBudget
+    from pbsmc_robot.feasibility.check import check_surface
 
     box = (offset - 1.5 * amp, offset + 1.5 * amp)
     for factor in ("cholesky", "symmetric"):

@@ -8,7 +8,7 @@ shared, nothing is drawn at run time. :func:`evaluate_task` never raises for a r
 wrong: the result says ``"failed"`` (an exception), ``"diverged"``, ``"controller_error"`` or
 ``"integrator_failed"`` (the simulator's status, :data:`pbsmc_robot.simulation.result.STATUSES`).
 
-The run is :func:`pbsmc_robot.simulate` of the candidate's
+The run is :func:`pbsmc_robot.simulation.simulator.simulate` of the candidate's
 ``PBSMCController(..., discretization=ImplicitStep(period=h, horizon=h', disturbance_gain=alpha),
 limits=Limits(rate=...))`` with ``NormPotential(k, r, s)`` and ``LinearSurface(b K_0)`` on the
 sample's plant, started at rest on the trajectory, with velocity feedback (the controller forms p
@@ -17,7 +17,7 @@ with its own model) through the setup's sensor, and Gaussian noise when the setu
 :attr:`TuningSetup.law_torque_rate_limit` (``pbsmc tune``: :func:`law_rate_limit` of the limit
 it tunes for; None: the law runs unlimited and the limit is only checked). The law has no torque
 limit of its own: the URDF effort limits stay an independent check of every run. With
-:attr:`TuningSetup.observer` (a name of :data:`pbsmc_robot.observers.OBSERVERS`, ``pbsmc tune
+:attr:`TuningSetup.observer` (a name of :data:`pbsmc_robot.observers.state.OBSERVERS`, ``pbsmc tune
 --observer``) the state observer ends the measurement chain of every run: the controller gets its
 ``(q_hat, p_hat)`` (docs/observer.md); None (the default) runs without one, as before.
 
@@ -104,7 +104,7 @@ class TuningSetup:
         noise: Add Gaussian noise of :data:`NOISE_Q` rad and :data:`NOISE_V` rad/s to the measurement.
         law_torque_rate_limit: The law's own torque-rate limit, N m/s (``PBSMCController(limits=Limits(rate=...))``),
             or None: the law runs unlimited (the limit is then only checked).
-        observer: A name of :data:`pbsmc_robot.observers.OBSERVERS` whose observer ends every run's
+        observer: A name of :data:`pbsmc_robot.observers.state.OBSERVERS` whose observer ends every run's
             measurement chain, or None (``"none"`` is stored as None): the controller reads the sensor.
 
     Raises:
@@ -125,7 +125,7 @@ class TuningSetup:
 
     def __post_init__(self) -> None:
         from pbsmc_robot.exceptions import ParameterError
-        from pbsmc_robot.observers import OBSERVERS, as_observer
+        from pbsmc_robot.observers.state import OBSERVERS, as_observer
 
         if self.observer is None:
             return
@@ -136,8 +136,8 @@ class TuningSetup:
 
     @property
     def state_observer(self) -> Any:
-        """The :class:`~pbsmc_robot.observers.StateObserver` of :attr:`observer`, or None."""
-        from pbsmc_robot.observers import as_observer
+        """The :class:`~pbsmc_robot.observers.state.StateObserver` of :attr:`observer`, or None."""
+        from pbsmc_robot.observers.state import as_observer
 
         return as_observer(self.observer)
 
@@ -157,8 +157,8 @@ class TuningSetup:
         :class:`~pbsmc_apps.studies.law_tuning.families.BaselineCandidate` its campaign controller
         (:meth:`~pbsmc_apps.studies.law_tuning.families.BaselineCandidate.controller`).
         """
-        from pbsmc_robot.controllers import PBSMCController
-        from pbsmc_robot.limits import Limits
+        from pbsmc_robot.controllers.pbsmc import PBSMCController
+        from pbsmc_robot.limits.bundle import Limits
         from pbsmc_robot.potentials import NormPotential
         from pbsmc_robot.surfaces import LinearSurface
 
@@ -246,7 +246,7 @@ def failed_result(candidate: int, sample: int, message: str, wall_time: float = 
 def evaluate_task(task: TuningTask) -> SampleResult:
     """Run ``task`` and measure it (module docstring); a run that raises becomes a failed result."""
     from pbsmc_apps.studies.simulation_options import plant_and_measurement
-    from pbsmc_robot.simulation import simulate
+    from pbsmc_robot.simulation.simulator import simulate
 
     start = time.perf_counter()
     setup = task.setup

@@ -159,7 +159,7 @@ class Uncertainty:
 
 @dataclass(frozen=True)
 class PlantSample:
-    """One perturbed plant: what :func:`pbsmc_robot.simulation.perturbed_model` gets.
+    """One perturbed plant: what :func:`pbsmc_robot.simulation.model_error.perturbed_model` gets.
 
     Attributes:
         index: Position in the sample set, 0-based.
@@ -185,7 +185,7 @@ class PlantSample:
     table: ArmFriction | None = None
 
     def dry_options(self) -> dict[str, Any]:
-        """The dry friction keywords of :func:`~pbsmc_robot.simulation.perturbed_model` ({}: none)."""
+        """The dry friction keywords of :func:`~pbsmc_robot.simulation.model_error.perturbed_model` ({}: none)."""
         if self.table is None:
             return {}
         options = self.table.plant_options(self.coulomb_scale or 0.0, 0.0)
@@ -193,8 +193,8 @@ class PlantSample:
 
     def plant(self, robot: RobotModel) -> RobotModel:
         """``robot`` with this sample's payload, damping, link inertias, armature and dry friction (a new model)."""
-        from pbsmc_robot.simulation import perturbed_model
         from pbsmc_robot.simulation.inertia_error import inertias_from_parameters
+        from pbsmc_robot.simulation.model_error import perturbed_model
 
         return perturbed_model(
             robot, payload=self.payload, friction_scale=np.asarray(self.friction_scale),

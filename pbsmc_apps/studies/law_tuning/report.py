@@ -48,7 +48,7 @@ MISSING_IN_SIMULATE = (
 
 def gains_text(K: np.ndarray) -> str:
     """K in the form ``pbsmc simulate --gains`` reads (6 significant digits)."""
-    from pbsmc_robot.feasibility import format_gains
+    from pbsmc_robot.feasibility.gains_text import format_gains
 
     return format_gains(np.asarray(K, dtype=float))
 

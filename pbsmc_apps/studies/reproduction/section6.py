@@ -3,7 +3,7 @@ r"""Section 6 of the paper: the planar arm on a circle, two potentials, simulate
 Setup (the paper's): the two-link horizontal arm of Table 1
 (:func:`pbsmc_robot.bundled.planar_arm`, ``urdf/planar_2dof.urdf``), the tip on the
 circle :math:`x^d = 1 + 0.5\cos t`, :math:`y^d = 0.5\sin t` through the paper's inverse
-kinematics (:class:`~pbsmc_robot.PlanarCircleTrajectory`), the Cholesky factor T(q),
+kinematics (:class:`~pbsmc_robot.trajectories.PlanarCircleTrajectory`), the Cholesky factor T(q),
 :math:`\sigma = K\tilde q + \tilde\eta` with :math:`K = [[2, 0], [2, 2]]`,
 :math:`q(0) = p(0) = 0`, and the potentials ``Ex_s-norm_powered_r``
 :math:`U = 2\|\sigma\|_2^{1.3}` (a) and ``Ex_1-norm_powered_1`` :math:`U = 2\|\sigma\|_1` (b),
@@ -30,11 +30,13 @@ from pbsmc_apps.exit_codes import verdict_record
 from pbsmc_apps.studies.reproduction.verdicts import ZERO_FRACTION
 from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.bundled import PAPER_GAINS, planar_arm
-from pbsmc_robot.controllers import PBSMCController
+from pbsmc_robot.controllers.pbsmc import PBSMCController
 from pbsmc_robot.discretization import ExplicitStep, ImplicitStep
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.potentials import NormPotential
-from pbsmc_robot.simulation import PinocchioPlant, SimulationResult, simulate
+from pbsmc_robot.simulation.plant import PinocchioPlant
+from pbsmc_robot.simulation.result import SimulationResult
+from pbsmc_robot.simulation.simulator import simulate
 from pbsmc_robot.surfaces import LinearSurface
 from pbsmc_robot.trajectories import PlanarCircleTrajectory
 

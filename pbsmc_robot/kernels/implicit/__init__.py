@@ -13,25 +13,7 @@ module             what
 =================  ==========================================================================
 
 The maths: :mod:`pbsmc_robot.implicit` and docs/math.md, "The implicit reaching step".
+
+Nothing is re-exported here: import each name from the module that defines it (docs/architecture.md,
+"Public names").
 """
-
-from pbsmc_robot.kernels.implicit.box import box_qp
-from pbsmc_robot.kernels.implicit.step import (
-    POSITIVE_PART_FLOOR,
-    positive_metric,
-    proximal_solve,
-    proximal_step,
-    solution_status,
-)
-from pbsmc_robot.kernels.implicit.workspace import IMPLICIT, ImplicitWorkspace
-
-__all__ = [
-    "IMPLICIT",
-    "POSITIVE_PART_FLOOR",
-    "ImplicitWorkspace",
-    "box_qp",
-    "positive_metric",
-    "proximal_solve",
-    "proximal_step",
-    "solution_status",
-]
