@@ -22,6 +22,7 @@ its workspace record typed as the controller's own arrays.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -119,6 +120,10 @@ def _not_on_path(*args: Any) -> int:
     raise RuntimeError("this controller's path does not call this compiled entry")
 
 
+_COMPILING = threading.Lock()
+"""Held while :func:`kernels` compiles: the switch of :meth:`disable_compile` is the dispatcher's, shared by threads."""
+
+
 def kernels(workspace: Record, matrix: np.ndarray, *, fused: bool, python_reaching: bool) -> LawKernels:
     """The compiled entries of a controller's path, each compiled (or loaded from numba's cache) on first use.
 
@@ -135,14 +140,15 @@ def kernels(workspace: Record, matrix: np.ndarray, *, fused: bool, python_reachi
     else:
         names = ("momentum", "reaching_start", "torque_from_step") if python_reaching else ("momentum", "torque")
     found: dict[str, Callable[..., int]] = {}
-    for name in names:
-        dispatcher = DISPATCHERS[name]
-        sig = signature(name, workspace, matrix)
-        if sig not in dispatcher.overloads:
-            dispatcher.disable_compile(False)  # numba's public switch, back on for this one signature
-            dispatcher.compile(sig)
-        dispatcher.disable_compile()
-        found[name] = dispatcher
+    with _COMPILING:  # controllers built in two threads: one switches compiling on and off at a time
+        for name in names:
+            dispatcher = DISPATCHERS[name]
+            sig = signature(name, workspace, matrix)
+            if sig not in dispatcher.overloads:
+                dispatcher.disable_compile(False)  # numba's public switch, back on for this one signature
+                dispatcher.compile(sig)
+            dispatcher.disable_compile()
+            found[name] = dispatcher
     return LawKernels(**{name: found.get(name, _not_on_path) for name in LawKernels._fields})
 
 
