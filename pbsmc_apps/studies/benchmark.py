@@ -364,8 +364,8 @@ def report(timings: list[StepTiming]) -> str:
     lines.append("pinocchio = crba + computeCoriolisMatrix + computeGeneralizedGravity (bare calls)")
     lines.append("median and p99.9: single calls timed one by one (time.perf_counter_ns)")
     lines.append(
-        f"guard on: the default input guard (raise); guard off: input_guard='off'; limits on: torque_limit = the "
-        f"URDF effort limits, torque_rate_limit = {TORQUE_RATE_LIMIT:g} N m/s"
+        f"guard on: the default input guard (raise); guard off: Limits(guard='off'); limits on: Limits(torque=the "
+        f"URDF effort limits, rate={TORQUE_RATE_LIMIT:g} N m/s)"
     )
     return "\n".join(lines)
 
