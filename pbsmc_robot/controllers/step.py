@@ -11,9 +11,12 @@ Quantities a controller does not have are ``None``.
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from pbsmc_robot.model import RobotModel
 
 
 def read_only(x: np.ndarray) -> np.ndarray:
@@ -181,7 +184,7 @@ class ControlStep:
 
 @runtime_checkable
 class Controller(Protocol):
-    """What :func:`~.simulator.simulate` drives: anything with ``compute(q, p, t)`` and a ``period``.
+    """What :func:`~.simulator.simulate` drives: anything with ``compute(q, p, t)``, a ``period`` and a ``robot``.
 
     The library's controllers and baselines are :class:`ObservedController` s as well; the
     simulator records their steps through ``last_step``. A plain controller is simulated
@@ -191,6 +194,11 @@ class Controller(Protocol):
     @property
     def period(self) -> float:
         """Control period h, s: the simulator calls :meth:`compute` every h and holds its torque."""
+        ...
+
+    @property
+    def robot(self) -> RobotModel:
+        """The controller's model of the arm: the simulator's default plant and the arm of its records."""
         ...
 
     def compute(self, q: np.ndarray, p: np.ndarray, t: float) -> np.ndarray:

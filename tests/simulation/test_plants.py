@@ -257,7 +257,7 @@ def test_simulate_takes_objects_only(planar: pr.RobotModel) -> None:
             return np.zeros(2)
 
     with pytest.raises(ParameterError, match="'robot' attribute"):
-        simulate(NoArm(), 0.01)
+        simulate(NoArm(), 0.01)  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="unknown run options"):
         plant_and_measurement(planar, noise=0.1)
     with pytest.raises(ParameterError, match="torque_limit must be positive"):
