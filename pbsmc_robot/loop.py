@@ -130,14 +130,7 @@ class ControlLoop:
     ) -> None:
         faults = _record("faults", FaultPolicy() if faults is None else faults, FaultPolicy)
         measurement = _record("measurement", LoopMeasurement() if measurement is None else measurement, LoopMeasurement)
-        compute = getattr(controller, "compute_from_velocity", None)
-        if not callable(compute):
-            raise ParameterError(
-                f"controller must have a method compute_from_velocity(q, v, t), got {type(controller).__name__}"
-            )
-        robot = getattr(controller, "robot", None)
-        if not isinstance(robot, RobotModel):
-            raise ParameterError(f"controller.robot must be a RobotModel, got {type(robot).__name__}")
+        robot = _controller_arm(controller)
         self.period = _seconds("the controller's period", getattr(controller, "period", None))
         """The loop's period, s: the controller's."""
         for name, func in (
@@ -148,12 +141,29 @@ class ControlLoop:
         ):
             if not callable(func):
                 raise ParameterError(f"{name} must be callable, got {type(func).__name__}")
-
         self.controller = controller
         self.read_state = read_state
         self.write_torque = write_torque
         self.clock = clock
         self.sleep = sleep
+        self._set_fault_policy(faults)
+        if not isinstance(warm_up, bool):
+            raise ParameterError(f"warm_up must be True or False, got {warm_up!r}")
+        self.warm_up = warm_up
+        self.robot: RobotModel = robot
+        self._set_measurement(measurement)
+        self._model = robot.model
+        self._data = robot.model.createData()  # the loop's own: never the robot's shared data
+        self._nq, self._nv = robot.nq, robot.nv
+        self._q_safe = np.zeros(robot.nq)
+        self._have_q = False
+        self._stop_requested = False
+        self._running = False
+        self.last_report: LoopReport | None = None
+        """The report of the last run, also set when ``run`` re-raises."""
+
+    def _set_fault_policy(self, faults: FaultPolicy) -> None:
+        """The loop's answers to faults (:class:`~pbsmc_robot.loop_records.FaultPolicy`), checked on the period."""
         self.safe_torque = _choice("safe_torque", faults.safe_torque, SafeTorque)
         self.stale_policy = _choice("stale_policy", faults.stale_policy, StalePolicy)
         default_stale = max(1, round(STALE_WINDOW / self.period))
@@ -167,12 +177,12 @@ class ControlLoop:
             raise ParameterError(
                 f"watchdog_timeout must exceed the period ({self.period:g} s), got {self.watchdog_timeout:g} s"
             )
-        if not isinstance(warm_up, bool):
-            raise ParameterError(f"warm_up must be True or False, got {warm_up!r}")
-        self.warm_up = warm_up
         late = faults.late_tolerance
         self.late_tolerance = LATE_FRACTION * self.period if late is None else _seconds("late_tolerance", late, 0.0)
-        self.robot: RobotModel = robot
+
+    def _set_measurement(self, measurement: LoopMeasurement) -> None:
+        """The observer, the delay and the latency rule (:class:`~pbsmc_robot.loop_records.LoopMeasurement`)."""
+        robot, controller = self.robot, self.controller
         self.observer: Observer | None = as_observer(measurement.observer)
         """The observer's description (None: none)."""
         self.delay_periods = _count("delay_periods", measurement.delay_periods)
@@ -186,15 +196,6 @@ class ControlLoop:
                     f"got {type(controller).__name__}"
                 )
             self._estimator = self.observer.start(robot, self.period, self.delay_periods)
-        self._model = robot.model
-        self._data = robot.model.createData()  # the loop's own: never the robot's shared data
-        self._nq, self._nv = robot.nq, robot.nv
-        self._q_safe = np.zeros(robot.nq)
-        self._have_q = False
-        self._stop_requested = False
-        self._running = False
-        self.last_report: LoopReport | None = None
-        """The report of the last run, also set when ``run`` re-raises."""
 
     # ---------------------------------------------------------------- public
     @property
@@ -531,6 +532,19 @@ def _seconds(name: str, value: Any, minimum: float | None = None) -> float:
         bound = "positive" if minimum is None else f">= {minimum:g}"
         raise ParameterError(f"{name} must be a {bound}, finite number of seconds, got {value!r}")
     return number
+
+
+def _controller_arm(controller: Any) -> RobotModel:
+    """The arm of a controller the loop can drive (``compute_from_velocity`` and a ``robot``), or ParameterError."""
+    compute = getattr(controller, "compute_from_velocity", None)
+    if not callable(compute):
+        raise ParameterError(
+            f"controller must have a method compute_from_velocity(q, v, t), got {type(controller).__name__}"
+        )
+    robot = getattr(controller, "robot", None)
+    if not isinstance(robot, RobotModel):
+        raise ParameterError(f"controller.robot must be a RobotModel, got {type(robot).__name__}")
+    return robot
 
 
 def _record(name: str, value: Any, kind: type) -> Any:
