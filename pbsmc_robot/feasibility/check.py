@@ -329,10 +329,11 @@ def _result(
     worst_u: np.ndarray,
     method: str,
     start: float,
+    budget: CheckBudget | None = None,
 ) -> FeasibilityResult:
     """The :class:`FeasibilityResult` at the worst point ``worst_u`` ``(dim,)`` of the unit cube (arrays read-only).
 
-    ``start`` is the ``time.perf_counter()`` of the check (for its wall time).
+    ``start`` is the ``time.perf_counter()`` of the check (for its wall time); ``budget`` what it spent.
     """
     robot, region, surface, factor = problem.robot, problem.region, problem.surface, problem.factor
     dq, q_err, eta_err = problem.decode(worst_u)
@@ -357,6 +358,7 @@ def _result(
         region=region,
         surface=surface,
         robot=robot,
+        budget=budget,
     )
 
 
@@ -411,4 +413,4 @@ def check_surface(
     certificate, margin, worst_u, method = _certify(  # 3. certificate
         problem, sampled, certify, deadline, budget.certificate_rtol, budget.max_boxes
     )
-    return _result(problem, sampled, certificate, margin, worst_u, method, start)
+    return _result(problem, sampled, certificate, margin, worst_u, method, start, budget)

@@ -10,6 +10,7 @@ import numpy as np
 
 from pbsmc_robot._json import finite_or_none
 from pbsmc_robot.exceptions import ParameterError
+from pbsmc_robot.feasibility.budget import CheckBudget
 from pbsmc_robot.feasibility.certificate import Certificate, CertificateStatus, SkipReason, StopReason
 from pbsmc_robot.feasibility.region import JointRegion
 from pbsmc_robot.model import RobotModel
@@ -42,6 +43,8 @@ class FeasibilityResult:
         region: The region checked (joint box, joints not sampled and why).
         surface: The surface checked.
         robot: The arm.
+        budget: The budget the check ran with (:class:`~pbsmc_robot.feasibility.budget.CheckBudget`:
+            samples, local minimisations, seed, certificate boxes and tolerance, time limit).
     """
 
     feasible: bool
@@ -60,6 +63,7 @@ class FeasibilityResult:
     region: JointRegion = field(repr=False)
     surface: SlidingSurface = field(repr=False)
     robot: RobotModel = field(repr=False)
+    budget: CheckBudget | None = field(default=None, repr=False)
 
     @property
     def status(self) -> CertificateStatus:

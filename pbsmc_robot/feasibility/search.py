@@ -141,6 +141,7 @@ class _SearchOptions:
     Attributes:
         deadline: ``time.perf_counter()`` value at which the search stops, from ``time_budget``
             (None without one: nothing then reads the clock to decide).
+        budget: The :class:`~pbsmc_robot.feasibility.budget.SearchBudget` the counts come from.
         The others: as :func:`search_gains` documents them.
     """
 
@@ -156,6 +157,7 @@ class _SearchOptions:
     exchange_rounds: int
     time_budget: float | None
     deadline: float | None
+    budget: SearchBudget
 
     @classmethod
     def checked(
@@ -185,6 +187,7 @@ class _SearchOptions:
             step_ratio=goal.step_ratio, required_margin=goal.required_margin, n_samples=budget.n_samples,
             n_check=budget.n_check, seed=budget.seed, exchange_rounds=budget.exchange_rounds,
             time_budget=time_budget, deadline=None if time_budget is None else start + float(time_budget),
+            budget=budget,
         )  # fmt: skip
 
 
@@ -369,6 +372,7 @@ def _backed_result(
         time_s=time.perf_counter() - start,
         modes=modes,
         stopped_by_time_limit=timed_out,
+        budget=opts.budget,
     )
 
 

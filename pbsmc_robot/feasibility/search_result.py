@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from pbsmc_robot._json import finite_or_none
+from pbsmc_robot.feasibility.budget import SearchBudget
 from pbsmc_robot.feasibility.gains_text import format_gains
 from pbsmc_robot.feasibility.modes import SurfaceModes
 from pbsmc_robot.feasibility.result import FeasibilityResult
@@ -71,6 +72,9 @@ class GainSearchResult:
             slowest and fastest, time constants, the joint each mostly moves, whether one is slow.
         stopped_by_time_limit: The optional time limit stopped part of the search (the result
             then depends on the machine's speed).
+        budget: The budget the search ran with (:class:`~pbsmc_robot.feasibility.budget.SearchBudget`:
+            its samples, the backing check's, the exchange rounds, the seed, the time limit); the
+            backing check's own is :attr:`FeasibilityResult.budget` of :attr:`feasibility`.
     """
 
     K: np.ndarray
@@ -92,6 +96,7 @@ class GainSearchResult:
     time_s: float
     modes: SurfaceModes | None = None
     stopped_by_time_limit: bool = False
+    budget: SearchBudget | None = None
 
     @property
     def feasible(self) -> bool:

@@ -16,8 +16,9 @@ def test_the_sample_budgets_reach_the_search() -> None:
     robot = load_arm("planar")
     _, box = default_joint_trajectory(robot)
     small = default_gains(robot, box, n_samples=256, n_check=1024, exchange_rounds=0)
-    assert "over 256 Sobol states" in small.method and "0 exchange round(s)" in small.method
-    assert "1024 scrambled Sobol states" in small.feasibility.method  # the backing check's budget
+    assert small.budget is not None and (small.budget.n_samples, small.budget.exchange_rounds) == (256, 0)
+    check = small.feasibility.budget  # the backing check's budget
+    assert check is not None and check.n_samples == small.budget.n_check == 1024 and check.seed == small.budget.seed + 1
     assert small.feasible and not small.stopped_by_time_limit
 
 
