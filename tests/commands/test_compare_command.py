@@ -27,8 +27,9 @@ def test_without_mujoco_the_mujoco_scenario_is_skipped_not_failed(
     controllers = len(campaign.controller_specs())
     notices = [line for line in err.splitlines() if "mujoco rk4" in line and "skipping" in line]
     assert len(notices) == 1, err
-    assert 'pip install ".[mujoco]"' in notices[0]  # the advice, for the user
-    assert f"campaign: {controllers} runs (exact; mujoco rk4 skipped) ..." in err.splitlines()
+    written = json.loads((tmp_path / "records.json").read_text())["campaign"]  # the advice, for the user: recorded
+    assert {row["message"] for row in written if row["status"] == "skipped"} == {ENGINE.unavailable()}
+    assert [row["scenario"] for row in written if row["status"] == "ok"] == ["exact"] * controllers  # what ran
     rows = json.loads((tmp_path / "records.json").read_text())["campaign"]
     status = {(row["controller"], row["scenario"]): row["status"] for row in rows}
     assert sorted(set(status.values())) == ["ok", "skipped"]
