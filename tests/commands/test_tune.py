@@ -468,8 +468,7 @@ def test_cli_draws_dry_friction_armature_and_damping_and_records_them(
         assert np.all((fc >= 0.5 * np.array(table.coulomb)) & (fc <= np.array(table.coulomb)))
         assert all(0.0 <= a <= 0.1 for a in sample["armature"]) and all(0.2 <= d <= 0.4 for d in sample["damping"])
         assert len(sample["links"]) == 2 and all(len(p) == 10 for p in sample["links"])
-    report = (out / "report.md").read_text()
-    assert "| Coulomb scale per joint |" in report and "## Validation" in report
+    assert doc["report"]["sections"] == ["Outcome", "Validation", "Candidates", "Samples"]  # report.md's outline
 
 
 @pytest.mark.parametrize(

@@ -221,7 +221,8 @@ def test_tune_of_two_families_on_the_planar_arm(tmp_path: Path, capsys: pytest.C
     assert all(max(r["peak_torque_rate"]) <= 1000.0 for r in doc["results"] if r["status"] == "ok")
     assert printed and len(doc["samples"]) == 2 and doc["winner"] in doc["families"]  # 2 plants, one winner
     assert (out / "fronts.png").stat().st_size > 0
-    assert "## Families" in (out / "report.md").read_text()
+    assert doc["report"]["sections"][:3] == ["Outcome", "Validation", "Families"]  # report.md's outline
+    assert doc["report"]["figures"] == ["pareto.png", "fronts.png"]
 
 
 def test_tune_without_family_keeps_one_family_and_no_fronts(tmp_path: Path) -> None:

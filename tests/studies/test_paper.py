@@ -349,8 +349,7 @@ def test_reproduce_paper_writes_figures_metrics_and_report(short_reproduction) -
     report = (out / "report.md").read_text()
     for v in written:
         assert v["claim"] in report and v["evidence"] in report and f"Verdict: **{v['status']}**." in report
-    for name in FIGURE_FILES.values():
-        assert f"]({name})" in report
+    assert payload["report"]["figures"] == list(FIGURE_FILES.values())  # the report shows every figure
 
 
 def _total_variation_per_second(t: np.ndarray, tau: np.ndarray) -> float:
@@ -408,7 +407,11 @@ def test_command_writes_into_the_default_folder(tmp_path: Path, monkeypatch: pyt
     payload = json.loads((out / "metrics.json").read_text())
     assert {r["discretization"] for r in payload["runs"]} == {"explicit"}
     assert [v["key"] for v in payload["verdicts"]] == PAPER_KEYS
-    assert "implicit law side by side" not in (out / "report.md").read_text()
+    assert payload["report"] == {  # no implicit section, no implicit figure
+        "sections": ["Setup", "The paper's claims against the simulation",
+                     "Dependence on the control rate (erratum 3 of docs/math.md)", "Figures"],
+        "figures": [name for key, name in FIGURE_FILES.items() if key != "implicit"],
+    }  # fmt: skip
     printed = capsys.readouterr().out
     assert str((out / "report.md").relative_to(tmp_path)) in printed  # where the report went (the default folder)
     assert all(v["claim"] in printed for v in payload["verdicts"])  # every claim with its status
@@ -524,11 +527,13 @@ def test_time_within_is_the_start_of_the_final_run_inside() -> None:
 def test_report_says_what_the_implicit_law_changes_and_does_not_test(short_reproduction) -> None:
     out = short_reproduction.out_dir
     report = (out / "report.md").read_text()
-    assert "## The implicit law side by side" in report
+    payload = json.loads((out / "metrics.json").read_text())  # the report's outline, the runs it quotes
+    assert payload["report"]["sections"][1:3] == ["The paper's claims against the simulation", "The implicit law side by side"]
     assert "docs/math.md, 'Sampled-time implementation: the implicit reaching step'" in report
     assert "the reaching phase is not faster" in report and "not tested here" in report
-    assert "1/h' (500 1/s at 500 Hz, 1000 1/s at 1 kHz)" in report
-    assert f"]({FIGURE_FILES['implicit']})" in report
+    gains = {r["control_rate"]: 1.0 / r["horizon"] for r in payload["runs"] if r["discretization"] == "implicit"}
+    assert gains == pytest.approx({500.0: 500.0, 1000.0: 1000.0})  # the noise gain 1/h' the report quotes: h' = h
+    assert FIGURE_FILES["implicit"] in payload["report"]["figures"]
     for exp, imp in vd.implicit_pairs(short_reproduction.records):
         assert f"{exp.chattering_index_total:.4g} / {imp.chattering_index_total:.4g}" in report
     internal_note = "DESIGN" + ".md"  # the team's internal note, which users never have: never cited

@@ -34,6 +34,7 @@ from pbsmc_apps.studies.law_tuning.family_report import (
 )
 from pbsmc_apps.studies.law_tuning.select import CandidateSummary, pareto_front
 from pbsmc_apps.studies.law_tuning.study import TuningResult
+from pbsmc_apps.studies.report_outline import report_outline
 from pbsmc_robot._json import jsonable
 
 FORMAT = "pbsmc-tune/1"
@@ -176,6 +177,9 @@ def tuning_document(result: TuningResult, context: dict[str, Any], robot_flags: 
         context: JSON-ready facts of the caller (e.g. ``robot``, ``gain_search``), stored as they are.
         robot_flags: The arm's command-line options (for the ``pbsmc simulate`` line).
         amplitude: The trajectory's amplitude, rad.
+
+    ``report`` is the outline of ``report.md``
+    (:func:`~pbsmc_apps.studies.report_outline.report_outline`: its sections and figures).
     """
     setup = result.setup
     sel = result.selection
@@ -229,6 +233,8 @@ def tuning_document(result: TuningResult, context: dict[str, Any], robot_flags: 
         "pareto_front": pareto_front(result.summaries),
         "candidates": [s.as_dict(setup.control_period) for s in result.summaries],
         "results": [r.as_dict() for r in result.results],
+        # report.md's outline (its title, the one line that depends on the arm's label, is no section)
+        "report": report_outline(report_markdown(result, "", robot_flags, amplitude)),
     }
 
 

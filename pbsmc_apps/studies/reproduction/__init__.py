@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from pbsmc_apps.studies.report_outline import report_outline
 from pbsmc_apps.studies.reproduction.report import FIGURE_FILES, render_report, verdict_record
 from pbsmc_apps.studies.reproduction.section6 import (
     DEFAULT_RATES,
@@ -142,17 +143,19 @@ def reproduce_paper(
     )
     say("writing metrics.json and report.md ...")
     metrics_path = out / "metrics.json"
+    report_text = render_report(records, verdict_list, setup)
     payload = {
         "paper": "Sakata, Fujimoto, Maruta, Passivity-based sliding mode control for mechanical "
         "port-Hamiltonian systems, Section 6",
         "setup": setup,
         "runs": list(records),
         "verdicts": [verdict_record(v) for v in verdict_list],
+        "report": report_outline(report_text),
     }
     metrics_path.write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
     files["metrics"] = metrics_path
     report_path = out / "report.md"
-    report_path.write_text(render_report(records, verdict_list, setup))
+    report_path.write_text(report_text)
     files["report"] = report_path
     return Reproduction(out, runs, records, verdict_list, files)
 
