@@ -280,7 +280,7 @@ def test_cli_refuses_when_no_candidate_meets_the_limits(tmp_path: Path, capsys: 
     # one line per phase as it starts, flushed; no progress lines with --no-progress
     assert err[0].startswith("searching the surface gains K_0")
     assert any(": 2 candidates x 2 plants = 4 runs of 1.5 s" in line for line in err)
-    assert f"writing the outputs into {out}" in err and not any(" runs done" in line for line in err)
+    assert (out / "tuning.json").is_file() and not any(" runs done" in line for line in err)  # written; no progress
     doc = json.loads((out / "tuning.json").read_text())
     # The law ran without a torque-rate limit of its own: 1 N m/s was only checked.
     assert doc["settings"]["law_rate_limit"] is False and doc["settings"]["law_torque_rate_limit"] is None

@@ -528,7 +528,8 @@ def test_report_says_what_the_implicit_law_changes_and_does_not_test(short_repro
     out = short_reproduction.out_dir
     report = (out / "report.md").read_text()
     payload = json.loads((out / "metrics.json").read_text())  # the report's outline, the runs it quotes
-    assert payload["report"]["sections"][1:3] == ["The paper's claims against the simulation", "The implicit law side by side"]
+    sections = payload["report"]["sections"]
+    assert sections[1:3] == ["The paper's claims against the simulation", "The implicit law side by side"]
     assert "docs/math.md, 'Sampled-time implementation: the implicit reaching step'" in report
     assert "the reaching phase is not faster" in report and "not tested here" in report
     gains = {r["control_rate"]: 1.0 / r["horizon"] for r in payload["runs"] if r["discretization"] == "implicit"}
