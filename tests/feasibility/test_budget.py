@@ -29,6 +29,10 @@ def test_the_check_budget_is_what_the_check_spends() -> None:
     assert not np.array_equal(first.worst_q, other.worst_q)
     rounded = check_surface(robot, surface, certify=False, budget=CheckBudget(n_samples=300, n_refine=0))
     assert rounded.n_evaluated == first.n_evaluated  # rounded up to a power of two
+    # each result carries the budget it ran with, as given (300, not the 512 it rounded to)
+    assert first.budget == CheckBudget(n_samples=512, n_refine=0, seed=1)
+    assert other.budget == CheckBudget(n_samples=512, n_refine=0, seed=2)
+    assert rounded.budget == CheckBudget(n_samples=300, n_refine=0)
 
 
 @pytest.mark.parametrize(
