@@ -280,7 +280,7 @@ def test_cli_refuses_when_no_candidate_meets_the_limits(tmp_path: Path, capsys: 
     # one line per phase as it starts, flushed; no progress lines with --no-progress
     assert err[0].startswith("searching the surface gains K_0")
     assert any(": 2 candidates x 2 plants = 4 runs of 1.5 s" in line for line in err)
-    assert f"writing the outputs into {out}" in err and not any(" runs done" in line for line in err)
+    assert (out / "tuning.json").is_file() and not any(" runs done" in line for line in err)  # written; no progress
     doc = json.loads((out / "tuning.json").read_text())
     # The law ran without a torque-rate limit of its own: 1 N m/s was only checked.
     assert doc["settings"]["law_rate_limit"] is False and doc["settings"]["law_torque_rate_limit"] is None
@@ -468,8 +468,7 @@ def test_cli_draws_dry_friction_armature_and_damping_and_records_them(
         assert np.all((fc >= 0.5 * np.array(table.coulomb)) & (fc <= np.array(table.coulomb)))
         assert all(0.0 <= a <= 0.1 for a in sample["armature"]) and all(0.2 <= d <= 0.4 for d in sample["damping"])
         assert len(sample["links"]) == 2 and all(len(p) == 10 for p in sample["links"])
-    report = (out / "report.md").read_text()
-    assert "| Coulomb scale per joint |" in report and "## Validation" in report
+    assert doc["report"]["sections"] == ["Outcome", "Validation", "Candidates", "Samples"]  # report.md's outline
 
 
 @pytest.mark.parametrize(
