@@ -78,6 +78,7 @@ from pbsmc_robot._arrays import as_vector
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.observers.estimator import Observer
+from pbsmc_robot.observers.runner_base import SampledRunner
 from pbsmc_robot.observers.state import SAME_INTERVAL, _bandwidth, _period
 from pbsmc_robot.state_vector import StateSnapshot, check_size
 
@@ -180,7 +181,7 @@ class KinematicObserver(Observer):
 _State = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-class KinematicObserverRunner:
+class KinematicObserverRunner(SampledRunner):
     """The running kinematic estimator: :meth:`observe` (then :meth:`command`, ignored) every period.
 
     Attributes:
@@ -191,6 +192,8 @@ class KinematicObserverRunner:
         gains: ``(l_1, l_2, l_3)`` of the period (:func:`kinematic_gains`).
     """
 
+    _noun = "estimator"
+
     def __init__(
         self,
         robot: RobotModel,
@@ -199,27 +202,9 @@ class KinematicObserverRunner:
         delay_periods: int = 0,
         order: int = DEFAULT_KINEMATIC_ORDER,
     ) -> None:
-        if not isinstance(robot, RobotModel):
-            raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
-        if isinstance(delay_periods, bool) or not isinstance(delay_periods, numbers.Integral) or delay_periods < 0:
-            raise ParameterError(f"delay_periods must be a whole number of periods >= 0, got {delay_periods!r}")
+        super().__init__(robot, period, bandwidth, delay_periods)
         self.gains: tuple[float, float, float] = kinematic_gains(bandwidth, period, order)
         self.order: int = int(order)
-        self.robot: RobotModel = robot
-        self.period: float = float(period)
-        self.bandwidth: float = float(bandwidth)
-        self.delay_periods: int = int(delay_periods)
-        self._model: pin.Model = robot.model
-        self._data: pin.Data = robot.model.createData()
-        self._nq: int = robot.nq
-        self._nv: int = robot.nv
-        self._base: _State | None = None  # the estimate at the last corrected sample's time
-        self._now: _State | None = None
-        self._calls: int = 0
-        self._base_index: int = 0
-        self._timed: bool | None = None
-        self._t_last: float = math.nan
-        self._base_time: float = math.nan
 
     # ---------------------------------------------------------------- state
     def reset(self, q0: np.ndarray, v0: np.ndarray | None = None, *, p0: np.ndarray | None = None) -> None:
@@ -239,25 +224,7 @@ class KinematicObserverRunner:
             v = np.linalg.solve(self._inertia(q), as_vector(p0, "p0", self._nv))
         else:
             v = np.zeros(self._nv) if v0 is None else as_vector(v0, "v0", self._nv).copy()
-        self._base = self._now = (q, v, np.zeros(self._nv))
-        self._calls = self._base_index = 0
-        self._timed = None
-        self._t_last = self._base_time = math.nan
-
-    @property
-    def started(self) -> bool:
-        """Whether :meth:`reset` has given the estimator a state."""
-        return self._base is not None
-
-    def _state(self) -> _State:
-        if self._now is None:
-            raise ParameterError("the estimator has no state yet: call reset(q0, v0) first")
-        return self._now
-
-    @property
-    def q_hat(self) -> np.ndarray:
-        """The estimated configuration now, ``(nq,)`` (a copy)."""
-        return self._state()[0].copy()
+        self._start_run((q, v, np.zeros(self._nv)))
 
     @property
     def v_hat(self) -> np.ndarray:
@@ -287,8 +254,8 @@ class KinematicObserverRunner:
         Raises:
             ParameterError: No :meth:`reset` yet.
         """
-        if self._base is None:
-            raise ParameterError("the estimator has no state yet: call reset(q0, v0) first")
+        self._require_start()
+        assert self._base is not None
         q, v, _ = self._base
         return q.copy(), self._inertia(q) @ v
 
@@ -305,14 +272,10 @@ class KinematicObserverRunner:
             ParameterError: No :meth:`reset` yet, a ``t`` that is not finite or is before the
                 previous one, or the two forms mixed in one run.
         """
-        if self._base is None:
-            raise ParameterError("the estimator has no state yet: call reset(q0, v0) first")
+        self._require_start()
+        assert self._base is not None  # narrowed for the type checker
         y = as_vector(q_meas, "q_meas", self._nq)
-        timed = t is not None
-        if self._timed is None:
-            self._timed = timed
-        elif self._timed != timed:
-            raise ParameterError("observe(q, t) and observe(q) are mixed in one run: give t always or never")
+        self._call_form(t)
         if t is not None:
             self._observe_at(y, t)
         else:
@@ -351,16 +314,12 @@ class KinematicObserverRunner:
 
     def _observe_at(self, y: np.ndarray, t_given: float) -> None:
         """:meth:`observe` at the timestamp ``t`` (module docstring, "Real timestamps")."""
-        if isinstance(t_given, bool) or not isinstance(t_given, numbers.Real) or not math.isfinite(t_given):
-            raise ParameterError(f"t must be a finite number of seconds, got {t_given!r}")
-        t = float(t_given)
+        t = self._timestamp(t_given)
         h = self.period
         if math.isnan(self._t_last):  # the first call of the run: the reset state is at t
             self._base_time = t
-        elif t < self._t_last:
-            raise ParameterError(
-                f"time went back: observe at t = {t!r} s after t = {self._t_last!r} s (timestamps must not decrease)"
-            )
+        else:
+            self._check_forward(t)
         assert self._base is not None
         sample = t - self.delay_periods * h
         interval = sample - self._base_time
@@ -408,8 +367,7 @@ class KinematicObserverRunner:
         Raises:
             ParameterError: The estimator runs on timestamps (``observe(q, t)``), which this does not cover.
         """
-        if self._timed:
-            raise ParameterError("snapshot() covers the fixed-period estimator (observe(q) without t)")
+        self._require_fixed_period()
         nq, nv = self._nq, self._nv
         empty = (np.full(nq, np.nan), np.full(nv, np.nan), np.full(nv, np.nan))
         base = empty if self._base is None else self._base

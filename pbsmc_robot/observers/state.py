@@ -73,6 +73,7 @@ from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.model import RobotModel
 from pbsmc_robot.observers.balance import momentum_balance
 from pbsmc_robot.observers.estimator import Observer
+from pbsmc_robot.observers.runner_base import SampledRunner
 from pbsmc_robot.state_vector import StateSnapshot, check_size
 
 MAX_BANDWIDTH_PERIOD = 0.5
@@ -178,7 +179,7 @@ class StateObserver(Observer):
         return observer_gains(self.bandwidth, period)
 
 
-class StateObserverRunner:
+class StateObserverRunner(SampledRunner):
     """The running observer (:class:`StateObserver.start`): :meth:`observe` then :meth:`command`, every period.
 
     Attributes:
@@ -190,29 +191,10 @@ class StateObserverRunner:
     """
 
     def __init__(self, robot: RobotModel, period: float, bandwidth: float, delay_periods: int = 0) -> None:
-        if not isinstance(robot, RobotModel):
-            raise ParameterError(f"robot must be a RobotModel, got {type(robot).__name__}")
-        if isinstance(delay_periods, bool) or not isinstance(delay_periods, numbers.Integral) or delay_periods < 0:
-            raise ParameterError(f"delay_periods must be a whole number of periods >= 0, got {delay_periods!r}")
+        super().__init__(robot, period, bandwidth, delay_periods)
         self.gains: tuple[float, float, float] = observer_gains(bandwidth, period)
-        self.robot: RobotModel = robot
-        self.period: float = float(period)
-        self.bandwidth: float = float(bandwidth)
-        self.delay_periods: int = int(delay_periods)
-        self._model: pin.Model = robot.model
-        self._data: pin.Data = robot.model.createData()
         self._damping: np.ndarray = np.array(robot.damping, dtype=float)
-        self._nq: int = robot.nq
-        self._nv: int = robot.nv
         self._torques: deque[np.ndarray] = deque()
-        self._base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._base_index: int = 0
-        self._calls: int = 0
-        self._now: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        # the timed path (observe with t): None until the first observe of a run decides
-        self._timed: bool | None = None
-        self._t_last: float = math.nan
-        self._base_time: float = math.nan
         self._segments: deque[tuple[float, np.ndarray]] = deque()  # (start time, torque held from it)
         self._due: bool = False  # a command is due for the last timed observe
 
@@ -235,25 +217,10 @@ class StateObserverRunner:
         else:
             v = np.zeros(self._nv) if v0 is None else as_vector(v0, "v0", self._nv)
             p = self._inertia(q) @ v
-        self._base = (q, p, np.zeros(self._nv))
-        self._now = self._base
-        self._base_index = 0
-        self._calls = 0
+        self._start_run((q, p, np.zeros(self._nv)))
         self._torques.clear()
-        self._timed = None
-        self._t_last = self._base_time = math.nan
         self._segments.clear()
         self._due = False
-
-    @property
-    def started(self) -> bool:
-        """Whether :meth:`reset` has given the observer a state."""
-        return self._base is not None
-
-    @property
-    def q_hat(self) -> np.ndarray:
-        """The estimated configuration now, ``(nq,)`` (a copy)."""
-        return self._state()[0].copy()
 
     @property
     def p_hat(self) -> np.ndarray:
@@ -276,8 +243,8 @@ class StateObserverRunner:
         corrected with its reading (before any correction: the state of :meth:`reset`). Without a
         delay it is the present estimate (``q_hat``, ``p_hat``).
         """
-        if self._base is None:
-            raise ParameterError("the observer has no state yet: call reset(q0, v0) first")
+        self._require_start()
+        assert self._base is not None
         return self._base[0].copy(), self._base[1].copy()
 
     @property
@@ -285,11 +252,6 @@ class StateObserverRunner:
         """The estimated velocity now, ``M(q_hat)^-1 p_hat`` ``(nv,)`` rad/s."""
         q, p, _ = self._state()
         return np.linalg.solve(self._inertia(q), p)
-
-    def _state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if self._now is None:
-            raise ParameterError("the observer has no state yet: call reset(q0, v0) first")
-        return self._now
 
     # ---------------------------------------------------------------- one period
     def observe(self, q_meas: np.ndarray, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -308,14 +270,10 @@ class StateObserverRunner:
                 (:meth:`command` after every :meth:`observe`), a ``t`` that is not finite or is
                 before the previous one (time going back), or the two forms mixed in one run.
         """
-        if self._base is None:
-            raise ParameterError("the observer has no state yet: call reset(q0, v0) first")
+        self._require_start()
+        assert self._base is not None  # narrowed for the type checker
         y = as_vector(q_meas, "q_meas", self._nq)
-        timed = t is not None
-        if self._timed is None:
-            self._timed = timed
-        elif self._timed != timed:
-            raise ParameterError("observe(q, t) and observe(q) are mixed in one run: give t always or never")
+        self._call_form(t)
         if t is not None:
             return self._observe_at(y, t)
         n = self._calls
@@ -375,19 +333,13 @@ class StateObserverRunner:
     # ---------------------------------------------------------------- real timestamps
     def _observe_at(self, y: np.ndarray, t_given: float) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`observe` at the timestamp ``t`` (module docstring, "Real timestamps")."""
-        if isinstance(t_given, bool) or not isinstance(t_given, numbers.Real) or not math.isfinite(t_given):
-            raise ParameterError(f"t must be a finite number of seconds, got {t_given!r}")
-        t = float(t_given)
+        t = self._timestamp(t_given)
         if math.isnan(self._t_last):  # the first call of the run: the reset state is at t
             self._base_time = t
         else:
             if self._due:
                 raise ParameterError("call command(tau) with the torque commanded after every observe(q)")
-            if t < self._t_last:
-                raise ParameterError(
-                    f"time went back: observe at t = {t!r} s after t = {self._t_last!r} s "
-                    "(timestamps must not decrease)"
-                )
+            self._check_forward(t)
         segments = self._segments
         for i, (start, tau) in enumerate(segments):  # a stale cycle's torque cannot start after this sample
             if start > t:
@@ -493,8 +445,7 @@ class StateObserverRunner:
         Raises:
             ParameterError: The observer runs on timestamps (``observe(q, t)``), which this does not cover.
         """
-        if self._timed:
-            raise ParameterError("snapshot() covers the fixed-period observer (observe(q) without t)")
+        self._require_fixed_period()
         nq, nv, rows = self._nq, self._nv, self.delay_periods + 1
         empty = (np.full(nq, np.nan), np.full(nv, np.nan), np.full(nv, np.nan))
         base = empty if self._base is None else self._base
