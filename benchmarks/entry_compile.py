@@ -18,12 +18,10 @@ import sys
 import time
 import warnings
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
 ENTRY_NAMES = (
     "linear_step",
     "general_momentum",
@@ -37,26 +35,22 @@ ENTRY_NAMES = (
 
 def main() -> None:
     """Time the first computes, then count the signatures (JSON on stdout)."""
-    sys.path[:0] = [str(REPO / "tests")]
-    from conftest import load_arm  # tests/conftest.py
     from numba.core.dispatcher import Dispatcher
+    from panda_setup import panda_parts
 
     import pbsmc_robot as pr
 
     warnings.simplefilter("ignore")
-    robot = load_arm("panda")
+    robot, traj, surface, potential, off = panda_parts()
     n = robot.nv
-    traj = pr.SinusoidTrajectory(robot.neutral(), 0.3 * np.ones(n), np.linspace(0.7, 1.3, n), 0.2, robot=robot)
-    surface = pr.LinearSurface(np.diag(np.linspace(2.0, 4.0, n)))
-    potential = pr.NormPotential(2.0, 1.3, 2.0)
     makers: dict[str, Callable[[], Any]] = {
         "pbsmc_explicit": lambda: pr.PBSMCController(
-            robot, traj, surface, potential, discretization=pr.ExplicitStep(1e-3), input_guard="off"
+            robot, traj, surface, potential, discretization=pr.ExplicitStep(1e-3), **off
         ),
         "pbsmc_implicit": lambda: pr.PBSMCController(
-            robot, traj, surface, potential, discretization=pr.ImplicitStep(1e-3), input_guard="off"
+            robot, traj, surface, potential, discretization=pr.ImplicitStep(1e-3), **off
         ),
-        "kpes": lambda: pr.KPESController(robot, traj, surface, potential, 1.0, input_guard="off"),
+        "kpes": lambda: pr.KPESController(robot, traj, surface, potential, 1.0, **off),
     }
     q = robot.neutral() + 0.05
     p = robot.momentum_from_velocity(q, 0.1 * np.ones(n))

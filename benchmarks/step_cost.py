@@ -14,16 +14,13 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 import warnings
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
 BATCH, REPEAT = 2000, 60
 
 
@@ -40,29 +37,25 @@ def _best(call: Callable[[int], Any]) -> float:
 
 def main() -> None:
     """Time each controller's ``compute`` and its linear entry; print JSON."""
-    sys.path[:0] = [str(REPO / "tests")]
-    from conftest import load_arm  # tests/conftest.py
+    from panda_setup import panda_parts
 
     import pbsmc_robot as pr
     from pbsmc_robot import law
 
     warnings.simplefilter("ignore")
-    robot = load_arm("panda")
+    robot, traj, surface, potential, off = panda_parts()
     n = robot.nv
-    traj = pr.SinusoidTrajectory(robot.neutral(), 0.3 * np.ones(n), np.linspace(0.7, 1.3, n), 0.2, robot=robot)
-    surface = pr.LinearSurface(np.diag(np.linspace(2.0, 4.0, n)))
-    potential = pr.NormPotential(2.0, 1.3, 2.0)
     makers: dict[str, Callable[[], Any]] = {
         "cholesky explicit": lambda: pr.PBSMCController(
-            robot, traj, surface, potential, "cholesky", discretization=pr.ExplicitStep(1e-3), input_guard="off"
+            robot, traj, surface, potential, "cholesky", discretization=pr.ExplicitStep(1e-3), **off
         ),
         "cholesky implicit": lambda: pr.PBSMCController(
-            robot, traj, surface, potential, "cholesky", discretization=pr.ImplicitStep(1e-3), input_guard="off"
+            robot, traj, surface, potential, "cholesky", discretization=pr.ImplicitStep(1e-3), **off
         ),
         "symmetric explicit": lambda: pr.PBSMCController(
-            robot, traj, surface, potential, "symmetric", discretization=pr.ExplicitStep(1e-3), input_guard="off"
+            robot, traj, surface, potential, "symmetric", discretization=pr.ExplicitStep(1e-3), **off
         ),
-        "kpes cholesky": lambda: pr.KPESController(robot, traj, surface, potential, 1.0, "cholesky", input_guard="off"),
+        "kpes cholesky": lambda: pr.KPESController(robot, traj, surface, potential, 1.0, "cholesky", **off),
     }
     q = robot.neutral() + 0.05
     p = robot.momentum_from_velocity(q, 0.1 * np.ones(n))
