@@ -1,4 +1,4 @@
-"""Argument coercion shared by the package: finite vectors and square matrices of a given size."""
+"""Argument coercion shared by the package: finite vectors and square matrices of a given size; their short text."""
 
 from __future__ import annotations
 
@@ -41,3 +41,9 @@ def as_square_matrix(x: Any, name: str, size: int) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise NonFiniteError(name, np.flatnonzero(~np.isfinite(arr.ravel())))
     return np.ascontiguousarray(arr)
+
+
+def one_or_each(values: Any) -> float | list[float]:
+    """A per-joint value as one number when every joint shares it, else the list (for reprs)."""
+    arr = np.asarray(values, dtype=float).ravel()
+    return arr.tolist() if arr.size > 1 and np.ptp(arr) else float(arr[0])

@@ -31,6 +31,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pbsmc_robot import law
+from pbsmc_robot._arrays import one_or_each
 from pbsmc_robot.controllers.clock import StepClock, measured_interval
 from pbsmc_robot.controllers.contract import ControllerBase
 from pbsmc_robot.controllers.contract import Sample as _Sample
@@ -467,8 +468,7 @@ class TrackingController(ControllerBase):
     def _observer_repr(self) -> str:
         if self._observer is None:
             return ""
-        gain = self._observer.gain
-        return f", residual_gain={gain.tolist() if np.ptp(gain) else float(gain[0])!r}"
+        return f", residual_gain={one_or_each(self._observer.gain)!r}"
 
     # ---------------------------------------------------------------- state (pbsmc_robot.state_vector)
     _DYNAMIC_FIELDS = ("dhat", "sigma", "sigma_rate", "tau")

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pbsmc_robot._arrays import one_or_each
 from pbsmc_robot.exceptions import ParameterError
 from pbsmc_robot.limits.guard import InputGuard, as_input_guard
 from pbsmc_robot.limits.stale import StaleHold
@@ -63,8 +64,7 @@ class Limits:
         parts = []
         for name, value in (("torque", self.torque), ("rate", self.rate)):
             if value is not None:
-                arr = np.asarray(value, dtype=float)
-                parts.append(f"{name}={arr.tolist() if arr.ndim and np.ptp(arr) else float(arr.ravel()[0])!r}")
+                parts.append(f"{name}={one_or_each(value)!r}")
         if self.input_guard != InputGuard():
             parts.append(f"guard={self.input_guard!r}")
         if not self.hold_stale:

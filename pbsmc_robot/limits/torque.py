@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pbsmc_robot._arrays import one_or_each
 from pbsmc_robot.kernels.limits import clamp_torque
 from pbsmc_robot.limits.guard import positive_vector
 
@@ -74,6 +75,4 @@ class TorqueLimits:
 
 def _short(value: np.ndarray | None) -> object:
     """A limit as one number when all joints share it, a list otherwise, None when off."""
-    if value is None:
-        return None
-    return value.tolist() if np.ptp(value) else float(value[0])
+    return None if value is None else one_or_each(value)
